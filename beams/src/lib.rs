@@ -1,0 +1,13 @@
+//! Scene-independent geometry of generalized rays: pyramid beams and cones.
+//!
+//! Everything here is f64 (glam's `DVec` types) and knows nothing of scenes or of the
+//! KD-tree. The renderers in the `svazek` crate call it; its correctness is what makes their
+//! images exact.
+//!
+//! Conventions shared by every module are in [`types`]; every numerical tolerance of the whole
+//! workspace lives in [`tol`].
+
+pub mod tol;
+pub mod types;
+
+pub use types::{Aabb, Facet, Partition, PartitionError, Region};

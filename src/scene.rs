@@ -1,0 +1,189 @@
+//! The scene model: flat arrays of vertices, polygons, triangles, materials and lights.
+//!
+//! Polygons stay polygons: each is a loop of vertex indices; its triangles (from a
+//! triangulation that is correct for concave and slightly non-planar polygons) index the same
+//! vertex array and keep the polygon's winding, and `tri_polygon` maps each triangle back to its
+//! polygon, so later code can tell a real edge from an internal diagonal.
+
+use glam::DVec3;
+
+/// Pinhole camera (CONVENTIONS.md): `fov_y_deg` is the full vertical field of view.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Camera {
+    pub eye: DVec3,
+    pub target: DVec3,
+    pub up: DVec3,
+    pub fov_y_deg: f64,
+}
+
+/// Lambertian, two-sided; `emission` is the radiance of the front side (zero: not emissive).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Material {
+    pub name: String,
+    pub albedo: DVec3,
+    pub emission: DVec3,
+}
+
+impl Material {
+    /// The material of faces that have none: 0.8 grey.
+    pub fn default_grey() -> Material {
+        Material {
+            name: "default".into(),
+            albedo: DVec3::splat(0.8),
+            emission: DVec3::ZERO,
+        }
+    }
+
+    pub fn is_emissive(&self) -> bool {
+        self.emission.max_element() > 0.0
+    }
+}
+
+/// A polygon: `polygon_verts[first .. first + count]` are indices into `positions`;
+/// `triangles[first_tri .. first_tri + tri_count]` are its triangles.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Polygon {
+    pub first: u32,
+    pub count: u32,
+    pub first_tri: u32,
+    pub tri_count: u32,
+    pub material: u32,
+    /// Unit normal by Newell's method (right-hand rule over the vertex order).
+    pub normal: DVec3,
+    /// Area (sum of its triangles' areas).
+    pub area: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Light {
+    /// Intensity in W/sr per channel; hard shadows.
+    Point { position: DVec3, intensity: DVec3 },
+    /// An emissive polygon (its material's `emission` is the radiance of its front side).
+    Area { polygon: u32 },
+}
+
+/// What loading skipped or noticed, reported in the render summary.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct LoadStats {
+    /// Faces with fewer than 3 distinct vertices or zero area.
+    pub degenerate_faces: usize,
+    /// Triangles of otherwise valid polygons dropped for zero area.
+    pub degenerate_triangles: usize,
+    pub warnings: Vec<String>,
+}
+
+#[derive(Clone, Debug)]
+pub struct Scene {
+    pub camera: Camera,
+    pub width: u32,
+    pub height: u32,
+    pub positions: Vec<DVec3>,
+    pub polygon_verts: Vec<u32>,
+    pub polygons: Vec<Polygon>,
+    pub triangles: Vec<[u32; 3]>,
+    pub tri_polygon: Vec<u32>,
+    pub materials: Vec<Material>,
+    pub lights: Vec<Light>,
+    pub stats: LoadStats,
+}
+
+impl Scene {
+    pub fn new(camera: Camera, width: u32, height: u32) -> Scene {
+        Scene {
+            camera,
+            width,
+            height,
+            positions: Vec::new(),
+            polygon_verts: Vec::new(),
+            polygons: Vec::new(),
+            triangles: Vec::new(),
+            tri_polygon: Vec::new(),
+            materials: Vec::new(),
+            lights: Vec::new(),
+            stats: LoadStats::default(),
+        }
+    }
+
+    pub fn add_material(&mut self, m: Material) -> u32 {
+        self.materials.push(m);
+        (self.materials.len() - 1) as u32
+    }
+
+    /// Vertex positions of polygon `p`, in order.
+    pub fn polygon_positions(&self, p: u32) -> impl Iterator<Item = DVec3> + '_ {
+        let poly = &self.polygons[p as usize];
+        self.polygon_verts[poly.first as usize..(poly.first + poly.count) as usize]
+            .iter()
+            .map(|&i| self.positions[i as usize])
+    }
+
+    /// The three corners of triangle `t`.
+    pub fn triangle_positions(&self, t: u32) -> [DVec3; 3] {
+        let [a, b, c] = self.triangles[t as usize];
+        [
+            self.positions[a as usize],
+            self.positions[b as usize],
+            self.positions[c as usize],
+        ]
+    }
+
+    /// Adds a polygon with its own new vertices. Returns its index, or `None` when it is
+    /// degenerate (fewer than 3 distinct vertices or zero area): then it is skipped and
+    /// counted in `stats`. Emissive materials make it an area light.
+    pub fn add_polygon(&mut self, verts: &[DVec3], material: u32) -> Option<u32> {
+        let base = self.positions.len() as u32;
+        self.positions.extend_from_slice(verts);
+        let idx: Vec<u32> = (0..verts.len() as u32).map(|i| base + i).collect();
+        let r = self.add_polygon_indexed(&idx, material);
+        if r.is_none() {
+            self.positions.truncate(base as usize);
+        }
+        r
+    }
+
+    /// Adds a polygon over existing vertices (`idx` into `positions`).
+    pub fn add_polygon_indexed(&mut self, idx: &[u32], material: u32) -> Option<u32> {
+        // Fan triangulation: correct for convex polygons only. (Replaced by the scene-loading
+        // work with a triangulation that handles concave and non-planar polygons.)
+        let pts: Vec<DVec3> = idx.iter().map(|&i| self.positions[i as usize]).collect();
+        let mut newell = DVec3::ZERO;
+        for i in 0..pts.len() {
+            let a = pts[i];
+            let b = pts[(i + 1) % pts.len()];
+            newell += a.cross(b);
+        }
+        let area = 0.5 * newell.length();
+        if pts.len() < 3 || !(area > 0.0) {
+            self.stats.degenerate_faces += 1;
+            return None;
+        }
+        let first_tri = self.triangles.len() as u32;
+        let p = self.polygons.len() as u32;
+        for k in 1..idx.len() - 1 {
+            self.triangles.push([idx[0], idx[k], idx[k + 1]]);
+            self.tri_polygon.push(p);
+        }
+        let first = self.polygon_verts.len() as u32;
+        self.polygon_verts.extend_from_slice(idx);
+        self.polygons.push(Polygon {
+            first,
+            count: idx.len() as u32,
+            first_tri,
+            tri_count: self.triangles.len() as u32 - first_tri,
+            material,
+            normal: newell / (2.0 * area),
+            area,
+        });
+        if self.materials[material as usize].is_emissive() {
+            self.lights.push(Light::Area { polygon: p });
+        }
+        Some(p)
+    }
+
+    pub fn add_point_light(&mut self, position: DVec3, intensity: DVec3) {
+        self.lights.push(Light::Point {
+            position,
+            intensity,
+        });
+    }
+}
