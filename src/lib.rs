@@ -2,8 +2,17 @@
 //!
 //! See ARCHITECTURE.md for the modules and their dependency direction.
 
+pub mod camera;
+pub mod cli;
+pub mod compare;
 pub mod error;
 pub mod kdtree;
+pub mod load;
+pub mod output;
+pub mod raytrace;
+pub mod sampling;
 pub mod scene;
+pub mod shading;
+pub mod triangulate;
 
 pub use beams::tol;

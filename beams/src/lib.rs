@@ -7,6 +7,16 @@
 //! Conventions shared by every module are in [`types`]; every numerical tolerance of the whole
 //! workspace lives in [`tol`].
 
+pub mod area;
+pub mod arrangement;
+pub mod beam;
+pub mod clip;
+pub mod cone;
+pub mod cull;
+pub mod irradiance;
+pub mod occlusion;
+pub mod partition;
+pub mod poly;
 pub mod tol;
 pub mod types;
 
