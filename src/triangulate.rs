@@ -1,1 +1,588 @@
-//! (to be written)
+//! Triangulation of a polygon given as a loop of 3D vertices.
+//!
+//! Correct for concave and slightly non-planar polygons: the loop is projected onto the
+//! coordinate plane most nearly perpendicular to its Newell normal (dropping one coordinate,
+//! so the 2D coordinates are the input doubles, unrounded), oriented so that the Newell normal
+//! is counter-clockwise, and cut by ear clipping. Every orientation decision uses an exact
+//! predicate ([`orient2d`]), so collinear runs, duplicate vertices and nearly-degenerate ears
+//! are decided the same way every time. Triangles keep the polygon's winding (their right-hand
+//! normals point to the same side as its Newell normal).
+
+use glam::{DVec2, DVec3};
+
+/// Vector area of a vertex loop by Newell's method: its direction is the loop's right-hand
+/// normal, its length twice the (projected) area.
+pub fn newell(pts: &[DVec3]) -> DVec3 {
+    let mut n = DVec3::ZERO;
+    for i in 0..pts.len() {
+        let a = pts[i];
+        let b = pts[(i + 1) % pts.len()];
+        // (a - b) x (a + b) summed = 2 * vector area; this form is translation-robust.
+        n += DVec3::new(
+            (a.y - b.y) * (a.z + b.z),
+            (a.z - b.z) * (a.x + b.x),
+            (a.x - b.x) * (a.y + b.y),
+        );
+    }
+    n
+}
+
+/// The result of [`triangulate`].
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Triangulation {
+    /// Triangles as indices into the input loop, wound like the polygon.
+    pub tris: Vec<[usize; 3]>,
+    /// Whether every ear was a proper ear. `false` means the loop is not a simple polygon
+    /// (self-intersecting, or folded by non-planarity): the triangles still cover it, but
+    /// possibly with overlaps.
+    pub simple: bool,
+}
+
+/// Triangulates the vertex loop `pts`. Returns `None` when the loop is degenerate: fewer than
+/// three distinct vertices after dropping duplicates and collinear vertices, or a zero or
+/// non-finite Newell normal.
+pub fn triangulate(pts: &[DVec3]) -> Option<Triangulation> {
+    if pts.len() < 3 || pts.iter().any(|p| !p.is_finite()) {
+        return None;
+    }
+    let n = newell(pts);
+    if !n.is_finite() || n == DVec3::ZERO {
+        return None;
+    }
+    let q = project(pts, n);
+    let tris = ear_clip(&q)?;
+    Some(tris)
+}
+
+/// Projects onto the coordinate plane that drops the Newell normal's largest component, so that
+/// the loop is counter-clockwise in 2D when seen from the normal's side.
+pub fn project(pts: &[DVec3], n: DVec3) -> Vec<DVec2> {
+    let a = n.abs();
+    let k = if a.x >= a.y && a.x >= a.z {
+        0
+    } else if a.y >= a.z {
+        1
+    } else {
+        2
+    };
+    // (u, v, k) is a cyclic permutation of (x, y, z): u x v = +e_k.
+    let (u, v) = ((k + 1) % 3, (k + 2) % 3);
+    let flip = n[k] < 0.0;
+    pts.iter()
+        .map(|p| {
+            if flip {
+                DVec2::new(p[v], p[u])
+            } else {
+                DVec2::new(p[u], p[v])
+            }
+        })
+        .collect()
+}
+
+/// Ear clipping of a 2D loop that is counter-clockwise overall (positive signed area).
+/// Returns `None` when nothing with positive area is left.
+fn ear_clip(q: &[DVec2]) -> Option<Triangulation> {
+    let n = q.len();
+    // Doubly linked ring over the input indices.
+    let mut next: Vec<usize> = (0..n).map(|i| (i + 1) % n).collect();
+    let mut prev: Vec<usize> = (0..n).map(|i| (i + n - 1) % n).collect();
+    let mut alive = n;
+    let mut out = Triangulation {
+        tris: Vec::with_capacity(n.saturating_sub(2)),
+        simple: true,
+    };
+
+    // Step 1: drop duplicates and collinear vertices (orient == 0 with the current
+    // neighbours); this neither changes the covered region nor its area.
+    let mut cur = 0;
+    let mut stable = 0;
+    while alive >= 3 && stable < alive {
+        let (a, c) = (prev[cur], next[cur]);
+        if q[cur] == q[a] || orient2d(q[a], q[cur], q[c]) == 0.0 {
+            unlink(&mut next, &mut prev, cur);
+            alive -= 1;
+            cur = a;
+            stable = 0;
+        } else {
+            cur = next[cur];
+            stable += 1;
+        }
+    }
+    if alive < 3 {
+        return None;
+    }
+
+    // Step 2: clip ears. A convex vertex b (prev a, next c) is an ear when no reflex vertex of
+    // the ring lies in the closed triangle abc (vertices at a's or c's position excepted,
+    // which keyhole polygons have). When a full turn finds no ear, relax: first any convex
+    // vertex, then any vertex, so the loop always ends.
+    let mut relax = 0u8;
+    let mut since_clip = 0;
+    cur = 0;
+    while !is_linked(&next, cur) {
+        cur += 1;
+    }
+    while alive > 3 {
+        let (a, c) = (prev[cur], next[cur]);
+        let o = orient2d(q[a], q[cur], q[c]);
+        if o == 0.0 {
+            // Became collinear (or a spike) after a clip: drop it, no triangle, no area lost.
+            unlink(&mut next, &mut prev, cur);
+            alive -= 1;
+            cur = a;
+            since_clip = 0;
+            continue;
+        }
+        let ear = match relax {
+            0 => o > 0.0 && is_ear(q, &next, &prev, a, cur, c),
+            1 => o > 0.0,
+            _ => true,
+        };
+        if ear {
+            if relax > 0 {
+                out.simple = false;
+            }
+            if o > 0.0 {
+                out.tris.push([a, cur, c]);
+            }
+            unlink(&mut next, &mut prev, cur);
+            alive -= 1;
+            relax = 0;
+            since_clip = 0;
+            // Step back so the new corner at a is re-examined first.
+            cur = a;
+        } else {
+            cur = c;
+            since_clip += 1;
+            if since_clip > alive {
+                relax = (relax + 1).min(2);
+                since_clip = 0;
+            }
+        }
+    }
+    let (a, c) = (prev[cur], next[cur]);
+    let o = orient2d(q[a], q[cur], q[c]);
+    if o > 0.0 {
+        out.tris.push([a, cur, c]);
+    } else if o < 0.0 {
+        out.simple = false;
+    }
+    if out.tris.is_empty() { None } else { Some(out) }
+}
+
+fn unlink(next: &mut [usize], prev: &mut [usize], i: usize) {
+    let (a, c) = (prev[i], next[i]);
+    next[a] = c;
+    prev[c] = a;
+    next[i] = usize::MAX;
+    prev[i] = usize::MAX;
+}
+
+fn is_linked(next: &[usize], i: usize) -> bool {
+    next[i] != usize::MAX
+}
+
+/// Whether the convex corner (a, b, c) is an ear: no other reflex vertex inside or on it.
+fn is_ear(q: &[DVec2], next: &[usize], prev: &[usize], a: usize, b: usize, c: usize) -> bool {
+    let (pa, pb, pc) = (q[a], q[b], q[c]);
+    let mut p = next[c];
+    while p != a {
+        let pp = q[p];
+        // Only reflex (or flat) vertices can lie inside an ear of a simple polygon; convex ones
+        // cannot without a reflex one inside too. Positions equal to a corner are shared
+        // vertices of a keyhole and do not block.
+        let reflex = orient2d(q[prev[p]], pp, q[next[p]]) <= 0.0;
+        if reflex
+            && pp != pa
+            && pp != pb
+            && pp != pc
+            && orient2d(pa, pb, pp) >= 0.0
+            && orient2d(pb, pc, pp) >= 0.0
+            && orient2d(pc, pa, pp) >= 0.0
+        {
+            return false;
+        }
+        p = next[p];
+    }
+    true
+}
+
+// ---- Exact orientation -------------------------------------------------------------------
+
+/// Sign of the orientation of (a, b, c): positive when counter-clockwise, negative when
+/// clockwise, zero when exactly collinear. Exact for all finite inputs whose products do not
+/// overflow or underflow: a floating-point filter first, then an exact expansion.
+pub fn orient2d(a: DVec2, b: DVec2, c: DVec2) -> f64 {
+    let l = (a.x - c.x) * (b.y - c.y);
+    let r = (a.y - c.y) * (b.x - c.x);
+    let det = l - r;
+    // Shewchuk's error bound for this evaluation: (3 + 16 eps) eps (|l| + |r|).
+    let eps = f64::EPSILON * 0.5;
+    let bound = (3.0 + 16.0 * eps) * eps * (l.abs() + r.abs());
+    if det > bound || -det > bound {
+        return det.signum();
+    }
+    orient2d_exact(a, b, c)
+}
+
+/// The exact sign of ax by - ax cy - ay bx + ay cx + bx cy - by cx, from the twelve exact
+/// product terms summed into a nonoverlapping expansion.
+fn orient2d_exact(a: DVec2, b: DVec2, c: DVec2) -> f64 {
+    let pairs = [
+        (a.x, b.y),
+        (-a.x, c.y),
+        (-a.y, b.x),
+        (a.y, c.x),
+        (b.x, c.y),
+        (-b.y, c.x),
+    ];
+    let mut e: Vec<f64> = Vec::with_capacity(12);
+    for (x, y) in pairs {
+        let (hi, lo) = two_product(x, y);
+        grow_expansion(&mut e, lo);
+        grow_expansion(&mut e, hi);
+    }
+    // The most significant nonzero component carries the sign.
+    e.iter()
+        .rev()
+        .find(|&&v| v != 0.0)
+        .map_or(0.0, |v| v.signum())
+}
+
+fn two_sum(a: f64, b: f64) -> (f64, f64) {
+    let s = a + b;
+    let bv = s - a;
+    let av = s - bv;
+    (s, (a - av) + (b - bv))
+}
+
+fn two_product(a: f64, b: f64) -> (f64, f64) {
+    let p = a * b;
+    (p, a.mul_add(b, -p))
+}
+
+/// Shewchuk's Grow-Expansion: adds `b` to the nonoverlapping expansion `e` (increasing
+/// magnitude), keeping it nonoverlapping; zero components are kept out.
+fn grow_expansion(e: &mut Vec<f64>, b: f64) {
+    let mut q = b;
+    let mut out = Vec::with_capacity(e.len() + 1);
+    for &ei in e.iter() {
+        let (s, h) = two_sum(q, ei);
+        if h != 0.0 {
+            out.push(h);
+        }
+        q = s;
+    }
+    if q != 0.0 {
+        out.push(q);
+    }
+    *e = out;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn shoelace(q: &[DVec2]) -> f64 {
+        let mut s = 0.0;
+        for i in 0..q.len() {
+            let (a, b) = (q[i], q[(i + 1) % q.len()]);
+            s += a.x * b.y - a.y * b.x;
+        }
+        0.5 * s
+    }
+
+    fn tri_area2(a: DVec2, b: DVec2, c: DVec2) -> f64 {
+        0.5 * ((b - a).perp_dot(c - a))
+    }
+
+    /// Winding number of `p` with respect to the loop `q` (p not on the boundary).
+    fn winding(q: &[DVec2], p: DVec2) -> i32 {
+        let mut w = 0;
+        for i in 0..q.len() {
+            let (a, b) = (q[i], q[(i + 1) % q.len()]);
+            if a.y <= p.y {
+                if b.y > p.y && (b - a).perp_dot(p - a) > 0.0 {
+                    w += 1;
+                }
+            } else if b.y <= p.y && (b - a).perp_dot(p - a) < 0.0 {
+                w -= 1;
+            }
+        }
+        w
+    }
+
+    fn in_tri(t: [DVec2; 3], p: DVec2) -> bool {
+        let d0 = (t[1] - t[0]).perp_dot(p - t[0]);
+        let d1 = (t[2] - t[1]).perp_dot(p - t[1]);
+        let d2 = (t[0] - t[2]).perp_dot(p - t[2]);
+        (d0 > 0.0 && d1 > 0.0 && d2 > 0.0) || (d0 < 0.0 && d1 < 0.0 && d2 < 0.0)
+    }
+
+    fn lift(q: &[DVec2]) -> Vec<DVec3> {
+        q.iter().map(|p| DVec3::new(p.x, p.y, 0.0)).collect()
+    }
+
+    /// Checks a triangulation of a planar CCW loop in z = 0 against the loop itself: area sum
+    /// equals the shoelace area, every triangle is CCW, and on a grid of sample points the
+    /// number of triangles covering the point equals the loop's winding number (so no
+    /// triangle lies outside and none overlap).
+    fn check(q: &[DVec2]) {
+        let t = triangulate(&lift(q)).expect("non-degenerate");
+        assert!(t.simple, "loop should be triangulated with proper ears");
+        let area = shoelace(q);
+        let mut sum = 0.0;
+        for tri in &t.tris {
+            let a = tri_area2(q[tri[0]], q[tri[1]], q[tri[2]]);
+            assert!(a > 0.0, "triangle {tri:?} is not CCW");
+            sum += a;
+        }
+        assert!(
+            (sum - area).abs() <= 1e-12 * area.abs(),
+            "area {sum} vs polygon {area}"
+        );
+        let lo = q.iter().fold(DVec2::splat(f64::INFINITY), |m, &p| m.min(p));
+        let hi = q
+            .iter()
+            .fold(DVec2::splat(f64::NEG_INFINITY), |m, &p| m.max(p));
+        // Irrational-ish offsets keep samples off edges and vertices.
+        let steps = 60;
+        for i in 0..steps {
+            for j in 0..steps {
+                let p = DVec2::new(
+                    lo.x + (hi.x - lo.x) * (i as f64 + 0.318_309_886) / steps as f64,
+                    lo.y + (hi.y - lo.y) * (j as f64 + 0.577_215_664) / steps as f64,
+                );
+                let cover = t
+                    .tris
+                    .iter()
+                    .filter(|tr| in_tri([q[tr[0]], q[tr[1]], q[tr[2]]], p))
+                    .count() as i32;
+                assert_eq!(cover, winding(q, p), "point {p:?}");
+            }
+        }
+    }
+
+    fn v(pts: &[(f64, f64)]) -> Vec<DVec2> {
+        pts.iter().map(|&(x, y)| DVec2::new(x, y)).collect()
+    }
+
+    #[test]
+    fn convex_square() {
+        check(&v(&[(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)]));
+    }
+
+    #[test]
+    fn l_shape() {
+        check(&v(&[
+            (0.0, 0.0),
+            (2.0, 0.0),
+            (2.0, 1.0),
+            (1.0, 1.0),
+            (1.0, 2.0),
+            (0.0, 2.0),
+        ]));
+        // Same L starting at the reflex vertex (fans from it would still work; from others not).
+        check(&v(&[
+            (1.0, 1.0),
+            (1.0, 2.0),
+            (0.0, 2.0),
+            (0.0, 0.0),
+            (2.0, 0.0),
+            (2.0, 1.0),
+        ]));
+    }
+
+    #[test]
+    fn comb() {
+        // A comb of 12 teeth hanging down from a spine.
+        let teeth = 12;
+        let mut pts = vec![(0.0, 0.0)];
+        for k in 0..teeth {
+            let x = k as f64;
+            pts.push((x + 0.6, 0.0));
+            pts.push((x + 0.6, -3.0));
+            pts.push((x + 1.0, -3.0));
+            if k + 1 < teeth {
+                pts.push((x + 1.0, 0.0));
+            }
+        }
+        pts.push((teeth as f64, 1.0));
+        pts.push((0.0, 1.0));
+        // Reverse so that the loop is CCW.
+        let mut q = v(&pts);
+        if shoelace(&q) < 0.0 {
+            q.reverse();
+        }
+        check(&q);
+    }
+
+    #[test]
+    fn spiral() {
+        // A thick spiral arm: outer and inner curves joined at both ends.
+        let turns = 2.5;
+        let m = 80;
+        let mut outer = Vec::new();
+        let mut inner = Vec::new();
+        for i in 0..=m {
+            let t = turns * std::f64::consts::TAU * i as f64 / m as f64;
+            let r = 1.0 + 0.5 * t;
+            outer.push(DVec2::new((r + 0.6) * t.cos(), (r + 0.6) * t.sin()));
+            inner.push(DVec2::new(r * t.cos(), r * t.sin()));
+        }
+        let mut q = outer;
+        q.extend(inner.into_iter().rev());
+        if shoelace(&q) < 0.0 {
+            q.reverse();
+        }
+        check(&q);
+    }
+
+    #[test]
+    fn collinear_runs_and_duplicates() {
+        // A square with extra vertices along its edges and a repeated corner.
+        let q = v(&[
+            (0.0, 0.0),
+            (0.25, 0.0),
+            (0.5, 0.0),
+            (0.5, 0.0),
+            (1.0, 0.0),
+            (1.0, 0.5),
+            (1.0, 1.0),
+            (0.5, 1.0),
+            (0.0, 1.0),
+            (0.0, 0.7),
+            (0.0, 0.3),
+        ]);
+        check(&q);
+        // Concave with a collinear run through the reflex vertex's row.
+        check(&v(&[
+            (0.0, 0.0),
+            (1.0, 0.0),
+            (2.0, 0.0),
+            (2.0, 1.0),
+            (1.5, 1.0),
+            (1.0, 1.0),
+            (1.0, 2.0),
+            (0.0, 2.0),
+            (0.0, 1.0),
+        ]));
+    }
+
+    #[test]
+    fn winding_kept_in_3d_for_both_orientations() {
+        // A concave polygon in a tilted plane, in both vertex orders.
+        let q = v(&[(0.0, 0.0), (3.0, 0.0), (3.0, 3.0), (1.5, 1.0), (0.0, 3.0)]);
+        let frame = |p: DVec2| DVec3::new(p.x, 0.3 * p.x + 0.8 * p.y, 0.6 * p.y - 0.2 * p.x);
+        for rev in [false, true] {
+            let mut pts: Vec<DVec3> = q.iter().map(|&p| frame(p)).collect();
+            if rev {
+                pts.reverse();
+            }
+            let nrm = newell(&pts);
+            let t = triangulate(&pts).unwrap();
+            let mut sum = 0.0;
+            for tr in &t.tris {
+                let c = (pts[tr[1]] - pts[tr[0]]).cross(pts[tr[2]] - pts[tr[0]]);
+                assert!(c.dot(nrm) > 0.0, "triangle wound against the polygon");
+                sum += 0.5 * c.length();
+            }
+            let area = 0.5 * nrm.length();
+            assert!((sum - area).abs() <= 1e-12 * area);
+        }
+    }
+
+    #[test]
+    fn slightly_non_planar_quad() {
+        // The Cornell box's published left wall: off-plane by about 3 mm in 550 mm.
+        let pts = [
+            DVec3::new(552.8, 0.0, 0.0),
+            DVec3::new(549.6, 0.0, 559.2),
+            DVec3::new(556.0, 548.8, 559.2),
+            DVec3::new(556.0, 548.8, 0.0),
+        ];
+        let t = triangulate(&pts).unwrap();
+        assert_eq!(t.tris.len(), 2);
+        let nrm = newell(&pts);
+        for tr in &t.tris {
+            let c = (pts[tr[1]] - pts[tr[0]]).cross(pts[tr[2]] - pts[tr[0]]);
+            assert!(c.dot(nrm) > 0.0);
+        }
+    }
+
+    #[test]
+    fn degenerate_loops() {
+        let z = DVec3::ZERO;
+        let x = DVec3::X;
+        assert!(triangulate(&[z, x]).is_none());
+        assert!(triangulate(&[z, x, x]).is_none());
+        assert!(triangulate(&[z, x, 2.0 * x, 3.0 * x]).is_none());
+        assert!(triangulate(&[z, x, DVec3::new(f64::NAN, 0.0, 0.0)]).is_none());
+        // A zero-area "bow" back and forth is degenerate too.
+        assert!(triangulate(&[z, x, DVec3::Y, x]).is_none());
+    }
+
+    #[test]
+    fn self_intersecting_terminates() {
+        // A bow tie and a pentagram: not simple, must still end with some triangles.
+        let bow = lift(&v(&[
+            (0.0, 0.0),
+            (2.0, 2.0),
+            (2.0, 0.0),
+            (0.0, 2.0),
+            (-0.5, 1.0),
+        ]));
+        assert!(triangulate(&bow).is_some());
+        let star: Vec<DVec2> = (0..5)
+            .map(|i| {
+                let a = std::f64::consts::TAU * (2 * i) as f64 / 5.0;
+                DVec2::new(a.cos(), a.sin())
+            })
+            .collect();
+        let t = triangulate(&lift(&star));
+        assert!(t.is_some());
+    }
+
+    /// Exact reference for dyadic inputs: scale to integers and use i128.
+    fn orient_ref(a: (i64, i64), b: (i64, i64), c: (i64, i64)) -> i32 {
+        let d = (a.0 as i128 - c.0 as i128) * (b.1 as i128 - c.1 as i128)
+            - (a.1 as i128 - c.1 as i128) * (b.0 as i128 - c.0 as i128);
+        d.signum() as i32
+    }
+
+    #[test]
+    fn orient2d_exact_on_near_collinear_points() {
+        // Points k * 2^-40 for k up to 2^52: exactly representable, but the naive
+        // determinant rounds. Compare with the i128 reference.
+        let s = (2.0f64).powi(-40);
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut rnd = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let mut disagree_naive = 0;
+        for _ in 0..20_000 {
+            // Nearly collinear: c = a + t (b - a) + tiny.
+            let ax = (rnd() % (1 << 50)) as i64;
+            let ay = (rnd() % (1 << 50)) as i64;
+            let bx = ax + (rnd() % (1 << 40)) as i64;
+            let by = ay + (rnd() % (1 << 40)) as i64;
+            let t = (rnd() % 7) as i64 + 2;
+            let cx = ax + t * (bx - ax) + (rnd() % 3) as i64 - 1;
+            let cy = ay + t * (by - ay) + (rnd() % 3) as i64 - 1;
+            let f = |x: i64, y: i64| DVec2::new(x as f64 * s, y as f64 * s);
+            let got = orient2d(f(ax, ay), f(bx, by), f(cx, cy)) as i32;
+            let want = orient_ref((ax, ay), (bx, by), (cx, cy));
+            assert_eq!(got, want, "{ax} {ay} {bx} {by} {cx} {cy}");
+            let (a, b, c) = (f(ax, ay), f(bx, by), f(cx, cy));
+            let naive = ((a.x - c.x) * (b.y - c.y) - (a.y - c.y) * (b.x - c.x)).signum() as i32;
+            if naive != want {
+                disagree_naive += 1;
+            }
+        }
+        // The test is only meaningful if the naive formula would get some of these wrong.
+        assert!(disagree_naive > 0);
+    }
+}
