@@ -1,17 +1,389 @@
 //! Scene loading (TOML scene file, OBJ/MTL meshes, the embedded default scene).
 //!
-//! SKELETON: the signatures the CLI and tests use; the scene-loading work fills them in.
+//! The scene file is read with serde + toml (`deny_unknown_fields`: an unknown key is an error
+//! naming it); every error is an [`Error::Input`] with the file and, where known, the 1-based
+//! line. Meshes go through [`obj`] (tobj with a pre-scan that finds error lines). Area lights
+//! of the scene file become emissive polygons (albedo 0, emission = radiance) and
+//! [`Light::Area`](crate::scene::Light); point lights [`Light::Point`](crate::scene::Light).
+
+mod obj;
 
 use crate::error::{Error, Result};
-use crate::scene::Scene;
-use std::path::Path;
+use crate::scene::{Camera, Material, Scene};
+use crate::triangulate::newell;
+use beams::tol::AREA_LIGHT_PLANARITY_REL;
+use glam::DVec3;
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+use toml::Spanned;
 
-/// Loads a TOML scene file (CONVENTIONS.md) and the meshes it names.
+/// Image size when the scene file has no `[image]` table (or leaves a size out).
+pub const DEFAULT_WIDTH: u32 = 512;
+pub const DEFAULT_HEIGHT: u32 = 512;
+/// Largest accepted image side, to refuse absurd allocations early.
+pub const MAX_IMAGE_SIDE: u32 = 1 << 15;
+
+/// Loads a TOML scene file (CONVENTIONS.md) and the meshes it names (paths relative to the
+/// scene file).
 pub fn load_scene(path: &Path) -> Result<Scene> {
-    Err(Error::input(path, None, "scene loading is not written yet"))
+    let files = Files::Disk;
+    let text = files.read(path)?;
+    let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    load_with(&text, path, &base, &files)
 }
 
-/// The embedded default scene (the Cornell box), compiled into the binary.
+/// Loads a scene from TOML text; `name` stands for the file in error messages and mesh paths
+/// are relative to `base_dir`.
+pub fn load_scene_str(text: &str, base_dir: &Path, name: &str) -> Result<Scene> {
+    load_with(text, Path::new(name), base_dir, &Files::Disk)
+}
+
+const CORNELL_TOML: &str = include_str!("../scenes/cornell-box.toml");
+const CORNELL_OBJ: &str = include_str!("../scenes/cornell-box.obj");
+const CORNELL_MTL: &str = include_str!("../scenes/cornell-box.mtl");
+
+/// The embedded default scene (the Cornell box, `scenes/cornell-box.*`), compiled into the
+/// binary.
 pub fn default_scene() -> Result<Scene> {
-    Err(Error::Scene("the embedded default scene is not written yet".into()))
+    let files = Files::Embedded(&[
+        ("cornell-box.obj", CORNELL_OBJ),
+        ("cornell-box.mtl", CORNELL_MTL),
+    ]);
+    load_with(
+        CORNELL_TOML,
+        Path::new("<embedded>/cornell-box.toml"),
+        Path::new("<embedded>"),
+        &files,
+    )
+}
+
+/// Where mesh and material files come from.
+enum Files {
+    Disk,
+    /// (file name, contents) compiled in; looked up by file name.
+    Embedded(&'static [(&'static str, &'static str)]),
+}
+
+impl Files {
+    fn resolve(&self, dir: &Path, rel: &str) -> PathBuf {
+        dir.join(rel)
+    }
+
+    fn read(&self, path: &Path) -> Result<String> {
+        match self {
+            Files::Disk => {
+                let bytes = std::fs::read(path)
+                    .map_err(|e| Error::input(path, None, format!("cannot read: {e}")))?;
+                String::from_utf8(bytes).map_err(|e| {
+                    let upto = e.utf8_error().valid_up_to();
+                    let line = e.as_bytes()[..upto].iter().filter(|&&b| b == b'\n').count() + 1;
+                    Error::input(path, Some(line), "not valid UTF-8 text")
+                })
+            }
+            Files::Embedded(table) => {
+                let name = path
+                    .file_name()
+                    .and_then(|n| n.to_str())
+                    .unwrap_or_default();
+                table
+                    .iter()
+                    .find(|(n, _)| *n == name)
+                    .map(|(_, t)| (*t).to_owned())
+                    .ok_or_else(|| Error::input(path, None, "cannot read: not an embedded file"))
+            }
+        }
+    }
+}
+
+// ---- The scene file ----------------------------------------------------------------------
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SceneFile {
+    camera: Spanned<CameraToml>,
+    image: Option<ImageToml>,
+    #[serde(default)]
+    mesh: Vec<MeshToml>,
+    #[serde(default)]
+    light: Vec<Spanned<LightToml>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CameraToml {
+    eye: Spanned<[f64; 3]>,
+    target: Spanned<[f64; 3]>,
+    up: Option<Spanned<[f64; 3]>>,
+    fov_y: Spanned<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ImageToml {
+    width: Option<Spanned<u32>>,
+    height: Option<Spanned<u32>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct MeshToml {
+    path: Spanned<String>,
+}
+
+#[derive(Deserialize, Clone, Copy, PartialEq)]
+#[serde(rename_all = "lowercase")]
+enum LightKind {
+    Area,
+    Point,
+}
+
+/// One `[[light]]` table: the keys of both kinds; which are allowed depends on `type`.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LightToml {
+    #[serde(rename = "type")]
+    kind: Spanned<LightKind>,
+    vertices: Option<Spanned<Vec<[f64; 3]>>>,
+    radiance: Option<Spanned<[f64; 3]>>,
+    position: Option<Spanned<[f64; 3]>>,
+    intensity: Option<Spanned<[f64; 3]>>,
+}
+
+/// 1-based line of byte offset `at` in `text`.
+fn line_of(text: &str, at: usize) -> usize {
+    text.as_bytes()[..at.min(text.len())]
+        .iter()
+        .filter(|&&b| b == b'\n')
+        .count()
+        + 1
+}
+
+/// Context for errors about the scene file.
+struct Ctx<'a> {
+    text: &'a str,
+    path: &'a Path,
+}
+
+impl Ctx<'_> {
+    fn err(&self, span: std::ops::Range<usize>, msg: impl Into<String>) -> Error {
+        Error::input(self.path, Some(line_of(self.text, span.start)), msg)
+    }
+
+    fn vec3(&self, v: &Spanned<[f64; 3]>, what: &str) -> Result<DVec3> {
+        let d = DVec3::from_array(*v.get_ref());
+        if !d.is_finite() {
+            return Err(self.err(v.span(), format!("{what} must be finite, got {d}")));
+        }
+        Ok(d)
+    }
+
+    fn colour(&self, v: &Spanned<[f64; 3]>, what: &str) -> Result<DVec3> {
+        let d = self.vec3(v, what)?;
+        if d.min_element() < 0.0 {
+            return Err(self.err(v.span(), format!("{what} must not be negative, got {d}")));
+        }
+        Ok(d)
+    }
+}
+
+fn load_with(text: &str, path: &Path, base_dir: &Path, files: &Files) -> Result<Scene> {
+    let file: SceneFile = toml::from_str(text).map_err(|e| {
+        let line = e.span().map(|s| line_of(text, s.start));
+        Error::input(path, line, e.message().trim().to_owned())
+    })?;
+    let cx = Ctx { text, path };
+
+    // Camera: eye, target and fov_y are required; up defaults to +y.
+    let cam = file.camera.get_ref();
+    let eye = cx.vec3(&cam.eye, "camera eye")?;
+    let target = cx.vec3(&cam.target, "camera target")?;
+    let up = match &cam.up {
+        Some(u) => cx.vec3(u, "camera up")?,
+        None => DVec3::Y,
+    };
+    let forward = target - eye;
+    if !(forward.length() > 0.0) {
+        return Err(cx.err(cam.target.span(), "camera target equals its eye"));
+    }
+    let right = forward.cross(up);
+    if !(right.length() > 0.0) || !right.is_finite() {
+        return Err(cx.err(
+            cam.up.as_ref().map_or(file.camera.span(), |u| u.span()),
+            "camera up is zero or parallel to the viewing direction",
+        ));
+    }
+    let fov = *cam.fov_y.get_ref();
+    if !(fov > 0.0 && fov < 180.0) {
+        return Err(cx.err(
+            cam.fov_y.span(),
+            format!("fov_y must be between 0 and 180 degrees (exclusive), got {fov}"),
+        ));
+    }
+    let camera = Camera {
+        eye,
+        target,
+        up,
+        fov_y_deg: fov,
+    };
+
+    // Image size: [image] and each side are optional (512 x 512).
+    let size = |s: &Option<Spanned<u32>>, default: u32, what: &str| -> Result<u32> {
+        match s {
+            None => Ok(default),
+            Some(v) if (1..=MAX_IMAGE_SIDE).contains(v.get_ref()) => Ok(*v.get_ref()),
+            Some(v) => Err(cx.err(
+                v.span(),
+                format!(
+                    "image {what} must be 1..={MAX_IMAGE_SIDE}, got {}",
+                    v.get_ref()
+                ),
+            )),
+        }
+    };
+    let (width, height) = match &file.image {
+        Some(im) => (
+            size(&im.width, DEFAULT_WIDTH, "width")?,
+            size(&im.height, DEFAULT_HEIGHT, "height")?,
+        ),
+        None => (DEFAULT_WIDTH, DEFAULT_HEIGHT),
+    };
+    let mut scene = Scene::new(camera, width, height);
+
+    // Meshes, relative to the scene file.
+    if file.mesh.is_empty() {
+        return Err(Error::input(
+            path,
+            None,
+            "the scene has no [[mesh]] (at least one OBJ file is needed)",
+        ));
+    }
+    let mut mctx = obj::MeshCtx::default();
+    for m in &file.mesh {
+        let rel = m.path.get_ref();
+        if rel.trim().is_empty() {
+            return Err(cx.err(m.path.span(), "mesh path is empty"));
+        }
+        let obj_path = files.resolve(base_dir, rel);
+        obj::load_obj(&mut scene, &mut mctx, files, &obj_path).map_err(|e| match e {
+            // A missing mesh: name the mesh and the scene line that asks for it.
+            Error::Input {
+                path: p,
+                line: None,
+                msg,
+            } if p == obj_path && msg.starts_with("cannot read") => Error::input(
+                path,
+                Some(line_of(text, m.path.span().start)),
+                format!("mesh {}: {msg}", obj_path.display()),
+            ),
+            other => other,
+        })?;
+    }
+
+    // Lights.
+    for (k, l) in file.light.iter().enumerate() {
+        let span = l.span();
+        let l = l.get_ref();
+        let not_for = |key: &str, v: bool, kind: &str| -> Result<()> {
+            if v {
+                Err(cx.err(
+                    span.clone(),
+                    format!("key `{key}` is not allowed in a {kind} light"),
+                ))
+            } else {
+                Ok(())
+            }
+        };
+        match *l.kind.get_ref() {
+            LightKind::Area => {
+                not_for("position", l.position.is_some(), "area")?;
+                not_for("intensity", l.intensity.is_some(), "area")?;
+                let (Some(vs), Some(rad)) = (&l.vertices, &l.radiance) else {
+                    return Err(cx.err(span, "an area light needs `vertices` and `radiance`"));
+                };
+                let radiance = cx.colour(rad, "area light radiance")?;
+                let verts = area_light_vertices(&cx, vs)?;
+                let mat = scene.add_material(Material {
+                    name: format!("light {}", k + 1),
+                    albedo: DVec3::ZERO,
+                    emission: radiance,
+                });
+                let before = scene.lights.len();
+                if scene.add_polygon(&verts, mat).is_none() {
+                    // Counted as degenerate by add_polygon; for a light it is an error.
+                    return Err(cx.err(vs.span(), "area light polygon is degenerate"));
+                }
+                if scene.lights.len() == before {
+                    // Zero radiance: a black polygon, no light.
+                    scene.stats.warnings.push(format!(
+                        "{}:{}: area light {} has zero radiance",
+                        path.display(),
+                        line_of(text, rad.span().start),
+                        k + 1
+                    ));
+                }
+            }
+            LightKind::Point => {
+                not_for("vertices", l.vertices.is_some(), "point")?;
+                not_for("radiance", l.radiance.is_some(), "point")?;
+                let (Some(pos), Some(int)) = (&l.position, &l.intensity) else {
+                    return Err(cx.err(span, "a point light needs `position` and `intensity`"));
+                };
+                let position = cx.vec3(pos, "point light position")?;
+                let intensity = cx.colour(int, "point light intensity")?;
+                scene.add_point_light(position, intensity);
+            }
+        }
+    }
+
+    if scene.polygons.is_empty() {
+        return Err(Error::input(path, None, "the scene has no polygons"));
+    }
+    if scene.lights.is_empty() {
+        scene.stats.warnings.push(format!(
+            "{}: the scene has no lights (full shading renders black; flat shading works)",
+            path.display()
+        ));
+    }
+    if scene.stats.non_simple_faces > 0 {
+        scene.stats.warnings.push(format!(
+            "{} face(s) are not simple polygons (self-intersecting or folded); their \
+             triangulation may overlap",
+            scene.stats.non_simple_faces
+        ));
+    }
+    Ok(scene)
+}
+
+/// Checks an area light's vertex list: at least 3 finite vertices in one plane.
+fn area_light_vertices(cx: &Ctx, vs: &Spanned<Vec<[f64; 3]>>) -> Result<Vec<DVec3>> {
+    let verts: Vec<DVec3> = vs.get_ref().iter().map(|&v| DVec3::from_array(v)).collect();
+    if verts.len() < 3 {
+        return Err(cx.err(vs.span(), "an area light needs at least 3 vertices"));
+    }
+    if verts.iter().any(|v| !v.is_finite()) {
+        return Err(cx.err(vs.span(), "area light vertices must be finite"));
+    }
+    let n = newell(&verts);
+    let nl = n.length();
+    if !(nl > 0.0) || !nl.is_finite() {
+        return Err(cx.err(vs.span(), "area light polygon is degenerate (zero area)"));
+    }
+    let n = n / nl;
+    let c = verts.iter().copied().sum::<DVec3>() / verts.len() as f64;
+    let diag = beams::Aabb::from_points(&verts).extent().length();
+    let worst = verts
+        .iter()
+        .map(|&v| (v - c).dot(n).abs())
+        .fold(0.0, f64::max);
+    if worst > AREA_LIGHT_PLANARITY_REL * diag {
+        return Err(cx.err(
+            vs.span(),
+            format!(
+                "area light is not planar: a vertex is {worst:.3e} off its plane \
+                 (allowed {:.1e} of its size)",
+                AREA_LIGHT_PLANARITY_REL
+            ),
+        ));
+    }
+    Ok(verts)
 }

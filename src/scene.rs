@@ -5,6 +5,8 @@
 //! vertex array and keep the polygon's winding, and `tri_polygon` maps each triangle back to its
 //! polygon, so later code can tell a real edge from an internal diagonal.
 
+use crate::triangulate;
+use beams::Aabb;
 use glam::DVec3;
 
 /// Pinhole camera (CONVENTIONS.md): `fov_y_deg` is the full vertical field of view.
@@ -69,6 +71,9 @@ pub struct LoadStats {
     pub degenerate_faces: usize,
     /// Triangles of otherwise valid polygons dropped for zero area.
     pub degenerate_triangles: usize,
+    /// Faces whose vertex loop is not a simple polygon (self-intersecting or folded); they
+    /// are kept, triangulated as well as possible.
+    pub non_simple_faces: usize,
     pub warnings: Vec<String>,
 }
 
@@ -141,26 +146,50 @@ impl Scene {
         r
     }
 
-    /// Adds a polygon over existing vertices (`idx` into `positions`).
+    /// Adds a polygon over existing vertices (`idx` into `positions`). Returns `None` (and
+    /// counts it in `stats.degenerate_faces`) when it is degenerate or an index is out of
+    /// range. Its triangles come from [`crate::triangulate::triangulate`], correct for concave
+    /// and slightly non-planar polygons; zero-area triangles are dropped and counted in
+    /// `stats.degenerate_triangles`.
     pub fn add_polygon_indexed(&mut self, idx: &[u32], material: u32) -> Option<u32> {
-        // Fan triangulation: correct for convex polygons only. (Replaced by the scene-loading
-        // work with a triangulation that handles concave and non-planar polygons.)
-        let pts: Vec<DVec3> = idx.iter().map(|&i| self.positions[i as usize]).collect();
-        let mut newell = DVec3::ZERO;
-        for i in 0..pts.len() {
-            let a = pts[i];
-            let b = pts[(i + 1) % pts.len()];
-            newell += a.cross(b);
-        }
-        let area = 0.5 * newell.length();
-        if pts.len() < 3 || !(area > 0.0) {
+        if idx.iter().any(|&i| i as usize >= self.positions.len())
+            || material as usize >= self.materials.len()
+        {
             self.stats.degenerate_faces += 1;
             return None;
         }
-        let first_tri = self.triangles.len() as u32;
+        let pts: Vec<DVec3> = idx.iter().map(|&i| self.positions[i as usize]).collect();
+        let Some(tri) = triangulate::triangulate(&pts) else {
+            self.stats.degenerate_faces += 1;
+            return None;
+        };
+        // Keep the triangles with nonzero 3D area (a projected-positive ear always has one,
+        // but a relaxed ear of a non-simple loop may not).
+        let mut kept: Vec<[u32; 3]> = Vec::with_capacity(tri.tris.len());
+        let mut area = 0.0;
+        for t in &tri.tris {
+            let [a, b, c] = t.map(|k| pts[k]);
+            let ta = 0.5 * (b - a).cross(c - a).length();
+            if ta > 0.0 && ta.is_finite() {
+                kept.push(t.map(|k| idx[k]));
+                area += ta;
+            } else {
+                self.stats.degenerate_triangles += 1;
+            }
+        }
+        let n = triangulate::newell(&pts);
+        let nlen = n.length();
+        if kept.is_empty() || !(nlen > 0.0) || !nlen.is_finite() {
+            self.stats.degenerate_faces += 1;
+            return None;
+        }
+        if !tri.simple {
+            self.stats.non_simple_faces += 1;
+        }
         let p = self.polygons.len() as u32;
-        for k in 1..idx.len() - 1 {
-            self.triangles.push([idx[0], idx[k], idx[k + 1]]);
+        let first_tri = self.triangles.len() as u32;
+        for t in kept {
+            self.triangles.push(t);
             self.tri_polygon.push(p);
         }
         let first = self.polygon_verts.len() as u32;
@@ -171,13 +200,18 @@ impl Scene {
             first_tri,
             tri_count: self.triangles.len() as u32 - first_tri,
             material,
-            normal: newell / (2.0 * area),
+            normal: n / nlen,
             area,
         });
         if self.materials[material as usize].is_emissive() {
             self.lights.push(Light::Area { polygon: p });
         }
         Some(p)
+    }
+
+    /// Bounding box of all vertex positions (empty for a scene without vertices).
+    pub fn bounds(&self) -> Aabb {
+        Aabb::from_points(&self.positions)
     }
 
     pub fn add_point_light(&mut self, position: DVec3, intensity: DVec3) {

@@ -11,3 +11,12 @@
 /// leave. 1e-9 of the diagonal is about 2^-30: well above f64 rounding of coordinates
 /// (2^-52 relative), well below any feature a scene models.
 pub const RAY_OFFSET_REL: f64 = 1e-9;
+
+// ---- Scene loading -------------------------------------------------------------------------
+
+/// An area light given in the scene file must be planar: every vertex within this distance,
+/// relative to the light's bounding-box diagonal, of the plane through its centroid normal to
+/// its Newell normal. 1e-6 accepts vertices typed with about seven significant digits (the
+/// rounding of a decimal literal) and rejects any visible fold; f64 rounding (1e-16) is far
+/// below it.
+pub const AREA_LIGHT_PLANARITY_REL: f64 = 1e-6;

@@ -1,0 +1,427 @@
+//! OBJ and MTL meshes through tobj, with a pre-scan of the text that finds the line of every
+//! error tobj would report without one (and of inputs on which tobj would panic).
+
+use super::Files;
+use crate::error::{Error, Result};
+use crate::scene::{Material, Scene};
+use glam::DVec3;
+use std::collections::HashMap;
+use std::io::Cursor;
+use std::path::{Path, PathBuf};
+
+/// What the pre-scan of an OBJ found.
+struct ObjScan {
+    /// (key tobj passes to the material loader, file name as written, 1-based line).
+    mtllibs: Vec<(String, String, usize)>,
+    /// (material name as tobj looks it up, 1-based line).
+    usemtl: Vec<(String, usize)>,
+    /// `f` lines with at least three vertices.
+    faces: usize,
+    /// `f` lines with one or two vertices (tobj drops them; they count as degenerate).
+    short_faces: usize,
+}
+
+/// The remainder of `line` after its first space, trimmed, as tobj takes `mtllib` and
+/// `usemtl` arguments (so that our keys equal tobj's).
+fn tobj_argument(line: &str) -> String {
+    line.split_once(' ')
+        .map(|(_, r)| r.trim())
+        .unwrap_or_default()
+        .to_owned()
+}
+
+/// The argument after the keyword, as a person reads it.
+fn argument_after_keyword(line: &str, keyword: &str) -> String {
+    line.trim_start()
+        .strip_prefix(keyword)
+        .unwrap_or_default()
+        .trim()
+        .to_owned()
+}
+
+fn parse_f64(tok: &str) -> Option<f64> {
+    tok.parse::<f64>().ok()
+}
+
+/// Checks every line tobj interprets; returns the first problem with its line.
+fn prescan_obj(text: &str, path: &Path) -> Result<ObjScan> {
+    let err = |ln: usize, msg: String| Error::input(path, Some(ln), msg);
+    let mut scan = ObjScan {
+        mtllibs: Vec::new(),
+        usemtl: Vec::new(),
+        faces: 0,
+        short_faces: 0,
+    };
+    let (mut nv, mut nvt, mut nvn) = (0usize, 0usize, 0usize);
+    for (i, line) in text.lines().enumerate() {
+        let ln = i + 1;
+        let mut words = line.split_whitespace();
+        let Some(key) = words.next() else { continue };
+        let rest: Vec<&str> = words.collect();
+        match key {
+            "v" => {
+                // x y z, then nothing, w, or r g b (tobj's reading).
+                if !matches!(rest.len(), 3 | 4 | 6) {
+                    return Err(err(
+                        ln,
+                        format!("malformed vertex: expected 3 coordinates, got `{line}`"),
+                    ));
+                }
+                let mut xyz = [0.0; 3];
+                for (k, tok) in rest.iter().take(3).enumerate() {
+                    xyz[k] = parse_f64(tok)
+                        .ok_or_else(|| err(ln, format!("malformed vertex coordinate `{tok}`")))?;
+                }
+                if rest.len() == 4 {
+                    let w = parse_f64(rest[3])
+                        .ok_or_else(|| err(ln, format!("malformed vertex weight `{}`", rest[3])))?;
+                    if w == 0.0 || !w.is_finite() {
+                        return Err(err(ln, format!("vertex weight w = {w} is not usable")));
+                    }
+                    xyz = xyz.map(|c| c / w);
+                }
+                if xyz.iter().any(|c| !c.is_finite()) {
+                    return Err(err(
+                        ln,
+                        format!(
+                            "vertex {} has a non-finite coordinate ({}, {}, {})",
+                            nv + 1,
+                            xyz[0],
+                            xyz[1],
+                            xyz[2]
+                        ),
+                    ));
+                }
+                nv += 1;
+            }
+            "vt" | "vn" => {
+                let need = if key == "vt" { 2 } else { 3 };
+                if rest.len() < need || rest.iter().take(need).any(|t| parse_f64(t).is_none()) {
+                    return Err(err(ln, format!("malformed `{key}` line `{line}`")));
+                }
+                if key == "vt" {
+                    nvt += 1;
+                } else {
+                    nvn += 1;
+                }
+            }
+            "f" | "l" => {
+                if rest.is_empty() {
+                    return Err(err(ln, format!("malformed `{key}` line: no vertices")));
+                }
+                for tok in &rest {
+                    let parts: Vec<&str> = tok.split('/').collect();
+                    if parts.len() > 3 || parts[0].is_empty() {
+                        return Err(err(ln, format!("malformed face vertex `{tok}`")));
+                    }
+                    for (k, part) in parts.iter().enumerate() {
+                        if part.is_empty() {
+                            continue;
+                        }
+                        let what = ["vertex", "texture coordinate", "normal"][k];
+                        let count = [nv, nvt, nvn][k];
+                        let x: i64 = part.parse().map_err(|_| {
+                            err(ln, format!("malformed face index `{part}` in `{tok}`"))
+                        })?;
+                        if x == 0 {
+                            return Err(err(
+                                ln,
+                                format!("face {what} index 0 (OBJ indices start at 1)"),
+                            ));
+                        }
+                        let ok = if x > 0 {
+                            (x as u64) <= count as u64
+                        } else {
+                            x.unsigned_abs() <= count as u64
+                        };
+                        if !ok {
+                            return Err(err(
+                                ln,
+                                format!(
+                                    "face {what} index {x} is out of range: {count} defined \
+                                     before this line"
+                                ),
+                            ));
+                        }
+                    }
+                }
+                if key == "f" {
+                    if rest.len() >= 3 {
+                        scan.faces += 1;
+                    } else {
+                        scan.short_faces += 1;
+                    }
+                }
+            }
+            "mtllib" => {
+                let file = argument_after_keyword(line, "mtllib");
+                if file.is_empty() {
+                    return Err(err(ln, "`mtllib` without a file name".into()));
+                }
+                scan.mtllibs.push((tobj_argument(line), file, ln));
+            }
+            "usemtl" => {
+                let name = tobj_argument(line);
+                if name.is_empty() {
+                    return Err(err(ln, "`usemtl` without a material name".into()));
+                }
+                scan.usemtl.push((name, ln));
+            }
+            _ => {}
+        }
+    }
+    Ok(scan)
+}
+
+/// Checks every MTL line tobj interprets (tobj panics on a colour with fewer than three
+/// numbers) and our own rules: `Kd` and `Ke` finite and non-negative.
+fn prescan_mtl(text: &str, path: &Path) -> Result<Vec<String>> {
+    let err = |ln: usize, msg: String| Error::input(path, Some(ln), msg);
+    let mut warnings = Vec::new();
+    for (i, raw) in text.lines().enumerate() {
+        let ln = i + 1;
+        let line = raw.trim();
+        let mut words = line.split_whitespace();
+        let Some(key) = words.next() else { continue };
+        let rest: Vec<&str> = words.collect();
+        match key {
+            "newmtl" => {
+                if line[6..].trim().is_empty() {
+                    return Err(err(ln, "`newmtl` without a name".into()));
+                }
+            }
+            "Ka" | "Kd" | "Ks" | "Ke" => {
+                let vals: Vec<f64> = rest.iter().take(3).filter_map(|t| parse_f64(t)).collect();
+                if rest.len() < 3 || vals.len() < 3 {
+                    return Err(err(
+                        ln,
+                        format!("`{key}` needs three numbers (r g b), got `{line}`"),
+                    ));
+                }
+                if key == "Kd" || key == "Ke" {
+                    if vals.iter().any(|v| !v.is_finite()) {
+                        return Err(err(ln, format!("`{key}` has a non-finite value")));
+                    }
+                    if vals.iter().any(|&v| v < 0.0) {
+                        let what = if key == "Kd" { "albedo" } else { "emission" };
+                        return Err(err(ln, format!("negative {what} in `{line}`")));
+                    }
+                    if key == "Kd" && vals.iter().any(|&v| v > 1.0) {
+                        warnings.push(format!(
+                            "{}:{ln}: albedo above 1 reflects more light than it receives",
+                            path.display()
+                        ));
+                    }
+                }
+            }
+            "Ns" | "Ni" | "d" => {
+                if rest.first().and_then(|t| parse_f64(t)).is_none() {
+                    return Err(err(ln, format!("`{key}` needs a number")));
+                }
+            }
+            "illum" => {
+                if rest.first().and_then(|t| t.parse::<u8>().ok()).is_none() {
+                    return Err(err(ln, "`illum` needs a small integer".into()));
+                }
+            }
+            "map_Ka" | "map_Kd" | "map_Ks" | "map_Bump" | "map_bump" | "map_Ns" | "map_ns"
+            | "map_NS" | "bump" | "map_d" => {
+                if rest.is_empty() {
+                    return Err(err(ln, format!("`{key}` without a file name")));
+                }
+            }
+            _ => {}
+        }
+    }
+    Ok(warnings)
+}
+
+/// Per-scene state shared by the meshes of one load.
+#[derive(Default)]
+pub(super) struct MeshCtx {
+    /// The 0.8 grey material, added once when a face needs it.
+    grey: Option<u32>,
+}
+
+/// Loads one OBJ (and its material libraries) into `scene`.
+pub(super) fn load_obj(
+    scene: &mut Scene,
+    ctx: &mut MeshCtx,
+    files: &Files,
+    obj_path: &Path,
+) -> Result<()> {
+    let text = files.read(obj_path)?;
+    let scan = prescan_obj(&text, obj_path)?;
+    if scan.faces == 0 {
+        return Err(Error::input(
+            obj_path,
+            None,
+            "the mesh has no faces (an OBJ needs `f` lines with three or more vertices)",
+        ));
+    }
+    scene.stats.degenerate_faces += scan.short_faces;
+
+    // Material libraries, relative to the OBJ's directory; a missing one is an error.
+    let dir = obj_path.parent().map(Path::to_path_buf).unwrap_or_default();
+    let mut mtl_texts: HashMap<PathBuf, String> = HashMap::new();
+    for (key, file, ln) in &scan.mtllibs {
+        let mtl_path = files.resolve(&dir, file);
+        let mtl = files.read(&mtl_path).map_err(|e| match e {
+            Error::Input { msg, .. } => Error::input(
+                obj_path,
+                Some(*ln),
+                format!("material library {}: {msg}", mtl_path.display()),
+            ),
+            other => other,
+        })?;
+        let w = prescan_mtl(&mtl, &mtl_path)?;
+        scene.stats.warnings.extend(w);
+        mtl_texts.insert(PathBuf::from(key), mtl);
+    }
+
+    let opts = tobj::LoadOptions {
+        triangulate: false,
+        single_index: false,
+        ignore_points: true,
+        ignore_lines: true,
+        ..Default::default()
+    };
+    let (models, mats) =
+        tobj::load_obj_buf(
+            &mut Cursor::new(text.as_bytes()),
+            &opts,
+            |p| match mtl_texts.get(p) {
+                Some(t) => tobj::load_mtl_buf(&mut Cursor::new(t.as_bytes())),
+                None => Err(tobj::LoadError::OpenFileFailed),
+            },
+        )
+        .map_err(|e| Error::input(obj_path, None, format!("OBJ: {e}")))?;
+    let mats = mats.map_err(|e| Error::input(obj_path, None, format!("material library: {e}")))?;
+
+    // Materials: Kd -> albedo (0.8 grey when absent), Ke -> emission.
+    let names: HashMap<&str, usize> = mats
+        .iter()
+        .enumerate()
+        .map(|(i, m)| (m.name.as_str(), i))
+        .collect();
+    for (name, ln) in &scan.usemtl {
+        if !names.contains_key(name.as_str()) {
+            scene.stats.warnings.push(format!(
+                "{}:{ln}: material `{name}` is not defined; its faces are 0.8 grey",
+                obj_path.display()
+            ));
+        }
+    }
+    let mat_base = scene.materials.len() as u32;
+    for m in &mats {
+        let albedo = m.diffuse.map_or(DVec3::splat(0.8), DVec3::from_array);
+        let emission = m.emissive.map_or(DVec3::ZERO, DVec3::from_array);
+        scene.add_material(Material {
+            name: m.name.clone(),
+            albedo,
+            emission,
+        });
+    }
+
+    // Polygons: tobj's per-model positions are appended; face_arities is empty when all
+    // faces are triangles.
+    let mut added = 0usize;
+    for model in &models {
+        let mesh = &model.mesh;
+        if mesh.positions.len() % 3 != 0 {
+            return Err(Error::input(obj_path, None, "OBJ: malformed positions"));
+        }
+        let v_base = scene.positions.len() as u64;
+        scene.positions.extend(
+            mesh.positions
+                .chunks_exact(3)
+                .map(|c| DVec3::new(c[0], c[1], c[2])),
+        );
+        let material = match mesh.material_id {
+            Some(i) if i < mats.len() => mat_base + i as u32,
+            _ => *ctx
+                .grey
+                .get_or_insert_with(|| scene.add_material(Material::default_grey())),
+        };
+        let arities: Vec<u32> = if mesh.face_arities.is_empty() {
+            vec![3; mesh.indices.len() / 3]
+        } else {
+            mesh.face_arities.clone()
+        };
+        let total: u64 = arities.iter().map(|&a| a as u64).sum();
+        if total != mesh.indices.len() as u64
+            || v_base + mesh.positions.len() as u64 / 3 > u32::MAX as u64
+        {
+            return Err(Error::input(obj_path, None, "OBJ: inconsistent face data"));
+        }
+        let mut off = 0usize;
+        let mut idx: Vec<u32> = Vec::new();
+        for &a in &arities {
+            let a = a as usize;
+            idx.clear();
+            idx.extend(
+                mesh.indices[off..off + a]
+                    .iter()
+                    .map(|&i| (v_base + i as u64) as u32),
+            );
+            off += a;
+            if scene.add_polygon_indexed(&idx, material).is_some() {
+                added += 1;
+            }
+        }
+    }
+    if added == 0 {
+        return Err(Error::input(
+            obj_path,
+            None,
+            "the mesh has no usable faces (all are degenerate)",
+        ));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scan_err(text: &str) -> String {
+        match prescan_obj(text, Path::new("m.obj")) {
+            Err(e) => e.to_string(),
+            Ok(_) => panic!("expected an error for {text:?}"),
+        }
+    }
+
+    #[test]
+    fn prescan_finds_lines() {
+        let base = "v 0 0 0\nv 1 0 0\nv 0 1 0\n";
+        assert!(prescan_obj(&format!("{base}f 1 2 3\n"), Path::new("m.obj")).is_ok());
+        assert!(scan_err(&format!("{base}f 1 2 4\n")).starts_with("m.obj:4:"));
+        assert!(scan_err(&format!("{base}f 0 1 2\n")).contains("index 0"));
+        assert!(scan_err(&format!("{base}f -4 1 2\n")).starts_with("m.obj:4:"));
+        assert!(scan_err(&format!("{base}\nf 1/1 2 3\n")).starts_with("m.obj:5:"));
+        assert!(scan_err("v 0 nan 0\n").starts_with("m.obj:1:"));
+        assert!(scan_err("v 0 0 0\nv inf 0 0\n").starts_with("m.obj:2:"));
+        assert!(scan_err("v 0 0 0 0\n").contains("weight"));
+        assert!(scan_err("v 0 0\n").contains("malformed vertex"));
+        assert!(scan_err(&format!("{base}f 1 x 3\n")).contains("malformed face index"));
+        // Relative indices within range are fine.
+        assert!(prescan_obj(&format!("{base}f -3 -2 -1\n"), Path::new("m.obj")).is_ok());
+    }
+
+    #[test]
+    fn prescan_mtl_rules() {
+        let p = Path::new("m.mtl");
+        assert!(prescan_mtl("newmtl a\nKd 0.5 0.5 0.5\nKe 1 2 3\n", p).is_ok());
+        for bad in [
+            "newmtl a\nKd 0.5\n",
+            "newmtl a\nKd -0.1 0.5 0.5\n",
+            "newmtl a\nKe nan 1 1\n",
+            "newmtl a\nKd 0.5 x 0.5\n",
+            "newmtl\n",
+            "newmtl a\nNs\n",
+        ] {
+            let e = prescan_mtl(bad, p).expect_err(bad).to_string();
+            assert!(e.starts_with("m.mtl:"), "{e}");
+        }
+    }
+}
