@@ -283,20 +283,25 @@ fn load_with(text: &str, path: &Path, base_dir: &Path, files: &Files) -> Result<
     for (k, l) in file.light.iter().enumerate() {
         let span = l.span();
         let l = l.get_ref();
-        let not_for = |key: &str, v: bool, kind: &str| -> Result<()> {
-            if v {
-                Err(cx.err(
-                    span.clone(),
-                    format!("key `{key}` is not allowed in a {kind} light"),
-                ))
-            } else {
-                Ok(())
+        // A key of the other light kind: name it, at its own line.
+        let not_for = |key: &str, sp: Option<std::ops::Range<usize>>, kind: &str| -> Result<()> {
+            match sp {
+                Some(sp) => Err(cx.err(sp, format!("key `{key}` is not allowed in {kind} light"))),
+                None => Ok(()),
             }
         };
         match *l.kind.get_ref() {
             LightKind::Area => {
-                not_for("position", l.position.is_some(), "area")?;
-                not_for("intensity", l.intensity.is_some(), "area")?;
+                not_for(
+                    "position",
+                    l.position.as_ref().map(Spanned::span),
+                    "an area",
+                )?;
+                not_for(
+                    "intensity",
+                    l.intensity.as_ref().map(Spanned::span),
+                    "an area",
+                )?;
                 let (Some(vs), Some(rad)) = (&l.vertices, &l.radiance) else {
                     return Err(cx.err(span, "an area light needs `vertices` and `radiance`"));
                 };
@@ -323,8 +328,16 @@ fn load_with(text: &str, path: &Path, base_dir: &Path, files: &Files) -> Result<
                 }
             }
             LightKind::Point => {
-                not_for("vertices", l.vertices.is_some(), "point")?;
-                not_for("radiance", l.radiance.is_some(), "point")?;
+                not_for(
+                    "vertices",
+                    l.vertices.as_ref().map(Spanned::span),
+                    "a point",
+                )?;
+                not_for(
+                    "radiance",
+                    l.radiance.as_ref().map(Spanned::span),
+                    "a point",
+                )?;
                 let (Some(pos), Some(int)) = (&l.position, &l.intensity) else {
                     return Err(cx.err(span, "a point light needs `position` and `intensity`"));
                 };

@@ -1,0 +1,426 @@
+//! A table of malformed scene, OBJ and MTL files: each must give a typed `Error::Input` whose
+//! message names the file (and the line where the cause is known), never a panic.
+
+use std::path::PathBuf;
+use svazek::error::Error;
+use svazek::load::load_scene;
+
+/// Camera lines 1-4 of every scene below.
+const CAM: &str = "[camera]\neye = [0.0, 0.0, -5.0]\ntarget = [0.0, 0.0, 0.0]\nfov_y = 40.0\n";
+/// Mesh lines 5-6.
+const MESH: &str = "[[mesh]]\npath = \"m.obj\"\n";
+const TRI: &str = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+
+struct Case {
+    name: &'static str,
+    /// Files written to the case's directory: (name, contents).
+    files: Vec<(&'static str, Vec<u8>)>,
+    /// The file given to `load_scene`.
+    load: &'static str,
+    /// Substrings the error message must contain (file[:line], and a word of the cause).
+    want: Vec<&'static str>,
+}
+
+fn s(t: &str) -> Vec<u8> {
+    t.as_bytes().to_vec()
+}
+
+fn scene(extra: &str) -> Vec<u8> {
+    s(&format!("{CAM}{MESH}{extra}"))
+}
+
+/// A scene with the standard camera and mesh and the OBJ `obj`.
+fn obj_case(name: &'static str, obj: &str, want: Vec<&'static str>) -> Case {
+    Case {
+        name,
+        files: vec![("scene.toml", scene("")), ("m.obj", s(obj))],
+        load: "scene.toml",
+        want,
+    }
+}
+
+/// A scene whose text is `text`, with a good mesh.
+fn toml_case(name: &'static str, text: &str, want: Vec<&'static str>) -> Case {
+    Case {
+        name,
+        files: vec![("scene.toml", s(text)), ("m.obj", s(TRI))],
+        load: "scene.toml",
+        want,
+    }
+}
+
+fn cases() -> Vec<Case> {
+    let light = |body: &str| format!("{CAM}{MESH}[[light]]\n{body}");
+    vec![
+        Case {
+            name: "missing scene",
+            files: vec![],
+            load: "nope.toml",
+            want: vec!["nope.toml", "cannot read"],
+        },
+        toml_case(
+            "missing mesh",
+            &format!("{CAM}[[mesh]]\npath = \"absent.obj\"\n"),
+            vec!["scene.toml:6", "absent.obj"],
+        ),
+        toml_case(
+            "mesh path is a directory",
+            &format!("{CAM}[[mesh]]\npath = \".\"\n"),
+            vec!["scene.toml:6", "cannot read"],
+        ),
+        obj_case(
+            "missing mtl",
+            &format!("mtllib absent.mtl\n{TRI}"),
+            vec!["m.obj:1", "absent.mtl"],
+        ),
+        toml_case(
+            "toml syntax error",
+            "[camera\neye = 1\n",
+            vec!["scene.toml:1"],
+        ),
+        toml_case(
+            "toml syntax error later",
+            &format!("{CAM}{MESH}[[light]]\ntype = = \"area\"\n"),
+            vec!["scene.toml:8"],
+        ),
+        toml_case(
+            "unknown key",
+            &format!("{CAM}focal = 3.0\n{MESH}"),
+            vec!["scene.toml:5", "focal"],
+        ),
+        toml_case(
+            "unknown table",
+            &format!("{CAM}{MESH}[render]\nspp = 4\n"),
+            vec!["scene.toml:7", "render"],
+        ),
+        toml_case(
+            "unknown light key",
+            &light(
+                "type = \"point\"\nposition = [0.0, 1.0, 0.0]\nintensity = [1.0, 1.0, 1.0]\ncolour = 3\n",
+            ),
+            vec!["scene.toml:11", "colour"],
+        ),
+        toml_case(
+            "wrong type",
+            "[camera]\neye = [0.0, 0.0, -5.0]\ntarget = [0.0, 0.0, 0.0]\nfov_y = \"wide\"\n[[mesh]]\npath = \"m.obj\"\n",
+            vec!["scene.toml:4"],
+        ),
+        toml_case(
+            "vector too short",
+            "[camera]\neye = [0.0, -5.0]\ntarget = [0.0, 0.0, 0.0]\nfov_y = 40.0\n[[mesh]]\npath = \"m.obj\"\n",
+            vec!["scene.toml:2"],
+        ),
+        toml_case("missing camera", MESH, vec!["scene.toml", "camera"]),
+        toml_case(
+            "missing fov",
+            "[camera]\neye = [0.0, 0.0, -5.0]\ntarget = [0.0, 0.0, 0.0]\n[[mesh]]\npath = \"m.obj\"\n",
+            vec!["scene.toml", "fov_y"],
+        ),
+        toml_case(
+            "zero fov",
+            "[camera]\neye = [0.0, 0.0, -5.0]\ntarget = [0.0, 0.0, 0.0]\nfov_y = 0.0\n[[mesh]]\npath = \"m.obj\"\n",
+            vec!["scene.toml:4", "fov_y"],
+        ),
+        toml_case(
+            "eye equals target",
+            "[camera]\neye = [1.0, 0.0, 0.0]\ntarget = [1.0, 0.0, 0.0]\nfov_y = 40.0\n[[mesh]]\npath = \"m.obj\"\n",
+            vec!["scene.toml:3", "target"],
+        ),
+        toml_case(
+            "up parallel to view",
+            &format!("{CAM}up = [0.0, 0.0, 2.0]\n{MESH}"),
+            vec!["scene.toml:5", "up"],
+        ),
+        toml_case(
+            "nan camera",
+            "[camera]\neye = [nan, 0.0, -5.0]\ntarget = [0.0, 0.0, 0.0]\nfov_y = 40.0\n[[mesh]]\npath = \"m.obj\"\n",
+            vec!["scene.toml:2", "finite"],
+        ),
+        toml_case(
+            "zero width",
+            &format!("{CAM}{MESH}[image]\nwidth = 0\n"),
+            vec!["scene.toml:8", "width"],
+        ),
+        toml_case(
+            "negative height",
+            &format!("{CAM}{MESH}[image]\nheight = -3\n"),
+            vec!["scene.toml:8"],
+        ),
+        toml_case("scene with no meshes", CAM, vec!["scene.toml", "mesh"]),
+        toml_case(
+            "non-planar area light",
+            &light(
+                "type = \"area\"\nvertices = [[0.0, 1.0, 0.0], [1.0, 1.0, 0.0], [1.0, 1.5, 1.0], [0.0, 1.0, 1.0]]\nradiance = [1.0, 1.0, 1.0]\n",
+            ),
+            vec!["scene.toml:9", "planar"],
+        ),
+        toml_case(
+            "degenerate area light",
+            &light(
+                "type = \"area\"\nvertices = [[0.0, 1.0, 0.0], [1.0, 1.0, 0.0], [2.0, 1.0, 0.0]]\nradiance = [1.0, 1.0, 1.0]\n",
+            ),
+            vec!["scene.toml:9", "degenerate"],
+        ),
+        toml_case(
+            "area light with two vertices",
+            &light(
+                "type = \"area\"\nvertices = [[0.0, 1.0, 0.0], [1.0, 1.0, 0.0]]\nradiance = [1.0, 1.0, 1.0]\n",
+            ),
+            vec!["scene.toml:9", "3 vertices"],
+        ),
+        toml_case(
+            "nan light position",
+            &light("type = \"point\"\nposition = [nan, 1.0, 0.0]\nintensity = [1.0, 1.0, 1.0]\n"),
+            vec!["scene.toml:9", "finite"],
+        ),
+        toml_case(
+            "inf area light vertex",
+            &light(
+                "type = \"area\"\nvertices = [[0.0, 1.0, 0.0], [inf, 1.0, 0.0], [1.0, 1.0, 1.0]]\nradiance = [1.0, 1.0, 1.0]\n",
+            ),
+            vec!["scene.toml:9", "finite"],
+        ),
+        toml_case(
+            "negative radiance",
+            &light(
+                "type = \"area\"\nvertices = [[0.0, 1.0, 0.0], [1.0, 1.0, 0.0], [1.0, 1.0, 1.0]]\nradiance = [1.0, -1.0, 1.0]\n",
+            ),
+            vec!["scene.toml:10", "negative"],
+        ),
+        toml_case(
+            "negative intensity",
+            &light("type = \"point\"\nposition = [0.0, 1.0, 0.0]\nintensity = [-1.0, 1.0, 1.0]\n"),
+            vec!["scene.toml:10", "negative"],
+        ),
+        toml_case(
+            "unknown light type",
+            &light("type = \"spot\"\nposition = [0.0, 1.0, 0.0]\n"),
+            vec!["scene.toml:8", "spot"],
+        ),
+        toml_case(
+            "point light keys in an area light",
+            &light(
+                "type = \"area\"\nvertices = [[0.0, 1.0, 0.0], [1.0, 1.0, 0.0], [1.0, 1.0, 1.0]]\nradiance = [1.0, 1.0, 1.0]\nintensity = [1.0, 1.0, 1.0]\n",
+            ),
+            vec!["scene.toml:11", "intensity"],
+        ),
+        toml_case(
+            "point light without intensity",
+            &light("type = \"point\"\nposition = [0.0, 1.0, 0.0]\n"),
+            vec!["scene.toml:7", "intensity"],
+        ),
+        obj_case(
+            "nan vertex",
+            "v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n",
+            vec!["m.obj:2", "finite"],
+        ),
+        obj_case(
+            "inf vertex",
+            "v 0 0 0\nv 1 0 0\nv 0 -inf 0\nf 1 2 3\n",
+            vec!["m.obj:3", "finite"],
+        ),
+        obj_case(
+            "zero vertex weight",
+            "v 0 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+            vec!["m.obj:1", "weight"],
+        ),
+        obj_case(
+            "huge vertex overflows",
+            "v 1e308 0 0 1e-10\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+            vec!["m.obj:1", "finite"],
+        ),
+        obj_case(
+            "out-of-range index",
+            &format!("{TRI}f 1 2 4\n"),
+            vec!["m.obj:5", "out of range"],
+        ),
+        obj_case(
+            "forward reference",
+            "v 0 0 0\nv 1 0 0\nf 1 2 3\nv 0 1 0\n",
+            vec!["m.obj:3", "out of range"],
+        ),
+        obj_case(
+            "negative index out of range",
+            &format!("{TRI}f -1 -2 -4\n"),
+            vec!["m.obj:5", "out of range"],
+        ),
+        obj_case(
+            "zero index",
+            &format!("{TRI}f 0 1 2\n"),
+            vec!["m.obj:5", "index 0"],
+        ),
+        obj_case(
+            "texture index out of range",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/1 2/-9 3/1\n",
+            vec!["m.obj:5", "texture"],
+        ),
+        obj_case(
+            "normal index out of range",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nf 1//1 2//2 3//1\n",
+            vec!["m.obj:5", "normal"],
+        ),
+        obj_case(
+            "malformed face line",
+            &format!("{TRI}f 1 two 3\n"),
+            vec!["m.obj:5", "malformed"],
+        ),
+        obj_case(
+            "face with four slashes",
+            &format!("{TRI}f 1/1/1/1 2 3\n"),
+            vec!["m.obj:5", "malformed"],
+        ),
+        obj_case(
+            "face without vertices",
+            &format!("{TRI}f\n"),
+            vec!["m.obj:5", "malformed"],
+        ),
+        obj_case(
+            "face vertex without position",
+            &format!("{TRI}f /1 2 3\n"),
+            vec!["m.obj:5", "malformed"],
+        ),
+        obj_case(
+            "malformed vertex",
+            "v 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+            vec!["m.obj:1", "malformed"],
+        ),
+        obj_case("empty OBJ", "", vec!["m.obj", "no faces"]),
+        obj_case(
+            "OBJ with vertices only",
+            "v 0 0 0\nv 1 0 0\n",
+            vec!["m.obj", "no faces"],
+        ),
+        obj_case(
+            "OBJ with only degenerate faces",
+            "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\nf 1 1 1\n",
+            vec!["m.obj", "degenerate"],
+        ),
+        obj_case(
+            "usemtl without a name",
+            &format!("usemtl\n{TRI}"),
+            vec!["m.obj:1", "usemtl"],
+        ),
+        Case {
+            name: "OBJ not UTF-8",
+            files: vec![
+                ("scene.toml", scene("")),
+                (
+                    "m.obj",
+                    b"v 0 0 0\nv 1 0 0\n# \xff\xfe\nv 0 1 0\nf 1 2 3\n".to_vec(),
+                ),
+            ],
+            load: "scene.toml",
+            want: vec!["m.obj:3", "UTF-8"],
+        },
+        Case {
+            name: "negative albedo",
+            files: vec![
+                ("scene.toml", scene("")),
+                ("m.obj", s(&format!("mtllib m.mtl\nusemtl a\n{TRI}"))),
+                ("m.mtl", s("newmtl a\nKd 0.5 -0.5 0.5\n")),
+            ],
+            load: "scene.toml",
+            want: vec!["m.mtl:2", "negative"],
+        },
+        Case {
+            name: "colour with too few numbers",
+            files: vec![
+                ("scene.toml", scene("")),
+                ("m.obj", s(&format!("mtllib m.mtl\nusemtl a\n{TRI}"))),
+                ("m.mtl", s("newmtl a\nKd 0.5\n")),
+            ],
+            load: "scene.toml",
+            want: vec!["m.mtl:2", "three numbers"],
+        },
+        Case {
+            name: "nan emission",
+            files: vec![
+                ("scene.toml", scene("")),
+                ("m.obj", s(&format!("mtllib m.mtl\nusemtl a\n{TRI}"))),
+                ("m.mtl", s("newmtl a\nKd 0.5 0.5 0.5\nKe 1 NaN 1\n")),
+            ],
+            load: "scene.toml",
+            want: vec!["m.mtl:3", "finite"],
+        },
+        Case {
+            name: "scene not UTF-8",
+            files: vec![("scene.toml", b"[camera]\n\xc3\x28\n".to_vec())],
+            load: "scene.toml",
+            want: vec!["scene.toml:2", "UTF-8"],
+        },
+    ]
+}
+
+fn case_dir(i: usize) -> PathBuf {
+    std::env::temp_dir().join(format!("svazek-malformed-{}-{i}", std::process::id()))
+}
+
+#[test]
+fn every_malformed_input_is_a_typed_error_naming_file_and_line() {
+    let mut failures = Vec::new();
+    for (i, c) in cases().into_iter().enumerate() {
+        let dir = case_dir(i);
+        std::fs::create_dir_all(&dir).unwrap();
+        for (name, text) in &c.files {
+            std::fs::write(dir.join(name), text).unwrap();
+        }
+        let r = load_scene(&dir.join(c.load));
+        match r {
+            Ok(_) => failures.push(format!("{}: loaded without error", c.name)),
+            Err(e) => {
+                let msg = e.to_string();
+                if !matches!(e, Error::Input { .. }) {
+                    failures.push(format!("{}: not an Input error: {msg}", c.name));
+                }
+                for w in &c.want {
+                    if !msg.contains(w) {
+                        failures.push(format!("{}: `{msg}` lacks `{w}`", c.name));
+                    }
+                }
+                if msg.contains('\n') {
+                    failures.push(format!("{}: message is not one line: {msg:?}", c.name));
+                }
+            }
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+    assert!(failures.is_empty(), "\n{}", failures.join("\n"));
+}
+
+#[test]
+fn well_formed_variants_load() {
+    // The table's counterparts that must NOT be errors: defaults, warnings, skipped faces.
+    let dir = case_dir(10_000);
+    std::fs::create_dir_all(&dir).unwrap();
+    let obj = "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 2 0 0\n\
+               usemtl nosuch\nf 1 2 3\nf 1 2 4\nf 1 2\nusemtl a\nf -4 -3 -2\n";
+    std::fs::write(dir.join("m.obj"), obj).unwrap();
+    std::fs::write(dir.join("m.mtl"), "newmtl a\nKd 0.25 0.5 0.75\n").unwrap();
+    std::fs::write(dir.join("scene.toml"), format!("{CAM}{MESH}")).unwrap();
+    let s = load_scene(&dir.join("scene.toml")).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    // No [image]: 512 x 512; no up: +y.
+    assert_eq!((s.width, s.height), (512, 512));
+    assert_eq!(s.camera.up, glam::DVec3::Y);
+    // One good face per material; the collinear face and the two-vertex face are degenerate.
+    assert_eq!(s.polygons.len(), 2);
+    assert_eq!(s.stats.degenerate_faces, 2);
+    let names: Vec<&str> = s
+        .polygons
+        .iter()
+        .map(|p| s.materials[p.material as usize].name.as_str())
+        .collect();
+    assert_eq!(names, ["default", "a"]);
+    assert_eq!(
+        s.materials[s.polygons[0].material as usize].albedo,
+        glam::DVec3::splat(0.8)
+    );
+    // Warnings: the unknown material (with its line) and no lights.
+    assert!(
+        s.stats
+            .warnings
+            .iter()
+            .any(|w| w.contains("m.obj:6") && w.contains("nosuch"))
+    );
+    assert!(s.stats.warnings.iter().any(|w| w.contains("no lights")));
+}
