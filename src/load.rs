@@ -202,11 +202,12 @@ fn load_with(text: &str, path: &Path, base_dir: &Path, files: &Files) -> Result<
         None => DVec3::Y,
     };
     let forward = target - eye;
-    if !(forward.length() > 0.0) {
-        return Err(cx.err(cam.target.span(), "camera target equals its eye"));
+    let fl = forward.length();
+    if fl == 0.0 || !fl.is_finite() {
+        return Err(cx.err(cam.target.span(), "camera target equals its eye (or is too far from it)"));
     }
     let right = forward.cross(up);
-    if !(right.length() > 0.0) || !right.is_finite() {
+    if right.length() == 0.0 || !right.is_finite() {
         return Err(cx.err(
             cam.up.as_ref().map_or(file.camera.span(), |u| u.span()),
             "camera up is zero or parallel to the viewing direction",
@@ -378,7 +379,7 @@ fn area_light_vertices(cx: &Ctx, vs: &Spanned<Vec<[f64; 3]>>) -> Result<Vec<DVec
     }
     let n = newell(&verts);
     let nl = n.length();
-    if !(nl > 0.0) || !nl.is_finite() {
+    if nl == 0.0 || !nl.is_finite() {
         return Err(cx.err(vs.span(), "area light polygon is degenerate (zero area)"));
     }
     let n = n / nl;

@@ -179,7 +179,7 @@ impl Scene {
         }
         let n = triangulate::newell(&pts);
         let nlen = n.length();
-        if kept.is_empty() || !(nlen > 0.0) || !nlen.is_finite() {
+        if kept.is_empty() || nlen == 0.0 || !nlen.is_finite() {
             self.stats.degenerate_faces += 1;
             return None;
         }
@@ -219,5 +219,80 @@ impl Scene {
             position,
             intensity,
         });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scene() -> Scene {
+        let cam = Camera {
+            eye: DVec3::new(0.0, 0.0, -5.0),
+            target: DVec3::ZERO,
+            up: DVec3::Y,
+            fov_y_deg: 40.0,
+        };
+        let mut s = Scene::new(cam, 8, 8);
+        s.add_material(Material::default_grey());
+        s
+    }
+
+    #[test]
+    fn concave_polygon_keeps_area_and_winding() {
+        // A U shape (area 5) in z = 0, counter-clockwise seen from +z.
+        let mut s = scene();
+        let u = [
+            (0.0, 0.0),
+            (3.0, 0.0),
+            (3.0, 2.0),
+            (2.0, 2.0),
+            (2.0, 1.0),
+            (1.0, 1.0),
+            (1.0, 2.0),
+            (0.0, 2.0),
+        ]
+        .map(|(x, y)| DVec3::new(x, y, 0.0));
+        let p = s.add_polygon(&u, 0).unwrap();
+        let poly = s.polygons[p as usize];
+        assert_eq!(poly.area, 5.0);
+        assert_eq!(poly.normal, DVec3::Z);
+        assert_eq!(poly.tri_count, 6);
+        for t in 0..s.triangles.len() as u32 {
+            let [a, b, c] = s.triangle_positions(t);
+            assert!((b - a).cross(c - a).z > 0.0);
+        }
+        assert!(s.lights.is_empty());
+        assert_eq!(s.bounds().max, DVec3::new(3.0, 2.0, 0.0));
+    }
+
+    #[test]
+    fn degenerate_polygons_are_skipped_and_counted() {
+        let mut s = scene();
+        let line = [DVec3::ZERO, DVec3::X, 2.0 * DVec3::X];
+        assert!(s.add_polygon(&line, 0).is_none());
+        assert!(s.add_polygon(&line[..2], 0).is_none());
+        assert!(
+            s.add_polygon(&[DVec3::ZERO, DVec3::NAN, DVec3::Y], 0)
+                .is_none()
+        );
+        assert!(s.add_polygon_indexed(&[0, 1, 99], 0).is_none());
+        assert_eq!(s.stats.degenerate_faces, 4);
+        assert!(s.positions.is_empty() && s.polygons.is_empty());
+        assert!(s.bounds().is_empty());
+    }
+
+    #[test]
+    fn emissive_polygon_becomes_an_area_light() {
+        let mut s = scene();
+        let m = s.add_material(Material {
+            name: "lamp".into(),
+            albedo: DVec3::ZERO,
+            emission: DVec3::ONE,
+        });
+        let sq = [DVec3::ZERO, DVec3::Z, DVec3::new(1.0, 0.0, 1.0), DVec3::X];
+        let p = s.add_polygon(&sq, m).unwrap();
+        assert_eq!(s.lights, vec![Light::Area { polygon: p }]);
+        assert_eq!(s.polygons[p as usize].normal, DVec3::Y);
     }
 }

@@ -350,7 +350,7 @@ mod tests {
         for i in 0..steps {
             for j in 0..steps {
                 let p = DVec2::new(
-                    lo.x + (hi.x - lo.x) * (i as f64 + 0.318_309_886) / steps as f64,
+                    lo.x + (hi.x - lo.x) * (i as f64 + 0.318_21) / steps as f64,
                     lo.y + (hi.y - lo.y) * (j as f64 + 0.577_215_664) / steps as f64,
                 );
                 let cover = t

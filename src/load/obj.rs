@@ -185,10 +185,8 @@ fn prescan_mtl(text: &str, path: &Path) -> Result<Vec<String>> {
         let Some(key) = words.next() else { continue };
         let rest: Vec<&str> = words.collect();
         match key {
-            "newmtl" => {
-                if line[6..].trim().is_empty() {
-                    return Err(err(ln, "`newmtl` without a name".into()));
-                }
+            "newmtl" if line[6..].trim().is_empty() => {
+                return Err(err(ln, "`newmtl` without a name".into()));
             }
             "Ka" | "Kd" | "Ks" | "Ke" => {
                 let vals: Vec<f64> = rest.iter().take(3).filter_map(|t| parse_f64(t)).collect();
@@ -214,21 +212,17 @@ fn prescan_mtl(text: &str, path: &Path) -> Result<Vec<String>> {
                     }
                 }
             }
-            "Ns" | "Ni" | "d" => {
-                if rest.first().and_then(|t| parse_f64(t)).is_none() {
-                    return Err(err(ln, format!("`{key}` needs a number")));
-                }
+            "Ns" | "Ni" | "d" if rest.first().and_then(|t| parse_f64(t)).is_none() => {
+                return Err(err(ln, format!("`{key}` needs a number")));
             }
-            "illum" => {
-                if rest.first().and_then(|t| t.parse::<u8>().ok()).is_none() {
-                    return Err(err(ln, "`illum` needs a small integer".into()));
-                }
+            "illum" if rest.first().and_then(|t| t.parse::<u8>().ok()).is_none() => {
+                return Err(err(ln, "`illum` needs a small integer".into()));
             }
             "map_Ka" | "map_Kd" | "map_Ks" | "map_Bump" | "map_bump" | "map_Ns" | "map_ns"
-            | "map_NS" | "bump" | "map_d" => {
-                if rest.is_empty() {
-                    return Err(err(ln, format!("`{key}` without a file name")));
-                }
+            | "map_NS" | "bump" | "map_d"
+                if rest.is_empty() =>
+            {
+                return Err(err(ln, format!("`{key}` without a file name")));
             }
             _ => {}
         }
@@ -284,7 +278,6 @@ pub(super) fn load_obj(
         single_index: false,
         ignore_points: true,
         ignore_lines: true,
-        ..Default::default()
     };
     let (models, mats) =
         tobj::load_obj_buf(
