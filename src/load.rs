@@ -10,7 +10,7 @@ mod obj;
 
 use crate::error::{Error, Result};
 use crate::scene::{Camera, Material, Scene};
-use crate::triangulate::newell;
+use crate::triangulate::planarity_defect;
 use beams::tol::AREA_LIGHT_PLANARITY_REL;
 use glam::DVec3;
 use serde::Deserialize;
@@ -204,7 +204,10 @@ fn load_with(text: &str, path: &Path, base_dir: &Path, files: &Files) -> Result<
     let forward = target - eye;
     let fl = forward.length();
     if fl == 0.0 || !fl.is_finite() {
-        return Err(cx.err(cam.target.span(), "camera target equals its eye (or is too far from it)"));
+        return Err(cx.err(
+            cam.target.span(),
+            "camera target equals its eye (or is too far from it)",
+        ));
     }
     let right = forward.cross(up);
     if right.length() == 0.0 || !right.is_finite() {
@@ -377,25 +380,15 @@ fn area_light_vertices(cx: &Ctx, vs: &Spanned<Vec<[f64; 3]>>) -> Result<Vec<DVec
     if verts.iter().any(|v| !v.is_finite()) {
         return Err(cx.err(vs.span(), "area light vertices must be finite"));
     }
-    let n = newell(&verts);
-    let nl = n.length();
-    if nl == 0.0 || !nl.is_finite() {
+    let Some(defect) = planarity_defect(&verts) else {
         return Err(cx.err(vs.span(), "area light polygon is degenerate (zero area)"));
-    }
-    let n = n / nl;
-    let c = verts.iter().copied().sum::<DVec3>() / verts.len() as f64;
-    let diag = beams::Aabb::from_points(&verts).extent().length();
-    let worst = verts
-        .iter()
-        .map(|&v| (v - c).dot(n).abs())
-        .fold(0.0, f64::max);
-    if worst > AREA_LIGHT_PLANARITY_REL * diag {
+    };
+    if defect > AREA_LIGHT_PLANARITY_REL {
         return Err(cx.err(
             vs.span(),
             format!(
-                "area light is not planar: a vertex is {worst:.3e} off its plane \
-                 (allowed {:.1e} of its size)",
-                AREA_LIGHT_PLANARITY_REL
+                "area light is not planar: a vertex is {defect:.3e} of its size off its plane \
+                 (allowed {AREA_LIGHT_PLANARITY_REL:.1e})"
             ),
         ));
     }

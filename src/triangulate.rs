@@ -27,6 +27,30 @@ pub fn newell(pts: &[DVec3]) -> DVec3 {
     n
 }
 
+/// How far the loop is from planar: the largest distance of a vertex from the plane through
+/// the vertices' centroid normal to the Newell normal, divided by the loop's bounding-box
+/// diagonal. `None` for a degenerate (zero or non-finite Newell normal) loop.
+pub fn planarity_defect(pts: &[DVec3]) -> Option<f64> {
+    let n = newell(pts);
+    let nl = n.length();
+    if pts.len() < 3 || nl == 0.0 || !nl.is_finite() {
+        return None;
+    }
+    let n = n / nl;
+    let c = pts.iter().copied().sum::<DVec3>() / pts.len() as f64;
+    let (lo, hi) = pts.iter().fold(
+        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+        |(lo, hi), &p| (lo.min(p), hi.max(p)),
+    );
+    let diag = (hi - lo).length();
+    let worst = pts
+        .iter()
+        .map(|&p| (p - c).dot(n).abs())
+        .fold(0.0, f64::max);
+    let d = worst / diag;
+    d.is_finite().then_some(d)
+}
+
 /// The result of [`triangulate`].
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Triangulation {
@@ -333,9 +357,12 @@ mod tests {
         let area = shoelace(q);
         let mut sum = 0.0;
         for tri in &t.tris {
-            let a = tri_area2(q[tri[0]], q[tri[1]], q[tri[2]]);
-            assert!(a > 0.0, "triangle {tri:?} is not CCW");
-            sum += a;
+            // Orientation by the exact predicate: a sliver's rounded area may be 0.
+            assert!(
+                orient2d(q[tri[0]], q[tri[1]], q[tri[2]]) > 0.0,
+                "triangle {tri:?} is not CCW"
+            );
+            sum += tri_area2(q[tri[0]], q[tri[1]], q[tri[2]]);
         }
         assert!(
             (sum - area).abs() <= 1e-12 * area.abs(),
@@ -541,6 +568,92 @@ mod tests {
             .collect();
         let t = triangulate(&lift(&star));
         assert!(t.is_some());
+    }
+
+    use proptest::prelude::*;
+
+    /// A star-shaped (hence simple) loop around the origin from sorted distinct angles, with
+    /// exact edge midpoints inserted (collinear runs) and some vertices repeated.
+    fn star_loop(raw: &[(f64, f64)], mids: &[usize], dups: &[usize]) -> Vec<DVec2> {
+        let mut a: Vec<(f64, f64)> = raw.to_vec();
+        a.sort_by(|x, y| x.0.total_cmp(&y.0));
+        a.dedup_by(|x, y| (x.0 - y.0).abs() < 1e-3);
+        let mut q: Vec<DVec2> = a
+            .iter()
+            .map(|&(t, r)| {
+                // On a 2^-20 grid, so that edge midpoints are exact (hence exactly collinear).
+                let g = |x: f64| (x * 1_048_576.0).round() / 1_048_576.0;
+                DVec2::new(g(r * t.cos()), g(r * t.sin()))
+            })
+            .collect();
+        for &m in mids {
+            let i = m % q.len();
+            let j = (i + 1) % q.len();
+            // Exact on the grid: a run of three exactly collinear vertices.
+            let mid = (q[i] + q[j]) * 0.5;
+            q.insert(i + 1, mid);
+        }
+        for &d in dups {
+            let i = d % q.len();
+            q.insert(i, q[i]);
+        }
+        q
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(200))]
+
+        #[test]
+        fn random_star_polygons(
+            raw in prop::collection::vec((0.0..std::f64::consts::TAU, 0.1f64..1.0), 3..30),
+            mids in prop::collection::vec(0usize..100, 0..6),
+            dups in prop::collection::vec(0usize..100, 0..3),
+        ) {
+            let q = star_loop(&raw, &mids, &dups);
+            // Sorted angles can still leave the origin outside (all in a half-plane), and
+            // then the loop may self-overlap; keep loops whose angle gaps are all < pi.
+            let mut ang: Vec<f64> = q.iter().map(|p| p.y.atan2(p.x)).collect();
+            ang.sort_by(f64::total_cmp);
+            let gaps_ok = ang.windows(2).all(|w| w[1] - w[0] < 3.0)
+                && ang[0] + std::f64::consts::TAU - ang[ang.len() - 1] < 3.0;
+            prop_assume!(gaps_ok && shoelace(&q) > 1e-3);
+            check(&q);
+        }
+
+        #[test]
+        fn random_tilted_slightly_non_planar(
+            raw in prop::collection::vec((0.0..std::f64::consts::TAU, 0.1f64..1.0), 3..30),
+            axis in (-1.0f64..1.0, -1.0f64..1.0, -1.0f64..1.0),
+            angle in 0.0f64..3.1,
+            noise in prop::collection::vec(-1e-4f64..1e-4, 30),
+        ) {
+            let q = star_loop(&raw, &[], &[]);
+            let mut ang: Vec<f64> = q.iter().map(|p| p.y.atan2(p.x)).collect();
+            ang.sort_by(f64::total_cmp);
+            let gaps_ok = ang.windows(2).all(|w| w[1] - w[0] < 3.0)
+                && ang[0] + std::f64::consts::TAU - ang[ang.len() - 1] < 3.0;
+            let axis = DVec3::new(axis.0, axis.1, axis.2);
+            prop_assume!(gaps_ok && shoelace(&q) > 1e-2 && axis.length() > 0.1);
+            let rot = glam::DQuat::from_axis_angle(axis.normalize(), angle);
+            let pts: Vec<DVec3> = q
+                .iter()
+                .zip(&noise)
+                .map(|(p, &z)| rot * DVec3::new(p.x, p.y, z))
+                .collect();
+            let t = triangulate(&pts).expect("non-degenerate");
+            prop_assert!(t.simple);
+            let n = newell(&pts);
+            let nh = n.normalize();
+            let mut proj = 0.0;
+            for tr in &t.tris {
+                let c = (pts[tr[1]] - pts[tr[0]]).cross(pts[tr[2]] - pts[tr[0]]);
+                prop_assert!(c.dot(n) > 0.0, "triangle wound against the polygon");
+                proj += 0.5 * c.dot(nh);
+            }
+            // Projected onto the Newell normal the triangles tile the polygon's vector area.
+            let area = 0.5 * n.length();
+            prop_assert!((proj - area).abs() <= 1e-9 * area, "{} vs {}", proj, area);
+        }
     }
 
     /// Exact reference for dyadic inputs: scale to integers and use i128.

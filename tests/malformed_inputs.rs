@@ -424,3 +424,109 @@ fn well_formed_variants_load() {
     );
     assert!(s.stats.warnings.iter().any(|w| w.contains("no lights")));
 }
+
+mod fuzz {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn num() -> impl Strategy<Value = &'static str> {
+        prop::sample::select(vec![
+            "0", "1", "-1", "0.5", "2.5", "-0", "nan", "inf", "-inf", "1e308", "1e-320", "x", "",
+        ])
+    }
+
+    fn idx() -> impl Strategy<Value = String> {
+        let i = prop::sample::select(vec![
+            "1",
+            "2",
+            "3",
+            "4",
+            "-1",
+            "-2",
+            "-5",
+            "0",
+            "99",
+            "-99",
+            "a",
+            "",
+            "99999999999999999999",
+        ]);
+        (i.clone(), prop::option::of(i.clone()), prop::option::of(i)).prop_map(|(v, t, n)| {
+            match (t, n) {
+                (None, None) => v.to_string(),
+                (Some(t), None) => format!("{v}/{t}"),
+                (t, Some(n)) => format!("{v}/{}/{n}", t.unwrap_or("")),
+            }
+        })
+    }
+
+    /// One OBJ line from a small grammar of valid and invalid pieces.
+    fn obj_line() -> impl Strategy<Value = String> {
+        prop_oneof![
+            4 => (num(), num(), num()).prop_map(|(a, b, c)| format!("v {a} {b} {c}")),
+            1 => (num(), num(), num(), num()).prop_map(|(a, b, c, w)| format!("v {a} {b} {c} {w}")),
+            1 => (num(), num()).prop_map(|(a, b)| format!("vt {a} {b}")),
+            1 => (num(), num(), num()).prop_map(|(a, b, c)| format!("vn {a} {b} {c}")),
+            4 => prop::collection::vec(idx(), 0..6).prop_map(|v| format!("f {}", v.join(" "))),
+            1 => prop::collection::vec(idx(), 0..3).prop_map(|v| format!("l {}", v.join(" "))),
+            1 => prop::sample::select(vec![
+                "usemtl a", "usemtl b", "usemtl", "mtllib m.mtl", "mtllib", "mtllib none.mtl",
+                "o thing", "g", "o", "# comment", "", "s off", "\u{a0}v 1 2 3", "f\t1\t2\t3",
+            ])
+            .prop_map(str::to_string),
+        ]
+    }
+
+    fn mtl_line() -> impl Strategy<Value = String> {
+        prop_oneof![
+            2 => prop::sample::select(vec!["newmtl a", "newmtl b", "newmtl", "illum", "illum 300",
+                "map_Kd", "map_Kd tex.png", "Ns", "d 0.5", "bump"]).prop_map(str::to_string),
+            3 => (prop::sample::select(vec!["Kd", "Ke", "Ka", "Ks"]),
+                  prop::collection::vec(num(), 0..5))
+                .prop_map(|(k, v)| format!("{k} {}", v.join(" "))),
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(300))]
+
+        /// Random OBJ/MTL text never panics; a successful load has only finite, non-degenerate
+        /// geometry; a failure is an Input error naming one of the files.
+        #[test]
+        fn random_obj_and_mtl_never_panic(
+            obj in prop::collection::vec(obj_line(), 0..24),
+            mtl in prop::collection::vec(mtl_line(), 0..8),
+            case in 0u32..1_000_000,
+        ) {
+            let dir = std::env::temp_dir()
+                .join(format!("svazek-fuzz-{}-{case}", std::process::id()));
+            std::fs::create_dir_all(&dir).unwrap();
+            std::fs::write(dir.join("scene.toml"), format!("{CAM}{MESH}")).unwrap();
+            std::fs::write(dir.join("m.obj"), obj.join("\n")).unwrap();
+            std::fs::write(dir.join("m.mtl"), mtl.join("\n")).unwrap();
+            let r = load_scene(&dir.join("scene.toml"));
+            let _ = std::fs::remove_dir_all(&dir);
+            match r {
+                Ok(s) => {
+                    prop_assert!(!s.polygons.is_empty());
+                    prop_assert!(s.positions.iter().all(|p| p.is_finite()));
+                    for p in &s.polygons {
+                        prop_assert!(p.area > 0.0 && p.area.is_finite() && p.normal.is_finite());
+                    }
+                    for m in &s.materials {
+                        prop_assert!(m.albedo.is_finite() && m.albedo.min_element() >= 0.0);
+                        prop_assert!(m.emission.is_finite() && m.emission.min_element() >= 0.0);
+                    }
+                }
+                Err(e) => {
+                    let msg = e.to_string();
+                    prop_assert!(matches!(e, Error::Input { .. }), "{}", msg);
+                    prop_assert!(
+                        msg.contains("m.obj") || msg.contains("m.mtl"),
+                        "{}", msg
+                    );
+                }
+            }
+        }
+    }
+}

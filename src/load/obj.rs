@@ -4,6 +4,8 @@
 use super::Files;
 use crate::error::{Error, Result};
 use crate::scene::{Material, Scene};
+use crate::triangulate::planarity_defect;
+use beams::tol::AREA_LIGHT_PLANARITY_REL;
 use glam::DVec3;
 use std::collections::HashMap;
 use std::io::Cursor;
@@ -319,6 +321,7 @@ pub(super) fn load_obj(
     // Polygons: tobj's per-model positions are appended; face_arities is empty when all
     // faces are triangles.
     let mut added = 0usize;
+    let mut emitters: Vec<u32> = Vec::new();
     for model in &models {
         let mesh = &model.mesh;
         if mesh.positions.len() % 3 != 0 {
@@ -358,10 +361,28 @@ pub(super) fn load_obj(
                     .map(|&i| (v_base + i as u64) as u32),
             );
             off += a;
-            if scene.add_polygon_indexed(&idx, material).is_some() {
+            if let Some(p) = scene.add_polygon_indexed(&idx, material) {
                 added += 1;
+                if scene.materials[material as usize].is_emissive() {
+                    emitters.push(p);
+                }
             }
         }
+    }
+    // Emissive faces should be planar (the light integrals assume it); warn, do not refuse.
+    let folded = emitters
+        .iter()
+        .filter(|&&p| {
+            let v: Vec<DVec3> = scene.polygon_positions(p).collect();
+            planarity_defect(&v).is_some_and(|d| d > AREA_LIGHT_PLANARITY_REL)
+        })
+        .count();
+    if folded > 0 {
+        scene.stats.warnings.push(format!(
+            "{}: {folded} emissive face(s) are not planar (beyond {AREA_LIGHT_PLANARITY_REL:.0e} \
+             of their size)",
+            obj_path.display()
+        ));
     }
     if added == 0 {
         return Err(Error::input(
