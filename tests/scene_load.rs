@@ -397,3 +397,27 @@ fn square_occluder_projects_as_documented() {
     let e_occ = lambert(DVec3::ZERO, DVec3::Y, &proj);
     assert!((lambert(DVec3::ZERO, DVec3::Y, &light) - e_occ - e_ring).abs() < 1e-12);
 }
+
+#[test]
+fn load_scene_str_and_crlf_text() {
+    // The Cornell box's TOML from a string, meshes relative to the given directory.
+    let text = std::fs::read_to_string(scenes_dir().join("cornell-box.toml")).unwrap();
+    let s = svazek::load::load_scene_str(&text, &scenes_dir(), "inline.toml").unwrap();
+    assert_eq!(s.positions, load("cornell-box.toml").positions);
+    // The same scene with CRLF line ends in every file loads identically.
+    let dir = std::env::temp_dir().join(format!("svazek-crlf-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for f in ["cornell-box.toml", "cornell-box.obj", "cornell-box.mtl"] {
+        let t = std::fs::read_to_string(scenes_dir().join(f)).unwrap();
+        std::fs::write(dir.join(f), t.replace('\n', "\r\n")).unwrap();
+    }
+    let c = load_scene(&dir.join("cornell-box.toml"));
+    let _ = std::fs::remove_dir_all(&dir);
+    let c = c.unwrap();
+    assert_eq!(c.positions, s.positions);
+    assert_eq!(c.materials, s.materials);
+    assert_eq!(c.lights, s.lights);
+    // Errors in an inline scene name the given name.
+    let e = svazek::load::load_scene_str("[camera\n", &scenes_dir(), "inline.toml").unwrap_err();
+    assert!(e.to_string().starts_with("inline.toml:1:"), "{e}");
+}
