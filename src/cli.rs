@@ -1,1 +1,284 @@
-//! (to be written)
+//! The command line of CONVENTIONS.md:
+//!
+//! ```text
+//! svazek render [SCENE] [-o OUT.exr|OUT.png] [--method ray|beam|cone] [--spp N]
+//!               [--light-samples M] [--shading full|flat] [--width W] [--height H]
+//!               [--threads T] [--seed S]
+//! svazek compare A B
+//! svazek                      (renders the embedded default scene to render.png)
+//! ```
+//!
+//! Every failure is one line `svazek: error: ...` on stderr and a non-zero exit code.
+
+use crate::compare::compare;
+use crate::error::{Error, Result};
+use crate::load::{default_scene, load_scene};
+use crate::output::{Image, format_of};
+use crate::raytrace::{Rendered, render_with_threads};
+use crate::scene::Scene;
+use crate::shading::{Method, RenderContext, RenderOptions, Shading};
+use clap::{Parser, Subcommand, ValueEnum};
+use std::ffi::OsString;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Largest image side accepted.
+pub const MAX_SIDE: u32 = 32_768;
+/// Largest pixel count accepted (2^26, about 8192 x 8192; 1.3 GB of f32 buffers).
+pub const MAX_PIXELS: u64 = 1 << 26;
+/// Largest samples per pixel and light samples accepted (keeps counts far from overflow).
+pub const MAX_SAMPLES: u32 = 1 << 20;
+/// Largest thread count accepted.
+pub const MAX_THREADS: usize = 1024;
+/// Output file of a render without `-o`.
+pub const DEFAULT_OUTPUT: &str = "render.png";
+
+#[derive(Parser, Debug)]
+#[command(name = "svazek", version, about = "Generalized-ray (beam and cone) tracer")]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Render a scene (the embedded default scene without SCENE).
+    Render(RenderArgs),
+    /// Print RMSE, relative MSE, PSNR and max abs error of image A against reference B.
+    Compare { a: PathBuf, b: PathBuf },
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum MethodArg {
+    Ray,
+    Beam,
+    Cone,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum ShadingArg {
+    Full,
+    Flat,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct RenderArgs {
+    /// Scene file (TOML); without it the embedded default scene.
+    pub scene: Option<PathBuf>,
+    /// Output image, .exr (linear f32 R, G, B, Z) or .png (8-bit sRGB).
+    #[arg(short = 'o', long = "output", default_value = DEFAULT_OUTPUT)]
+    pub output: PathBuf,
+    #[arg(long, value_enum, default_value = "ray")]
+    pub method: MethodArg,
+    /// Film samples per pixel.
+    #[arg(long, default_value_t = 16,
+          value_parser = clap::value_parser!(u32).range(1..=i64::from(MAX_SAMPLES)))]
+    pub spp: u32,
+    /// Area-light samples per shaded point and per area light.
+    #[arg(long = "light-samples", default_value_t = 1,
+          value_parser = clap::value_parser!(u32).range(1..=i64::from(MAX_SAMPLES)))]
+    pub light_samples: u32,
+    #[arg(long, value_enum, default_value = "full")]
+    pub shading: ShadingArg,
+    /// Image width (overrides the scene's [image]).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=i64::from(MAX_SIDE)))]
+    pub width: Option<u32>,
+    /// Image height (overrides the scene's [image]).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=i64::from(MAX_SIDE)))]
+    pub height: Option<u32>,
+    /// Worker threads (default: all cores).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=MAX_THREADS as u64))]
+    pub threads: Option<u64>,
+    /// Seed of every random sample.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+}
+
+impl RenderArgs {
+    /// The arguments of a bare `svazek` (no subcommand).
+    fn defaults() -> RenderArgs {
+        RenderArgs {
+            scene: None,
+            output: PathBuf::from(DEFAULT_OUTPUT),
+            method: MethodArg::Ray,
+            spp: 16,
+            light_samples: 1,
+            shading: ShadingArg::Full,
+            width: None,
+            height: None,
+            threads: None,
+            seed: 0,
+        }
+    }
+
+    pub fn options(&self) -> RenderOptions {
+        RenderOptions {
+            method: match self.method {
+                MethodArg::Ray => Method::Ray,
+                MethodArg::Beam => Method::Beam,
+                MethodArg::Cone => Method::Cone,
+            },
+            spp: self.spp,
+            light_samples: self.light_samples,
+            shading: match self.shading {
+                ShadingArg::Full => Shading::Full,
+                ShadingArg::Flat => Shading::Flat,
+            },
+            seed: self.seed,
+            threads: self.threads.unwrap_or(0) as usize,
+        }
+    }
+}
+
+/// Runs the command line `args` (program name first). Returns the exit code; prints results
+/// on stdout, and warnings and the one-line error on stderr.
+pub fn run<I, T>(args: I) -> i32
+where
+    I: IntoIterator<Item = T>,
+    T: Into<OsString> + Clone,
+{
+    let cli = match Cli::try_parse_from(args) {
+        Ok(c) => c,
+        Err(e) => {
+            use clap::error::ErrorKind;
+            if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) {
+                print!("{e}");
+                return 0;
+            }
+            eprintln!("svazek: error: {}", one_line_clap(&e));
+            return 2;
+        }
+    };
+    let result = match cli.command {
+        None => render_command(&RenderArgs::defaults(), true),
+        Some(Command::Render(a)) => render_command(&a, false),
+        Some(Command::Compare { a, b }) => compare_command(&a, &b),
+    };
+    match result {
+        Ok(()) => 0,
+        Err(e) => {
+            eprintln!("svazek: error: {}", one_line(&e.to_string()));
+            1
+        }
+    }
+}
+
+/// The first line of clap's message without its `error: ` prefix.
+fn one_line_clap(e: &clap::Error) -> String {
+    let s = e.render().to_string();
+    let first = s
+        .lines()
+        .find(|l| !l.trim().is_empty())
+        .unwrap_or("invalid arguments");
+    first.trim().trim_start_matches("error:").trim().to_string()
+}
+
+fn one_line(s: &str) -> String {
+    s.split_whitespace().collect::<Vec<_>>().join(" ")
+}
+
+fn compare_command(a: &Path, b: &Path) -> Result<()> {
+    let ia = Image::read(a)?;
+    let ib = Image::read(b)?;
+    let m = compare(&ia, &ib)?;
+    println!("{m}");
+    Ok(())
+}
+
+fn render_command(args: &RenderArgs, bare: bool) -> Result<()> {
+    // Cheap checks first: output format and method, before any loading.
+    format_of(&args.output)?;
+    let opts = args.options();
+    if opts.method != Method::Ray {
+        let name = format!("{:?}", args.method).to_lowercase();
+        return Err(Error::Usage(format!("--method {name} is not yet implemented")));
+    }
+    let mut scene = match &args.scene {
+        Some(p) => load_scene(p)?,
+        None => default_scene()?,
+    };
+    report_warnings(&scene);
+    if let Some(w) = args.width {
+        scene.width = w;
+    }
+    if let Some(h) = args.height {
+        scene.height = h;
+    }
+    check_size(&scene)?;
+    let ctx = RenderContext::new(&scene, opts)?;
+    let pixels = u64::from(scene.width) * u64::from(scene.height);
+    let bar = if std::io::stderr().is_terminal() {
+        indicatif::ProgressBar::new(pixels)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    let start = Instant::now();
+    let out = render_with_threads(&ctx, opts.threads, &|n| bar.inc(n)).map_err(Error::Usage)?;
+    let secs = start.elapsed().as_secs_f64();
+    bar.finish_and_clear();
+    write_rendered(&out, &args.output)?;
+    print_summary(&out, "ray", secs);
+    if bare {
+        println!(
+            "svazek: rendered the default scene to {} (see `svazek --help`)",
+            args.output.display()
+        );
+    } else {
+        println!("svazek: wrote {}", args.output.display());
+    }
+    Ok(())
+}
+
+fn report_warnings(scene: &Scene) {
+    let st = &scene.stats;
+    for w in &st.warnings {
+        eprintln!("svazek: warning: {}", one_line(w));
+    }
+    if st.degenerate_faces > 0 {
+        eprintln!("svazek: warning: skipped {} degenerate faces", st.degenerate_faces);
+    }
+    if st.degenerate_triangles > 0 {
+        eprintln!(
+            "svazek: warning: dropped {} zero-area triangles",
+            st.degenerate_triangles
+        );
+    }
+}
+
+fn check_size(scene: &Scene) -> Result<()> {
+    let (w, h) = (scene.width, scene.height);
+    let pixels = u64::from(w) * u64::from(h);
+    if w == 0 || h == 0 || w > MAX_SIDE || h > MAX_SIDE || pixels > MAX_PIXELS {
+        return Err(Error::Usage(format!(
+            "image size {w}x{h} out of range (sides 1..={MAX_SIDE}, at most {MAX_PIXELS} pixels)"
+        )));
+    }
+    Ok(())
+}
+
+/// Writes RGB and, to EXR, the depth as layer Z.
+pub fn write_rendered(out: &Rendered, path: &Path) -> Result<()> {
+    let img = Image {
+        width: out.width,
+        height: out.height,
+        rgb: out.rgb.clone(),
+        layers: vec![("Z".into(), out.depth.clone())],
+    };
+    img.write(path)
+}
+
+/// One summary line: size, method, seconds, rays, rays per second (beam counters go here too).
+fn print_summary(out: &Rendered, method: &str, secs: f64) {
+    let rays = out.counts.total();
+    let rate = if secs > 0.0 { rays as f64 / secs } else { 0.0 };
+    println!(
+        "svazek: {}x{} method {method}: {secs:.3} s, {rays} rays ({} primary, {} shadow), \
+         {:.3} Mrays/s",
+        out.width,
+        out.height,
+        out.counts.primary,
+        out.counts.shadow,
+        rate * 1e-6
+    );
+}

@@ -1,4 +1,5 @@
+//! The `svazek` binary: see [`svazek::cli`].
+
 fn main() {
-    eprintln!("svazek: not yet implemented");
-    std::process::exit(1);
+    std::process::exit(svazek::cli::run(std::env::args_os()));
 }

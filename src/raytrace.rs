@@ -1,1 +1,242 @@
-//! (to be written)
+//! The point-ray renderer (`--method ray`), the Monte Carlo reference of svazek.
+//!
+//! Per pixel: `spp` stratified jittered film samples over the pixel square, each traced and
+//! shaded ([`shade_hit`]); the box filter is their plain average. Pixels are rendered in 16x16
+//! tiles with rayon; each pixel has its own generator (seed, i, j), so images are bit-identical
+//! for any thread count. Depth Z is the distance along forward of the hit of the pixel-centre
+//! ray, 0 where that ray hits nothing (background).
+
+use crate::kdtree::Hit;
+use crate::sampling::{Purpose, Rng, stratified_2d};
+use crate::shading::{RayCounts, RenderContext, Scratch, shade_hit};
+use glam::DVec3;
+use rayon::prelude::*;
+
+/// Side of the square tiles handed to rayon workers.
+pub const TILE: u32 = 16;
+
+/// The result of a render: pixel-indexed (row-major, j down) linear radiance and depth.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Rendered {
+    pub width: u32,
+    pub height: u32,
+    pub rgb: Vec<[f32; 3]>,
+    /// Depth along forward of the pixel-centre hit; 0 for background.
+    pub depth: Vec<f32>,
+    pub counts: RayCounts,
+}
+
+/// Radiance along one primary ray through film point (x, y) (0 for background).
+pub fn trace_film_point(
+    ctx: &RenderContext,
+    x: f64,
+    y: f64,
+    rng: &mut Rng,
+    scratch: &mut Scratch,
+    counts: &mut RayCounts,
+) -> DVec3 {
+    let ray = ctx.frame.primary_ray(x, y);
+    counts.primary += 1;
+    let Some(hit) = ctx.kd.intersect(&ray, 0.0, f64::INFINITY) else {
+        return DVec3::ZERO;
+    };
+    let point = hit_point(ctx, &hit);
+    let [a, b, c] = ctx.kd.triangle(hit.tri);
+    let normal = (b - a).cross(c - a);
+    shade_hit(ctx, point, normal, hit.tri, -ray.dir, rng, scratch, counts)
+}
+
+/// The hit point from the triangle's barycentrics (more accurate than origin + t dir).
+fn hit_point(ctx: &RenderContext, hit: &Hit) -> DVec3 {
+    let [a, b, c] = ctx.kd.triangle(hit.tri);
+    a * (1.0 - hit.u - hit.v) + b * hit.u + c * hit.v
+}
+
+/// The box-filtered radiance of pixel (i, j): the mean of `spp` stratified jittered samples.
+/// Deterministic in (seed, i, j); never NaN or infinite.
+pub fn render_pixel(
+    ctx: &RenderContext,
+    i: u32,
+    j: u32,
+    scratch: &mut Scratch,
+    counts: &mut RayCounts,
+) -> DVec3 {
+    let mut rng = Rng::for_pixel(ctx.opts.seed, i, j, Purpose::Pixel);
+    let spp = ctx.opts.spp.max(1);
+    let mut film = Vec::with_capacity(spp as usize);
+    stratified_2d(spp, &mut rng, &mut film);
+    // Running mean: exact when all samples are equal (flat shading inside one polygon).
+    let mut mean = DVec3::ZERO;
+    for (k, s) in film.iter().enumerate() {
+        let (x, y) = (f64::from(i) + s.x, f64::from(j) + s.y);
+        let l = trace_film_point(ctx, x, y, &mut rng, scratch, counts);
+        debug_assert!(l.is_finite(), "non-finite radiance at ({x}, {y})");
+        mean += (l - mean) / (k + 1) as f64;
+    }
+    sanitise(mean)
+}
+
+/// Depth along forward of the pixel-centre hit of pixel (i, j); 0 for background.
+pub fn pixel_depth(ctx: &RenderContext, i: u32, j: u32, counts: &mut RayCounts) -> f64 {
+    let ray = ctx
+        .frame
+        .primary_ray(f64::from(i) + 0.5, f64::from(j) + 0.5);
+    counts.primary += 1;
+    // The ray's forward component is 1, so t is the depth.
+    match ctx.kd.intersect(&ray, 0.0, f64::INFINITY) {
+        Some(h) if h.t.is_finite() => h.t,
+        _ => 0.0,
+    }
+}
+
+/// Zero for NaN, infinities clamped to the largest f32 (so the f32 image is finite too).
+fn sanitise(v: DVec3) -> DVec3 {
+    let m = f64::from(f32::MAX);
+    DVec3::new(fix(v.x, m), fix(v.y, m), fix(v.z, m))
+}
+
+fn fix(x: f64, m: f64) -> f64 {
+    if x.is_nan() { 0.0 } else { x.clamp(-m, m) }
+}
+
+/// Renders the whole image with point rays on the current rayon pool. `progress` is called
+/// with the number of pixels of each finished tile.
+pub fn render(ctx: &RenderContext, progress: &(dyn Fn(u64) + Sync)) -> Rendered {
+    let (w, h) = (ctx.frame.width, ctx.frame.height);
+    let (tx, ty) = (w.div_ceil(TILE), h.div_ceil(TILE));
+    // Each tile renders into its own buffer; they are scattered afterwards in tile order.
+    let tiles: Vec<(u32, Vec<[f32; 3]>, Vec<f32>, RayCounts)> = (0..tx * ty)
+        .into_par_iter()
+        .map(|t| {
+            let (x0, y0) = ((t % tx) * TILE, (t / tx) * TILE);
+            let (x1, y1) = ((x0 + TILE).min(w), (y0 + TILE).min(h));
+            let mut scratch = Scratch::default();
+            let mut counts = RayCounts::default();
+            let n = ((x1 - x0) * (y1 - y0)) as usize;
+            let (mut rgb, mut depth) = (Vec::with_capacity(n), Vec::with_capacity(n));
+            for j in y0..y1 {
+                for i in x0..x1 {
+                    let l = render_pixel(ctx, i, j, &mut scratch, &mut counts);
+                    rgb.push([l.x as f32, l.y as f32, l.z as f32]);
+                    let z = pixel_depth(ctx, i, j, &mut counts);
+                    depth.push(fix(z, f64::from(f32::MAX)) as f32);
+                }
+            }
+            progress(n as u64);
+            (t, rgb, depth, counts)
+        })
+        .collect();
+    let mut out = Rendered {
+        width: w,
+        height: h,
+        rgb: vec![[0.0; 3]; (w as usize) * (h as usize)],
+        depth: vec![0.0; (w as usize) * (h as usize)],
+        counts: RayCounts::default(),
+    };
+    for (t, rgb, depth, counts) in tiles {
+        let (x0, y0) = ((t % tx) * TILE, (t / tx) * TILE);
+        let x1 = (x0 + TILE).min(w);
+        let row = (x1 - x0) as usize;
+        for (r, (c, d)) in rgb.chunks(row).zip(depth.chunks(row)).enumerate() {
+            let at = (y0 as usize + r) * w as usize + x0 as usize;
+            out.rgb[at..at + row].copy_from_slice(c);
+            out.depth[at..at + row].copy_from_slice(d);
+        }
+        out.counts.add(&counts);
+    }
+    out
+}
+
+/// [`render`] on a rayon pool of `threads` workers (0: the global pool, all cores).
+pub fn render_with_threads(
+    ctx: &RenderContext,
+    threads: usize,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<Rendered, String> {
+    if threads == 0 {
+        return Ok(render(ctx, progress));
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| format!("cannot start {threads} threads: {e}"))?;
+    Ok(pool.install(|| render(ctx, progress)))
+}
+
+/// Synthetic scenes built in code, for tests and benchmarks (the real Cornell box comes from
+/// the scene loader).
+pub mod test_scenes {
+    use crate::scene::{Camera, Material, Scene};
+    use glam::DVec3;
+
+    /// Adds the axis-aligned box [lo, hi] as 5 or 6 quads (`skip_bottom` leaves the face at
+    /// y = lo.y out, for blocks standing on a floor), normals pointing outwards.
+    pub fn add_box(s: &mut Scene, lo: DVec3, hi: DVec3, m: u32, skip_bottom: bool) {
+        let c = |x: bool, y: bool, z: bool| {
+            DVec3::new(
+                if x { hi.x } else { lo.x },
+                if y { hi.y } else { lo.y },
+                if z { hi.z } else { lo.z },
+            )
+        };
+        let (f, t) = (false, true);
+        let mut faces = vec![
+            [c(t, f, f), c(t, t, f), c(t, t, t), c(t, f, t)], // +x
+            [c(f, f, f), c(f, f, t), c(f, t, t), c(f, t, f)], // -x
+            [c(f, t, f), c(f, t, t), c(t, t, t), c(t, t, f)], // +y
+            [c(f, f, t), c(t, f, t), c(t, t, t), c(f, t, t)], // +z
+            [c(f, f, f), c(f, t, f), c(t, t, f), c(t, f, f)], // -z
+        ];
+        if !skip_bottom {
+            faces.push([c(f, f, f), c(t, f, f), c(t, f, t), c(f, f, t)]); // -y
+        }
+        for q in faces {
+            s.add_polygon(&q, m);
+        }
+    }
+
+    /// A Cornell-like box: the 555-unit room open at z = 0 toward the camera at z = -800, red
+    /// wall at x = 555 (image left), green at x = 0, a ceiling light (radiance [17, 12, 4]
+    /// emitting downwards, 0.5 units below the ceiling) and two blocks.
+    pub fn cornell_like(width: u32, height: u32) -> Scene {
+        let cam = Camera {
+            eye: DVec3::new(278.0, 273.0, -800.0),
+            target: DVec3::new(278.0, 273.0, 0.0),
+            up: DVec3::Y,
+            fov_y_deg: 37.0,
+        };
+        let mut s = Scene::new(cam, width, height);
+        let mat = |s: &mut Scene, name: &str, albedo: DVec3| {
+            s.add_material(Material {
+                name: name.into(),
+                albedo,
+                emission: DVec3::ZERO,
+            })
+        };
+        let white = mat(&mut s, "white", DVec3::new(0.73, 0.73, 0.73));
+        let red = mat(&mut s, "red", DVec3::new(0.63, 0.065, 0.05));
+        let green = mat(&mut s, "green", DVec3::new(0.14, 0.45, 0.09));
+        let light = s.add_material(Material {
+            name: "light".into(),
+            albedo: DVec3::splat(0.78),
+            emission: DVec3::new(17.0, 12.0, 4.0),
+        });
+        let p = |x: f64, y: f64, z: f64| DVec3::new(x, y, z);
+        let (w, h, d) = (555.0, 548.8, 559.2);
+        // Inward-facing walls (normals point into the room).
+        s.add_polygon(&[p(0., 0., 0.), p(0., 0., d), p(w, 0., d), p(w, 0., 0.)], white); // floor
+        s.add_polygon(&[p(0., h, 0.), p(w, h, 0.), p(w, h, d), p(0., h, d)], white); // ceiling
+        s.add_polygon(&[p(0., 0., d), p(0., h, d), p(w, h, d), p(w, 0., d)], white); // back
+        s.add_polygon(&[p(w, 0., 0.), p(w, 0., d), p(w, h, d), p(w, h, 0.)], red); // x = 555
+        s.add_polygon(&[p(0., 0., 0.), p(0., h, 0.), p(0., h, d), p(0., 0., d)], green); // x = 0
+        // Light facing down (-y).
+        let ly = h - 0.5;
+        s.add_polygon(
+            &[p(213., ly, 227.), p(343., ly, 227.), p(343., ly, 332.), p(213., ly, 332.)],
+            light,
+        );
+        add_box(&mut s, p(290., 0., 250.), p(450., 330., 420.), white, true);
+        add_box(&mut s, p(90., 0., 70.), p(250., 165., 230.), white, true);
+        s
+    }
+}

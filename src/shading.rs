@@ -1,1 +1,397 @@
-//! (to be written)
+//! Render options and the radiance of visible surface points (direct light only).
+//!
+//! Surfaces are two-sided Lambertian (BRDF albedo / pi, the normal flipped to face the viewer);
+//! point lights give I cos / r^2 with a hard shadow ray; area lights are integrated with
+//! `light_samples` stratified area samples (geometry term cos_s cos_l / r^2, one-sided emission
+//! from the light polygon's front), each with a shadow ray that stops short of the light.
+//! [`shade_hit`] is public: the beam renderer calls it for its quadrature points.
+
+use crate::camera::CameraFrame;
+use crate::error::Result;
+use crate::kdtree::{KdTree, Ray};
+use crate::sampling::{AreaSample, AreaSampler, Rng};
+use crate::scene::{Light, Scene};
+use beams::tol::{RAY_OFFSET_MIN_SCALE, RAY_OFFSET_REL};
+use glam::{DVec2, DVec3};
+use std::f64::consts::PI;
+
+/// How surfaces are coloured.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Shading {
+    /// Direct illumination (CONVENTIONS.md radiometry).
+    #[default]
+    Full,
+    /// Unlit colour: albedo, emission for emitter fronts, 0 for background.
+    Flat,
+}
+
+/// The three renderers (`--method`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Method {
+    /// Point rays with stratified jittered samples (the Monte Carlo reference).
+    #[default]
+    Ray,
+    /// Pyramid beams, one per pixel (exact coverage).
+    Beam,
+    /// Cones.
+    Cone,
+}
+
+/// Everything a render needs besides the scene.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RenderOptions {
+    pub method: Method,
+    /// Film samples per pixel (>= 1).
+    pub spp: u32,
+    /// Area-light samples per shaded point and per area light (>= 1).
+    pub light_samples: u32,
+    pub shading: Shading,
+    pub seed: u64,
+    /// Worker threads; 0 = all cores (rayon's global pool).
+    pub threads: usize,
+}
+
+impl Default for RenderOptions {
+    fn default() -> RenderOptions {
+        RenderOptions {
+            method: Method::Ray,
+            spp: 16,
+            light_samples: 1,
+            shading: Shading::Full,
+            seed: 0,
+            threads: 0,
+        }
+    }
+}
+
+/// Rays traced, for the render summary.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RayCounts {
+    /// Camera rays (film samples and the depth ray of each pixel centre).
+    pub primary: u64,
+    /// Shadow rays toward point lights and area-light samples.
+    pub shadow: u64,
+}
+
+impl RayCounts {
+    pub fn total(&self) -> u64 {
+        self.primary + self.shadow
+    }
+
+    pub fn add(&mut self, o: &RayCounts) {
+        self.primary += o.primary;
+        self.shadow += o.shadow;
+    }
+}
+
+/// A light prepared for shading.
+#[derive(Clone, Debug, PartialEq)]
+pub enum LightInfo {
+    Point {
+        position: DVec3,
+        intensity: DVec3,
+    },
+    Area {
+        polygon: u32,
+        /// Unit normal of the emitting (front) side.
+        normal: DVec3,
+        radiance: DVec3,
+        sampler: AreaSampler,
+    },
+}
+
+/// What shading needs, built once per render: the scene, its KD-tree, the camera frame, the
+/// lights prepared for sampling and the ray offset.
+pub struct RenderContext<'a> {
+    pub scene: &'a Scene,
+    pub kd: KdTree,
+    pub frame: CameraFrame,
+    pub opts: RenderOptions,
+    pub lights: Vec<LightInfo>,
+    /// Offset of secondary-ray origins off their surface (world units):
+    /// `RAY_OFFSET_REL` times the scene's bounding-box diagonal.
+    pub offset: f64,
+}
+
+impl<'a> RenderContext<'a> {
+    /// Builds the KD-tree and prepares the lights. Errors on a degenerate camera.
+    pub fn new(scene: &'a Scene, opts: RenderOptions) -> Result<RenderContext<'a>> {
+        let frame = CameraFrame::new(&scene.camera, scene.width, scene.height)?;
+        let kd = KdTree::build(&scene.positions, &scene.triangles);
+        let b = kd.bounds();
+        let diag = if b.is_empty() {
+            0.0
+        } else {
+            b.extent().length()
+        };
+        let scale = if diag > 0.0 && diag.is_finite() {
+            diag
+        } else {
+            RAY_OFFSET_MIN_SCALE
+        };
+        let mut lights = Vec::with_capacity(scene.lights.len());
+        for l in &scene.lights {
+            match *l {
+                Light::Point {
+                    position,
+                    intensity,
+                } => lights.push(LightInfo::Point {
+                    position,
+                    intensity,
+                }),
+                Light::Area { polygon } => {
+                    let poly = &scene.polygons[polygon as usize];
+                    let radiance = scene.materials[poly.material as usize].emission;
+                    let tris = (poly.first_tri..poly.first_tri + poly.tri_count)
+                        .map(|t| scene.triangle_positions(t))
+                        .collect();
+                    // A light without area emits nothing; skip it.
+                    if let Some(sampler) = AreaSampler::new(tris) {
+                        lights.push(LightInfo::Area {
+                            polygon,
+                            normal: poly.normal,
+                            radiance,
+                            sampler,
+                        });
+                    }
+                }
+            }
+        }
+        Ok(RenderContext {
+            scene,
+            kd,
+            frame,
+            opts,
+            lights,
+            offset: RAY_OFFSET_REL * scale,
+        })
+    }
+}
+
+/// Scratch buffers reused across shading calls of one worker (no allocation per sample).
+#[derive(Default)]
+pub struct Scratch {
+    pub square: Vec<DVec2>,
+    pub area: Vec<AreaSample>,
+}
+
+/// Irradiance (per colour channel, W/m^2 times the lights' colours) at `point` on a surface
+/// with unit normal `normal` (one-sided: light from behind `normal` counts zero), from every
+/// light, with shadows. `skip_polygon` is the polygon the point lies on (it neither lights
+/// nor shadows itself). Area lights use `ctx.opts.light_samples` stratified samples each.
+pub fn irradiance(
+    ctx: &RenderContext,
+    point: DVec3,
+    normal: DVec3,
+    skip_polygon: Option<u32>,
+    rng: &mut Rng,
+    scratch: &mut Scratch,
+    counts: &mut RayCounts,
+) -> DVec3 {
+    let origin = point + normal * ctx.offset;
+    let mut e = DVec3::ZERO;
+    for light in &ctx.lights {
+        match light {
+            LightInfo::Point {
+                position,
+                intensity,
+            } => {
+                // Point light: I cos / r^2, measured from the surface point itself.
+                let d = *position - point;
+                let r2 = d.length_squared();
+                let cos = normal.dot(d);
+                if !(cos > 0.0 && r2 > 0.0) {
+                    continue;
+                }
+                let r = r2.sqrt();
+                if !shadowed(ctx, origin, *position, counts) {
+                    e += *intensity * (cos / (r * r2));
+                }
+            }
+            LightInfo::Area {
+                polygon,
+                normal: ln,
+                radiance,
+                sampler,
+            } => {
+                if skip_polygon == Some(*polygon) {
+                    continue;
+                }
+                let n = ctx.opts.light_samples.max(1);
+                scratch.area.clear();
+                sampler.sample(n, rng, &mut scratch.square, &mut scratch.area);
+                let mut sum = 0.0;
+                for s in &scratch.area {
+                    // Geometry term cos_s cos_l / r^2 with one-sided emission (front = ln).
+                    let d = s.point - point;
+                    let r2 = d.length_squared();
+                    let cos_s = normal.dot(d);
+                    let cos_l = -ln.dot(d);
+                    if !(cos_s > 0.0 && cos_l > 0.0 && r2 > 0.0) {
+                        continue;
+                    }
+                    if !shadowed(ctx, origin, s.point, counts) {
+                        sum += s.weight * cos_s * cos_l / (r2 * r2);
+                    }
+                }
+                e += *radiance * sum;
+            }
+        }
+    }
+    e
+}
+
+/// Whether the segment from `origin` to `target` is blocked, stopping `ctx.offset` short of
+/// the target (so the light polygon does not shadow its own samples).
+fn shadowed(ctx: &RenderContext, origin: DVec3, target: DVec3, counts: &mut RayCounts) -> bool {
+    let dir = target - origin;
+    let len = dir.length();
+    if !(len > ctx.offset) {
+        // Closer than the offset: nothing can fit between.
+        return false;
+    }
+    counts.shadow += 1;
+    let t_max = 1.0 - ctx.offset / len;
+    ctx.kd.occluded(&Ray { origin, dir }, 0.0, t_max)
+}
+
+/// Radiance leaving visible point `point` of triangle `tri` toward the viewer: `normal` is the
+/// triangle's geometric normal (any orientation), `wo` points from the surface toward the
+/// viewer. Full shading: emission (if `point` is on an emitter's front) plus albedo / pi times
+/// the irradiance on the side facing `wo`. Flat shading: albedo, or the emission for an
+/// emitter's front.
+#[allow(clippy::too_many_arguments)]
+pub fn shade_hit(
+    ctx: &RenderContext,
+    point: DVec3,
+    normal: DVec3,
+    tri: u32,
+    wo: DVec3,
+    rng: &mut Rng,
+    scratch: &mut Scratch,
+    counts: &mut RayCounts,
+) -> DVec3 {
+    let scene = ctx.scene;
+    let polygon = scene.tri_polygon[tri as usize];
+    let poly = &scene.polygons[polygon as usize];
+    let mat = &scene.materials[poly.material as usize];
+    // Emission is one-sided: the front is the side the polygon's normal points to.
+    let front = poly.normal.dot(wo) > 0.0;
+    let emitted = if mat.is_emissive() && front {
+        mat.emission
+    } else {
+        DVec3::ZERO
+    };
+    match ctx.opts.shading {
+        Shading::Flat => {
+            if mat.is_emissive() && front {
+                emitted
+            } else {
+                mat.albedo
+            }
+        }
+        Shading::Full => {
+            // Two-sided Lambertian: use the normal on the viewer's side.
+            let n = normal.normalize_or_zero();
+            let n = if n.dot(wo) < 0.0 { -n } else { n };
+            if n == DVec3::ZERO {
+                return emitted;
+            }
+            let e = irradiance(ctx, point, n, Some(polygon), rng, scratch, counts);
+            emitted + mat.albedo * (1.0 / PI) * e
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{Camera, Material};
+
+    fn scene() -> Scene {
+        let cam = Camera {
+            eye: DVec3::new(0.0, 1.0, -5.0),
+            target: DVec3::new(0.0, 0.0, 0.0),
+            up: DVec3::Y,
+            fov_y_deg: 40.0,
+        };
+        let mut s = Scene::new(cam, 8, 8);
+        let m = s.add_material(Material::default_grey());
+        s.add_polygon(
+            &[
+                DVec3::new(-1.0, 0.0, -1.0),
+                DVec3::new(-1.0, 0.0, 1.0),
+                DVec3::new(1.0, 0.0, 1.0),
+                DVec3::new(1.0, 0.0, -1.0),
+            ],
+            m,
+        )
+        .unwrap();
+        s
+    }
+
+    #[test]
+    fn point_light_behind_surface_gives_nothing_and_blocker_shadows() {
+        let mut s = scene();
+        s.add_point_light(DVec3::new(0.0, -2.0, 0.0), DVec3::ONE);
+        let ctx = RenderContext::new(&s, RenderOptions::default()).unwrap();
+        let (mut rng, mut sc, mut c) = (Rng::new(1, 1), Scratch::default(), RayCounts::default());
+        let p = DVec3::new(0.2, 0.0, 0.1);
+        // Lit from below but the normal is +y: zero, and no ray is traced for it.
+        let e = irradiance(&ctx, p, DVec3::Y, Some(0), &mut rng, &mut sc, &mut c);
+        assert_eq!(e, DVec3::ZERO);
+        assert_eq!(c.shadow, 0);
+        // Seen from below (normal -y), the floor itself must not shadow the point.
+        let e = irradiance(&ctx, p, -DVec3::Y, Some(0), &mut rng, &mut sc, &mut c);
+        let d = DVec3::new(0.0, -2.0, 0.0) - p;
+        let want = d.y.abs() / d.length().powi(3);
+        assert!((e.x - want).abs() <= 1e-12 * want, "{e} vs {want}");
+        // A point above the floor, lit from below, is in the floor's shadow.
+        let q = DVec3::new(0.0, 1.0, 0.0);
+        let e = irradiance(&ctx, q, -DVec3::Y, None, &mut rng, &mut sc, &mut c);
+        assert_eq!(e, DVec3::ZERO);
+        assert_eq!(c.shadow, 2);
+    }
+
+    #[test]
+    fn emitter_front_emits_and_back_reflects() {
+        let mut s = scene();
+        let mut lm = Material::default_grey();
+        lm.albedo = DVec3::new(0.1, 0.2, 0.3);
+        lm.emission = DVec3::new(5.0, 6.0, 7.0);
+        let lm = s.add_material(lm);
+        // Light at y = 2 facing down (-y): vertex order clockwise seen from above.
+        let p = s
+            .add_polygon(
+                &[
+                    DVec3::new(-0.5, 2.0, -0.5),
+                    DVec3::new(0.5, 2.0, -0.5),
+                    DVec3::new(0.5, 2.0, 0.5),
+                    DVec3::new(-0.5, 2.0, 0.5),
+                ],
+                lm,
+            )
+            .unwrap();
+        assert!(s.polygons[p as usize].normal.y < 0.0);
+        let tri = s.polygons[p as usize].first_tri;
+        let (mut rng, mut sc, mut c) = (Rng::new(1, 1), Scratch::default(), RayCounts::default());
+        let at = DVec3::new(0.0, 2.0, 0.0);
+        for shading in [Shading::Full, Shading::Flat] {
+            let opts = RenderOptions {
+                shading,
+                ..RenderOptions::default()
+            };
+            let ctx = RenderContext::new(&s, opts).unwrap();
+            let n = DVec3::Y;
+            let below = shade_hit(&ctx, at, n, tri, -DVec3::Y, &mut rng, &mut sc, &mut c);
+            assert_eq!(below, DVec3::new(5.0, 6.0, 7.0));
+            let above = shade_hit(&ctx, at, n, tri, DVec3::Y, &mut rng, &mut sc, &mut c);
+            // Full: nothing lights the back (the light's only light is itself) -> black.
+            let want = match shading {
+                Shading::Full => DVec3::ZERO,
+                Shading::Flat => DVec3::new(0.1, 0.2, 0.3),
+            };
+            assert_eq!(above, want);
+        }
+    }
+}

@@ -11,3 +11,16 @@
 /// leave. 1e-9 of the diagonal is about 2^-30: well above f64 rounding of coordinates
 /// (2^-52 relative), well below any feature a scene models.
 pub const RAY_OFFSET_REL: f64 = 1e-9;
+
+// ---- Point-ray renderer, output, compare ----------------------------------------------------
+
+/// Added to the reference value squared in the relative MSE, mean of (a-b)^2 / (b^2 + this):
+/// keeps dark reference pixels (b = 0) from dominating; 1e-2 means errors in pixels darker than
+/// about 0.1 are weighed as absolute errors. This is the usual value of the metric in the
+/// rendering literature, so our numbers compare with published ones.
+pub const REL_MSE_EPS: f64 = 1e-2;
+
+/// Scale of the ray offset when a scene has no extent (no triangles, or all in one point):
+/// the offset is then `RAY_OFFSET_REL * RAY_OFFSET_MIN_SCALE`, an absolute length, so shadow
+/// rays are still pushed off their surface. 1.0 is the natural unit of a scene file.
+pub const RAY_OFFSET_MIN_SCALE: f64 = 1.0;
