@@ -1,0 +1,292 @@
+//! Whole-render tests of the point-ray renderer against closed forms and high-spp references.
+
+use glam::DVec3;
+use svazek::compare::compare;
+use svazek::output::Image;
+use svazek::raytrace::{Rendered, render, render_with_threads, test_scenes::cornell_like};
+use svazek::sampling::{Purpose, Rng};
+use svazek::scene::{Camera, Material, Scene};
+use svazek::shading::{RayCounts, RenderContext, RenderOptions, Scratch, Shading, irradiance};
+
+fn no_progress(_: u64) {}
+
+fn to_image(r: &Rendered) -> Image {
+    Image {
+        width: r.width,
+        height: r.height,
+        rgb: r.rgb.clone(),
+        layers: Vec::new(),
+    }
+}
+
+fn grey(s: &mut Scene, albedo: DVec3, emission: DVec3) -> u32 {
+    s.add_material(Material {
+        name: "m".into(),
+        albedo,
+        emission,
+    })
+}
+
+/// Lambert's closed form for the irradiance at the origin (normal +z) from a uniform
+/// rectangle of radiance `l` in the plane z = h, spanning [x0, x1] x [y0, y1], facing the
+/// point: superposition of four corner rectangles, each with the view factor
+/// F(X, Y) = 1/(2 pi) [X/sqrt(1+X^2) atan(Y/sqrt(1+X^2)) + Y/sqrt(1+Y^2) atan(X/sqrt(1+Y^2))]
+/// of a rectangle with one corner above the point (X, Y its sides over h; odd in X and in Y,
+/// so signed sides superpose). E = pi L F.
+fn lambert_parallel_rect(l: f64, h: f64, x0: f64, x1: f64, y0: f64, y1: f64) -> f64 {
+    let f = |x: f64, y: f64| {
+        let (x, y) = (x / h, y / h);
+        let (sx, sy) = ((1.0 + x * x).sqrt(), (1.0 + y * y).sqrt());
+        (x / sx * (y / sx).atan() + y / sy * (x / sy).atan()) / (2.0 * std::f64::consts::PI)
+    };
+    let ff = f(x1, y1) - f(x0, y1) - f(x1, y0) + f(x0, y0);
+    std::f64::consts::PI * l * ff
+}
+
+/// A floor y = 0 ([-5, 5]^2) under a square light [-1, 1]^2 at height `h` facing down.
+fn light_over_floor(h: f64, radiance: DVec3) -> Scene {
+    let cam = Camera {
+        eye: DVec3::new(0.0, 3.0, -8.0),
+        target: DVec3::ZERO,
+        up: DVec3::Y,
+        fov_y_deg: 45.0,
+    };
+    let mut s = Scene::new(cam, 8, 8);
+    let floor = grey(&mut s, DVec3::splat(0.5), DVec3::ZERO);
+    let light = grey(&mut s, DVec3::splat(0.5), radiance);
+    let p = DVec3::new;
+    s.add_polygon(
+        &[p(-5., 0., -5.), p(-5., 0., 5.), p(5., 0., 5.), p(5., 0., -5.)],
+        floor,
+    )
+    .unwrap();
+    let lp = s
+        .add_polygon(
+            &[p(-1., h, -1.), p(1., h, -1.), p(1., h, 1.), p(-1., h, 1.)],
+            light,
+        )
+        .unwrap();
+    assert!(s.polygons[lp as usize].normal.y < 0.0, "light must face down");
+    s
+}
+
+#[test]
+fn area_light_irradiance_matches_lambert_within_4_se() {
+    let h = 1.5;
+    let radiance = DVec3::new(2.0, 3.0, 5.0);
+    let s = light_over_floor(h, radiance);
+    let opts = RenderOptions {
+        light_samples: 16,
+        ..RenderOptions::default()
+    };
+    let ctx = RenderContext::new(&s, opts).unwrap();
+    let mut scratch = Scratch::default();
+    let mut counts = RayCounts::default();
+    let k = 400;
+    for (pi, &(x, z)) in [(0.0, 0.0), (0.5, 0.3), (-1.5, 0.7), (2.5, -2.0)]
+        .iter()
+        .enumerate()
+    {
+        let point = DVec3::new(x, 0.0, z);
+        // Light rectangle relative to the point: x in [-1-x, 1-x], z in [-1-z, 1-z].
+        let exact = lambert_parallel_rect(radiance.x, h, -1.0 - x, 1.0 - x, -1.0 - z, 1.0 - z);
+        let est: Vec<f64> = (0..k)
+            .map(|r| {
+                let mut rng = Rng::for_pixel(7, pi as u32, r, Purpose::Other);
+                let e = irradiance(
+                    &ctx,
+                    point,
+                    DVec3::Y,
+                    Some(0),
+                    &mut rng,
+                    &mut scratch,
+                    &mut counts,
+                );
+                // Channels scale with the light's colour.
+                assert!((e.y / e.x - 1.5).abs() < 1e-12 && (e.z / e.x - 2.5).abs() < 1e-12);
+                e.x
+            })
+            .collect();
+        let mean = est.iter().sum::<f64>() / k as f64;
+        let var = est.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / (k - 1) as f64;
+        let se = (var / k as f64).sqrt();
+        assert!(
+            (mean - exact).abs() <= 4.0 * se,
+            "point {point}: MC {mean} +- {se}, Lambert {exact}"
+        );
+        // The estimator must be informative: SE under 1 % of the value.
+        assert!(se < 0.01 * exact, "SE {se} too large for {exact}");
+    }
+    assert_eq!(counts.shadow, 4 * 400 * 16);
+}
+
+#[test]
+fn point_light_irradiance_is_exact() {
+    // The (non-emitting) square sits at y = 10, above the point light.
+    let mut s = light_over_floor(10.0, DVec3::ZERO);
+    s.lights.clear();
+    let pos = DVec3::new(0.3, 2.0, -0.4);
+    let intensity = DVec3::new(5.0, 6.0, 7.0);
+    s.add_point_light(pos, intensity);
+    let ctx = RenderContext::new(&s, RenderOptions::default()).unwrap();
+    let (mut scratch, mut counts) = (Scratch::default(), RayCounts::default());
+    let mut rng = Rng::new(1, 2);
+    let n = DVec3::new(0.2, 1.0, 0.1).normalize();
+    for &(x, z) in &[(0.0, 0.0), (1.0, 2.0), (-3.0, 4.0)] {
+        let p = DVec3::new(x, 0.0, z);
+        let d = pos - p;
+        let cos = n.dot(d) / d.length();
+        let want = intensity * cos / d.length_squared();
+        let e = irradiance(&ctx, p, n, Some(0), &mut rng, &mut scratch, &mut counts);
+        for k in 0..3 {
+            assert!((e[k] - want[k]).abs() <= 1e-12 * want[k], "{e} vs {want}");
+        }
+    }
+    // A blocker between point and light: fully shadowed.
+    let m = grey(&mut s, DVec3::ONE, DVec3::ZERO);
+    let q = DVec3::new;
+    s.add_polygon(&[q(-1., 1., -1.), q(-1., 1., 1.), q(1., 1., 1.), q(1., 1., -1.)], m);
+    let ctx = RenderContext::new(&s, RenderOptions::default()).unwrap();
+    let e = irradiance(&ctx, DVec3::ZERO, DVec3::Y, Some(0), &mut rng, &mut scratch, &mut counts);
+    assert_eq!(e, DVec3::ZERO);
+}
+
+fn render_box(spp: u32, seed: u64, size: u32) -> Rendered {
+    let s = cornell_like(size, size);
+    let opts = RenderOptions {
+        spp,
+        seed,
+        ..RenderOptions::default()
+    };
+    let ctx = RenderContext::new(&s, opts).unwrap();
+    render(&ctx, &no_progress)
+}
+
+#[test]
+fn box_scene_rmse_falls_with_spp() {
+    let reference = to_image(&render_box(4096, 99, 24));
+    let r16 = compare(&to_image(&render_box(16, 1, 24)), &reference).unwrap();
+    let r64 = compare(&to_image(&render_box(64, 2, 24)), &reference).unwrap();
+    assert!(r16.rmse > 0.0);
+    assert!(
+        r64.rmse <= 0.6 * r16.rmse,
+        "RMSE(64) = {} vs RMSE(16) = {}",
+        r64.rmse,
+        r16.rmse
+    );
+    // And the image is lit: a mean well above zero, no NaN (compare rejects NaN).
+    let mean: f64 = reference.rgb.iter().map(|p| f64::from(p[0])).sum::<f64>() / 576.0;
+    assert!(mean > 0.05, "{mean}");
+}
+
+#[test]
+fn same_bits_with_one_and_two_threads() {
+    // 40 x 24: partial tiles on both axes.
+    let s = cornell_like(40, 24);
+    let opts = RenderOptions {
+        spp: 4,
+        light_samples: 2,
+        seed: 5,
+        ..RenderOptions::default()
+    };
+    let ctx = RenderContext::new(&s, opts).unwrap();
+    let a = render_with_threads(&ctx, 1, &no_progress).unwrap();
+    let b = render_with_threads(&ctx, 2, &no_progress).unwrap();
+    let bits = |r: &Rendered| -> Vec<u32> {
+        r.rgb
+            .iter()
+            .flat_map(|p| p.map(f32::to_bits))
+            .chain(r.depth.iter().map(|z| z.to_bits()))
+            .collect()
+    };
+    assert_eq!(bits(&a), bits(&b));
+    assert_eq!(a.counts, b.counts);
+    // A different seed changes the image (the test can fail).
+    let opts2 = RenderOptions { seed: 6, ..opts };
+    let ctx2 = RenderContext::new(&s, opts2).unwrap();
+    let c = render_with_threads(&ctx2, 2, &no_progress).unwrap();
+    assert_ne!(bits(&a), bits(&c));
+}
+
+#[test]
+fn flat_shading_is_exact_inside_polygons() {
+    let cam = Camera {
+        eye: DVec3::ZERO,
+        target: DVec3::Z,
+        up: DVec3::Y,
+        fov_y_deg: 60.0,
+    };
+    let (w, h) = (32u32, 24u32);
+    let mut s = Scene::new(cam, w, h);
+    let wall_albedo = DVec3::new(0.8, 0.3, 0.1);
+    let wall = grey(&mut s, wall_albedo, DVec3::ZERO);
+    let light_albedo = DVec3::new(0.25, 0.5, 0.75);
+    let emission = DVec3::new(2.0, 3.0, 4.0);
+    let light = grey(&mut s, light_albedo, emission);
+    let p = DVec3::new;
+    // Rectangles perpendicular to the view: (x0, x1, y0, y1, z).
+    let wall_r = (-3.0, 5.0, -2.0, 4.0, 10.0);
+    let front_r = (-2.0, -0.5, -1.0, 1.0, 8.0); // emitter facing the camera (normal -z)
+    let back_r = (1.0, 2.5, -1.5, 0.5, 8.0); // emitter facing away (normal +z)
+    let quad = |r: (f64, f64, f64, f64, f64), facing_camera: bool| {
+        let (x0, x1, y0, y1, z) = r;
+        let mut q = vec![p(x0, y0, z), p(x0, y1, z), p(x1, y1, z), p(x1, y0, z)];
+        if !facing_camera {
+            q.reverse();
+        }
+        q
+    };
+    s.add_polygon(&quad(wall_r, true), wall).unwrap();
+    let fp = s.add_polygon(&quad(front_r, true), light).unwrap();
+    let bp = s.add_polygon(&quad(back_r, false), light).unwrap();
+    assert!(s.polygons[fp as usize].normal.z < 0.0 && s.polygons[bp as usize].normal.z > 0.0);
+
+    let opts = RenderOptions {
+        spp: 9,
+        shading: Shading::Flat,
+        ..RenderOptions::default()
+    };
+    let ctx = RenderContext::new(&s, opts).unwrap();
+    let out = render(&ctx, &no_progress);
+    // Film rectangle of each quad (projection is axis-aligned for these planes).
+    let film = |r: (f64, f64, f64, f64, f64)| {
+        let a = ctx.frame.project(p(r.0, r.2, r.4)).unwrap();
+        let b = ctx.frame.project(p(r.1, r.3, r.4)).unwrap();
+        (a.x.min(b.x), a.x.max(b.x), a.y.min(b.y), a.y.max(b.y))
+    };
+    let inside = |f: (f64, f64, f64, f64), i: u32, j: u32| {
+        let (i, j) = (f64::from(i), f64::from(j));
+        f.0 < i && i + 1.0 < f.1 && f.2 < j && j + 1.0 < f.3
+    };
+    let touches = |f: (f64, f64, f64, f64), i: u32, j: u32| {
+        let (i, j) = (f64::from(i), f64::from(j));
+        f.0 <= i + 1.0 && i <= f.1 && f.2 <= j + 1.0 && j <= f.3
+    };
+    let (fw, ff, fb) = (film(wall_r), film(front_r), film(back_r));
+    let mut tested = [0usize; 4];
+    let f32v = |v: DVec3| [v.x as f32, v.y as f32, v.z as f32];
+    for j in 0..h {
+        for i in 0..w {
+            let got = out.rgb[(j * w + i) as usize];
+            let want = if inside(ff, i, j) {
+                tested[0] += 1;
+                Some(f32v(emission))
+            } else if inside(fb, i, j) {
+                tested[1] += 1;
+                Some(f32v(light_albedo))
+            } else if inside(fw, i, j) && !touches(ff, i, j) && !touches(fb, i, j) {
+                tested[2] += 1;
+                Some(f32v(wall_albedo))
+            } else if !touches(fw, i, j) {
+                tested[3] += 1;
+                Some([0.0; 3])
+            } else {
+                None
+            };
+            if let Some(want) = want {
+                assert_eq!(got, want, "pixel ({i}, {j})");
+            }
+        }
+    }
+    assert!(tested.iter().all(|&t| t >= 4), "too few pixels tested: {tested:?}");
+}
