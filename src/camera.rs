@@ -107,7 +107,7 @@ impl CameraFrame {
     pub fn project(&self, p: DVec3) -> Option<DVec2> {
         let d = p - self.eye;
         let depth = d.dot(self.forward);
-        if !(depth > 0.0) {
+        if depth.is_nan() || depth <= 0.0 {
             return None;
         }
         // On the film plane: eye + d / depth = origin + x u + y v.

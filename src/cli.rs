@@ -35,7 +35,11 @@ pub const MAX_THREADS: usize = 1024;
 pub const DEFAULT_OUTPUT: &str = "render.png";
 
 #[derive(Parser, Debug)]
-#[command(name = "svazek", version, about = "Generalized-ray (beam and cone) tracer")]
+#[command(
+    name = "svazek",
+    version,
+    about = "Generalized-ray (beam and cone) tracer"
+)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Option<Command>,
@@ -164,14 +168,36 @@ where
     }
 }
 
-/// The first line of clap's message without its `error: ` prefix.
+/// Clap's message as one line: its first paragraph joined, plus the possible values if it
+/// lists them, without the `error: ` prefix and the usage block.
 fn one_line_clap(e: &clap::Error) -> String {
     let s = e.render().to_string();
-    let first = s
+    let mut parts: Vec<&str> = Vec::new();
+    for l in s.lines() {
+        let t = l.trim();
+        if t.is_empty() || t.starts_with("Usage:") || t.starts_with("For more information") {
+            if parts.is_empty() {
+                continue;
+            }
+            break;
+        }
+        parts.push(t);
+    }
+    if let Some(pv) = s
         .lines()
-        .find(|l| !l.trim().is_empty())
-        .unwrap_or("invalid arguments");
-    first.trim().trim_start_matches("error:").trim().to_string()
+        .map(str::trim)
+        .find(|l| l.starts_with("[possible values"))
+        && !parts.contains(&pv)
+    {
+        parts.push(pv);
+    }
+    let line = parts.join(" ");
+    let line = line.trim_start_matches("error:").trim();
+    if line.is_empty() {
+        "invalid arguments".into()
+    } else {
+        line.to_string()
+    }
 }
 
 fn one_line(s: &str) -> String {
@@ -192,7 +218,9 @@ fn render_command(args: &RenderArgs, bare: bool) -> Result<()> {
     let opts = args.options();
     if opts.method != Method::Ray {
         let name = format!("{:?}", args.method).to_lowercase();
-        return Err(Error::Usage(format!("--method {name} is not yet implemented")));
+        return Err(Error::Usage(format!(
+            "--method {name} is not yet implemented"
+        )));
     }
     let mut scene = match &args.scene {
         Some(p) => load_scene(p)?,
@@ -236,7 +264,10 @@ fn report_warnings(scene: &Scene) {
         eprintln!("svazek: warning: {}", one_line(w));
     }
     if st.degenerate_faces > 0 {
-        eprintln!("svazek: warning: skipped {} degenerate faces", st.degenerate_faces);
+        eprintln!(
+            "svazek: warning: skipped {} degenerate faces",
+            st.degenerate_faces
+        );
     }
     if st.degenerate_triangles > 0 {
         eprintln!(

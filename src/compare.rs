@@ -39,7 +39,9 @@ pub fn compare(a: &Image, b: &Image) -> Result<Metrics> {
         for k in 0..3 {
             let (x, y) = (f64::from(pa[k]), f64::from(pb[k]));
             if !(x.is_finite() && y.is_finite()) {
-                return Err(Error::Usage("an image contains NaN or infinite values".into()));
+                return Err(Error::Usage(
+                    "an image contains NaN or infinite values".into(),
+                ));
             }
             let d = x - y;
             se += d * d;

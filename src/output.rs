@@ -54,13 +54,24 @@ impl Image {
         let n = (self.width as usize)
             .checked_mul(self.height as usize)
             .filter(|&n| n > 0)
-            .ok_or_else(|| img_err(path, format!("bad image size {}x{}", self.width, self.height)))?;
+            .ok_or_else(|| {
+                img_err(
+                    path,
+                    format!("bad image size {}x{}", self.width, self.height),
+                )
+            })?;
         if self.rgb.len() != n {
-            return Err(img_err(path, format!("RGB has {} pixels, not {n}", self.rgb.len())));
+            return Err(img_err(
+                path,
+                format!("RGB has {} pixels, not {n}", self.rgb.len()),
+            ));
         }
         for (name, v) in &self.layers {
             if v.len() != n {
-                return Err(img_err(path, format!("layer {name} has {} values, not {n}", v.len())));
+                return Err(img_err(
+                    path,
+                    format!("layer {name} has {} values, not {n}", v.len()),
+                ));
             }
             if name.is_empty() || ["R", "G", "B"].contains(&name.as_str()) {
                 return Err(img_err(path, format!("bad layer name {name:?}")));
@@ -104,11 +115,7 @@ impl Image {
     /// 8-bit sRGB of the RGB clamped to [0, 1].
     pub fn write_png(&self, path: &Path) -> Result<()> {
         self.check(path)?;
-        let bytes: Vec<u8> = self
-            .rgb
-            .iter()
-            .flat_map(|p| p.map(|c| encode_srgb8(c)))
-            .collect();
+        let bytes: Vec<u8> = self.rgb.iter().flat_map(|p| p.map(encode_srgb8)).collect();
         image::save_buffer_with_format(
             path,
             &bytes,
@@ -146,7 +153,10 @@ fn read_exr(path: &Path) -> Result<Image> {
             .ok_or_else(|| img_err(path, format!("no channel {name}")))?;
         let v: Vec<f32> = c.sample_data.values_as_f32().collect();
         if v.len() != n {
-            return Err(img_err(path, format!("channel {name} has {} samples", v.len())));
+            return Err(img_err(
+                path,
+                format!("channel {name} has {} samples", v.len()),
+            ));
         }
         Ok(v)
     };
@@ -202,7 +212,11 @@ pub fn srgb_decode(y: f64) -> f64 {
 
 /// Linear value to an 8-bit sRGB code: clamped to [0, 1] (NaN to 0), rounded to nearest.
 pub fn encode_srgb8(x: f32) -> u8 {
-    let x = if x.is_nan() { 0.0 } else { f64::from(x).clamp(0.0, 1.0) };
+    let x = if x.is_nan() {
+        0.0
+    } else {
+        f64::from(x).clamp(0.0, 1.0)
+    };
     (srgb_encode(x) * 255.0).round() as u8
 }
 

@@ -99,13 +99,16 @@ fn fix(x: f64, m: f64) -> f64 {
     if x.is_nan() { 0.0 } else { x.clamp(-m, m) }
 }
 
+/// One finished tile: its index, row-major RGB and depth, and its ray counts.
+type TileOut = (u32, Vec<[f32; 3]>, Vec<f32>, RayCounts);
+
 /// Renders the whole image with point rays on the current rayon pool. `progress` is called
 /// with the number of pixels of each finished tile.
 pub fn render(ctx: &RenderContext, progress: &(dyn Fn(u64) + Sync)) -> Rendered {
     let (w, h) = (ctx.frame.width, ctx.frame.height);
     let (tx, ty) = (w.div_ceil(TILE), h.div_ceil(TILE));
     // Each tile renders into its own buffer; they are scattered afterwards in tile order.
-    let tiles: Vec<(u32, Vec<[f32; 3]>, Vec<f32>, RayCounts)> = (0..tx * ty)
+    let tiles: Vec<TileOut> = (0..tx * ty)
         .into_par_iter()
         .map(|t| {
             let (x0, y0) = ((t % tx) * TILE, (t / tx) * TILE);
@@ -224,15 +227,26 @@ pub mod test_scenes {
         let p = |x: f64, y: f64, z: f64| DVec3::new(x, y, z);
         let (w, h, d) = (555.0, 548.8, 559.2);
         // Inward-facing walls (normals point into the room).
-        s.add_polygon(&[p(0., 0., 0.), p(0., 0., d), p(w, 0., d), p(w, 0., 0.)], white); // floor
+        s.add_polygon(
+            &[p(0., 0., 0.), p(0., 0., d), p(w, 0., d), p(w, 0., 0.)],
+            white,
+        ); // floor
         s.add_polygon(&[p(0., h, 0.), p(w, h, 0.), p(w, h, d), p(0., h, d)], white); // ceiling
         s.add_polygon(&[p(0., 0., d), p(0., h, d), p(w, h, d), p(w, 0., d)], white); // back
         s.add_polygon(&[p(w, 0., 0.), p(w, 0., d), p(w, h, d), p(w, h, 0.)], red); // x = 555
-        s.add_polygon(&[p(0., 0., 0.), p(0., h, 0.), p(0., h, d), p(0., 0., d)], green); // x = 0
+        s.add_polygon(
+            &[p(0., 0., 0.), p(0., h, 0.), p(0., h, d), p(0., 0., d)],
+            green,
+        ); // x = 0
         // Light facing down (-y).
         let ly = h - 0.5;
         s.add_polygon(
-            &[p(213., ly, 227.), p(343., ly, 227.), p(343., ly, 332.), p(213., ly, 332.)],
+            &[
+                p(213., ly, 227.),
+                p(343., ly, 227.),
+                p(343., ly, 332.),
+                p(213., ly, 332.),
+            ],
             light,
         );
         add_box(&mut s, p(290., 0., 250.), p(450., 330., 420.), white, true);

@@ -90,7 +90,7 @@ pub fn grid_dims(n: u32) -> (u32, u32) {
     while (nx + 1) * (nx + 1) <= n {
         nx += 1;
     }
-    while n % nx != 0 {
+    while !n.is_multiple_of(nx) {
         nx -= 1;
     }
     (nx, n / nx)
@@ -157,13 +157,22 @@ impl AreaSampler {
     /// Appends `n` stratified uniform samples of the area: stratified unit-square samples
     /// whose first coordinate picks a triangle by the area CDF and is remapped into [0, 1)
     /// within that triangle's span, then mapped square-to-triangle.
-    pub fn sample(&self, n: u32, rng: &mut Rng, scratch: &mut Vec<DVec2>, out: &mut Vec<AreaSample>) {
+    pub fn sample(
+        &self,
+        n: u32,
+        rng: &mut Rng,
+        scratch: &mut Vec<DVec2>,
+        out: &mut Vec<AreaSample>,
+    ) {
         scratch.clear();
         stratified_2d(n, rng, scratch);
         let weight = self.area / f64::from(n.max(1));
         for s in scratch.iter() {
             // Step 1: triangle choice by the CDF (first k with s.x < cdf[k]).
-            let k = self.cdf.partition_point(|&c| c <= s.x).min(self.cdf.len() - 1);
+            let k = self
+                .cdf
+                .partition_point(|&c| c <= s.x)
+                .min(self.cdf.len() - 1);
             let lo = if k == 0 { 0.0 } else { self.cdf[k - 1] };
             let span = self.cdf[k] - lo;
             // Step 2: remap s.x into [0, 1) inside that triangle's slice of the CDF.
@@ -263,7 +272,13 @@ mod tests {
             let p = a.point;
             assert!(p.x >= 0.0 && p.y >= 0.0 && p.x <= 2.0 && p.y <= 2.0);
             assert!(!(p.x > 1.0 && p.y > 1.0), "outside the L: {p:?}");
-            let k = if p.x > 1.0 { 1 } else if p.y > 1.0 { 2 } else { 0 };
+            let k = if p.x > 1.0 {
+                1
+            } else if p.y > 1.0 {
+                2
+            } else {
+                0
+            };
             counts[k] += 1;
         }
         // A 60 x 60 grid: the CDF steps 1/3, 2/3 fall on column edges, so stratification

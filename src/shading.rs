@@ -246,7 +246,7 @@ pub fn irradiance(
 fn shadowed(ctx: &RenderContext, origin: DVec3, target: DVec3, counts: &mut RayCounts) -> bool {
     let dir = target - origin;
     let len = dir.length();
-    if !(len > ctx.offset) {
+    if len.is_nan() || len <= ctx.offset {
         // Closer than the offset: nothing can fit between.
         return false;
     }

@@ -56,7 +56,12 @@ fn light_over_floor(h: f64, radiance: DVec3) -> Scene {
     let light = grey(&mut s, DVec3::splat(0.5), radiance);
     let p = DVec3::new;
     s.add_polygon(
-        &[p(-5., 0., -5.), p(-5., 0., 5.), p(5., 0., 5.), p(5., 0., -5.)],
+        &[
+            p(-5., 0., -5.),
+            p(-5., 0., 5.),
+            p(5., 0., 5.),
+            p(5., 0., -5.),
+        ],
         floor,
     )
     .unwrap();
@@ -66,7 +71,10 @@ fn light_over_floor(h: f64, radiance: DVec3) -> Scene {
             light,
         )
         .unwrap();
-    assert!(s.polygons[lp as usize].normal.y < 0.0, "light must face down");
+    assert!(
+        s.polygons[lp as usize].normal.y < 0.0,
+        "light must face down"
+    );
     s
 }
 
@@ -145,9 +153,25 @@ fn point_light_irradiance_is_exact() {
     // A blocker between point and light: fully shadowed.
     let m = grey(&mut s, DVec3::ONE, DVec3::ZERO);
     let q = DVec3::new;
-    s.add_polygon(&[q(-1., 1., -1.), q(-1., 1., 1.), q(1., 1., 1.), q(1., 1., -1.)], m);
+    s.add_polygon(
+        &[
+            q(-1., 1., -1.),
+            q(-1., 1., 1.),
+            q(1., 1., 1.),
+            q(1., 1., -1.),
+        ],
+        m,
+    );
     let ctx = RenderContext::new(&s, RenderOptions::default()).unwrap();
-    let e = irradiance(&ctx, DVec3::ZERO, DVec3::Y, Some(0), &mut rng, &mut scratch, &mut counts);
+    let e = irradiance(
+        &ctx,
+        DVec3::ZERO,
+        DVec3::Y,
+        Some(0),
+        &mut rng,
+        &mut scratch,
+        &mut counts,
+    );
     assert_eq!(e, DVec3::ZERO);
 }
 
@@ -288,5 +312,8 @@ fn flat_shading_is_exact_inside_polygons() {
             }
         }
     }
-    assert!(tested.iter().all(|&t| t >= 4), "too few pixels tested: {tested:?}");
+    assert!(
+        tested.iter().all(|&t| t >= 4),
+        "too few pixels tested: {tested:?}"
+    );
 }
