@@ -246,7 +246,7 @@ fn render_command(args: &RenderArgs, bare: bool) -> Result<()> {
     let secs = start.elapsed().as_secs_f64();
     bar.finish_and_clear();
     write_rendered(&out, &args.output)?;
-    print_summary(&out, "ray", secs);
+    println!("{}", summary_line(&out, "ray", secs, &[]));
     if bare {
         println!(
             "svazek: rendered the default scene to {} (see `svazek --help`)",
@@ -290,20 +290,15 @@ fn check_size(scene: &Scene) -> Result<()> {
 
 /// Writes RGB and, to EXR, the depth as layer Z.
 pub fn write_rendered(out: &Rendered, path: &Path) -> Result<()> {
-    let img = Image {
-        width: out.width,
-        height: out.height,
-        rgb: out.rgb.clone(),
-        layers: vec![("Z".into(), out.depth.clone())],
-    };
-    img.write(path)
+    out.to_image().write(path)
 }
 
-/// One summary line: size, method, seconds, rays, rays per second (beam counters go here too).
-fn print_summary(out: &Rendered, method: &str, secs: f64) {
+/// The summary line: size, method, seconds, rays, rays per second, then `extra` counters
+/// (name, value) such as the beam renderer's beams, splits and fallbacks.
+pub fn summary_line(out: &Rendered, method: &str, secs: f64, extra: &[(&str, u64)]) -> String {
     let rays = out.counts.total();
     let rate = if secs > 0.0 { rays as f64 / secs } else { 0.0 };
-    println!(
+    let mut s = format!(
         "svazek: {}x{} method {method}: {secs:.3} s, {rays} rays ({} primary, {} shadow), \
          {:.3} Mrays/s",
         out.width,
@@ -312,4 +307,8 @@ fn print_summary(out: &Rendered, method: &str, secs: f64) {
         out.counts.shadow,
         rate * 1e-6
     );
+    for (name, v) in extra {
+        s.push_str(&format!(", {v} {name}"));
+    }
+    s
 }

@@ -7,6 +7,7 @@
 //! ray, 0 where that ray hits nothing (background).
 
 use crate::kdtree::Hit;
+use crate::output::Image;
 use crate::sampling::{Purpose, Rng, stratified_2d};
 use crate::shading::{RayCounts, RenderContext, Scratch, shade_hit};
 use glam::DVec3;
@@ -24,6 +25,18 @@ pub struct Rendered {
     /// Depth along forward of the pixel-centre hit; 0 for background.
     pub depth: Vec<f32>,
     pub counts: RayCounts,
+}
+
+impl Rendered {
+    /// The image to write: RGB plus the depth as layer `Z` (EXR only).
+    pub fn to_image(&self) -> Image {
+        Image {
+            width: self.width,
+            height: self.height,
+            rgb: self.rgb.clone(),
+            layers: vec![("Z".into(), self.depth.clone())],
+        }
+    }
 }
 
 /// Radiance along one primary ray through film point (x, y) (0 for background).
