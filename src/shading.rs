@@ -116,8 +116,18 @@ pub struct RenderContext<'a> {
 impl<'a> RenderContext<'a> {
     /// Builds the KD-tree and prepares the lights. Errors on a degenerate camera.
     pub fn new(scene: &'a Scene, opts: RenderOptions) -> Result<RenderContext<'a>> {
-        let frame = CameraFrame::new(&scene.camera, scene.width, scene.height)?;
         let kd = KdTree::build(&scene.positions, &scene.triangles);
+        RenderContext::with_kdtree(scene, kd, opts)
+    }
+
+    /// As [`RenderContext::new`] with a tree already built over `scene.triangles`.
+    pub fn with_kdtree(
+        scene: &'a Scene,
+        kd: KdTree,
+        opts: RenderOptions,
+    ) -> Result<RenderContext<'a>> {
+        debug_assert_eq!(kd.triangle_count(), scene.triangles.len());
+        let frame = CameraFrame::new(&scene.camera, scene.width, scene.height)?;
         let b = kd.bounds();
         let diag = if b.is_empty() {
             0.0
