@@ -191,6 +191,7 @@ fn box_scene_rmse_falls_with_spp() {
     let reference = to_image(&render_box(4096, 99, 24));
     let r16 = compare(&to_image(&render_box(16, 1, 24)), &reference).unwrap();
     let r64 = compare(&to_image(&render_box(64, 2, 24)), &reference).unwrap();
+    eprintln!("RMSE(16) = {:.5}, RMSE(64) = {:.5}", r16.rmse, r64.rmse);
     assert!(r16.rmse > 0.0);
     assert!(
         r64.rmse <= 0.6 * r16.rmse,
