@@ -293,23 +293,29 @@ fn flat_shading_is_exact_inside_polygons() {
     for j in 0..h {
         for i in 0..w {
             let got = out.rgb[(j * w + i) as usize];
+            // Expected colour and depth of the pixel-centre hit (forward is +z; 0 = background).
             let want = if inside(ff, i, j) {
                 tested[0] += 1;
-                Some(f32v(emission))
+                Some((f32v(emission), 8.0))
             } else if inside(fb, i, j) {
                 tested[1] += 1;
-                Some(f32v(light_albedo))
+                Some((f32v(light_albedo), 8.0))
             } else if inside(fw, i, j) && !touches(ff, i, j) && !touches(fb, i, j) {
                 tested[2] += 1;
-                Some(f32v(wall_albedo))
+                Some((f32v(wall_albedo), 10.0))
             } else if !touches(fw, i, j) {
                 tested[3] += 1;
-                Some([0.0; 3])
+                Some(([0.0; 3], 0.0))
             } else {
                 None
             };
-            if let Some(want) = want {
+            if let Some((want, want_z)) = want {
                 assert_eq!(got, want, "pixel ({i}, {j})");
+                let z = f64::from(out.depth[(j * w + i) as usize]);
+                assert!(
+                    (z - want_z).abs() <= 1e-6 * want_z,
+                    "depth ({i}, {j}) = {z}"
+                );
             }
         }
     }
