@@ -3,6 +3,7 @@
 //! See ARCHITECTURE.md for the modules and their dependency direction.
 
 pub mod camera;
+pub mod chart;
 pub mod cli;
 pub mod compare;
 pub mod error;

@@ -20,3 +20,24 @@ pub const RAY_OFFSET_REL: f64 = 1e-9;
 /// rounding of a decimal literal) and rejects any visible fold; f64 rounding (1e-16) is far
 /// below it.
 pub const AREA_LIGHT_PLANARITY_REL: f64 = 1e-6;
+
+// ---- Sweep chart (svazek::chart) -------------------------------------------------------------
+
+/// A zero time or RMSE cannot go on a log axis; it is drawn at the axis floor, this factor
+/// times the smallest positive value on that axis: one decade below every real measurement, so
+/// a clamped point is visibly "lower than anything measured" without stretching the axis.
+pub const CHART_FLOOR_FACTOR: f64 = 0.1;
+
+/// Axis floor when an axis has no positive finite value at all (every point zero or skipped):
+/// any positive value gives a valid empty log axis; 1e-3 keeps its tick labels short.
+pub const CHART_FALLBACK_FLOOR: f64 = 1e-3;
+
+/// Multiplicative margin around the data before the log-axis range is widened to whole
+/// decades: 1.25 (about a tenth of a decade) keeps markers and their labels off the frame.
+pub const CHART_RANGE_PAD: f64 = 1.25;
+
+/// Log-axis ends sit this far (relative) outside their powers of ten: plotters finds its first
+/// tick as 10^ceil(ln(start)/ln(10)), which f64 rounding can push one decade too high for an
+/// exact power of ten (the end labels went missing). 1e-9 is far above that rounding (~1e-16)
+/// and far below a pixel.
+pub const CHART_DECADE_SLACK: f64 = 1e-9;
