@@ -344,3 +344,20 @@ fn unwritable_path_errors() {
     assert!(write_csv(&dir.join("a.csv"), "s", &sample()).is_err());
     assert!(write_chart(&dir.join("a.png"), "t", &sample()).is_err());
 }
+
+#[test]
+fn svg_escapes_markup_in_names() {
+    let series = vec![Series {
+        method: "beam & <soft> \"shadows\"".into(),
+        points: vec![pt("a<b", 0.5, 0.01, 0.1, 1)],
+    }];
+    let (svg, _) = render_svg("x & y", &series, 640, 480).unwrap();
+    let (texts, _) = svg_texts(&svg);
+    assert!(texts.iter().any(|t| t == "x &amp; y"), "{texts:?}");
+    assert!(texts.iter().any(|t| t.starts_with("beam &amp; &lt;soft&gt;")), "{texts:?}");
+    assert!(texts.iter().any(|t| t == "a&lt;b"), "{texts:?}");
+    // No raw markup characters leaked into text content.
+    for t in &texts {
+        assert!(!t.contains('<') && !t.contains('>'), "{t}");
+    }
+}
