@@ -645,9 +645,15 @@ mod tests {
             let n = newell(&pts);
             let nh = n.normalize();
             let mut proj = 0.0;
+            // The winding is kept in the projection the triangulation works in (the plane
+            // dropping the Newell normal's largest axis): a sliver of nearly collinear
+            // vertices can still fold against the polygon in 3D once the noise lifts its
+            // corners (a frozen case: 3-point runs at radius 0.1, 1e-4 noise), so the 3D
+            // normal of a single triangle is not the invariant; its projection is.
+            let k = n.abs().max_position();
             for tr in &t.tris {
                 let c = (pts[tr[1]] - pts[tr[0]]).cross(pts[tr[2]] - pts[tr[0]]);
-                prop_assert!(c.dot(n) > 0.0, "triangle wound against the polygon");
+                prop_assert!(c[k] * n[k] > 0.0, "triangle wound against the polygon");
                 proj += 0.5 * c.dot(nh);
             }
             // Projected onto the Newell normal the triangles tile the polygon's vector area.
