@@ -1,1 +1,401 @@
-//! (to be written)
+//! Polygon utilities in 2D (frame coordinates) and 3D (world coordinates).
+//!
+//! 2D polygons are `&[DVec2]`, closed implicitly (last vertex joins the first). Functions that
+//! need an orientation say so; [`signed_area`] is positive for counter-clockwise polygons.
+//! Clipping functions write into a caller-provided `Vec` so hot callers can reuse buffers.
+
+use glam::{DVec2, DVec3};
+
+use crate::tol;
+
+/// A half-space `n . x + d >= 0` in 3D (the "inside" is where the value is non-negative).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Plane {
+    pub n: DVec3,
+    pub d: f64,
+}
+
+impl Plane {
+    /// The plane through `p` with inward normal `n`.
+    pub fn through(p: DVec3, n: DVec3) -> Plane {
+        Plane { n, d: -n.dot(p) }
+    }
+
+    /// Signed value `n . x + d` (not normalised).
+    #[inline]
+    pub fn eval(&self, x: DVec3) -> f64 {
+        self.n.dot(x) + self.d
+    }
+
+    /// The same plane with the other side inside (exact: only signs change).
+    pub fn flipped(&self) -> Plane {
+        Plane {
+            n: -self.n,
+            d: -self.d,
+        }
+    }
+}
+
+/// 2D cross product `a x b` (z component).
+#[inline]
+pub fn cross2(a: DVec2, b: DVec2) -> f64 {
+    a.x * b.y - a.y * b.x
+}
+
+/// Twice the signed area of triangle `a b c` (positive when counter-clockwise).
+#[inline]
+pub fn orient2d(a: DVec2, b: DVec2, c: DVec2) -> f64 {
+    cross2(b - a, c - a)
+}
+
+/// True when every coordinate is finite.
+pub fn all_finite2(poly: &[DVec2]) -> bool {
+    poly.iter().all(|p| p.is_finite())
+}
+
+/// True when every coordinate is finite.
+pub fn all_finite3(poly: &[DVec3]) -> bool {
+    poly.iter().all(|p| p.is_finite())
+}
+
+/// Signed area (shoelace, relative to the first vertex to limit cancellation far from the
+/// origin). Positive for counter-clockwise polygons; 0 for fewer than 3 vertices.
+pub fn signed_area(poly: &[DVec2]) -> f64 {
+    if poly.len() < 3 {
+        return 0.0;
+    }
+    let o = poly[0];
+    let mut s = 0.0;
+    for w in poly[1..].windows(2) {
+        s += cross2(w[0] - o, w[1] - o);
+    }
+    0.5 * s
+}
+
+/// Area centroid; `None` for a polygon of (numerically) zero area or non-finite input.
+pub fn centroid(poly: &[DVec2]) -> Option<DVec2> {
+    if poly.len() < 3 || !all_finite2(poly) {
+        return None;
+    }
+    let o = poly[0];
+    let mut a2 = 0.0;
+    let mut c = DVec2::ZERO;
+    for w in poly[1..].windows(2) {
+        let (p, q) = (w[0] - o, w[1] - o);
+        let cr = cross2(p, q);
+        a2 += cr;
+        c += cr * (p + q);
+    }
+    if a2 == 0.0 {
+        return None;
+    }
+    let r = o + c / (3.0 * a2);
+    r.is_finite().then_some(r)
+}
+
+/// Reverse the polygon in place if it is clockwise (so that it becomes counter-clockwise).
+pub fn make_ccw(poly: &mut [DVec2]) {
+    if signed_area(poly) < 0.0 {
+        poly.reverse();
+    }
+}
+
+/// True when the polygon is convex and counter-clockwise (collinear vertices allowed), with
+/// positive area. Turns are compared with a relative slack [`tol::CONVEX_REL`].
+pub fn is_convex_ccw(poly: &[DVec2]) -> bool {
+    let n = poly.len();
+    if n < 3 || !all_finite2(poly) || signed_area(poly) <= 0.0 {
+        return false;
+    }
+    for i in 0..n {
+        let a = poly[i];
+        let b = poly[(i + 1) % n];
+        let c = poly[(i + 2) % n];
+        let (e1, e2) = (b - a, c - b);
+        let turn = cross2(e1, e2);
+        if turn < -tol::CONVEX_REL * e1.length() * e2.length() {
+            return false;
+        }
+    }
+    // A convex polygon winds once: the edge directions turn by 2 pi in total.
+    let mut total = 0.0;
+    for i in 0..n {
+        let e1 = poly[(i + 1) % n] - poly[i];
+        let e2 = poly[(i + 2) % n] - poly[(i + 1) % n];
+        total += cross2(e1, e2).atan2(e1.dot(e2));
+    }
+    (total - std::f64::consts::TAU).abs() < 1.0
+}
+
+/// Point in polygon by the winding number (any orientation, any simple polygon). Points
+/// exactly on the boundary may go either way; a NaN point is outside.
+pub fn point_in_polygon(p: DVec2, poly: &[DVec2]) -> bool {
+    let n = poly.len();
+    if n < 3 || !p.is_finite() {
+        return false;
+    }
+    let mut wn: i32 = 0;
+    for i in 0..n {
+        let a = poly[i];
+        let b = poly[(i + 1) % n];
+        if a.y <= p.y {
+            // Upward crossing with p strictly left of the edge.
+            if b.y > p.y && orient2d(a, b, p) > 0.0 {
+                wn += 1;
+            }
+        } else if b.y <= p.y && orient2d(a, b, p) < 0.0 {
+            // Downward crossing with p strictly right of the edge.
+            wn -= 1;
+        }
+    }
+    wn != 0
+}
+
+/// Sutherland-Hodgman step: keep the part of `poly` where `f(x) >= 0`, `f` affine, given the
+/// values `f` at the vertices. Intersection points interpolate between the two endpoints from
+/// the endpoint nearer to the line, so that a vertex on the line is kept exactly.
+fn clip_generic<T, F, L>(poly: &[T], f: F, lerp: L, out: &mut Vec<T>)
+where
+    T: Copy,
+    F: Fn(T) -> f64,
+    L: Fn(T, T, f64) -> T,
+{
+    out.clear();
+    let n = poly.len();
+    if n == 0 {
+        return;
+    }
+    let mut prev = poly[n - 1];
+    let mut fp = f(prev);
+    for &cur in poly {
+        let fc = f(cur);
+        let (pin, cin) = (fp >= 0.0, fc >= 0.0);
+        if pin != cin {
+            // The edge crosses the line: emit the crossing point.
+            let s = fp / (fp - fc);
+            let x = if s <= 0.5 {
+                lerp(prev, cur, s)
+            } else {
+                lerp(cur, prev, 1.0 - s)
+            };
+            out.push(x);
+        }
+        if cin {
+            out.push(cur);
+        }
+        prev = cur;
+        fp = fc;
+    }
+}
+
+/// Clip a 2D polygon to the half-plane `n . x + d >= 0`. The output has the input's
+/// orientation; it may be empty or degenerate (fewer than 3 vertices means nothing is left).
+pub fn clip_half_plane(poly: &[DVec2], n: DVec2, d: f64, out: &mut Vec<DVec2>) {
+    clip_generic(poly, |x| n.dot(x) + d, |a, b, s| a + s * (b - a), out);
+}
+
+/// Clip `subject` (any simple polygon, any orientation) to a convex counter-clockwise polygon
+/// `clip` (Sutherland-Hodgman). A concave subject may give a polygon with zero-width bridges
+/// along the clip boundary; its area is still right.
+pub fn clip_convex(subject: &[DVec2], clip: &[DVec2]) -> Vec<DVec2> {
+    let mut cur: Vec<DVec2> = subject.to_vec();
+    let mut next = Vec::with_capacity(subject.len() + clip.len());
+    let m = clip.len();
+    for i in 0..m {
+        if cur.is_empty() {
+            break;
+        }
+        let a = clip[i];
+        let b = clip[(i + 1) % m];
+        // Left of a->b is inside: cross(b - a, x - a) >= 0.
+        let e = b - a;
+        clip_generic(
+            &cur,
+            |x| cross2(e, x - a),
+            |p, q, s| p + s * (q - p),
+            &mut next,
+        );
+        std::mem::swap(&mut cur, &mut next);
+    }
+    if cur.len() < 3 {
+        cur.clear();
+    }
+    cur
+}
+
+/// Newell's normal of a 3D polygon: its direction is the normal by the right-hand rule over
+/// the vertex order, its length twice the area. Computed relative to the first vertex.
+pub fn newell_normal(poly: &[DVec3]) -> DVec3 {
+    if poly.len() < 3 {
+        return DVec3::ZERO;
+    }
+    let o = poly[0];
+    let mut nrm = DVec3::ZERO;
+    for w in poly[1..].windows(2) {
+        nrm += (w[0] - o).cross(w[1] - o);
+    }
+    nrm
+}
+
+/// Clip a 3D polygon to the half-space `plane.eval(x) >= 0`.
+pub fn clip_plane_3d(poly: &[DVec3], plane: &Plane, out: &mut Vec<DVec3>) {
+    clip_generic(poly, |x| plane.eval(x), |a, b, s| a + s * (b - a), out);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sq() -> Vec<DVec2> {
+        vec![
+            DVec2::new(0.0, 0.0),
+            DVec2::new(2.0, 0.0),
+            DVec2::new(2.0, 1.0),
+            DVec2::new(0.0, 1.0),
+        ]
+    }
+
+    #[test]
+    fn area_and_centroid_of_rectangle() {
+        let mut p = sq();
+        assert_eq!(signed_area(&p), 2.0);
+        assert_eq!(centroid(&p), Some(DVec2::new(1.0, 0.5)));
+        p.reverse();
+        assert_eq!(signed_area(&p), -2.0);
+        make_ccw(&mut p);
+        assert_eq!(signed_area(&p), 2.0);
+    }
+
+    #[test]
+    fn area_far_from_origin_keeps_precision() {
+        let off = DVec2::new(1e6, -3e6);
+        let p: Vec<DVec2> = sq().iter().map(|&v| v * 1e-3 + off).collect();
+        let a = signed_area(&p);
+        assert!((a - 2e-6).abs() < 1e-12, "{a}");
+    }
+
+    #[test]
+    fn point_in_concave_polygon() {
+        // An L shape.
+        let l = [
+            DVec2::new(0.0, 0.0),
+            DVec2::new(2.0, 0.0),
+            DVec2::new(2.0, 1.0),
+            DVec2::new(1.0, 1.0),
+            DVec2::new(1.0, 2.0),
+            DVec2::new(0.0, 2.0),
+        ];
+        assert!(point_in_polygon(DVec2::new(0.5, 1.5), &l));
+        assert!(point_in_polygon(DVec2::new(1.5, 0.5), &l));
+        assert!(!point_in_polygon(DVec2::new(1.5, 1.5), &l));
+        assert!(!point_in_polygon(DVec2::new(-0.1, 0.5), &l));
+        let mut r = l.to_vec();
+        r.reverse();
+        assert!(point_in_polygon(DVec2::new(0.5, 1.5), &r));
+        assert!(!point_in_polygon(DVec2::new(f64::NAN, 0.5), &r));
+    }
+
+    #[test]
+    fn convexity() {
+        assert!(is_convex_ccw(&sq()));
+        let mut r = sq();
+        r.reverse();
+        assert!(!is_convex_ccw(&r));
+        let l = [
+            DVec2::new(0.0, 0.0),
+            DVec2::new(2.0, 0.0),
+            DVec2::new(2.0, 1.0),
+            DVec2::new(1.0, 1.0),
+            DVec2::new(1.0, 2.0),
+            DVec2::new(0.0, 2.0),
+        ];
+        assert!(!is_convex_ccw(&l));
+        // A pentagram-like self-winding polygon with all left turns is rejected.
+        let star: Vec<DVec2> = (0..5)
+            .map(|k| {
+                let a = k as f64 * 4.0 * std::f64::consts::PI / 5.0;
+                DVec2::new(a.cos(), a.sin())
+            })
+            .collect();
+        assert!(!is_convex_ccw(&star));
+    }
+
+    #[test]
+    fn clip_square_by_triangle_area() {
+        // Unit square clipped by the triangle (0,0),(2,0),(0,2): the part below x + y <= 2 is
+        // the whole square; shift the square to (0.5..1.5)^2: area 1 - 0.5^2/2... checked
+        // against a brute-force grid count.
+        let s: Vec<DVec2> = [(0.5, 0.5), (1.5, 0.5), (1.5, 1.5), (0.5, 1.5)]
+            .iter()
+            .map(|&(x, y)| DVec2::new(x, y))
+            .collect();
+        let t = [
+            DVec2::new(0.0, 0.0),
+            DVec2::new(2.0, 0.0),
+            DVec2::new(0.0, 2.0),
+        ];
+        let c = clip_convex(&s, &t);
+        let a = signed_area(&c);
+        // Closed form: square minus the corner triangle above x + y = 2 (legs 1): 1 - 0.5.
+        assert!((a - 0.5).abs() < 1e-15, "{a}");
+        // Brute force count.
+        let n = 400;
+        let mut hit = 0;
+        for i in 0..n {
+            for j in 0..n {
+                let p = DVec2::new(
+                    (i as f64 + 0.5) / n as f64 * 2.0,
+                    (j as f64 + 0.5) / n as f64 * 2.0,
+                );
+                if point_in_polygon(p, &s) && point_in_polygon(p, &t) {
+                    hit += 1;
+                }
+            }
+        }
+        let bf = hit as f64 * 4.0 / (n * n) as f64;
+        assert!((bf - a).abs() < 0.01, "{bf} vs {a}");
+    }
+
+    #[test]
+    fn clip_half_plane_keeps_vertex_on_line() {
+        let mut out = Vec::new();
+        clip_half_plane(&sq(), DVec2::new(-1.0, 0.0), 1.0, &mut out); // x <= 1
+        assert!((signed_area(&out) - 1.0).abs() < 1e-15);
+        clip_half_plane(&sq(), DVec2::new(1.0, 0.0), 5.0, &mut out); // everything
+        assert_eq!(out, sq());
+        clip_half_plane(&sq(), DVec2::new(1.0, 0.0), -5.0, &mut out); // nothing
+        assert!(out.is_empty());
+    }
+
+    #[test]
+    fn newell_and_plane_clip() {
+        let p = [
+            DVec3::new(0.0, 0.0, 1.0),
+            DVec3::new(1.0, 0.0, 1.0),
+            DVec3::new(1.0, 1.0, 1.0),
+            DVec3::new(0.0, 1.0, 1.0),
+        ];
+        assert_eq!(newell_normal(&p), DVec3::new(0.0, 0.0, 2.0));
+        let mut out = Vec::new();
+        clip_plane_3d(
+            &p,
+            &Plane::through(DVec3::new(0.25, 0.0, 0.0), DVec3::X),
+            &mut out,
+        );
+        assert!((newell_normal(&out).z - 1.5).abs() < 1e-15);
+        assert!(out.iter().all(|v| v.x >= 0.25));
+    }
+
+    #[test]
+    fn nan_and_degenerate_inputs() {
+        let nan = [DVec2::new(f64::NAN, 0.0), DVec2::X, DVec2::Y];
+        assert_eq!(centroid(&nan), None);
+        assert!(!is_convex_ccw(&nan));
+        let line = [DVec2::ZERO, DVec2::X, DVec2::new(2.0, 0.0)];
+        assert_eq!(centroid(&line), None);
+        assert_eq!(signed_area(&line), 0.0);
+        assert!(
+            clip_convex(&line, &sq()).len() < 3 || signed_area(&clip_convex(&line, &sq())) == 0.0
+        );
+    }
+}

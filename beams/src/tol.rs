@@ -11,3 +11,35 @@
 /// leave. 1e-9 of the diagonal is about 2^-30: well above f64 rounding of coordinates
 /// (2^-52 relative), well below any feature a scene models.
 pub const RAY_OFFSET_REL: f64 = 1e-9;
+
+// ---- Beam and cone geometry (poly, beam, cone, cull, clip, area, irradiance) -------------
+
+/// Slack of the convexity test of a section: a turn `cross(e1, e2)` counts as a right turn
+/// only below `-CONVEX_REL * |e1| |e2|`, i.e. a sine of the turn angle below -1e-12. Sections
+/// built from rounded coordinates have collinear vertices with sines of a few 2^-52; 1e-12
+/// keeps those while any visible concavity is far larger.
+pub const CONVEX_REL: f64 = 1e-12;
+
+/// Relative slack of every culling half-space test: a box is rejected by a plane only when
+/// its extreme corner is beyond it by more than `CULL_PLANE_REL * (|n| . |corner - apex|)`,
+/// which bounds the rounding of the plane normal and of the dot product (a few 2^-52 of that
+/// sum) with a factor of about 5e5 to spare. Culling must be conservative, so the slack is
+/// generous; 1e-10 of the distance from the apex is still far below any modelled gap.
+pub const CULL_PLANE_REL: f64 = 1e-10;
+
+/// A polygon's plane counts as passing through the apex (seen edge-on, no facet) when the
+/// apex's distance to it is below `EDGE_ON_REL` times the polygon's distance from the apex.
+/// The inverse depth `q` divides by that distance, so below ~1e-12 it has fewer than 4
+/// significant digits left; such a polygon covers no area in the frame anyway.
+pub const EDGE_ON_REL: f64 = 1e-12;
+
+/// Smallest ray parameter `t` (1 at the frame plane) kept by projection clipping when the
+/// beam's `near` is smaller. Geometry closer to the apex than 1e-12 of the apex-frame distance
+/// is treated as the apex itself; projection divides by `t`, and the clip against the enlarged
+/// section (done first, homogeneously) keeps the quotient bounded, so a tiny value is safe.
+pub const CLIP_T_MIN: f64 = 1e-12;
+
+/// A polygon whose area is below `DEGENERATE_AREA_REL` times the square of its extent (3D
+/// polygons: Newell normal; 2D facets: extent of the section) counts as zero-area. 1e-14 is
+/// about 50 ulps of relative area: rounding noise of collinear vertices, nothing real.
+pub const DEGENERATE_AREA_REL: f64 = 1e-14;
