@@ -1,1 +1,275 @@
-//! (to be written)
+//! A 3D polygon seen from a beam's (or cone's) apex, as a [`Facet`] for the partition.
+//!
+//! Steps of [`project_polygon`]:
+//! 1. reject bad input, zero-area polygons and polygons seen edge-on (plane through the apex,
+//!    [`tol::EDGE_ON_REL`]);
+//! 2. clip in world space by the caller's extra half-spaces (e.g. a receiver's tangent plane);
+//! 3. change to the apex's homogeneous coordinates `(alpha, beta, gamma)` (see
+//!    [`crate::beam`]: `t = gamma`, `(x, y) = (alpha, beta) / gamma`) and clip there by the
+//!    near plane `t >= max(near, CLIP_T_MIN)`, the far plane `t <= far`, and the planes
+//!    through the apex over an **enlarged** bounding rectangle of the section (three times its
+//!    size). Polygons passing behind the apex are cut here, before any division, and the
+//!    enlarged rectangle keeps the projected coordinates bounded;
+//! 4. project (divide by `gamma`) and clip exactly in 2D to the convex section (the
+//!    section's own edges, so neighbouring facets meet on bit-identical lines);
+//! 5. drop a result of (numerically) zero area; compute the affine inverse depth from the
+//!    polygon's plane.
+//!
+//! Clipping by the enlarged rectangle first and the section second equals clipping by the
+//! section alone, since the section lies inside the rectangle.
+
+use glam::{DVec2, DVec3};
+
+use crate::Facet;
+use crate::beam::{Beam, Frame, Projector, polygon_extent, section_extent};
+use crate::cone::Cone;
+use crate::poly::{self, Plane};
+use crate::tol;
+
+/// Sides of the polygon circumscribing a cone's ellipse that [`project_polygon_cone`] clips
+/// to. Clipping to any superset of the ellipse leaves `facet ∩ ellipse` unchanged; 16 sides
+/// keep facets small (2.6 % more area than the ellipse) at little cost.
+pub const CONE_CLIP_SIDES: usize = 16;
+
+/// Project a polygon into a beam's frame (module doc). `None` when nothing of positive area
+/// remains, for edge-on and degenerate polygons and for non-finite input. The facet's
+/// vertices are counter-clockwise.
+pub fn project_polygon(beam: &Beam, polygon: &[DVec3], extra: &[Plane], id: u32) -> Option<Facet> {
+    project_polygon_to(
+        &beam.projector(),
+        &beam.frame,
+        beam.near,
+        beam.far,
+        &beam.section,
+        polygon,
+        extra,
+        id,
+    )
+}
+
+/// Project a polygon into a cone's frame, clipped to the [`CONE_CLIP_SIDES`]-gon that
+/// circumscribes the ellipse (so areas within the ellipse are exact).
+pub fn project_polygon_cone(
+    cone: &Cone,
+    polygon: &[DVec3],
+    extra: &[Plane],
+    id: u32,
+) -> Option<Facet> {
+    let section = cone.ellipse.polygon(CONE_CLIP_SIDES, true);
+    project_polygon_to(
+        &cone.projector(),
+        &cone.frame,
+        cone.near,
+        cone.far,
+        &section,
+        polygon,
+        extra,
+        id,
+    )
+}
+
+#[allow(clippy::too_many_arguments)]
+fn project_polygon_to(
+    pr: &Projector,
+    f: &Frame,
+    near: f64,
+    far: f64,
+    section: &[DVec2],
+    polygon: &[DVec3],
+    extra: &[Plane],
+    id: u32,
+) -> Option<Facet> {
+    let apex = pr.apex;
+    // Step 1: bad, degenerate and edge-on polygons.
+    if polygon.len() < 3 || !poly::all_finite3(polygon) {
+        return None;
+    }
+    let nrm = poly::newell_normal(polygon);
+    let ext = polygon_extent(polygon);
+    if !(nrm.length() > tol::DEGENERATE_AREA_REL * ext * ext) {
+        return None;
+    }
+    let x0 = polygon[0];
+    let k = nrm.dot(x0 - apex);
+    let reach = polygon
+        .iter()
+        .map(|&x| (x - apex).length())
+        .fold(0.0, f64::max);
+    if !(k.abs() > tol::EDGE_ON_REL * nrm.length() * reach) {
+        return None;
+    }
+    // Step 2: the caller's world-space half-spaces.
+    let mut a: Vec<DVec3> = polygon.to_vec();
+    let mut b: Vec<DVec3> = Vec::with_capacity(polygon.len() + 8);
+    for pl in extra {
+        poly::clip_plane_3d(&a, pl, &mut b);
+        std::mem::swap(&mut a, &mut b);
+        if a.len() < 3 {
+            return None;
+        }
+    }
+    // Step 3: homogeneous clip (near, far, enlarged rectangle).
+    for v in a.iter_mut() {
+        *v = pr.homogeneous(*v);
+    }
+    let t0 = near.max(tol::CLIP_T_MIN);
+    let mut planes: [Plane; 6] = [Plane {
+        n: DVec3::ZERO,
+        d: 0.0,
+    }; 6];
+    let mut np = 0;
+    planes[np] = Plane {
+        n: DVec3::Z,
+        d: -t0,
+    };
+    np += 1;
+    if far.is_finite() {
+        planes[np] = Plane {
+            n: -DVec3::Z,
+            d: far,
+        };
+        np += 1;
+    }
+    let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+    for &q in section {
+        lo = lo.min(q);
+        hi = hi.max(q);
+    }
+    let m = (hi - lo).max_element();
+    let (lo, hi) = (lo - DVec2::splat(m), hi + DVec2::splat(m));
+    for n in [
+        DVec3::new(1.0, 0.0, -lo.x),
+        DVec3::new(-1.0, 0.0, hi.x),
+        DVec3::new(0.0, 1.0, -lo.y),
+        DVec3::new(0.0, -1.0, hi.y),
+    ] {
+        planes[np] = Plane { n, d: 0.0 };
+        np += 1;
+    }
+    for pl in &planes[..np] {
+        poly::clip_plane_3d(&a, pl, &mut b);
+        std::mem::swap(&mut a, &mut b);
+        if a.len() < 3 {
+            return None;
+        }
+    }
+    // Step 4: project and clip exactly to the section.
+    let mut flat: Vec<DVec2> = a.iter().map(|h| DVec2::new(h.x / h.z, h.y / h.z)).collect();
+    if !poly::all_finite2(&flat) {
+        return None;
+    }
+    poly::make_ccw(&mut flat);
+    let mut verts = poly::clip_convex(&flat, section);
+    // Step 5: zero area out; inverse depth q = N . (w + x u + y v) / k.
+    let sext = section_extent(section);
+    if !(poly::signed_area(&verts) > tol::DEGENERATE_AREA_REL * sext * sext) {
+        return None;
+    }
+    poly::make_ccw(&mut verts);
+    let inv_depth = DVec3::new(
+        nrm.dot(f.u) / k,
+        nrm.dot(f.v) / k,
+        nrm.dot(f.origin - apex) / k,
+    );
+    if !inv_depth.is_finite() {
+        return None;
+    }
+    Some(Facet {
+        id,
+        verts,
+        inv_depth,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::beam::Frame;
+
+    fn camera_beam() -> Beam {
+        // Apex at origin looking down +z; the frame plane z = 1, section [-1, 1]^2.
+        let frame = Frame {
+            origin: DVec3::new(0.0, 0.0, 1.0),
+            u: DVec3::X,
+            v: DVec3::Y,
+        };
+        let sec = vec![
+            DVec2::new(-1.0, -1.0),
+            DVec2::new(1.0, -1.0),
+            DVec2::new(1.0, 1.0),
+            DVec2::new(-1.0, 1.0),
+        ];
+        Beam::new(DVec3::ZERO, frame, sec, 0.0, f64::INFINITY).unwrap()
+    }
+
+    #[test]
+    fn fronto_parallel_square() {
+        let b = camera_beam();
+        // Square at z = 2 covering x, y in [0, 1]: projects to [0, 0.5]^2, q = 1/2.
+        let sq = [
+            DVec3::new(0.0, 0.0, 2.0),
+            DVec3::new(1.0, 0.0, 2.0),
+            DVec3::new(1.0, 1.0, 2.0),
+            DVec3::new(0.0, 1.0, 2.0),
+        ];
+        let f = project_polygon(&b, &sq, &[], 7).unwrap();
+        assert_eq!(f.id, 7);
+        assert!((poly::signed_area(&f.verts) - 0.25).abs() < 1e-15);
+        assert!((f.inv_depth - DVec3::new(0.0, 0.0, 0.5)).length() < 1e-15);
+    }
+
+    #[test]
+    fn ground_plane_passing_behind_the_apex() {
+        // The plane y = -1 for z in [-10, 10], x in [-10, 10]. The ray (x, y, 1) meets it at
+        // t = -1/y (y < 0) with z = t <= 10, i.e. y <= -0.1, and |x t| <= 10, i.e.
+        // |x| <= 10 |y| (true in the whole section). Half of the polygon is behind the apex.
+        let b = camera_beam();
+        let g = [
+            DVec3::new(-10.0, -1.0, -10.0),
+            DVec3::new(10.0, -1.0, -10.0),
+            DVec3::new(10.0, -1.0, 10.0),
+            DVec3::new(-10.0, -1.0, 10.0),
+        ];
+        let f = project_polygon(&b, &g, &[], 0).unwrap();
+        // Region: y in [-1, -0.1], x in [-1, 1]: area 2 * 0.9; q = 1/t = -y.
+        assert!((f.inv_depth - DVec3::new(0.0, -1.0, 0.0)).length() < 1e-15);
+        let a = poly::signed_area(&f.verts);
+        assert!((a - 1.8).abs() < 1e-12, "{a}");
+        // Entirely behind: nothing.
+        let behind: Vec<DVec3> = g.iter().map(|&p| p - DVec3::Z * 20.0).collect();
+        assert!(project_polygon(&b, &behind, &[], 0).is_none());
+    }
+
+    #[test]
+    fn edge_on_and_degenerate() {
+        let b = camera_beam();
+        let edge_on = [
+            DVec3::new(0.0, -1.0, 1.0),
+            DVec3::new(0.0, 1.0, 1.0),
+            DVec3::new(0.0, 1.0, 3.0),
+        ];
+        assert!(project_polygon(&b, &edge_on, &[], 0).is_none());
+        let line = [DVec3::Z, DVec3::Z * 2.0, DVec3::Z * 3.0];
+        assert!(project_polygon(&b, &line, &[], 0).is_none());
+        let nan = [DVec3::Z, DVec3::NAN, DVec3::X];
+        assert!(project_polygon(&b, &nan, &[], 0).is_none());
+        assert!(project_polygon(&b, &[], &[], 0).is_none());
+    }
+
+    #[test]
+    fn extra_planes_cut() {
+        let b = camera_beam();
+        let sq = [
+            DVec3::new(-5.0, -5.0, 2.0),
+            DVec3::new(5.0, -5.0, 2.0),
+            DVec3::new(5.0, 5.0, 2.0),
+            DVec3::new(-5.0, 5.0, 2.0),
+        ];
+        // Keep x >= 0 in world space: the right half of the section.
+        let f = project_polygon(&b, &sq, &[Plane::through(DVec3::ZERO, DVec3::X)], 0).unwrap();
+        assert!((poly::signed_area(&f.verts) - 2.0).abs() < 1e-14);
+        // Keep x >= 100: nothing.
+        let far = Plane::through(DVec3::new(100.0, 0.0, 0.0), DVec3::X);
+        assert!(project_polygon(&b, &sq, &[far], 0).is_none());
+    }
+}
