@@ -148,7 +148,7 @@ impl Beam {
         }
         let nrm = poly::newell_normal(polygon);
         let ext = polygon_extent(polygon);
-        if !(nrm.length() > tol::DEGENERATE_AREA_REL * ext * ext) {
+        if poly::not_above(nrm.length(), tol::DEGENERATE_AREA_REL * ext * ext) {
             return None;
         }
         let n = nrm.normalize();

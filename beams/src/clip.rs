@@ -86,7 +86,7 @@ fn project_polygon_to(
     }
     let nrm = poly::newell_normal(polygon);
     let ext = polygon_extent(polygon);
-    if !(nrm.length() > tol::DEGENERATE_AREA_REL * ext * ext) {
+    if poly::not_above(nrm.length(), tol::DEGENERATE_AREA_REL * ext * ext) {
         return None;
     }
     let x0 = polygon[0];
@@ -95,7 +95,7 @@ fn project_polygon_to(
         .iter()
         .map(|&x| (x - apex).length())
         .fold(0.0, f64::max);
-    if !(k.abs() > tol::EDGE_ON_REL * nrm.length() * reach) {
+    if poly::not_above(k.abs(), tol::EDGE_ON_REL * nrm.length() * reach) {
         return None;
     }
     // Step 2: the caller's world-space half-spaces.
@@ -162,7 +162,10 @@ fn project_polygon_to(
     let mut verts = poly::clip_convex(&flat, section);
     // Step 5: zero area out; inverse depth q = N . (w + x u + y v) / k.
     let sext = section_extent(section);
-    if !(poly::signed_area(&verts) > tol::DEGENERATE_AREA_REL * sext * sext) {
+    if poly::not_above(
+        poly::signed_area(&verts),
+        tol::DEGENERATE_AREA_REL * sext * sext,
+    ) {
         return None;
     }
     poly::make_ccw(&mut verts);

@@ -22,6 +22,7 @@ use glam::{DVec2, DVec3};
 use crate::Aabb;
 use crate::beam::Beam;
 use crate::cone::Cone;
+use crate::poly;
 use crate::tol;
 
 /// Sides of the polygons bracketing a cone's ellipse. The circumscribed octagon has 5.5 % more
@@ -170,10 +171,12 @@ impl BeamCuller {
         tmax: f64,
         emax: f64,
     ) -> bool {
-        if !(tmin - self.near > tol::CULL_PLANE_REL * (emin + self.near)) {
+        if poly::not_above(tmin - self.near, tol::CULL_PLANE_REL * (emin + self.near)) {
             return false;
         }
-        if self.far.is_finite() && !(self.far - tmax > tol::CULL_PLANE_REL * (emax + self.far)) {
+        if self.far.is_finite()
+            && poly::not_above(self.far - tmax, tol::CULL_PLANE_REL * (emax + self.far))
+        {
             return false;
         }
         self.normals[..self.n_side].iter().all(|&n| {

@@ -59,7 +59,10 @@ pub fn lambert(p: DVec3, n: DVec3, poly: &[DVec3]) -> f64 {
         .iter()
         .map(|&x| (x - p).length())
         .fold(0.0, f64::max);
-    if !(nrm.dot(clipped[0] - p).abs() > tol::EDGE_ON_REL * nrm.length() * reach) {
+    if poly::not_above(
+        nrm.dot(clipped[0] - p).abs(),
+        tol::EDGE_ON_REL * nrm.length() * reach,
+    ) {
         return 0.0;
     }
     // Step 3: Lambert's edge sum.

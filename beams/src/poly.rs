@@ -36,6 +36,12 @@ impl Plane {
     }
 }
 
+/// `!(a > b)`: true when `a <= b` **or either is NaN**, so bad values take the safe branch.
+#[inline]
+pub fn not_above(a: f64, b: f64) -> bool {
+    !matches!(a.partial_cmp(&b), Some(std::cmp::Ordering::Greater))
+}
+
 /// 2D cross product `a x b` (z component).
 #[inline]
 pub fn cross2(a: DVec2, b: DVec2) -> f64 {
