@@ -13,8 +13,22 @@
 
 use glam::DVec3;
 
-use crate::poly::{self, Plane};
+use crate::poly;
 use crate::tol;
+
+/// Contribution `Theta g` of the edge `a -> b` (relative to the receiver point); 0 for an
+/// edge through the point.
+#[inline]
+fn edge_term(a: DVec3, b: DVec3) -> DVec3 {
+    // Theta = atan2(|c|, a . b); g = c / |c|.
+    let c = a.cross(b);
+    let len = c.length();
+    if len > 0.0 {
+        c * (len.atan2(a.dot(b)) / len)
+    } else {
+        DVec3::ZERO
+    }
+}
 
 /// Signed `(1/2) sum_i Theta_i g_i` over the edges of `poly` seen from `p` (the vector
 /// irradiance per unit radiance, without horizon clipping). Edges through `p` add nothing.
@@ -27,13 +41,7 @@ pub fn vector_irradiance(p: DVec3, poly: &[DVec3]) -> DVec3 {
     let mut prev = poly[n - 1] - p;
     for &x in poly {
         let cur = x - p;
-        // Step: edge prev -> cur subtends Theta = atan2(|c|, dot); g = c / |c|.
-        let c = prev.cross(cur);
-        let len = c.length();
-        if len > 0.0 {
-            let theta = len.atan2(prev.dot(cur));
-            acc += c * (theta / len);
-        }
+        acc += edge_term(prev, cur);
         prev = cur;
     }
     0.5 * acc
@@ -41,32 +49,63 @@ pub fn vector_irradiance(p: DVec3, poly: &[DVec3]) -> DVec3 {
 
 /// Cosine-weighted solid angle `I(p, n, poly)` of a planar polygon (module doc). `n` must be
 /// a unit vector. Returns 0 for degenerate or non-finite input and for a polygon whose plane
-/// passes through `p` (edge-on); never NaN.
+/// passes through `p` (edge-on); never NaN. Does not allocate.
 pub fn lambert(p: DVec3, n: DVec3, poly: &[DVec3]) -> f64 {
-    if poly.len() < 3 || !poly::all_finite3(poly) || !p.is_finite() || !n.is_finite() {
+    let m = poly.len();
+    if m < 3 || !poly::all_finite3(poly) || !p.is_finite() || !n.is_finite() {
         return 0.0;
     }
-    // Step 1: horizon clip n . (x - p) >= 0.
-    let mut clipped = Vec::with_capacity(poly.len() + 2);
-    poly::clip_plane_3d(poly, &Plane::through(p, n), &mut clipped);
-    if clipped.len() < 3 {
-        return 0.0;
-    }
-    // Step 2: a polygon whose plane holds p is seen edge-on and contributes nothing (the
+    // Step 1: a polygon whose plane holds p is seen edge-on and contributes nothing (the
     // edge sum would give the limit from one side, pi or 0, which is meaningless here).
-    let nrm = poly::newell_normal(&clipped);
-    let reach = clipped
-        .iter()
-        .map(|&x| (x - p).length())
-        .fold(0.0, f64::max);
+    let nrm = poly::newell_normal(poly);
+    let reach = poly.iter().map(|&x| (x - p).length()).fold(0.0, f64::max);
     if poly::not_above(
-        nrm.dot(clipped[0] - p).abs(),
+        nrm.dot(poly[0] - p).abs(),
         tol::EDGE_ON_REL * nrm.length() * reach,
     ) {
         return 0.0;
     }
-    // Step 3: Lambert's edge sum.
-    let i = n.dot(vector_irradiance(p, &clipped)).abs();
+    // Step 2: stream the horizon clip h(x) = n . (x - p) >= 0 (Sutherland-Hodgman, as
+    // poly::clip_plane_3d) and sum the edge terms of the clipped polygon as vertices come.
+    let mut acc = DVec3::ZERO;
+    let mut first = DVec3::ZERO;
+    let mut last = DVec3::ZERO;
+    let mut count = 0usize;
+    let mut emit = |r: DVec3| {
+        if count == 0 {
+            first = r;
+        } else {
+            acc += edge_term(last, r);
+        }
+        last = r;
+        count += 1;
+    };
+    let mut prev = poly[m - 1] - p;
+    let mut hp = n.dot(prev);
+    for &x in poly {
+        let cur = x - p;
+        let hc = n.dot(cur);
+        if (hp >= 0.0) != (hc >= 0.0) {
+            // The edge crosses the horizon: emit the crossing, interpolated from the nearer end.
+            let s = hp / (hp - hc);
+            emit(if s <= 0.5 {
+                prev + s * (cur - prev)
+            } else {
+                cur + (1.0 - s) * (prev - cur)
+            });
+        }
+        if hc >= 0.0 {
+            emit(cur);
+        }
+        prev = cur;
+        hp = hc;
+    }
+    if count < 3 {
+        return 0.0;
+    }
+    acc += edge_term(last, first);
+    // Step 3: project on the normal.
+    let i = 0.5 * n.dot(acc).abs();
     if i.is_finite() {
         i.min(std::f64::consts::PI)
     } else {
