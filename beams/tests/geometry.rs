@@ -187,6 +187,9 @@ fn beam_culling_is_conservative_and_inside_is_true() {
             let x = o + rng.range(beam.near, tmax) * d;
             let bx = random_box_near(&mut rng, x);
             assert_ne!(c.classify(&bx), Cull::Outside, "{beam:?} {bx:?}");
+            // A box holding the apex (even when near > 0) is never rejected.
+            let bx = random_box_near(&mut rng, beam.apex);
+            assert_ne!(c.classify(&bx), Cull::Outside, "{beam:?} {bx:?}");
             // A random box: rejection must agree with sampled rays (slab test).
             let x = beam.apex + rng.v3(8.0);
             let bx = random_box_near(&mut rng, x);
@@ -276,6 +279,8 @@ fn cone_culling_is_conservative_and_inside_is_true() {
             let x = o + rng.range(cone.near, tmax) * d;
             let bx = random_box_near(&mut rng, x);
             assert_ne!(c.classify(&bx), Cull::Outside);
+            let bx = random_box_near(&mut rng, cone.apex);
+            assert_ne!(c.classify(&bx), Cull::Outside);
             let x = cone.apex + rng.v3(8.0);
             let bx = random_box_near(&mut rng, x);
             match c.classify(&bx) {
@@ -297,6 +302,35 @@ fn cone_culling_is_conservative_and_inside_is_true() {
         }
     }
     assert!(n_out > 1000 && n_in > 10, "{n_out} {n_in}");
+}
+
+#[test]
+fn cone_culling_rejects_small_boxes_outside() {
+    // Tightness: small boxes around points whose rays pass outside the ellipse scaled by 1.2
+    // (beyond the circumscribed octagon, which exceeds the ellipse by 1/cos(pi/8) = 1.082).
+    let mut rng = Rng(8);
+    let mut n = 0;
+    while n < 300 {
+        let Some(cone) = random_cone(&mut rng) else {
+            continue;
+        };
+        n += 1;
+        let c = ConeCuller::new(&cone);
+        let a = rng.range(0.0, 2.0 * PI);
+        let out = cone
+            .ellipse
+            .from_unit_disk()
+            .transform_point2(1.2 * DVec2::new(a.cos(), a.sin()));
+        let (o, d) = cone.ray(out);
+        let t = rng.range(cone.near.max(0.1), cone.far.min(cone.near + 10.0));
+        let x = o + t * d;
+        // Box half-size well below the gap between the ray and the octagon pyramid.
+        let sec = cone.ellipse.semi_axes.min_element();
+        let gap = 0.05 * sec * t * cone.frame.u.length().min(cone.frame.v.length());
+        let h = 0.1 * gap / (1.0 + cone.frame.u.length().max(cone.frame.v.length()));
+        let bx = Aabb::new(x - DVec3::splat(h), x + DVec3::splat(h));
+        assert_eq!(c.classify(&bx), Cull::Outside, "{cone:?} {bx:?}");
+    }
 }
 
 // ---- projection and clipping -------------------------------------------------------------
