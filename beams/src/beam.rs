@@ -119,6 +119,7 @@ impl Beam {
         far: f64,
     ) -> Option<Beam> {
         let mut section = section;
+        poly::dedup_closed(&mut section);
         poly::make_ccw(&mut section);
         if !apex.is_finite()
             || !poly::is_convex_ccw(&section)
@@ -208,13 +209,16 @@ impl Beam {
 
     /// The plane through the apex and frame points `a`, `b`, with the left of `a -> b` inside.
     /// Computed in a canonical (lexicographic) order of `a`, `b`, so that the plane of `b -> a`
-    /// is the bit-identical negation.
+    /// is the bit-identical negation. The normal is `(P(lo) - apex) x ((hi - lo) in 3D)`:
+    /// the edge vector comes from the 2D difference, so it keeps its relative precision for
+    /// short edges (where `P(hi) - P(lo)` would cancel).
     pub fn edge_plane(&self, a: DVec2, b: DVec2) -> Plane {
         let swap = (b.x, b.y) < (a.x, a.y);
         let (lo, hi) = if swap { (b, a) } else { (a, b) };
         let pa = self.frame.point(lo) - self.apex;
-        let pb = self.frame.point(hi) - self.apex;
-        let n = pa.cross(pb);
+        let e = hi - lo;
+        let edge = e.x * self.frame.u + e.y * self.frame.v;
+        let n = pa.cross(edge);
         let sign = if swap {
             -self.inward_sign()
         } else {

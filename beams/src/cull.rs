@@ -69,7 +69,13 @@ fn select(mask_pos: DVec3, lo: DVec3, hi: DVec3) -> DVec3 {
 impl BeamCuller {
     pub fn new(beam: &Beam) -> BeamCuller {
         let apex = beam.apex;
-        let mut normals: Vec<DVec3> = beam.side_planes().iter().map(|p| p.n).collect();
+        // Zero normals (repeated vertices) carry no constraint: leave them out.
+        let mut normals: Vec<DVec3> = beam
+            .side_planes()
+            .iter()
+            .map(|p| p.n)
+            .filter(|n| *n != DVec3::ZERO)
+            .collect();
         let n_side = normals.len();
         let pr = beam.projector();
         // Bounding-rectangle planes, skipped where a section edge already lies on them.

@@ -106,31 +106,51 @@ pub fn make_ccw(poly: &mut [DVec2]) {
     }
 }
 
-/// True when the polygon is convex and counter-clockwise (collinear vertices allowed), with
-/// positive area. Turns are compared with a relative slack [`tol::CONVEX_REL`].
+/// True when the polygon is convex and counter-clockwise (collinear and repeated vertices
+/// allowed), with positive area. Every turn `orient2d(a, b, c)` may be negative by at most
+/// [`tol::CONVEX_REL`] times the squared extent of the polygon (so near-duplicate vertices
+/// from clipping do not count as concavities), and the polygon must wind once around its
+/// centroid (which rejects star polygons whose turns are all left).
 pub fn is_convex_ccw(poly: &[DVec2]) -> bool {
     let n = poly.len();
     if n < 3 || !all_finite2(poly) || signed_area(poly) <= 0.0 {
         return false;
     }
+    let (mut lo, mut hi) = (poly[0], poly[0]);
+    for &p in poly {
+        lo = lo.min(p);
+        hi = hi.max(p);
+    }
+    let ext = (hi - lo).max_element();
+    let slack = tol::CONVEX_REL * ext * ext;
     for i in 0..n {
-        let a = poly[i];
-        let b = poly[(i + 1) % n];
-        let c = poly[(i + 2) % n];
-        let (e1, e2) = (b - a, c - b);
-        let turn = cross2(e1, e2);
-        if turn < -tol::CONVEX_REL * e1.length() * e2.length() {
+        let (a, b, c) = (poly[i], poly[(i + 1) % n], poly[(i + 2) % n]);
+        if orient2d(a, b, c) < -slack {
             return false;
         }
     }
-    // A convex polygon winds once: the edge directions turn by 2 pi in total.
+    // Winding once: the angles subtended at the (interior) centroid sum to 2 pi, each >= 0.
+    let Some(c) = centroid(poly) else {
+        return false;
+    };
     let mut total = 0.0;
     for i in 0..n {
-        let e1 = poly[(i + 1) % n] - poly[i];
-        let e2 = poly[(i + 2) % n] - poly[(i + 1) % n];
-        total += cross2(e1, e2).atan2(e1.dot(e2));
+        let (p, q) = (poly[i] - c, poly[(i + 1) % n] - c);
+        let cr = cross2(p, q);
+        if cr < -slack {
+            return false;
+        }
+        total += cr.atan2(p.dot(q));
     }
     (total - std::f64::consts::TAU).abs() < 1.0
+}
+
+/// Remove consecutive repeated vertices (exact equality, including last == first).
+pub fn dedup_closed(poly: &mut Vec<DVec2>) {
+    poly.dedup();
+    while poly.len() > 1 && poly.first() == poly.last() {
+        poly.pop();
+    }
 }
 
 /// Point in polygon by the winding number (any orientation, any simple polygon). Points
@@ -223,6 +243,7 @@ pub fn clip_convex(subject: &[DVec2], clip: &[DVec2]) -> Vec<DVec2> {
         );
         std::mem::swap(&mut cur, &mut next);
     }
+    dedup_closed(&mut cur);
     if cur.len() < 3 {
         cur.clear();
     }
@@ -324,6 +345,24 @@ mod tests {
             })
             .collect();
         assert!(!is_convex_ccw(&star));
+    }
+
+    #[test]
+    fn convexity_tolerates_near_duplicates_but_not_concavity() {
+        let mut p = sq();
+        // A vertex 1 ulp off its neighbour, on the wrong side of the edge direction.
+        p.insert(2, DVec2::new(2.0, f64::from_bits(1.0f64.to_bits() - 1)));
+        p.insert(2, DVec2::new(2.0 - 1e-15, 1.0 - 3e-16));
+        assert!(is_convex_ccw(&p));
+        // A dent of 1e-3: concave.
+        let mut d = sq();
+        d.insert(1, DVec2::new(1.0, 1e-3));
+        assert!(!is_convex_ccw(&d));
+        let mut dup = sq();
+        dup.push(dup[0]);
+        dup.insert(1, dup[1]);
+        dedup_closed(&mut dup);
+        assert_eq!(dup, sq());
     }
 
     #[test]

@@ -14,10 +14,11 @@ pub const RAY_OFFSET_REL: f64 = 1e-9;
 
 // ---- Beam and cone geometry (poly, beam, cone, cull, clip, area, irradiance) -------------
 
-/// Slack of the convexity test of a section: a turn `cross(e1, e2)` counts as a right turn
-/// only below `-CONVEX_REL * |e1| |e2|`, i.e. a sine of the turn angle below -1e-12. Sections
-/// built from rounded coordinates have collinear vertices with sines of a few 2^-52; 1e-12
-/// keeps those while any visible concavity is far larger.
+/// Slack of the convexity test of a section: a turn `orient2d(a, b, c)` (twice a signed
+/// triangle area) counts as a right turn only below `-CONVEX_REL * extent^2`. Clipped
+/// sections have collinear and near-duplicate vertices whose turns are rounding noise, a few
+/// 2^-52 of extent^2 (the noise of a tiny edge's direction is large, but its triangle's area is
+/// not); 1e-12 keeps those while any visible concavity is far larger.
 pub const CONVEX_REL: f64 = 1e-12;
 
 /// Relative slack of every culling half-space test: a box is rejected by a plane only when
