@@ -260,6 +260,50 @@ mod tests {
     }
 
     #[test]
+    fn sub_beams_sharing_an_edge_cover_exactly_once() {
+        // A pixel-like beam split along an irrational-ish diagonal; a tilted polygon covering
+        // it gives facets whose areas sum to the section's area (no crack, no overlap).
+        let frame = Frame {
+            origin: DVec3::new(-0.3, 0.2, 1.0),
+            u: DVec3::new(0.0013, 0.0001, 0.0),
+            v: DVec3::new(0.0, -0.0013, 0.0002),
+        };
+        let sec = vec![
+            DVec2::new(200.0, 300.0),
+            DVec2::new(201.0, 300.0),
+            DVec2::new(201.0, 301.0),
+            DVec2::new(200.0, 301.0),
+        ];
+        let b = Beam::new(DVec3::new(0.1, -0.2, 0.05), frame, sec, 0.0, f64::INFINITY).unwrap();
+        let (p, q) = (DVec2::new(200.0, 300.3), DVec2::new(201.0, 300.71));
+        let pieces = vec![
+            vec![DVec2::new(200.0, 300.0), DVec2::new(201.0, 300.0), q, p],
+            vec![p, q, DVec2::new(201.0, 301.0), DVec2::new(200.0, 301.0)],
+        ];
+        let subs = b.split(&pieces);
+        assert_eq!(subs.len(), 2);
+        let (o, d) = b.ray(DVec2::new(200.5, 300.5));
+        let c = o + 7.0 * d;
+        let big = [
+            c + DVec3::new(-1.0, -1.0, 0.3),
+            c + DVec3::new(1.0, -1.0, -0.2),
+            c + DVec3::new(1.0, 1.0, 0.1),
+            c + DVec3::new(-1.0, 1.0, 0.6),
+        ];
+        let whole = project_polygon(&b, &big, &[], 0).unwrap();
+        let parts: f64 = subs
+            .iter()
+            .map(|s| poly::signed_area(&project_polygon(s, &big, &[], 0).unwrap().verts))
+            .sum();
+        assert!((poly::signed_area(&whole.verts) - 1.0).abs() < 1e-13);
+        assert!((parts - 1.0).abs() < 1e-13, "{parts}");
+        // Same inverse depth in both sub-beams (same plane, same frame).
+        let f0 = project_polygon(&subs[0], &big, &[], 0).unwrap();
+        let f1 = project_polygon(&subs[1], &big, &[], 0).unwrap();
+        assert_eq!(f0.inv_depth, f1.inv_depth);
+    }
+
+    #[test]
     fn extra_planes_cut() {
         let b = camera_beam();
         let sq = [

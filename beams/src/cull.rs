@@ -69,13 +69,17 @@ fn select(mask_pos: DVec3, lo: DVec3, hi: DVec3) -> DVec3 {
 impl BeamCuller {
     pub fn new(beam: &Beam) -> BeamCuller {
         let apex = beam.apex;
-        // Zero normals (repeated vertices) carry no constraint: leave them out.
-        let mut normals: Vec<DVec3> = beam
-            .side_planes()
-            .iter()
-            .map(|p| p.n)
-            .filter(|n| *n != DVec3::ZERO)
-            .collect();
+        // Side planes; zero normals (repeated vertices) carry no constraint: leave them out.
+        let m = beam.section.len();
+        let mut normals: Vec<DVec3> = Vec::with_capacity(m + 4);
+        for i in 0..m {
+            let n = beam
+                .edge_plane(beam.section[i], beam.section[(i + 1) % m])
+                .n;
+            if n != DVec3::ZERO {
+                normals.push(n);
+            }
+        }
         let n_side = normals.len();
         let pr = beam.projector();
         // Bounding-rectangle planes, skipped where a section edge already lies on them.
@@ -84,7 +88,6 @@ impl BeamCuller {
             lo = lo.min(q);
             hi = hi.max(q);
         }
-        let m = beam.section.len();
         let on_line = |axis: usize, val: f64| {
             (0..m).any(|i| beam.section[i][axis] == val && beam.section[(i + 1) % m][axis] == val)
         };
