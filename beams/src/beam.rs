@@ -215,7 +215,9 @@ impl Beam {
     pub fn edge_plane(&self, a: DVec2, b: DVec2) -> Plane {
         let swap = (b.x, b.y) < (a.x, a.y);
         let (lo, hi) = if swap { (b, a) } else { (a, b) };
-        let pa = self.frame.point(lo) - self.apex;
+        // Relative to the apex first: P(lo) - apex = (origin - apex) + lo.x u + lo.y v keeps
+        // its precision far from the world origin.
+        let pa = (self.frame.origin - self.apex) + lo.x * self.frame.u + lo.y * self.frame.v;
         let e = hi - lo;
         let edge = e.x * self.frame.u + e.y * self.frame.v;
         let n = pa.cross(edge);

@@ -3,7 +3,8 @@
 //! A culler is built once per beam or cone (it allocates its plane list then) and classifies
 //! boxes without allocating. Guarantees:
 //! - **Conservative**: `Outside` only when no point of the beam (`near <= t <= far`) is in the
-//!   box, with a relative slack [`tol::CULL_PLANE_REL`] on every half-space test. A box that
+//!   box, with slacks [`tol::CULL_PLANE_REL`] (relative to the distance from the apex) and
+//!   [`tol::CULL_COORD_REL`] (relative to the coordinates) on every half-space test. A box that
 //!   contains the apex is never `Outside`. A box with NaN coordinates is never `Outside`.
 //! - **Tight**: a box is rejected when it lies beyond one side plane (tested at its extreme
 //!   corner), beyond the near or far plane, beyond one of the planes through the apex and the
@@ -45,11 +46,15 @@ pub enum Cull {
 #[derive(Clone, Debug, PartialEq)]
 pub struct BeamCuller {
     apex: DVec3,
-    /// Side planes first (`n_side` of them), then the bounding-rectangle planes.
-    normals: Vec<DVec3>,
+    /// Side planes first (`n_side` of them), then the bounding-rectangle planes; each with
+    /// its absolute slack `CULL_COORD_REL * coords * |n|_1`.
+    normals: Vec<(DVec3, f64)>,
     n_side: usize,
-    /// `t(p) = depth . (p - apex)`.
+    /// Relative slack: `CULL_PLANE_REL + CULL_COORD_REL * coords / |origin - apex|`.
+    rel: f64,
+    /// `t(p) = depth . (p - apex)`, and the absolute slack of `t`.
     depth: DVec3,
+    depth_abs: f64,
     near: f64,
     far: f64,
     /// Bounding box of the frustum when `far` is finite (slightly enlarged).
@@ -72,6 +77,11 @@ impl BeamCuller {
         // Side planes; zero normals (repeated vertices) carry no constraint: leave them out.
         let m = beam.section.len();
         let mut normals: Vec<DVec3> = Vec::with_capacity(m + 4);
+        // Coordinate magnitude: rounding of points and planes scales with it.
+        let coords = apex.abs().max(beam.frame.origin.abs()).max_element();
+        let w = (beam.frame.origin - apex).abs().max_element();
+        let rel = tol::CULL_PLANE_REL + tol::CULL_COORD_REL * coords / w;
+        let abs_of = |n: DVec3| tol::CULL_COORD_REL * coords * n.abs().element_sum();
         for i in 0..m {
             let n = beam
                 .edge_plane(beam.section[i], beam.section[(i + 1) % m])
@@ -116,9 +126,11 @@ impl BeamCuller {
         });
         BeamCuller {
             apex,
-            normals,
+            normals: normals.into_iter().map(|n| (n, abs_of(n))).collect(),
             n_side,
+            rel,
             depth: pr.row_gamma,
+            depth_abs: abs_of(pr.row_gamma),
             near: beam.near,
             far: beam.far,
             hull,
@@ -143,10 +155,10 @@ impl BeamCuller {
             return Cull::Outside;
         }
         // Step 3: side and bounding-rectangle planes at the box's extreme corner.
-        for &n in &self.normals {
+        for &(n, abs) in &self.normals {
             let pv = select(n, lo, hi);
             let val = n.dot(pv);
-            if val < -tol::CULL_PLANE_REL * n.abs().dot(pv.abs()) {
+            if val < -(self.rel * n.abs().dot(pv.abs()) + abs) {
                 return Cull::Outside;
             }
         }
@@ -155,42 +167,47 @@ impl BeamCuller {
         let pv = select(dn, lo, hi); // corner of largest t
         let nv = select(-dn, lo, hi); // corner of smallest t
         let (tmax, tmin) = (dn.dot(pv), dn.dot(nv));
-        let (emax, emin) = (dn.abs().dot(pv.abs()), dn.abs().dot(nv.abs()));
-        if tmax - self.near < -tol::CULL_PLANE_REL * (emax + self.near) {
+        // Slacks of t at those corners.
+        let emax = self.rel * (dn.abs().dot(pv.abs()) + self.near) + self.depth_abs;
+        let emin = self.rel * (dn.abs().dot(nv.abs()) + self.far) + self.depth_abs;
+        if tmax - self.near < -emax {
             return Cull::Outside;
         }
-        if self.far.is_finite() && self.far - tmin < -tol::CULL_PLANE_REL * (emin + self.far) {
+        if self.far.is_finite() && self.far - tmin < -emin {
             return Cull::Outside;
         }
-        if self.contains_box_rel(lo, hi, tmin, emin, tmax, emax) {
+        if self.contains_box_rel(lo, hi) {
             Cull::Inside
         } else {
             Cull::Intersects
         }
     }
 
-    /// True when the whole box (relative to the apex) passes every side, near and far plane.
+    /// True when the whole box (relative to the apex) passes every side, near and far plane,
+    /// each with its slack on the safe side.
     #[inline]
-    fn contains_box_rel(
-        &self,
-        lo: DVec3,
-        hi: DVec3,
-        tmin: f64,
-        emin: f64,
-        tmax: f64,
-        emax: f64,
-    ) -> bool {
-        if poly::not_above(tmin - self.near, tol::CULL_PLANE_REL * (emin + self.near)) {
+    fn contains_box_rel(&self, lo: DVec3, hi: DVec3) -> bool {
+        let dn = self.depth;
+        let pv = select(dn, lo, hi);
+        let nv = select(-dn, lo, hi);
+        let (tmax, tmin) = (dn.dot(pv), dn.dot(nv));
+        if poly::not_above(
+            tmin - self.near,
+            self.rel * (dn.abs().dot(nv.abs()) + self.near) + self.depth_abs,
+        ) {
             return false;
         }
         if self.far.is_finite()
-            && poly::not_above(self.far - tmax, tol::CULL_PLANE_REL * (emax + self.far))
+            && poly::not_above(
+                self.far - tmax,
+                self.rel * (dn.abs().dot(pv.abs()) + self.far) + self.depth_abs,
+            )
         {
             return false;
         }
-        self.normals[..self.n_side].iter().all(|&n| {
+        self.normals[..self.n_side].iter().all(|&(n, abs)| {
             let nv = select(-n, lo, hi);
-            n.dot(nv) > tol::CULL_PLANE_REL * n.abs().dot(nv.abs())
+            n.dot(nv) > self.rel * n.abs().dot(nv.abs()) + abs
         })
     }
 
@@ -199,19 +216,7 @@ impl BeamCuller {
         if b.is_empty() || !(b.min.is_finite() && b.max.is_finite()) {
             return false;
         }
-        let lo = b.min - self.apex;
-        let hi = b.max - self.apex;
-        let dn = self.depth;
-        let pv = select(dn, lo, hi);
-        let nv = select(-dn, lo, hi);
-        self.contains_box_rel(
-            lo,
-            hi,
-            dn.dot(nv),
-            dn.abs().dot(nv.abs()),
-            dn.dot(pv),
-            dn.abs().dot(pv.abs()),
-        )
+        self.contains_box_rel(b.min - self.apex, b.max - self.apex)
     }
 }
 

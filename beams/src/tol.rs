@@ -28,6 +28,13 @@ pub const CONVEX_REL: f64 = 1e-12;
 /// generous; 1e-10 of the distance from the apex is still far below any modelled gap.
 pub const CULL_PLANE_REL: f64 = 1e-10;
 
+/// Coordinate-magnitude part of the culling slack. Points and planes of a beam far from the
+/// origin carry rounding of a few 2^-52 of the coordinates' magnitude `M` (not of their
+/// distance from the apex), and the beam's directions are only known to `~2^-52 M / |w|`
+/// (`w` = frame origin - apex). The culler adds `CULL_COORD_REL * M * |n|_1` to each plane's
+/// slack and `CULL_COORD_REL * M / |w|` to the relative one; 2e-14 is about 90 ulps.
+pub const CULL_COORD_REL: f64 = 2e-14;
+
 /// A polygon's plane counts as passing through the apex (seen edge-on, no facet) when the
 /// apex's distance to it is below `EDGE_ON_REL` times the polygon's distance from the apex.
 /// The inverse depth `q` divides by that distance, so below ~1e-12 it has fewer than 4

@@ -83,7 +83,13 @@ fn ray_convex_polygon(o: DVec3, d: DVec3, poly: &[DVec3]) -> Option<f64> {
 /// A random beam: apex, well-conditioned frame, convex section (affine image of a regular
 /// k-gon), near/far.
 fn random_beam(rng: &mut Rng) -> Option<Beam> {
-    let apex = rng.v3(5.0);
+    // One beam in four sits about 1e6 away from the origin.
+    let far_away = if rng.next_u64() % 4 == 0 {
+        DVec3::new(1e6, -7e5, 3e5)
+    } else {
+        DVec3::ZERO
+    };
+    let apex = far_away + rng.v3(5.0);
     let origin = apex + rng.v3(3.0);
     let frame = Frame {
         origin,
@@ -187,6 +193,27 @@ fn beam_culling_is_conservative_and_inside_is_true() {
             let x = o + rng.range(beam.near, tmax) * d;
             let bx = random_box_near(&mut rng, x);
             assert_ne!(c.classify(&bx), Cull::Outside, "{beam:?} {bx:?}");
+            // A box whose corner is a boundary point of the beam (on a side face, at the near
+            // or far end), extending into a random octant: it touches the beam, so it must not
+            // be rejected. This checks that the slack covers rounding.
+            let m = beam.section.len();
+            let i = (rng.next_u64() % m as u64) as usize;
+            let e = beam.section[i].lerp(beam.section[(i + 1) % m], rng.f());
+            let (o, d) = beam.ray(e);
+            let t = match rng.next_u64() % 3 {
+                0 => beam.near,
+                1 => tmax,
+                _ => rng.range(beam.near, tmax),
+            };
+            let x = o + t * d;
+            let s = 10f64.powf(rng.range(-6.0, 1.0));
+            let dir = DVec3::new(
+                rng.range(-1.0, 1.0),
+                rng.range(-1.0, 1.0),
+                rng.range(-1.0, 1.0),
+            );
+            let bx = Aabb::from_points(&[x, x + s * dir.signum()]);
+            assert_ne!(c.classify(&bx), Cull::Outside, "{beam:?} {bx:?}");
             // A box holding the apex (even when near > 0) is never rejected.
             let bx = random_box_near(&mut rng, beam.apex);
             assert_ne!(c.classify(&bx), Cull::Outside, "{beam:?} {bx:?}");
@@ -281,6 +308,18 @@ fn cone_culling_is_conservative_and_inside_is_true() {
             assert_ne!(c.classify(&bx), Cull::Outside);
             let bx = random_box_near(&mut rng, cone.apex);
             assert_ne!(c.classify(&bx), Cull::Outside);
+            // A box with a corner on the cone's boundary (see the beam test).
+            let a = rng.range(0.0, 2.0 * PI);
+            let (o, d) = cone.ray(disk.transform_point2(DVec2::new(a.cos(), a.sin())));
+            let x = o + rng.range(cone.near, tmax) * d;
+            let s = 10f64.powf(rng.range(-6.0, 1.0));
+            let dir = DVec3::new(
+                rng.range(-1.0, 1.0),
+                rng.range(-1.0, 1.0),
+                rng.range(-1.0, 1.0),
+            );
+            let bx = Aabb::from_points(&[x, x + s * dir.signum()]);
+            assert_ne!(c.classify(&bx), Cull::Outside, "{cone:?} {bx:?}");
             let x = cone.apex + rng.v3(8.0);
             let bx = random_box_near(&mut rng, x);
             match c.classify(&bx) {
