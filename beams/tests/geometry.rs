@@ -84,7 +84,7 @@ fn ray_convex_polygon(o: DVec3, d: DVec3, poly: &[DVec3]) -> Option<f64> {
 /// k-gon), near/far.
 fn random_beam(rng: &mut Rng) -> Option<Beam> {
     // One beam in four sits about 1e6 away from the origin.
-    let far_away = if rng.next_u64() % 4 == 0 {
+    let far_away = if rng.next_u64().is_multiple_of(4) {
         DVec3::new(1e6, -7e5, 3e5)
     } else {
         DVec3::ZERO
