@@ -11,7 +11,9 @@
 //!
 //! Which side the emitter radiates to is a separate question: [`emitter_faces`].
 
-use glam::DVec3;
+use glam::{DVec2, DVec3};
+
+use crate::beam::Frame;
 
 use crate::poly;
 use crate::tol;
@@ -51,18 +53,44 @@ pub fn vector_irradiance(p: DVec3, poly: &[DVec3]) -> DVec3 {
 /// a unit vector. Returns 0 for degenerate or non-finite input and for a polygon whose plane
 /// passes through `p` (edge-on); never NaN. Does not allocate.
 pub fn lambert(p: DVec3, n: DVec3, poly: &[DVec3]) -> f64 {
-    let m = poly.len();
-    if m < 3 || !poly::all_finite3(poly) || !p.is_finite() || !n.is_finite() {
+    if !poly::all_finite3(poly) {
+        return 0.0;
+    }
+    lambert_core(n, poly.len(), |i| poly[i] - p)
+}
+
+/// [`lambert`] of a polygon given in a 2D frame (for example a visible piece of an area light
+/// in the light's frame from [`crate::beam::Beam::towards_polygon`]): the vertex `(x, y)` is
+/// `frame.point((x, y))`, taken relative to `p` as `(origin - p) + x u + y v`.
+pub fn lambert_in_frame(p: DVec3, n: DVec3, frame: &Frame, poly: &[DVec2]) -> f64 {
+    if !poly::all_finite2(poly) {
+        return 0.0;
+    }
+    let w = frame.origin - p;
+    lambert_core(n, poly.len(), |i| {
+        w + poly[i].x * frame.u + poly[i].y * frame.v
+    })
+}
+
+/// Lambert's sum over the `m` vertices `rel(i)` (relative to the receiver point).
+#[inline]
+fn lambert_core(n: DVec3, m: usize, rel: impl Fn(usize) -> DVec3) -> f64 {
+    if m < 3 || !n.is_finite() {
         return 0.0;
     }
     // Step 1: a polygon whose plane holds p is seen edge-on and contributes nothing (the
     // edge sum would give the limit from one side, pi or 0, which is meaningless here).
-    let nrm = poly::newell_normal(poly);
-    let reach = poly.iter().map(|&x| (x - p).length()).fold(0.0, f64::max);
-    if poly::not_above(
-        nrm.dot(poly[0] - p).abs(),
-        tol::EDGE_ON_REL * nrm.length() * reach,
-    ) {
+    let r0 = rel(0);
+    let mut nrm = DVec3::ZERO;
+    let mut reach = r0.length();
+    for i in 1..m {
+        let ri = rel(i);
+        reach = reach.max(ri.length());
+        if i + 1 < m {
+            nrm += (ri - r0).cross(rel(i + 1) - r0);
+        }
+    }
+    if poly::not_above(nrm.dot(r0).abs(), tol::EDGE_ON_REL * nrm.length() * reach) {
         return 0.0;
     }
     // Step 2: stream the horizon clip h(x) = n . (x - p) >= 0 (Sutherland-Hodgman, as
@@ -80,10 +108,10 @@ pub fn lambert(p: DVec3, n: DVec3, poly: &[DVec3]) -> f64 {
         last = r;
         count += 1;
     };
-    let mut prev = poly[m - 1] - p;
+    let mut prev = rel(m - 1);
     let mut hp = n.dot(prev);
-    for &x in poly {
-        let cur = x - p;
+    for i in 0..m {
+        let cur = rel(i);
         let hc = n.dot(cur);
         if (hp >= 0.0) != (hc >= 0.0) {
             // The edge crosses the horizon: emit the crossing, interpolated from the nearer end.
@@ -197,6 +225,26 @@ mod tests {
         assert!(a > 0.0 && (a - b).abs() < 1e-15, "{a} {b}");
         // The unclipped vector sum would cancel to ~0 by symmetry.
         assert!(DVec3::Z.dot(vector_irradiance(DVec3::ZERO, &sq)).abs() < 1e-15);
+    }
+
+    #[test]
+    fn frame_version_matches_3d() {
+        let light = [
+            DVec3::new(343.0, 548.7, 227.0),
+            DVec3::new(343.0, 548.7, 332.0),
+            DVec3::new(213.0, 548.7, 332.0),
+            DVec3::new(213.0, 548.7, 227.0),
+        ];
+        let p = DVec3::new(300.0, 100.0, 200.0);
+        let n = DVec3::new(0.3, 0.9, -0.1).normalize();
+        let b = crate::beam::Beam::towards_polygon(p, &light).unwrap();
+        let a = lambert(p, n, &light);
+        let f = lambert_in_frame(p, n, &b.frame, &b.section);
+        assert!(a > 0.0 && (a - f).abs() < 1e-13 * a, "{a} {f}");
+        // Half of the light in its frame is no more than the whole.
+        let tri = [b.section[0], b.section[1], b.section[2]];
+        let t = lambert_in_frame(p, n, &b.frame, &tri);
+        assert!(t > 0.0 && t < f);
     }
 
     #[test]
