@@ -3,7 +3,7 @@
 use beams::Aabb;
 use beams::area::{polygon_disk_area, polygon_ellipse_area};
 use beams::beam::{Beam, Frame};
-use beams::clip::project_polygon;
+use beams::clip::{ClipScratch, project_polygon, project_polygon_with};
 use beams::cone::{Cone, Ellipse};
 use beams::cull::{BeamCuller, ConeCuller};
 use beams::irradiance::lambert;
@@ -132,6 +132,10 @@ fn bench(c: &mut Criterion) {
     ];
     c.bench_function("project_polygon (triangle across the pixel)", |b| {
         b.iter(|| project_polygon(black_box(&beam), black_box(&tri), &[], 0))
+    });
+    let mut scratch = ClipScratch::default();
+    c.bench_function("project_polygon_with (scratch reused)", |b| {
+        b.iter(|| project_polygon_with(&mut scratch, black_box(&beam), black_box(&tri), &[], 0))
     });
 }
 

@@ -31,11 +31,33 @@ use crate::tol;
 /// keep facets small (2.6 % more area than the ellipse) at little cost.
 pub const CONE_CLIP_SIDES: usize = 16;
 
+/// Reusable buffers for [`project_polygon_with`]: with them a projection allocates only the
+/// returned facet's vertex list.
+#[derive(Clone, Debug, Default)]
+pub struct ClipScratch {
+    a3: Vec<DVec3>,
+    b3: Vec<DVec3>,
+    a2: Vec<DVec2>,
+    b2: Vec<DVec2>,
+}
+
 /// Project a polygon into a beam's frame (module doc). `None` when nothing of positive area
 /// remains, for edge-on and degenerate polygons and for non-finite input. The facet's
 /// vertices are counter-clockwise.
 pub fn project_polygon(beam: &Beam, polygon: &[DVec3], extra: &[Plane], id: u32) -> Option<Facet> {
+    project_polygon_with(&mut ClipScratch::default(), beam, polygon, extra, id)
+}
+
+/// [`project_polygon`] with caller-owned scratch buffers (for hot loops).
+pub fn project_polygon_with(
+    scratch: &mut ClipScratch,
+    beam: &Beam,
+    polygon: &[DVec3],
+    extra: &[Plane],
+    id: u32,
+) -> Option<Facet> {
     project_polygon_to(
+        scratch,
         &beam.projector(),
         &beam.frame,
         beam.near,
@@ -57,6 +79,7 @@ pub fn project_polygon_cone(
 ) -> Option<Facet> {
     let section = cone.ellipse.polygon(CONE_CLIP_SIDES, true);
     project_polygon_to(
+        &mut ClipScratch::default(),
         &cone.projector(),
         &cone.frame,
         cone.near,
@@ -70,6 +93,7 @@ pub fn project_polygon_cone(
 
 #[allow(clippy::too_many_arguments)]
 fn project_polygon_to(
+    scratch: &mut ClipScratch,
     pr: &Projector,
     f: &Frame,
     near: f64,
@@ -99,11 +123,17 @@ fn project_polygon_to(
         return None;
     }
     // Step 2: the caller's world-space half-spaces.
-    let mut a: Vec<DVec3> = polygon.to_vec();
-    let mut b: Vec<DVec3> = Vec::with_capacity(polygon.len() + 8);
+    let ClipScratch {
+        a3: a,
+        b3: b,
+        a2,
+        b2,
+    } = scratch;
+    a.clear();
+    a.extend_from_slice(polygon);
     for pl in extra {
-        poly::clip_plane_3d(&a, pl, &mut b);
-        std::mem::swap(&mut a, &mut b);
+        poly::clip_plane_3d(a, pl, b);
+        std::mem::swap(a, b);
         if a.len() < 3 {
             return None;
         }
@@ -147,28 +177,30 @@ fn project_polygon_to(
         np += 1;
     }
     for pl in &planes[..np] {
-        poly::clip_plane_3d(&a, pl, &mut b);
-        std::mem::swap(&mut a, &mut b);
+        poly::clip_plane_3d(a, pl, b);
+        std::mem::swap(a, b);
         if a.len() < 3 {
             return None;
         }
     }
     // Step 4: project and clip exactly to the section.
-    let mut flat: Vec<DVec2> = a.iter().map(|h| DVec2::new(h.x / h.z, h.y / h.z)).collect();
-    if !poly::all_finite2(&flat) {
+    a2.clear();
+    a2.extend(a.iter().map(|h| DVec2::new(h.x / h.z, h.y / h.z)));
+    if !poly::all_finite2(a2) {
         return None;
     }
-    poly::make_ccw(&mut flat);
-    let mut verts = poly::clip_convex(&flat, section);
+    poly::make_ccw(a2);
+    poly::clip_convex_in_place(a2, section, b2);
+    let verts = &mut *a2;
     // Step 5: zero area out; inverse depth q = N . (w + x u + y v) / k.
     let sext = section_extent(section);
     if poly::not_above(
-        poly::signed_area(&verts),
+        poly::signed_area(verts),
         tol::DEGENERATE_AREA_REL * sext * sext,
     ) {
         return None;
     }
-    poly::make_ccw(&mut verts);
+    poly::make_ccw(verts);
     let inv_depth = DVec3::new(
         nrm.dot(f.u) / k,
         nrm.dot(f.v) / k,
@@ -179,7 +211,7 @@ fn project_polygon_to(
     }
     Some(Facet {
         id,
-        verts,
+        verts: verts.clone(),
         inv_depth,
     })
 }

@@ -222,32 +222,34 @@ pub fn clip_half_plane(poly: &[DVec2], n: DVec2, d: f64, out: &mut Vec<DVec2>) {
 
 /// Clip `subject` (any simple polygon, any orientation) to a convex counter-clockwise polygon
 /// `clip` (Sutherland-Hodgman). A concave subject may give a polygon with zero-width bridges
-/// along the clip boundary; its area is still right.
+/// along the clip boundary; its area is still right. Repeated vertices are removed; fewer
+/// than 3 vertices left gives an empty result.
 pub fn clip_convex(subject: &[DVec2], clip: &[DVec2]) -> Vec<DVec2> {
     let mut cur: Vec<DVec2> = subject.to_vec();
-    let mut next = Vec::with_capacity(subject.len() + clip.len());
+    let mut tmp = Vec::with_capacity(subject.len() + clip.len());
+    clip_convex_in_place(&mut cur, clip, &mut tmp);
+    cur
+}
+
+/// [`clip_convex`] without allocating (once the buffers have grown): the result replaces
+/// `poly`; `tmp` is scratch.
+pub fn clip_convex_in_place(poly: &mut Vec<DVec2>, clip: &[DVec2], tmp: &mut Vec<DVec2>) {
     let m = clip.len();
     for i in 0..m {
-        if cur.is_empty() {
+        if poly.is_empty() {
             break;
         }
         let a = clip[i];
         let b = clip[(i + 1) % m];
         // Left of a->b is inside: cross(b - a, x - a) >= 0.
         let e = b - a;
-        clip_generic(
-            &cur,
-            |x| cross2(e, x - a),
-            |p, q, s| p + s * (q - p),
-            &mut next,
-        );
-        std::mem::swap(&mut cur, &mut next);
+        clip_generic(poly, |x| cross2(e, x - a), |p, q, s| p + s * (q - p), tmp);
+        std::mem::swap(poly, tmp);
     }
-    dedup_closed(&mut cur);
-    if cur.len() < 3 {
-        cur.clear();
+    dedup_closed(poly);
+    if poly.len() < 3 {
+        poly.clear();
     }
-    cur
 }
 
 /// Newell's normal of a 3D polygon: its direction is the normal by the right-hand rule over

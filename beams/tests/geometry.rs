@@ -6,7 +6,7 @@
 use beams::Aabb;
 use beams::area::{polygon_area, polygon_disk_area, polygon_ellipse_area};
 use beams::beam::{Beam, Frame};
-use beams::clip::{project_polygon, project_polygon_cone};
+use beams::clip::{ClipScratch, project_polygon, project_polygon_cone, project_polygon_with};
 use beams::cone::{Cone, Ellipse};
 use beams::cull::{BeamCuller, ConeCuller, Cull};
 use beams::irradiance::{emitter_faces, lambert};
@@ -397,6 +397,7 @@ fn facets_agree_with_ray_casting() {
     // near..far (away from the facet boundary), and there 1/q equals the ray's t. The area
     // agrees with the grid count within the boundary band (perimeter x cell diagonal).
     let mut rng = Rng(4);
+    let mut scratch = ClipScratch::default();
     let mut done = 0;
     let mut with_facet = 0;
     while done < 200 {
@@ -410,6 +411,11 @@ fn facets_agree_with_ray_casting() {
         let size = rng.range(0.1, 6.0);
         let poly3 = random_polygon_3d(&mut rng, centre, size);
         let facet = project_polygon(&beam, &poly3, &[], 3);
+        // Reused scratch buffers give the same facet.
+        assert_eq!(
+            project_polygon_with(&mut scratch, &beam, &poly3, &[], 3),
+            facet
+        );
         let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
         for &q in &beam.section {
             lo = lo.min(q);
