@@ -76,21 +76,21 @@ impl BeamCuller {
         let apex = beam.apex;
         // Side planes; zero normals (repeated vertices) carry no constraint: leave them out.
         let m = beam.section.len();
-        let mut normals: Vec<DVec3> = Vec::with_capacity(m + 4);
         // Coordinate magnitude: rounding of points and planes scales with it.
         let coords = apex.abs().max(beam.frame.origin.abs()).max_element();
         let w = (beam.frame.origin - apex).abs().max_element();
         let rel = tol::CULL_PLANE_REL + tol::CULL_COORD_REL * coords / w;
         let abs_of = |n: DVec3| tol::CULL_COORD_REL * coords * n.abs().element_sum();
+        let mut normals: Vec<(DVec3, f64)> = Vec::with_capacity(m + 4);
+        let mut push = |n: DVec3| normals.push((n, abs_of(n)));
         for i in 0..m {
             let n = beam
                 .edge_plane(beam.section[i], beam.section[(i + 1) % m])
                 .n;
             if n != DVec3::ZERO {
-                normals.push(n);
+                push(n);
             }
         }
-        let n_side = normals.len();
         let pr = beam.projector();
         // Bounding-rectangle planes, skipped where a section edge already lies on them.
         let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
@@ -101,17 +101,19 @@ impl BeamCuller {
         let on_line = |axis: usize, val: f64| {
             (0..m).any(|i| beam.section[i][axis] == val && beam.section[(i + 1) % m][axis] == val)
         };
+        let n_side = normals.len();
+        let mut push = |n: DVec3| normals.push((n, abs_of(n)));
         if !on_line(0, lo.x) {
-            normals.push(pr.row_alpha - lo.x * pr.row_gamma);
+            push(pr.row_alpha - lo.x * pr.row_gamma);
         }
         if !on_line(0, hi.x) {
-            normals.push(hi.x * pr.row_gamma - pr.row_alpha);
+            push(hi.x * pr.row_gamma - pr.row_alpha);
         }
         if !on_line(1, lo.y) {
-            normals.push(pr.row_beta - lo.y * pr.row_gamma);
+            push(pr.row_beta - lo.y * pr.row_gamma);
         }
         if !on_line(1, hi.y) {
-            normals.push(hi.y * pr.row_gamma - pr.row_beta);
+            push(hi.y * pr.row_gamma - pr.row_beta);
         }
         let hull = beam.far.is_finite().then(|| {
             let mut b =
@@ -126,7 +128,7 @@ impl BeamCuller {
         });
         BeamCuller {
             apex,
-            normals: normals.into_iter().map(|n| (n, abs_of(n))).collect(),
+            normals,
             n_side,
             rel,
             depth: pr.row_gamma,
