@@ -66,6 +66,21 @@ impl Projector {
         })
     }
 
+    /// The projector of a degenerate frame: all rows zero, so every point has `t = 0` (not in
+    /// front). Users check [`Projector::is_degenerate`] to skip such beams.
+    pub fn degenerate(apex: DVec3) -> Projector {
+        Projector {
+            apex,
+            row_alpha: DVec3::ZERO,
+            row_beta: DVec3::ZERO,
+            row_gamma: DVec3::ZERO,
+        }
+    }
+
+    pub fn is_degenerate(&self) -> bool {
+        self.row_gamma == DVec3::ZERO || !self.apex.is_finite()
+    }
+
     /// `(alpha, beta, gamma)` of `p - apex`.
     #[inline]
     pub fn homogeneous(&self, p: DVec3) -> DVec3 {
@@ -172,9 +187,10 @@ impl Beam {
         Beam::new(apex, frame, section, 0.0, 1.0)
     }
 
-    /// The projector of this beam (always exists for a beam built by the constructors).
+    /// The projector of this beam. A beam built by hand (public fields) with a degenerate
+    /// frame gets [`Projector::degenerate`]: nothing is in front of it.
     pub fn projector(&self) -> Projector {
-        Projector::new(self.apex, &self.frame).expect("beam constructors check the frame")
+        Projector::new(self.apex, &self.frame).unwrap_or(Projector::degenerate(self.apex))
     }
 
     /// Map a 3D point to the frame as seen from the apex.

@@ -104,6 +104,9 @@ fn project_polygon_to(
     id: u32,
 ) -> Option<Facet> {
     let apex = pr.apex;
+    if pr.is_degenerate() || section.len() < 3 || !poly::all_finite2(section) {
+        return None;
+    }
     // Step 1: bad, degenerate and edge-on polygons.
     if polygon.len() < 3 || !poly::all_finite3(polygon) {
         return None;

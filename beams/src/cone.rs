@@ -127,8 +127,9 @@ impl Cone {
         })
     }
 
+    /// The projector (degenerate, nothing in front, for a hand-built cone with a bad frame).
     pub fn projector(&self) -> Projector {
-        Projector::new(self.apex, &self.frame).expect("cone constructor checks the frame")
+        Projector::new(self.apex, &self.frame).unwrap_or(Projector::degenerate(self.apex))
     }
 
     /// True when the 3D point lies in the cone (within `near..=far`).
@@ -141,7 +142,9 @@ impl Cone {
     }
 
     /// The pyramid beam over the circumscribed (`true`) or inscribed (`false`) `n`-gon: it
-    /// contains the cone, or is contained in it, respectively.
+    /// contains the cone, or is contained in it, respectively. (Built directly, not through
+    /// [`Beam::new`]; a hand-built cone with a bad ellipse gives a section the culler and the
+    /// clipper treat as degenerate.)
     pub fn polygon_beam(&self, n: usize, circumscribed: bool) -> Beam {
         let sec = self.ellipse.polygon(n, circumscribed);
         let mut b = Beam {
@@ -152,7 +155,6 @@ impl Cone {
             far: self.far,
         };
         poly::make_ccw(&mut b.section);
-        debug_assert!(poly::is_convex_ccw(&b.section));
         b
     }
 
@@ -232,6 +234,18 @@ mod tests {
         assert!(!c.contains_point(DVec3::new(0.6, 0.0, 1.0)));
         assert!(!c.contains_point(DVec3::new(0.0, 0.0, -1.0)));
         assert!(!c.contains_point(DVec3::new(0.0, 0.0, 6.5)));
+        // A hand-built cone with a bad ellipse: culling and clipping do not panic.
+        let mut bad = c.clone();
+        bad.ellipse.semi_axes = DVec2::new(f64::NAN, 0.0);
+        let cc = crate::cull::ConeCuller::new(&bad);
+        let bx = crate::Aabb::new(DVec3::new(-1.0, -1.0, -9.0), DVec3::new(1.0, 1.0, -8.0));
+        assert_eq!(cc.classify(&bx), crate::cull::Cull::Intersects);
+        let tri = [
+            DVec3::new(0.0, 0.0, 1.0),
+            DVec3::new(1.0, 0.0, 1.0),
+            DVec3::new(0.0, 1.0, 1.0),
+        ];
+        assert!(crate::clip::project_polygon_cone(&bad, &tri, &[], 0).is_none());
         assert!(
             Cone::new(
                 DVec3::ZERO,

@@ -59,6 +59,8 @@ pub struct BeamCuller {
     far: f64,
     /// Bounding box of the frustum when `far` is finite (slightly enlarged).
     hull: Option<Aabb>,
+    /// A hand-built beam with a degenerate frame or bad bounds: everything `Intersects`.
+    degenerate: bool,
 }
 
 #[inline]
@@ -115,7 +117,7 @@ impl BeamCuller {
         if !on_line(1, hi.y) {
             push(hi.y * pr.row_gamma - pr.row_beta);
         }
-        let hull = beam.far.is_finite().then(|| {
+        let hull = (beam.far.is_finite() && !beam.section.is_empty()).then(|| {
             let mut b =
                 Aabb::EMPTY.grow(apex + beam.near * (beam.frame.point(beam.section[0]) - apex));
             for &q in &beam.section {
@@ -126,7 +128,12 @@ impl BeamCuller {
                 * (b.extent().max_element() + b.min.abs().max(b.max.abs()).max_element());
             Aabb::new(b.min - DVec3::splat(slack), b.max + DVec3::splat(slack))
         });
+        let degenerate = pr.is_degenerate()
+            || !(rel.is_finite() && beam.near >= 0.0 && beam.near < beam.far)
+            || beam.section.len() < 3
+            || !poly::all_finite2(&beam.section);
         BeamCuller {
+            degenerate,
             apex,
             normals,
             n_side,
@@ -143,6 +150,9 @@ impl BeamCuller {
     pub fn classify(&self, b: &Aabb) -> Cull {
         if b.min.x > b.max.x || b.min.y > b.max.y || b.min.z > b.max.z {
             return Cull::Outside; // empty box (NaN compares false and falls through)
+        }
+        if self.degenerate {
+            return Cull::Intersects;
         }
         // Step 1: box relative to the apex; a box holding the apex always intersects.
         let lo = b.min - self.apex;
@@ -215,7 +225,7 @@ impl BeamCuller {
 
     /// True when the whole box is inside the beam (the `Inside` test alone).
     pub fn contains_box(&self, b: &Aabb) -> bool {
-        if b.is_empty() || !(b.min.is_finite() && b.max.is_finite()) {
+        if self.degenerate || b.is_empty() || !(b.min.is_finite() && b.max.is_finite()) {
             return false;
         }
         self.contains_box_rel(b.min - self.apex, b.max - self.apex)
@@ -301,6 +311,18 @@ mod tests {
         assert_eq!(c.classify(&Aabb::EMPTY), Cull::Outside);
         let nan = Aabb::new(DVec3::NAN, DVec3::NAN);
         assert_ne!(c.classify(&nan), Cull::Outside);
+        // A hand-built beam with its apex on the frame plane: no panic, nothing rejected.
+        let mut bad = beam();
+        bad.apex = bad.frame.origin;
+        let c = BeamCuller::new(&bad);
+        assert_eq!(
+            c.classify(&unit_box(DVec3::new(0.0, 0.0, -10.0), 1.0)),
+            Cull::Intersects
+        );
+        assert!(
+            crate::clip::project_polygon(&bad, &unit_box(DVec3::ZERO, 1.0).corners()[..3], &[], 0)
+                .is_none()
+        );
     }
 
     #[test]
