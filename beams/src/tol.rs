@@ -54,3 +54,43 @@ pub const CHART_RANGE_PAD: f64 = 1.25;
 /// exact power of ten (the end labels went missing). 1e-9 is far above that rounding (~1e-16)
 /// and far below a pixel.
 pub const CHART_DECADE_SLACK: f64 = 1e-9;
+
+// ---- Beam and cone geometry (poly, beam, cone, cull, clip, area, irradiance) -------------
+
+/// Slack of the convexity test of a section: a turn `orient2d(a, b, c)` (twice a signed
+/// triangle area) counts as a right turn only below `-CONVEX_REL * extent^2`. Clipped
+/// sections have collinear and near-duplicate vertices whose turns are rounding noise, a few
+/// 2^-52 of extent^2 (the noise of a tiny edge's direction is large, but its triangle's area is
+/// not); 1e-12 keeps those while any visible concavity is far larger.
+pub const CONVEX_REL: f64 = 1e-12;
+
+/// Relative slack of every culling half-space test: a box is rejected by a plane only when
+/// its extreme corner is beyond it by more than `CULL_PLANE_REL * (|n| . |corner - apex|)`,
+/// which bounds the rounding of the plane normal and of the dot product (a few 2^-52 of that
+/// sum) with a factor of about 5e5 to spare. Culling must be conservative, so the slack is
+/// generous; 1e-10 of the distance from the apex is still far below any modelled gap.
+pub const CULL_PLANE_REL: f64 = 1e-10;
+
+/// Coordinate-magnitude part of the culling slack. Points and planes of a beam far from the
+/// origin carry rounding of a few 2^-52 of the coordinates' magnitude `M` (not of their
+/// distance from the apex), and the beam's directions are only known to `~2^-52 M / |w|`
+/// (`w` = frame origin - apex). The culler adds `CULL_COORD_REL * M * |n|_1` to each plane's
+/// slack and `CULL_COORD_REL * M / |w|` to the relative one; 2e-14 is about 90 ulps.
+pub const CULL_COORD_REL: f64 = 2e-14;
+
+/// A polygon's plane counts as passing through the apex (seen edge-on, no facet) when the
+/// apex's distance to it is below `EDGE_ON_REL` times the polygon's distance from the apex.
+/// The inverse depth `q` divides by that distance, so below ~1e-12 it has fewer than 4
+/// significant digits left; such a polygon covers no area in the frame anyway.
+pub const EDGE_ON_REL: f64 = 1e-12;
+
+/// Smallest ray parameter `t` (1 at the frame plane) kept by projection clipping when the
+/// beam's `near` is smaller. Geometry closer to the apex than 1e-12 of the apex-frame distance
+/// is treated as the apex itself; projection divides by `t`, and the clip against the enlarged
+/// section (done first, homogeneously) keeps the quotient bounded, so a tiny value is safe.
+pub const CLIP_T_MIN: f64 = 1e-12;
+
+/// A polygon whose area is below `DEGENERATE_AREA_REL` times the square of its extent (3D
+/// polygons: Newell normal; 2D facets: extent of the section) counts as zero-area. 1e-14 is
+/// about 50 ulps of relative area: rounding noise of collinear vertices, nothing real.
+pub const DEGENERATE_AREA_REL: f64 = 1e-14;
