@@ -1,10 +1,22 @@
 //! The KD-tree that serves every query (point rays, beams, cones).
 //!
-//! SKELETON: this version is a single leaf holding every triangle, with the public API the
-//! renderers use. The KD-tree work replaces its insides (SAH build, ordered traversal,
-//! watertight intersection) without changing the API.
+//! Built with the surface area heuristic in O(N log N) (Wald & Havran 2006, see
+//! [`build`](self::build)); nodes are 16 bytes in one Vec in depth-first order (the below child
+//! of inner node `i` is `i + 1`), leaf triangle indices in another Vec. Point rays use an
+//! ordered traversal with a fixed stack and the watertight ray/triangle test of Woop, Benthin &
+//! Wald 2013 (see [`tri`](self::tri)).
+//!
+//! Cells are closed boxes: the root box is [`KdTree::bounds`], and an inner node's children are
+//! `Aabb::split(axis, split)` of its box. A triangle is stored in every leaf whose box its
+//! clipped part reaches with positive extent in each non-flat axis; a triangle lying in a split
+//! plane is stored on one side only, and one touching the plane from one side only on that
+//! side.
+
+mod build;
+mod tri;
 
 use beams::Aabb;
+use beams::tol::KD_TRAVERSAL_PAD_REL;
 use glam::DVec3;
 
 /// A ray `origin + t * dir`; `dir` need not be unit length (t is in units of `dir`).
@@ -31,41 +43,145 @@ pub struct NodeId(pub u32);
 /// What a node is, for the beam and cone traversals.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum NodeRef<'a> {
-    /// Children split by the plane `axis = split`: `below` holds `< split`, `above` `>= split`.
+    /// Children split by the plane `axis = split`, with boxes `Aabb::split(axis, split)` of the
+    /// node's box: `below` is the closed half `<= split`, `above` the closed half `>= split`.
+    /// A triangle lying in the plane is in one of them only.
     Inner {
         axis: usize,
         split: f64,
         below: NodeId,
         above: NodeId,
     },
-    /// Triangle indices (into the scene's `triangles`).
+    /// Triangle indices (into the scene's `triangles`), ascending.
     Leaf { prims: &'a [u32] },
+}
+
+/// SAH cost constants and limits of the build.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct KdParams {
+    /// Cost of one inner-node traversal step, relative to `intersection_cost`.
+    pub traversal_cost: f64,
+    /// Cost of one ray/triangle test.
+    pub intersection_cost: f64,
+    /// Factor (< 1) applied to the cost of a split that cuts off an empty cell.
+    pub empty_bonus: f64,
+    /// Depth limit; `None`: `8 + 1.3 log2 N` (at most [`MAX_DEPTH_CAP`]).
+    pub max_depth: Option<usize>,
+}
+
+/// SAH traversal cost. Wald & Havran's values (traversal 15, intersection 20, empty factor
+/// 0.8, as in Mitsuba) measured faster than pbrt's (1, 80, 0.5) in `benches/kdtree.rs` on both
+/// the closed box and the random-triangle scene (see docs/readme-kdtree.md).
+pub const KD_TRAVERSAL_COST: f64 = 15.0;
+/// SAH intersection cost (see [`KD_TRAVERSAL_COST`]).
+pub const KD_INTERSECTION_COST: f64 = 20.0;
+/// SAH cost factor for a split with an empty child (see [`KD_TRAVERSAL_COST`]).
+pub const KD_EMPTY_BONUS: f64 = 0.8;
+/// Hard depth cap: the traversal stack holds one entry per level.
+pub const MAX_DEPTH_CAP: usize = 60;
+const STACK_SIZE: usize = MAX_DEPTH_CAP + 4;
+
+impl Default for KdParams {
+    fn default() -> KdParams {
+        KdParams {
+            traversal_cost: KD_TRAVERSAL_COST,
+            intersection_cost: KD_INTERSECTION_COST,
+            empty_bonus: KD_EMPTY_BONUS,
+            max_depth: None,
+        }
+    }
+}
+
+/// Size figures of a built tree.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct KdStats {
+    pub nodes: usize,
+    pub leaves: usize,
+    pub empty_leaves: usize,
+    /// Sum of leaf sizes (a triangle counts once per leaf holding it).
+    pub prim_refs: usize,
+    /// Deepest leaf (the root is depth 0).
+    pub depth: usize,
+    /// The depth limit the build used.
+    pub depth_limit: usize,
+}
+
+/// A node packed in 16 bytes: `split` (inner) and `bits`: the low 2 bits are the axis (0..=2)
+/// or 3 for a leaf, the other 30 the above child (inner) or the first prim index (leaf);
+/// `count` is the leaf's number of prims.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C)]
+pub(crate) struct Node {
+    split: f64,
+    bits: u32,
+    count: u32,
+}
+
+const LEAF: u32 = 3;
+
+impl Node {
+    fn inner(axis: usize, split: f64, above: u32) -> Node {
+        debug_assert!(axis < 3 && above < (1 << 30));
+        Node {
+            split,
+            bits: axis as u32 | (above << 2),
+            count: 0,
+        }
+    }
+    fn leaf(first: u32, count: u32) -> Node {
+        debug_assert!(first < (1 << 30));
+        Node {
+            split: 0.0,
+            bits: LEAF | (first << 2),
+            count,
+        }
+    }
 }
 
 pub struct KdTree {
     tris: Vec<[DVec3; 3]>,
+    nodes: Vec<Node>,
     prims: Vec<u32>,
     bounds: Aabb,
+    depth_limit: usize,
 }
 
 impl KdTree {
-    /// Builds the tree over triangles `tris` (indices into `positions`).
+    /// Builds the tree over triangles `tris` (indices into `positions`) with default
+    /// parameters. Triangles with an index out of range or a non-finite corner are kept (so
+    /// indices stay those of `tris`) but never hit and are in no leaf.
     pub fn build(positions: &[DVec3], tris: &[[u32; 3]]) -> KdTree {
+        KdTree::build_with(positions, tris, &KdParams::default())
+    }
+
+    /// [`KdTree::build`] with explicit cost constants.
+    pub fn build_with(positions: &[DVec3], tris: &[[u32; 3]], params: &KdParams) -> KdTree {
         let tris: Vec<[DVec3; 3]> = tris
             .iter()
-            .map(|t| t.map(|i| positions[i as usize]))
+            .map(|t| {
+                t.map(|i| {
+                    positions
+                        .get(i as usize)
+                        .copied()
+                        .unwrap_or(DVec3::splat(f64::NAN))
+                })
+            })
             .collect();
         let bounds = tris
             .iter()
+            .filter(|t| t.iter().all(|p| p.is_finite()))
             .fold(Aabb::EMPTY, |b, t| b.grow(t[0]).grow(t[1]).grow(t[2]));
+        let built = build::build(&tris, bounds, params);
         KdTree {
-            prims: (0..tris.len() as u32).collect(),
             tris,
+            nodes: built.nodes,
+            prims: built.prims,
             bounds,
+            depth_limit: built.max_depth,
         }
     }
 
-    /// Bounds of all triangles (the root's box).
+    /// Bounds of all triangles (the root's box; empty without triangles).
     pub fn bounds(&self) -> Aabb {
         self.bounds
     }
@@ -74,8 +190,22 @@ impl KdTree {
         NodeId(0)
     }
 
-    pub fn node(&self, _id: NodeId) -> NodeRef<'_> {
-        NodeRef::Leaf { prims: &self.prims }
+    pub fn node(&self, id: NodeId) -> NodeRef<'_> {
+        let n = self.nodes[id.0 as usize];
+        let kind = n.bits & 3;
+        if kind == LEAF {
+            let first = (n.bits >> 2) as usize;
+            NodeRef::Leaf {
+                prims: &self.prims[first..first + n.count as usize],
+            }
+        } else {
+            NodeRef::Inner {
+                axis: kind as usize,
+                split: n.split,
+                below: NodeId(id.0 + 1),
+                above: NodeId(n.bits >> 2),
+            }
+        }
     }
 
     /// The corners of triangle `tri` as stored in the tree.
@@ -87,53 +217,409 @@ impl KdTree {
         self.tris.len()
     }
 
-    /// Closest hit with `t_min < t < t_max`.
-    pub fn intersect(&self, ray: &Ray, t_min: f64, t_max: f64) -> Option<Hit> {
-        let mut best: Option<Hit> = None;
-        let mut t_best = t_max;
-        for &p in &self.prims {
-            if let Some((t, u, v)) = moller_trumbore(ray, &self.tris[p as usize])
-                && t > t_min
-                && t < t_best
-            {
-                t_best = t;
-                best = Some(Hit { t, tri: p, u, v });
+    /// Node count, leaf count, references and depth.
+    pub fn stats(&self) -> KdStats {
+        let mut s = KdStats {
+            nodes: self.nodes.len(),
+            depth_limit: self.depth_limit,
+            ..KdStats::default()
+        };
+        let mut stack = vec![(0u32, 0usize)];
+        while let Some((id, d)) = stack.pop() {
+            match self.node(NodeId(id)) {
+                NodeRef::Leaf { prims } => {
+                    s.leaves += 1;
+                    s.empty_leaves += prims.is_empty() as usize;
+                    s.prim_refs += prims.len();
+                    s.depth = s.depth.max(d);
+                }
+                NodeRef::Inner { below, above, .. } => {
+                    stack.push((below.0, d + 1));
+                    stack.push((above.0, d + 1));
+                }
             }
         }
-        best
+        s
+    }
+
+    /// Closest hit with `t_min < t < t_max`.
+    pub fn intersect(&self, ray: &Ray, t_min: f64, t_max: f64) -> Option<Hit> {
+        self.traverse::<false>(ray, t_min, t_max)
     }
 
     /// Whether anything is hit with `t_min < t < t_max`.
     pub fn occluded(&self, ray: &Ray, t_min: f64, t_max: f64) -> bool {
-        self.prims.iter().any(|&p| {
-            moller_trumbore(ray, &self.tris[p as usize]).is_some_and(|(t, _, _)| t > t_min && t < t_max)
-        })
+        self.traverse::<true>(ray, t_min, t_max).is_some()
     }
 
-    /// Checks every invariant of the tree.
+    /// Ordered front-to-back traversal; `ANY`: return the first hit found.
+    #[inline]
+    fn traverse<const ANY: bool>(&self, ray: &Ray, t_min: f64, t_max: f64) -> Option<Hit> {
+        let shear = tri::RayShear::new(ray.origin, ray.dir)?;
+        if t_min.is_nan() || t_max.is_nan() || t_min >= t_max {
+            return None;
+        }
+        let o = ray.origin.to_array();
+        // Direction components whose reciprocal overflows count as 0 (parallel to planes), so
+        // no 0 * inf occurs; the triangle test still uses the true direction.
+        let mut d = ray.dir.to_array();
+        let mut inv = [0.0; 3];
+        for k in 0..3 {
+            inv[k] = 1.0 / d[k];
+            if !inv[k].is_finite() {
+                d[k] = 0.0;
+                inv[k] = 0.0;
+            }
+        }
+        let pad = |t: f64| t.abs() * KD_TRAVERSAL_PAD_REL;
+        // Step 1: clip the ray to the root box (slabs; parallel axes test the origin).
+        let (mut tn, mut tf) = (t_min, t_max);
+        for k in 0..3 {
+            let (lo, hi) = (self.bounds.min[k], self.bounds.max[k]);
+            if d[k] == 0.0 {
+                if !(o[k] >= lo && o[k] <= hi) {
+                    return None;
+                }
+            } else {
+                let (a, b) = ((lo - o[k]) * inv[k], (hi - o[k]) * inv[k]);
+                let (a, b) = if a <= b { (a, b) } else { (b, a) };
+                tn = tn.max(a - pad(a));
+                tf = tf.min(b + pad(b));
+            }
+        }
+        if tn > tf {
+            return None;
+        }
+        let mut stack = [(0u32, 0.0f64, 0.0f64); STACK_SIZE];
+        let mut sp = 0;
+        let mut node = 0u32;
+        let mut best: Option<Hit> = None;
+        let mut t_best = t_max;
+        loop {
+            let n = self.nodes[node as usize];
+            let kind = n.bits & 3;
+            if kind != LEAF {
+                // Step 2: inner node: descend into the near child, push the far one if the
+                // ray reaches it within [tn, tf].
+                let k = kind as usize;
+                let below = node + 1;
+                let above = n.bits >> 2;
+                if d[k] == 0.0 {
+                    // Parallel: one side, or both when the ray lies in the plane.
+                    if o[k] < n.split {
+                        node = below;
+                    } else if o[k] > n.split {
+                        node = above;
+                    } else {
+                        stack[sp] = (above, tn, tf);
+                        sp += 1;
+                        node = below;
+                    }
+                    continue;
+                }
+                let tp = (n.split - o[k]) * inv[k];
+                let (first, second) = if d[k] > 0.0 {
+                    (below, above)
+                } else {
+                    (above, below)
+                };
+                if tp - pad(tp) > tf {
+                    node = first;
+                } else if tp + pad(tp) < tn {
+                    node = second;
+                } else {
+                    stack[sp] = (second, tn.max(tp - pad(tp)), tf);
+                    sp += 1;
+                    node = first;
+                    tf = tf.min(tp + pad(tp));
+                }
+                continue;
+            }
+            // Step 3: leaf: test its triangles against (t_min, t_best).
+            let first = (n.bits >> 2) as usize;
+            for &p in &self.prims[first..first + n.count as usize] {
+                if let Some((t, u, v)) = shear.intersect(&self.tris[p as usize], t_min, t_best) {
+                    let h = Hit { t, tri: p, u, v };
+                    if ANY {
+                        return Some(h);
+                    }
+                    t_best = t;
+                    best = Some(h);
+                }
+            }
+            // Step 4: early exit when the hit lies in this cell, else pop the next cell.
+            if best.is_some() && t_best <= tf {
+                return best;
+            }
+            loop {
+                if sp == 0 {
+                    return best;
+                }
+                sp -= 1;
+                let (nd, a, b) = stack[sp];
+                if best.is_some() && t_best < a {
+                    return best;
+                }
+                node = nd;
+                tn = a;
+                tf = b;
+                break;
+            }
+        }
+    }
+
+    /// Checks every invariant of the tree: node and prim indices in range, children after
+    /// their parent (so no cycles) and every node reached exactly once, split planes inside
+    /// the parent box, depth within the limit, every leaf triangle touching the leaf box,
+    /// and no triangle lost: each triangle is in every leaf its clipped part reaches (with
+    /// the build's convention for triangles on a split plane).
     pub fn validate(&self) -> Result<(), String> {
+        let nn = self.nodes.len();
+        if nn == 0 {
+            return Err("no nodes".into());
+        }
+        let mut seen = vec![false; nn];
+        // Structure, with each node's box.
+        let mut boxes = vec![Aabb::EMPTY; nn];
+        let mut stack = vec![(0u32, self.bounds, 0usize)];
+        while let Some((id, bx, depth)) = stack.pop() {
+            let i = id as usize;
+            if i >= nn {
+                return Err(format!("node index {i} out of range ({nn} nodes)"));
+            }
+            if seen[i] {
+                return Err(format!("node {i} reached twice"));
+            }
+            seen[i] = true;
+            boxes[i] = bx;
+            if depth > self.depth_limit {
+                return Err(format!("node {i} at depth {depth} > {}", self.depth_limit));
+            }
+            let n = self.nodes[i];
+            if n.bits & 3 == LEAF {
+                let first = (n.bits >> 2) as usize;
+                let end = first + n.count as usize;
+                if end > self.prims.len() {
+                    return Err(format!("leaf {i} prims {first}..{end} out of range"));
+                }
+                for &p in &self.prims[first..end] {
+                    let Some(t) = self.tris.get(p as usize) else {
+                        return Err(format!("leaf {i} has invalid triangle {p}"));
+                    };
+                    let tb = Aabb::from_points(t);
+                    if !(tb.min.cmple(bx.max).all() && bx.min.cmple(tb.max).all()) {
+                        return Err(format!("leaf {i}: triangle {p} misses the leaf box"));
+                    }
+                }
+                continue;
+            }
+            let NodeRef::Inner {
+                axis,
+                split,
+                below,
+                above,
+            } = self.node(NodeId(id))
+            else {
+                unreachable!()
+            };
+            if !(bx.min[axis] <= split && split <= bx.max[axis]) {
+                return Err(format!(
+                    "node {i}: split {split} outside the box on axis {axis}"
+                ));
+            }
+            if above.0 <= id || above.0 as usize >= nn || below.0 as usize >= nn {
+                return Err(format!("node {i}: bad children {}, {}", below.0, above.0));
+            }
+            let (lb, rb) = bx.split(axis, split);
+            stack.push((below.0, lb, depth + 1));
+            stack.push((above.0, rb, depth + 1));
+        }
+        if let Some(i) = seen.iter().position(|s| !s) {
+            return Err(format!("node {i} unreachable"));
+        }
+        // No triangle lost: descend each triangle with its clipped bounds.
+        for (t, corners) in self.tris.iter().enumerate() {
+            if !corners.iter().all(|p| p.is_finite()) {
+                continue;
+            }
+            let mut todo = vec![(0u32, build::clip_bounds(corners, &self.bounds))];
+            while let Some((id, cb)) = todo.pop() {
+                match self.node(NodeId(id)) {
+                    NodeRef::Leaf { prims } => {
+                        if prims.binary_search(&(t as u32)).is_err() {
+                            return Err(format!("triangle {t} missing from leaf {id}"));
+                        }
+                    }
+                    NodeRef::Inner {
+                        axis,
+                        split,
+                        below,
+                        above,
+                    } => {
+                        let (lo, hi) = (cb.min[axis], cb.max[axis]);
+                        if lo == hi && lo == split {
+                            // In the plane: one side must hold it.
+                            let in_b = self.reaches_leaf_with(below, t as u32);
+                            let in_a = self.reaches_leaf_with(above, t as u32);
+                            match (in_b, in_a) {
+                                (true, _) => todo.push((below.0, cb)),
+                                (_, true) => todo.push((above.0, cb)),
+                                _ => return Err(format!("planar triangle {t} lost at {id}")),
+                            }
+                        } else if hi <= split {
+                            todo.push((below.0, cb));
+                        } else if lo >= split {
+                            todo.push((above.0, cb));
+                        } else {
+                            let (lb, rb) = boxes[id as usize].split(axis, split);
+                            todo.push((below.0, build::clip_bounds(corners, &lb)));
+                            todo.push((above.0, build::clip_bounds(corners, &rb)));
+                        }
+                    }
+                }
+            }
+        }
         Ok(())
+    }
+
+    /// Whether some leaf under `id` holds `tri`.
+    fn reaches_leaf_with(&self, id: NodeId, tri: u32) -> bool {
+        match self.node(id) {
+            NodeRef::Leaf { prims } => prims.binary_search(&tri).is_ok(),
+            NodeRef::Inner { below, above, .. } => {
+                self.reaches_leaf_with(below, tri) || self.reaches_leaf_with(above, tri)
+            }
+        }
     }
 }
 
-fn moller_trumbore(ray: &Ray, tri: &[DVec3; 3]) -> Option<(f64, f64, f64)> {
-    let e1 = tri[1] - tri[0];
-    let e2 = tri[2] - tri[0];
-    let p = ray.dir.cross(e2);
-    let det = e1.dot(p);
-    if det == 0.0 {
-        return None;
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn quad_box() -> (Vec<DVec3>, Vec<[u32; 3]>) {
+        // Unit cube, 12 triangles.
+        let p: Vec<DVec3> = (0..8)
+            .map(|i| DVec3::new((i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64))
+            .collect();
+        let quads = [
+            [0, 2, 3, 1],
+            [4, 5, 7, 6],
+            [0, 1, 5, 4],
+            [2, 6, 7, 3],
+            [0, 4, 6, 2],
+            [1, 3, 7, 5],
+        ];
+        let mut t = Vec::new();
+        for q in quads {
+            t.push([q[0], q[1], q[2]]);
+            t.push([q[0], q[2], q[3]]);
+        }
+        (p, t)
     }
-    let inv = 1.0 / det;
-    let s = ray.origin - tri[0];
-    let u = s.dot(p) * inv;
-    if !(0.0..=1.0).contains(&u) {
-        return None;
+
+    #[test]
+    fn node_is_16_bytes() {
+        assert_eq!(std::mem::size_of::<Node>(), 16);
     }
-    let q = s.cross(e1);
-    let v = ray.dir.dot(q) * inv;
-    if v < 0.0 || u + v > 1.0 {
-        return None;
+
+    #[test]
+    fn cube_from_inside_always_hits_and_validates() {
+        let (p, t) = quad_box();
+        let kd = KdTree::build(&p, &t);
+        kd.validate().unwrap();
+        let c = DVec3::splat(0.5);
+        for dir in [
+            DVec3::X,
+            -DVec3::X,
+            DVec3::Y,
+            -DVec3::Y,
+            DVec3::Z,
+            -DVec3::Z,
+            DVec3::ONE,
+            -DVec3::ONE,
+            DVec3::new(1.0, 1.0, 0.0),
+        ] {
+            let h = kd.intersect(&Ray { origin: c, dir }, 0.0, f64::INFINITY);
+            let h = h.expect("ray from inside the cube must hit");
+            let x = c + h.t * dir;
+            assert!(x.abs().max_element() <= 1.0 + 1e-12);
+            assert!(kd.occluded(&Ray { origin: c, dir }, 0.0, f64::INFINITY));
+            assert!(!kd.occluded(&Ray { origin: c, dir }, 0.0, 0.49));
+        }
     }
-    Some((e2.dot(q) * inv, u, v))
+
+    #[test]
+    fn empty_and_bad_input() {
+        let kd = KdTree::build(&[], &[]);
+        kd.validate().unwrap();
+        let r = Ray {
+            origin: DVec3::ZERO,
+            dir: DVec3::X,
+        };
+        assert!(kd.intersect(&r, 0.0, f64::INFINITY).is_none());
+        assert!(!kd.occluded(&r, 0.0, f64::INFINITY));
+        // Out-of-range index and NaN corner: kept, never hit, tree valid.
+        let p = vec![DVec3::ZERO, DVec3::X, DVec3::Y, DVec3::NAN];
+        let kd = KdTree::build(&p, &[[0, 1, 2], [0, 1, 9], [0, 1, 3]]);
+        kd.validate().unwrap();
+        assert_eq!(kd.triangle_count(), 3);
+        let r = Ray {
+            origin: DVec3::new(0.2, 0.2, -1.0),
+            dir: DVec3::Z,
+        };
+        assert_eq!(kd.intersect(&r, 0.0, f64::INFINITY).unwrap().tri, 0);
+        let bad = Ray {
+            origin: DVec3::NAN,
+            dir: DVec3::Z,
+        };
+        assert!(kd.intersect(&bad, 0.0, f64::INFINITY).is_none());
+        assert!(kd.intersect(&r, f64::NAN, f64::INFINITY).is_none());
+    }
+
+    #[test]
+    fn origin_in_split_plane_and_parallel_rays() {
+        let (mut p, mut t) = quad_box();
+        // A few small interior triangles so the tree has interior split planes.
+        for i in 0..6 {
+            let c = DVec3::new(
+                0.15 + 0.12 * i as f64,
+                0.2 + 0.1 * i as f64,
+                0.7 - 0.09 * i as f64,
+            );
+            let b = p.len() as u32;
+            p.extend([
+                c,
+                c + DVec3::new(0.05, 0.0, 0.01),
+                c + DVec3::new(0.0, 0.04, 0.03),
+            ]);
+            t.push([b, b + 1, b + 2]);
+        }
+        let kd = KdTree::build(&p, &t);
+        kd.validate().unwrap();
+        // Origins in every interior split plane of the tree; every ray from inside hits.
+        let mut planes = 0;
+        for id in 0..kd.nodes.len() as u32 {
+            let NodeRef::Inner { axis, split, .. } = kd.node(NodeId(id)) else {
+                continue;
+            };
+            if !(split > 0.0 && split < 1.0) {
+                continue;
+            }
+            planes += 1;
+            for base in [0.5, 0.25, 0.0 + 1.0 / 3.0] {
+                let mut o = DVec3::splat(base);
+                o[axis] = split;
+                for k in 0..3 {
+                    for s in [1.0, -1.0] {
+                        let mut dir = DVec3::ZERO;
+                        dir[k] = s;
+                        let h = kd.intersect(&Ray { origin: o, dir }, 0.0, f64::INFINITY);
+                        assert!(h.is_some(), "axis {axis} split {split} o {o} dir {dir}");
+                    }
+                }
+            }
+        }
+        assert!(planes > 0);
+    }
 }

@@ -1,0 +1,454 @@
+//! SAH KD-tree construction in O(N log N) after Wald & Havran 2006.
+//!
+//! Each node carries, per axis, the sorted list of split events of its triangles' *clipped*
+//! bounds (the bounds of the triangle polygon clipped to the node box: "perfect splits"). A
+//! triangle flat in an axis gives one planar event there, else a start and an end event. One
+//! sweep per axis evaluates the SAH at every candidate plane in linear time; after the split,
+//! triangles wholly on one side keep their events (order is preserved by a stable filter), and
+//! only the straddling ones are clipped to both children, their new events sorted and merged.
+
+use super::{KdParams, Node};
+use beams::Aabb;
+use glam::DVec3;
+
+/// Event kinds, in the order they sort at equal positions.
+const END: u8 = 0;
+const PLANAR: u8 = 1;
+const START: u8 = 2;
+
+#[derive(Clone, Copy, Debug)]
+struct Event {
+    pos: f64,
+    tri: u32,
+    kind: u8,
+}
+
+fn ev_cmp(a: &Event, b: &Event) -> std::cmp::Ordering {
+    a.pos
+        .total_cmp(&b.pos)
+        .then(a.kind.cmp(&b.kind))
+        .then(a.tri.cmp(&b.tri))
+}
+
+/// Side of a triangle with respect to the chosen split.
+const BOTH: u8 = 0;
+const LEFT: u8 = 1;
+const RIGHT: u8 = 2;
+
+pub(crate) struct Built {
+    pub nodes: Vec<Node>,
+    pub prims: Vec<u32>,
+    pub max_depth: usize,
+}
+
+struct Builder<'a> {
+    tris: &'a [[DVec3; 3]],
+    params: &'a KdParams,
+    max_depth: usize,
+    side: Vec<u8>,
+    nodes: Vec<Node>,
+    prims: Vec<u32>,
+}
+
+/// The depth limit for `n` triangles: `8 + 1.3 log2 n`, capped so the traversal stack fits.
+pub(crate) fn depth_limit(n: usize, params: &KdParams) -> usize {
+    if let Some(d) = params.max_depth {
+        return d.min(super::MAX_DEPTH_CAP);
+    }
+    let d = 8.0 + 1.3 * (n.max(1) as f64).log2();
+    (d.round() as usize).min(super::MAX_DEPTH_CAP)
+}
+
+/// Builds over `tris` (already resolved to corner positions) inside `bounds`; triangles with
+/// non-finite corners are left out.
+pub(crate) fn build(tris: &[[DVec3; 3]], bounds: Aabb, params: &KdParams) -> Built {
+    let usable: Vec<u32> = (0..tris.len() as u32)
+        .filter(|&i| tris[i as usize].iter().all(|p| p.is_finite()))
+        .collect();
+    let max_depth = depth_limit(usable.len(), params);
+    let mut b = Builder {
+        tris,
+        params,
+        max_depth,
+        side: vec![BOTH; tris.len()],
+        nodes: Vec::new(),
+        prims: Vec::new(),
+    };
+    if usable.is_empty() || bounds.is_empty() {
+        b.nodes.push(Node::leaf(0, 0));
+        return Built {
+            nodes: b.nodes,
+            prims: b.prims,
+            max_depth,
+        };
+    }
+    let mut events: [Vec<Event>; 3] = Default::default();
+    for &t in &usable {
+        let cb = clip_bounds(&tris[t as usize], &bounds);
+        push_events(&mut events, t, &cb);
+    }
+    for e in events.iter_mut() {
+        e.sort_unstable_by(ev_cmp);
+    }
+    let n = usable.len();
+    b.recurse(bounds, events, n, 0);
+    Built {
+        nodes: b.nodes,
+        prims: b.prims,
+        max_depth,
+    }
+}
+
+fn push_events(events: &mut [Vec<Event>; 3], tri: u32, cb: &Aabb) {
+    for (k, ev) in events.iter_mut().enumerate() {
+        // `+ 0.0` turns -0.0 into +0.0 so equal positions sort together.
+        let lo = cb.min[k] + 0.0;
+        let hi = cb.max[k] + 0.0;
+        if lo == hi {
+            ev.push(Event {
+                pos: lo,
+                tri,
+                kind: PLANAR,
+            });
+        } else {
+            ev.push(Event {
+                pos: lo,
+                tri,
+                kind: START,
+            });
+            ev.push(Event {
+                pos: hi,
+                tri,
+                kind: END,
+            });
+        }
+    }
+}
+
+/// The best split of a node: axis, plane, whether planar triangles go below, and its cost.
+#[derive(Clone, Copy, Debug)]
+struct Split {
+    axis: usize,
+    pos: f64,
+    planar_left: bool,
+    cost: f64,
+}
+
+impl Builder<'_> {
+    fn recurse(&mut self, bx: Aabb, events: [Vec<Event>; 3], n: usize, depth: usize) -> u32 {
+        let id = self.nodes.len() as u32;
+        let split = if depth >= self.max_depth || n == 0 {
+            None
+        } else {
+            self.find_split(&bx, &events, n)
+        };
+        let Some(s) = split.filter(|s| s.cost < self.params.intersection_cost * n as f64) else {
+            self.make_leaf(&events[0]);
+            return id;
+        };
+        // Placeholder; the above child index is patched after the below subtree is built.
+        self.nodes.push(Node::inner(s.axis, s.pos, 0));
+        let (lb, rb) = bx.split(s.axis, s.pos);
+        let (lev, rev, nl, nr) = self.distribute(events, &s, &lb, &rb);
+        let below = self.recurse(lb, lev, nl, depth + 1);
+        debug_assert_eq!(below, id + 1);
+        let above = self.recurse(rb, rev, nr, depth + 1);
+        self.nodes[id as usize] = Node::inner(s.axis, s.pos, above);
+        id
+    }
+
+    fn make_leaf(&mut self, ev0: &[Event]) {
+        let start = self.prims.len();
+        // Every triangle has exactly one START or PLANAR event per axis.
+        self.prims
+            .extend(ev0.iter().filter(|e| e.kind != END).map(|e| e.tri));
+        self.prims[start..].sort_unstable();
+        let count = self.prims.len() - start;
+        self.nodes.push(Node::leaf(start as u32, count as u32));
+    }
+
+    /// SAH sweep over every axis's events (Wald & Havran's algorithm 4).
+    fn find_split(&self, bx: &Aabb, events: &[Vec<Event>; 3], n: usize) -> Option<Split> {
+        let sa = bx.surface_area();
+        if !(sa > 0.0 && sa.is_finite()) {
+            return None;
+        }
+        let mut best: Option<Split> = None;
+        for (k, ev) in events.iter().enumerate() {
+            let (lo, hi) = (bx.min[k], bx.max[k]);
+            if lo >= hi {
+                continue; // flat in k: no plane can separate anything
+            }
+            let (mut nl, mut nr) = (0usize, n);
+            let mut i = 0;
+            while i < ev.len() {
+                // Step 1: count the events at this plane by kind.
+                let p = ev[i].pos;
+                let (mut pe, mut pp, mut ps) = (0, 0, 0);
+                while i < ev.len() && ev[i].pos == p {
+                    match ev[i].kind {
+                        END => pe += 1,
+                        PLANAR => pp += 1,
+                        _ => ps += 1,
+                    }
+                    i += 1;
+                }
+                // Step 2: triangles ending or lying here leave the right side.
+                nr -= pe + pp;
+                // Step 3: cost of the plane, planar triangles on either side.
+                if let Some(c) = self.sah(bx, sa, k, p, nl, nr, pp) {
+                    let better = match best {
+                        None => true,
+                        Some(b) => c.cost < b.cost,
+                    };
+                    if better {
+                        best = Some(c);
+                    }
+                }
+                // Step 4: triangles starting or lying here join the left side.
+                nl += ps + pp;
+            }
+        }
+        best
+    }
+
+    /// Cost of splitting `bx` at `axis = p` with `nl`, `nr` triangles strictly on each side
+    /// and `np` lying in the plane; `None` for a plane that cannot help.
+    #[allow(clippy::too_many_arguments)]
+    fn sah(
+        &self,
+        bx: &Aabb,
+        sa: f64,
+        k: usize,
+        p: f64,
+        nl: usize,
+        nr: usize,
+        np: usize,
+    ) -> Option<Split> {
+        let (lo, hi) = (bx.min[k], bx.max[k]);
+        // A plane on the box face only helps to cut planar triangles off into a flat cell.
+        let at_lo = p <= lo;
+        let at_hi = p >= hi;
+        if (at_lo || at_hi) && np == 0 {
+            return None;
+        }
+        let (lb, rb) = bx.split(k, p);
+        let pl = lb.surface_area() / sa;
+        let pr = rb.surface_area() / sa;
+        let prm = self.params;
+        let cost = |nl: usize, nr: usize| {
+            // Empty-space bonus only for an empty child of nonzero volume (Havran: an empty
+            // flat cell cuts nothing off).
+            let bonus = (nl == 0 && p > lo) || (nr == 0 && p < hi);
+            let lambda = if bonus { prm.empty_bonus } else { 1.0 };
+            lambda
+                * (prm.traversal_cost + prm.intersection_cost * (pl * nl as f64 + pr * nr as f64))
+        };
+        let split = |planar_left: bool, cost: f64| Split {
+            axis: k,
+            pos: p,
+            planar_left,
+            cost,
+        };
+        if at_lo {
+            return Some(split(true, cost(nl + np, nr)));
+        }
+        if at_hi {
+            return Some(split(false, cost(nl, nr + np)));
+        }
+        let cl = cost(nl + np, nr);
+        let cr = cost(nl, nr + np);
+        Some(if cl <= cr {
+            split(true, cl)
+        } else {
+            split(false, cr)
+        })
+    }
+
+    /// Splits the events among the children; straddling triangles are clipped to each child.
+    fn distribute(
+        &mut self,
+        events: [Vec<Event>; 3],
+        s: &Split,
+        lb: &Aabb,
+        rb: &Aabb,
+    ) -> ([Vec<Event>; 3], [Vec<Event>; 3], usize, usize) {
+        let k = s.axis;
+        let p = s.pos;
+        // Step 1: classify (every triangle of the node has an event on axis k).
+        for e in &events[k] {
+            self.side[e.tri as usize] = BOTH;
+        }
+        for e in &events[k] {
+            let t = e.tri as usize;
+            match e.kind {
+                END if e.pos <= p => self.side[t] = LEFT,
+                START if e.pos >= p => self.side[t] = RIGHT,
+                PLANAR => {
+                    self.side[t] = if e.pos < p || (e.pos == p && s.planar_left) {
+                        LEFT
+                    } else {
+                        RIGHT
+                    }
+                }
+                _ => {}
+            }
+        }
+        // Step 2: count and collect straddlers (one START event each on axis k).
+        let mut straddlers = Vec::new();
+        let (mut nl, mut nr) = (0, 0);
+        for e in &events[k] {
+            if e.kind == END {
+                continue;
+            }
+            match self.side[e.tri as usize] {
+                LEFT => nl += 1,
+                RIGHT => nr += 1,
+                _ => {
+                    nl += 1;
+                    nr += 1;
+                    straddlers.push(e.tri);
+                }
+            }
+        }
+        // Step 3: stable filter of the one-sided triangles' events.
+        let mut lev: [Vec<Event>; 3] = Default::default();
+        let mut rev: [Vec<Event>; 3] = Default::default();
+        for (j, ev) in events.into_iter().enumerate() {
+            let mut l = Vec::with_capacity(ev.len() / 2 + 2 * straddlers.len());
+            let mut r = Vec::with_capacity(ev.len() / 2 + 2 * straddlers.len());
+            for e in ev {
+                match self.side[e.tri as usize] {
+                    LEFT => l.push(e),
+                    RIGHT => r.push(e),
+                    _ => {}
+                }
+            }
+            lev[j] = l;
+            rev[j] = r;
+        }
+        // Step 4: new events of the straddlers clipped to each child, sorted, merged in.
+        if !straddlers.is_empty() {
+            let mut nlev: [Vec<Event>; 3] = Default::default();
+            let mut nrev: [Vec<Event>; 3] = Default::default();
+            for &t in &straddlers {
+                let tri = &self.tris[t as usize];
+                push_events(&mut nlev, t, &clip_bounds(tri, lb));
+                push_events(&mut nrev, t, &clip_bounds(tri, rb));
+            }
+            for j in 0..3 {
+                nlev[j].sort_unstable_by(ev_cmp);
+                nrev[j].sort_unstable_by(ev_cmp);
+                lev[j] = merge(std::mem::take(&mut lev[j]), &nlev[j]);
+                rev[j] = merge(std::mem::take(&mut rev[j]), &nrev[j]);
+            }
+        }
+        (lev, rev, nl, nr)
+    }
+}
+
+fn merge(a: Vec<Event>, b: &[Event]) -> Vec<Event> {
+    let mut out = Vec::with_capacity(a.len() + b.len());
+    let (mut i, mut j) = (0, 0);
+    while i < a.len() && j < b.len() {
+        if ev_cmp(&b[j], &a[i]).is_lt() {
+            out.push(b[j]);
+            j += 1;
+        } else {
+            out.push(a[i]);
+            i += 1;
+        }
+    }
+    out.extend_from_slice(&a[i..]);
+    out.extend_from_slice(&b[j..]);
+    out
+}
+
+/// Bounds of the triangle clipped to the closed box `bx` (Sutherland-Hodgman against the six
+/// planes; points on a plane are set exactly onto it), always inside `bx`. If rounding empties
+/// the polygon, falls back on the triangle's box intersected with `bx`, so a triangle that
+/// straddles a plane is never lost.
+pub(crate) fn clip_bounds(tri: &[DVec3; 3], bx: &Aabb) -> Aabb {
+    let tb = Aabb::from_points(tri);
+    let fallback = Aabb::new(tb.min.max(bx.min), tb.max.min(bx.max));
+    // Fast path: the triangle is inside the box.
+    if bx.min.cmple(tb.min).all() && tb.max.cmple(bx.max).all() {
+        return tb;
+    }
+    let mut poly = [DVec3::ZERO; 9];
+    let mut tmp = [DVec3::ZERO; 9];
+    poly[..3].copy_from_slice(tri);
+    let mut n = 3;
+    for k in 0..3 {
+        for (plane, keep_above) in [(bx.min[k], true), (bx.max[k], false)] {
+            let inside = |p: &DVec3| {
+                if keep_above {
+                    p[k] >= plane
+                } else {
+                    p[k] <= plane
+                }
+            };
+            let mut m = 0;
+            for i in 0..n {
+                let a = poly[i];
+                let b = poly[(i + 1) % n];
+                let (ia, ib) = (inside(&a), inside(&b));
+                if ia {
+                    tmp[m] = a;
+                    m += 1;
+                }
+                if ia != ib {
+                    // Edge crosses the plane: the crossing point, snapped onto the plane.
+                    let s = (plane - a[k]) / (b[k] - a[k]);
+                    let mut q = a + s * (b - a);
+                    q[k] = plane;
+                    tmp[m] = q;
+                    m += 1;
+                }
+            }
+            n = m;
+            std::mem::swap(&mut poly, &mut tmp);
+            if n == 0 {
+                return fallback;
+            }
+        }
+    }
+    let mut cb = Aabb::EMPTY;
+    for p in &poly[..n] {
+        cb = cb.grow(*p);
+    }
+    // Rounding of the interpolation may leave a coordinate a hair outside: clamp.
+    Aabb::new(cb.min.max(bx.min), cb.max.min(bx.max))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn clip_bounds_of_a_straddling_triangle() {
+        let tri = [
+            DVec3::new(0.0, 0.0, 0.0),
+            DVec3::new(4.0, 0.0, 0.0),
+            DVec3::new(0.0, 4.0, 0.0),
+        ];
+        let bx = Aabb::new(DVec3::new(2.0, 0.0, -1.0), DVec3::new(5.0, 5.0, 1.0));
+        let cb = clip_bounds(&tri, &bx);
+        // The part with x >= 2 is the triangle (2,0), (4,0), (2,2).
+        assert_eq!(cb.min, DVec3::new(2.0, 0.0, 0.0));
+        assert_eq!(cb.max, DVec3::new(4.0, 2.0, 0.0));
+        // Inside: unchanged.
+        let big = Aabb::new(DVec3::splat(-10.0), DVec3::splat(10.0));
+        assert_eq!(clip_bounds(&tri, &big), Aabb::from_points(&tri));
+    }
+
+    #[test]
+    fn merge_keeps_order() {
+        let e = |pos: f64, kind: u8, tri: u32| Event { pos, tri, kind };
+        let a = vec![e(0.0, START, 0), e(1.0, END, 0), e(3.0, PLANAR, 2)];
+        let b = vec![e(1.0, START, 1), e(2.0, END, 1)];
+        let m = merge(a, &b);
+        assert!(m.windows(2).all(|w| ev_cmp(&w[0], &w[1]).is_le()));
+        assert_eq!(m.len(), 5);
+    }
+}
