@@ -1,9 +1,277 @@
-//! (placeholder; the benchmarks are written with their module)
-use criterion::{Criterion, criterion_group, criterion_main};
+//! KD-tree build time and ray throughput (closest hit and any hit), single-threaded.
+//!
+//! Run briefly: `cargo bench --bench kdtree -- --warm-up-time 1 --measurement-time 3`.
+//! Scenes are procedural and deterministic: random small triangles in a cube (build, and a
+//! 10^5-triangle ray scene), a 10^5-triangle wavy terrain seen by a camera, and a 36-triangle
+//! open box standing in for the Cornell box.
 
-fn placeholder(c: &mut Criterion) {
-    c.bench_function("placeholder", |b| b.iter(|| std::hint::black_box(1 + 1)));
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use glam::DVec3;
+use std::hint::black_box;
+use svazek::kdtree::{KdTree, Ray};
+
+struct Rng(u64);
+
+impl Rng {
+    fn f(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn v3(&mut self) -> DVec3 {
+        DVec3::new(self.f(), self.f(), self.f())
+    }
 }
 
-criterion_group!(benches, placeholder);
+type Mesh = (Vec<DVec3>, Vec<[u32; 3]>);
+
+/// `n` random triangles of size ~ n^(-1/3) in the unit cube.
+fn soup(n: usize, seed: u64) -> Mesh {
+    let mut rng = Rng(seed);
+    let s = 1.0 / (n as f64).cbrt();
+    let mut p = Vec::with_capacity(3 * n);
+    for _ in 0..n {
+        let c = rng.v3();
+        for _ in 0..3 {
+            p.push(c + s * (rng.v3() - DVec3::splat(0.5)));
+        }
+    }
+    let t = (0..n as u32)
+        .map(|i| [3 * i, 3 * i + 1, 3 * i + 2])
+        .collect();
+    (p, t)
+}
+
+/// A wavy height field over [0, 1]^2 with `2 * nx * ny` triangles.
+fn terrain(nx: usize, ny: usize) -> Mesh {
+    let mut p = Vec::with_capacity((nx + 1) * (ny + 1));
+    for j in 0..=ny {
+        for i in 0..=nx {
+            let (x, z) = (i as f64 / nx as f64, j as f64 / ny as f64);
+            let y = 0.05 * ((17.0 * x).sin() * (13.0 * z).cos() + 0.5 * (41.0 * (x + z)).sin());
+            p.push(DVec3::new(x, y, z));
+        }
+    }
+    let mut t = Vec::with_capacity(2 * nx * ny);
+    let id = |i: usize, j: usize| (j * (nx + 1) + i) as u32;
+    for j in 0..ny {
+        for i in 0..nx {
+            t.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
+            t.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+        }
+    }
+    (p, t)
+}
+
+fn quad(p: &mut Vec<DVec3>, t: &mut Vec<[u32; 3]>, q: [DVec3; 4]) {
+    let b = p.len() as u32;
+    p.extend(q);
+    t.push([b, b + 1, b + 2]);
+    t.push([b, b + 2, b + 3]);
+}
+
+fn block(p: &mut Vec<DVec3>, t: &mut Vec<[u32; 3]>, lo: DVec3, hi: DVec3) {
+    let c = |i: usize| {
+        DVec3::new(
+            if i & 1 != 0 { hi.x } else { lo.x },
+            if i & 2 != 0 { hi.y } else { lo.y },
+            if i & 4 != 0 { hi.z } else { lo.z },
+        )
+    };
+    for f in [
+        [0, 2, 3, 1],
+        [4, 5, 7, 6],
+        [0, 1, 5, 4],
+        [2, 6, 7, 3],
+        [0, 4, 6, 2],
+        [1, 3, 7, 5],
+    ] {
+        quad(p, t, f.map(c));
+    }
+}
+
+/// Cornell-box stand-in: five walls (open at z = 0), two blocks, a light quad: 36 triangles.
+fn cornell_like() -> Mesh {
+    let (mut p, mut t) = (Vec::new(), Vec::new());
+    let s = 555.0;
+    let v = DVec3::new;
+    quad(
+        &mut p,
+        &mut t,
+        [v(0., 0., 0.), v(s, 0., 0.), v(s, 0., s), v(0., 0., s)],
+    );
+    quad(
+        &mut p,
+        &mut t,
+        [v(0., s, 0.), v(0., s, s), v(s, s, s), v(s, s, 0.)],
+    );
+    quad(
+        &mut p,
+        &mut t,
+        [v(0., 0., s), v(s, 0., s), v(s, s, s), v(0., s, s)],
+    );
+    quad(
+        &mut p,
+        &mut t,
+        [v(0., 0., 0.), v(0., 0., s), v(0., s, s), v(0., s, 0.)],
+    );
+    quad(
+        &mut p,
+        &mut t,
+        [v(s, 0., 0.), v(s, s, 0.), v(s, s, s), v(s, 0., s)],
+    );
+    block(&mut p, &mut t, v(130., 0., 65.), v(295., 165., 230.));
+    block(&mut p, &mut t, v(265., 0., 295.), v(430., 330., 460.));
+    let y = 548.7;
+    quad(
+        &mut p,
+        &mut t,
+        [
+            v(213., y, 227.),
+            v(343., y, 227.),
+            v(343., y, 332.),
+            v(213., y, 332.),
+        ],
+    );
+    (p, t)
+}
+
+/// Pinhole camera rays on a `w x w` grid.
+fn camera_rays(eye: DVec3, target: DVec3, fov_y_deg: f64, w: usize) -> Vec<Ray> {
+    let f = (target - eye).normalize();
+    let r = f.cross(DVec3::Y).normalize();
+    let u = r.cross(f);
+    let h = (0.5 * fov_y_deg.to_radians()).tan();
+    let mut out = Vec::with_capacity(w * w);
+    for j in 0..w {
+        for i in 0..w {
+            let x = (2.0 * (i as f64 + 0.5) / w as f64 - 1.0) * h;
+            let y = (1.0 - 2.0 * (j as f64 + 0.5) / w as f64) * h;
+            out.push(Ray {
+                origin: eye,
+                dir: (f + x * r + y * u).normalize(),
+            });
+        }
+    }
+    out
+}
+
+/// Shadow rays from the camera rays' hit points to random points of the quad `light`.
+fn shadow_rays(kd: &KdTree, cam: &[Ray], light: [DVec3; 3], seed: u64) -> Vec<(Ray, f64)> {
+    let mut rng = Rng(seed);
+    let mut out = Vec::new();
+    for r in cam {
+        if let Some(h) = kd.intersect(r, 0.0, f64::INFINITY) {
+            let x = r.origin + h.t * r.dir;
+            let l = light[0] + rng.f() * (light[1] - light[0]) + rng.f() * (light[2] - light[0]);
+            let d = l - x;
+            // Start slightly off the surface, end just before the light.
+            out.push((
+                Ray {
+                    origin: x + 1e-6 * d,
+                    dir: d,
+                },
+                1.0 - 1e-6,
+            ));
+        }
+    }
+    out
+}
+
+fn bench_build(c: &mut Criterion) {
+    let mut g = c.benchmark_group("kdtree_build");
+    for n in [10_000usize, 100_000, 1_000_000] {
+        let (p, t) = soup(n, n as u64);
+        if n >= 1_000_000 {
+            g.sample_size(10);
+        }
+        g.throughput(Throughput::Elements(n as u64));
+        g.bench_with_input(BenchmarkId::new("soup", n), &n, |b, _| {
+            b.iter(|| black_box(KdTree::build(black_box(&p), black_box(&t))))
+        });
+    }
+    g.finish();
+}
+
+fn bench_scene(c: &mut Criterion, name: &str, kd: &KdTree, cam: &[Ray], shadow: &[(Ray, f64)]) {
+    let mut g = c.benchmark_group(format!("kdtree_rays_{name}"));
+    g.throughput(Throughput::Elements(cam.len() as u64));
+    g.bench_function("closest", |b| {
+        b.iter(|| {
+            let mut n = 0u32;
+            for r in cam {
+                n += kd.intersect(black_box(r), 0.0, f64::INFINITY).is_some() as u32;
+            }
+            n
+        })
+    });
+    g.throughput(Throughput::Elements(shadow.len() as u64));
+    g.bench_function("any_hit", |b| {
+        b.iter(|| {
+            let mut n = 0u32;
+            for (r, tmax) in shadow {
+                n += kd.occluded(black_box(r), 0.0, *tmax) as u32;
+            }
+            n
+        })
+    });
+    g.finish();
+}
+
+fn bench_rays(c: &mut Criterion) {
+    // Cornell-box stand-in, camera of the conventions' default scene.
+    let (p, t) = cornell_like();
+    let kd = KdTree::build(&p, &t);
+    let cam = camera_rays(
+        DVec3::new(278.0, 273.0, -800.0),
+        DVec3::new(278.0, 273.0, 0.0),
+        37.0,
+        128,
+    );
+    let light = [
+        DVec3::new(213.0, 548.7, 227.0),
+        DVec3::new(343.0, 548.7, 227.0),
+        DVec3::new(213.0, 548.7, 332.0),
+    ];
+    let shadow = shadow_rays(&kd, &cam, light, 1);
+    bench_scene(c, "cornell36", &kd, &cam, &shadow);
+
+    // Terrain of 10^5 triangles seen from above at an angle, lit by a quad above it.
+    let (p, t) = terrain(250, 200);
+    let kd = KdTree::build(&p, &t);
+    let cam = camera_rays(
+        DVec3::new(0.5, 0.6, -0.4),
+        DVec3::new(0.5, 0.0, 0.5),
+        50.0,
+        128,
+    );
+    let light = [
+        DVec3::new(0.3, 1.0, 0.3),
+        DVec3::new(0.7, 1.0, 0.3),
+        DVec3::new(0.3, 1.0, 0.7),
+    ];
+    let shadow = shadow_rays(&kd, &cam, light, 2);
+    bench_scene(c, "terrain100k", &kd, &cam, &shadow);
+
+    // 10^5 random triangles in a cube seen from outside.
+    let (p, t) = soup(100_000, 5);
+    let kd = KdTree::build(&p, &t);
+    let cam = camera_rays(
+        DVec3::new(0.5, 0.5, -1.5),
+        DVec3::new(0.5, 0.5, 0.5),
+        40.0,
+        128,
+    );
+    let light = [
+        DVec3::new(0.0, 2.0, 0.0),
+        DVec3::new(1.0, 2.0, 0.0),
+        DVec3::new(0.0, 2.0, 1.0),
+    ];
+    let shadow = shadow_rays(&kd, &cam, light, 3);
+    bench_scene(c, "soup100k", &kd, &cam, &shadow);
+}
+
+criterion_group!(benches, bench_build, bench_rays);
 criterion_main!(benches);

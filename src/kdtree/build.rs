@@ -173,12 +173,19 @@ impl Builder<'_> {
         if !(sa > 0.0 && sa.is_finite()) {
             return None;
         }
+        let inv_sa = 1.0 / sa;
+        let ext = bx.extent();
+        let prm = self.params;
         let mut best: Option<Split> = None;
         for (k, ev) in events.iter().enumerate() {
             let (lo, hi) = (bx.min[k], bx.max[k]);
             if lo >= hi {
                 continue; // flat in k: no plane can separate anything
             }
+            // Child surface areas are affine in the plane position.
+            let (e1, e2) = (ext[(k + 1) % 3], ext[(k + 2) % 3]);
+            let cap = 2.0 * e1 * e2;
+            let perim = 2.0 * (e1 + e2);
             let (mut nl, mut nr) = (0usize, n);
             let mut i = 0;
             while i < ev.len() {
@@ -195,14 +202,38 @@ impl Builder<'_> {
                 }
                 // Step 2: triangles ending or lying here leave the right side.
                 nr -= pe + pp;
-                // Step 3: cost of the plane, planar triangles on either side.
-                if let Some(c) = self.sah(bx, sa, k, p, nl, nr, pp) {
-                    let better = match best {
-                        None => true,
-                        Some(b) => c.cost < b.cost,
+                // Step 3: cost of the plane, planar triangles on either side. A plane on the
+                // box face only helps to cut planar triangles off into a flat cell.
+                let at_lo = p <= lo;
+                let at_hi = p >= hi;
+                if !((at_lo || at_hi) && pp == 0) {
+                    let pl = (cap + perim * (p - lo)) * inv_sa;
+                    let pr = (cap + perim * (hi - p)) * inv_sa;
+                    let cost = |nl: usize, nr: usize| {
+                        // Empty-space bonus only for an empty child of nonzero volume
+                        // (Havran: an empty flat cell cuts nothing off).
+                        let bonus = (nl == 0 && p > lo) || (nr == 0 && p < hi);
+                        let lambda = if bonus { prm.empty_bonus } else { 1.0 };
+                        lambda
+                            * (prm.traversal_cost
+                                + prm.intersection_cost * (pl * nl as f64 + pr * nr as f64))
                     };
-                    if better {
-                        best = Some(c);
+                    let (planar_left, c) = if at_lo {
+                        (true, cost(nl + pp, nr))
+                    } else if at_hi {
+                        (false, cost(nl, nr + pp))
+                    } else {
+                        let cl = cost(nl + pp, nr);
+                        let cr = cost(nl, nr + pp);
+                        if cl <= cr { (true, cl) } else { (false, cr) }
+                    };
+                    if best.is_none_or(|b| c < b.cost) {
+                        best = Some(Split {
+                            axis: k,
+                            pos: p,
+                            planar_left,
+                            cost: c,
+                        });
                     }
                 }
                 // Step 4: triangles starting or lying here join the left side.
@@ -210,59 +241,6 @@ impl Builder<'_> {
             }
         }
         best
-    }
-
-    /// Cost of splitting `bx` at `axis = p` with `nl`, `nr` triangles strictly on each side
-    /// and `np` lying in the plane; `None` for a plane that cannot help.
-    #[allow(clippy::too_many_arguments)]
-    fn sah(
-        &self,
-        bx: &Aabb,
-        sa: f64,
-        k: usize,
-        p: f64,
-        nl: usize,
-        nr: usize,
-        np: usize,
-    ) -> Option<Split> {
-        let (lo, hi) = (bx.min[k], bx.max[k]);
-        // A plane on the box face only helps to cut planar triangles off into a flat cell.
-        let at_lo = p <= lo;
-        let at_hi = p >= hi;
-        if (at_lo || at_hi) && np == 0 {
-            return None;
-        }
-        let (lb, rb) = bx.split(k, p);
-        let pl = lb.surface_area() / sa;
-        let pr = rb.surface_area() / sa;
-        let prm = self.params;
-        let cost = |nl: usize, nr: usize| {
-            // Empty-space bonus only for an empty child of nonzero volume (Havran: an empty
-            // flat cell cuts nothing off).
-            let bonus = (nl == 0 && p > lo) || (nr == 0 && p < hi);
-            let lambda = if bonus { prm.empty_bonus } else { 1.0 };
-            lambda
-                * (prm.traversal_cost + prm.intersection_cost * (pl * nl as f64 + pr * nr as f64))
-        };
-        let split = |planar_left: bool, cost: f64| Split {
-            axis: k,
-            pos: p,
-            planar_left,
-            cost,
-        };
-        if at_lo {
-            return Some(split(true, cost(nl + np, nr)));
-        }
-        if at_hi {
-            return Some(split(false, cost(nl, nr + np)));
-        }
-        let cl = cost(nl + np, nr);
-        let cr = cost(nl, nr + np);
-        Some(if cl <= cr {
-            split(true, cl)
-        } else {
-            split(false, cr)
-        })
     }
 
     /// Splits the events among the children; straddling triangles are clipped to each child.

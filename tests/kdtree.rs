@@ -1,0 +1,647 @@
+//! The KD-tree against an independent brute-force ray caster, watertightness on closed meshes,
+//! and determinism of the build.
+
+use glam::DVec3;
+use svazek::kdtree::{KdParams, KdTree, NodeId, NodeRef, Ray};
+
+// ---- helpers -------------------------------------------------------------------------------
+
+/// SplitMix64: a small deterministic generator for test data.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+    /// Uniform in [0, 1).
+    fn f(&mut self) -> f64 {
+        (self.next() >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn range(&mut self, a: f64, b: f64) -> f64 {
+        a + (b - a) * self.f()
+    }
+    fn v3(&mut self, a: f64, b: f64) -> DVec3 {
+        DVec3::new(self.range(a, b), self.range(a, b), self.range(a, b))
+    }
+    fn unit(&mut self) -> DVec3 {
+        loop {
+            let v = self.v3(-1.0, 1.0);
+            let l = v.length_squared();
+            if l > 1e-4 && l <= 1.0 {
+                return v / l.sqrt();
+            }
+        }
+    }
+    fn below(&mut self, n: usize) -> usize {
+        (self.next() % n as u64) as usize
+    }
+}
+
+/// Möller–Trumbore, written independently of the tree: `(t, u, v, min barycentric)`.
+fn moller_trumbore(o: DVec3, d: DVec3, tri: &[DVec3; 3]) -> Option<(f64, f64, f64, f64)> {
+    let e1 = tri[1] - tri[0];
+    let e2 = tri[2] - tri[0];
+    let p = d.cross(e2);
+    let det = e1.dot(p);
+    if det == 0.0 {
+        return None;
+    }
+    let inv = 1.0 / det;
+    let s = o - tri[0];
+    let u = s.dot(p) * inv;
+    let q = s.cross(e1);
+    let v = d.dot(q) * inv;
+    let w = 1.0 - u - v;
+    if u < 0.0 || v < 0.0 || w < 0.0 {
+        return None;
+    }
+    Some((e2.dot(q) * inv, u, v, u.min(v).min(w)))
+}
+
+/// A hit whose barycentrics are this close to an edge may be decided either way by two
+/// different (both correct to rounding) ray/triangle tests.
+const EDGE_AMBIGUITY: f64 = 1e-9;
+/// Relative agreement required of the hit distance.
+const T_REL: f64 = 1e-9;
+
+struct Brute {
+    t: f64,
+    tri: u32,
+    u: f64,
+    v: f64,
+    min_bary: f64,
+}
+
+fn brute_closest(tris: &[[DVec3; 3]], ray: &Ray, t_min: f64, t_max: f64) -> Option<Brute> {
+    let mut best: Option<Brute> = None;
+    for (i, tri) in tris.iter().enumerate() {
+        if let Some((t, u, v, m)) = moller_trumbore(ray.origin, ray.dir, tri)
+            && t > t_min
+            && t < t_max
+            && best.as_ref().is_none_or(|b| t < b.t)
+        {
+            best = Some(Brute {
+                t,
+                tri: i as u32,
+                u,
+                v,
+                min_bary: m,
+            });
+        }
+    }
+    best
+}
+
+fn close(a: f64, b: f64) -> bool {
+    (a - b).abs() <= T_REL * a.abs().max(b.abs()).max(1e-300)
+}
+
+/// Checks a tree over `(positions, tris)` against brute force on `n_rays` rays: random rays
+/// through the scene box and rays aimed at random points of random triangles, with random
+/// segment ends for the any-hit query. Also runs `validate()`. Returns the number of rays
+/// that hit (so callers can make sure the test exercised hits).
+pub fn check_against_brute_force(
+    positions: &[DVec3],
+    tris: &[[u32; 3]],
+    n_rays: usize,
+    seed: u64,
+) -> usize {
+    let kd = KdTree::build(positions, tris);
+    kd.validate().unwrap();
+    let corners: Vec<[DVec3; 3]> = tris
+        .iter()
+        .map(|t| t.map(|i| positions[i as usize]))
+        .collect();
+    let mut rng = Rng(seed);
+    let bb = kd.bounds();
+    let (lo, hi) = if bb.is_empty() {
+        (DVec3::splat(-1.0), DVec3::splat(1.0))
+    } else {
+        let pad = 0.25 * bb.extent().max_element().max(1e-3);
+        (bb.min - DVec3::splat(pad), bb.max + DVec3::splat(pad))
+    };
+    let mut hits = 0;
+    for i in 0..n_rays {
+        let origin = DVec3::new(
+            rng.range(lo.x, hi.x),
+            rng.range(lo.y, hi.y),
+            rng.range(lo.z, hi.z),
+        );
+        let dir = if i % 2 == 0 || corners.is_empty() {
+            rng.unit() * rng.range(0.5, 2.0)
+        } else {
+            // Aim at a random point of a random triangle.
+            let t = &corners[rng.below(corners.len())];
+            let (a, b) = (rng.f(), rng.f());
+            let (a, b) = if a + b > 1.0 {
+                (1.0 - a, 1.0 - b)
+            } else {
+                (a, b)
+            };
+            let target = t[0] + a * (t[1] - t[0]) + b * (t[2] - t[0]);
+            target - origin
+        };
+        if dir == DVec3::ZERO {
+            continue;
+        }
+        let ray = Ray { origin, dir };
+        let t_max = if i % 3 == 0 {
+            f64::INFINITY
+        } else {
+            rng.range(0.0, 2.0)
+        };
+        let got = kd.intersect(&ray, 0.0, t_max);
+        let want = brute_closest(&corners, &ray, 0.0, t_max);
+        match (&got, &want) {
+            (Some(g), Some(w)) => {
+                hits += 1;
+                assert!(
+                    close(g.t, w.t),
+                    "ray {i} {ray:?}: t {} (tri {}) vs brute {} (tri {})",
+                    g.t,
+                    g.tri,
+                    w.t,
+                    w.tri
+                );
+                if g.tri == w.tri {
+                    assert!(
+                        (g.u - w.u).abs() < 1e-6 && (g.v - w.v).abs() < 1e-6,
+                        "ray {i}: barycentrics ({}, {}) vs ({}, {})",
+                        g.u,
+                        g.v,
+                        w.u,
+                        w.v
+                    );
+                }
+                // The reported hit lies on the reported triangle.
+                let c = &corners[g.tri as usize];
+                let p = c[0] + g.u * (c[1] - c[0]) + g.v * (c[2] - c[0]);
+                let x = ray.origin + g.t * ray.dir;
+                let scale = 1.0 + x.abs().max_element() + ray.dir.length();
+                assert!((p - x).length() <= 1e-9 * scale, "ray {i}: hit point off");
+            }
+            (None, Some(w)) => assert!(
+                w.min_bary < EDGE_AMBIGUITY,
+                "ray {i} {ray:?} t_max {t_max}: tree missed tri {} at t {}",
+                w.tri,
+                w.t
+            ),
+            (Some(g), None) => {
+                let m = g.u.min(g.v).min(1.0 - g.u - g.v);
+                assert!(
+                    m < EDGE_AMBIGUITY,
+                    "ray {i} {ray:?}: tree hit tri {} at t {} that brute force misses",
+                    g.tri,
+                    g.t
+                );
+            }
+            (None, None) => {}
+        }
+        // Any-hit agrees with the closest-hit answer of the tree itself and of brute force.
+        let occ = kd.occluded(&ray, 0.0, t_max);
+        assert_eq!(
+            occ,
+            got.is_some(),
+            "ray {i}: occluded disagrees with intersect"
+        );
+        if let Some(w) = &want
+            && w.min_bary >= EDGE_AMBIGUITY
+        {
+            assert!(occ, "ray {i}: occluded misses brute-force hit");
+        }
+    }
+    hits
+}
+
+fn soup(rng: &mut Rng, n: usize, size: f64) -> (Vec<DVec3>, Vec<[u32; 3]>) {
+    let mut p = Vec::with_capacity(3 * n);
+    let mut t = Vec::with_capacity(n);
+    for i in 0..n {
+        let c = rng.v3(0.0, 1.0);
+        for _ in 0..3 {
+            p.push(c + rng.v3(-size, size));
+        }
+        let b = 3 * i as u32;
+        t.push([b, b + 1, b + 2]);
+    }
+    (p, t)
+}
+
+/// Long thin triangles (slivers) crossing the unit cube.
+fn slivers(rng: &mut Rng, n: usize) -> (Vec<DVec3>, Vec<[u32; 3]>) {
+    let mut p = Vec::new();
+    let mut t = Vec::new();
+    for i in 0..n {
+        let a = rng.v3(0.0, 1.0);
+        let b = rng.v3(0.0, 1.0);
+        let w = rng.unit() * 1e-3;
+        p.extend([a, b, 0.5 * (a + b) + w]);
+        let k = 3 * i as u32;
+        t.push([k, k + 1, k + 2]);
+    }
+    (p, t)
+}
+
+/// Axis-aligned triangles lying in a few shared planes (they become planar events and
+/// split planes), mixed with random ones.
+fn axis_aligned(rng: &mut Rng, n: usize) -> (Vec<DVec3>, Vec<[u32; 3]>) {
+    let mut p = Vec::new();
+    let mut t = Vec::new();
+    for i in 0..n {
+        let k = rng.below(3);
+        let level = rng.below(5) as f64 * 0.25;
+        let c = rng.v3(0.0, 1.0);
+        let mut tri = [c, c + rng.v3(-0.2, 0.2), c + rng.v3(-0.2, 0.2)];
+        if i % 5 != 4 {
+            for v in tri.iter_mut() {
+                v[k] = level;
+            }
+        }
+        p.extend(tri);
+        let b = 3 * i as u32;
+        t.push([b, b + 1, b + 2]);
+    }
+    (p, t)
+}
+
+fn add_quad(p: &mut Vec<DVec3>, t: &mut Vec<[u32; 3]>, q: [DVec3; 4]) {
+    let b = p.len() as u32;
+    p.extend(q);
+    t.push([b, b + 1, b + 2]);
+    t.push([b, b + 2, b + 3]);
+}
+
+/// Axis-aligned box [lo, hi] as 6 quads (12 triangles), vertices not shared between faces.
+fn add_box(p: &mut Vec<DVec3>, t: &mut Vec<[u32; 3]>, lo: DVec3, hi: DVec3) {
+    let c = |i: usize| {
+        DVec3::new(
+            if i & 1 != 0 { hi.x } else { lo.x },
+            if i & 2 != 0 { hi.y } else { lo.y },
+            if i & 4 != 0 { hi.z } else { lo.z },
+        )
+    };
+    for f in [
+        [0, 2, 3, 1],
+        [4, 5, 7, 6],
+        [0, 1, 5, 4],
+        [2, 6, 7, 3],
+        [0, 4, 6, 2],
+        [1, 3, 7, 5],
+    ] {
+        add_quad(p, t, f.map(c));
+    }
+}
+
+/// A Cornell-like closed room of axis-aligned quads: room, two blocks, a light quad just
+/// under the ceiling (38 triangles).
+fn cornell_like() -> (Vec<DVec3>, Vec<[u32; 3]>) {
+    let mut p = Vec::new();
+    let mut t = Vec::new();
+    add_box(&mut p, &mut t, DVec3::ZERO, DVec3::splat(555.0));
+    add_box(
+        &mut p,
+        &mut t,
+        DVec3::new(130.0, 0.0, 65.0),
+        DVec3::new(295.0, 165.0, 230.0),
+    );
+    add_box(
+        &mut p,
+        &mut t,
+        DVec3::new(265.0, 0.0, 295.0),
+        DVec3::new(430.0, 330.0, 460.0),
+    );
+    let y = 548.7;
+    add_quad(
+        &mut p,
+        &mut t,
+        [
+            DVec3::new(213.0, y, 227.0),
+            DVec3::new(343.0, y, 227.0),
+            DVec3::new(343.0, y, 332.0),
+            DVec3::new(213.0, y, 332.0),
+        ],
+    );
+    (p, t)
+}
+
+/// Unit-radius icosphere subdivided `levels` times (shared vertices).
+fn icosphere(levels: usize) -> (Vec<DVec3>, Vec<[u32; 3]>) {
+    let g = (1.0 + 5f64.sqrt()) / 2.0;
+    let mut p: Vec<DVec3> = [
+        (-1.0, g, 0.0),
+        (1.0, g, 0.0),
+        (-1.0, -g, 0.0),
+        (1.0, -g, 0.0),
+        (0.0, -1.0, g),
+        (0.0, 1.0, g),
+        (0.0, -1.0, -g),
+        (0.0, 1.0, -g),
+        (g, 0.0, -1.0),
+        (g, 0.0, 1.0),
+        (-g, 0.0, -1.0),
+        (-g, 0.0, 1.0),
+    ]
+    .iter()
+    .map(|&(x, y, z)| DVec3::new(x, y, z).normalize())
+    .collect();
+    let mut t: Vec<[u32; 3]> = vec![
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
+    ];
+    for _ in 0..levels {
+        let mut mid = std::collections::HashMap::new();
+        let mut m = |a: u32, b: u32, p: &mut Vec<DVec3>| {
+            *mid.entry((a.min(b), a.max(b))).or_insert_with(|| {
+                p.push((0.5 * (p[a as usize] + p[b as usize])).normalize());
+                p.len() as u32 - 1
+            })
+        };
+        let mut nt = Vec::with_capacity(4 * t.len());
+        for &[a, b, c] in &t {
+            let ab = m(a, b, &mut p);
+            let bc = m(b, c, &mut p);
+            let ca = m(c, a, &mut p);
+            nt.extend([[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]);
+        }
+        t = nt;
+    }
+    (p, t)
+}
+
+/// Cube [-1, 1]^3 with each face an n x n grid of quads (shared vertices within a face and
+/// along the cube's edges).
+fn tessellated_cube(n: usize) -> (Vec<DVec3>, Vec<[u32; 3]>) {
+    let mut p = Vec::new();
+    let mut index = std::collections::HashMap::new();
+    let mut t = Vec::new();
+    let coord = |i: usize| -1.0 + 2.0 * i as f64 / n as f64;
+    let mut vid = |g: [usize; 3], p: &mut Vec<DVec3>| {
+        *index.entry(g).or_insert_with(|| {
+            p.push(DVec3::new(coord(g[0]), coord(g[1]), coord(g[2])));
+            p.len() as u32 - 1
+        })
+    };
+    for k in 0..3 {
+        for side in [0, n] {
+            let (a, b) = ((k + 1) % 3, (k + 2) % 3);
+            for i in 0..n {
+                for j in 0..n {
+                    let mut q = [[0usize; 3]; 4];
+                    for (c, (di, dj)) in [(0, 0), (1, 0), (1, 1), (0, 1)].into_iter().enumerate() {
+                        q[c][k] = side;
+                        q[c][a] = i + di;
+                        q[c][b] = j + dj;
+                    }
+                    let q = q.map(|g| vid(g, &mut p));
+                    t.push([q[0], q[1], q[2]]);
+                    t.push([q[0], q[2], q[3]]);
+                }
+            }
+        }
+    }
+    (p, t)
+}
+
+/// Edge midpoints and vertices of a mesh.
+fn edge_and_vertex_targets(p: &[DVec3], t: &[[u32; 3]]) -> Vec<DVec3> {
+    let mut out: Vec<DVec3> = p.to_vec();
+    for tri in t {
+        for e in 0..3 {
+            let (a, b) = (tri[e], tri[(e + 1) % 3]);
+            if a < b {
+                out.push(0.5 * (p[a as usize] + p[b as usize]));
+            }
+        }
+    }
+    out
+}
+
+/// Rays from the centre and from outside at the mesh's edges and vertices never miss.
+fn check_watertight(p: &[DVec3], t: &[[u32; 3]], seed: u64) {
+    let kd = KdTree::build(p, t);
+    kd.validate().unwrap();
+    let mut rng = Rng(seed);
+    let targets = edge_and_vertex_targets(p, t);
+    for (i, &x) in targets.iter().enumerate() {
+        // From the centre; the mesh is star-shaped around it, so the first hit is at t ~ 1.
+        let r = Ray {
+            origin: DVec3::ZERO,
+            dir: x,
+        };
+        let h = kd
+            .intersect(&r, 0.0, f64::INFINITY)
+            .unwrap_or_else(|| panic!("target {i} {x}: ray from the centre slipped through"));
+        assert!((h.t - 1.0).abs() < 1e-9, "target {i}: t {}", h.t);
+        assert!(kd.occluded(&r, 0.0, f64::INFINITY));
+        // From outside, radially: the target is the first hit.
+        let r = Ray {
+            origin: 3.0 * x,
+            dir: x - 3.0 * x,
+        };
+        let h = kd
+            .intersect(&r, 0.0, f64::INFINITY)
+            .unwrap_or_else(|| panic!("target {i} {x}: radial outside ray slipped through"));
+        assert!((h.t - 1.0).abs() < 1e-9, "target {i}: t {}", h.t);
+        // Obliquely from outside, on the line through the target and a random interior point
+        // `q`, so the ray enters the (convex) mesh at the target: the first hit is at t ~ 1.
+        let q = rng.unit() * rng.range(0.0, 0.5);
+        let o = x + 2.0 * (x - q);
+        let r = Ray {
+            origin: o,
+            dir: x - o,
+        };
+        let h = kd
+            .intersect(&r, 0.0, f64::INFINITY)
+            .unwrap_or_else(|| panic!("target {i} {x}: ray from {o} slipped through"));
+        assert!((h.t - 1.0).abs() < 1e-9, "target {i}: t {}", h.t);
+        assert!(kd.occluded(&r, 0.0, f64::INFINITY));
+    }
+}
+
+// ---- tests ---------------------------------------------------------------------------------
+
+#[test]
+fn random_soups_match_brute_force() {
+    for (n, seeds, rays) in [(1, 8, 2000), (10, 6, 3000), (1000, 3, 10_000)] {
+        for s in 0..seeds {
+            let mut rng = Rng(1000 * n as u64 + s);
+            let size = if n == 1 { 0.5 } else { 0.6 / (n as f64).cbrt() };
+            let (p, t) = soup(&mut rng, n, size);
+            let hits = check_against_brute_force(&p, &t, rays, 77 + s);
+            assert!(hits > rays / 10, "n {n} seed {s}: only {hits} hits");
+        }
+    }
+}
+
+#[test]
+fn large_soup_matches_brute_force() {
+    let mut rng = Rng(4242);
+    let (p, t) = soup(&mut rng, 10_000, 0.03);
+    let hits = check_against_brute_force(&p, &t, 10_000, 5);
+    assert!(hits > 3000, "only {hits} hits");
+}
+
+#[test]
+fn slivers_match_brute_force() {
+    for s in 0..2 {
+        let mut rng = Rng(900 + s);
+        let (p, t) = slivers(&mut rng, 500);
+        check_against_brute_force(&p, &t, 10_000, 31 + s);
+    }
+}
+
+#[test]
+fn axis_aligned_triangles_in_split_planes_match_brute_force() {
+    for (n, s) in [(50, 0), (1000, 1), (3000, 2)] {
+        let mut rng = Rng(500 + s);
+        let (p, t) = axis_aligned(&mut rng, n);
+        let hits = check_against_brute_force(&p, &t, 10_000, 13 + s);
+        assert!(hits > 1000);
+    }
+}
+
+#[test]
+fn cornell_like_box_matches_brute_force() {
+    let (p, t) = cornell_like();
+    let hits = check_against_brute_force(&p, &t, 20_000, 3);
+    assert!(hits > 10_000);
+    // From inside the closed room every ray hits.
+    let kd = KdTree::build(&p, &t);
+    let mut rng = Rng(8);
+    for _ in 0..10_000 {
+        let o = DVec3::new(
+            rng.range(1.0, 129.0),
+            rng.range(1.0, 540.0),
+            rng.range(1.0, 554.0),
+        );
+        let r = Ray {
+            origin: o,
+            dir: rng.unit(),
+        };
+        assert!(kd.intersect(&r, 0.0, f64::INFINITY).is_some(), "{r:?}");
+    }
+}
+
+#[test]
+fn empty_input_works() {
+    let kd = KdTree::build(&[], &[]);
+    kd.validate().unwrap();
+    assert_eq!(kd.triangle_count(), 0);
+    assert!(matches!(kd.node(kd.root()), NodeRef::Leaf { prims } if prims.is_empty()));
+    assert_eq!(check_against_brute_force(&[], &[], 100, 1), 0);
+}
+
+#[test]
+fn icosphere_is_watertight() {
+    let (p, t) = icosphere(3);
+    assert_eq!(t.len(), 1280);
+    check_watertight(&p, &t, 21);
+}
+
+#[test]
+fn tessellated_cube_is_watertight() {
+    let (p, t) = tessellated_cube(7);
+    check_watertight(&p, &t, 22);
+    // Also rays aimed exactly along the cube's faces' grid lines from inside, axis-parallel
+    // components included: corners of the cube are triple vertices.
+    let kd = KdTree::build(&p, &t);
+    for &c in &p {
+        let r = Ray {
+            origin: DVec3::ZERO,
+            dir: c,
+        };
+        assert!(kd.intersect(&r, 0.0, f64::INFINITY).is_some(), "{c}");
+    }
+}
+
+#[test]
+fn build_is_deterministic() {
+    let mut rng = Rng(99);
+    let (mut p, mut t) = soup(&mut rng, 3000, 0.05);
+    let (p2, t2) = axis_aligned(&mut rng, 500);
+    let off = p.len() as u32;
+    p.extend(p2);
+    t.extend(t2.iter().map(|x| x.map(|i| i + off)));
+    let a = KdTree::build(&p, &t);
+    let b = KdTree::build(&p, &t);
+    assert_eq!(a.stats(), b.stats());
+    assert!(a.stats().nodes > 100);
+    for i in 0..a.stats().nodes as u32 {
+        assert_eq!(a.node(NodeId(i)), b.node(NodeId(i)), "node {i}");
+    }
+    assert_eq!(a.bounds(), b.bounds());
+}
+
+#[test]
+fn cost_constants_change_the_tree_not_the_answers() {
+    let mut rng = Rng(7);
+    let (p, t) = soup(&mut rng, 2000, 0.05);
+    let pbrt = KdParams {
+        traversal_cost: 1.0,
+        intersection_cost: 80.0,
+        empty_bonus: 0.5,
+        max_depth: None,
+    };
+    let a = KdTree::build(&p, &t);
+    let b = KdTree::build_with(&p, &t, &pbrt);
+    b.validate().unwrap();
+    let shallow = KdTree::build_with(
+        &p,
+        &t,
+        &KdParams {
+            max_depth: Some(3),
+            ..KdParams::default()
+        },
+    );
+    shallow.validate().unwrap();
+    assert!(shallow.stats().depth <= 3);
+    for _ in 0..5000 {
+        let r = Ray {
+            origin: rng.v3(-0.2, 1.2),
+            dir: rng.unit(),
+        };
+        let ha = a.intersect(&r, 0.0, f64::INFINITY);
+        let hb = b.intersect(&r, 0.0, f64::INFINITY);
+        let hs = shallow.intersect(&r, 0.0, f64::INFINITY);
+        assert_eq!(ha.map(|h| h.tri), hb.map(|h| h.tri));
+        assert_eq!(ha.map(|h| h.tri), hs.map(|h| h.tri));
+    }
+}
+
+#[test]
+fn stats_and_depth_limit() {
+    let mut rng = Rng(3);
+    let (p, t) = soup(&mut rng, 5000, 0.02);
+    let kd = KdTree::build(&p, &t);
+    let s = kd.stats();
+    assert!(s.depth <= s.depth_limit);
+    assert_eq!(s.depth_limit, (8.0 + 1.3 * 5000f64.log2()).round() as usize);
+    assert_eq!(s.nodes, 2 * s.leaves - 1);
+    // Small triangles in a big cube: the SAH keeps leaves small on average.
+    assert!(
+        s.prim_refs as f64 / ((s.leaves - s.empty_leaves) as f64) < 8.0,
+        "{s:?}"
+    );
+}
