@@ -18,6 +18,7 @@ mod tri;
 use beams::Aabb;
 use beams::tol::KD_TRAVERSAL_PAD_REL;
 use glam::DVec3;
+use std::mem::MaybeUninit;
 
 /// A ray `origin + t * dir`; `dir` need not be unit length (t is in units of `dir`).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -290,7 +291,9 @@ impl KdTree {
         if tn > tf {
             return None;
         }
-        let mut stack = [(0u32, 0.0f64, 0.0f64); STACK_SIZE];
+        // Far cells still to visit: (node, t_near, t_far). Left uninitialised: zeroing 1.5 KB
+        // per ray costs as much as a small scene's whole traversal.
+        let mut stack = [const { MaybeUninit::<(u32, f64, f64)>::uninit() }; STACK_SIZE];
         let mut sp = 0;
         let mut node = 0u32;
         let mut best: Option<Hit> = None;
@@ -311,7 +314,7 @@ impl KdTree {
                     } else if o[k] > n.split {
                         node = above;
                     } else {
-                        stack[sp] = (above, tn, tf);
+                        stack[sp].write((above, tn, tf));
                         sp += 1;
                         node = below;
                     }
@@ -328,7 +331,7 @@ impl KdTree {
                 } else if tp + pad(tp) < tn {
                     node = second;
                 } else {
-                    stack[sp] = (second, tn.max(tp - pad(tp)), tf);
+                    stack[sp].write((second, tn.max(tp - pad(tp)), tf));
                     sp += 1;
                     node = first;
                     tf = tf.min(tp + pad(tp));
@@ -356,7 +359,8 @@ impl KdTree {
                     return best;
                 }
                 sp -= 1;
-                let (nd, a, b) = stack[sp];
+                // SAFETY: every entry below the old `sp` was written by a push above.
+                let (nd, a, b) = unsafe { stack[sp].assume_init() };
                 if best.is_some() && t_best < a {
                     return best;
                 }
