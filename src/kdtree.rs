@@ -354,21 +354,18 @@ impl KdTree {
             if best.is_some() && t_best <= tf {
                 return best;
             }
-            loop {
-                if sp == 0 {
-                    return best;
-                }
-                sp -= 1;
-                // SAFETY: every entry below the old `sp` was written by a push above.
-                let (nd, a, b) = unsafe { stack[sp].assume_init() };
-                if best.is_some() && t_best < a {
-                    return best;
-                }
-                node = nd;
-                tn = a;
-                tf = b;
-                break;
+            if sp == 0 {
+                return best;
             }
+            sp -= 1;
+            // SAFETY: every entry below the old `sp` was written by a push above.
+            let (nd, a, b) = unsafe { stack[sp].assume_init() };
+            if best.is_some() && t_best < a {
+                return best;
+            }
+            node = nd;
+            tn = a;
+            tf = b;
         }
     }
 
