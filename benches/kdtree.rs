@@ -184,7 +184,7 @@ fn bench_build(c: &mut Criterion) {
     let mut g = c.benchmark_group("kdtree_build");
     for n in [10_000usize, 100_000, 1_000_000] {
         let (p, t) = soup(n, n as u64);
-        if n >= 1_000_000 {
+        if n >= 100_000 {
             g.sample_size(10);
         }
         g.throughput(Throughput::Elements(n as u64));

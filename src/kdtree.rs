@@ -129,6 +129,19 @@ impl Node {
             count: 0,
         }
     }
+    /// The node with its child index moved by `node_base` (inner) or its first prim by
+    /// `prim_base` (leaf).
+    fn shifted(self, node_base: u32, prim_base: u32) -> Node {
+        let base = if self.bits & 3 == LEAF {
+            prim_base
+        } else {
+            node_base
+        };
+        Node {
+            bits: self.bits + (base << 2),
+            ..self
+        }
+    }
     fn leaf(first: u32, count: u32) -> Node {
         debug_assert!(first < (1 << 30));
         Node {

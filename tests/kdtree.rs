@@ -595,6 +595,38 @@ fn build_is_deterministic() {
 }
 
 #[test]
+fn build_does_not_depend_on_thread_count() {
+    // Large enough for the builder's parallel upper levels.
+    let mut rng = Rng(123);
+    let (p, t) = soup(&mut rng, 60_000, 0.02);
+    let pool = |n| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .unwrap()
+    };
+    let one = pool(1).install(|| KdTree::build(&p, &t));
+    let four = pool(4).install(|| KdTree::build(&p, &t));
+    one.validate().unwrap();
+    assert_eq!(one.stats(), four.stats());
+    for i in 0..one.stats().nodes as u32 {
+        assert_eq!(one.node(NodeId(i)), four.node(NodeId(i)), "node {i}");
+    }
+    // And it answers rays like brute force would: spot-check against the 1-thread tree's own
+    // validated structure with a few hundred rays through both.
+    for _ in 0..500 {
+        let r = Ray {
+            origin: rng.v3(-0.2, 1.2),
+            dir: rng.unit(),
+        };
+        assert_eq!(
+            one.intersect(&r, 0.0, f64::INFINITY),
+            four.intersect(&r, 0.0, f64::INFINITY)
+        );
+    }
+}
+
+#[test]
 fn cost_constants_change_the_tree_not_the_answers() {
     let mut rng = Rng(7);
     let (p, t) = soup(&mut rng, 2000, 0.05);

@@ -11,6 +11,11 @@ use super::{KdParams, Node};
 use beams::Aabb;
 use glam::DVec3;
 
+/// Subtrees above this depth are built in parallel (2^4 = 16 tasks at most)...
+const PAR_DEPTH: usize = 4;
+/// ...when the node holds at least this many triangles (smaller ones are not worth a task).
+const PAR_MIN_TRIS: usize = 20_000;
+
 /// Event kinds, in the order they sort at equal positions.
 const END: u8 = 0;
 const PLANAR: u8 = 1;
@@ -134,7 +139,7 @@ struct Split {
     cost: f64,
 }
 
-impl Builder<'_> {
+impl<'a> Builder<'a> {
     fn recurse(&mut self, bx: Aabb, events: [Vec<Event>; 3], n: usize, depth: usize) -> u32 {
         let id = self.nodes.len() as u32;
         let split = if depth >= self.max_depth || n == 0 {
@@ -150,11 +155,47 @@ impl Builder<'_> {
         self.nodes.push(Node::inner(s.axis, s.pos, 0));
         let (lb, rb) = bx.split(s.axis, s.pos);
         let (lev, rev, nl, nr) = self.distribute(events, &s, &lb, &rb);
-        let below = self.recurse(lb, lev, nl, depth + 1);
-        debug_assert_eq!(below, id + 1);
-        let above = self.recurse(rb, rev, nr, depth + 1);
+        let above = if depth < PAR_DEPTH && nl + nr >= PAR_MIN_TRIS {
+            // Upper levels: build both subtrees in parallel into their own arrays, then
+            // append them in a fixed order (the result does not depend on the thread count).
+            let mut lbuild = self.child();
+            let mut rbuild = self.child();
+            rayon::join(
+                || lbuild.recurse(lb, lev, nl, depth + 1),
+                || rbuild.recurse(rb, rev, nr, depth + 1),
+            );
+            self.append(lbuild);
+            let above = self.nodes.len() as u32;
+            self.append(rbuild);
+            above
+        } else {
+            let below = self.recurse(lb, lev, nl, depth + 1);
+            debug_assert_eq!(below, id + 1);
+            self.recurse(rb, rev, nr, depth + 1)
+        };
         self.nodes[id as usize] = Node::inner(s.axis, s.pos, above);
         id
+    }
+
+    /// An empty builder for a subtree (own node, prim and scratch arrays).
+    fn child(&self) -> Builder<'a> {
+        Builder {
+            tris: self.tris,
+            params: self.params,
+            max_depth: self.max_depth,
+            side: vec![BOTH; self.tris.len()],
+            nodes: Vec::new(),
+            prims: Vec::new(),
+        }
+    }
+
+    /// Appends a subtree built by [`Builder::child`], shifting its indices.
+    fn append(&mut self, sub: Builder<'a>) {
+        let node_base = self.nodes.len() as u32;
+        let prim_base = self.prims.len() as u32;
+        self.nodes
+            .extend(sub.nodes.iter().map(|n| n.shifted(node_base, prim_base)));
+        self.prims.extend_from_slice(&sub.prims);
     }
 
     fn make_leaf(&mut self, ev0: &[Event]) {
