@@ -71,8 +71,10 @@ pub struct KdParams {
 }
 
 /// SAH traversal cost. Wald & Havran's values (traversal 15, intersection 20, empty factor
-/// 0.8, as in Mitsuba) measured faster than pbrt's (1, 80, 0.5) in `benches/kdtree.rs` on both
-/// the closed box and the random-triangle scene (see docs/readme-kdtree.md).
+/// 0.8, as in Mitsuba) against pbrt's (1, 80, 0.5), counted on camera rays (timings on the
+/// shared machine were too noisy to separate them): 10^5 random triangles 94 vs 119 traversal
+/// steps and 9.2 vs 18.8 triangle tests per ray; 10^5-triangle terrain 53 vs 63 steps and 3.3
+/// vs 6.8 tests. Ratios (1, 1.5..10, 0.8) gave the same counts as (15, 20, 0.8) on the terrain.
 pub const KD_TRAVERSAL_COST: f64 = 15.0;
 /// SAH intersection cost (see [`KD_TRAVERSAL_COST`]).
 pub const KD_INTERSECTION_COST: f64 = 20.0;
