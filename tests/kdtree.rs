@@ -677,3 +677,60 @@ fn stats_and_depth_limit() {
         "{s:?}"
     );
 }
+
+#[test]
+fn hostile_coordinates_never_panic_or_give_nan() {
+    let mut rng = Rng(66);
+    let specials = [
+        f64::NAN,
+        f64::INFINITY,
+        -f64::INFINITY,
+        1e300,
+        -1e300,
+        1e-300,
+        0.0,
+        -0.0,
+        f64::MIN_POSITIVE / 4.0,
+    ];
+    let mut pick = |rng: &mut Rng| {
+        if rng.below(4) == 0 {
+            specials[rng.below(specials.len())]
+        } else {
+            rng.range(-1.0, 1.0) * 10f64.powi(rng.below(40) as i32 - 20)
+        }
+    };
+    let mut hits = 0;
+    for round in 0..20 {
+        let p: Vec<DVec3> = (0..60)
+            .map(|_| DVec3::new(pick(&mut rng), pick(&mut rng), pick(&mut rng)))
+            .collect();
+        let t: Vec<[u32; 3]> = (0..40)
+            .map(|_| {
+                [
+                    rng.below(64) as u32,
+                    rng.below(64) as u32,
+                    rng.below(64) as u32,
+                ]
+            })
+            .collect();
+        let kd = KdTree::build(&p, &t);
+        kd.validate().unwrap();
+        for _ in 0..300 {
+            let r = Ray {
+                origin: DVec3::new(pick(&mut rng), pick(&mut rng), pick(&mut rng)),
+                dir: DVec3::new(pick(&mut rng), pick(&mut rng), pick(&mut rng)),
+            };
+            if let Some(h) = kd.intersect(&r, 0.0, f64::INFINITY) {
+                assert!(
+                    h.t.is_finite() && h.u.is_finite() && h.v.is_finite(),
+                    "round {round}: {h:?}"
+                );
+                assert!((h.tri as usize) < t.len());
+                hits += 1;
+            }
+            kd.occluded(&r, 0.0, f64::INFINITY);
+        }
+    }
+    // The hostile rays still meet some of the hostile triangles.
+    assert!(hits > 0);
+}
