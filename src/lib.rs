@@ -7,6 +7,7 @@ pub mod chart;
 pub mod cli;
 pub mod compare;
 pub mod error;
+pub mod gather;
 pub mod kdtree;
 pub mod load;
 pub mod output;
