@@ -1,1 +1,811 @@
-//! (to be written)
+//! Exact partition of a cross-section into visible regions.
+//!
+//! Given a cross-section (a polygon in a beam's 2D frame) and [`Facet`]s (projected outlines
+//! with affine inverse depth), [`Partitioner::partition`] returns, for each distinct front-most
+//! id (or `None` where nothing is seen), its exact area and triangles.
+//!
+//! Method:
+//! 1. normalise: translate to the section's centroid and scale by its radius, so the section
+//!    lies in the unit disk whatever the caller's offset and scale;
+//! 2. fast paths (convex section): when no facet edge and no depth-flip line enters the
+//!    section's interior, or one facet covers the section and is in front of all others over
+//!    it, the answer is one region and nothing is triangulated;
+//! 3. otherwise build a segment arrangement ([`crate::arrangement`]) of the section's edges,
+//!    the facets' edges clipped to the section (internal diagonals between coplanar facets of
+//!    one id left out) and the lines where two facets' depth order flips, clipped to their
+//!    overlap; insert it into a spade constrained Delaunay triangulation with
+//!    `try_add_constraint` (refusals become `Err(Failed)`, never a panic);
+//! 4. every triangle lies wholly inside or outside each facet and has one depth order, so its
+//!    centroid decides its front-most facet (point in polygon with an edge test that is
+//!    bit-identical for two facets sharing an edge: no crack, no double cover);
+//! 5. check that the regions' areas sum to the section's area.
+
+use glam::{DVec2, DVec3};
+use spade::handles::FixedVertexHandle;
+use spade::{ConstrainedDelaunayTriangulation, Point2, Triangulation};
+
+use crate::arrangement::{Arrangement, ArrangementError, PointKind};
+use crate::tol;
+use crate::types::{Facet, Partition, PartitionError, Region};
+
+/// Default budget of segments (section edges + clipped facet edges + depth-flip segments).
+pub const DEFAULT_MAX_SEGMENTS: usize = 2048;
+
+/// Arrangement points allowed per budgeted segment (crossings grow quadratically; this caps
+/// memory and time at budget * 64 points).
+const POINTS_PER_SEGMENT: usize = 64;
+
+/// Per-facet data in the normalised frame.
+#[derive(Clone, Copy, Debug)]
+struct FacetInfo {
+    id: u32,
+    /// Range of this facet's vertices in `Partitioner::fverts`.
+    start: usize,
+    len: usize,
+    bmin: DVec2,
+    bmax: DVec2,
+    /// Inverse depth `A X + B Y + C` in the normalised frame.
+    q: DVec3,
+    /// |A| + |B| + |C|: bound of |q| over the unit-radius section.
+    qscale: f64,
+    convex: bool,
+    /// +1 counter-clockwise, -1 clockwise.
+    orient: f64,
+    /// Some edge (not an internal diagonal) enters the section's interior.
+    crosses: bool,
+}
+
+/// Reusable partition engine: keeps the triangulation and all scratch buffers between calls.
+pub struct Partitioner {
+    max_segments: usize,
+    cdt: ConstrainedDelaunayTriangulation<Point2<f64>>,
+    arr: Arrangement,
+    section: Vec<DVec2>,
+    fverts: Vec<DVec2>,
+    /// Per vertex of `fverts`: the edge starting there is an internal diagonal.
+    diagonal: Vec<bool>,
+    finfo: Vec<FacetInfo>,
+    /// (id, canonical end points' bits, facet index, vertex index) for diagonal detection.
+    edge_keys: Vec<(u32, [u64; 4], u32, u32)>,
+    /// Clipped facet edges: (a, b, kinds).
+    clipped: Vec<(DVec2, DVec2, [PointKind; 2])>,
+    handles: Vec<FixedVertexHandle>,
+}
+
+impl Default for Partitioner {
+    fn default() -> Self {
+        Partitioner::new()
+    }
+}
+
+/// The similarity transform to the normalised frame: `X = (x - c) / s`.
+#[derive(Clone, Copy, Debug)]
+struct Frame {
+    c: DVec2,
+    s: f64,
+}
+
+impl Frame {
+    fn to(&self, p: DVec2) -> DVec2 {
+        (p - self.c) / self.s
+    }
+    fn from(&self, p: DVec2) -> DVec2 {
+        p * self.s + self.c
+    }
+}
+
+impl Partitioner {
+    pub fn new() -> Partitioner {
+        Partitioner::with_budget(DEFAULT_MAX_SEGMENTS)
+    }
+
+    /// A partitioner that returns `Err(TooComplex)` beyond `max_segments` segments (section
+    /// edges, clipped facet edges and depth-flip segments) or `64 * max_segments` arrangement
+    /// points.
+    pub fn with_budget(max_segments: usize) -> Partitioner {
+        Partitioner {
+            max_segments,
+            cdt: ConstrainedDelaunayTriangulation::new(),
+            arr: Arrangement::new(),
+            section: Vec::new(),
+            fverts: Vec::new(),
+            diagonal: Vec::new(),
+            finfo: Vec::new(),
+            edge_keys: Vec::new(),
+            clipped: Vec::new(),
+            handles: Vec::new(),
+        }
+    }
+
+    /// Partition `section` (a simple polygon, either orientation; convex sections take the
+    /// fast paths) among `facets`. Regions are sorted `None` first, then by id; areas are in
+    /// the caller's units.
+    pub fn partition(
+        &mut self,
+        section: &[DVec2],
+        facets: &[Facet],
+    ) -> Result<Partition, PartitionError> {
+        let frame = self.load_section(section)?;
+        let section_area_n = polygon_area(&self.section);
+        let s2 = frame.s * frame.s;
+        let section_area = section_area_n * s2;
+        let convex = is_convex(&self.section);
+        self.load_facets(facets, &frame)?;
+        self.find_diagonals();
+        let mtol = tol::PARTITION_MERGE_REL;
+
+        // Clip every facet edge to the section (convex) or its bounding box.
+        self.clipped.clear();
+        let (smin, smax) = bounds(&self.section);
+        for fi in 0..self.finfo.len() {
+            let f = self.finfo[fi];
+            let mut crosses = false;
+            for k in 0..f.len {
+                if self.diagonal[f.start + k] {
+                    continue;
+                }
+                let a = self.fverts[f.start + k];
+                let b = self.fverts[f.start + (k + 1) % f.len];
+                // canonical direction: facets sharing the edge clip it bit-identically
+                let (a, b) = if (a.x, a.y) <= (b.x, b.y) {
+                    (a, b)
+                } else {
+                    (b, a)
+                };
+                let range = if convex {
+                    clip_convex(a, b - a, 0.0, 1.0, &self.section, 1.0)
+                } else {
+                    clip_box(a, b - a, 0.0, 1.0, smin, smax)
+                };
+                let Some((t0, t1)) = range else { continue };
+                let p0 = point_at(a, b, t0);
+                let p1 = point_at(a, b, t1);
+                if (p1 - p0).length() <= mtol {
+                    continue;
+                }
+                if convex && !crosses {
+                    let mid = 0.5 * (p0 + p1);
+                    crosses = inside_convex_by(mid, &self.section, mtol);
+                }
+                let kind = |t: f64| {
+                    if t == 0.0 || t == 1.0 {
+                        PointKind::FacetVertex
+                    } else {
+                        PointKind::Border
+                    }
+                };
+                self.clipped.push((p0, p1, [kind(t0), kind(t1)]));
+            }
+            self.finfo[fi].crosses = crosses || !convex;
+        }
+
+        if convex && let Some(id) = self.fast_path() {
+            return Ok(Partition {
+                regions: vec![Region {
+                    id,
+                    area: section_area,
+                    triangles: fan(section),
+                }],
+                section_area,
+            });
+        }
+        self.general_path(&frame, convex, section_area_n, smin, smax)
+    }
+
+    /// Validate and normalise the section into `self.section` (CCW, no repeated vertices).
+    fn load_section(&mut self, section: &[DVec2]) -> Result<Frame, PartitionError> {
+        if section.len() < 3 {
+            return Err(PartitionError::BadInput(
+                "section needs at least 3 vertices".into(),
+            ));
+        }
+        if !section.iter().all(|p| finite_bounded(*p)) {
+            return Err(PartitionError::BadInput(
+                "section has non-finite or huge coordinates".into(),
+            ));
+        }
+        let (lo, hi) = bounds(section);
+        let c0 = 0.5 * (lo + hi);
+        // area centroid relative to the box centre
+        let mut a2 = 0.0;
+        let mut cen = DVec2::ZERO;
+        for k in 0..section.len() {
+            let p = section[k] - c0;
+            let q = section[(k + 1) % section.len()] - c0;
+            let w = p.perp_dot(q);
+            a2 += w;
+            cen += (p + q) * w;
+        }
+        if !(a2.abs() > 0.0) {
+            return Err(PartitionError::BadInput("section has zero area".into()));
+        }
+        let c = c0 + cen / (3.0 * a2);
+        let s = section
+            .iter()
+            .map(|p| (*p - c).length())
+            .fold(0.0, f64::max);
+        if !(s > 0.0 && s.is_finite()) || !finite_bounded(c) {
+            return Err(PartitionError::BadInput("section is degenerate".into()));
+        }
+        let frame = Frame { c, s };
+        self.section.clear();
+        for p in section {
+            let q = frame.to(*p);
+            if self
+                .section
+                .last()
+                .is_none_or(|l| (*l - q).length() > tol::PARTITION_MERGE_REL)
+            {
+                self.section.push(q);
+            }
+        }
+        while self.section.len() > 1
+            && (self.section[0] - *self.section.last().unwrap()).length()
+                <= tol::PARTITION_MERGE_REL
+        {
+            self.section.pop();
+        }
+        if a2 < 0.0 {
+            self.section.reverse();
+        }
+        let area = polygon_area(&self.section);
+        if self.section.len() < 3 || !(area > tol::PARTITION_MERGE_REL) {
+            return Err(PartitionError::BadInput("section has zero area".into()));
+        }
+        Ok(frame)
+    }
+
+    /// Validate all facets and normalise those that can touch the section.
+    fn load_facets(&mut self, facets: &[Facet], frame: &Frame) -> Result<(), PartitionError> {
+        self.fverts.clear();
+        self.finfo.clear();
+        let (smin, smax) = bounds(&self.section);
+        let mtol = tol::PARTITION_MERGE_REL;
+        for f in facets {
+            let q = f.inv_depth;
+            if !(q.is_finite() && q.abs().max_element() <= tol::PARTITION_MAX_COORD)
+                || !f.verts.iter().all(|p| finite_bounded(*p))
+            {
+                return Err(PartitionError::BadInput(format!(
+                    "facet {} has non-finite or huge values",
+                    f.id
+                )));
+            }
+            if f.verts.len() < 3 {
+                continue;
+            }
+            let start = self.fverts.len();
+            let mut bmin = DVec2::splat(f64::INFINITY);
+            let mut bmax = DVec2::splat(f64::NEG_INFINITY);
+            for p in &f.verts {
+                let v = frame.to(*p);
+                bmin = bmin.min(v);
+                bmax = bmax.max(v);
+                self.fverts.push(v);
+            }
+            let len = f.verts.len();
+            let overlaps = bmin.x <= smax.x + mtol
+                && bmin.y <= smax.y + mtol
+                && bmax.x >= smin.x - mtol
+                && bmax.y >= smin.y - mtol;
+            let area = polygon_area(&self.fverts[start..]);
+            let extent = (bmax - bmin).max_element();
+            if !overlaps || !(area.abs() > mtol * mtol * extent.max(1.0)) {
+                self.fverts.truncate(start);
+                continue;
+            }
+            let qn = DVec3::new(
+                q.x * frame.s,
+                q.y * frame.s,
+                q.x * frame.c.x + q.y * frame.c.y + q.z,
+            );
+            let qscale = qn.abs().element_sum();
+            if !qscale.is_finite() {
+                return Err(PartitionError::BadInput(format!(
+                    "facet {} inverse depth overflows",
+                    f.id
+                )));
+            }
+            let orient = if area > 0.0 { 1.0 } else { -1.0 };
+            let convex = is_convex_oriented(&self.fverts[start..], orient);
+            self.finfo.push(FacetInfo {
+                id: f.id,
+                start,
+                len,
+                bmin,
+                bmax,
+                q: qn,
+                qscale,
+                convex,
+                orient,
+                crosses: false,
+            });
+        }
+        Ok(())
+    }
+
+    /// Mark edges shared by two coplanar facets of one id lying on opposite sides of it.
+    fn find_diagonals(&mut self) {
+        self.diagonal.clear();
+        self.diagonal.resize(self.fverts.len(), false);
+        if self.finfo.len() < 2 {
+            return;
+        }
+        self.edge_keys.clear();
+        for (fi, f) in self.finfo.iter().enumerate() {
+            for k in 0..f.len {
+                let a = self.fverts[f.start + k];
+                let b = self.fverts[f.start + (k + 1) % f.len];
+                let (lo, hi) = if (a.x, a.y) <= (b.x, b.y) {
+                    (a, b)
+                } else {
+                    (b, a)
+                };
+                let key = [
+                    lo.x.to_bits(),
+                    lo.y.to_bits(),
+                    hi.x.to_bits(),
+                    hi.y.to_bits(),
+                ];
+                self.edge_keys.push((f.id, key, fi as u32, k as u32));
+            }
+        }
+        self.edge_keys.sort_unstable();
+        for w in 0..self.edge_keys.len().saturating_sub(1) {
+            let (ida, ka, fa, va) = self.edge_keys[w];
+            let (idb, kb, fb, vb) = self.edge_keys[w + 1];
+            if ida != idb || ka != kb || fa == fb {
+                continue;
+            }
+            let (f, g) = (self.finfo[fa as usize], self.finfo[fb as usize]);
+            if !coplanar(&f, &g) {
+                continue;
+            }
+            // effective (CCW) direction of the edge in each facet: opposite sides if reversed
+            let dir = |fi: &FacetInfo, v: u32| {
+                let a = self.fverts[fi.start + v as usize];
+                let b = self.fverts[fi.start + (v as usize + 1) % fi.len];
+                (b - a) * fi.orient
+            };
+            if dir(&f, va).dot(dir(&g, vb)) < 0.0 {
+                self.diagonal[f.start + va as usize] = true;
+                self.diagonal[g.start + vb as usize] = true;
+            }
+        }
+    }
+
+    /// The single visible id if a fast path applies (`Some(None)`: nothing seen).
+    fn fast_path(&self) -> Option<Option<u32>> {
+        let sec = &self.section;
+        // facets not crossing the interior cover the whole section or none of it
+        let covers = |f: &FacetInfo| {
+            !f.crosses
+                && DVec2::ZERO.cmpge(f.bmin).all()
+                && DVec2::ZERO.cmple(f.bmax).all()
+                && point_in_polygon(DVec2::ZERO, &self.fverts[f.start..f.start + f.len])
+        };
+        let all_clear = self.finfo.iter().all(|f| !f.crosses);
+        if all_clear {
+            // fast path 1: no edge inside; no depth flip between covering facets
+            let mut best: Option<&FacetInfo> = None;
+            for (i, f) in self.finfo.iter().enumerate() {
+                if !covers(f) {
+                    continue;
+                }
+                for g in self.finfo[i + 1..].iter() {
+                    if g.id != f.id && covers(g) && !coplanar(f, g) && flips_on(f, g, sec) {
+                        return None;
+                    }
+                }
+                best = match best {
+                    None => Some(f),
+                    Some(b) if b.id == f.id => Some(b),
+                    Some(b) if beats_everywhere(f, b, sec) => Some(f),
+                    Some(b) if beats_everywhere(b, f, sec) => Some(b),
+                    // a depth tie on part of the section only: let the general path decide
+                    Some(_) => return None,
+                };
+            }
+            return Some(best.map(|f| f.id));
+        }
+        // fast path 2: one covering facet in front of all others over the whole section
+        for f in self.finfo.iter() {
+            if covers(f)
+                && self
+                    .finfo
+                    .iter()
+                    .all(|g| g.id == f.id || beats_everywhere(f, g, sec))
+            {
+                return Some(Some(f.id));
+            }
+        }
+        None
+    }
+
+    fn general_path(
+        &mut self,
+        frame: &Frame,
+        convex: bool,
+        section_area_n: f64,
+        smin: DVec2,
+        smax: DVec2,
+    ) -> Result<Partition, PartitionError> {
+        let mtol = tol::PARTITION_MERGE_REL;
+        self.arr.clear();
+        let n = self.section.len();
+        for k in 0..n {
+            self.arr.add_segment(
+                self.section[k],
+                self.section[(k + 1) % n],
+                [PointKind::SectionVertex; 2],
+                true,
+            );
+        }
+        for &(a, b, kinds) in &self.clipped {
+            self.arr.add_segment(a, b, kinds, false);
+        }
+        // depth-flip segments of overlapping facet pairs
+        for i in 0..self.finfo.len() {
+            for j in (i + 1)..self.finfo.len() {
+                let (f, g) = (self.finfo[i], self.finfo[j]);
+                if f.id == g.id || coplanar(&f, &g) {
+                    continue;
+                }
+                let bmin = f.bmin.max(g.bmin);
+                let bmax = f.bmax.min(g.bmax);
+                if bmin.x > bmax.x + mtol || bmin.y > bmax.y + mtol {
+                    continue;
+                }
+                if let Some((a, b)) = self.flip_segment(&f, &g, convex, smin, smax) {
+                    self.arr
+                        .add_segment(a, b, [PointKind::Crossing; 2], false);
+                }
+                if self.arr.num_segments() > self.max_segments {
+                    break;
+                }
+            }
+        }
+        let nseg = self.arr.num_segments();
+        if nseg > self.max_segments {
+            return Err(PartitionError::TooComplex { segments: nseg });
+        }
+        let max_points = self.max_segments.saturating_mul(POINTS_PER_SEGMENT);
+        self.arr
+            .build(mtol, max_points)
+            .map_err(|e| match e {
+                ArrangementError::TooManyPoints(_) => {
+                    PartitionError::TooComplex { segments: nseg }
+                }
+            })?;
+
+        // Triangulate the arrangement.
+        self.cdt.clear();
+        self.handles.clear();
+        for p in &self.arr.points {
+            let h = self
+                .cdt
+                .insert(Point2::new(p.x, p.y))
+                .map_err(|e| PartitionError::BadInput(format!("triangulation: {e:?}")))?;
+            self.handles.push(h);
+        }
+        for e in &self.arr.edges {
+            let (a, b) = (self.handles[e[0] as usize], self.handles[e[1] as usize]);
+            if a == b {
+                return Err(PartitionError::Failed("merged points coincide".into()));
+            }
+            if self.cdt.try_add_constraint(a, b).is_empty() {
+                return Err(PartitionError::Failed(
+                    "triangulation refused a constraint".into(),
+                ));
+            }
+        }
+
+        // Classify every triangle by its centroid.
+        let mut regions: Vec<Region> = Vec::new();
+        let s2 = frame.s * frame.s;
+        let mut total = 0.0;
+        for face in self.cdt.inner_faces() {
+            let [p0, p1, p2] = face.positions().map(|p| DVec2::new(p.x, p.y));
+            let a2 = (p1 - p0).perp_dot(p2 - p0);
+            if !(a2 > 0.0) {
+                continue;
+            }
+            let cen = (p0 + p1 + p2) / 3.0;
+            if !convex && !point_in_polygon(cen, &self.section) {
+                continue;
+            }
+            let id = self.front_most(cen);
+            let area = 0.5 * a2 * s2;
+            total += 0.5 * a2;
+            let tri = [frame.from(p0), frame.from(p1), frame.from(p2)];
+            match regions.iter_mut().find(|r| r.id == id) {
+                Some(r) => {
+                    r.area += area;
+                    r.triangles.push(tri);
+                }
+                None => regions.push(Region {
+                    id,
+                    area,
+                    triangles: vec![tri],
+                }),
+            }
+        }
+        if !((total - section_area_n).abs() <= tol::PARTITION_AREA_REL * section_area_n) {
+            return Err(PartitionError::Failed(format!(
+                "area not conserved: {total} vs {section_area_n} (normalised)"
+            )));
+        }
+        regions.sort_by_key(|r| r.id);
+        Ok(Partition {
+            regions,
+            section_area: section_area_n * s2,
+        })
+    }
+
+    /// The segment of the line `q_f = q_g` inside the section and both facets (facets that are
+    /// not convex: their bounding boxes).
+    fn flip_segment(
+        &self,
+        f: &FacetInfo,
+        g: &FacetInfo,
+        convex: bool,
+        smin: DVec2,
+        smax: DVec2,
+    ) -> Option<(DVec2, DVec2)> {
+        let dq = f.q - g.q;
+        let nrm = DVec2::new(dq.x, dq.y);
+        let len = nrm.length();
+        if !(len > 0.0) {
+            return None;
+        }
+        // closest point of the line to the origin and its direction
+        let p0 = nrm * (-dq.z / (len * len));
+        if p0.length() > 1.0 + tol::PARTITION_MERGE_REL {
+            return None; // the section lies in the unit disk
+        }
+        let d = nrm.perp() / len;
+        let (t0, t1) = (-2.0, 2.0);
+        let (t0, t1) = if convex {
+            clip_convex(p0, d, t0, t1, &self.section, 1.0)?
+        } else {
+            clip_box(p0, d, t0, t1, smin, smax)?
+        };
+        let mut range = (t0, t1);
+        for h in [f, g] {
+            range = if h.convex {
+                let verts = &self.fverts[h.start..h.start + h.len];
+                clip_convex(p0, d, range.0, range.1, verts, h.orient)?
+            } else {
+                clip_box(p0, d, range.0, range.1, h.bmin, h.bmax)?
+            };
+        }
+        let (a, b) = (p0 + d * range.0, p0 + d * range.1);
+        ((b - a).length() > tol::PARTITION_MERGE_REL).then_some((a, b))
+    }
+
+    /// Front-most id at `p`: largest inverse depth; ties within the depth tolerance go to the
+    /// lowest id.
+    fn front_most(&self, p: DVec2) -> Option<u32> {
+        let mut best: Option<(f64, f64)> = None; // (q, qscale)
+        // first pass: largest q among covering facets
+        for f in &self.finfo {
+            if covers_point(f, p, &self.fverts) {
+                let q = f.q.x * p.x + f.q.y * p.y + f.q.z;
+                if best.is_none_or(|(bq, _)| q > bq) {
+                    best = Some((q, f.qscale));
+                }
+            }
+        }
+        let (bq, bs) = best?;
+        // second pass: lowest id among those tied with the best
+        let mut id = u32::MAX;
+        for f in &self.finfo {
+            if f.id < id && covers_point(f, p, &self.fverts) {
+                let q = f.q.x * p.x + f.q.y * p.y + f.q.z;
+                if bq - q <= tol::PARTITION_DEPTH_TIE_REL * (bs + f.qscale) {
+                    id = f.id;
+                }
+            }
+        }
+        Some(id)
+    }
+}
+
+fn covers_point(f: &FacetInfo, p: DVec2, fverts: &[DVec2]) -> bool {
+    p.cmpge(f.bmin).all()
+        && p.cmple(f.bmax).all()
+        && point_in_polygon(p, &fverts[f.start..f.start + f.len])
+}
+
+fn finite_bounded(p: DVec2) -> bool {
+    p.is_finite() && p.abs().max_element() <= tol::PARTITION_MAX_COORD
+}
+
+/// Two facets have equal inverse depth over the whole unit-radius section (within tolerance).
+fn coplanar(f: &FacetInfo, g: &FacetInfo) -> bool {
+    (f.q - g.q).abs().element_sum() <= tol::PARTITION_DEPTH_TIE_REL * (f.qscale + g.qscale)
+}
+
+/// The depth order of `f` and `g` strictly changes between the section's vertices.
+fn flips_on(f: &FacetInfo, g: &FacetInfo, sec: &[DVec2]) -> bool {
+    let t = tol::PARTITION_DEPTH_TIE_REL * (f.qscale + g.qscale);
+    let (mut pos, mut neg) = (false, false);
+    for p in sec {
+        let d = (f.q.x - g.q.x) * p.x + (f.q.y - g.q.y) * p.y + (f.q.z - g.q.z);
+        pos |= d > t;
+        neg |= d < -t;
+    }
+    pos && neg
+}
+
+/// `f` wins over `g` at every point of the (convex) section, by the rule of `front_most`.
+fn beats_everywhere(f: &FacetInfo, g: &FacetInfo, sec: &[DVec2]) -> bool {
+    if coplanar(f, g) {
+        return f.id <= g.id;
+    }
+    let t = tol::PARTITION_DEPTH_TIE_REL * (f.qscale + g.qscale);
+    // affine difference: its minimum over a convex polygon is at a vertex
+    sec.iter().all(|p| {
+        let d = (f.q.x - g.q.x) * p.x + (f.q.y - g.q.y) * p.y + (f.q.z - g.q.z);
+        d > t || (d >= -t && f.id <= g.id)
+    })
+}
+
+/// `a + t (b - a)`, returning the end points bit-exactly at t = 0 and t = 1.
+fn point_at(a: DVec2, b: DVec2, t: f64) -> DVec2 {
+    if t == 0.0 {
+        a
+    } else if t == 1.0 {
+        b
+    } else {
+        a + (b - a) * t
+    }
+}
+
+/// Signed area (positive counter-clockwise).
+fn polygon_area(poly: &[DVec2]) -> f64 {
+    let n = poly.len();
+    if n < 3 {
+        return 0.0;
+    }
+    let o = poly[0];
+    let mut a2 = 0.0;
+    for k in 1..n - 1 {
+        a2 += (poly[k] - o).perp_dot(poly[k + 1] - o);
+    }
+    0.5 * a2
+}
+
+fn bounds(poly: &[DVec2]) -> (DVec2, DVec2) {
+    poly.iter().fold(
+        (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)),
+        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+    )
+}
+
+/// Convex with orientation `orient` (+1 CCW, -1 CW); collinear vertices allowed.
+fn is_convex_oriented(poly: &[DVec2], orient: f64) -> bool {
+    let n = poly.len();
+    for k in 0..n {
+        let e0 = poly[(k + 1) % n] - poly[k];
+        let e1 = poly[(k + 2) % n] - poly[(k + 1) % n];
+        let c = e0.perp_dot(e1) * orient;
+        if c < -tol::PARTITION_MERGE_REL * e0.length() * e1.length() {
+            return false;
+        }
+    }
+    true
+}
+
+fn is_convex(poly: &[DVec2]) -> bool {
+    is_convex_oriented(poly, 1.0)
+}
+
+/// Parameter range of `p + t d`, `t` in `[t0, t1]`, inside the convex polygon `poly` of
+/// orientation `orient` (Cyrus-Beck); `None` if empty.
+fn clip_convex(
+    p: DVec2,
+    d: DVec2,
+    mut t0: f64,
+    mut t1: f64,
+    poly: &[DVec2],
+    orient: f64,
+) -> Option<(f64, f64)> {
+    let n = poly.len();
+    for k in 0..n {
+        let e0 = poly[k];
+        let edge = (poly[(k + 1) % n] - e0) * orient;
+        // inside: edge x (x - e0) >= 0
+        let f0 = edge.perp_dot(p - e0);
+        let fd = edge.perp_dot(d);
+        if fd == 0.0 {
+            if f0 < 0.0 {
+                return None;
+            }
+        } else {
+            let t = -f0 / fd;
+            if fd > 0.0 {
+                t0 = t0.max(t);
+            } else {
+                t1 = t1.min(t);
+            }
+        }
+        if !(t0 <= t1) {
+            return None;
+        }
+    }
+    Some((t0, t1))
+}
+
+/// Parameter range of `p + t d`, `t` in `[t0, t1]`, inside the box (Liang-Barsky).
+fn clip_box(
+    p: DVec2,
+    d: DVec2,
+    mut t0: f64,
+    mut t1: f64,
+    lo: DVec2,
+    hi: DVec2,
+) -> Option<(f64, f64)> {
+    for axis in 0..2 {
+        let (pa, da) = (p[axis], d[axis]);
+        if da == 0.0 {
+            if pa < lo[axis] || pa > hi[axis] {
+                return None;
+            }
+        } else {
+            let (ta, tb) = ((lo[axis] - pa) / da, (hi[axis] - pa) / da);
+            t0 = t0.max(ta.min(tb));
+            t1 = t1.min(ta.max(tb));
+        }
+        if !(t0 <= t1) {
+            return None;
+        }
+    }
+    Some((t0, t1))
+}
+
+/// `p` is inside the CCW convex polygon by more than `margin` from every edge line.
+fn inside_convex_by(p: DVec2, poly: &[DVec2], margin: f64) -> bool {
+    let n = poly.len();
+    (0..n).all(|k| {
+        let e0 = poly[k];
+        let edge = poly[(k + 1) % n] - e0;
+        edge.perp_dot(p - e0) > margin * edge.length()
+    })
+}
+
+/// Even-odd point in polygon. The edge test orders each edge's end points by y before
+/// computing, so two polygons sharing an edge (in either direction) decide it identically.
+fn point_in_polygon(p: DVec2, poly: &[DVec2]) -> bool {
+    let n = poly.len();
+    let mut inside = false;
+    for k in 0..n {
+        let a = poly[k];
+        let b = poly[(k + 1) % n];
+        if (a.y > p.y) != (b.y > p.y) {
+            let (lo, hi) = if a.y < b.y { (a, b) } else { (b, a) };
+            // p left of the upward edge: the ray to +x crosses it
+            if (hi - lo).perp_dot(p - lo) > 0.0 {
+                inside = !inside;
+            }
+        }
+    }
+    inside
+}
+
+/// Fan triangulation of a convex section in the caller's coordinates, counter-clockwise.
+fn fan(section: &[DVec2]) -> Vec<[DVec2; 3]> {
+    let n = section.len();
+    let mut sec: Vec<DVec2> = section.to_vec();
+    if polygon_area(&sec) < 0.0 {
+        sec.reverse();
+    }
+    let mut tris = Vec::with_capacity(n.saturating_sub(2));
+    for k in 1..n.saturating_sub(1) {
+        let t = [sec[0], sec[k], sec[k + 1]];
+        if (t[1] - t[0]).perp_dot(t[2] - t[0]) != 0.0 {
+            tris.push(t);
+        }
+    }
+    tris
+}
