@@ -35,6 +35,19 @@ pub const DEFAULT_MAX_SEGMENTS: usize = 2048;
 /// memory and time at budget * 64 points).
 const POINTS_PER_SEGMENT: usize = 64;
 
+/// Which way the last call of [`Partitioner::partition`] went (for tests and statistics).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PathTaken {
+    /// No result yet, or the input was rejected before a path was chosen.
+    None,
+    /// No facet edge or depth flip inside the section: one region, no triangulation.
+    NoEdge,
+    /// One facet covers the section and is in front of all others over it.
+    Cover,
+    /// The arrangement and constrained triangulation.
+    General,
+}
+
 /// Per-facet data in the normalised frame.
 #[derive(Clone, Copy, Debug)]
 struct FacetInfo {
@@ -70,6 +83,8 @@ pub struct Partitioner {
     /// Clipped facet edges: (a, b, kinds).
     clipped: Vec<(DVec2, DVec2, [PointKind; 2])>,
     handles: Vec<FixedVertexHandle>,
+    fast_paths: bool,
+    last_path: PathTaken,
 }
 
 impl Default for Partitioner {
@@ -114,7 +129,20 @@ impl Partitioner {
             edge_keys: Vec::new(),
             clipped: Vec::new(),
             handles: Vec::new(),
+            fast_paths: true,
+            last_path: PathTaken::None,
         }
+    }
+
+    /// Enable or disable the fast paths (on by default). With them off every call takes the
+    /// general path, which must give the same regions.
+    pub fn set_fast_paths(&mut self, on: bool) {
+        self.fast_paths = on;
+    }
+
+    /// Which path the last successful or failed call of [`Partitioner::partition`] took.
+    pub fn last_path(&self) -> PathTaken {
+        self.last_path
     }
 
     /// Partition `section` (a simple polygon, either orientation; convex sections take the
@@ -125,6 +153,7 @@ impl Partitioner {
         section: &[DVec2],
         facets: &[Facet],
     ) -> Result<Partition, PartitionError> {
+        self.last_path = PathTaken::None;
         let frame = self.load_section(section)?;
         let section_area_n = polygon_area(&self.section);
         let s2 = frame.s * frame.s;
@@ -179,7 +208,11 @@ impl Partitioner {
             self.finfo[fi].crosses = crosses || !convex;
         }
 
-        if convex && let Some(id) = self.fast_path() {
+        if convex
+            && self.fast_paths
+            && let Some((id, path)) = self.fast_path()
+        {
+            self.last_path = path;
             return Ok(Partition {
                 regions: vec![Region {
                     id,
@@ -189,6 +222,7 @@ impl Partitioner {
                 section_area,
             });
         }
+        self.last_path = PathTaken::General;
         self.general_path(&frame, convex, section_area_n, smin, smax)
     }
 
@@ -375,7 +409,7 @@ impl Partitioner {
     }
 
     /// The single visible id if a fast path applies (`Some(None)`: nothing seen).
-    fn fast_path(&self) -> Option<Option<u32>> {
+    fn fast_path(&self) -> Option<(Option<u32>, PathTaken)> {
         let sec = &self.section;
         // facets not crossing the interior cover the whole section or none of it
         let covers = |f: &FacetInfo| {
@@ -406,7 +440,7 @@ impl Partitioner {
                     Some(_) => return None,
                 };
             }
-            return Some(best.map(|f| f.id));
+            return Some((best.map(|f| f.id), PathTaken::NoEdge));
         }
         // fast path 2: one covering facet in front of all others over the whole section
         for f in self.finfo.iter() {
@@ -416,7 +450,7 @@ impl Partitioner {
                     .iter()
                     .all(|g| g.id == f.id || beats_everywhere(f, g, sec))
             {
-                return Some(Some(f.id));
+                return Some((Some(f.id), PathTaken::Cover));
             }
         }
         None
@@ -808,4 +842,125 @@ fn fan(section: &[DVec2]) -> Vec<[DVec2; 3]> {
         }
     }
     tris
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn v(x: f64, y: f64) -> DVec2 {
+        DVec2::new(x, y)
+    }
+
+    fn facet(id: u32, verts: &[DVec2], q: DVec3) -> Facet {
+        Facet {
+            id,
+            verts: verts.to_vec(),
+            inv_depth: q,
+        }
+    }
+
+    fn unit_square() -> Vec<DVec2> {
+        vec![v(0.0, 0.0), v(1.0, 0.0), v(1.0, 1.0), v(0.0, 1.0)]
+    }
+
+    fn areas(p: &Partition) -> Vec<(Option<u32>, f64)> {
+        p.regions.iter().map(|r| (r.id, r.area)).collect()
+    }
+
+    /// Run with and without fast paths; both must agree.
+    fn both(section: &[DVec2], facets: &[Facet]) -> (Partition, PathTaken) {
+        let mut fast = Partitioner::new();
+        let a = fast.partition(section, facets).unwrap();
+        let path = fast.last_path();
+        let mut slow = Partitioner::new();
+        slow.set_fast_paths(false);
+        let b = slow.partition(section, facets).unwrap();
+        assert_eq!(slow.last_path(), PathTaken::General);
+        let (aa, bb) = (areas(&a), areas(&b));
+        assert_eq!(aa.len(), bb.len(), "{aa:?} vs {bb:?}");
+        for (x, y) in aa.iter().zip(&bb) {
+            assert_eq!(x.0, y.0);
+            assert!((x.1 - y.1).abs() <= 1e-12, "{aa:?} vs {bb:?}");
+        }
+        (a, path)
+    }
+
+    #[test]
+    fn point_in_polygon_is_exactly_once_across_a_shared_edge() {
+        // two triangles sharing the edge (0,0)-(1,0.3), given in opposite directions
+        let t1 = [v(0.0, 0.0), v(1.0, 0.3), v(0.2, 1.0)];
+        let t2 = [v(1.0, 0.3), v(0.0, 0.0), v(0.7, -1.0)];
+        let mut s = 12345u64;
+        for _ in 0..20000 {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            let x = (s >> 11) as f64 / (1u64 << 53) as f64;
+            // points on or within rounding of the shared edge
+            let p = v(x, 0.3 * x + ((s & 7) as f64 - 3.5) * 1e-17);
+            let a = point_in_polygon(p, &t1);
+            let b = point_in_polygon(p, &t2);
+            if x > 1e-9 && x < 1.0 - 1e-9 {
+                assert!(a != b, "point {p:?} in both or neither");
+            }
+        }
+    }
+
+    #[test]
+    fn clip_convex_and_box_agree_on_a_square() {
+        let sq = unit_square();
+        let (p, d) = (v(-1.0, 0.25), v(3.0, 0.5));
+        let a = clip_convex(p, d, 0.0, 1.0, &sq, 1.0).unwrap();
+        let b = clip_box(p, d, 0.0, 1.0, v(0.0, 0.0), v(1.0, 1.0)).unwrap();
+        assert!((a.0 - 1.0 / 3.0).abs() < 1e-15 && (a.1 - 2.0 / 3.0).abs() < 1e-15);
+        assert!((a.0 - b.0).abs() < 1e-15 && (a.1 - b.1).abs() < 1e-15);
+        assert!(clip_convex(v(-1.0, 2.0), v(3.0, 0.0), 0.0, 1.0, &sq, 1.0).is_none());
+    }
+
+    #[test]
+    fn no_facets_is_one_empty_region() {
+        let (p, path) = both(&unit_square(), &[]);
+        assert_eq!(path, PathTaken::NoEdge);
+        assert_eq!(areas(&p), vec![(None, 1.0)]);
+        assert_eq!(p.regions[0].triangles.len(), 2);
+    }
+
+    #[test]
+    fn covering_facet_takes_the_no_edge_path() {
+        let big = facet(7, &[v(-5.0, -5.0), v(5.0, -5.0), v(0.0, 9.0)], DVec3::new(0.0, 0.0, 1.0));
+        let (p, path) = both(&unit_square(), &[big]);
+        assert_eq!(path, PathTaken::NoEdge);
+        assert_eq!(areas(&p), vec![(Some(7), 1.0)]);
+    }
+
+    #[test]
+    fn front_covering_facet_takes_the_cover_path() {
+        let big = facet(7, &[v(-5.0, -5.0), v(5.0, -5.0), v(0.0, 9.0)], DVec3::new(0.0, 0.0, 2.0));
+        let small = facet(3, &[v(0.2, 0.2), v(0.8, 0.2), v(0.5, 0.9)], DVec3::new(0.0, 0.0, 1.0));
+        let (p, path) = both(&unit_square(), &[small, big]);
+        assert_eq!(path, PathTaken::Cover);
+        assert_eq!(areas(&p), vec![(Some(7), 1.0)]);
+    }
+
+    #[test]
+    fn depth_flip_of_covering_facets_takes_the_general_path() {
+        let cover = [v(-5.0, -5.0), v(5.0, -5.0), v(0.0, 9.0)];
+        let a = facet(1, &cover, DVec3::new(1.0, 0.0, 1.0)); // q = x + 1
+        let b = facet(2, &cover, DVec3::new(-1.0, 0.0, 2.0)); // q = 2 - x
+        let (p, path) = both(&unit_square(), &[a, b]);
+        assert_eq!(path, PathTaken::General);
+        let ar = areas(&p);
+        assert_eq!(ar.len(), 2);
+        assert!((ar[0].1 - 0.5).abs() < 1e-14 && (ar[1].1 - 0.5).abs() < 1e-14, "{ar:?}");
+    }
+
+    #[test]
+    fn quad_of_two_triangles_with_one_id_keeps_the_fast_path() {
+        // the diagonal crosses the section but is internal: not inserted
+        let q = DVec3::new(0.1, 0.2, 1.0);
+        let t1 = facet(4, &[v(-3.0, -3.0), v(4.0, -3.0), v(4.0, 4.0)], q);
+        let t2 = facet(4, &[v(-3.0, -3.0), v(4.0, 4.0), v(-3.0, 4.0)], q);
+        let (p, path) = both(&unit_square(), &[t1, t2]);
+        assert_eq!(path, PathTaken::NoEdge);
+        assert_eq!(areas(&p), vec![(Some(4), 1.0)]);
+    }
 }
