@@ -552,16 +552,23 @@ impl Partitioner {
             let area = 0.5 * a2 * s2;
             total += 0.5 * a2;
             let tri = [frame.from(p0), frame.from(p1), frame.from(p2)];
-            match regions.iter_mut().find(|r| r.id == id) {
-                Some(r) => {
-                    r.area += area;
-                    r.triangles.push(tri);
+            // a sliver (area at rounding level) can turn clockwise when mapped back to the
+            // caller's coordinates: its area is counted, the triangle is not reported
+            let keep = (tri[1] - tri[0]).perp_dot(tri[2] - tri[0]) > 0.0;
+            let r = match regions.iter().position(|r| r.id == id) {
+                Some(k) => &mut regions[k],
+                None => {
+                    regions.push(Region {
+                        id,
+                        area: 0.0,
+                        triangles: Vec::new(),
+                    });
+                    regions.last_mut().unwrap()
                 }
-                None => regions.push(Region {
-                    id,
-                    area,
-                    triangles: vec![tri],
-                }),
+            };
+            r.area += area;
+            if keep {
+                r.triangles.push(tri);
             }
         }
         if !((total - section_area_n).abs() <= tol::PARTITION_AREA_REL * section_area_n) {

@@ -1,0 +1,716 @@
+//! Exact partition against independent references: a Sutherland-Hodgman clip (exact areas of
+//! non-overlapping facets), jittered stratified point sampling (visible areas with depth), and
+//! closed forms. The reference code here shares nothing with `beams::partition`.
+
+use beams::partition::{PathTaken, Partitioner};
+use beams::{Facet, Partition, PartitionError};
+use glam::{DVec2, DVec3};
+use proptest::prelude::*;
+
+// ---- test-only reference -------------------------------------------------------------------
+
+fn v(x: f64, y: f64) -> DVec2 {
+    DVec2::new(x, y)
+}
+
+fn facet(id: u32, verts: &[DVec2], q: DVec3) -> Facet {
+    Facet {
+        id,
+        verts: verts.to_vec(),
+        inv_depth: q,
+    }
+}
+
+/// Shoelace area, signed (CCW positive).
+fn shoelace(p: &[DVec2]) -> f64 {
+    let n = p.len();
+    if n == 0 {
+        return 0.0;
+    }
+    // relative to the first vertex: no cancellation at large offsets
+    let o = p[0];
+    (0..n)
+        .map(|k| {
+            let (a, b) = (p[k] - o, p[(k + 1) % n] - o);
+            a.x * b.y - b.x * a.y
+        })
+        .sum::<f64>()
+        * 0.5
+}
+
+/// Sutherland-Hodgman: `subject` clipped by the convex counter-clockwise `clip`.
+fn sutherland_hodgman(subject: &[DVec2], clip: &[DVec2]) -> Vec<DVec2> {
+    let mut out: Vec<DVec2> = subject.to_vec();
+    let m = clip.len();
+    for k in 0..m {
+        let (c0, c1) = (clip[k], clip[(k + 1) % m]);
+        let side = |p: DVec2| (c1.x - c0.x) * (p.y - c0.y) - (c1.y - c0.y) * (p.x - c0.x);
+        let input = std::mem::take(&mut out);
+        let n = input.len();
+        for i in 0..n {
+            let (cur, nxt) = (input[i], input[(i + 1) % n]);
+            let (sc, sn) = (side(cur), side(nxt));
+            if sc >= 0.0 {
+                out.push(cur);
+            }
+            if (sc >= 0.0) != (sn >= 0.0) {
+                let t = sc / (sc - sn);
+                out.push(cur + (nxt - cur) * t);
+            }
+        }
+        if out.is_empty() {
+            break;
+        }
+    }
+    out
+}
+
+fn ccw(p: &[DVec2]) -> Vec<DVec2> {
+    let mut p = p.to_vec();
+    if shoelace(&p) < 0.0 {
+        p.reverse();
+    }
+    p
+}
+
+/// Winding number of `poly` around `p` (nonzero = inside).
+fn winding(p: DVec2, poly: &[DVec2]) -> i32 {
+    let n = poly.len();
+    let mut w = 0;
+    for k in 0..n {
+        let (a, b) = (poly[k], poly[(k + 1) % n]);
+        let side = (b.x - a.x) * (p.y - a.y) - (p.x - a.x) * (b.y - a.y);
+        if a.y <= p.y {
+            if b.y > p.y && side > 0.0 {
+                w += 1;
+            }
+        } else if b.y <= p.y && side < 0.0 {
+            w -= 1;
+        }
+    }
+    w
+}
+
+/// Reference front-most id at `p`: largest q, exact ties to the lowest id.
+fn reference_front(p: DVec2, facets: &[Facet]) -> Option<u32> {
+    let mut best: Option<(f64, u32)> = None;
+    for f in facets {
+        if f.verts.len() < 3 || winding(p, &f.verts) == 0 {
+            continue;
+        }
+        let q = f.inv_depth.x * p.x + f.inv_depth.y * p.y + f.inv_depth.z;
+        best = match best {
+            None => Some((q, f.id)),
+            Some((bq, bid)) => {
+                if q > bq || (q == bq && f.id < bid) {
+                    Some((q, f.id))
+                } else {
+                    Some((bq, bid))
+                }
+            }
+        };
+    }
+    best.map(|b| b.1)
+}
+
+/// Small deterministic generator for the jitter.
+struct Lcg(u64);
+impl Lcg {
+    fn next(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// Jittered stratified estimate of each id's visible area over `section` (using its bounding
+/// box with `n x n` strata; samples outside the section are discarded), plus the number of
+/// strata whose corners disagree (a proxy of the strata a boundary crosses).
+fn sample_areas(section: &[DVec2], facets: &[Facet], n: usize) -> (Vec<(Option<u32>, f64)>, usize) {
+    let lo = section.iter().fold(DVec2::splat(f64::INFINITY), |a, p| a.min(*p));
+    let hi = section.iter().fold(DVec2::splat(f64::NEG_INFINITY), |a, p| a.max(*p));
+    let h = (hi - lo) / n as f64;
+    let cell = h.x * h.y;
+    let mut rng = Lcg(0x9e3779b97f4a7c15);
+    let mut acc: Vec<(Option<u32>, f64)> = Vec::new();
+    let mut cut = 0;
+    let label = |p: DVec2| {
+        if winding(p, section) == 0 {
+            None
+        } else {
+            Some(reference_front(p, facets))
+        }
+    };
+    for i in 0..n {
+        for j in 0..n {
+            let c = lo + h * v(i as f64, j as f64);
+            let p = c + h * v(rng.next(), rng.next());
+            let corners = [c, c + v(h.x, 0.0), c + v(0.0, h.y), c + h];
+            let l0 = label(corners[0]);
+            if corners.iter().any(|q| label(*q) != l0) {
+                cut += 1;
+            }
+            if let Some(id) = label(p) {
+                match acc.iter_mut().find(|a| a.0 == id) {
+                    Some(a) => a.1 += cell,
+                    None => acc.push((id, cell)),
+                }
+            }
+        }
+    }
+    acc.sort_by_key(|a| a.0);
+    (acc, cut)
+}
+
+fn area_of(p: &Partition, id: Option<u32>) -> f64 {
+    p.regions.iter().filter(|r| r.id == id).map(|r| r.area).sum()
+}
+
+/// Checks every partition must pass: sorted unique ids, areas equal their triangles' areas,
+/// triangles counter-clockwise, regions sum to the section's area.
+fn check_invariants(p: &Partition, section: &[DVec2], rel: f64) {
+    for w in p.regions.windows(2) {
+        assert!(w[0].id < w[1].id, "regions not sorted/unique");
+    }
+    let sec_area = shoelace(section).abs();
+    assert!((p.section_area - sec_area).abs() <= 1e-12 * sec_area.max(1e-300) + 1e-300);
+    let mut sum = 0.0;
+    for r in &p.regions {
+        assert!(r.area.is_finite() && r.area >= 0.0);
+        let t: f64 = r.triangles.iter().map(|t| shoelace(t)).sum();
+        for t in &r.triangles {
+            assert!(shoelace(t) >= 0.0, "clockwise triangle {t:?} {}", shoelace(t));
+        }
+        // the triangles are in the caller's coordinates: their rounding (relative to the
+        // largest coordinate) bounds how well their areas can match
+        let big = section.iter().map(|p| p.abs().max_element()).fold(0.0, f64::max);
+        let round = 64.0 * f64::EPSILON * big * sec_area.sqrt() * r.triangles.len() as f64;
+        assert!(
+            (t - r.area).abs() <= 1e-9 * sec_area + round,
+            "triangles {t} vs area {}",
+            r.area
+        );
+        assert!(r.triangles.iter().flatten().all(|p| p.is_finite()));
+        sum += r.area;
+    }
+    assert!(
+        (sum - sec_area).abs() <= rel * sec_area,
+        "area not conserved: {sum} vs {sec_area}"
+    );
+}
+
+/// Compare partition areas with sampling; bound: 6 sigma of the jittered estimate, where each
+/// stratum crossed by a boundary contributes a variance <= cell^2 / 4 (others are exact).
+fn compare_with_sampling(p: &Partition, section: &[DVec2], facets: &[Facet], n: usize) {
+    let (est, cut) = sample_areas(section, facets, n);
+    let lo = section.iter().fold(DVec2::splat(f64::INFINITY), |a, p| a.min(*p));
+    let hi = section.iter().fold(DVec2::splat(f64::NEG_INFINITY), |a, p| a.max(*p));
+    let cell = (hi - lo).x * (hi - lo).y / (n * n) as f64;
+    // +4 strata of slack for boundaries that cut a stratum between its corners
+    let bound = 6.0 * 0.5 * cell * ((cut + 4) as f64).sqrt() + 1e-12;
+    let mut ids: Vec<Option<u32>> = est.iter().map(|e| e.0).collect();
+    ids.extend(p.regions.iter().map(|r| r.id));
+    ids.sort();
+    ids.dedup();
+    for id in ids {
+        let e = est.iter().find(|e| e.0 == id).map_or(0.0, |e| e.1);
+        let a = area_of(p, id);
+        assert!(
+            (a - e).abs() <= bound,
+            "id {id:?}: partition {a} vs sampling {e} (bound {bound}, cut {cut})"
+        );
+    }
+}
+
+fn unit_square() -> Vec<DVec2> {
+    vec![v(0.0, 0.0), v(1.0, 0.0), v(1.0, 1.0), v(0.0, 1.0)]
+}
+
+// ---- exact references ----------------------------------------------------------------------
+
+#[test]
+fn one_triangle_matches_exact_clip() {
+    let sec = unit_square();
+    let t = [v(-0.3, 0.2), v(0.8, -0.1), v(0.6, 1.4)];
+    let f = [facet(9, &t, DVec3::new(0.0, 0.0, 1.0))];
+    let p = Partitioner::new().partition(&sec, &f).unwrap();
+    check_invariants(&p, &sec, 1e-12);
+    let exact = shoelace(&sutherland_hodgman(&ccw(&t), &sec));
+    assert!((area_of(&p, Some(9)) - exact).abs() <= 1e-12, "{p:?}");
+    assert!((area_of(&p, None) - (1.0 - exact)).abs() <= 1e-12);
+}
+
+#[test]
+fn shared_edge_covers_exactly_once() {
+    // a quad split along a diagonal crossing the section, two ids
+    let sec = unit_square();
+    let a = [v(-0.5, -0.3), v(1.6, 0.1), v(1.2, 1.7)];
+    let b = [v(-0.5, -0.3), v(1.2, 1.7), v(-0.4, 1.5)];
+    let (pa, pb) = (
+        shoelace(&sutherland_hodgman(&a, &sec)),
+        shoelace(&sutherland_hodgman(&b, &sec)),
+    );
+    assert!((pa + pb - 1.0).abs() < 1e-12, "test setup: the quad covers the section");
+    let f = [
+        facet(1, &a, DVec3::new(0.0, 0.0, 1.0)),
+        // the other triangle given clockwise and with a different plane
+        facet(
+            2,
+            &[b[2], b[1], b[0]],
+            DVec3::new(0.3, -0.2, 1.0),
+        ),
+    ];
+    let p = Partitioner::new().partition(&sec, &f).unwrap();
+    check_invariants(&p, &sec, 1e-12);
+    assert_eq!(area_of(&p, None), 0.0, "crack along the shared edge: {p:?}");
+    assert!((area_of(&p, Some(1)) - pa).abs() < 1e-12);
+    assert!((area_of(&p, Some(2)) - pb).abs() < 1e-12);
+}
+
+#[test]
+fn same_id_triangles_sharing_an_edge_give_one_region() {
+    let sec = unit_square();
+    let q = DVec3::new(0.2, 0.1, 1.0);
+    let f = [
+        facet(3, &[v(0.1, 0.1), v(0.9, 0.2), v(0.7, 0.8)], q),
+        facet(3, &[v(0.1, 0.1), v(0.7, 0.8), v(0.2, 0.9)], q),
+    ];
+    let p = Partitioner::new().partition(&sec, &f).unwrap();
+    check_invariants(&p, &sec, 1e-12);
+    let exact = shoelace(&[v(0.1, 0.1), v(0.9, 0.2), v(0.7, 0.8), v(0.2, 0.9)]);
+    assert_eq!(p.regions.len(), 2);
+    assert!((area_of(&p, Some(3)) - exact).abs() < 1e-12);
+}
+
+#[test]
+fn interpenetration_closed_form() {
+    // two facets covering the section; q1 = x + y, q2 = 1: facet 1 in front where x + y > 1
+    let sec = unit_square();
+    let cover = [v(-3.0, -3.0), v(4.0, -3.0), v(-3.0, 4.0), v(4.0, 4.0)];
+    let tri = [cover[0], cover[1], cover[3], cover[2]];
+    let f = [
+        facet(1, &tri, DVec3::new(1.0, 1.0, 0.0)),
+        facet(2, &tri, DVec3::new(0.0, 0.0, 1.0)),
+    ];
+    let p = Partitioner::new().partition(&sec, &f).unwrap();
+    check_invariants(&p, &sec, 1e-12);
+    assert!((area_of(&p, Some(1)) - 0.5).abs() < 1e-14);
+    assert!((area_of(&p, Some(2)) - 0.5).abs() < 1e-14);
+}
+
+#[test]
+fn interpenetrating_triangles_match_sampling() {
+    let sec = unit_square();
+    let f = [
+        facet(
+            4,
+            &[v(-0.2, 0.1), v(1.1, 0.3), v(0.4, 1.2)],
+            DVec3::new(0.8, -0.3, 1.0),
+        ),
+        facet(
+            6,
+            &[v(0.1, -0.3), v(1.2, 0.9), v(-0.1, 0.8)],
+            DVec3::new(-0.5, 0.6, 1.1),
+        ),
+    ];
+    let p = Partitioner::new().partition(&sec, &f).unwrap();
+    check_invariants(&p, &sec, 1e-12);
+    assert_eq!(p.regions.len(), 3);
+    compare_with_sampling(&p, &sec, &f, 300);
+}
+
+#[test]
+fn coplanar_overlap_lower_id_wins_deterministically() {
+    let sec = unit_square();
+    let q = DVec3::new(0.3, 0.2, 1.0);
+    let t5 = [v(-0.2, -0.2), v(0.9, 0.1), v(0.3, 0.9)];
+    let t3 = [v(0.2, 0.0), v(1.2, 0.4), v(0.6, 1.1)];
+    let f = vec![facet(5, &t5, q), facet(3, &t3, q)];
+    let mut part = Partitioner::new();
+    let p1 = part.partition(&sec, &f).unwrap();
+    check_invariants(&p1, &sec, 1e-12);
+    let a3 = shoelace(&sutherland_hodgman(&t3, &sec));
+    let a5 = shoelace(&sutherland_hodgman(&t5, &sec));
+    let a35 = shoelace(&sutherland_hodgman(&sutherland_hodgman(&t5, &t3), &sec));
+    assert!((area_of(&p1, Some(3)) - a3).abs() < 1e-12);
+    assert!((area_of(&p1, Some(5)) - (a5 - a35)).abs() < 1e-12);
+    // same answer with the facets in the other order, and again with the reused partitioner
+    let rev: Vec<Facet> = f.iter().rev().cloned().collect();
+    let p2 = part.partition(&sec, &rev).unwrap();
+    let p3 = part.partition(&sec, &f).unwrap();
+    for p in [&p2, &p3] {
+        assert_eq!(p.regions.len(), p1.regions.len());
+        for (x, y) in p.regions.iter().zip(&p1.regions) {
+            assert_eq!(x.id, y.id);
+            assert!((x.area - y.area).abs() < 1e-14);
+        }
+    }
+}
+
+#[test]
+fn non_convex_section_matches_sampling() {
+    let sec = vec![
+        v(0.0, 0.0),
+        v(1.0, 0.0),
+        v(1.0, 0.4),
+        v(0.4, 0.4),
+        v(0.4, 1.0),
+        v(0.0, 1.0),
+    ];
+    let f = [
+        facet(1, &[v(0.2, -0.1), v(0.9, 0.8), v(-0.1, 0.7)], DVec3::new(0.0, 0.0, 1.0)),
+        facet(2, &[v(0.3, 0.2), v(1.1, 0.1), v(0.3, 1.1)], DVec3::new(0.5, 0.5, 0.7)),
+    ];
+    let p = Partitioner::new().partition(&sec, &f).unwrap();
+    check_invariants(&p, &sec, 1e-12);
+    compare_with_sampling(&p, &sec, &f, 300);
+}
+
+// ---- fast paths ----------------------------------------------------------------------------
+
+#[test]
+fn fast_paths_equal_general_path() {
+    let sec = vec![v(0.0, 0.0), v(1.0, 0.1), v(0.9, 1.0), v(-0.1, 0.8)];
+    let cover = [v(-4.0, -4.0), v(5.0, -4.0), v(0.5, 6.0)];
+    let cases: Vec<(Vec<Facet>, PathTaken)> = vec![
+        (vec![], PathTaken::NoEdge),
+        (vec![facet(2, &cover, DVec3::new(0.0, 0.0, 1.0))], PathTaken::NoEdge),
+        (
+            vec![
+                facet(2, &cover, DVec3::new(0.1, 0.0, 1.0)),
+                facet(1, &cover, DVec3::new(0.0, 0.1, 2.0)),
+                facet(8, &[v(2.0, 2.0), v(3.0, 2.0), v(2.0, 3.0)], DVec3::new(0.0, 0.0, 9.0)),
+            ],
+            PathTaken::NoEdge,
+        ),
+        (
+            vec![
+                facet(2, &cover, DVec3::new(0.0, 0.0, 3.0)),
+                facet(1, &[v(0.2, 0.2), v(0.7, 0.3), v(0.4, 0.6)], DVec3::new(0.0, 0.0, 1.0)),
+            ],
+            PathTaken::Cover,
+        ),
+    ];
+    for (facets, want) in cases {
+        let mut fast = Partitioner::new();
+        let a = fast.partition(&sec, &facets).unwrap();
+        assert_eq!(fast.last_path(), want);
+        let mut slow = Partitioner::new();
+        slow.set_fast_paths(false);
+        let b = slow.partition(&sec, &facets).unwrap();
+        assert_eq!(slow.last_path(), PathTaken::General);
+        check_invariants(&a, &sec, 1e-12);
+        check_invariants(&b, &sec, 1e-12);
+        assert_eq!(a.regions.len(), 1);
+        assert_eq!(b.regions.len(), 1);
+        assert_eq!(a.regions[0].id, b.regions[0].id);
+        assert!((a.regions[0].area - b.regions[0].area).abs() < 1e-12);
+    }
+}
+
+// ---- degenerate inputs ---------------------------------------------------------------------
+
+#[test]
+fn nan_inf_and_huge_inputs_are_bad_input() {
+    let sec = unit_square();
+    let mut p = Partitioner::new();
+    let ok = [v(0.1, 0.1), v(0.9, 0.1), v(0.5, 0.9)];
+    for bad in [f64::NAN, f64::INFINITY, 1e200] {
+        let f = [facet(1, &[v(0.1, 0.1), v(bad, 0.1), v(0.5, 0.9)], DVec3::Z)];
+        assert!(matches!(p.partition(&sec, &f), Err(PartitionError::BadInput(_))));
+        let f = [facet(1, &ok, DVec3::new(bad, 0.0, 1.0))];
+        assert!(matches!(p.partition(&sec, &f), Err(PartitionError::BadInput(_))));
+        let s = [v(0.0, 0.0), v(1.0, bad), v(0.0, 1.0)];
+        assert!(matches!(p.partition(&s, &[]), Err(PartitionError::BadInput(_))));
+    }
+    // degenerate sections
+    assert!(matches!(
+        p.partition(&[v(0.0, 0.0), v(1.0, 1.0)], &[]),
+        Err(PartitionError::BadInput(_))
+    ));
+    assert!(matches!(
+        p.partition(&[v(0.0, 0.0), v(1.0, 1.0), v(2.0, 2.0)], &[]),
+        Err(PartitionError::BadInput(_))
+    ));
+    // still usable afterwards
+    let f = [facet(1, &ok, DVec3::Z)];
+    check_invariants(&p.partition(&sec, &f).unwrap(), &sec, 1e-12);
+}
+
+#[test]
+fn collinear_duplicate_and_zero_area_input() {
+    let sec = vec![
+        v(0.0, 0.0),
+        v(0.5, 0.0),
+        v(1.0, 0.0),
+        v(1.0, 0.0),
+        v(1.0, 1.0),
+        v(0.0, 1.0),
+        v(0.0, 0.0),
+    ];
+    let tri = [v(0.1, 0.1), v(0.5, 0.1), v(0.9, 0.1), v(0.9, 0.1), v(0.5, 0.8)];
+    let f = [
+        facet(1, &tri, DVec3::Z),
+        facet(2, &[v(0.0, 0.5), v(0.5, 0.5), v(1.0, 0.5)], DVec3::new(0.0, 0.0, 5.0)),
+        facet(3, &[v(0.3, 0.3), v(0.3, 0.3), v(0.3, 0.3)], DVec3::new(0.0, 0.0, 5.0)),
+        facet(4, &[v(0.2, 0.2), v(0.6, 0.6)], DVec3::new(0.0, 0.0, 5.0)),
+    ];
+    let p = Partitioner::new().partition(&sec, &f).unwrap();
+    check_invariants(&p, &sec, 1e-12);
+    let exact = shoelace(&[v(0.1, 0.1), v(0.9, 0.1), v(0.5, 0.8)]);
+    assert!((area_of(&p, Some(1)) - exact).abs() < 1e-12);
+    assert_eq!(p.regions.len(), 2);
+}
+
+#[test]
+fn edges_on_the_section_border() {
+    let sec = unit_square();
+    // a facet whose edges run along the border, and one sharing the section's corner
+    let f = [
+        facet(1, &[v(0.0, 0.0), v(1.0, 0.0), v(1.0, 1.0)], DVec3::Z),
+        facet(2, &[v(0.0, 0.0), v(1.0, 1.0), v(-1.0, 1.0)], DVec3::Z),
+        facet(3, &[v(0.0, 1.0), v(0.5, 1.0), v(0.5, 2.0)], DVec3::Z),
+    ];
+    let p = Partitioner::new().partition(&sec, &f).unwrap();
+    check_invariants(&p, &sec, 1e-12);
+    assert_eq!(area_of(&p, None), 0.0);
+    assert!((area_of(&p, Some(1)) - 0.5).abs() < 1e-14);
+    assert!((area_of(&p, Some(2)) - 0.5).abs() < 1e-14);
+}
+
+#[test]
+fn near_coincident_edges() {
+    let sec = unit_square();
+    let d = 1e-13;
+    let f = [
+        facet(1, &[v(-0.5, -0.5), v(1.5, 1.5), v(-0.5, 1.5)], DVec3::Z),
+        facet(2, &[v(-0.5, -0.5 + d), v(1.5, -0.5), v(1.5, 1.5 + d)], DVec3::new(0.0, 0.0, 2.0)),
+        facet(3, &[v(0.2, 0.2 + d), v(0.8, 0.8 - d), v(0.2, 0.8)], DVec3::new(0.0, 0.0, 3.0)),
+    ];
+    let p = Partitioner::new().partition(&sec, &f).unwrap();
+    check_invariants(&p, &sec, 1e-9);
+    assert!(area_of(&p, None) < 1e-9);
+    compare_with_sampling(&p, &sec, &f, 200);
+}
+
+/// 40 edges through one point: 20 huge triangles, each with one edge through the centre.
+fn pencil(center: DVec2, scale: f64) -> Vec<Facet> {
+    (0..20)
+        .map(|k| {
+            let ang = k as f64 * std::f64::consts::PI / 20.0 + 0.013;
+            let d = v(ang.cos(), ang.sin()) * scale;
+            let n = d.perp();
+            facet(
+                k,
+                &[center - d * 3.0, center + d * 3.0, center + n * 0.7 + d * 0.1],
+                DVec3::new(0.0, 0.0, 1.0 + k as f64 * 0.01),
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn pencil_of_forty_edges_through_one_point() {
+    let sec = unit_square();
+    let f = pencil(v(0.5, 0.5), 1.0);
+    let p = Partitioner::new().partition(&sec, &f).unwrap();
+    check_invariants(&p, &sec, 1e-9);
+    compare_with_sampling(&p, &sec, &f, 200);
+    // and through a section corner
+    let f = pencil(v(1.0, 1.0), 1.0);
+    let p = Partitioner::new().partition(&sec, &f).unwrap();
+    check_invariants(&p, &sec, 1e-9);
+}
+
+#[test]
+fn offsets_and_scales_behave_like_unit_input() {
+    let sec = unit_square();
+    let f = vec![
+        facet(4, &[v(-0.2, 0.1), v(1.1, 0.3), v(0.4, 1.2)], DVec3::new(0.8, -0.3, 1.0)),
+        facet(6, &[v(0.1, -0.3), v(1.2, 0.9), v(-0.1, 0.8)], DVec3::new(-0.5, 0.6, 1.1)),
+        facet(7, &[v(0.3, 0.3), v(0.6, 0.35), v(0.45, 0.7)], DVec3::new(0.0, 0.0, 0.5)),
+    ];
+    for (off, s) in [(1e6, 1.0), (0.0, 1e-6), (1e6, 1e-6), (-3e5, 1e4)] {
+        let o = v(off, -off * 0.5);
+        let map = |p: &DVec2| o + *p * s;
+        let back = |p: &DVec2| (*p - o) / s;
+        let sec2: Vec<DVec2> = sec.iter().map(map).collect();
+        // q(x) = a (x-o)/s + ...: the planes in the new coordinates
+        let f2: Vec<Facet> = f
+            .iter()
+            .map(|g| {
+                let q = g.inv_depth;
+                let (a, b) = (q.x / s, q.y / s);
+                Facet {
+                    id: g.id,
+                    verts: g.verts.iter().map(map).collect(),
+                    inv_depth: DVec3::new(a, b, q.z - a * o.x - b * o.y),
+                }
+            })
+            .collect();
+        // the unit-frame input as the caller's f64 values actually represent it (vertices
+        // mapped back; the planes keep an error of about ulp(offset)/scale in q)
+        let sec1: Vec<DVec2> = sec2.iter().map(back).collect();
+        let f1: Vec<Facet> = f2
+            .iter()
+            .zip(&f)
+            .map(|(g, g0)| Facet {
+                id: g.id,
+                verts: g.verts.iter().map(back).collect(),
+                inv_depth: g0.inv_depth,
+            })
+            .collect();
+        let base = Partitioner::new().partition(&sec1, &f1).unwrap();
+        let p = Partitioner::new().partition(&sec2, &f2).unwrap();
+        check_invariants(&p, &sec2, 1e-9);
+        // stated bound: 1e-8, plus 100 x the relative rounding of the planes' offset term
+        let rel = 1e-8 + 100.0 * f64::EPSILON * (off.abs() + s) / s;
+        assert_eq!(p.regions.len(), base.regions.len());
+        for (x, y) in p.regions.iter().zip(&base.regions) {
+            assert_eq!(x.id, y.id);
+            assert!(
+                (x.area / (s * s) - y.area).abs() < rel,
+                "offset {off} scale {s}: {} vs {}",
+                x.area / (s * s),
+                y.area
+            );
+        }
+    }
+}
+
+#[test]
+fn budget_gives_too_complex() {
+    let sec = unit_square();
+    let f = pencil(v(0.5, 0.5), 1.0);
+    let r = Partitioner::with_budget(8).partition(&sec, &f);
+    assert!(matches!(r, Err(PartitionError::TooComplex { .. })), "{r:?}");
+}
+
+// ---- property tests ------------------------------------------------------------------------
+
+fn pt() -> impl Strategy<Value = DVec2> {
+    (-0.5..1.5f64, -0.5..1.5f64).prop_map(|(x, y)| v(x, y))
+}
+
+fn plane() -> impl Strategy<Value = DVec3> {
+    (-1.0..1.0f64, -1.0..1.0f64, 1.0..3.0f64).prop_map(|(a, b, c)| DVec3::new(a, b, c))
+}
+
+fn facets_strategy(max: usize) -> impl Strategy<Value = Vec<Facet>> {
+    prop::collection::vec((pt(), pt(), pt(), plane(), 0u32..6), 0..max).prop_map(|v| {
+        v.into_iter()
+            .map(|(a, b, c, q, id)| facet(id, &[a, b, c], q))
+            .collect()
+    })
+}
+
+/// A random convex quadrilateral around the unit square's centre.
+fn section_strategy() -> impl Strategy<Value = Vec<DVec2>> {
+    (0.0..6.28f64, prop::array::uniform4(0.3..1.0f64)).prop_map(|(a0, r)| {
+        (0..4)
+            .map(|k| {
+                let a = a0 + k as f64 * std::f64::consts::FRAC_PI_2;
+                v(0.5 + r[k] * a.cos(), 0.5 + r[k] * a.sin())
+            })
+            .collect()
+    })
+}
+
+/// Disjoint or edge-sharing facets: a jittered grid of quads (spacing 0.45, jitter < 0.1 per
+/// axis keeps every quad convex, so both diagonals split it), each split into two triangles
+/// with ids drawn per triangle.
+fn tiling_strategy() -> impl Strategy<Value = (Vec<Facet>, Vec<[DVec2; 3]>)> {
+    (
+        prop::collection::vec((-0.1..0.1f64, -0.1..0.1f64), 25),
+        prop::collection::vec((0u32..4, any::<bool>()), 32),
+    )
+        .prop_map(|(jit, ids)| {
+            let g = |i: usize, j: usize| {
+                let (dx, dy) = jit[i * 5 + j];
+                let inner = (1..4).contains(&i) && (1..4).contains(&j);
+                let (dx, dy) = if inner { (dx, dy) } else { (0.0, 0.0) };
+                v(-0.4 + 0.45 * i as f64 + dx, -0.4 + 0.45 * j as f64 + dy)
+            };
+            let mut facets = Vec::new();
+            let mut tris = Vec::new();
+            for i in 0..4 {
+                for j in 0..4 {
+                    let (a, b, c, d) = (g(i, j), g(i + 1, j), g(i + 1, j + 1), g(i, j + 1));
+                    let (id0, flip) = ids[(i * 4 + j) * 2];
+                    let (id1, _) = ids[(i * 4 + j) * 2 + 1];
+                    let pair = if flip {
+                        [[a, b, c], [a, c, d]]
+                    } else {
+                        [[a, b, d], [b, c, d]]
+                    };
+                    for (t, id) in pair.into_iter().zip([id0, id1]) {
+                        facets.push(facet(id, &t, DVec3::new(0.0, 0.0, 1.0 + id as f64)));
+                        tris.push(t);
+                    }
+                }
+            }
+            (facets, tris)
+        })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    #[test]
+    fn random_facets_conserve_area(sec in section_strategy(), f in facets_strategy(8)) {
+        let p = Partitioner::new().partition(&sec, &f).unwrap();
+        check_invariants(&p, &sec, 1e-9);
+    }
+
+    #[test]
+    fn random_facets_match_sampling(f in facets_strategy(5)) {
+        let sec = unit_square();
+        let p = Partitioner::new().partition(&sec, &f).unwrap();
+        check_invariants(&p, &sec, 1e-9);
+        compare_with_sampling(&p, &sec, &f, 120);
+    }
+
+    #[test]
+    fn tilings_match_exact_clip((f, tris) in tiling_strategy(), sec in section_strategy()) {
+        let p = Partitioner::new().partition(&sec, &f).unwrap();
+        let sec_ccw = ccw(&sec);
+        check_invariants(&p, &sec, 1e-9);
+        let mut exact = [0.0f64; 4];
+        for (g, t) in f.iter().zip(&tris) {
+            exact[g.id as usize] += shoelace(&sutherland_hodgman(&ccw(t), &sec_ccw));
+        }
+        let sec_area = shoelace(&sec_ccw);
+        for (id, e) in exact.iter().enumerate() {
+            let a = area_of(&p, Some(id as u32));
+            prop_assert!((a - e).abs() <= 1e-9 * sec_area, "id {}: {} vs {}", id, a, e);
+        }
+        let covered: f64 = exact.iter().sum();
+        prop_assert!((area_of(&p, None) - (sec_area - covered)).abs() <= 1e-9 * sec_area);
+    }
+
+    #[test]
+    fn grid_snapped_facets_never_panic(
+        f in prop::collection::vec(
+            (prop::array::uniform6(-4i32..12), plane(), 0u32..5), 1..10)
+    ) {
+        // coordinates on a 1/8 grid: many exact coincidences, collinear edges and
+        // intersections at vertices (the case that breaks add_constraint_and_split)
+        let facets: Vec<Facet> = f
+            .into_iter()
+            .map(|(c, q, id)| {
+                let p = |k: usize| v(c[2 * k] as f64 / 8.0, c[2 * k + 1] as f64 / 8.0);
+                facet(id, &[p(0), p(1), p(2)], q)
+            })
+            .collect();
+        let sec = unit_square();
+        match Partitioner::new().partition(&sec, &facets) {
+            Ok(p) => {
+                check_invariants(&p, &sec, 1e-9);
+                compare_with_sampling(&p, &sec, &facets, 64);
+            }
+            Err(e) => prop_assert!(false, "{e}"),
+        }
+    }
+}
