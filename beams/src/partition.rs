@@ -64,8 +64,12 @@ struct FacetInfo {
     convex: bool,
     /// +1 counter-clockwise, -1 clockwise.
     orient: f64,
-    /// Some edge (not an internal diagonal) enters the section's interior.
+    /// Some edge (not an internal diagonal) of this facet's group enters the section's
+    /// interior. A group is a set of coplanar facets of one id joined by internal diagonals;
+    /// without a crossing edge it covers the whole section or none of it.
     crosses: bool,
+    /// Group representative (a facet index; see `crosses`).
+    group: u32,
 }
 
 /// Reusable partition engine: keeps the triangulation and all scratch buffers between calls.
@@ -206,6 +210,15 @@ impl Partitioner {
                 self.clipped.push((p0, p1, [kind(t0), kind(t1)]));
             }
             self.finfo[fi].crosses = crosses || !convex;
+        }
+        // a group crosses if any member does (representatives have the lowest index)
+        for fi in 0..self.finfo.len() {
+            let g = self.group_of(fi) as usize;
+            self.finfo[g].crosses |= self.finfo[fi].crosses;
+        }
+        for fi in 0..self.finfo.len() {
+            let g = self.group_of(fi) as usize;
+            self.finfo[fi].crosses = self.finfo[g].crosses;
         }
 
         if convex
@@ -353,6 +366,7 @@ impl Partitioner {
                 convex,
                 orient,
                 crosses: false,
+                group: self.finfo.len() as u32,
             });
         }
         Ok(())
@@ -404,8 +418,22 @@ impl Partitioner {
             if dir(&f, va).dot(dir(&g, vb)) < 0.0 {
                 self.diagonal[f.start + va as usize] = true;
                 self.diagonal[g.start + vb as usize] = true;
+                // join the groups (representative: lowest facet index)
+                let (ra, rb) = (self.group_of(fa as usize), self.group_of(fb as usize));
+                let (lo, hi) = (ra.min(rb), ra.max(rb));
+                self.finfo[hi as usize].group = lo;
             }
         }
+    }
+
+    /// Group representative of facet `i` (path halving; bounded by the number of facets).
+    fn group_of(&mut self, mut i: usize) -> u32 {
+        while self.finfo[i].group as usize != i {
+            let g = self.finfo[self.finfo[i].group as usize].group;
+            self.finfo[i].group = g;
+            i = g as usize;
+        }
+        i as u32
     }
 
     /// The single visible id if a fast path applies (`Some(None)`: nothing seen).
@@ -958,6 +986,27 @@ mod tests {
         let ar = areas(&p);
         assert_eq!(ar.len(), 2);
         assert!((ar[0].1 - 0.5).abs() < 1e-14 && (ar[1].1 - 0.5).abs() < 1e-14, "{ar:?}");
+    }
+
+    #[test]
+    fn inner_triangle_with_only_diagonal_edges_does_not_cover_the_section() {
+        // a hexagon of id 1 fanned around a small inner triangle (all of whose edges are
+        // internal diagonals), the section larger than the hexagon, a far facet of id 2 behind
+        let q = DVec3::new(0.0, 0.0, 2.0);
+        let (a, b, c) = (v(0.45, 0.45), v(0.55, 0.45), v(0.5, 0.55));
+        let (pa, pb, pc) = (v(0.3, 0.3), v(0.7, 0.3), v(0.5, 0.75));
+        let f = vec![
+            facet(1, &[a, b, c], q),
+            facet(1, &[a, pa, pb, b], q),
+            facet(1, &[b, pb, pc, c], q),
+            facet(1, &[c, pc, pa, a], q),
+            facet(2, &[v(-5.0, -5.0), v(5.0, -5.0), v(0.0, 9.0)], DVec3::new(0.0, 0.0, 1.0)),
+        ];
+        let (p, path) = both(&unit_square(), &f);
+        assert_eq!(path, PathTaken::General);
+        let hex = polygon_area(&[pa, pb, pc]);
+        let ar = areas(&p);
+        assert!((ar[0].1 - hex).abs() < 1e-14 && (ar[1].1 - (1.0 - hex)).abs() < 1e-14, "{ar:?}");
     }
 
     #[test]
