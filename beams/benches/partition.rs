@@ -1,9 +1,76 @@
-//! (placeholder; the benchmarks are written with their module)
-use criterion::{Criterion, criterion_group, criterion_main};
+//! Partition time against the number of facet edges crossing a pixel-sized (1 x 1) section.
+//!
+//! Each crossing edge is the edge of a long triangle whose other two edges stay far from the
+//! section; depths are constant per triangle (no depth-flip segments), so "n edges" means
+//! exactly n constraint segments besides the section's border. n = 0 is one triangle covering
+//! the section (the no-edge fast path).
 
-fn placeholder(c: &mut Criterion) {
-    c.bench_function("placeholder", |b| b.iter(|| std::hint::black_box(1 + 1)));
+use beams::Facet;
+use beams::partition::Partitioner;
+use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use glam::{DVec2, DVec3};
+use std::hint::black_box;
+
+struct Lcg(u64);
+impl Lcg {
+    fn next(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
 }
 
-criterion_group!(benches, placeholder);
+/// `n` long triangles, each with one edge through the unit square.
+fn crossing_triangles(n: usize, seed: u64) -> Vec<Facet> {
+    let mut rng = Lcg(seed);
+    if n == 0 {
+        return vec![Facet {
+            id: 0,
+            verts: vec![
+                DVec2::new(-20.0, -20.0),
+                DVec2::new(20.0, -20.0),
+                DVec2::new(0.0, 30.0),
+            ],
+            inv_depth: DVec3::new(0.0, 0.0, 1.0),
+        }];
+    }
+    (0..n)
+        .map(|k| {
+            // a line through a random point of the square, random direction
+            let c = DVec2::new(0.1 + 0.8 * rng.next(), 0.1 + 0.8 * rng.next());
+            let ang = std::f64::consts::PI * rng.next();
+            let d = DVec2::new(ang.cos(), ang.sin());
+            let side = d.perp() * if rng.next() < 0.5 { 1.0 } else { -1.0 };
+            Facet {
+                id: k as u32,
+                verts: vec![c - d * 50.0, c + d * 50.0, c + side * 40.0],
+                inv_depth: DVec3::new(0.0, 0.0, 1.0 + rng.next()),
+            }
+        })
+        .collect()
+}
+
+fn bench_partition(c: &mut Criterion) {
+    let section = [
+        DVec2::new(0.0, 0.0),
+        DVec2::new(1.0, 0.0),
+        DVec2::new(1.0, 1.0),
+        DVec2::new(0.0, 1.0),
+    ];
+    let mut group = c.benchmark_group("partition_edges_in_pixel");
+    for n in [0usize, 1, 2, 4, 8, 16, 64] {
+        let facets = crossing_triangles(n, 0x5eed + n as u64);
+        let mut part = Partitioner::new();
+        // check once that the input is usable
+        part.partition(&section, &facets).expect("benchmark input");
+        group.bench_with_input(BenchmarkId::from_parameter(n), &facets, |b, f| {
+            b.iter(|| black_box(part.partition(black_box(&section), black_box(f))))
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench_partition);
 criterion_main!(benches);

@@ -352,8 +352,18 @@ mod tests {
         let mut a = Arrangement::new();
         for k in 0..10 {
             let x = k as f64 / 10.0;
-            a.add_segment(v(x, -1.0), v(x + 0.05, 1.0), [PointKind::FacetVertex; 2], false);
-            a.add_segment(v(-1.0, x), v(1.0, x + 0.05), [PointKind::FacetVertex; 2], false);
+            a.add_segment(
+                v(x, -1.0),
+                v(x + 0.05, 1.0),
+                [PointKind::FacetVertex; 2],
+                false,
+            );
+            a.add_segment(
+                v(-1.0, x),
+                v(1.0, x + 0.05),
+                [PointKind::FacetVertex; 2],
+                false,
+            );
         }
         assert_eq!(a.build(1e-10, 50), Err(ArrangementError::TooManyPoints(51)));
     }

@@ -379,6 +379,16 @@ impl Partitioner {
         if self.finfo.len() < 2 {
             return;
         }
+        // no id shared by two facets: no diagonal (quick check for few facets)
+        if self.finfo.len() <= 16
+            && self
+                .finfo
+                .iter()
+                .enumerate()
+                .all(|(i, f)| self.finfo[i + 1..].iter().all(|g| g.id != f.id))
+        {
+            return;
+        }
         self.edge_keys.clear();
         for (fi, f) in self.finfo.iter().enumerate() {
             for k in 0..f.len {
@@ -519,8 +529,7 @@ impl Partitioner {
                     continue;
                 }
                 if let Some((a, b)) = self.flip_segment(&f, &g, convex, smin, smax) {
-                    self.arr
-                        .add_segment(a, b, [PointKind::Crossing; 2], false);
+                    self.arr.add_segment(a, b, [PointKind::Crossing; 2], false);
                 }
                 if self.arr.num_segments() > self.max_segments {
                     break;
@@ -532,13 +541,9 @@ impl Partitioner {
             return Err(PartitionError::TooComplex { segments: nseg });
         }
         let max_points = self.max_segments.saturating_mul(POINTS_PER_SEGMENT);
-        self.arr
-            .build(mtol, max_points)
-            .map_err(|e| match e {
-                ArrangementError::TooManyPoints(_) => {
-                    PartitionError::TooComplex { segments: nseg }
-                }
-            })?;
+        self.arr.build(mtol, max_points).map_err(|e| match e {
+            ArrangementError::TooManyPoints(_) => PartitionError::TooComplex { segments: nseg },
+        })?;
 
         // Triangulate the arrangement.
         self.cdt.clear();
@@ -655,24 +660,43 @@ impl Partitioner {
     /// Front-most id at `p`: largest inverse depth; ties within the depth tolerance go to the
     /// lowest id.
     fn front_most(&self, p: DVec2) -> Option<u32> {
+        // step 1: covering facets and the largest q among them
+        let mut cover = [(0.0f64, 0usize); 32];
+        let mut nc = 0;
+        let mut spill = false;
         let mut best: Option<(f64, f64)> = None; // (q, qscale)
-        // first pass: largest q among covering facets
-        for f in &self.finfo {
+        for (fi, f) in self.finfo.iter().enumerate() {
             if covers_point(f, p, &self.fverts) {
                 let q = f.q.x * p.x + f.q.y * p.y + f.q.z;
+                if nc < cover.len() {
+                    cover[nc] = (q, fi);
+                    nc += 1;
+                } else {
+                    spill = true;
+                }
                 if best.is_none_or(|(bq, _)| q > bq) {
                     best = Some((q, f.qscale));
                 }
             }
         }
         let (bq, bs) = best?;
-        // second pass: lowest id among those tied with the best
+        // step 2: lowest id among those tied with the best
+        let tied = |q: f64, f: &FacetInfo| bq - q <= tol::PARTITION_DEPTH_TIE_REL * (bs + f.qscale);
         let mut id = u32::MAX;
-        for f in &self.finfo {
-            if f.id < id && covers_point(f, p, &self.fverts) {
-                let q = f.q.x * p.x + f.q.y * p.y + f.q.z;
-                if bq - q <= tol::PARTITION_DEPTH_TIE_REL * (bs + f.qscale) {
+        if !spill {
+            for &(q, fi) in &cover[..nc] {
+                let f = &self.finfo[fi];
+                if f.id < id && tied(q, f) {
                     id = f.id;
+                }
+            }
+        } else {
+            for f in &self.finfo {
+                if f.id < id && covers_point(f, p, &self.fverts) {
+                    let q = f.q.x * p.x + f.q.y * p.y + f.q.z;
+                    if tied(q, f) {
+                        id = f.id;
+                    }
                 }
             }
         }
@@ -865,14 +889,12 @@ fn point_in_polygon(p: DVec2, poly: &[DVec2]) -> bool {
 /// Fan triangulation of a convex section in the caller's coordinates, counter-clockwise.
 fn fan(section: &[DVec2]) -> Vec<[DVec2; 3]> {
     let n = section.len();
-    let mut sec: Vec<DVec2> = section.to_vec();
-    if polygon_area(&sec) < 0.0 {
-        sec.reverse();
-    }
+    let rev = polygon_area(section) < 0.0;
+    let at = |k: usize| if rev { section[n - 1 - k] } else { section[k] };
     let mut tris = Vec::with_capacity(n.saturating_sub(2));
     for k in 1..n.saturating_sub(1) {
-        let t = [sec[0], sec[k], sec[k + 1]];
-        if (t[1] - t[0]).perp_dot(t[2] - t[0]) != 0.0 {
+        let t = [at(0), at(k), at(k + 1)];
+        if (t[1] - t[0]).perp_dot(t[2] - t[0]) > 0.0 {
             tris.push(t);
         }
     }
@@ -928,7 +950,9 @@ mod tests {
         let t2 = [v(1.0, 0.3), v(0.0, 0.0), v(0.7, -1.0)];
         let mut s = 12345u64;
         for _ in 0..20000 {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             let x = (s >> 11) as f64 / (1u64 << 53) as f64;
             // points on or within rounding of the shared edge
             let p = v(x, 0.3 * x + ((s & 7) as f64 - 3.5) * 1e-17);
@@ -961,7 +985,11 @@ mod tests {
 
     #[test]
     fn covering_facet_takes_the_no_edge_path() {
-        let big = facet(7, &[v(-5.0, -5.0), v(5.0, -5.0), v(0.0, 9.0)], DVec3::new(0.0, 0.0, 1.0));
+        let big = facet(
+            7,
+            &[v(-5.0, -5.0), v(5.0, -5.0), v(0.0, 9.0)],
+            DVec3::new(0.0, 0.0, 1.0),
+        );
         let (p, path) = both(&unit_square(), &[big]);
         assert_eq!(path, PathTaken::NoEdge);
         assert_eq!(areas(&p), vec![(Some(7), 1.0)]);
@@ -969,8 +997,16 @@ mod tests {
 
     #[test]
     fn front_covering_facet_takes_the_cover_path() {
-        let big = facet(7, &[v(-5.0, -5.0), v(5.0, -5.0), v(0.0, 9.0)], DVec3::new(0.0, 0.0, 2.0));
-        let small = facet(3, &[v(0.2, 0.2), v(0.8, 0.2), v(0.5, 0.9)], DVec3::new(0.0, 0.0, 1.0));
+        let big = facet(
+            7,
+            &[v(-5.0, -5.0), v(5.0, -5.0), v(0.0, 9.0)],
+            DVec3::new(0.0, 0.0, 2.0),
+        );
+        let small = facet(
+            3,
+            &[v(0.2, 0.2), v(0.8, 0.2), v(0.5, 0.9)],
+            DVec3::new(0.0, 0.0, 1.0),
+        );
         let (p, path) = both(&unit_square(), &[small, big]);
         assert_eq!(path, PathTaken::Cover);
         assert_eq!(areas(&p), vec![(Some(7), 1.0)]);
@@ -985,7 +1021,10 @@ mod tests {
         assert_eq!(path, PathTaken::General);
         let ar = areas(&p);
         assert_eq!(ar.len(), 2);
-        assert!((ar[0].1 - 0.5).abs() < 1e-14 && (ar[1].1 - 0.5).abs() < 1e-14, "{ar:?}");
+        assert!(
+            (ar[0].1 - 0.5).abs() < 1e-14 && (ar[1].1 - 0.5).abs() < 1e-14,
+            "{ar:?}"
+        );
     }
 
     #[test]
@@ -1000,13 +1039,20 @@ mod tests {
             facet(1, &[a, pa, pb, b], q),
             facet(1, &[b, pb, pc, c], q),
             facet(1, &[c, pc, pa, a], q),
-            facet(2, &[v(-5.0, -5.0), v(5.0, -5.0), v(0.0, 9.0)], DVec3::new(0.0, 0.0, 1.0)),
+            facet(
+                2,
+                &[v(-5.0, -5.0), v(5.0, -5.0), v(0.0, 9.0)],
+                DVec3::new(0.0, 0.0, 1.0),
+            ),
         ];
         let (p, path) = both(&unit_square(), &f);
         assert_eq!(path, PathTaken::General);
         let hex = polygon_area(&[pa, pb, pc]);
         let ar = areas(&p);
-        assert!((ar[0].1 - hex).abs() < 1e-14 && (ar[1].1 - (1.0 - hex)).abs() < 1e-14, "{ar:?}");
+        assert!(
+            (ar[0].1 - hex).abs() < 1e-14 && (ar[1].1 - (1.0 - hex)).abs() < 1e-14,
+            "{ar:?}"
+        );
     }
 
     #[test]

@@ -2,7 +2,7 @@
 //! non-overlapping facets), jittered stratified point sampling (visible areas with depth), and
 //! closed forms. The reference code here shares nothing with `beams::partition`.
 
-use beams::partition::{PathTaken, Partitioner};
+use beams::partition::{Partitioner, PathTaken};
 use beams::{Facet, Partition, PartitionError};
 use glam::{DVec2, DVec3};
 use proptest::prelude::*;
@@ -129,8 +129,12 @@ impl Lcg {
 /// box with `n x n` strata; samples outside the section are discarded), plus the number of
 /// strata whose corners disagree (a proxy of the strata a boundary crosses).
 fn sample_areas(section: &[DVec2], facets: &[Facet], n: usize) -> (Vec<(Option<u32>, f64)>, usize) {
-    let lo = section.iter().fold(DVec2::splat(f64::INFINITY), |a, p| a.min(*p));
-    let hi = section.iter().fold(DVec2::splat(f64::NEG_INFINITY), |a, p| a.max(*p));
+    let lo = section
+        .iter()
+        .fold(DVec2::splat(f64::INFINITY), |a, p| a.min(*p));
+    let hi = section
+        .iter()
+        .fold(DVec2::splat(f64::NEG_INFINITY), |a, p| a.max(*p));
     let h = (hi - lo) / n as f64;
     let cell = h.x * h.y;
     let mut rng = Lcg(0x9e3779b97f4a7c15);
@@ -165,7 +169,11 @@ fn sample_areas(section: &[DVec2], facets: &[Facet], n: usize) -> (Vec<(Option<u
 }
 
 fn area_of(p: &Partition, id: Option<u32>) -> f64 {
-    p.regions.iter().filter(|r| r.id == id).map(|r| r.area).sum()
+    p.regions
+        .iter()
+        .filter(|r| r.id == id)
+        .map(|r| r.area)
+        .sum()
 }
 
 /// Checks every partition must pass: sorted unique ids, areas equal their triangles' areas,
@@ -181,11 +189,18 @@ fn check_invariants(p: &Partition, section: &[DVec2], rel: f64) {
         assert!(r.area.is_finite() && r.area >= 0.0);
         let t: f64 = r.triangles.iter().map(|t| shoelace(t)).sum();
         for t in &r.triangles {
-            assert!(shoelace(t) >= 0.0, "clockwise triangle {t:?} {}", shoelace(t));
+            assert!(
+                shoelace(t) >= 0.0,
+                "clockwise triangle {t:?} {}",
+                shoelace(t)
+            );
         }
         // the triangles are in the caller's coordinates: their rounding (relative to the
         // largest coordinate) bounds how well their areas can match
-        let big = section.iter().map(|p| p.abs().max_element()).fold(0.0, f64::max);
+        let big = section
+            .iter()
+            .map(|p| p.abs().max_element())
+            .fold(0.0, f64::max);
         let round = 64.0 * f64::EPSILON * big * sec_area.sqrt() * r.triangles.len() as f64;
         assert!(
             (t - r.area).abs() <= 1e-9 * sec_area + round,
@@ -205,8 +220,12 @@ fn check_invariants(p: &Partition, section: &[DVec2], rel: f64) {
 /// stratum crossed by a boundary contributes a variance <= cell^2 / 4 (others are exact).
 fn compare_with_sampling(p: &Partition, section: &[DVec2], facets: &[Facet], n: usize) {
     let (est, cut) = sample_areas(section, facets, n);
-    let lo = section.iter().fold(DVec2::splat(f64::INFINITY), |a, p| a.min(*p));
-    let hi = section.iter().fold(DVec2::splat(f64::NEG_INFINITY), |a, p| a.max(*p));
+    let lo = section
+        .iter()
+        .fold(DVec2::splat(f64::INFINITY), |a, p| a.min(*p));
+    let hi = section
+        .iter()
+        .fold(DVec2::splat(f64::NEG_INFINITY), |a, p| a.max(*p));
     let cell = (hi - lo).x * (hi - lo).y / (n * n) as f64;
     // +4 strata of slack for boundaries that cut a stratum between its corners
     let bound = 6.0 * 0.5 * cell * ((cut + 4) as f64).sqrt() + 1e-12;
@@ -252,15 +271,14 @@ fn shared_edge_covers_exactly_once() {
         shoelace(&sutherland_hodgman(&a, &sec)),
         shoelace(&sutherland_hodgman(&b, &sec)),
     );
-    assert!((pa + pb - 1.0).abs() < 1e-12, "test setup: the quad covers the section");
+    assert!(
+        (pa + pb - 1.0).abs() < 1e-12,
+        "test setup: the quad covers the section"
+    );
     let f = [
         facet(1, &a, DVec3::new(0.0, 0.0, 1.0)),
         // the other triangle given clockwise and with a different plane
-        facet(
-            2,
-            &[b[2], b[1], b[0]],
-            DVec3::new(0.3, -0.2, 1.0),
-        ),
+        facet(2, &[b[2], b[1], b[0]], DVec3::new(0.3, -0.2, 1.0)),
     ];
     let p = Partitioner::new().partition(&sec, &f).unwrap();
     check_invariants(&p, &sec, 1e-12);
@@ -360,8 +378,16 @@ fn non_convex_section_matches_sampling() {
         v(0.0, 1.0),
     ];
     let f = [
-        facet(1, &[v(0.2, -0.1), v(0.9, 0.8), v(-0.1, 0.7)], DVec3::new(0.0, 0.0, 1.0)),
-        facet(2, &[v(0.3, 0.2), v(1.1, 0.1), v(0.3, 1.1)], DVec3::new(0.5, 0.5, 0.7)),
+        facet(
+            1,
+            &[v(0.2, -0.1), v(0.9, 0.8), v(-0.1, 0.7)],
+            DVec3::new(0.0, 0.0, 1.0),
+        ),
+        facet(
+            2,
+            &[v(0.3, 0.2), v(1.1, 0.1), v(0.3, 1.1)],
+            DVec3::new(0.5, 0.5, 0.7),
+        ),
     ];
     let p = Partitioner::new().partition(&sec, &f).unwrap();
     check_invariants(&p, &sec, 1e-12);
@@ -376,19 +402,30 @@ fn fast_paths_equal_general_path() {
     let cover = [v(-4.0, -4.0), v(5.0, -4.0), v(0.5, 6.0)];
     let cases: Vec<(Vec<Facet>, PathTaken)> = vec![
         (vec![], PathTaken::NoEdge),
-        (vec![facet(2, &cover, DVec3::new(0.0, 0.0, 1.0))], PathTaken::NoEdge),
+        (
+            vec![facet(2, &cover, DVec3::new(0.0, 0.0, 1.0))],
+            PathTaken::NoEdge,
+        ),
         (
             vec![
                 facet(2, &cover, DVec3::new(0.1, 0.0, 1.0)),
                 facet(1, &cover, DVec3::new(0.0, 0.1, 2.0)),
-                facet(8, &[v(2.0, 2.0), v(3.0, 2.0), v(2.0, 3.0)], DVec3::new(0.0, 0.0, 9.0)),
+                facet(
+                    8,
+                    &[v(2.0, 2.0), v(3.0, 2.0), v(2.0, 3.0)],
+                    DVec3::new(0.0, 0.0, 9.0),
+                ),
             ],
             PathTaken::NoEdge,
         ),
         (
             vec![
                 facet(2, &cover, DVec3::new(0.0, 0.0, 3.0)),
-                facet(1, &[v(0.2, 0.2), v(0.7, 0.3), v(0.4, 0.6)], DVec3::new(0.0, 0.0, 1.0)),
+                facet(
+                    1,
+                    &[v(0.2, 0.2), v(0.7, 0.3), v(0.4, 0.6)],
+                    DVec3::new(0.0, 0.0, 1.0),
+                ),
             ],
             PathTaken::Cover,
         ),
@@ -419,11 +456,20 @@ fn nan_inf_and_huge_inputs_are_bad_input() {
     let ok = [v(0.1, 0.1), v(0.9, 0.1), v(0.5, 0.9)];
     for bad in [f64::NAN, f64::INFINITY, 1e200] {
         let f = [facet(1, &[v(0.1, 0.1), v(bad, 0.1), v(0.5, 0.9)], DVec3::Z)];
-        assert!(matches!(p.partition(&sec, &f), Err(PartitionError::BadInput(_))));
+        assert!(matches!(
+            p.partition(&sec, &f),
+            Err(PartitionError::BadInput(_))
+        ));
         let f = [facet(1, &ok, DVec3::new(bad, 0.0, 1.0))];
-        assert!(matches!(p.partition(&sec, &f), Err(PartitionError::BadInput(_))));
+        assert!(matches!(
+            p.partition(&sec, &f),
+            Err(PartitionError::BadInput(_))
+        ));
         let s = [v(0.0, 0.0), v(1.0, bad), v(0.0, 1.0)];
-        assert!(matches!(p.partition(&s, &[]), Err(PartitionError::BadInput(_))));
+        assert!(matches!(
+            p.partition(&s, &[]),
+            Err(PartitionError::BadInput(_))
+        ));
     }
     // degenerate sections
     assert!(matches!(
@@ -450,11 +496,25 @@ fn collinear_duplicate_and_zero_area_input() {
         v(0.0, 1.0),
         v(0.0, 0.0),
     ];
-    let tri = [v(0.1, 0.1), v(0.5, 0.1), v(0.9, 0.1), v(0.9, 0.1), v(0.5, 0.8)];
+    let tri = [
+        v(0.1, 0.1),
+        v(0.5, 0.1),
+        v(0.9, 0.1),
+        v(0.9, 0.1),
+        v(0.5, 0.8),
+    ];
     let f = [
         facet(1, &tri, DVec3::Z),
-        facet(2, &[v(0.0, 0.5), v(0.5, 0.5), v(1.0, 0.5)], DVec3::new(0.0, 0.0, 5.0)),
-        facet(3, &[v(0.3, 0.3), v(0.3, 0.3), v(0.3, 0.3)], DVec3::new(0.0, 0.0, 5.0)),
+        facet(
+            2,
+            &[v(0.0, 0.5), v(0.5, 0.5), v(1.0, 0.5)],
+            DVec3::new(0.0, 0.0, 5.0),
+        ),
+        facet(
+            3,
+            &[v(0.3, 0.3), v(0.3, 0.3), v(0.3, 0.3)],
+            DVec3::new(0.0, 0.0, 5.0),
+        ),
         facet(4, &[v(0.2, 0.2), v(0.6, 0.6)], DVec3::new(0.0, 0.0, 5.0)),
     ];
     let p = Partitioner::new().partition(&sec, &f).unwrap();
@@ -486,8 +546,16 @@ fn near_coincident_edges() {
     let d = 1e-13;
     let f = [
         facet(1, &[v(-0.5, -0.5), v(1.5, 1.5), v(-0.5, 1.5)], DVec3::Z),
-        facet(2, &[v(-0.5, -0.5 + d), v(1.5, -0.5), v(1.5, 1.5 + d)], DVec3::new(0.0, 0.0, 2.0)),
-        facet(3, &[v(0.2, 0.2 + d), v(0.8, 0.8 - d), v(0.2, 0.8)], DVec3::new(0.0, 0.0, 3.0)),
+        facet(
+            2,
+            &[v(-0.5, -0.5 + d), v(1.5, -0.5), v(1.5, 1.5 + d)],
+            DVec3::new(0.0, 0.0, 2.0),
+        ),
+        facet(
+            3,
+            &[v(0.2, 0.2 + d), v(0.8, 0.8 - d), v(0.2, 0.8)],
+            DVec3::new(0.0, 0.0, 3.0),
+        ),
     ];
     let p = Partitioner::new().partition(&sec, &f).unwrap();
     check_invariants(&p, &sec, 1e-9);
@@ -504,7 +572,11 @@ fn pencil(center: DVec2, scale: f64) -> Vec<Facet> {
             let n = d.perp();
             facet(
                 k,
-                &[center - d * 3.0, center + d * 3.0, center + n * 0.7 + d * 0.1],
+                &[
+                    center - d * 3.0,
+                    center + d * 3.0,
+                    center + n * 0.7 + d * 0.1,
+                ],
                 DVec3::new(0.0, 0.0, 1.0 + k as f64 * 0.01),
             )
         })
@@ -528,9 +600,21 @@ fn pencil_of_forty_edges_through_one_point() {
 fn offsets_and_scales_behave_like_unit_input() {
     let sec = unit_square();
     let f = vec![
-        facet(4, &[v(-0.2, 0.1), v(1.1, 0.3), v(0.4, 1.2)], DVec3::new(0.8, -0.3, 1.0)),
-        facet(6, &[v(0.1, -0.3), v(1.2, 0.9), v(-0.1, 0.8)], DVec3::new(-0.5, 0.6, 1.1)),
-        facet(7, &[v(0.3, 0.3), v(0.6, 0.35), v(0.45, 0.7)], DVec3::new(0.0, 0.0, 0.5)),
+        facet(
+            4,
+            &[v(-0.2, 0.1), v(1.1, 0.3), v(0.4, 1.2)],
+            DVec3::new(0.8, -0.3, 1.0),
+        ),
+        facet(
+            6,
+            &[v(0.1, -0.3), v(1.2, 0.9), v(-0.1, 0.8)],
+            DVec3::new(-0.5, 0.6, 1.1),
+        ),
+        facet(
+            7,
+            &[v(0.3, 0.3), v(0.6, 0.35), v(0.45, 0.7)],
+            DVec3::new(0.0, 0.0, 0.5),
+        ),
     ];
     for (off, s) in [(1e6, 1.0), (0.0, 1e-6), (1e6, 1e-6), (-3e5, 1e4)] {
         let o = v(off, -off * 0.5);
