@@ -61,6 +61,8 @@ struct FacetInfo {
     q: DVec3,
     /// |A| + |B| + |C|: bound of |q| over the unit-radius section.
     qscale: f64,
+    /// Largest q over the section (at one of its vertices; q is affine).
+    qmax: f64,
     convex: bool,
     /// +1 counter-clockwise, -1 clockwise.
     orient: f64,
@@ -86,6 +88,8 @@ pub struct Partitioner {
     edge_keys: Vec<(u32, [u64; 4], u32, u32)>,
     /// Clipped facet edges: (a, b, kinds).
     clipped: Vec<(DVec2, DVec2, [PointKind; 2])>,
+    /// Facet indices by decreasing `qmax`: the depth test scans them front to back.
+    by_qmax: Vec<u32>,
     handles: Vec<FixedVertexHandle>,
     fast_paths: bool,
     last_path: PathTaken,
@@ -132,6 +136,7 @@ impl Partitioner {
             finfo: Vec::new(),
             edge_keys: Vec::new(),
             clipped: Vec::new(),
+            by_qmax: Vec::new(),
             handles: Vec::new(),
             fast_paths: true,
             last_path: PathTaken::None,
@@ -363,6 +368,11 @@ impl Partitioner {
                 bmax,
                 q: qn,
                 qscale,
+                qmax: self
+                    .section
+                    .iter()
+                    .map(|p| qn.x * p.x + qn.y * p.y + qn.z)
+                    .fold(f64::NEG_INFINITY, f64::max),
                 convex,
                 orient,
                 crosses: false,
@@ -567,7 +577,12 @@ impl Partitioner {
             }
         }
 
-        // Classify every triangle by its centroid.
+        // Classify every triangle by its centroid; facets scanned front to back.
+        self.by_qmax.clear();
+        self.by_qmax.extend(0..self.finfo.len() as u32);
+        let finfo = &self.finfo;
+        self.by_qmax
+            .sort_unstable_by(|&a, &b| finfo[b as usize].qmax.total_cmp(&finfo[a as usize].qmax));
         let mut regions: Vec<Region> = Vec::new();
         let s2 = frame.s * frame.s;
         let mut total = 0.0;
@@ -660,16 +675,22 @@ impl Partitioner {
     /// Front-most id at `p`: largest inverse depth; ties within the depth tolerance go to the
     /// lowest id.
     fn front_most(&self, p: DVec2) -> Option<u32> {
-        // step 1: covering facets and the largest q among them
+        // step 1: covering facets, scanned by decreasing qmax until none can reach the best q
         let mut cover = [(0.0f64, 0usize); 32];
         let mut nc = 0;
         let mut spill = false;
         let mut best: Option<(f64, f64)> = None; // (q, qscale)
-        for (fi, f) in self.finfo.iter().enumerate() {
+        for &fi in &self.by_qmax {
+            let f = &self.finfo[fi as usize];
+            if let Some((bq, bs)) = best
+                && f.qmax < bq - tol::PARTITION_DEPTH_TIE_REL * (bs + f.qscale)
+            {
+                break; // this and all later facets are behind the best everywhere
+            }
             if covers_point(f, p, &self.fverts) {
                 let q = f.q.x * p.x + f.q.y * p.y + f.q.z;
                 if nc < cover.len() {
-                    cover[nc] = (q, fi);
+                    cover[nc] = (q, fi as usize);
                     nc += 1;
                 } else {
                     spill = true;
