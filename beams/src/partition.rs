@@ -90,6 +90,8 @@ pub struct Partitioner {
     clipped: Vec<(DVec2, DVec2, [PointKind; 2])>,
     /// Facet indices by decreasing `qmax`: the depth test scans them front to back.
     by_qmax: Vec<u32>,
+    /// (insertion key, point index) for the triangulation's insertion order.
+    morton: Vec<(u64, u32)>,
     handles: Vec<FixedVertexHandle>,
     fast_paths: bool,
     last_path: PathTaken,
@@ -137,6 +139,7 @@ impl Partitioner {
             edge_keys: Vec::new(),
             clipped: Vec::new(),
             by_qmax: Vec::new(),
+            morton: Vec::new(),
             handles: Vec::new(),
             fast_paths: true,
             last_path: PathTaken::None,
@@ -558,12 +561,30 @@ impl Partitioner {
         // Triangulate the arrangement.
         self.cdt.clear();
         self.handles.clear();
-        for p in &self.arr.points {
+        let npts = self.arr.points.len();
+        // insertion order: section vertices first (the hull), then along a Morton curve so
+        // that spade's last-vertex hint keeps point location walks short
+        self.morton.clear();
+        for (k, p) in self.arr.points.iter().enumerate() {
+            let key = if k < n {
+                k as u64
+            } else {
+                n as u64 + morton(*p)
+            };
+            self.morton.push((key, k as u32));
+        }
+        if npts > 16 {
+            self.morton.sort_unstable();
+        }
+        let dummy = FixedVertexHandle::from_index(0);
+        self.handles.resize(npts, dummy);
+        for &(_, k) in &self.morton {
+            let p = self.arr.points[k as usize];
             let h = self
                 .cdt
                 .insert(Point2::new(p.x, p.y))
                 .map_err(|e| PartitionError::BadInput(format!("triangulation: {e:?}")))?;
-            self.handles.push(h);
+            self.handles[k as usize] = h;
         }
         for e in &self.arr.edges {
             let (a, b) = (self.handles[e[0] as usize], self.handles[e[1] as usize]);
@@ -723,6 +744,22 @@ impl Partitioner {
         }
         Some(id)
     }
+}
+
+/// Morton (Z-order) key of a normalised point (the section lies in [-1, 1]^2), 2 x 24 bits.
+fn morton(p: DVec2) -> u64 {
+    let quant = |x: f64| (((x + 1.0) * 0.5).clamp(0.0, 1.0) * 16_777_215.0) as u64;
+    let spread = |mut v: u64| {
+        // interleave: bit i goes to bit 2i
+        v &= 0xff_ffff;
+        v = (v | (v << 16)) & 0x0000_ffff_0000_ffff;
+        v = (v | (v << 8)) & 0x00ff_00ff_00ff_00ff;
+        v = (v | (v << 4)) & 0x0f0f_0f0f_0f0f_0f0f;
+        v = (v | (v << 2)) & 0x3333_3333_3333_3333;
+        v = (v | (v << 1)) & 0x5555_5555_5555_5555;
+        v
+    };
+    spread(quant(p.x)) | (spread(quant(p.y)) << 1)
 }
 
 fn covers_point(f: &FacetInfo, p: DVec2, fverts: &[DVec2]) -> bool {
@@ -994,6 +1031,20 @@ mod tests {
         assert!((a.0 - 1.0 / 3.0).abs() < 1e-15 && (a.1 - 2.0 / 3.0).abs() < 1e-15);
         assert!((a.0 - b.0).abs() < 1e-15 && (a.1 - b.1).abs() < 1e-15);
         assert!(clip_convex(v(-1.0, 2.0), v(3.0, 0.0), 0.0, 1.0, &sq, 1.0).is_none());
+    }
+
+    #[test]
+    fn morton_interleaves_bits() {
+        assert_eq!(morton(v(-1.0, -1.0)), 0);
+        assert_eq!(morton(v(1.0, -1.0)), 0x5555_5555_5555 & ((1 << 48) - 1));
+        assert_eq!(morton(v(-1.0, 1.0)), 0xaaaa_aaaa_aaaa & ((1 << 48) - 1));
+        // the lower-left quadrant comes before the lower-right, then the upper ones
+        let (a, b, c) = (
+            morton(v(-0.5, -0.5)),
+            morton(v(0.5, -0.5)),
+            morton(v(-0.5, 0.5)),
+        );
+        assert!(a < b && b < c);
     }
 
     #[test]
