@@ -20,6 +20,9 @@
 //!    bit-identical for two facets sharing an edge: no crack, no double cover);
 //! 5. check that the regions' areas sum to the section's area.
 
+// `!(x > y)` is used on purpose throughout: it is true for NaN, which must be rejected.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use glam::{DVec2, DVec3};
 use spade::handles::FixedVertexHandle;
 use spade::{ConstrainedDelaunayTriangulation, Point2, Triangulation};
@@ -279,7 +282,7 @@ impl Partitioner {
             .iter()
             .map(|p| (*p - c).length())
             .fold(0.0, f64::max);
-        if !(s > 0.0 && s.is_finite()) || !finite_bounded(c) {
+        if !(s > 0.0 && s.is_finite() && finite_bounded(c)) {
             return Err(PartitionError::BadInput("section is degenerate".into()));
         }
         let frame = Frame { c, s };
@@ -318,9 +321,10 @@ impl Partitioner {
         let mtol = tol::PARTITION_MERGE_REL;
         for f in facets {
             let q = f.inv_depth;
-            if !(q.is_finite() && q.abs().max_element() <= tol::PARTITION_MAX_COORD)
-                || !f.verts.iter().all(|p| finite_bounded(*p))
-            {
+            let ok = q.is_finite()
+                && q.abs().max_element() <= tol::PARTITION_MAX_COORD
+                && f.verts.iter().all(|p| finite_bounded(*p));
+            if !ok {
                 return Err(PartitionError::BadInput(format!(
                     "facet {} has non-finite or huge values",
                     f.id

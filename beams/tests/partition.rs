@@ -692,14 +692,18 @@ fn facets_strategy(max: usize) -> impl Strategy<Value = Vec<Facet>> {
 
 /// A random convex quadrilateral around the unit square's centre.
 fn section_strategy() -> impl Strategy<Value = Vec<DVec2>> {
-    (0.0..6.28f64, prop::array::uniform4(0.3..1.0f64)).prop_map(|(a0, r)| {
-        (0..4)
-            .map(|k| {
-                let a = a0 + k as f64 * std::f64::consts::FRAC_PI_2;
-                v(0.5 + r[k] * a.cos(), 0.5 + r[k] * a.sin())
-            })
-            .collect()
-    })
+    (
+        0.0..std::f64::consts::TAU,
+        prop::array::uniform4(0.3..1.0f64),
+    )
+        .prop_map(|(a0, r)| {
+            (0..4)
+                .map(|k| {
+                    let a = a0 + k as f64 * std::f64::consts::FRAC_PI_2;
+                    v(0.5 + r[k] * a.cos(), 0.5 + r[k] * a.sin())
+                })
+                .collect()
+        })
 }
 
 /// Disjoint or edge-sharing facets: a jittered grid of quads (spacing 0.45, jitter < 0.1 per

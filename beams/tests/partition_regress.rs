@@ -4,7 +4,10 @@ use beams::partition::Partitioner;
 use beams::{Facet, Partition};
 use glam::{DVec2, DVec3};
 
-fn facets(raw: &[(u32, [[f64; 2]; 3], [f64; 3])]) -> Vec<Facet> {
+/// (id, triangle, inverse depth) as literals.
+type RawFacet = (u32, [[f64; 2]; 3], [f64; 3]);
+
+fn facets(raw: &[RawFacet]) -> Vec<Facet> {
     raw.iter()
         .map(|(id, v, q)| Facet {
             id: *id,
