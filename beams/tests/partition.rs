@@ -802,3 +802,32 @@ proptest! {
         }
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    /// Pencils: many edges through one random point (inside, on the border or at a corner),
+    /// with random depth planes (so depth-flip segments cross the pencil too).
+    #[test]
+    fn random_pencils_conserve_area(
+        centre in prop_oneof![
+            (0.0..1.0f64, 0.0..1.0f64).prop_map(|(x, y)| v(x, y)),
+            (0.0..1.0f64).prop_map(|x| v(x, 0.0)),
+            Just(v(1.0, 1.0)),
+        ],
+        dirs in prop::collection::vec((0.0..std::f64::consts::PI, plane()), 2..24),
+    ) {
+        let sec = unit_square();
+        let f: Vec<Facet> = dirs
+            .iter()
+            .enumerate()
+            .map(|(k, &(a, q))| {
+                let d = v(a.cos(), a.sin());
+                facet(k as u32, &[centre - d * 3.0, centre + d * 3.0, centre + d.perp() * 2.0], q)
+            })
+            .collect();
+        let p = Partitioner::new().partition(&sec, &f).unwrap();
+        check_invariants(&p, &sec, 1e-9);
+        compare_with_sampling(&p, &sec, &f, 64);
+    }
+}
