@@ -50,6 +50,10 @@ pub struct Arrangement {
     pub points: Vec<DVec2>,
     /// Output: sub-segments as sorted index pairs into `points`, sorted and without duplicates.
     pub edges: Vec<[u32; 2]>,
+    /// Output, parallel to `edges`: the sub-segment lies only on segments added with
+    /// `border = true` (no other segment runs along it).
+    pub border_only: Vec<bool>,
+    cut: Vec<([u32; 2], bool)>,
     raw: Vec<(DVec2, PointKind)>,
     inc: Vec<(u32, f64, u32)>,
     order: Vec<u32>,
@@ -71,6 +75,7 @@ impl Arrangement {
         self.seg_border.clear();
         self.points.clear();
         self.edges.clear();
+        self.border_only.clear();
     }
 
     /// Number of segments added since the last [`Arrangement::clear`].
@@ -91,6 +96,8 @@ impl Arrangement {
     pub fn build(&mut self, tol: f64, max_points: usize) -> Result<(), ArrangementError> {
         self.points.clear();
         self.edges.clear();
+        self.border_only.clear();
+        self.cut.clear();
         self.raw.clear();
         self.inc.clear();
         self.bbox.clear();
@@ -237,20 +244,30 @@ impl Arrangement {
         let mut k = 0;
         while k < self.inc.len() {
             let seg = self.inc[k].0;
+            let border = self.seg_border[seg as usize];
             let mut prev = u32::MAX;
             while k < self.inc.len() && self.inc[k].0 == seg {
                 let o = self.map[self.inc[k].2 as usize];
                 if o != prev {
                     if prev != u32::MAX {
-                        self.edges.push([prev.min(o), prev.max(o)]);
+                        self.cut.push(([prev.min(o), prev.max(o)], border));
                     }
                     prev = o;
                 }
                 k += 1;
             }
         }
-        self.edges.sort_unstable();
-        self.edges.dedup();
+        // sort; duplicates merge, border-only if all copies are
+        self.cut.sort_unstable();
+        for &(e, border) in &self.cut {
+            if self.edges.last() == Some(&e) {
+                let last = self.border_only.len() - 1;
+                self.border_only[last] &= border;
+            } else {
+                self.edges.push(e);
+                self.border_only.push(border);
+            }
+        }
         Ok(())
     }
 }
@@ -345,6 +362,28 @@ mod tests {
         // 80 end points plus one merged centre, 80 pieces
         assert_eq!(a.points.len(), 81);
         assert_eq!(a.edges.len(), 80);
+    }
+
+    #[test]
+    fn border_only_marks_pieces_no_other_segment_runs_along() {
+        let mut a = Arrangement::new();
+        let sq = [v(0.0, 0.0), v(1.0, 0.0), v(1.0, 1.0), v(0.0, 1.0)];
+        for k in 0..4 {
+            a.add_segment(sq[k], sq[(k + 1) % 4], [PointKind::SectionVertex; 2], true);
+        }
+        // along the bottom edge from 0.5 to 1, and across the square
+        a.add_segment(v(0.5, 0.0), v(1.0, 0.0), [PointKind::Border; 2], false);
+        a.add_segment(v(0.0, 0.5), v(1.0, 0.5), [PointKind::Border; 2], false);
+        a.build(1e-10, 100).unwrap();
+        assert_eq!(a.edges.len(), 8);
+        let inner: Vec<bool> = a.border_only.iter().map(|b| !b).collect();
+        assert_eq!(inner.iter().filter(|x| **x).count(), 2);
+        for (e, b) in a.edges.iter().zip(&a.border_only) {
+            let (p, q) = (a.points[e[0] as usize], a.points[e[1] as usize]);
+            let on_piece =
+                (p.y == 0.0 && q.y == 0.0 && p.x.min(q.x) >= 0.5) || (p.y == 0.5 && q.y == 0.5);
+            assert_eq!(!*b, on_piece, "{p:?} {q:?}");
+        }
     }
 
     #[test]

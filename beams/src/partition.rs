@@ -590,7 +590,11 @@ impl Partitioner {
                 .map_err(|e| PartitionError::BadInput(format!("triangulation: {e:?}")))?;
             self.handles[k as usize] = h;
         }
-        for e in &self.arr.edges {
+        for (e, &border) in self.arr.edges.iter().zip(&self.arr.border_only) {
+            // a convex section is the triangulation's hull: its border needs no constraints
+            if convex && border {
+                continue;
+            }
             let (a, b) = (self.handles[e[0] as usize], self.handles[e[1] as usize]);
             if a == b {
                 return Err(PartitionError::Failed("merged points coincide".into()));
