@@ -34,6 +34,9 @@ use crate::types::{Facet, Partition, PartitionError, Region};
 /// Default budget of segments (section edges + clipped facet edges + depth-flip segments).
 pub const DEFAULT_MAX_SEGMENTS: usize = 2048;
 
+/// Square of the merge tolerance (comparisons of squared lengths).
+const MERGE2: f64 = tol::PARTITION_MERGE_REL * tol::PARTITION_MERGE_REL;
+
 /// Arrangement points allowed per budgeted segment (crossings grow quadratically; this caps
 /// memory and time at budget * 64 points).
 const POINTS_PER_SEGMENT: usize = 64;
@@ -204,7 +207,7 @@ impl Partitioner {
                 let Some((t0, t1)) = range else { continue };
                 let p0 = point_at(a, b, t0);
                 let p1 = point_at(a, b, t1);
-                if (p1 - p0).length() <= mtol {
+                if (p1 - p0).length_squared() <= mtol * mtol {
                     continue;
                 }
                 if convex && !crosses {
@@ -292,14 +295,13 @@ impl Partitioner {
             if self
                 .section
                 .last()
-                .is_none_or(|l| (*l - q).length() > tol::PARTITION_MERGE_REL)
+                .is_none_or(|l| (*l - q).length_squared() > MERGE2)
             {
                 self.section.push(q);
             }
         }
         while self.section.len() > 1
-            && (self.section[0] - *self.section.last().unwrap()).length()
-                <= tol::PARTITION_MERGE_REL
+            && (self.section[0] - *self.section.last().unwrap()).length_squared() <= MERGE2
         {
             self.section.pop();
         }
@@ -849,7 +851,8 @@ fn is_convex_oriented(poly: &[DVec2], orient: f64) -> bool {
         let e0 = poly[(k + 1) % n] - poly[k];
         let e1 = poly[(k + 2) % n] - poly[(k + 1) % n];
         let c = e0.perp_dot(e1) * orient;
-        if c < -tol::PARTITION_MERGE_REL * e0.length() * e1.length() {
+        // c < -tol |e0| |e1| without square roots
+        if c < 0.0 && c * c > MERGE2 * e0.length_squared() * e1.length_squared() {
             return false;
         }
     }
@@ -929,7 +932,9 @@ fn inside_convex_by(p: DVec2, poly: &[DVec2], margin: f64) -> bool {
     (0..n).all(|k| {
         let e0 = poly[k];
         let edge = poly[(k + 1) % n] - e0;
-        edge.perp_dot(p - e0) > margin * edge.length()
+        let c = edge.perp_dot(p - e0);
+        // c > margin |edge| without a square root
+        c > 0.0 && c * c > margin * margin * edge.length_squared()
     })
 }
 
