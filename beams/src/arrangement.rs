@@ -186,8 +186,8 @@ impl Arrangement {
                         idx
                     }
                 };
-                self.inc.push((i as u32, t.clamp(0.0, 1.0), idx));
-                self.inc.push((j as u32, u.clamp(0.0, 1.0), idx));
+                self.inc.push((i as u32, unit_param(t), idx));
+                self.inc.push((j as u32, unit_param(u), idx));
                 if self.raw.len() > max_points {
                     return Err(ArrangementError::TooManyPoints(self.raw.len()));
                 }
@@ -239,8 +239,8 @@ impl Arrangement {
             self.map[i] = self.map[root];
         }
         // Step 3: cut every segment at its incidences, in parameter order.
-        self.inc
-            .sort_unstable_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
+        // parameters are in [0, 1] and never -0.0 (unit_param): their bits sort like values
+        self.inc.sort_unstable_by_key(|a| (a.0, a.1.to_bits()));
         let mut k = 0;
         while k < self.inc.len() {
             let seg = self.inc[k].0;
@@ -283,7 +283,12 @@ fn on_segment(p: DVec2, r: DVec2, len_r: f64, x: DVec2, tol: f64) -> Option<f64>
     if (d.perp_dot(r) / len_r).abs() > tol {
         return None;
     }
-    Some(t.clamp(0.0, 1.0))
+    Some(unit_param(t))
+}
+
+/// `t` clamped to [0, 1] and never -0.0, so that its bits sort like its value.
+fn unit_param(t: f64) -> f64 {
+    t.clamp(0.0, 1.0) + 0.0
 }
 
 /// Root of `i` with path halving (bounded by the tree height).

@@ -98,6 +98,8 @@ pub struct Partitioner {
     by_qmax: Vec<u32>,
     /// (insertion key, point index) for the triangulation's insertion order.
     morton: Vec<(u64, u32)>,
+    /// Scratch of `front_most`: (q, facet index) of the facets covering a point.
+    cover: Vec<(f64, u32)>,
     handles: Vec<FixedVertexHandle>,
     fast_paths: bool,
     last_path: PathTaken,
@@ -146,6 +148,7 @@ impl Partitioner {
             clipped: Vec::new(),
             by_qmax: Vec::new(),
             morton: Vec::new(),
+            cover: Vec::new(),
             handles: Vec::new(),
             fast_paths: true,
             last_path: PathTaken::None,
@@ -627,7 +630,13 @@ impl Partitioner {
             if !convex && !point_in_polygon(cen, &self.section) {
                 continue;
             }
-            let id = self.front_most(cen);
+            let id = front_most(
+                &self.finfo,
+                &self.by_qmax,
+                &self.fverts,
+                &mut self.cover,
+                cen,
+            );
             let area = 0.5 * a2 * s2;
             total += 0.5 * a2;
             let tri = [frame.from(p0), frame.from(p1), frame.from(p2)];
@@ -702,58 +711,6 @@ impl Partitioner {
         let (a, b) = (p0 + d * range.0, p0 + d * range.1);
         ((b - a).length() > tol::PARTITION_MERGE_REL).then_some((a, b))
     }
-
-    /// Front-most id at `p`: largest inverse depth; ties within the depth tolerance go to the
-    /// lowest id.
-    fn front_most(&self, p: DVec2) -> Option<u32> {
-        // step 1: covering facets, scanned by decreasing qmax until none can reach the best q
-        let mut cover = [(0.0f64, 0usize); 32];
-        let mut nc = 0;
-        let mut spill = false;
-        let mut best: Option<(f64, f64)> = None; // (q, qscale)
-        for &fi in &self.by_qmax {
-            let f = &self.finfo[fi as usize];
-            if let Some((bq, bs)) = best
-                && f.qmax < bq - tol::PARTITION_DEPTH_TIE_REL * (bs + f.qscale)
-            {
-                break; // this and all later facets are behind the best everywhere
-            }
-            if covers_point(f, p, &self.fverts) {
-                let q = f.q.x * p.x + f.q.y * p.y + f.q.z;
-                if nc < cover.len() {
-                    cover[nc] = (q, fi as usize);
-                    nc += 1;
-                } else {
-                    spill = true;
-                }
-                if best.is_none_or(|(bq, _)| q > bq) {
-                    best = Some((q, f.qscale));
-                }
-            }
-        }
-        let (bq, bs) = best?;
-        // step 2: lowest id among those tied with the best
-        let tied = |q: f64, f: &FacetInfo| bq - q <= tol::PARTITION_DEPTH_TIE_REL * (bs + f.qscale);
-        let mut id = u32::MAX;
-        if !spill {
-            for &(q, fi) in &cover[..nc] {
-                let f = &self.finfo[fi];
-                if f.id < id && tied(q, f) {
-                    id = f.id;
-                }
-            }
-        } else {
-            for f in &self.finfo {
-                if f.id < id && covers_point(f, p, &self.fverts) {
-                    let q = f.q.x * p.x + f.q.y * p.y + f.q.z;
-                    if tied(q, f) {
-                        id = f.id;
-                    }
-                }
-            }
-        }
-        Some(id)
-    }
 }
 
 /// Morton (Z-order) key of a normalised point (the section lies in [-1, 1]^2), 2 x 24 bits.
@@ -770,6 +727,45 @@ fn morton(p: DVec2) -> u64 {
         v
     };
     spread(quant(p.x)) | (spread(quant(p.y)) << 1)
+}
+
+/// Front-most id at `p`: largest inverse depth; ties within the depth tolerance go to the
+/// lowest id. `by_qmax` lists facet indices by decreasing `qmax`; `cover` is scratch.
+fn front_most(
+    finfo: &[FacetInfo],
+    by_qmax: &[u32],
+    fverts: &[DVec2],
+    cover: &mut Vec<(f64, u32)>,
+    p: DVec2,
+) -> Option<u32> {
+    // step 1: covering facets, scanned by decreasing qmax until none can reach the best q
+    cover.clear();
+    let mut best: Option<(f64, f64)> = None; // (q, qscale)
+    for &fi in by_qmax {
+        let f = &finfo[fi as usize];
+        if let Some((bq, bs)) = best
+            && f.qmax < bq - tol::PARTITION_DEPTH_TIE_REL * (bs + f.qscale)
+        {
+            break; // this and all later facets are behind the best everywhere
+        }
+        if covers_point(f, p, fverts) {
+            let q = f.q.x * p.x + f.q.y * p.y + f.q.z;
+            cover.push((q, fi));
+            if best.is_none_or(|(bq, _)| q > bq) {
+                best = Some((q, f.qscale));
+            }
+        }
+    }
+    let (bq, bs) = best?;
+    // step 2: lowest id among those tied with the best
+    let mut id = u32::MAX;
+    for &(q, fi) in cover.iter() {
+        let f = &finfo[fi as usize];
+        if f.id < id && bq - q <= tol::PARTITION_DEPTH_TIE_REL * (bs + f.qscale) {
+            id = f.id;
+        }
+    }
+    Some(id)
 }
 
 fn covers_point(f: &FacetInfo, p: DVec2, fverts: &[DVec2]) -> bool {
