@@ -831,3 +831,49 @@ proptest! {
         compare_with_sampling(&p, &sec, &f, 64);
     }
 }
+
+/// A facet covering the unit square (a big triangle around it), with a random plane.
+fn covering_strategy() -> impl Strategy<Value = Facet> {
+    (0.0..std::f64::consts::TAU, plane(), 0u32..6).prop_map(|(a, q, id)| {
+        let c = v(0.5, 0.5);
+        let corner = |k: f64| {
+            let t = a + k * std::f64::consts::TAU / 3.0;
+            c + v(t.cos(), t.sin()) * 5.0
+        };
+        facet(id, &[corner(0.0), corner(1.0), corner(2.0)], q)
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(256))]
+
+    /// With and without the fast paths the regions agree; the fast paths are taken often.
+    #[test]
+    fn fast_paths_agree_with_general_path(
+        covering in prop::collection::vec(covering_strategy(), 0..3),
+        small in facets_strategy(3),
+        use_small in any::<bool>(),
+    ) {
+        let sec = unit_square();
+        let mut f = covering;
+        if use_small {
+            f.extend(small);
+        }
+        let mut fast = Partitioner::new();
+        let a = fast.partition(&sec, &f).unwrap();
+        let mut slow = Partitioner::new();
+        slow.set_fast_paths(false);
+        let b = slow.partition(&sec, &f).unwrap();
+        check_invariants(&a, &sec, 1e-9);
+        check_invariants(&b, &sec, 1e-9);
+        // the general path may split a region the fast path keeps whole: compare per id
+        let mut ids: Vec<Option<u32>> =
+            a.regions.iter().chain(&b.regions).map(|r| r.id).collect();
+        ids.sort();
+        ids.dedup();
+        for id in ids {
+            let (x, y) = (area_of(&a, id), area_of(&b, id));
+            prop_assert!((x - y).abs() <= 1e-9, "{:?}: {} vs {} ({:?})", id, x, y, fast.last_path());
+        }
+    }
+}
