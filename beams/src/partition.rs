@@ -195,7 +195,7 @@ impl Partitioner {
                     continue;
                 }
                 let a = self.fverts[f.start + k];
-                let b = self.fverts[f.start + (k + 1) % f.len];
+                let b = self.fverts[f.start + next(k, f.len)];
                 // canonical direction: facets sharing the edge clip it bit-identically
                 let (a, b) = if (a.x, a.y) <= (b.x, b.y) {
                     (a, b)
@@ -275,7 +275,7 @@ impl Partitioner {
         let mut cen = DVec2::ZERO;
         for k in 0..section.len() {
             let p = section[k] - c0;
-            let q = section[(k + 1) % section.len()] - c0;
+            let q = section[next(k, section.len())] - c0;
             let w = p.perp_dot(q);
             a2 += w;
             cen += (p + q) * w;
@@ -415,7 +415,7 @@ impl Partitioner {
         for (fi, f) in self.finfo.iter().enumerate() {
             for k in 0..f.len {
                 let a = self.fverts[f.start + k];
-                let b = self.fverts[f.start + (k + 1) % f.len];
+                let b = self.fverts[f.start + next(k, f.len)];
                 let (lo, hi) = if (a.x, a.y) <= (b.x, b.y) {
                     (a, b)
                 } else {
@@ -444,7 +444,7 @@ impl Partitioner {
             // effective (CCW) direction of the edge in each facet: opposite sides if reversed
             let dir = |fi: &FacetInfo, v: u32| {
                 let a = self.fverts[fi.start + v as usize];
-                let b = self.fverts[fi.start + (v as usize + 1) % fi.len];
+                let b = self.fverts[fi.start + next(v as usize, fi.len)];
                 (b - a) * fi.orient
             };
             if dir(&f, va).dot(dir(&g, vb)) < 0.0 {
@@ -530,7 +530,7 @@ impl Partitioner {
         for k in 0..n {
             self.arr.add_segment(
                 self.section[k],
-                self.section[(k + 1) % n],
+                self.section[next(k, n)],
                 [PointKind::SectionVertex; 2],
                 true,
             );
@@ -819,6 +819,12 @@ fn point_at(a: DVec2, b: DVec2, t: f64) -> DVec2 {
     }
 }
 
+/// Index after `k` in a cycle of `n` (no integer division in the hot loops).
+#[inline]
+fn next(k: usize, n: usize) -> usize {
+    if k + 1 == n { 0 } else { k + 1 }
+}
+
 /// Signed area (positive counter-clockwise).
 fn polygon_area(poly: &[DVec2]) -> f64 {
     let n = poly.len();
@@ -844,8 +850,9 @@ fn bounds(poly: &[DVec2]) -> (DVec2, DVec2) {
 fn is_convex_oriented(poly: &[DVec2], orient: f64) -> bool {
     let n = poly.len();
     for k in 0..n {
-        let e0 = poly[(k + 1) % n] - poly[k];
-        let e1 = poly[(k + 2) % n] - poly[(k + 1) % n];
+        let (k1, k2) = (next(k, n), next(next(k, n), n));
+        let e0 = poly[k1] - poly[k];
+        let e1 = poly[k2] - poly[k1];
         let c = e0.perp_dot(e1) * orient;
         // c < -tol |e0| |e1| without square roots
         if c < 0.0 && c * c > MERGE2 * e0.length_squared() * e1.length_squared() {
@@ -872,7 +879,7 @@ fn clip_convex(
     let n = poly.len();
     for k in 0..n {
         let e0 = poly[k];
-        let edge = (poly[(k + 1) % n] - e0) * orient;
+        let edge = (poly[next(k, n)] - e0) * orient;
         // inside: edge x (x - e0) >= 0
         let f0 = edge.perp_dot(p - e0);
         let fd = edge.perp_dot(d);
@@ -927,7 +934,7 @@ fn inside_convex_by(p: DVec2, poly: &[DVec2], margin: f64) -> bool {
     let n = poly.len();
     (0..n).all(|k| {
         let e0 = poly[k];
-        let edge = poly[(k + 1) % n] - e0;
+        let edge = poly[next(k, n)] - e0;
         let c = edge.perp_dot(p - e0);
         // c > margin |edge| without a square root
         c > 0.0 && c * c > margin * margin * edge.length_squared()
@@ -941,7 +948,7 @@ fn point_in_polygon(p: DVec2, poly: &[DVec2]) -> bool {
     let mut inside = false;
     for k in 0..n {
         let a = poly[k];
-        let b = poly[(k + 1) % n];
+        let b = poly[next(k, n)];
         if (a.y > p.y) != (b.y > p.y) {
             let (lo, hi) = if a.y < b.y { (a, b) } else { (b, a) };
             // p left of the upward edge: the ray to +x crosses it
