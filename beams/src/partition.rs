@@ -1,1 +1,1156 @@
-//! (to be written)
+//! Exact partition of a cross-section into visible regions.
+//!
+//! Given a cross-section (a polygon in a beam's 2D frame) and [`Facet`]s (projected outlines
+//! with affine inverse depth), [`Partitioner::partition`] returns, for each distinct front-most
+//! id (or `None` where nothing is seen), its exact area and triangles.
+//!
+//! Method:
+//! 1. normalise: translate to the section's centroid and scale by its radius, so the section
+//!    lies in the unit disk whatever the caller's offset and scale;
+//! 2. fast paths (convex section): when no facet edge and no depth-flip line enters the
+//!    section's interior, or one facet covers the section and is in front of all others over
+//!    it, the answer is one region and nothing is triangulated;
+//! 3. otherwise build a segment arrangement ([`crate::arrangement`]) of the section's edges,
+//!    the facets' edges clipped to the section (internal diagonals between coplanar facets of
+//!    one id left out) and the lines where two facets' depth order flips, clipped to their
+//!    overlap; insert it into a spade constrained Delaunay triangulation with
+//!    `try_add_constraint` (refusals become `Err(Failed)`, never a panic);
+//! 4. every triangle lies wholly inside or outside each facet and has one depth order, so its
+//!    centroid decides its front-most facet (point in polygon with an edge test that is
+//!    bit-identical for two facets sharing an edge: no crack, no double cover);
+//! 5. check that the regions' areas sum to the section's area.
+
+// `!(x > y)` is used on purpose throughout: it is true for NaN, which must be rejected.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+use glam::{DVec2, DVec3};
+use spade::handles::FixedVertexHandle;
+use spade::{ConstrainedDelaunayTriangulation, Point2, Triangulation};
+
+use crate::arrangement::{Arrangement, ArrangementError, PointKind};
+use crate::tol;
+use crate::types::{Facet, Partition, PartitionError, Region};
+
+/// Default budget of segments (section edges + clipped facet edges + depth-flip segments).
+pub const DEFAULT_MAX_SEGMENTS: usize = 2048;
+
+/// Square of the merge tolerance (comparisons of squared lengths).
+const MERGE2: f64 = tol::PARTITION_MERGE_REL * tol::PARTITION_MERGE_REL;
+
+/// Arrangement points allowed per budgeted segment (crossings grow quadratically; this caps
+/// memory and time at budget * 64 points).
+const POINTS_PER_SEGMENT: usize = 64;
+
+/// Which way the last call of [`Partitioner::partition`] went (for tests and statistics).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PathTaken {
+    /// No result yet, or the input was rejected before a path was chosen.
+    None,
+    /// No facet edge or depth flip inside the section: one region, no triangulation.
+    NoEdge,
+    /// One facet covers the section and is in front of all others over it.
+    Cover,
+    /// The arrangement and constrained triangulation.
+    General,
+}
+
+/// Per-facet data in the normalised frame.
+#[derive(Clone, Copy, Debug)]
+struct FacetInfo {
+    id: u32,
+    /// Range of this facet's vertices in `Partitioner::fverts`.
+    start: usize,
+    len: usize,
+    bmin: DVec2,
+    bmax: DVec2,
+    /// Inverse depth `A X + B Y + C` in the normalised frame.
+    q: DVec3,
+    /// |A| + |B| + |C|: bound of |q| over the unit-radius section.
+    qscale: f64,
+    /// Largest q over the section (at one of its vertices; q is affine).
+    qmax: f64,
+    convex: bool,
+    /// +1 counter-clockwise, -1 clockwise.
+    orient: f64,
+    /// Some edge (not an internal diagonal) of this facet's group enters the section's
+    /// interior. A group is a set of coplanar facets of one id joined by internal diagonals;
+    /// without a crossing edge it covers the whole section or none of it.
+    crosses: bool,
+    /// Group representative (a facet index; see `crosses`).
+    group: u32,
+}
+
+/// Reusable partition engine: keeps the triangulation and all scratch buffers between calls.
+pub struct Partitioner {
+    max_segments: usize,
+    cdt: ConstrainedDelaunayTriangulation<Point2<f64>>,
+    arr: Arrangement,
+    section: Vec<DVec2>,
+    fverts: Vec<DVec2>,
+    /// Per vertex of `fverts`: the edge starting there is an internal diagonal.
+    diagonal: Vec<bool>,
+    finfo: Vec<FacetInfo>,
+    /// (id, canonical end points' bits, facet index, vertex index) for diagonal detection.
+    edge_keys: Vec<(u32, [u64; 4], u32, u32)>,
+    /// Clipped facet edges: (a, b, kinds).
+    clipped: Vec<(DVec2, DVec2, [PointKind; 2])>,
+    /// Facet indices by decreasing `qmax`: the depth test scans them front to back.
+    by_qmax: Vec<u32>,
+    /// (insertion key, point index) for the triangulation's insertion order.
+    morton: Vec<(u64, u32)>,
+    /// Scratch of `front_most`: (q, facet index) of the facets covering a point.
+    cover: Vec<(f64, u32)>,
+    handles: Vec<FixedVertexHandle>,
+    fast_paths: bool,
+    last_path: PathTaken,
+}
+
+impl Default for Partitioner {
+    fn default() -> Self {
+        Partitioner::new()
+    }
+}
+
+/// The similarity transform to the normalised frame: `X = (x - c) / s`.
+#[derive(Clone, Copy, Debug)]
+struct Frame {
+    c: DVec2,
+    s: f64,
+}
+
+impl Frame {
+    fn to(&self, p: DVec2) -> DVec2 {
+        (p - self.c) / self.s
+    }
+    fn from(&self, p: DVec2) -> DVec2 {
+        p * self.s + self.c
+    }
+}
+
+impl Partitioner {
+    pub fn new() -> Partitioner {
+        Partitioner::with_budget(DEFAULT_MAX_SEGMENTS)
+    }
+
+    /// A partitioner that returns `Err(TooComplex)` beyond `max_segments` segments (section
+    /// edges, clipped facet edges and depth-flip segments) or `64 * max_segments` arrangement
+    /// points.
+    pub fn with_budget(max_segments: usize) -> Partitioner {
+        Partitioner {
+            max_segments,
+            cdt: ConstrainedDelaunayTriangulation::new(),
+            arr: Arrangement::new(),
+            section: Vec::new(),
+            fverts: Vec::new(),
+            diagonal: Vec::new(),
+            finfo: Vec::new(),
+            edge_keys: Vec::new(),
+            clipped: Vec::new(),
+            by_qmax: Vec::new(),
+            morton: Vec::new(),
+            cover: Vec::new(),
+            handles: Vec::new(),
+            fast_paths: true,
+            last_path: PathTaken::None,
+        }
+    }
+
+    /// Enable or disable the fast paths (on by default). With them off every call takes the
+    /// general path, which must give the same regions.
+    pub fn set_fast_paths(&mut self, on: bool) {
+        self.fast_paths = on;
+    }
+
+    /// Which path the last successful or failed call of [`Partitioner::partition`] took.
+    pub fn last_path(&self) -> PathTaken {
+        self.last_path
+    }
+
+    /// Partition `section` (a simple polygon, either orientation; convex sections take the
+    /// fast paths) among `facets`. Regions are sorted `None` first, then by id; areas are in
+    /// the caller's units.
+    pub fn partition(
+        &mut self,
+        section: &[DVec2],
+        facets: &[Facet],
+    ) -> Result<Partition, PartitionError> {
+        self.last_path = PathTaken::None;
+        let frame = self.load_section(section)?;
+        let section_area_n = polygon_area(&self.section);
+        let s2 = frame.s * frame.s;
+        let section_area = section_area_n * s2;
+        let convex = is_convex(&self.section);
+        self.load_facets(facets, &frame)?;
+        self.find_diagonals();
+        let mtol = tol::PARTITION_MERGE_REL;
+
+        // Clip every facet edge to the section (convex) or its bounding box.
+        self.clipped.clear();
+        let (smin, smax) = bounds(&self.section);
+        for fi in 0..self.finfo.len() {
+            let f = self.finfo[fi];
+            let mut crosses = false;
+            for k in 0..f.len {
+                if self.diagonal[f.start + k] {
+                    continue;
+                }
+                let a = self.fverts[f.start + k];
+                let b = self.fverts[f.start + next(k, f.len)];
+                // canonical direction: facets sharing the edge clip it bit-identically
+                let (a, b) = if (a.x, a.y) <= (b.x, b.y) {
+                    (a, b)
+                } else {
+                    (b, a)
+                };
+                let range = if convex {
+                    clip_convex(a, b - a, 0.0, 1.0, &self.section, 1.0)
+                } else {
+                    clip_box(a, b - a, 0.0, 1.0, smin, smax)
+                };
+                let Some((t0, t1)) = range else { continue };
+                let p0 = point_at(a, b, t0);
+                let p1 = point_at(a, b, t1);
+                if (p1 - p0).length_squared() <= mtol * mtol {
+                    continue;
+                }
+                if convex && !crosses {
+                    let mid = 0.5 * (p0 + p1);
+                    crosses = inside_convex_by(mid, &self.section, mtol);
+                }
+                let kind = |t: f64| {
+                    if t == 0.0 || t == 1.0 {
+                        PointKind::FacetVertex
+                    } else {
+                        PointKind::Border
+                    }
+                };
+                self.clipped.push((p0, p1, [kind(t0), kind(t1)]));
+            }
+            self.finfo[fi].crosses = crosses || !convex;
+        }
+        // a group crosses if any member does (representatives have the lowest index)
+        for fi in 0..self.finfo.len() {
+            let g = self.group_of(fi) as usize;
+            self.finfo[g].crosses |= self.finfo[fi].crosses;
+        }
+        for fi in 0..self.finfo.len() {
+            let g = self.group_of(fi) as usize;
+            self.finfo[fi].crosses = self.finfo[g].crosses;
+        }
+
+        if convex
+            && self.fast_paths
+            && let Some((id, path)) = self.fast_path()
+        {
+            self.last_path = path;
+            return Ok(Partition {
+                regions: vec![Region {
+                    id,
+                    area: section_area,
+                    triangles: fan(section),
+                }],
+                section_area,
+            });
+        }
+        self.last_path = PathTaken::General;
+        self.general_path(&frame, convex, section_area_n, smin, smax)
+    }
+
+    /// Validate and normalise the section into `self.section` (CCW, no repeated vertices).
+    fn load_section(&mut self, section: &[DVec2]) -> Result<Frame, PartitionError> {
+        if section.len() < 3 {
+            return Err(PartitionError::BadInput(
+                "section needs at least 3 vertices".into(),
+            ));
+        }
+        if !section.iter().all(|p| finite_bounded(*p)) {
+            return Err(PartitionError::BadInput(
+                "section has non-finite or huge coordinates".into(),
+            ));
+        }
+        let (lo, hi) = bounds(section);
+        let c0 = 0.5 * (lo + hi);
+        // area centroid relative to the box centre
+        let mut a2 = 0.0;
+        let mut cen = DVec2::ZERO;
+        for k in 0..section.len() {
+            let p = section[k] - c0;
+            let q = section[next(k, section.len())] - c0;
+            let w = p.perp_dot(q);
+            a2 += w;
+            cen += (p + q) * w;
+        }
+        if !(a2.abs() > 0.0) {
+            return Err(PartitionError::BadInput("section has zero area".into()));
+        }
+        let c = c0 + cen / (3.0 * a2);
+        let s = section
+            .iter()
+            .map(|p| (*p - c).length())
+            .fold(0.0, f64::max);
+        if !(s > 0.0 && s.is_finite() && finite_bounded(c)) {
+            return Err(PartitionError::BadInput("section is degenerate".into()));
+        }
+        let frame = Frame { c, s };
+        self.section.clear();
+        for p in section {
+            let q = frame.to(*p);
+            if self
+                .section
+                .last()
+                .is_none_or(|l| (*l - q).length_squared() > MERGE2)
+            {
+                self.section.push(q);
+            }
+        }
+        while self.section.len() > 1
+            && (self.section[0] - *self.section.last().unwrap()).length_squared() <= MERGE2
+        {
+            self.section.pop();
+        }
+        if a2 < 0.0 {
+            self.section.reverse();
+        }
+        let area = polygon_area(&self.section);
+        if self.section.len() < 3 || !(area > tol::PARTITION_MERGE_REL) {
+            return Err(PartitionError::BadInput("section has zero area".into()));
+        }
+        Ok(frame)
+    }
+
+    /// Validate all facets and normalise those that can touch the section.
+    fn load_facets(&mut self, facets: &[Facet], frame: &Frame) -> Result<(), PartitionError> {
+        self.fverts.clear();
+        self.finfo.clear();
+        let (smin, smax) = bounds(&self.section);
+        let mtol = tol::PARTITION_MERGE_REL;
+        for f in facets {
+            let q = f.inv_depth;
+            let ok = q.is_finite()
+                && q.abs().max_element() <= tol::PARTITION_MAX_COORD
+                && f.verts.iter().all(|p| finite_bounded(*p));
+            if !ok {
+                return Err(PartitionError::BadInput(format!(
+                    "facet {} has non-finite or huge values",
+                    f.id
+                )));
+            }
+            if f.verts.len() < 3 {
+                continue;
+            }
+            let start = self.fverts.len();
+            let mut bmin = DVec2::splat(f64::INFINITY);
+            let mut bmax = DVec2::splat(f64::NEG_INFINITY);
+            for p in &f.verts {
+                let v = frame.to(*p);
+                bmin = bmin.min(v);
+                bmax = bmax.max(v);
+                self.fverts.push(v);
+            }
+            let len = f.verts.len();
+            let overlaps = bmin.x <= smax.x + mtol
+                && bmin.y <= smax.y + mtol
+                && bmax.x >= smin.x - mtol
+                && bmax.y >= smin.y - mtol;
+            let area = polygon_area(&self.fverts[start..]);
+            let extent = (bmax - bmin).max_element();
+            if !overlaps || !(area.abs() > mtol * mtol * extent.max(1.0)) {
+                self.fverts.truncate(start);
+                continue;
+            }
+            let qn = DVec3::new(
+                q.x * frame.s,
+                q.y * frame.s,
+                q.x * frame.c.x + q.y * frame.c.y + q.z,
+            );
+            let qscale = qn.abs().element_sum();
+            if !qscale.is_finite() {
+                return Err(PartitionError::BadInput(format!(
+                    "facet {} inverse depth overflows",
+                    f.id
+                )));
+            }
+            let orient = if area > 0.0 { 1.0 } else { -1.0 };
+            let convex = is_convex_oriented(&self.fverts[start..], orient);
+            self.finfo.push(FacetInfo {
+                id: f.id,
+                start,
+                len,
+                bmin,
+                bmax,
+                q: qn,
+                qscale,
+                qmax: self
+                    .section
+                    .iter()
+                    .map(|p| qn.x * p.x + qn.y * p.y + qn.z)
+                    .fold(f64::NEG_INFINITY, f64::max),
+                convex,
+                orient,
+                crosses: false,
+                group: self.finfo.len() as u32,
+            });
+        }
+        Ok(())
+    }
+
+    /// Mark edges shared by two coplanar facets of one id lying on opposite sides of it.
+    fn find_diagonals(&mut self) {
+        self.diagonal.clear();
+        self.diagonal.resize(self.fverts.len(), false);
+        if self.finfo.len() < 2 {
+            return;
+        }
+        // no id shared by two facets: no diagonal (quick check for few facets)
+        if self.finfo.len() <= 16
+            && self
+                .finfo
+                .iter()
+                .enumerate()
+                .all(|(i, f)| self.finfo[i + 1..].iter().all(|g| g.id != f.id))
+        {
+            return;
+        }
+        self.edge_keys.clear();
+        for (fi, f) in self.finfo.iter().enumerate() {
+            for k in 0..f.len {
+                let a = self.fverts[f.start + k];
+                let b = self.fverts[f.start + next(k, f.len)];
+                let (lo, hi) = if (a.x, a.y) <= (b.x, b.y) {
+                    (a, b)
+                } else {
+                    (b, a)
+                };
+                let key = [
+                    lo.x.to_bits(),
+                    lo.y.to_bits(),
+                    hi.x.to_bits(),
+                    hi.y.to_bits(),
+                ];
+                self.edge_keys.push((f.id, key, fi as u32, k as u32));
+            }
+        }
+        self.edge_keys.sort_unstable();
+        for w in 0..self.edge_keys.len().saturating_sub(1) {
+            let (ida, ka, fa, va) = self.edge_keys[w];
+            let (idb, kb, fb, vb) = self.edge_keys[w + 1];
+            if ida != idb || ka != kb || fa == fb {
+                continue;
+            }
+            let (f, g) = (self.finfo[fa as usize], self.finfo[fb as usize]);
+            if !coplanar(&f, &g) {
+                continue;
+            }
+            // effective (CCW) direction of the edge in each facet: opposite sides if reversed
+            let dir = |fi: &FacetInfo, v: u32| {
+                let a = self.fverts[fi.start + v as usize];
+                let b = self.fverts[fi.start + next(v as usize, fi.len)];
+                (b - a) * fi.orient
+            };
+            if dir(&f, va).dot(dir(&g, vb)) < 0.0 {
+                self.diagonal[f.start + va as usize] = true;
+                self.diagonal[g.start + vb as usize] = true;
+                // join the groups (representative: lowest facet index)
+                let (ra, rb) = (self.group_of(fa as usize), self.group_of(fb as usize));
+                let (lo, hi) = (ra.min(rb), ra.max(rb));
+                self.finfo[hi as usize].group = lo;
+            }
+        }
+    }
+
+    /// Group representative of facet `i` (path halving; bounded by the number of facets).
+    fn group_of(&mut self, mut i: usize) -> u32 {
+        while self.finfo[i].group as usize != i {
+            let g = self.finfo[self.finfo[i].group as usize].group;
+            self.finfo[i].group = g;
+            i = g as usize;
+        }
+        i as u32
+    }
+
+    /// The single visible id if a fast path applies (`Some(None)`: nothing seen).
+    fn fast_path(&self) -> Option<(Option<u32>, PathTaken)> {
+        let sec = &self.section;
+        // facets not crossing the interior cover the whole section or none of it
+        let covers = |f: &FacetInfo| {
+            !f.crosses
+                && DVec2::ZERO.cmpge(f.bmin).all()
+                && DVec2::ZERO.cmple(f.bmax).all()
+                && point_in_polygon(DVec2::ZERO, &self.fverts[f.start..f.start + f.len])
+        };
+        let all_clear = self.finfo.iter().all(|f| !f.crosses);
+        if all_clear {
+            // fast path 1: no edge inside; no depth flip between covering facets
+            let mut best: Option<&FacetInfo> = None;
+            for (i, f) in self.finfo.iter().enumerate() {
+                if !covers(f) {
+                    continue;
+                }
+                for g in self.finfo[i + 1..].iter() {
+                    if g.id != f.id && covers(g) && !coplanar(f, g) && flips_on(f, g, sec) {
+                        return None;
+                    }
+                }
+                best = match best {
+                    None => Some(f),
+                    Some(b) if b.id == f.id => Some(b),
+                    Some(b) if beats_everywhere(f, b, sec) => Some(f),
+                    Some(b) if beats_everywhere(b, f, sec) => Some(b),
+                    // a depth tie on part of the section only: let the general path decide
+                    Some(_) => return None,
+                };
+            }
+            return Some((best.map(|f| f.id), PathTaken::NoEdge));
+        }
+        // fast path 2: one covering facet in front of all others over the whole section
+        for f in self.finfo.iter() {
+            if covers(f)
+                && self
+                    .finfo
+                    .iter()
+                    .all(|g| g.id == f.id || beats_everywhere(f, g, sec))
+            {
+                return Some((Some(f.id), PathTaken::Cover));
+            }
+        }
+        None
+    }
+
+    fn general_path(
+        &mut self,
+        frame: &Frame,
+        convex: bool,
+        section_area_n: f64,
+        smin: DVec2,
+        smax: DVec2,
+    ) -> Result<Partition, PartitionError> {
+        let mtol = tol::PARTITION_MERGE_REL;
+        self.arr.clear();
+        let n = self.section.len();
+        for k in 0..n {
+            self.arr.add_segment(
+                self.section[k],
+                self.section[next(k, n)],
+                [PointKind::SectionVertex; 2],
+                true,
+            );
+        }
+        for &(a, b, kinds) in &self.clipped {
+            self.arr.add_segment(a, b, kinds, false);
+        }
+        // depth-flip segments of overlapping facet pairs
+        for i in 0..self.finfo.len() {
+            for j in (i + 1)..self.finfo.len() {
+                let (f, g) = (self.finfo[i], self.finfo[j]);
+                if f.id == g.id || coplanar(&f, &g) {
+                    continue;
+                }
+                let bmin = f.bmin.max(g.bmin);
+                let bmax = f.bmax.min(g.bmax);
+                if bmin.x > bmax.x + mtol || bmin.y > bmax.y + mtol {
+                    continue;
+                }
+                if let Some((a, b)) = self.flip_segment(&f, &g, convex, smin, smax) {
+                    self.arr.add_segment(a, b, [PointKind::Crossing; 2], false);
+                }
+                if self.arr.num_segments() > self.max_segments {
+                    break;
+                }
+            }
+        }
+        let nseg = self.arr.num_segments();
+        if nseg > self.max_segments {
+            return Err(PartitionError::TooComplex { segments: nseg });
+        }
+        let max_points = self.max_segments.saturating_mul(POINTS_PER_SEGMENT);
+        self.arr.build(mtol, max_points).map_err(|e| match e {
+            ArrangementError::TooManyPoints(_) => PartitionError::TooComplex { segments: nseg },
+        })?;
+
+        // Triangulate the arrangement.
+        self.cdt.clear();
+        self.handles.clear();
+        let npts = self.arr.points.len();
+        // insertion order: section vertices first (the hull), then along a Morton curve so
+        // that spade's last-vertex hint keeps point location walks short
+        self.morton.clear();
+        for (k, p) in self.arr.points.iter().enumerate() {
+            let key = if k < n {
+                k as u64
+            } else {
+                n as u64 + morton(*p)
+            };
+            self.morton.push((key, k as u32));
+        }
+        if npts > 16 {
+            self.morton.sort_unstable();
+        }
+        let dummy = FixedVertexHandle::from_index(0);
+        self.handles.resize(npts, dummy);
+        for &(_, k) in &self.morton {
+            let p = self.arr.points[k as usize];
+            let h = self
+                .cdt
+                .insert(Point2::new(p.x, p.y))
+                .map_err(|e| PartitionError::BadInput(format!("triangulation: {e:?}")))?;
+            self.handles[k as usize] = h;
+        }
+        for (e, &border) in self.arr.edges.iter().zip(&self.arr.border_only) {
+            // a convex section is the triangulation's hull: its border needs no constraints
+            if convex && border {
+                continue;
+            }
+            let (a, b) = (self.handles[e[0] as usize], self.handles[e[1] as usize]);
+            if a == b {
+                return Err(PartitionError::Failed("merged points coincide".into()));
+            }
+            if self.cdt.try_add_constraint(a, b).is_empty() {
+                return Err(PartitionError::Failed(
+                    "triangulation refused a constraint".into(),
+                ));
+            }
+        }
+
+        // Classify every triangle by its centroid; facets scanned front to back.
+        self.by_qmax.clear();
+        self.by_qmax.extend(0..self.finfo.len() as u32);
+        let finfo = &self.finfo;
+        self.by_qmax
+            .sort_unstable_by(|&a, &b| finfo[b as usize].qmax.total_cmp(&finfo[a as usize].qmax));
+        let mut regions: Vec<Region> = Vec::new();
+        let s2 = frame.s * frame.s;
+        let mut total = 0.0;
+        for face in self.cdt.inner_faces() {
+            let [p0, p1, p2] = face.positions().map(|p| DVec2::new(p.x, p.y));
+            let a2 = (p1 - p0).perp_dot(p2 - p0);
+            if !(a2 > 0.0) {
+                continue;
+            }
+            let cen = (p0 + p1 + p2) / 3.0;
+            if !convex && !point_in_polygon(cen, &self.section) {
+                continue;
+            }
+            let id = front_most(
+                &self.finfo,
+                &self.by_qmax,
+                &self.fverts,
+                &mut self.cover,
+                cen,
+            );
+            let area = 0.5 * a2 * s2;
+            total += 0.5 * a2;
+            let tri = [frame.from(p0), frame.from(p1), frame.from(p2)];
+            // a sliver (area at rounding level) can turn clockwise when mapped back to the
+            // caller's coordinates: its area is counted, the triangle is not reported
+            let keep = (tri[1] - tri[0]).perp_dot(tri[2] - tri[0]) > 0.0;
+            let r = match regions.iter().position(|r| r.id == id) {
+                Some(k) => &mut regions[k],
+                None => {
+                    regions.push(Region {
+                        id,
+                        area: 0.0,
+                        triangles: Vec::new(),
+                    });
+                    regions.last_mut().unwrap()
+                }
+            };
+            r.area += area;
+            if keep {
+                r.triangles.push(tri);
+            }
+        }
+        if !((total - section_area_n).abs() <= tol::PARTITION_AREA_REL * section_area_n) {
+            return Err(PartitionError::Failed(format!(
+                "area not conserved: {total} vs {section_area_n} (normalised)"
+            )));
+        }
+        regions.sort_by_key(|r| r.id);
+        Ok(Partition {
+            regions,
+            section_area: section_area_n * s2,
+        })
+    }
+
+    /// The segment of the line `q_f = q_g` inside the section and both facets (facets that are
+    /// not convex: their bounding boxes).
+    fn flip_segment(
+        &self,
+        f: &FacetInfo,
+        g: &FacetInfo,
+        convex: bool,
+        smin: DVec2,
+        smax: DVec2,
+    ) -> Option<(DVec2, DVec2)> {
+        let dq = f.q - g.q;
+        let nrm = DVec2::new(dq.x, dq.y);
+        let len = nrm.length();
+        if !(len > 0.0) {
+            return None;
+        }
+        // closest point of the line to the origin and its direction
+        let p0 = nrm * (-dq.z / (len * len));
+        if p0.length() > 1.0 + tol::PARTITION_MERGE_REL {
+            return None; // the section lies in the unit disk
+        }
+        let d = nrm.perp() / len;
+        let (t0, t1) = (-2.0, 2.0);
+        let (t0, t1) = if convex {
+            clip_convex(p0, d, t0, t1, &self.section, 1.0)?
+        } else {
+            clip_box(p0, d, t0, t1, smin, smax)?
+        };
+        let mut range = (t0, t1);
+        for h in [f, g] {
+            range = if h.convex {
+                let verts = &self.fverts[h.start..h.start + h.len];
+                clip_convex(p0, d, range.0, range.1, verts, h.orient)?
+            } else {
+                clip_box(p0, d, range.0, range.1, h.bmin, h.bmax)?
+            };
+        }
+        let (a, b) = (p0 + d * range.0, p0 + d * range.1);
+        ((b - a).length() > tol::PARTITION_MERGE_REL).then_some((a, b))
+    }
+}
+
+/// Morton (Z-order) key of a normalised point (the section lies in [-1, 1]^2), 2 x 24 bits.
+fn morton(p: DVec2) -> u64 {
+    let quant = |x: f64| (((x + 1.0) * 0.5).clamp(0.0, 1.0) * 16_777_215.0) as u64;
+    let spread = |mut v: u64| {
+        // interleave: bit i goes to bit 2i
+        v &= 0xff_ffff;
+        v = (v | (v << 16)) & 0x0000_ffff_0000_ffff;
+        v = (v | (v << 8)) & 0x00ff_00ff_00ff_00ff;
+        v = (v | (v << 4)) & 0x0f0f_0f0f_0f0f_0f0f;
+        v = (v | (v << 2)) & 0x3333_3333_3333_3333;
+        v = (v | (v << 1)) & 0x5555_5555_5555_5555;
+        v
+    };
+    spread(quant(p.x)) | (spread(quant(p.y)) << 1)
+}
+
+/// Front-most id at `p`: largest inverse depth; ties within the depth tolerance go to the
+/// lowest id. `by_qmax` lists facet indices by decreasing `qmax`; `cover` is scratch.
+fn front_most(
+    finfo: &[FacetInfo],
+    by_qmax: &[u32],
+    fverts: &[DVec2],
+    cover: &mut Vec<(f64, u32)>,
+    p: DVec2,
+) -> Option<u32> {
+    // step 1: covering facets, scanned by decreasing qmax until none can reach the best q
+    cover.clear();
+    let mut best: Option<(f64, f64)> = None; // (q, qscale)
+    for &fi in by_qmax {
+        let f = &finfo[fi as usize];
+        if let Some((bq, bs)) = best
+            && f.qmax < bq - tol::PARTITION_DEPTH_TIE_REL * (bs + f.qscale)
+        {
+            break; // this and all later facets are behind the best everywhere
+        }
+        if covers_point(f, p, fverts) {
+            let q = f.q.x * p.x + f.q.y * p.y + f.q.z;
+            cover.push((q, fi));
+            if best.is_none_or(|(bq, _)| q > bq) {
+                best = Some((q, f.qscale));
+            }
+        }
+    }
+    let (bq, bs) = best?;
+    // step 2: lowest id among those tied with the best
+    let mut id = u32::MAX;
+    for &(q, fi) in cover.iter() {
+        let f = &finfo[fi as usize];
+        if f.id < id && bq - q <= tol::PARTITION_DEPTH_TIE_REL * (bs + f.qscale) {
+            id = f.id;
+        }
+    }
+    Some(id)
+}
+
+fn covers_point(f: &FacetInfo, p: DVec2, fverts: &[DVec2]) -> bool {
+    p.cmpge(f.bmin).all()
+        && p.cmple(f.bmax).all()
+        && point_in_polygon(p, &fverts[f.start..f.start + f.len])
+}
+
+fn finite_bounded(p: DVec2) -> bool {
+    p.is_finite() && p.abs().max_element() <= tol::PARTITION_MAX_COORD
+}
+
+/// Two facets have equal inverse depth over the whole unit-radius section (within tolerance).
+fn coplanar(f: &FacetInfo, g: &FacetInfo) -> bool {
+    (f.q - g.q).abs().element_sum() <= tol::PARTITION_DEPTH_TIE_REL * (f.qscale + g.qscale)
+}
+
+/// The depth order of `f` and `g` strictly changes between the section's vertices.
+fn flips_on(f: &FacetInfo, g: &FacetInfo, sec: &[DVec2]) -> bool {
+    let t = tol::PARTITION_DEPTH_TIE_REL * (f.qscale + g.qscale);
+    let (mut pos, mut neg) = (false, false);
+    for p in sec {
+        let d = (f.q.x - g.q.x) * p.x + (f.q.y - g.q.y) * p.y + (f.q.z - g.q.z);
+        pos |= d > t;
+        neg |= d < -t;
+    }
+    pos && neg
+}
+
+/// `f` wins over `g` at every point of the (convex) section, by the rule of `front_most`.
+fn beats_everywhere(f: &FacetInfo, g: &FacetInfo, sec: &[DVec2]) -> bool {
+    if coplanar(f, g) {
+        return f.id <= g.id;
+    }
+    let t = tol::PARTITION_DEPTH_TIE_REL * (f.qscale + g.qscale);
+    // affine difference: its minimum over a convex polygon is at a vertex
+    sec.iter().all(|p| {
+        let d = (f.q.x - g.q.x) * p.x + (f.q.y - g.q.y) * p.y + (f.q.z - g.q.z);
+        d > t || (d >= -t && f.id <= g.id)
+    })
+}
+
+/// `a + t (b - a)`, returning the end points bit-exactly at t = 0 and t = 1.
+fn point_at(a: DVec2, b: DVec2, t: f64) -> DVec2 {
+    if t == 0.0 {
+        a
+    } else if t == 1.0 {
+        b
+    } else {
+        a + (b - a) * t
+    }
+}
+
+/// Index after `k` in a cycle of `n` (no integer division in the hot loops).
+#[inline]
+fn next(k: usize, n: usize) -> usize {
+    if k + 1 == n { 0 } else { k + 1 }
+}
+
+/// Signed area (positive counter-clockwise).
+fn polygon_area(poly: &[DVec2]) -> f64 {
+    let n = poly.len();
+    if n < 3 {
+        return 0.0;
+    }
+    let o = poly[0];
+    let mut a2 = 0.0;
+    for k in 1..n - 1 {
+        a2 += (poly[k] - o).perp_dot(poly[k + 1] - o);
+    }
+    0.5 * a2
+}
+
+fn bounds(poly: &[DVec2]) -> (DVec2, DVec2) {
+    poly.iter().fold(
+        (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)),
+        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+    )
+}
+
+/// Convex with orientation `orient` (+1 CCW, -1 CW); collinear vertices allowed.
+fn is_convex_oriented(poly: &[DVec2], orient: f64) -> bool {
+    let n = poly.len();
+    for k in 0..n {
+        let (k1, k2) = (next(k, n), next(next(k, n), n));
+        let e0 = poly[k1] - poly[k];
+        let e1 = poly[k2] - poly[k1];
+        let c = e0.perp_dot(e1) * orient;
+        // c < -tol |e0| |e1| without square roots
+        if c < 0.0 && c * c > MERGE2 * e0.length_squared() * e1.length_squared() {
+            return false;
+        }
+    }
+    true
+}
+
+fn is_convex(poly: &[DVec2]) -> bool {
+    is_convex_oriented(poly, 1.0)
+}
+
+/// Parameter range of `p + t d`, `t` in `[t0, t1]`, inside the convex polygon `poly` of
+/// orientation `orient` (Cyrus-Beck); `None` if empty.
+fn clip_convex(
+    p: DVec2,
+    d: DVec2,
+    mut t0: f64,
+    mut t1: f64,
+    poly: &[DVec2],
+    orient: f64,
+) -> Option<(f64, f64)> {
+    let n = poly.len();
+    for k in 0..n {
+        let e0 = poly[k];
+        let edge = (poly[next(k, n)] - e0) * orient;
+        // inside: edge x (x - e0) >= 0
+        let f0 = edge.perp_dot(p - e0);
+        let fd = edge.perp_dot(d);
+        if fd == 0.0 {
+            if f0 < 0.0 {
+                return None;
+            }
+        } else {
+            let t = -f0 / fd;
+            if fd > 0.0 {
+                t0 = t0.max(t);
+            } else {
+                t1 = t1.min(t);
+            }
+        }
+        if !(t0 <= t1) {
+            return None;
+        }
+    }
+    Some((t0, t1))
+}
+
+/// Parameter range of `p + t d`, `t` in `[t0, t1]`, inside the box (Liang-Barsky).
+fn clip_box(
+    p: DVec2,
+    d: DVec2,
+    mut t0: f64,
+    mut t1: f64,
+    lo: DVec2,
+    hi: DVec2,
+) -> Option<(f64, f64)> {
+    for axis in 0..2 {
+        let (pa, da) = (p[axis], d[axis]);
+        if da == 0.0 {
+            if pa < lo[axis] || pa > hi[axis] {
+                return None;
+            }
+        } else {
+            let (ta, tb) = ((lo[axis] - pa) / da, (hi[axis] - pa) / da);
+            t0 = t0.max(ta.min(tb));
+            t1 = t1.min(ta.max(tb));
+        }
+        if !(t0 <= t1) {
+            return None;
+        }
+    }
+    Some((t0, t1))
+}
+
+/// `p` is inside the CCW convex polygon by more than `margin` from every edge line.
+fn inside_convex_by(p: DVec2, poly: &[DVec2], margin: f64) -> bool {
+    let n = poly.len();
+    (0..n).all(|k| {
+        let e0 = poly[k];
+        let edge = poly[next(k, n)] - e0;
+        let c = edge.perp_dot(p - e0);
+        // c > margin |edge| without a square root
+        c > 0.0 && c * c > margin * margin * edge.length_squared()
+    })
+}
+
+/// Even-odd point in polygon. The edge test orders each edge's end points by y before
+/// computing, so two polygons sharing an edge (in either direction) decide it identically.
+fn point_in_polygon(p: DVec2, poly: &[DVec2]) -> bool {
+    let n = poly.len();
+    let mut inside = false;
+    for k in 0..n {
+        let a = poly[k];
+        let b = poly[next(k, n)];
+        if (a.y > p.y) != (b.y > p.y) {
+            let (lo, hi) = if a.y < b.y { (a, b) } else { (b, a) };
+            // p left of the upward edge: the ray to +x crosses it
+            if (hi - lo).perp_dot(p - lo) > 0.0 {
+                inside = !inside;
+            }
+        }
+    }
+    inside
+}
+
+/// Fan triangulation of a convex section in the caller's coordinates, counter-clockwise.
+fn fan(section: &[DVec2]) -> Vec<[DVec2; 3]> {
+    let n = section.len();
+    let rev = polygon_area(section) < 0.0;
+    let at = |k: usize| if rev { section[n - 1 - k] } else { section[k] };
+    let mut tris = Vec::with_capacity(n.saturating_sub(2));
+    for k in 1..n.saturating_sub(1) {
+        let t = [at(0), at(k), at(k + 1)];
+        if (t[1] - t[0]).perp_dot(t[2] - t[0]) > 0.0 {
+            tris.push(t);
+        }
+    }
+    tris
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn v(x: f64, y: f64) -> DVec2 {
+        DVec2::new(x, y)
+    }
+
+    fn facet(id: u32, verts: &[DVec2], q: DVec3) -> Facet {
+        Facet {
+            id,
+            verts: verts.to_vec(),
+            inv_depth: q,
+        }
+    }
+
+    fn unit_square() -> Vec<DVec2> {
+        vec![v(0.0, 0.0), v(1.0, 0.0), v(1.0, 1.0), v(0.0, 1.0)]
+    }
+
+    fn areas(p: &Partition) -> Vec<(Option<u32>, f64)> {
+        p.regions.iter().map(|r| (r.id, r.area)).collect()
+    }
+
+    /// Run with and without fast paths; both must agree.
+    fn both(section: &[DVec2], facets: &[Facet]) -> (Partition, PathTaken) {
+        let mut fast = Partitioner::new();
+        let a = fast.partition(section, facets).unwrap();
+        let path = fast.last_path();
+        let mut slow = Partitioner::new();
+        slow.set_fast_paths(false);
+        let b = slow.partition(section, facets).unwrap();
+        assert_eq!(slow.last_path(), PathTaken::General);
+        let (aa, bb) = (areas(&a), areas(&b));
+        assert_eq!(aa.len(), bb.len(), "{aa:?} vs {bb:?}");
+        for (x, y) in aa.iter().zip(&bb) {
+            assert_eq!(x.0, y.0);
+            assert!((x.1 - y.1).abs() <= 1e-12, "{aa:?} vs {bb:?}");
+        }
+        (a, path)
+    }
+
+    #[test]
+    fn point_in_polygon_is_exactly_once_across_a_shared_edge() {
+        // two triangles sharing the edge (0,0)-(1,0.3), given in opposite directions
+        let t1 = [v(0.0, 0.0), v(1.0, 0.3), v(0.2, 1.0)];
+        let t2 = [v(1.0, 0.3), v(0.0, 0.0), v(0.7, -1.0)];
+        let mut s = 12345u64;
+        for _ in 0..20000 {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let x = (s >> 11) as f64 / (1u64 << 53) as f64;
+            // points on or within rounding of the shared edge
+            let p = v(x, 0.3 * x + ((s & 7) as f64 - 3.5) * 1e-17);
+            let a = point_in_polygon(p, &t1);
+            let b = point_in_polygon(p, &t2);
+            if x > 1e-9 && x < 1.0 - 1e-9 {
+                assert!(a != b, "point {p:?} in both or neither");
+            }
+        }
+    }
+
+    #[test]
+    fn clip_convex_and_box_agree_on_a_square() {
+        let sq = unit_square();
+        let (p, d) = (v(-1.0, 0.25), v(3.0, 0.5));
+        let a = clip_convex(p, d, 0.0, 1.0, &sq, 1.0).unwrap();
+        let b = clip_box(p, d, 0.0, 1.0, v(0.0, 0.0), v(1.0, 1.0)).unwrap();
+        assert!((a.0 - 1.0 / 3.0).abs() < 1e-15 && (a.1 - 2.0 / 3.0).abs() < 1e-15);
+        assert!((a.0 - b.0).abs() < 1e-15 && (a.1 - b.1).abs() < 1e-15);
+        assert!(clip_convex(v(-1.0, 2.0), v(3.0, 0.0), 0.0, 1.0, &sq, 1.0).is_none());
+    }
+
+    #[test]
+    fn morton_interleaves_bits() {
+        assert_eq!(morton(v(-1.0, -1.0)), 0);
+        assert_eq!(morton(v(1.0, -1.0)), 0x5555_5555_5555 & ((1 << 48) - 1));
+        assert_eq!(morton(v(-1.0, 1.0)), 0xaaaa_aaaa_aaaa & ((1 << 48) - 1));
+        // the lower-left quadrant comes before the lower-right, then the upper ones
+        let (a, b, c) = (
+            morton(v(-0.5, -0.5)),
+            morton(v(0.5, -0.5)),
+            morton(v(-0.5, 0.5)),
+        );
+        assert!(a < b && b < c);
+    }
+
+    #[test]
+    fn no_facets_is_one_empty_region() {
+        let (p, path) = both(&unit_square(), &[]);
+        assert_eq!(path, PathTaken::NoEdge);
+        assert_eq!(areas(&p), vec![(None, 1.0)]);
+        assert_eq!(p.regions[0].triangles.len(), 2);
+    }
+
+    #[test]
+    fn covering_facet_takes_the_no_edge_path() {
+        let big = facet(
+            7,
+            &[v(-5.0, -5.0), v(5.0, -5.0), v(0.0, 9.0)],
+            DVec3::new(0.0, 0.0, 1.0),
+        );
+        let (p, path) = both(&unit_square(), &[big]);
+        assert_eq!(path, PathTaken::NoEdge);
+        assert_eq!(areas(&p), vec![(Some(7), 1.0)]);
+    }
+
+    #[test]
+    fn front_covering_facet_takes_the_cover_path() {
+        let big = facet(
+            7,
+            &[v(-5.0, -5.0), v(5.0, -5.0), v(0.0, 9.0)],
+            DVec3::new(0.0, 0.0, 2.0),
+        );
+        let small = facet(
+            3,
+            &[v(0.2, 0.2), v(0.8, 0.2), v(0.5, 0.9)],
+            DVec3::new(0.0, 0.0, 1.0),
+        );
+        let (p, path) = both(&unit_square(), &[small, big]);
+        assert_eq!(path, PathTaken::Cover);
+        assert_eq!(areas(&p), vec![(Some(7), 1.0)]);
+    }
+
+    #[test]
+    fn depth_flip_of_covering_facets_takes_the_general_path() {
+        let cover = [v(-5.0, -5.0), v(5.0, -5.0), v(0.0, 9.0)];
+        let a = facet(1, &cover, DVec3::new(1.0, 0.0, 1.0)); // q = x + 1
+        let b = facet(2, &cover, DVec3::new(-1.0, 0.0, 2.0)); // q = 2 - x
+        let (p, path) = both(&unit_square(), &[a, b]);
+        assert_eq!(path, PathTaken::General);
+        let ar = areas(&p);
+        assert_eq!(ar.len(), 2);
+        assert!(
+            (ar[0].1 - 0.5).abs() < 1e-14 && (ar[1].1 - 0.5).abs() < 1e-14,
+            "{ar:?}"
+        );
+    }
+
+    #[test]
+    fn inner_triangle_with_only_diagonal_edges_does_not_cover_the_section() {
+        // a hexagon of id 1 fanned around a small inner triangle (all of whose edges are
+        // internal diagonals), the section larger than the hexagon, a far facet of id 2 behind
+        let q = DVec3::new(0.0, 0.0, 2.0);
+        let (a, b, c) = (v(0.45, 0.45), v(0.55, 0.45), v(0.5, 0.55));
+        let (pa, pb, pc) = (v(0.3, 0.3), v(0.7, 0.3), v(0.5, 0.75));
+        let f = vec![
+            facet(1, &[a, b, c], q),
+            facet(1, &[a, pa, pb, b], q),
+            facet(1, &[b, pb, pc, c], q),
+            facet(1, &[c, pc, pa, a], q),
+            facet(
+                2,
+                &[v(-5.0, -5.0), v(5.0, -5.0), v(0.0, 9.0)],
+                DVec3::new(0.0, 0.0, 1.0),
+            ),
+        ];
+        let (p, path) = both(&unit_square(), &f);
+        assert_eq!(path, PathTaken::General);
+        let hex = polygon_area(&[pa, pb, pc]);
+        let ar = areas(&p);
+        assert!(
+            (ar[0].1 - hex).abs() < 1e-14 && (ar[1].1 - (1.0 - hex)).abs() < 1e-14,
+            "{ar:?}"
+        );
+    }
+
+    #[test]
+    fn quad_of_two_triangles_with_one_id_keeps_the_fast_path() {
+        // the diagonal crosses the section but is internal: not inserted
+        let q = DVec3::new(0.1, 0.2, 1.0);
+        let t1 = facet(4, &[v(-3.0, -3.0), v(4.0, -3.0), v(4.0, 4.0)], q);
+        let t2 = facet(4, &[v(-3.0, -3.0), v(4.0, 4.0), v(-3.0, 4.0)], q);
+        let (p, path) = both(&unit_square(), &[t1, t2]);
+        assert_eq!(path, PathTaken::NoEdge);
+        assert_eq!(areas(&p), vec![(Some(4), 1.0)]);
+    }
+}
