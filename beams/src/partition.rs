@@ -571,20 +571,19 @@ impl Partitioner {
         self.cdt.clear();
         self.handles.clear();
         let npts = self.arr.points.len();
-        // insertion order: section vertices first (the hull), then along a Morton curve so
-        // that spade's last-vertex hint keeps point location walks short
+        // insertion order: along a Morton curve so that spade's last-vertex hint keeps point
+        // location walks short, section vertices last (a pixel's four corners are cocircular:
+        // inserted first they send every incircle test to the slow exact path)
         self.morton.clear();
         for (k, p) in self.arr.points.iter().enumerate() {
             let key = if k < n {
-                k as u64
+                (1 << 48) + k as u64
             } else {
-                n as u64 + morton(*p)
+                morton(*p)
             };
             self.morton.push((key, k as u32));
         }
-        if npts > 16 {
-            self.morton.sort_unstable();
-        }
+        self.morton.sort_unstable();
         let dummy = FixedVertexHandle::from_index(0);
         self.handles.resize(npts, dummy);
         for &(_, k) in &self.morton {
