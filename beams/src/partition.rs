@@ -352,8 +352,16 @@ impl Partitioner {
                 && bmin.y <= smax.y + mtol
                 && bmax.x >= smin.x - mtol
                 && bmax.y >= smin.y - mtol;
-            let area = polygon_area(&self.fverts[start..]);
             let extent = (bmax - bmin).max_element();
+            // normalised coordinates so large that products overflow (a tiny section far from
+            // a huge facet): refuse instead of computing with infinities
+            if !(bmin.is_finite() && bmax.is_finite() && (extent * extent).is_finite()) {
+                return Err(PartitionError::BadInput(format!(
+                    "facet {} too far from the section for its size",
+                    f.id
+                )));
+            }
+            let area = polygon_area(&self.fverts[start..]);
             if !overlaps || !(area.abs() > mtol * mtol * extent.max(1.0)) {
                 self.fverts.truncate(start);
                 continue;

@@ -480,6 +480,18 @@ fn nan_inf_and_huge_inputs_are_bad_input() {
         p.partition(&[v(0.0, 0.0), v(1.0, 1.0), v(2.0, 2.0)], &[]),
         Err(PartitionError::BadInput(_))
     ));
+    // a tiny section far from a huge facet: normalised coordinates would overflow
+    let tiny = [v(0.0, 0.0), v(1e-200, 0.0), v(0.0, 1e-200)];
+    let far = [facet(
+        1,
+        &[v(-1e99, -1e99), v(1e99, -1e99), v(0.0, 1e99)],
+        DVec3::Z,
+    )];
+    match p.partition(&tiny, &far) {
+        Err(PartitionError::BadInput(_)) => {}
+        Ok(r) => check_invariants(&r, &tiny, 1e-9),
+        Err(e) => panic!("{e}"),
+    }
     // still usable afterwards
     let f = [facet(1, &ok, DVec3::Z)];
     check_invariants(&p.partition(&sec, &f).unwrap(), &sec, 1e-12);
