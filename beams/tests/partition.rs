@@ -770,6 +770,18 @@ proptest! {
         let p = Partitioner::new().partition(&sec, &f).unwrap();
         check_invariants(&p, &sec, 1e-9);
         compare_with_sampling(&p, &sec, &f, 120);
+        // every non-sliver triangle is labelled as the reference labels its centroid
+        for r in &p.regions {
+            for t in &r.triangles {
+                let (e0, e1, e2) = (t[1] - t[0], t[2] - t[1], t[0] - t[2]);
+                let longest = e0.length().max(e1.length()).max(e2.length());
+                // height of the triangle at least 1e-6: its centroid is far from any boundary
+                if 2.0 * shoelace(t) / longest > 1e-6 {
+                    let c = (t[0] + t[1] + t[2]) / 3.0;
+                    prop_assert_eq!(reference_front(c, &f), r.id, "triangle {:?}", t);
+                }
+            }
+        }
     }
 
     #[test]
