@@ -352,8 +352,16 @@ impl Partitioner {
                 && bmin.y <= smax.y + mtol
                 && bmax.x >= smin.x - mtol
                 && bmax.y >= smin.y - mtol;
-            let area = polygon_area(&self.fverts[start..]);
             let extent = (bmax - bmin).max_element();
+            // normalised coordinates so large that products overflow (a tiny section far from
+            // a huge facet): refuse instead of computing with infinities
+            if !(bmin.is_finite() && bmax.is_finite() && (extent * extent).is_finite()) {
+                return Err(PartitionError::BadInput(format!(
+                    "facet {} too far from the section for its size",
+                    f.id
+                )));
+            }
+            let area = polygon_area(&self.fverts[start..]);
             if !overlaps || !(area.abs() > mtol * mtol * extent.max(1.0)) {
                 self.fverts.truncate(start);
                 continue;
@@ -571,20 +579,19 @@ impl Partitioner {
         self.cdt.clear();
         self.handles.clear();
         let npts = self.arr.points.len();
-        // insertion order: section vertices first (the hull), then along a Morton curve so
-        // that spade's last-vertex hint keeps point location walks short
+        // insertion order: along a Morton curve so that spade's last-vertex hint keeps point
+        // location walks short, section vertices last (a pixel's four corners are cocircular:
+        // inserted first they send every incircle test to the slow exact path)
         self.morton.clear();
         for (k, p) in self.arr.points.iter().enumerate() {
             let key = if k < n {
-                k as u64
+                (1 << 48) + k as u64
             } else {
-                n as u64 + morton(*p)
+                morton(*p)
             };
             self.morton.push((key, k as u32));
         }
-        if npts > 16 {
-            self.morton.sort_unstable();
-        }
+        self.morton.sort_unstable();
         let dummy = FixedVertexHandle::from_index(0);
         self.handles.resize(npts, dummy);
         for &(_, k) in &self.morton {

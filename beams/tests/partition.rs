@@ -480,6 +480,18 @@ fn nan_inf_and_huge_inputs_are_bad_input() {
         p.partition(&[v(0.0, 0.0), v(1.0, 1.0), v(2.0, 2.0)], &[]),
         Err(PartitionError::BadInput(_))
     ));
+    // a tiny section far from a huge facet: normalised coordinates would overflow
+    let tiny = [v(0.0, 0.0), v(1e-200, 0.0), v(0.0, 1e-200)];
+    let far = [facet(
+        1,
+        &[v(-1e99, -1e99), v(1e99, -1e99), v(0.0, 1e99)],
+        DVec3::Z,
+    )];
+    match p.partition(&tiny, &far) {
+        Err(PartitionError::BadInput(_)) => {}
+        Ok(r) => check_invariants(&r, &tiny, 1e-9),
+        Err(e) => panic!("{e}"),
+    }
     // still usable afterwards
     let f = [facet(1, &ok, DVec3::Z)];
     check_invariants(&p.partition(&sec, &f).unwrap(), &sec, 1e-12);
@@ -758,6 +770,18 @@ proptest! {
         let p = Partitioner::new().partition(&sec, &f).unwrap();
         check_invariants(&p, &sec, 1e-9);
         compare_with_sampling(&p, &sec, &f, 120);
+        // every non-sliver triangle is labelled as the reference labels its centroid
+        for r in &p.regions {
+            for t in &r.triangles {
+                let (e0, e1, e2) = (t[1] - t[0], t[2] - t[1], t[0] - t[2]);
+                let longest = e0.length().max(e1.length()).max(e2.length());
+                // height of the triangle at least 1e-6: its centroid is far from any boundary
+                if 2.0 * shoelace(t) / longest > 1e-6 {
+                    let c = (t[0] + t[1] + t[2]) / 3.0;
+                    prop_assert_eq!(reference_front(c, &f), r.id, "triangle {:?}", t);
+                }
+            }
+        }
     }
 
     #[test]
