@@ -692,7 +692,7 @@ fn hostile_coordinates_never_panic_or_give_nan() {
         -0.0,
         f64::MIN_POSITIVE / 4.0,
     ];
-    let mut pick = |rng: &mut Rng| {
+    let pick = |rng: &mut Rng| {
         if rng.below(4) == 0 {
             specials[rng.below(specials.len())]
         } else {

@@ -294,23 +294,24 @@ impl<'a> Builder<'a> {
     ) -> ([Vec<Event>; 3], [Vec<Event>; 3], usize, usize) {
         let k = s.axis;
         let p = s.pos;
-        // Step 1: classify (every triangle of the node has an event on axis k).
-        for e in &events[k] {
-            self.side[e.tri as usize] = BOTH;
-        }
+        // Step 1: classify in one pass over axis k (every triangle of the node has a PLANAR
+        // event there, or a START before its END since the list is sorted).
         for e in &events[k] {
             let t = e.tri as usize;
             match e.kind {
-                END if e.pos <= p => self.side[t] = LEFT,
-                START if e.pos >= p => self.side[t] = RIGHT,
-                PLANAR => {
+                START => self.side[t] = if e.pos >= p { RIGHT } else { BOTH },
+                END => {
+                    if e.pos <= p {
+                        self.side[t] = LEFT;
+                    }
+                }
+                _ => {
                     self.side[t] = if e.pos < p || (e.pos == p && s.planar_left) {
                         LEFT
                     } else {
                         RIGHT
                     }
                 }
-                _ => {}
             }
         }
         // Step 2: count and collect straddlers (one START event each on axis k).
@@ -330,21 +331,25 @@ impl<'a> Builder<'a> {
                 }
             }
         }
-        // Step 3: stable filter of the one-sided triangles' events.
-        let mut lev: [Vec<Event>; 3] = Default::default();
+        // Step 3: stable filter of the one-sided triangles' events: the left ones compacted in
+        // place in the node's own list, the right ones copied out.
+        let mut lev = events;
         let mut rev: [Vec<Event>; 3] = Default::default();
-        for (j, ev) in events.into_iter().enumerate() {
-            let mut l = Vec::with_capacity(ev.len() / 2 + 2 * straddlers.len());
-            let mut r = Vec::with_capacity(ev.len() / 2 + 2 * straddlers.len());
-            for e in ev {
+        for (l, r) in lev.iter_mut().zip(rev.iter_mut()) {
+            r.reserve(l.len() / 2 + 2 * straddlers.len());
+            let mut w = 0;
+            for i in 0..l.len() {
+                let e = l[i];
                 match self.side[e.tri as usize] {
-                    LEFT => l.push(e),
+                    LEFT => {
+                        l[w] = e;
+                        w += 1;
+                    }
                     RIGHT => r.push(e),
                     _ => {}
                 }
             }
-            lev[j] = l;
-            rev[j] = r;
+            l.truncate(w);
         }
         // Step 4: new events of the straddlers clipped to each child, sorted, merged in.
         if !straddlers.is_empty() {
