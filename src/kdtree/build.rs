@@ -363,29 +363,35 @@ impl<'a> Builder<'a> {
             for j in 0..3 {
                 nlev[j].sort_unstable_by(ev_cmp);
                 nrev[j].sort_unstable_by(ev_cmp);
-                lev[j] = merge(std::mem::take(&mut lev[j]), &nlev[j]);
-                rev[j] = merge(std::mem::take(&mut rev[j]), &nrev[j]);
+                merge_into(&mut lev[j], &nlev[j]);
+                merge_into(&mut rev[j], &nrev[j]);
             }
         }
         (lev, rev, nl, nr)
     }
 }
 
-fn merge(a: Vec<Event>, b: &[Event]) -> Vec<Event> {
-    let mut out = Vec::with_capacity(a.len() + b.len());
-    let (mut i, mut j) = (0, 0);
-    while i < a.len() && j < b.len() {
-        if ev_cmp(&b[j], &a[i]).is_lt() {
-            out.push(b[j]);
-            j += 1;
+/// Merges the sorted `b` into the sorted `a` in place, from the back (no two events are equal:
+/// a triangle is in only one of the lists).
+fn merge_into(a: &mut Vec<Event>, b: &[Event]) {
+    let (n, m) = (a.len(), b.len());
+    if m == 0 {
+        return;
+    }
+    a.resize(n + m, b[0]);
+    let (mut i, mut j) = (n, m);
+    for k in (0..n + m).rev() {
+        if j == 0 {
+            break; // the rest of `a` is in place
+        }
+        if i > 0 && ev_cmp(&a[i - 1], &b[j - 1]).is_gt() {
+            a[k] = a[i - 1];
+            i -= 1;
         } else {
-            out.push(a[i]);
-            i += 1;
+            a[k] = b[j - 1];
+            j -= 1;
         }
     }
-    out.extend_from_slice(&a[i..]);
-    out.extend_from_slice(&b[j..]);
-    out
 }
 
 /// Bounds of the triangle clipped to the closed box `bx` (Sutherland-Hodgman against the six
@@ -470,9 +476,22 @@ mod tests {
     fn merge_keeps_order() {
         let e = |pos: f64, kind: u8, tri: u32| Event { pos, tri, kind };
         let a = vec![e(0.0, START, 0), e(1.0, END, 0), e(3.0, PLANAR, 2)];
-        let b = vec![e(1.0, START, 1), e(2.0, END, 1)];
-        let m = merge(a, &b);
-        assert!(m.windows(2).all(|w| ev_cmp(&w[0], &w[1]).is_le()));
-        assert_eq!(m.len(), 5);
+        let b = vec![
+            e(-1.0, START, 1),
+            e(1.0, START, 1),
+            e(2.0, END, 1),
+            e(4.0, END, 3),
+        ];
+        let mut want: Vec<Event> = a.iter().chain(&b).copied().collect();
+        want.sort_unstable_by(ev_cmp);
+        let mut m = a.clone();
+        merge_into(&mut m, &b);
+        assert_eq!(m.len(), 7);
+        for (x, y) in m.iter().zip(&want) {
+            assert!(ev_cmp(x, y).is_eq());
+        }
+        let mut only_b = Vec::new();
+        merge_into(&mut only_b, &b);
+        assert_eq!(only_b.len(), b.len());
     }
 }
