@@ -263,6 +263,8 @@ impl<'a> Builder<'a> {
                         (true, cost(nl + pp, nr))
                     } else if at_hi {
                         (false, cost(nl, nr + pp))
+                    } else if pp == 0 {
+                        (true, cost(nl, nr)) // the common case: nothing in the plane
                     } else {
                         let cl = cost(nl + pp, nr);
                         let cr = cost(nl, nr + pp);
