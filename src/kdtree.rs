@@ -1,16 +1,15 @@
 //! The KD-tree that serves every query (point rays, beams, cones).
 //!
-//! Built with the surface area heuristic in O(N log N) (Wald & Havran 2006, see
-//! [`build`](self::build)); nodes are 16 bytes in one Vec in depth-first order (the below child
-//! of inner node `i` is `i + 1`), leaf triangle indices in another Vec. Point rays use an
-//! ordered traversal with a fixed stack and the watertight ray/triangle test of Woop, Benthin &
-//! Wald 2013 (see [`tri`](self::tri)).
+//! Built with the surface area heuristic in O(N log N) (Wald & Havran 2006, module `build`);
+//! nodes are 16 bytes in one Vec in depth-first order (the below child of inner node `i` is
+//! `i + 1`), leaf triangle indices in another Vec. Point rays use an ordered traversal with a
+//! fixed stack and the watertight ray/triangle test of Woop, Benthin & Wald 2013 (module `tri`).
 //!
 //! Cells are closed boxes: the root box is [`KdTree::bounds`], and an inner node's children are
-//! `Aabb::split(axis, split)` of its box. A triangle is stored in every leaf whose box its
-//! clipped part reaches with positive extent in each non-flat axis; a triangle lying in a split
-//! plane is stored on one side only, and one touching the plane from one side only on that
-//! side.
+//! `Aabb::split(axis, split)` of its box. At each split a triangle goes below when its bounds
+//! clipped to the cell end at or before the plane, above when they start at or after it, and to
+//! both when they straddle it; a triangle lying in the plane goes to one side only (the one the
+//! SAH chose). A query lying exactly in a split plane must therefore visit both children.
 
 mod build;
 mod tri;
