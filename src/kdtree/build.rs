@@ -263,6 +263,8 @@ impl<'a> Builder<'a> {
                         (true, cost(nl + pp, nr))
                     } else if at_hi {
                         (false, cost(nl, nr + pp))
+                    } else if pp == 0 {
+                        (true, cost(nl, nr)) // the common case: nothing in the plane
                     } else {
                         let cl = cost(nl + pp, nr);
                         let cr = cost(nl, nr + pp);
@@ -294,23 +296,24 @@ impl<'a> Builder<'a> {
     ) -> ([Vec<Event>; 3], [Vec<Event>; 3], usize, usize) {
         let k = s.axis;
         let p = s.pos;
-        // Step 1: classify (every triangle of the node has an event on axis k).
-        for e in &events[k] {
-            self.side[e.tri as usize] = BOTH;
-        }
+        // Step 1: classify in one pass over axis k (every triangle of the node has a PLANAR
+        // event there, or a START before its END since the list is sorted).
         for e in &events[k] {
             let t = e.tri as usize;
             match e.kind {
-                END if e.pos <= p => self.side[t] = LEFT,
-                START if e.pos >= p => self.side[t] = RIGHT,
-                PLANAR => {
+                START => self.side[t] = if e.pos >= p { RIGHT } else { BOTH },
+                END => {
+                    if e.pos <= p {
+                        self.side[t] = LEFT;
+                    }
+                }
+                _ => {
                     self.side[t] = if e.pos < p || (e.pos == p && s.planar_left) {
                         LEFT
                     } else {
                         RIGHT
                     }
                 }
-                _ => {}
             }
         }
         // Step 2: count and collect straddlers (one START event each on axis k).
@@ -330,21 +333,25 @@ impl<'a> Builder<'a> {
                 }
             }
         }
-        // Step 3: stable filter of the one-sided triangles' events.
-        let mut lev: [Vec<Event>; 3] = Default::default();
+        // Step 3: stable filter of the one-sided triangles' events: the left ones compacted in
+        // place in the node's own list, the right ones copied out.
+        let mut lev = events;
         let mut rev: [Vec<Event>; 3] = Default::default();
-        for (j, ev) in events.into_iter().enumerate() {
-            let mut l = Vec::with_capacity(ev.len() / 2 + 2 * straddlers.len());
-            let mut r = Vec::with_capacity(ev.len() / 2 + 2 * straddlers.len());
-            for e in ev {
+        for (l, r) in lev.iter_mut().zip(rev.iter_mut()) {
+            r.reserve(l.len() / 2 + 2 * straddlers.len());
+            let mut w = 0;
+            for i in 0..l.len() {
+                let e = l[i];
                 match self.side[e.tri as usize] {
-                    LEFT => l.push(e),
+                    LEFT => {
+                        l[w] = e;
+                        w += 1;
+                    }
                     RIGHT => r.push(e),
                     _ => {}
                 }
             }
-            lev[j] = l;
-            rev[j] = r;
+            l.truncate(w);
         }
         // Step 4: new events of the straddlers clipped to each child, sorted, merged in.
         if !straddlers.is_empty() {
@@ -358,29 +365,35 @@ impl<'a> Builder<'a> {
             for j in 0..3 {
                 nlev[j].sort_unstable_by(ev_cmp);
                 nrev[j].sort_unstable_by(ev_cmp);
-                lev[j] = merge(std::mem::take(&mut lev[j]), &nlev[j]);
-                rev[j] = merge(std::mem::take(&mut rev[j]), &nrev[j]);
+                merge_into(&mut lev[j], &nlev[j]);
+                merge_into(&mut rev[j], &nrev[j]);
             }
         }
         (lev, rev, nl, nr)
     }
 }
 
-fn merge(a: Vec<Event>, b: &[Event]) -> Vec<Event> {
-    let mut out = Vec::with_capacity(a.len() + b.len());
-    let (mut i, mut j) = (0, 0);
-    while i < a.len() && j < b.len() {
-        if ev_cmp(&b[j], &a[i]).is_lt() {
-            out.push(b[j]);
-            j += 1;
+/// Merges the sorted `b` into the sorted `a` in place, from the back (no two events are equal:
+/// a triangle is in only one of the lists).
+fn merge_into(a: &mut Vec<Event>, b: &[Event]) {
+    let (n, m) = (a.len(), b.len());
+    if m == 0 {
+        return;
+    }
+    a.resize(n + m, b[0]);
+    let (mut i, mut j) = (n, m);
+    for k in (0..n + m).rev() {
+        if j == 0 {
+            break; // the rest of `a` is in place
+        }
+        if i > 0 && ev_cmp(&a[i - 1], &b[j - 1]).is_gt() {
+            a[k] = a[i - 1];
+            i -= 1;
         } else {
-            out.push(a[i]);
-            i += 1;
+            a[k] = b[j - 1];
+            j -= 1;
         }
     }
-    out.extend_from_slice(&a[i..]);
-    out.extend_from_slice(&b[j..]);
-    out
 }
 
 /// Bounds of the triangle clipped to the closed box `bx` (Sutherland-Hodgman against the six
@@ -465,9 +478,22 @@ mod tests {
     fn merge_keeps_order() {
         let e = |pos: f64, kind: u8, tri: u32| Event { pos, tri, kind };
         let a = vec![e(0.0, START, 0), e(1.0, END, 0), e(3.0, PLANAR, 2)];
-        let b = vec![e(1.0, START, 1), e(2.0, END, 1)];
-        let m = merge(a, &b);
-        assert!(m.windows(2).all(|w| ev_cmp(&w[0], &w[1]).is_le()));
-        assert_eq!(m.len(), 5);
+        let b = vec![
+            e(-1.0, START, 1),
+            e(1.0, START, 1),
+            e(2.0, END, 1),
+            e(4.0, END, 3),
+        ];
+        let mut want: Vec<Event> = a.iter().chain(&b).copied().collect();
+        want.sort_unstable_by(ev_cmp);
+        let mut m = a.clone();
+        merge_into(&mut m, &b);
+        assert_eq!(m.len(), 7);
+        for (x, y) in m.iter().zip(&want) {
+            assert!(ev_cmp(x, y).is_eq());
+        }
+        let mut only_b = Vec::new();
+        merge_into(&mut only_b, &b);
+        assert_eq!(only_b.len(), b.len());
     }
 }
