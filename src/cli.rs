@@ -216,7 +216,7 @@ fn render_command(args: &RenderArgs, bare: bool) -> Result<()> {
     // Cheap checks first: output format and method, before any loading.
     format_of(&args.output)?;
     let opts = args.options();
-    if opts.method != Method::Ray {
+    if opts.method == Method::Cone {
         let name = format!("{:?}", args.method).to_lowercase();
         return Err(Error::Usage(format!(
             "--method {name} is not yet implemented"
@@ -242,11 +242,31 @@ fn render_command(args: &RenderArgs, bare: bool) -> Result<()> {
         indicatif::ProgressBar::hidden()
     };
     let start = Instant::now();
-    let out = render_with_threads(&ctx, opts.threads, &|n| bar.inc(n)).map_err(Error::Usage)?;
-    let secs = start.elapsed().as_secs_f64();
-    bar.finish_and_clear();
-    write_rendered(&out, &args.output)?;
-    println!("{}", summary_line(&out, "ray", secs, &[]));
+    if opts.method == Method::Beam {
+        let out = crate::beamtrace::render_with_threads(&ctx, opts.threads, &|n| bar.inc(n))
+            .map_err(Error::Usage)?;
+        let secs = start.elapsed().as_secs_f64();
+        bar.finish_and_clear();
+        let mut img = out.image.to_image();
+        img.layers.push(("fallback".into(), out.fallback.clone()));
+        img.layers.push(("regions".into(), out.regions.clone()));
+        img.write(&args.output)?;
+        let st = &out.stats;
+        let extra = [
+            ("tile beams", st.tile_beams),
+            ("pixel partitions", st.partitions),
+            ("regions", st.regions),
+            ("splits", st.splits),
+            ("fallbacks", st.fallbacks),
+        ];
+        println!("{}", summary_line(&out.image, "beam", secs, &extra));
+    } else {
+        let out = render_with_threads(&ctx, opts.threads, &|n| bar.inc(n)).map_err(Error::Usage)?;
+        let secs = start.elapsed().as_secs_f64();
+        bar.finish_and_clear();
+        write_rendered(&out, &args.output)?;
+        println!("{}", summary_line(&out, "ray", secs, &[]));
+    }
     if bare {
         println!(
             "svazek: rendered the default scene to {} (see `svazek --help`)",

@@ -20,6 +20,8 @@ pub struct Metrics {
     /// Decibels; `f64::INFINITY` when A equals B.
     pub psnr: f64,
     pub max_abs: f64,
+    /// Pixel (i, j) where the max abs error is (the first such pixel in row-major order).
+    pub max_at: (u32, u32),
 }
 
 /// Metrics of `a` against reference `b`. Sizes must match; non-finite values are an error.
@@ -35,7 +37,8 @@ pub fn compare(a: &Image, b: &Image) -> Result<Metrics> {
         return Err(Error::Usage("images are empty or inconsistent".into()));
     }
     let (mut se, mut rel, mut max_abs) = (0.0f64, 0.0f64, 0.0f64);
-    for (pa, pb) in a.rgb.iter().zip(&b.rgb) {
+    let mut max_idx = 0usize;
+    for (idx, (pa, pb)) in a.rgb.iter().zip(&b.rgb).enumerate() {
         for k in 0..3 {
             let (x, y) = (f64::from(pa[k]), f64::from(pb[k]));
             if !(x.is_finite() && y.is_finite()) {
@@ -46,7 +49,10 @@ pub fn compare(a: &Image, b: &Image) -> Result<Metrics> {
             let d = x - y;
             se += d * d;
             rel += d * d / (y * y + REL_MSE_EPS);
-            max_abs = max_abs.max(d.abs());
+            if d.abs() > max_abs {
+                max_abs = d.abs();
+                max_idx = idx;
+            }
         }
     }
     let count = (3 * n) as f64;
@@ -61,6 +67,10 @@ pub fn compare(a: &Image, b: &Image) -> Result<Metrics> {
         rel_mse: rel / count,
         psnr,
         max_abs,
+        max_at: (
+            (max_idx % a.width as usize) as u32,
+            (max_idx / a.width as usize) as u32,
+        ),
     })
 }
 
@@ -74,7 +84,11 @@ impl std::fmt::Display for Metrics {
         } else {
             writeln!(f, "psnr: inf dB")?;
         }
-        write!(f, "max_abs: {:.6e}", self.max_abs)
+        write!(
+            f,
+            "max_abs: {:.6e} at pixel ({}, {})",
+            self.max_abs, self.max_at.0, self.max_at.1
+        )
     }
 }
 

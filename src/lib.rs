@@ -2,6 +2,7 @@
 //!
 //! See ARCHITECTURE.md for the modules and their dependency direction.
 
+pub mod beamtrace;
 pub mod camera;
 pub mod chart;
 pub mod cli;

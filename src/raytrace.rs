@@ -103,7 +103,7 @@ pub fn pixel_depth(ctx: &RenderContext, i: u32, j: u32, counts: &mut RayCounts) 
 }
 
 /// Zero for NaN, infinities clamped to the largest f32 (so the f32 image is finite too).
-fn sanitise(v: DVec3) -> DVec3 {
+pub fn sanitise(v: DVec3) -> DVec3 {
     let m = f64::from(f32::MAX);
     DVec3::new(fix(v.x, m), fix(v.y, m), fix(v.z, m))
 }

@@ -1,0 +1,615 @@
+//! The beam renderer (`--method beam`): exact box-filter coverage of every pixel.
+//!
+//! Steps, per 16 x 16 tile (rayon over tiles, one generator per pixel, so the image does not
+//! depend on the thread count):
+//! 1. the tile beam (apex at the eye, section = the tile's square on the film, in pixel units)
+//!    walks the KD-tree with beam-box culling ([`beams::cull::BeamCuller`]) and collects the
+//!    triangles of every leaf it may meet, each once (a generation-stamped mailbox);
+//! 2. each candidate triangle is projected into the film frame and clipped to the tile
+//!    ([`beams::clip::project_polygon`]): a [`Facet`] whose id is the triangle's polygon;
+//! 3. quadtree: where one facet covers the square in front of all the others, or nothing
+//!    does, its pixels are filled without further geometry; otherwise the square is split in
+//!    four, down to single pixels;
+//! 4. a pixel crossed by edges is partitioned exactly ([`beams::partition::Partitioner`]):
+//!    visible regions with their exact areas;
+//! 5. each region is shaded: flat shading is exact (piecewise constant); full shading
+//!    integrates the region's radiance with deterministic quadrature points (midpoint rule on
+//!    a regular subdivision of the region's triangles, about `spp` points per pixel area),
+//!    each shaded like a point-ray hit ([`shade_hit`]: shadow rays, stratified light samples);
+//! 6. fallback: a pixel with more candidate facets than [`MAX_PIXEL_FACETS`], or whose
+//!    partition fails, is rendered with stratified point rays ([`render_pixel`]) and counted.
+
+use crate::gather::Gather;
+use crate::kdtree::Ray;
+use crate::raytrace::{Rendered, pixel_depth, render_pixel, sanitise};
+use crate::sampling::{Purpose, Rng};
+use crate::shading::{RayCounts, RenderContext, Scratch, Shading, shade_hit};
+use beams::beam::{Beam, Frame};
+use beams::clip::project_polygon;
+use beams::cull::BeamCuller;
+use beams::partition::Partitioner;
+use beams::{Facet, tol};
+use glam::{DVec2, DVec3};
+use rayon::prelude::*;
+
+/// Side of the square tile beams, in pixels (default of [`BeamParams::tile`]).
+pub const TILE: u32 = 16;
+
+/// Most facets a pixel beam may meet before it falls back on point rays (default of
+/// [`BeamParams::max_pixel_facets`]; a budget for sub-pixel geometry, not a tolerance: the
+/// partition's cost grows with the square of the number of edges crossing the pixel).
+pub const MAX_PIXEL_FACETS: usize = 48;
+
+/// Knobs of the beam renderer that do not change its result (only where the work goes),
+/// except that a smaller facet budget sends more pixels to the point-ray fallback.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct BeamParams {
+    /// Side of the tile beams in pixels (>= 1).
+    pub tile: u32,
+    /// Facets a pixel beam may meet before it falls back on point rays.
+    pub max_pixel_facets: usize,
+}
+
+impl Default for BeamParams {
+    fn default() -> BeamParams {
+        BeamParams {
+            tile: TILE,
+            max_pixel_facets: MAX_PIXEL_FACETS,
+        }
+    }
+}
+
+/// What the beam renderer did, for the summary and the EXR layers.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct BeamStats {
+    /// Tile beams traced through the KD-tree.
+    pub tile_beams: u64,
+    /// Squares (tiles or quadtree children) filled by one facet or background.
+    pub filled_squares: u64,
+    /// Quadtree splits of a square into four.
+    pub splits: u64,
+    /// Pixel beams partitioned exactly.
+    pub partitions: u64,
+    /// Visible regions shaded (over all pixels).
+    pub regions: u64,
+    /// Pixels rendered with point rays instead.
+    pub fallbacks: u64,
+    /// Quadrature points shaded.
+    pub quad_points: u64,
+}
+
+impl BeamStats {
+    fn add(&mut self, o: &BeamStats) {
+        self.tile_beams += o.tile_beams;
+        self.filled_squares += o.filled_squares;
+        self.splits += o.splits;
+        self.partitions += o.partitions;
+        self.regions += o.regions;
+        self.fallbacks += o.fallbacks;
+        self.quad_points += o.quad_points;
+    }
+}
+
+/// A beam render: the image, and per pixel whether it fell back on point rays (0 or 1) and
+/// how many visible regions it had.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BeamRendered {
+    pub image: Rendered,
+    pub fallback: Vec<f32>,
+    pub regions: Vec<f32>,
+    pub stats: BeamStats,
+}
+
+/// Per-worker buffers, reused across tiles.
+struct Work {
+    gather: Gather,
+    facets: Vec<Facet>,
+    partitioner: Partitioner,
+    scratch: Scratch,
+}
+
+impl Work {
+    fn new(tris: usize) -> Work {
+        Work {
+            gather: Gather::new(tris),
+            facets: Vec::new(),
+            partitioner: Partitioner::new(),
+            scratch: Scratch::default(),
+        }
+    }
+}
+
+/// One finished tile: pixel values (row-major within the tile) and its counters.
+struct TileOut {
+    rgb: Vec<[f32; 3]>,
+    depth: Vec<f32>,
+    fallback: Vec<f32>,
+    regions: Vec<f32>,
+    counts: RayCounts,
+    stats: BeamStats,
+}
+
+/// The film frame of the camera as a beams frame (pixel units, j down).
+pub fn film_frame(ctx: &RenderContext) -> Frame {
+    Frame {
+        origin: ctx.frame.origin,
+        u: ctx.frame.u,
+        v: ctx.frame.v,
+    }
+}
+
+/// The beam from the eye through the film rectangle `[x0, x1] x [y0, y1]` (pixel units).
+fn rect_beam(ctx: &RenderContext, x0: f64, y0: f64, x1: f64, y1: f64) -> Option<Beam> {
+    let section = vec![
+        DVec2::new(x0, y0),
+        DVec2::new(x1, y0),
+        DVec2::new(x1, y1),
+        DVec2::new(x0, y1),
+    ];
+    Beam::new(ctx.frame.eye, film_frame(ctx), section, 0.0, f64::INFINITY)
+}
+
+/// Renders the whole image with beams on the current rayon pool; `progress` gets the pixel
+/// count of each finished tile.
+pub fn render(ctx: &RenderContext, progress: &(dyn Fn(u64) + Sync)) -> BeamRendered {
+    render_with(ctx, &BeamParams::default(), progress)
+}
+
+/// [`render`] with explicit [`BeamParams`].
+pub fn render_with(
+    ctx: &RenderContext,
+    params: &BeamParams,
+    progress: &(dyn Fn(u64) + Sync),
+) -> BeamRendered {
+    let tile = params.tile.max(1);
+    let (w, h) = (ctx.frame.width, ctx.frame.height);
+    let (tx, ty) = (w.div_ceil(tile), h.div_ceil(tile));
+    let ntris = ctx.kd.triangle_count();
+    let tiles: Vec<(u32, TileOut)> = (0..tx * ty)
+        .into_par_iter()
+        .map_init(
+            || Work::new(ntris),
+            |work, t| {
+                let (x0, y0) = ((t % tx) * tile, (t / tx) * tile);
+                let (x1, y1) = ((x0 + tile).min(w), (y0 + tile).min(h));
+                let out = render_tile(ctx, params, work, x0, y0, x1, y1);
+                progress(u64::from((x1 - x0) * (y1 - y0)));
+                (t, out)
+            },
+        )
+        .collect();
+    let n = (w as usize) * (h as usize);
+    let mut out = BeamRendered {
+        image: Rendered {
+            width: w,
+            height: h,
+            rgb: vec![[0.0; 3]; n],
+            depth: vec![0.0; n],
+            counts: RayCounts::default(),
+        },
+        fallback: vec![0.0; n],
+        regions: vec![0.0; n],
+        stats: BeamStats::default(),
+    };
+    for (t, out_tile) in tiles {
+        let (x0, y0) = ((t % tx) * tile, (t / tx) * tile);
+        let row = ((x0 + tile).min(w) - x0) as usize;
+        for r in 0..out_tile.rgb.len() / row {
+            let at = (y0 as usize + r) * w as usize + x0 as usize;
+            let src = r * row..(r + 1) * row;
+            out.image.rgb[at..at + row].copy_from_slice(&out_tile.rgb[src.clone()]);
+            out.image.depth[at..at + row].copy_from_slice(&out_tile.depth[src.clone()]);
+            out.fallback[at..at + row].copy_from_slice(&out_tile.fallback[src.clone()]);
+            out.regions[at..at + row].copy_from_slice(&out_tile.regions[src]);
+        }
+        out.image.counts.add(&out_tile.counts);
+        out.stats.add(&out_tile.stats);
+    }
+    out
+}
+
+/// [`render`] on a rayon pool of `threads` workers (0: the global pool).
+pub fn render_with_threads(
+    ctx: &RenderContext,
+    threads: usize,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<BeamRendered, String> {
+    if threads == 0 {
+        return Ok(render(ctx, progress));
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| format!("cannot start {threads} threads: {e}"))?;
+    Ok(pool.install(|| render(ctx, progress)))
+}
+
+/// Pixel values of one tile being rendered.
+struct TileBuf {
+    x0: u32,
+    y0: u32,
+    row: u32,
+    rgb: Vec<DVec3>,
+    fallback: Vec<f32>,
+    regions: Vec<f32>,
+}
+
+impl TileBuf {
+    fn at(&self, i: u32, j: u32) -> usize {
+        ((j - self.y0) * self.row + (i - self.x0)) as usize
+    }
+}
+
+fn render_tile(
+    ctx: &RenderContext,
+    params: &BeamParams,
+    work: &mut Work,
+    x0: u32,
+    y0: u32,
+    x1: u32,
+    y1: u32,
+) -> TileOut {
+    let n = ((x1 - x0) * (y1 - y0)) as usize;
+    let mut buf = TileBuf {
+        x0,
+        y0,
+        row: x1 - x0,
+        rgb: vec![DVec3::ZERO; n],
+        fallback: vec![0.0; n],
+        regions: vec![0.0; n],
+    };
+    let mut counts = RayCounts::default();
+    let mut stats = BeamStats::default();
+    let (fx0, fy0, fx1, fy1) = (f64::from(x0), f64::from(y0), f64::from(x1), f64::from(y1));
+    match rect_beam(ctx, fx0, fy0, fx1, fy1) {
+        Some(beam) => {
+            stats.tile_beams += 1;
+            let culler = BeamCuller::new(&beam);
+            work.gather.collect(&ctx.kd, |b| culler.classify(b));
+            // Project every candidate into the film frame, clipped to the tile.
+            work.facets.clear();
+            for &t in &work.gather.tris {
+                let tri = ctx.kd.triangle(t);
+                let id = ctx.scene.tri_polygon[t as usize];
+                if let Some(f) = project_polygon(&beam, &tri, &[], id) {
+                    work.facets.push(f);
+                }
+            }
+            let facets = std::mem::take(&mut work.facets);
+            let all: Vec<u32> = (0..facets.len() as u32).collect();
+            let mut sq = Square {
+                ctx,
+                params,
+                work,
+                facets: &facets,
+                buf: &mut buf,
+                counts: &mut counts,
+                stats: &mut stats,
+            };
+            sq.square(&all, x0, y0, x1, y1);
+            work.facets = facets;
+        }
+        None => {
+            // A degenerate tile beam cannot happen for a valid camera; render with rays.
+            for j in y0..y1 {
+                for i in x0..x1 {
+                    let at = buf.at(i, j);
+                    buf.rgb[at] = render_pixel(ctx, i, j, &mut work.scratch, &mut counts);
+                    buf.fallback[at] = 1.0;
+                    stats.fallbacks += 1;
+                }
+            }
+        }
+    }
+    let mut depth = Vec::with_capacity(n);
+    for j in y0..y1 {
+        for i in x0..x1 {
+            depth.push(pixel_depth(ctx, i, j, &mut counts) as f32);
+        }
+    }
+    TileOut {
+        rgb: buf
+            .rgb
+            .iter()
+            .map(|&l| {
+                let l = sanitise(l);
+                [l.x as f32, l.y as f32, l.z as f32]
+            })
+            .collect(),
+        depth,
+        fallback: buf.fallback,
+        regions: buf.regions,
+        counts,
+        stats,
+    }
+}
+
+/// Whether facet `f`'s bounding box overlaps the open rectangle.
+fn overlaps(f: &Facet, x0: f64, y0: f64, x1: f64, y1: f64) -> bool {
+    let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+    for &p in &f.verts {
+        lo = lo.min(p);
+        hi = hi.max(p);
+    }
+    lo.x < x1 && hi.x > x0 && lo.y < y1 && hi.y > y0
+}
+
+/// Inverse depth of facet `f` at film point `p`.
+fn q_at(f: &Facet, p: DVec2) -> f64 {
+    f.inv_depth.x * p.x + f.inv_depth.y * p.y + f.inv_depth.z
+}
+
+/// Whether the convex facet `f` contains the point `p` (either orientation).
+fn convex_contains(f: &Facet, p: DVec2) -> bool {
+    let n = f.verts.len();
+    let (mut pos, mut neg) = (false, false);
+    for k in 0..n {
+        let a = f.verts[k];
+        let b = f.verts[(k + 1) % n];
+        let c = (b - a).perp_dot(p - a);
+        pos |= c > 0.0;
+        neg |= c < 0.0;
+    }
+    !(pos && neg)
+}
+
+/// The facet that covers the whole rectangle in front of every other facet meeting it, if
+/// one does (decided conservatively at the rectangle's corners: inverse depth is affine, so
+/// a plane in front at the four corners is in front over the whole rectangle).
+fn covering_facet(facets: &[Facet], live: &[u32], corners: &[DVec2; 4]) -> Option<u32> {
+    'cand: for &c in live {
+        let f = &facets[c as usize];
+        if !corners.iter().all(|&p| convex_contains(f, p)) {
+            continue;
+        }
+        for &o in live {
+            if o == c {
+                continue;
+            }
+            let g = &facets[o as usize];
+            let same_plane = g.id == f.id && g.inv_depth == f.inv_depth;
+            if same_plane {
+                continue;
+            }
+            // Strictly in front at every corner, with the partition's tie tolerance as margin.
+            let front = corners.iter().all(|&p| {
+                let (qf, qg) = (q_at(f, p), q_at(g, p));
+                qf > qg + tol::PARTITION_DEPTH_TIE_REL * qf.abs().max(qg.abs())
+            });
+            if !front {
+                continue 'cand;
+            }
+        }
+        return Some(c);
+    }
+    None
+}
+
+/// The state of one tile's quadtree walk.
+struct Square<'a, 'c> {
+    ctx: &'a RenderContext<'c>,
+    params: &'a BeamParams,
+    work: &'a mut Work,
+    /// The tile's facets, in the film frame, clipped to the tile.
+    facets: &'a [Facet],
+    buf: &'a mut TileBuf,
+    counts: &'a mut RayCounts,
+    stats: &'a mut BeamStats,
+}
+
+impl Square<'_, '_> {
+    /// Renders the pixels of the square `[x0, x1) x [y0, y1)` (pixel indices) seen through the
+    /// facets `live` (indices into `self.facets`).
+    fn square(&mut self, live: &[u32], x0: u32, y0: u32, x1: u32, y1: u32) {
+        let (fx0, fy0, fx1, fy1) = (f64::from(x0), f64::from(y0), f64::from(x1), f64::from(y1));
+        let here: Vec<u32> = live
+            .iter()
+            .copied()
+            .filter(|&k| overlaps(&self.facets[k as usize], fx0, fy0, fx1, fy1))
+            .collect();
+        // Step 1: nothing here: background (0) in every pixel, one region each.
+        if here.is_empty() {
+            self.stats.filled_squares += 1;
+            for j in y0..y1 {
+                for i in x0..x1 {
+                    let at = self.buf.at(i, j);
+                    self.buf.regions[at] = 1.0;
+                }
+            }
+            return;
+        }
+        // Step 2: one facet covers the square in front of the others: fill without geometry.
+        let corners = [
+            DVec2::new(fx0, fy0),
+            DVec2::new(fx1, fy0),
+            DVec2::new(fx1, fy1),
+            DVec2::new(fx0, fy1),
+        ];
+        if let Some(c) = covering_facet(self.facets, &here, &corners) {
+            self.stats.filled_squares += 1;
+            let id = self.facets[c as usize].id;
+            for j in y0..y1 {
+                for i in x0..x1 {
+                    let l = self.shade_region(id, i, j, &pixel_triangles(i, j), 1.0);
+                    let at = self.buf.at(i, j);
+                    self.buf.rgb[at] = l;
+                    self.buf.regions[at] = 1.0;
+                }
+            }
+            return;
+        }
+        // Step 3: split in four (in whole pixels) until single pixels remain.
+        if x1 - x0 > 1 || y1 - y0 > 1 {
+            self.stats.splits += 1;
+            let xm = x0 + (x1 - x0).div_ceil(2);
+            let ym = y0 + (y1 - y0).div_ceil(2);
+            for (a0, a1) in [(x0, xm), (xm, x1)] {
+                for (b0, b1) in [(y0, ym), (ym, y1)] {
+                    if a1 > a0 && b1 > b0 {
+                        self.square(&here, a0, b0, a1, b1);
+                    }
+                }
+            }
+            return;
+        }
+        // Step 4: one pixel crossed by edges.
+        self.pixel(&here, x0, y0);
+    }
+
+    /// One pixel beam: partition it exactly and shade its regions, or fall back on point rays.
+    fn pixel(&mut self, here: &[u32], i: u32, j: u32) {
+        let at = self.buf.at(i, j);
+        let mut fall_back = here.len() > self.params.max_pixel_facets;
+        if !fall_back {
+            let (x, y) = (f64::from(i), f64::from(j));
+            let section = [
+                DVec2::new(x, y),
+                DVec2::new(x + 1.0, y),
+                DVec2::new(x + 1.0, y + 1.0),
+                DVec2::new(x, y + 1.0),
+            ];
+            let local: Vec<Facet> = here
+                .iter()
+                .map(|&k| self.facets[k as usize].clone())
+                .collect();
+            self.stats.partitions += 1;
+            match self.work.partitioner.partition(&section, &local) {
+                Ok(part) => {
+                    let mut l = DVec3::ZERO;
+                    for r in &part.regions {
+                        self.stats.regions += 1;
+                        if let Some(id) = r.id {
+                            l += self.shade_region(id, i, j, &r.triangles, r.area);
+                        }
+                    }
+                    self.buf.rgb[at] = l;
+                    self.buf.regions[at] = part.regions.len() as f32;
+                }
+                Err(_) => fall_back = true,
+            }
+        }
+        if fall_back {
+            self.stats.fallbacks += 1;
+            self.buf.rgb[at] = render_pixel(self.ctx, i, j, &mut self.work.scratch, self.counts);
+            self.buf.fallback[at] = 1.0;
+        }
+    }
+
+    /// The integral over a region (film triangles `tris` of total area `area`, pixel units)
+    /// of the radiance of polygon `poly` seen through it; the pixel's area is 1, so this is
+    /// the region's contribution to the box-filtered value of pixel (i, j).
+    fn shade_region(&mut self, poly: u32, i: u32, j: u32, tris: &[[DVec2; 3]], area: f64) -> DVec3 {
+        let ctx = self.ctx;
+        let flat = ctx.opts.shading == Shading::Flat;
+        // Flat shading is constant over a polygon's visible side: one point per triangle.
+        let density = if flat {
+            0.0
+        } else {
+            f64::from(ctx.opts.spp.max(1))
+        };
+        let mut rng = Rng::for_pixel(ctx.opts.seed, i, j, Purpose::Other);
+        let (mut sum, mut wsum) = (DVec3::ZERO, 0.0);
+        for t in tris {
+            let ta = 0.5 * (t[1] - t[0]).perp_dot(t[2] - t[0]).abs();
+            if ta.is_nan() || ta <= 0.0 {
+                continue;
+            }
+            // 4^m congruent sub-triangles (midpoint subdivision), about density * ta points,
+            // each shaded at its centroid with weight = its area (midpoint rule).
+            let want = (density * ta).ceil().max(1.0);
+            let m = (want.log2() / 2.0).ceil().clamp(0.0, MAX_SUBDIVISION) as u32;
+            let k = 1u32 << m;
+            let (e1, e2) = ((t[1] - t[0]) / f64::from(k), (t[2] - t[0]) / f64::from(k));
+            let sub = ta / f64::from(k * k);
+            for a in 0..k {
+                for b in 0..k - a {
+                    let (fa, fb) = (f64::from(a), f64::from(b));
+                    // The upward sub-triangle (a, b) and, where it exists, the downward one.
+                    let up = t[0] + e1 * (fa + 1.0 / 3.0) + e2 * (fb + 1.0 / 3.0);
+                    sum += sub * self.shade_film_point(poly, up, &mut rng);
+                    wsum += sub;
+                    if a + b + 1 < k {
+                        let down = t[0] + e1 * (fa + 2.0 / 3.0) + e2 * (fb + 2.0 / 3.0);
+                        sum += sub * self.shade_film_point(poly, down, &mut rng);
+                        wsum += sub;
+                    }
+                }
+            }
+        }
+        if wsum > 0.0 {
+            // Scale to the region's exact area (the weights sum to it up to rounding, and
+            // slivers the partition left out of `tris` still count in `area`).
+            sum * (area / wsum)
+        } else {
+            DVec3::ZERO
+        }
+    }
+
+    fn shade_film_point(&mut self, poly: u32, p: DVec2, rng: &mut Rng) -> DVec3 {
+        self.stats.quad_points += 1;
+        shade_film_point(self.ctx, poly, p, rng, &mut self.work.scratch, self.counts)
+    }
+}
+
+/// Most midpoint subdivision levels of a region triangle (4^6 = 4096 points per triangle):
+/// a cap on work, reached only with very large `spp`.
+const MAX_SUBDIVISION: f64 = 6.0;
+
+/// The unit pixel square (i, j) as two counter-clockwise triangles.
+fn pixel_triangles(i: u32, j: u32) -> [[DVec2; 3]; 2] {
+    let (x, y) = (f64::from(i), f64::from(j));
+    let (a, b, c, d) = (
+        DVec2::new(x, y),
+        DVec2::new(x + 1.0, y),
+        DVec2::new(x + 1.0, y + 1.0),
+        DVec2::new(x, y + 1.0),
+    );
+    [[a, b, c], [a, c, d]]
+}
+
+/// Radiance of polygon `poly` seen through film point `p`.
+fn shade_film_point(
+    ctx: &RenderContext,
+    poly: u32,
+    p: DVec2,
+    rng: &mut Rng,
+    scratch: &mut Scratch,
+    counts: &mut RayCounts,
+) -> DVec3 {
+    let ray = ctx.frame.primary_ray(p.x, p.y);
+    let Some((point, normal, tri)) = hit_polygon(ctx, poly, &ray) else {
+        return DVec3::ZERO;
+    };
+    shade_hit(ctx, point, normal, tri, -ray.dir, rng, scratch, counts)
+}
+
+/// Where `ray` meets polygon `poly`: the point, the geometric normal and the triangle.
+/// The region says the ray sees this polygon, so the triangle whose plane the ray meets
+/// inside (or, at a triangle border, nearest to inside) is taken.
+fn hit_polygon(ctx: &RenderContext, poly: u32, ray: &Ray) -> Option<(DVec3, DVec3, u32)> {
+    let pg = &ctx.scene.polygons[poly as usize];
+    let mut best: Option<(f64, DVec3, DVec3, u32)> = None;
+    for t in pg.first_tri..pg.first_tri + pg.tri_count {
+        let [a, b, c] = ctx.kd.triangle(t);
+        let n = (b - a).cross(c - a);
+        let denom = n.dot(ray.dir);
+        if denom == 0.0 || !denom.is_finite() {
+            continue;
+        }
+        let s = n.dot(a - ray.origin) / denom;
+        if !(s > 0.0 && s.is_finite()) {
+            continue;
+        }
+        let x = ray.origin + ray.dir * s;
+        // Smallest barycentric coordinate: >= 0 inside the triangle.
+        let n2 = n.length_squared();
+        let w0 = (c - b).cross(x - b).dot(n) / n2;
+        let w1 = (a - c).cross(x - c).dot(n) / n2;
+        let w2 = (b - a).cross(x - a).dot(n) / n2;
+        let inside = w0.min(w1).min(w2);
+        if best.is_none_or(|(bi, ..)| inside > bi) {
+            best = Some((inside, x, n, t));
+        }
+    }
+    best.map(|(_, x, n, t)| (x, n, t))
+}
