@@ -51,6 +51,46 @@ pub enum Command {
     Render(RenderArgs),
     /// Print RMSE, relative MSE, PSNR and max abs error of image A against reference B.
     Compare { a: PathBuf, b: PathBuf },
+    /// Speed against accuracy: point rays at 1, 4, 16, ... spp and beams, timed and compared
+    /// with a reference; writes sweep.csv, sweep.svg and sweep.png.
+    Sweep(SweepArgs),
+}
+
+#[derive(clap::Args, Debug)]
+pub struct SweepArgs {
+    /// Scene file (TOML); the embedded Cornell box when omitted.
+    pub scene: Option<PathBuf>,
+    /// Folder for sweep.csv, sweep.svg, sweep.png and the cached reference.
+    #[arg(long = "out-dir", default_value = "sweep")]
+    pub out_dir: PathBuf,
+    /// Reference image (EXR); default: a point-ray render with --reference-spp, cached.
+    #[arg(long)]
+    pub reference: Option<PathBuf>,
+    /// Samples per pixel of the rendered reference.
+    #[arg(long = "reference-spp", default_value_t = 4096,
+          value_parser = clap::value_parser!(u32).range(1..=i64::from(MAX_SAMPLES)))]
+    pub reference_spp: u32,
+    /// Largest point-ray spp of the sweep (1, 4, 16, ... up to it).
+    #[arg(long = "max-spp", default_value_t = 256,
+          value_parser = clap::value_parser!(u32).range(1..=i64::from(MAX_SAMPLES)))]
+    pub max_spp: u32,
+    /// Quadrature points per pixel of the beam renders (full shading), comma-separated.
+    #[arg(long = "beam-spp", value_delimiter = ',', default_value = "1,4,16",
+          value_parser = clap::value_parser!(u32).range(1..=i64::from(MAX_SAMPLES)))]
+    pub beam_spp: Vec<u32>,
+    #[arg(long = "light-samples", default_value_t = 1,
+          value_parser = clap::value_parser!(u32).range(1..=i64::from(MAX_SAMPLES)))]
+    pub light_samples: u32,
+    #[arg(long, value_enum, default_value = "full")]
+    pub shading: ShadingArg,
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=i64::from(MAX_SIDE)))]
+    pub width: Option<u32>,
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=i64::from(MAX_SIDE)))]
+    pub height: Option<u32>,
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=MAX_THREADS as u64))]
+    pub threads: Option<u64>,
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -158,6 +198,7 @@ where
         None => render_command(&RenderArgs::defaults(), true),
         Some(Command::Render(a)) => render_command(&a, false),
         Some(Command::Compare { a, b }) => compare_command(&a, &b),
+        Some(Command::Sweep(a)) => sweep_command(&a),
     };
     match result {
         Ok(()) => 0,
@@ -275,6 +316,58 @@ fn render_command(args: &RenderArgs, bare: bool) -> Result<()> {
     } else {
         println!("svazek: wrote {}", args.output.display());
     }
+    Ok(())
+}
+
+fn sweep_command(args: &SweepArgs) -> Result<()> {
+    crate::sweep::check_out_dir(&args.out_dir)?;
+    let (mut scene, name) = match &args.scene {
+        Some(p) => (
+            load_scene(p)?,
+            p.file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| p.display().to_string()),
+        ),
+        None => (default_scene()?, "cornell-box".to_string()),
+    };
+    report_warnings(&scene);
+    if let Some(w) = args.width {
+        scene.width = w;
+    }
+    if let Some(h) = args.height {
+        scene.height = h;
+    }
+    check_size(&scene)?;
+    let cfg = crate::sweep::SweepConfig {
+        max_spp: args.max_spp,
+        beam_spp: args.beam_spp.clone(),
+        reference: args.reference.clone(),
+        reference_spp: args.reference_spp,
+        base: RenderOptions {
+            light_samples: args.light_samples,
+            shading: match args.shading {
+                ShadingArg::Full => Shading::Full,
+                ShadingArg::Flat => Shading::Flat,
+            },
+            seed: args.seed,
+            threads: args.threads.unwrap_or(0) as usize,
+            ..RenderOptions::default()
+        },
+        out_dir: args.out_dir.clone(),
+        scene_name: name,
+    };
+    let start = Instant::now();
+    crate::sweep::run(&cfg, &scene, &mut |line| eprintln!("svazek: sweep: {line}"))?;
+    println!(
+        "svazek: sweep of {} at {}x{} in {:.1} s: wrote {}",
+        cfg.scene_name,
+        scene.width,
+        scene.height,
+        start.elapsed().as_secs_f64(),
+        ["sweep.csv", "sweep.svg", "sweep.png"]
+            .map(|f| args.out_dir.join(f).display().to_string())
+            .join(", ")
+    );
     Ok(())
 }
 

@@ -16,6 +16,7 @@ pub mod raytrace;
 pub mod sampling;
 pub mod scene;
 pub mod shading;
+pub mod sweep;
 pub mod triangulate;
 
 pub use beams::tol;
