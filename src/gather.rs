@@ -144,7 +144,10 @@ mod tests {
             let beam = Beam::new(apex, frame, section, 0.0, f64::INFINITY).unwrap();
             let culler = BeamCuller::new(&beam);
             g.collect(&kd, |bx| culler.classify(bx));
-            assert!(g.tris.windows(2).all(|w| w[0] < w[1]), "sorted, no duplicates");
+            assert!(
+                g.tris.windows(2).all(|w| w[0] < w[1]),
+                "sorted, no duplicates"
+            );
             for x in 0..32 {
                 for y in 0..32 {
                     let xy = DVec2::new((x as f64 + 0.5) / 4.0, (y as f64 + 0.5) / 4.0);

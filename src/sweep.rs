@@ -148,7 +148,7 @@ fn reference(cfg: &SweepConfig, scene: &Scene, log: &mut dyn FnMut(&str)) -> Res
         spp: cfg.reference_spp,
         // The reference uses its own seed stream, so it is independent of the measured
         // point-ray renders (which use the base seed).
-        seed: cfg.base.seed ^ 0x5eed_0f_2e7e_2e4c,
+        seed: cfg.base.seed ^ 0x005e_ed0f_2e7e_2e4c,
         ..cfg.base
     };
     log(&format!(
