@@ -2,6 +2,7 @@
 
 use glam::DVec3;
 use svazek::compare::compare;
+use svazek::load::default_scene;
 use svazek::output::Image;
 use svazek::raytrace::{Rendered, render, render_with_threads, test_scenes::cornell_like};
 use svazek::sampling::{Purpose, Rng};
@@ -175,8 +176,10 @@ fn point_light_irradiance_is_exact() {
     assert_eq!(e, DVec3::ZERO);
 }
 
-fn render_box(spp: u32, seed: u64, size: u32) -> Rendered {
-    let s = cornell_like(size, size);
+/// The real Cornell box (the embedded default scene) at `w` x `h`, `spp` film samples.
+fn render_cornell(spp: u32, seed: u64, w: u32, h: u32) -> Rendered {
+    let mut s = default_scene().unwrap();
+    (s.width, s.height) = (w, h);
     let opts = RenderOptions {
         spp,
         seed,
@@ -187,27 +190,114 @@ fn render_box(spp: u32, seed: u64, size: u32) -> Rendered {
 }
 
 #[test]
-fn box_scene_rmse_falls_with_spp() {
-    let reference = to_image(&render_box(4096, 99, 24));
-    let r16 = compare(&to_image(&render_box(16, 1, 24)), &reference).unwrap();
-    let r64 = compare(&to_image(&render_box(64, 2, 24)), &reference).unwrap();
-    eprintln!("RMSE(16) = {:.5}, RMSE(64) = {:.5}", r16.rmse, r64.rmse);
-    assert!(r16.rmse > 0.0);
-    assert!(
-        r64.rmse <= 0.6 * r16.rmse,
-        "RMSE(64) = {} vs RMSE(16) = {}",
-        r64.rmse,
-        r16.rmse
-    );
-    // And the image is lit: a mean well above zero, no NaN (compare rejects NaN).
-    let mean: f64 = reference.rgb.iter().map(|p| f64::from(p[0])).sum::<f64>() / 576.0;
-    assert!(mean > 0.05, "{mean}");
+fn cornell_box_rmse_falls_with_spp() {
+    // Independent seeds for the reference and each estimate. With per-pixel variance s^2,
+    // RMSE(n) ~ s sqrt(1/n + 1/4096): the expected ratio RMSE(64) / RMSE(16) is about 0.51.
+    let size = 32;
+    let reference = to_image(&render_cornell(4096, 99, size, size));
+    let rmse = |spp: u32, seed: u64| {
+        compare(
+            &to_image(&render_cornell(spp, seed, size, size)),
+            &reference,
+        )
+        .unwrap()
+        .rmse
+    };
+    let (r4, r16, r64) = (rmse(4, 1), rmse(16, 2), rmse(64, 3));
+    eprintln!("Cornell box RMSE(4) = {r4:.5}, RMSE(16) = {r16:.5}, RMSE(64) = {r64:.5}");
+    assert!(r64 > 0.0);
+    assert!(r16 < r4, "RMSE(16) = {r16} vs RMSE(4) = {r4}");
+    assert!(r64 <= 0.6 * r16, "RMSE(64) = {r64} vs RMSE(16) = {r16}");
+    // The reference is lit and plausible: mean red well above zero (compare rejects NaN).
+    let n = f64::from(size * size);
+    let mean_red: f64 = reference.rgb.iter().map(|p| f64::from(p[0])).sum::<f64>() / n;
+    assert!(mean_red > 0.05, "{mean_red}");
+}
+
+/// Whether film point `q` lies inside the convex polygon `poly` (either orientation).
+fn inside_convex(poly: &[glam::DVec2], q: glam::DVec2) -> bool {
+    let mut sign = 0.0f64;
+    for k in 0..poly.len() {
+        let (a, b) = (poly[k], poly[(k + 1) % poly.len()]);
+        let c = (b - a).perp_dot(q - a);
+        if c == 0.0 || (sign != 0.0 && c.signum() != sign) {
+            return false;
+        }
+        sign = c.signum();
+    }
+    true
+}
+
+#[test]
+fn cornell_box_light_and_ceiling_pixels_are_exact() {
+    // Closed-form pixels of the real box: the light (a scene-file area light: albedo 0,
+    // facing down, toward the camera's view from below) shows exactly its radiance; the
+    // ceiling (y = 548.8) lies behind the light's front (y = 548.7), so in direct light it is
+    // exactly black. Published coordinates, checked against the loaded scene.
+    let ceiling = [
+        DVec3::new(556.0, 548.8, 0.0),
+        DVec3::new(556.0, 548.8, 559.2),
+        DVec3::new(0.0, 548.8, 559.2),
+        DVec3::new(0.0, 548.8, 0.0),
+    ];
+    let light = [
+        DVec3::new(343.0, 548.7, 227.0),
+        DVec3::new(343.0, 548.7, 332.0),
+        DVec3::new(213.0, 548.7, 332.0),
+        DVec3::new(213.0, 548.7, 227.0),
+    ];
+    let mut s = default_scene().unwrap();
+    for p in ceiling.iter().chain(&light) {
+        assert!(s.positions.contains(p), "scene lacks vertex {p}");
+    }
+    let (w, h) = (128u32, 128u32);
+    (s.width, s.height) = (w, h);
+    let opts = RenderOptions {
+        spp: 4,
+        seed: 3,
+        ..RenderOptions::default()
+    };
+    let ctx = RenderContext::new(&s, opts).unwrap();
+    let out = render(&ctx, &no_progress);
+    let proj = |q: &[DVec3]| -> Vec<glam::DVec2> {
+        q.iter().map(|&p| ctx.frame.project(p).unwrap()).collect()
+    };
+    let (fc, fl) = (proj(&ceiling), proj(&light));
+    // Axis-aligned film box of the light, to keep ceiling pixels off it.
+    let (lo, hi) = fl
+        .iter()
+        .fold((fl[0], fl[0]), |(lo, hi), &q| (lo.min(q), hi.max(q)));
+    let (mut n_light, mut n_ceiling) = (0, 0);
+    for j in 0..h {
+        for i in 0..w {
+            let c = [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)]
+                .map(|(dx, dy)| glam::DVec2::new(f64::from(i) + dx, f64::from(j) + dy));
+            let got = out.rgb[(j * w + i) as usize];
+            if c.iter().all(|&q| inside_convex(&fl, q)) {
+                n_light += 1;
+                assert_eq!(got, [17.0, 12.0, 4.0], "light pixel ({i}, {j})");
+            } else if c.iter().all(|&q| inside_convex(&fc, q))
+                && (f64::from(i) > hi.x + 1.0
+                    || f64::from(i) + 1.0 < lo.x - 1.0
+                    || f64::from(j) > hi.y + 1.0
+                    || f64::from(j) + 1.0 < lo.y - 1.0)
+            {
+                n_ceiling += 1;
+                assert_eq!(got, [0.0; 3], "ceiling pixel ({i}, {j})");
+            }
+        }
+    }
+    assert!(n_light >= 20 && n_ceiling >= 200, "{n_light} {n_ceiling}");
+    // Pixels just below the ceiling on the back wall are lit (the test above can fail).
+    let lit = out.rgb.iter().filter(|p| p[0] > 0.01).count();
+    assert!(lit > (w * h / 2) as usize, "{lit}");
 }
 
 #[test]
 fn same_bits_with_one_and_two_threads() {
-    // 40 x 24: partial tiles on both axes.
-    let s = cornell_like(40, 24);
+    // The real box at 40 x 24: partial tiles on both axes.
+    let mut s = default_scene().unwrap();
+    (s.width, s.height) = (40, 24);
     let opts = RenderOptions {
         spp: 4,
         light_samples: 2,
@@ -226,11 +316,17 @@ fn same_bits_with_one_and_two_threads() {
     };
     assert_eq!(bits(&a), bits(&b));
     assert_eq!(a.counts, b.counts);
+    // The same with the stand-in box (a different tree shape and two blocks with bottoms open).
+    let s2 = cornell_like(40, 24);
+    let ctx2 = RenderContext::new(&s2, opts).unwrap();
+    let c1 = render_with_threads(&ctx2, 1, &no_progress).unwrap();
+    let c2 = render_with_threads(&ctx2, 2, &no_progress).unwrap();
+    assert_eq!(bits(&c1), bits(&c2));
     // A different seed changes the image (the test can fail).
-    let opts2 = RenderOptions { seed: 6, ..opts };
-    let ctx2 = RenderContext::new(&s, opts2).unwrap();
-    let c = render_with_threads(&ctx2, 2, &no_progress).unwrap();
-    assert_ne!(bits(&a), bits(&c));
+    let opts3 = RenderOptions { seed: 6, ..opts };
+    let ctx3 = RenderContext::new(&s, opts3).unwrap();
+    let d = render_with_threads(&ctx3, 2, &no_progress).unwrap();
+    assert_ne!(bits(&a), bits(&d));
 }
 
 #[test]
