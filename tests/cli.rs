@@ -156,6 +156,12 @@ fn compare_prints_the_four_metrics() {
     assert!(close(value("rel_mse"), m.rel_mse), "{text}");
     assert!((value("psnr") - m.psnr).abs() < 1e-3, "{text}");
     assert!(close(value("max_abs"), m.max_abs), "{text}");
+    // The max_abs line names the pixel of the largest error: b differs from a only at
+    // index 4 of a 3-wide image, pixel (1, 1).
+    let max_line = text.lines().find(|l| l.starts_with("max_abs: ")).unwrap();
+    assert_eq!(m.max_at, (1, 1));
+    assert!(max_line.ends_with(" at pixel (1, 1)"), "{max_line}");
+    assert_eq!(text.lines().count(), 4, "{text}");
     // PNG against EXR of a different size: a clean error.
     let small = Image {
         width: 1,
@@ -188,8 +194,8 @@ fn bad_usage_is_one_clean_error_line() {
         ),
         ("bad extension", vec!["render", "-o", jpg.to_str().unwrap()]),
         (
-            "beam",
-            vec!["render", "--method", "beam", "-o", exr.to_str().unwrap()],
+            "cone",
+            vec!["render", "--method", "cone", "-o", exr.to_str().unwrap()],
         ),
         ("compare missing", vec!["compare", missing, missing]),
         ("unknown command", vec!["paint"]),
@@ -200,7 +206,7 @@ fn bad_usage_is_one_clean_error_line() {
         match what {
             "missing scene" => assert!(line.contains("no-such-scene.toml"), "{line}"),
             "bad extension" => assert!(line.contains(".exr or .png"), "{line}"),
-            "beam" => assert!(line.contains("not yet implemented"), "{line}"),
+            "cone" => assert!(line.contains("not yet implemented"), "{line}"),
             _ => {}
         }
     }
@@ -209,4 +215,295 @@ fn bad_usage_is_one_clean_error_line() {
     let o = run(&["--help"]);
     assert!(o.status.success());
     assert!(String::from_utf8_lossy(&o.stdout).contains("render"));
+}
+
+/// Writes `files` into a fresh directory for case `name` and returns it.
+fn case_files(name: &str, files: &[(&str, &[u8])]) -> PathBuf {
+    let dir = tmp_dir(&format!("malformed-{name}"));
+    for (f, text) in files {
+        std::fs::write(dir.join(f), text).unwrap();
+    }
+    dir
+}
+
+/// Camera lines 1-4 of the malformed scenes (as in tests/malformed_inputs.rs).
+const CAM: &str = "[camera]\neye = [0.0, 0.0, -5.0]\ntarget = [0.0, 0.0, 0.0]\nfov_y = 40.0\n";
+/// Mesh lines 5-6.
+const MESH: &str = "[[mesh]]\npath = \"m.obj\"\n";
+const TRI: &str = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+
+#[test]
+fn malformed_inputs_exit_with_one_line_naming_file_and_line() {
+    // A representative subset of tests/malformed_inputs.rs, run through the binary:
+    // (name, files, scene to render, substrings the error line must contain).
+    let scene = |extra: &str| format!("{CAM}{MESH}{extra}");
+    let light = |body: &str| scene(&format!("[[light]]\n{body}"));
+    type Case = (
+        &'static str,
+        Vec<(&'static str, String)>,
+        &'static str,
+        Vec<&'static str>,
+    );
+    let cases: Vec<Case> = vec![
+        (
+            "missing scene",
+            vec![],
+            "nope.toml",
+            vec!["nope.toml", "cannot read"],
+        ),
+        (
+            "bad toml",
+            vec![
+                ("scene.toml", "[camera\neye = 1\n".into()),
+                ("m.obj", TRI.into()),
+            ],
+            "scene.toml",
+            vec!["scene.toml:1"],
+        ),
+        (
+            "unknown key",
+            vec![
+                ("scene.toml", format!("{CAM}focal = 3.0\n{MESH}")),
+                ("m.obj", TRI.into()),
+            ],
+            "scene.toml",
+            vec!["scene.toml:5", "focal"],
+        ),
+        (
+            "missing mesh",
+            vec![(
+                "scene.toml",
+                format!("{CAM}[[mesh]]\npath = \"absent.obj\"\n"),
+            )],
+            "scene.toml",
+            vec!["scene.toml:6", "absent.obj"],
+        ),
+        (
+            "empty scene",
+            vec![("scene.toml", CAM.into())],
+            "scene.toml",
+            vec!["scene.toml", "mesh"],
+        ),
+        (
+            "non-planar light",
+            vec![
+                (
+                    "scene.toml",
+                    light(
+                        "type = \"area\"\nvertices = [[0.0, 1.0, 0.0], [1.0, 1.0, 0.0], \
+                         [1.0, 1.5, 1.0], [0.0, 1.0, 1.0]]\nradiance = [1.0, 1.0, 1.0]\n",
+                    ),
+                ),
+                ("m.obj", TRI.into()),
+            ],
+            "scene.toml",
+            vec!["scene.toml:9", "planar"],
+        ),
+        (
+            "negative intensity",
+            vec![
+                (
+                    "scene.toml",
+                    light(
+                        "type = \"point\"\nposition = [0.0, 1.0, 0.0]\n\
+                         intensity = [-1.0, 1.0, 1.0]\n",
+                    ),
+                ),
+                ("m.obj", TRI.into()),
+            ],
+            "scene.toml",
+            vec!["scene.toml:10", "negative"],
+        ),
+        (
+            "nan vertex",
+            vec![
+                ("scene.toml", scene("")),
+                ("m.obj", "v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n".into()),
+            ],
+            "scene.toml",
+            vec!["m.obj:2", "finite"],
+        ),
+        (
+            "out-of-range index",
+            vec![
+                ("scene.toml", scene("")),
+                ("m.obj", format!("{TRI}f 1 2 4\n")),
+            ],
+            "scene.toml",
+            vec!["m.obj:5", "out of range"],
+        ),
+        (
+            "malformed face",
+            vec![
+                ("scene.toml", scene("")),
+                ("m.obj", format!("{TRI}f 1 two 3\n")),
+            ],
+            "scene.toml",
+            vec!["m.obj:5", "malformed"],
+        ),
+        (
+            "empty obj",
+            vec![("scene.toml", scene("")), ("m.obj", String::new())],
+            "scene.toml",
+            vec!["m.obj", "no faces"],
+        ),
+        (
+            "missing mtl",
+            vec![
+                ("scene.toml", scene("")),
+                ("m.obj", format!("mtllib absent.mtl\n{TRI}")),
+            ],
+            "scene.toml",
+            vec!["m.obj:1", "absent.mtl"],
+        ),
+        (
+            "negative albedo",
+            vec![
+                ("scene.toml", scene("")),
+                ("m.obj", format!("mtllib m.mtl\nusemtl a\n{TRI}")),
+                ("m.mtl", "newmtl a\nKd 0.5 -0.5 0.5\n".into()),
+            ],
+            "scene.toml",
+            vec!["m.mtl:2", "negative"],
+        ),
+    ];
+    for (name, files, load, want) in &cases {
+        let bytes: Vec<(&str, &[u8])> = files.iter().map(|(f, t)| (*f, t.as_bytes())).collect();
+        let dir = case_files(&name.replace(' ', "-"), &bytes);
+        let out = dir.join("out.exr");
+        let o = run(&[
+            "render",
+            dir.join(load).to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--width",
+            "4",
+            "--height",
+            "4",
+        ]);
+        let line = assert_clean_error(&o, name);
+        for w in want {
+            assert!(line.contains(w), "{name}: `{line}` lacks `{w}`");
+        }
+        assert!(!out.exists(), "{name}: wrote an image");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+    // A scene without lights is not an error: a warning on stderr and a black image.
+    let dir = case_files(
+        "no-lights",
+        &[
+            ("scene.toml", scene("").as_bytes()),
+            ("m.obj", TRI.as_bytes()),
+        ],
+    );
+    let out = dir.join("out.exr");
+    let o = run(&[
+        "render",
+        dir.join("scene.toml").to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--width",
+        "8",
+        "--height",
+        "8",
+    ]);
+    assert!(o.status.success(), "no lights: {}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.lines()
+            .any(|l| l.starts_with("svazek: warning: ") && l.contains("no lights")),
+        "{e}"
+    );
+    let img = Image::read(&out).unwrap();
+    assert!(img.rgb.iter().flatten().all(|&c| c == 0.0));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn default_scene_renders_without_a_scene_argument() {
+    // `svazek render` without SCENE renders the embedded Cornell box; -o defaults to
+    // render.png in the working directory.
+    let dir = tmp_dir("default-small");
+    let o = bin()
+        .args(["render", "--width", "32", "--height", "32", "--spp", "4"])
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("warning"), "{}", stderr(&o));
+    let img = Image::read(&dir.join("render.png")).unwrap();
+    assert_eq!((img.width, img.height), (32, 32));
+    // The red wall (x ~ 555) is on the left, the green wall on the right: middle row.
+    let px = |i: u32, j: u32| img.rgb[(j * 32 + i) as usize];
+    let (left, right) = (px(1, 16), px(30, 16));
+    assert!(left[0] > 2.0 * left[1] && left[0] > 0.05, "left {left:?}");
+    assert!(
+        right[1] > 2.0 * right[0] && right[1] > 0.05,
+        "right {right:?}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn bare_svazek_renders_the_default_scene_to_render_png() {
+    // The full default: 512 x 512, 16 spp (a few seconds on two cores; no flag shrinks it).
+    let dir = tmp_dir("bare");
+    let o = bin().current_dir(&dir).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        stdout.contains("512x512") && stdout.contains("render.png"),
+        "{stdout}"
+    );
+    let img = Image::read(&dir.join("render.png")).unwrap();
+    assert_eq!((img.width, img.height), (512, 512));
+    // Lit, not saturated everywhere, and the light itself is white (radiance [17, 12, 4]).
+    let lit = img.rgb.iter().filter(|p| p[0] > 0.02).count();
+    assert!(lit > 512 * 512 / 2, "{lit}");
+    assert_eq!(img.rgb[60 * 512 + 256], [1.0; 3], "light pixel");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn beam_render_to_exr_has_all_layers_and_matches_point_rays() {
+    let dir = tmp_dir("beam");
+    let (beam, ray) = (dir.join("beam.exr"), dir.join("ray.exr"));
+    let size = ["--width", "32", "--height", "32", "--shading", "flat"];
+    let o = run(&[
+        &["render", "--method", "beam", "-o", beam.to_str().unwrap()][..],
+        &size,
+    ]
+    .concat());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("method beam"), "{stdout}");
+    let img = Image::read(&beam).unwrap();
+    assert_eq!((img.width, img.height), (32, 32));
+    let mut names: Vec<&str> = img.layers.iter().map(|(n, _)| n.as_str()).collect();
+    names.sort_unstable();
+    assert_eq!(names, ["Z", "fallback", "regions"]);
+    let layer = |n: &str| &img.layers.iter().find(|(m, _)| m == n).unwrap().1;
+    assert!(layer("fallback").iter().all(|&f| f == 0.0 || f == 1.0));
+    assert!(
+        layer("regions")
+            .iter()
+            .all(|&r| r >= 0.0 && r.fract() == 0.0)
+    );
+    assert!(
+        layer("regions").iter().any(|&r| r >= 2.0),
+        "no pixel with an edge"
+    );
+    assert!(layer("Z").iter().all(|d| d.is_finite() && *d >= 0.0));
+    assert!(img.rgb.iter().flatten().all(|c| c.is_finite() && *c >= 0.0));
+    // Flat shading is piecewise constant: the exact coverage agrees with a 256-spp point-ray
+    // render (whose own RMSE against 1024 spp measures about 0.01; light pixels are 17 high).
+    let o = run(&[
+        &["render", "--spp", "256", "-o", ray.to_str().unwrap()][..],
+        &size,
+    ]
+    .concat());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let m = compare(&img, &Image::read(&ray).unwrap()).unwrap();
+    assert!(m.rmse < 0.03, "beam vs ray RMSE {}", m.rmse);
+    let _ = std::fs::remove_dir_all(&dir);
 }
