@@ -119,6 +119,7 @@ fn render_exr_and_png_and_read_back() {
             assert!(z.iter().any(|&d| d > 0.0));
         }
     }
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -173,6 +174,7 @@ fn compare_prints_the_four_metrics() {
     small.write(&ps).unwrap();
     let o = run(&["compare", ps.to_str().unwrap(), pb.to_str().unwrap()]);
     assert_clean_error(&o, "size mismatch");
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -215,6 +217,7 @@ fn bad_usage_is_one_clean_error_line() {
     let o = run(&["--help"]);
     assert!(o.status.success());
     assert!(String::from_utf8_lossy(&o.stdout).contains("render"));
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// Writes `files` into a fresh directory for case `name` and returns it.
