@@ -1,1 +1,287 @@
-//! (to be written)
+//! The visible part of an area light seen from a receiver point past occluders.
+//!
+//! For a receiver point `p` with unit normal `n`, a convex planar light polygon and occluder
+//! polygons, [`Occlusion::visible_light`] returns the part of the light that `p` sees, as
+//! triangles in the light's frame, with its exact area and its exact cosine-weighted solid
+//! angle (Lambert's formula). The irradiance from a light of uniform radiance `L` is
+//! `E = L * cos_integral`.
+//!
+//! Steps:
+//! 1. the beam from `p` towards the light ([`Beam::towards_polygon`]: frame in the light's
+//!    plane, `far = 1` on the light);
+//! 2. the light is clipped in its frame by `p`'s tangent plane (the half-plane where
+//!    `n . (x - p) >= 0`): the part below the horizon contributes nothing to the irradiance;
+//!    it is not "seen" either;
+//! 3. each occluder is projected into the frame with [`project_polygon_with`], clipped by the
+//!    tangent plane (occluders below the horizon cannot block a ray to the part above it) and
+//!    by the far plane (only what lies between `p` and the light counts), and to the clipped
+//!    light;
+//! 4. fast path: no occluder facet left means the whole clipped light is visible, no
+//!    partition; otherwise the [`Partitioner`] splits the clipped light and the region with id
+//!    `None` (covered by no occluder) is the visible part;
+//! 5. `cos_integral` = the sum of [`lambert_in_frame`] over the visible triangles.
+//!
+//! # The fraction
+//! [`VisibleLight::fraction`] is the visible area divided by the area of the **whole** light
+//! (not of its above-horizon part): the fraction of the light's area that `p` sees, above its
+//! horizon and past every occluder. It is 1 only when the whole light is above the horizon and
+//! unblocked, and exactly 0 in an umbra or when the light is entirely below the horizon.
+//! Which side of the light emits is the caller's business (the geometry is two-sided here).
+
+use glam::{DVec2, DVec3};
+
+use crate::Facet;
+use crate::PartitionError;
+use crate::beam::{Beam, Frame, polygon_extent};
+use crate::clip::{ClipScratch, project_polygon_with};
+use crate::irradiance::lambert_in_frame;
+use crate::partition::Partitioner;
+use crate::poly::{self, Plane};
+use crate::tol;
+
+/// How [`Occlusion::visible_light`] got its answer (for statistics and tests).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum OcclusionPath {
+    /// Nothing of the light is seen: degenerate light, receiver in the light's plane, or the
+    /// light wholly below the horizon. No occluder was projected.
+    #[default]
+    NoLight,
+    /// No occluder facet overlaps the (clipped) light: Lambert of the whole clipped light.
+    Unoccluded,
+    /// The partition decided what is visible.
+    Partitioned,
+}
+
+/// The visible part of a light (see the module doc).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct VisibleLight {
+    /// Visible area over the whole light's area, in [0, 1].
+    pub fraction: f64,
+    /// Cosine-weighted solid angle of the visible part; irradiance = radiance * this.
+    pub cos_integral: f64,
+    /// Visible area (world units squared: the frame is orthonormal).
+    pub visible_area: f64,
+    /// Area of the whole light polygon.
+    pub light_area: f64,
+    /// The visible part as disjoint triangles in the light's frame (`frame`).
+    pub pieces: Vec<[DVec2; 3]>,
+    /// The light's frame from [`Beam::towards_polygon`] (`frame.point(xy)` is the 3D point).
+    pub frame: Option<Frame>,
+    pub path: OcclusionPath,
+}
+
+impl VisibleLight {
+    fn reset(&mut self) {
+        self.fraction = 0.0;
+        self.cos_integral = 0.0;
+        self.visible_area = 0.0;
+        self.light_area = 0.0;
+        self.pieces.clear();
+        self.frame = None;
+        self.path = OcclusionPath::NoLight;
+    }
+}
+
+/// Reusable scratch for [`Occlusion::visible_light`]: the partitioner, clipping buffers, the
+/// facet list and the result. Keep one per worker.
+#[derive(Default)]
+pub struct Occlusion {
+    partitioner: Partitioner,
+    clip: ClipScratch,
+    facets: Vec<Facet>,
+    section: Vec<DVec2>,
+    out: VisibleLight,
+}
+
+impl Occlusion {
+    pub fn new() -> Occlusion {
+        Occlusion::default()
+    }
+
+    /// The part of the convex planar `light` that `p` (unit normal `n`) sees past
+    /// `occluders` (`(id, polygon)` pairs; polygons may be any planar polygons; facets of one
+    /// polygon should share an id so their internal diagonals are not treated as edges).
+    /// The caller leaves out the light itself and the receiver's own polygon.
+    ///
+    /// Bad or degenerate input (non-finite values, a light with no area or not convex as seen
+    /// from its own plane, `p` in the light's plane) gives a result with nothing visible.
+    /// `Err` only when the partition fails; the caller then falls back on sampling. Never NaN.
+    pub fn visible_light<I, P>(
+        &mut self,
+        p: DVec3,
+        n: DVec3,
+        light: &[DVec3],
+        occluders: I,
+    ) -> Result<&VisibleLight, PartitionError>
+    where
+        I: IntoIterator<Item = (u32, P)>,
+        P: AsRef<[DVec3]>,
+    {
+        self.out.reset();
+        if !p.is_finite() || !n.is_finite() {
+            return Ok(&self.out);
+        }
+        // Step 1: the beam towards the light.
+        let Some(beam) = Beam::towards_polygon(p, light) else {
+            return Ok(&self.out);
+        };
+        let light_area = beam.section_area();
+        self.out.light_area = light_area;
+        self.out.frame = Some(beam.frame);
+        // Step 2: clip the light by the tangent plane, n . (origin + x u + y v - p) >= 0.
+        let f = &beam.frame;
+        let hn = DVec2::new(n.dot(f.u), n.dot(f.v));
+        let hd = n.dot(f.origin - p);
+        self.section.clear();
+        poly::clip_half_plane(&beam.section, hn, hd, &mut self.section);
+        poly::dedup_closed(&mut self.section);
+        let ext = polygon_extent(light);
+        let clipped_area = poly::signed_area(&self.section);
+        if self.section.len() < 3
+            || poly::not_above(clipped_area, tol::DEGENERATE_AREA_REL * ext * ext)
+        {
+            return Ok(&self.out);
+        }
+        let whole = clipped_area >= light_area;
+        let beam = if whole {
+            beam
+        } else {
+            // The clipped light is convex (a convex polygon cut by a line); rounding that
+            // Beam::new's convexity test refuses is a failure the caller falls back on.
+            Beam::new(p, beam.frame, self.section.clone(), 0.0, 1.0)
+                .ok_or_else(|| PartitionError::Failed("light clipped by the horizon".into()))?
+        };
+        // Step 3: project the occluders (tangent plane as the extra half-space).
+        let extra = [Plane::through(p, n)];
+        self.facets.clear();
+        for (id, poly3) in occluders {
+            if let Some(fa) =
+                project_polygon_with(&mut self.clip, &beam, poly3.as_ref(), &extra, id)
+            {
+                self.facets.push(fa);
+            }
+        }
+        let visible_area;
+        if self.facets.is_empty() {
+            // Step 4a: nothing in the way: the whole clipped light, as a fan (it is convex).
+            self.out.path = OcclusionPath::Unoccluded;
+            visible_area = poly::signed_area(&beam.section).max(0.0);
+            let s = &beam.section;
+            for k in 1..s.len() - 1 {
+                self.out.pieces.push([s[0], s[k], s[k + 1]]);
+            }
+            self.out.cos_integral = lambert_in_frame(p, n, &beam.frame, &beam.section);
+        } else {
+            // Step 4b: partition; the region with id None is the visible part.
+            self.out.path = OcclusionPath::Partitioned;
+            let part = self.partitioner.partition(&beam.section, &self.facets)?;
+            let mut area = 0.0;
+            if let Some(r) = part.regions.into_iter().find(|r| r.id.is_none()) {
+                area = r.area;
+                self.out.pieces = r.triangles;
+            }
+            visible_area = area.max(0.0);
+            // Step 5: Lambert of the visible pieces.
+            let mut c = 0.0;
+            for t in &self.out.pieces {
+                c += lambert_in_frame(p, n, &beam.frame, t);
+            }
+            self.out.cos_integral = c;
+        }
+        self.out.visible_area = visible_area.min(light_area);
+        self.out.fraction = (self.out.visible_area / light_area).clamp(0.0, 1.0);
+        if !self.out.cos_integral.is_finite() {
+            self.out.cos_integral = 0.0;
+        }
+        self.out.cos_integral = self.out.cos_integral.clamp(0.0, std::f64::consts::PI);
+        debug_assert!(self.out.fraction.is_finite());
+        Ok(&self.out)
+    }
+}
+
+/// [`Occlusion::visible_light`] with a fresh scratch (allocates; for tests and one-off use).
+pub fn visible_light<I, P>(
+    p: DVec3,
+    n: DVec3,
+    light: &[DVec3],
+    occluders: I,
+) -> Result<VisibleLight, PartitionError>
+where
+    I: IntoIterator<Item = (u32, P)>,
+    P: AsRef<[DVec3]>,
+{
+    Occlusion::new()
+        .visible_light(p, n, light, occluders)
+        .cloned()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::irradiance::lambert;
+
+    fn square(c: DVec3, h: f64) -> Vec<DVec3> {
+        vec![
+            c + DVec3::new(-h, 0.0, -h),
+            c + DVec3::new(h, 0.0, -h),
+            c + DVec3::new(h, 0.0, h),
+            c + DVec3::new(-h, 0.0, h),
+        ]
+    }
+
+    const NONE: [(u32, [DVec3; 3]); 0] = [];
+
+    #[test]
+    fn no_occluder_is_lambert_of_whole_light() {
+        let light = square(DVec3::new(0.0, 2.0, 0.0), 0.5);
+        let p = DVec3::new(0.3, 0.0, -0.2);
+        let v = visible_light(p, DVec3::Y, &light, NONE).unwrap();
+        assert_eq!(v.path, OcclusionPath::Unoccluded);
+        assert_eq!(v.fraction, 1.0);
+        let want = lambert(p, DVec3::Y, &light);
+        assert!((v.cos_integral - want).abs() <= 1e-14 * want);
+        assert!((v.light_area - 1.0).abs() < 1e-14);
+    }
+
+    #[test]
+    fn light_below_horizon_and_bad_input_see_nothing() {
+        let light = square(DVec3::new(0.0, 2.0, 0.0), 0.5);
+        let v = visible_light(DVec3::ZERO, -DVec3::Y, &light, NONE).unwrap();
+        assert_eq!((v.fraction, v.cos_integral), (0.0, 0.0));
+        assert_eq!(v.path, OcclusionPath::NoLight);
+        let v = visible_light(DVec3::NAN, DVec3::Y, &light, NONE).unwrap();
+        assert_eq!((v.fraction, v.cos_integral), (0.0, 0.0));
+        // Receiver in the light's plane.
+        let v = visible_light(DVec3::new(3.0, 2.0, 0.0), DVec3::Y, &light, NONE).unwrap();
+        assert_eq!((v.fraction, v.cos_integral), (0.0, 0.0));
+        // Degenerate light.
+        let line = [DVec3::ZERO, DVec3::X, DVec3::X * 2.0];
+        let v = visible_light(DVec3::new(0.0, -1.0, 0.0), DVec3::Y, &line, NONE).unwrap();
+        assert_eq!((v.fraction, v.cos_integral), (0.0, 0.0));
+    }
+
+    #[test]
+    fn pieces_match_area_and_lambert() {
+        // An occluder covering part of the light: the pieces' area is the visible area and
+        // their Lambert sum is the cos integral.
+        let light = square(DVec3::new(0.0, 2.0, 0.0), 0.5);
+        let occ = square(DVec3::new(0.3, 1.0, 0.1), 0.2);
+        let p = DVec3::ZERO;
+        let v = visible_light(p, DVec3::Y, &light, [(7u32, &occ)]).unwrap();
+        assert_eq!(v.path, OcclusionPath::Partitioned);
+        let f = v.frame.unwrap();
+        let a: f64 = v.pieces.iter().map(|t| poly::signed_area(t)).sum();
+        assert!((a - v.visible_area).abs() < 1e-12);
+        // The occluder at half height casts x in [0.2, 1.0], z in [-0.2, 0.6] on the light's
+        // plane: it covers 0.3 x 0.7 of the light.
+        assert!((v.visible_area - 0.79).abs() < 1e-12, "{}", v.visible_area);
+        assert!((v.fraction - 0.79).abs() < 1e-12);
+        let c: f64 = v
+            .pieces
+            .iter()
+            .map(|t| lambert_in_frame(p, DVec3::Y, &f, t))
+            .sum();
+        assert_eq!(c, v.cos_integral);
+        assert!(v.cos_integral < lambert(p, DVec3::Y, &light));
+    }
+}
