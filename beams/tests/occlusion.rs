@@ -1,0 +1,422 @@
+//! Exact soft shadows (`beams::occlusion`) against closed forms: a square light at height H
+//! over a receiver plane y = 0, a square occluder parallel to both and centred between them.
+//!
+//! Reference: from a receiver point p the occluder's central projection onto the light's plane
+//! is again an axis-aligned square, so the visible light is the light rectangle minus one
+//! rectangle (their intersection), and its cosine-weighted solid angle is the light's minus
+//! that rectangle's, each from the point-to-rectangle closed forms written below (not from
+//! Lambert's edge sum that the library uses).
+
+use beams::occlusion::{Occlusion, OcclusionPath, visible_light};
+use glam::DVec3;
+use std::f64::consts::PI;
+
+/// Light height, light half side, occluder height and half side.
+const H: f64 = 2.0;
+const A: f64 = 0.5;
+const HO: f64 = 1.0;
+const B: f64 = 0.25;
+
+/// A square in the plane y = `y`, centred on the y axis at (cx, cz), wound so that its normal
+/// points down (-y): the light's emitting side faces the receiver.
+fn square(cx: f64, cz: f64, y: f64, h: f64) -> Vec<DVec3> {
+    vec![
+        DVec3::new(cx - h, y, cz - h),
+        DVec3::new(cx - h, y, cz + h),
+        DVec3::new(cx + h, y, cz + h),
+        DVec3::new(cx + h, y, cz - h),
+    ]
+}
+
+/// An axis-aligned rectangle [x0, x1] x [z0, z1] in the light's plane (empty when x0 >= x1
+/// or z0 >= z1).
+#[derive(Clone, Copy, Debug)]
+struct Rect {
+    x0: f64,
+    x1: f64,
+    z0: f64,
+    z1: f64,
+}
+
+impl Rect {
+    fn area(&self) -> f64 {
+        (self.x1 - self.x0).max(0.0) * (self.z1 - self.z0).max(0.0)
+    }
+    fn intersect(&self, o: &Rect) -> Rect {
+        Rect {
+            x0: self.x0.max(o.x0),
+            x1: self.x1.min(o.x1),
+            z0: self.z0.max(o.z0),
+            z1: self.z1.min(o.z1),
+        }
+    }
+    fn empty(&self) -> bool {
+        !(self.x0 < self.x1 && self.z0 < self.z1)
+    }
+    fn shifted(&self, dx: f64, dz: f64) -> Rect {
+        Rect {
+            x0: self.x0 + dx,
+            x1: self.x1 + dx,
+            z0: self.z0 + dz,
+            z1: self.z1 + dz,
+        }
+    }
+}
+
+/// Catalogue form factor from a differential area to a parallel rectangle a x b at height c
+/// with one corner straight above it.
+fn corner_ff(a: f64, b: f64, c: f64) -> f64 {
+    let (x, y) = (a / c, b / c);
+    let (sx, sy) = ((1.0 + x * x).sqrt(), (1.0 + y * y).sqrt());
+    (x / sx * (y / sx).atan() + y / sy * (x / sy).atan()) / (2.0 * PI)
+}
+
+/// Signed corner term: odd in x and in z, so rectangles anywhere decompose into four corners.
+fn corner_signed(x: f64, z: f64, c: f64) -> f64 {
+    if x == 0.0 || z == 0.0 {
+        return 0.0;
+    }
+    x.signum() * z.signum() * corner_ff(x.abs(), z.abs(), c)
+}
+
+/// Integral over the rectangle (relative to the receiver, at height c) of c^2 / r^4: the
+/// cos-weighted solid angle seen by a receiver facing +y.
+fn int_parallel(r: &Rect, c: f64) -> f64 {
+    if r.empty() {
+        return 0.0;
+    }
+    PI * (corner_signed(r.x1, r.z1, c)
+        - corner_signed(r.x0, r.z1, c)
+        - corner_signed(r.x1, r.z0, c)
+        + corner_signed(r.x0, r.z0, c))
+}
+
+/// Integral over the rectangle of c x / r^4 (the x part of the vector irradiance):
+/// integrating x / (x^2 + k^2)^2 in x gives -1 / (2 (x^2 + k^2)), and then
+/// the integral of 1 / (A^2 + z^2) in z is atan(z / A) / A.
+fn int_x(r: &Rect, c: f64) -> f64 {
+    if r.empty() {
+        return 0.0;
+    }
+    let g = |x: f64| {
+        let a = (x * x + c * c).sqrt();
+        ((r.z1 / a).atan() - (r.z0 / a).atan()) / a
+    };
+    0.5 * c * (g(r.x0) - g(r.x1))
+}
+
+/// Cos-weighted solid angle of rectangle `r` (world x, z) at height H seen from (px, 0, pz)
+/// with normal (nx, ny, 0); valid when the whole rectangle is above the receiver's horizon.
+fn rect_integral(r: &Rect, px: f64, pz: f64, nx: f64, ny: f64) -> f64 {
+    let rel = r.shifted(-px, -pz);
+    ny * int_parallel(&rel, H) + nx * int_x(&rel, H)
+}
+
+/// The light, and the occluder's shadow on the light's plane as seen from (px, 0, pz).
+fn light_rect() -> Rect {
+    Rect {
+        x0: -A,
+        x1: A,
+        z0: -A,
+        z1: A,
+    }
+}
+
+fn shadow_rect(px: f64, pz: f64, b: f64) -> Rect {
+    // o -> p + (o - p) H / HO for occluder points o.
+    let s = H / HO;
+    let (cx, cz) = (px + (0.0 - px) * s, pz + (0.0 - pz) * s);
+    Rect {
+        x0: cx - b * s,
+        x1: cx + b * s,
+        z0: cz - b * s,
+        z1: cz + b * s,
+    }
+}
+
+/// (fraction, cos integral) from the closed forms; the receiver's horizon x >= xc (in the
+/// light's plane) is applied to the light first.
+fn reference(px: f64, pz: f64, nx: f64, ny: f64, b: f64) -> (f64, f64) {
+    let mut lit = light_rect();
+    if nx != 0.0 {
+        // n . (x - px, H, z - pz) >= 0  <=>  x >= px - ny H / nx   (nx > 0 here)
+        assert!(nx > 0.0);
+        lit.x0 = lit.x0.max(px - ny * H / nx);
+    }
+    let hidden = lit.intersect(&shadow_rect(px, pz, b));
+    let area = lit.area() - if hidden.empty() { 0.0 } else { hidden.area() };
+    let cos = rect_integral(&lit, px, pz, nx, ny) - rect_integral(&hidden, px, pz, nx, ny);
+    (area / light_rect().area(), cos)
+}
+
+fn exact(px: f64, pz: f64, n: DVec3, b: f64) -> (f64, f64, OcclusionPath) {
+    let light = square(0.0, 0.0, H, A);
+    let occ = square(0.0, 0.0, HO, b);
+    let v = visible_light(DVec3::new(px, 0.0, pz), n, &light, [(1u32, &occ)]).unwrap();
+    (v.fraction, v.cos_integral, v.path)
+}
+
+fn close(a: f64, b: f64, rel: f64) -> bool {
+    (a - b).abs() <= rel * a.abs().max(b.abs()) || (a - b).abs() < 1e-300
+}
+
+#[test]
+fn closed_form_reference_is_self_consistent() {
+    // The two closed forms agree with each other's limits: an unoccluded point right under
+    // the light sees the light's parallel form factor; the x part vanishes by symmetry.
+    let r = light_rect();
+    assert!(int_x(&r, H).abs() < 1e-15);
+    let f = 4.0 * corner_ff(A, A, H) * PI;
+    assert!((int_parallel(&r, H) - f).abs() < 1e-15);
+    // A midpoint-rule check of int_x on a shifted rectangle (independent of both formulas).
+    let s = r.shifted(0.7, 0.2);
+    let m = 400;
+    let mut acc = 0.0;
+    for i in 0..m {
+        for j in 0..m {
+            let x = s.x0 + (i as f64 + 0.5) / m as f64 * (s.x1 - s.x0);
+            let z = s.z0 + (j as f64 + 0.5) / m as f64 * (s.z1 - s.z0);
+            let r2 = x * x + z * z + H * H;
+            acc += H * x / (r2 * r2);
+        }
+    }
+    acc *= s.area() / (m * m) as f64;
+    assert!((acc - int_x(&s, H)).abs() < 1e-6 * acc.abs(), "{acc}");
+}
+
+#[test]
+fn parallel_receiver_matches_closed_form() {
+    // Umbra, penumbra and lit points on a grid of the receiver plane.
+    let mut kinds = [0usize; 3];
+    for i in -12..=12 {
+        for j in -12..=12 {
+            let (px, pz) = (i as f64 * 0.137, j as f64 * 0.091);
+            let (fr, cos, path) = exact(px, pz, DVec3::Y, B);
+            let (fr_ref, cos_ref) = reference(px, pz, 0.0, 1.0, B);
+            assert!(
+                close(fr, fr_ref, 1e-9),
+                "fraction at ({px}, {pz}): {fr} vs {fr_ref}"
+            );
+            assert!(
+                close(cos, cos_ref, 1e-9),
+                "irradiance at ({px}, {pz}): {cos} vs {cos_ref}"
+            );
+            kinds[if fr_ref == 0.0 {
+                0
+            } else if fr_ref < 1.0 {
+                1
+            } else {
+                2
+            }] += 1;
+            if fr_ref == 1.0 {
+                // Shadow wholly beside the light: the exact answer is the unoccluded one.
+                assert!(path != OcclusionPath::NoLight);
+            }
+        }
+    }
+    assert!(
+        kinds.iter().all(|&k| k > 0),
+        "umbra/penumbra/lit: {kinds:?}"
+    );
+}
+
+#[test]
+fn umbra_is_exactly_zero() {
+    // A bigger occluder: its shadow covers the light from every point near the axis.
+    for &(px, pz) in &[(0.0, 0.0), (0.05, -0.03), (-0.1, 0.1)] {
+        let (fr, cos, path) = exact(px, pz, DVec3::Y, 0.4);
+        assert_eq!((fr, cos), (0.0, 0.0), "at ({px}, {pz})");
+        assert_eq!(path, OcclusionPath::Partitioned);
+    }
+    // The occluder of the closed-form test at p = 0 casts exactly the light's outline.
+    let (fr, cos, _) = exact(0.0, 0.0, DVec3::Y, B);
+    assert!(fr.abs() < 1e-12 && cos.abs() < 1e-12, "{fr} {cos}");
+}
+
+#[test]
+fn no_occluder_is_the_whole_light() {
+    let light = square(0.0, 0.0, H, A);
+    let none: [(u32, Vec<DVec3>); 0] = [];
+    for &(px, pz) in &[(0.0, 0.0), (0.3, 0.9), (-2.0, 1.0)] {
+        let v = visible_light(DVec3::new(px, 0.0, pz), DVec3::Y, &light, none.clone()).unwrap();
+        let (_, want) = reference(px, pz, 0.0, 1.0, 0.0);
+        assert_eq!(v.fraction, 1.0);
+        assert_eq!(v.path, OcclusionPath::Unoccluded);
+        assert!(
+            close(v.cos_integral, want, 1e-12),
+            "{} vs {want}",
+            v.cos_integral
+        );
+    }
+    // An occluder beside the beam, or beyond the light, or behind the receiver, is no
+    // occluder at all.
+    let p = DVec3::new(0.1, 0.0, 0.0);
+    let beside = square(3.0, 0.0, HO, B);
+    let beyond = square(0.0, 0.0, H + 1.0, 2.0);
+    let behind = square(0.0, 0.0, -1.0, 2.0);
+    let v = visible_light(
+        p,
+        DVec3::Y,
+        &light,
+        [(1u32, &beside), (2, &beyond), (3, &behind)],
+    )
+    .unwrap();
+    assert_eq!(v.path, OcclusionPath::Unoccluded);
+    assert_eq!(v.fraction, 1.0);
+}
+
+#[test]
+fn tangent_plane_cutting_the_light() {
+    // Normal tilted about z by 60 degrees from +y: the horizon cuts the light at
+    // x = px - H cot(60) (inside the light for these points).
+    let th = 60f64.to_radians();
+    let (nx, ny) = (th.sin(), th.cos());
+    let n = DVec3::new(nx, ny, 0.0);
+    let mut cut = 0;
+    for i in -6..=6 {
+        for j in -4..=4 {
+            let (px, pz) = (0.4 + i as f64 * 0.09, j as f64 * 0.11);
+            let xc = px - ny * H / nx;
+            if xc > -A && xc < A {
+                cut += 1;
+            }
+            for b in [0.0, B] {
+                let (fr, cos, _) = exact(px, pz, n, b);
+                let (fr_ref, cos_ref) = reference(px, pz, nx, ny, b);
+                assert!(
+                    close(fr, fr_ref, 1e-9),
+                    "({px}, {pz}) b {b}: {fr} vs {fr_ref}"
+                );
+                assert!(
+                    close(cos, cos_ref, 1e-9),
+                    "({px}, {pz}) b {b}: {cos} vs {cos_ref}"
+                );
+            }
+        }
+    }
+    assert!(cut > 10, "the horizon cut the light at {cut} points");
+}
+
+#[test]
+fn continuity_across_the_penumbra() {
+    // Along z = 0.03, x from -1.6 to 1.6 (umbra at the centre, penumbrae, lit beyond): the
+    // exact irradiance is continuous and piecewise smooth, so no step may exceed three times
+    // the larger of its neighbouring steps (a jump would stand out against its neighbours),
+    // plus the rounding floor.
+    let mut occ = Occlusion::new();
+    let light = square(0.0, 0.0, H, A);
+    let blocker = square(0.0, 0.0, HO, 0.3);
+    let m = 3201;
+    let mut e = Vec::with_capacity(m);
+    for k in 0..m {
+        let x = -1.6 + 3.2 * k as f64 / (m - 1) as f64;
+        let v = occ
+            .visible_light(
+                DVec3::new(x, 0.0, 0.03),
+                DVec3::Y,
+                &light,
+                [(1u32, &blocker)],
+            )
+            .unwrap();
+        assert!(v.cos_integral.is_finite() && v.fraction.is_finite());
+        e.push(v.cos_integral);
+    }
+    assert!(
+        e[m / 2] < 1e-12 && e[0] > 0.0,
+        "umbra at the centre, light at the ends"
+    );
+    let d: Vec<f64> = e.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
+    for k in 1..d.len() - 1 {
+        let allowed = 3.0 * d[k - 1].max(d[k + 1]) + 1e-13;
+        assert!(
+            d[k] <= allowed,
+            "jump at step {k}: {} vs neighbours {} {}",
+            d[k],
+            d[k - 1],
+            d[k + 1]
+        );
+    }
+}
+
+#[test]
+fn boundaries_corners_and_touching_occluders_give_finite_values() {
+    let light = square(0.0, 0.0, H, A);
+    let blocker = square(0.0, 0.0, HO, B);
+    // Points where the shadow's edges or corners fall exactly on the light's edges/corners.
+    let special = [
+        (1.0, 0.0),
+        (-1.0, 0.0),
+        (1.0, 1.0),
+        (-1.0, 1.0),
+        (0.0, 1.0),
+        (0.5, 0.5),
+        (0.5, 0.0),
+        (1.0, -1.0),
+    ];
+    for &(px, pz) in &special {
+        let (fr, cos, _) = exact(px, pz, DVec3::Y, B);
+        let (fr_ref, cos_ref) = reference(px, pz, 0.0, 1.0, B);
+        assert!(
+            close(fr, fr_ref, 1e-9) && close(cos, cos_ref, 1e-9),
+            "({px}, {pz})"
+        );
+    }
+    // Occluders touching the receiver point: a wall through p (seen edge-on), a quad lying in
+    // the receiver's plane, and a block standing on the receiver plane with p on the bottom
+    // edge of its -x face.
+    let p = DVec3::new(0.2, 0.0, 0.1);
+    let wall = vec![
+        DVec3::new(0.2, 0.0, -1.0),
+        DVec3::new(0.2, 0.0, 1.0),
+        DVec3::new(0.2, 1.5, 1.0),
+        DVec3::new(0.2, 1.5, -1.0),
+    ];
+    let floor = square(0.2, 0.1, 0.0, 1.0);
+    let (lo, hi) = (DVec3::new(0.2, 0.0, -0.3), DVec3::new(0.6, 1.2, 0.5));
+    let c = |x: bool, y: bool, z: bool| {
+        DVec3::new(
+            if x { hi.x } else { lo.x },
+            if y { hi.y } else { lo.y },
+            if z { hi.z } else { lo.z },
+        )
+    };
+    let (f, t) = (false, true);
+    let block = [
+        vec![c(t, f, f), c(t, t, f), c(t, t, t), c(t, f, t)],
+        vec![c(f, f, f), c(f, f, t), c(f, t, t), c(f, t, f)],
+        vec![c(f, t, f), c(f, t, t), c(t, t, t), c(t, t, f)],
+        vec![c(f, f, t), c(t, f, t), c(t, t, t), c(f, t, t)],
+        vec![c(f, f, f), c(f, t, f), c(t, t, f), c(t, f, f)],
+    ];
+    let (_, full) = reference(p.x, p.z, 0.0, 1.0, 0.0);
+    for occ in [&wall, &floor] {
+        let v = visible_light(p, DVec3::Y, &light, [(1u32, occ)]).unwrap();
+        // Neither can block a ray leaving p upwards: the exact unoccluded answer.
+        assert!(
+            close(v.cos_integral, full, 1e-12),
+            "{} {full}",
+            v.cos_integral
+        );
+        assert_eq!(v.fraction, 1.0);
+    }
+    // Every ray from p towards x > 0.2 enters the block at once; rays towards x < 0.2 miss
+    // it: the visible light is the rectangle x < 0.2.
+    let v = visible_light(
+        p,
+        DVec3::Y,
+        &light,
+        block.iter().enumerate().map(|(k, q)| (k as u32, q)),
+    )
+    .unwrap();
+    let lit = Rect {
+        x1: 0.2,
+        ..light_rect()
+    };
+    let want = rect_integral(&lit, p.x, p.z, 0.0, 1.0);
+    assert!(
+        close(v.cos_integral, want, 1e-9),
+        "{} vs {want}",
+        v.cos_integral
+    );
+    assert!(close(v.fraction, lit.area() / light_rect().area(), 1e-9));
+}
