@@ -3,7 +3,7 @@
 //! ```text
 //! svazek render [SCENE] [-o OUT.exr|OUT.png] [--method ray|beam|cone] [--spp N]
 //!               [--light-samples M] [--shading full|flat] [--width W] [--height H]
-//!               [--threads T] [--seed S]
+//!               [--threads T] [--seed S] [--shadows sampled|exact]
 //! svazek compare A B
 //! svazek                      (renders the embedded default scene to render.png)
 //! ```
@@ -16,7 +16,7 @@ use crate::load::{default_scene, load_scene};
 use crate::output::{Image, format_of};
 use crate::raytrace::{Rendered, render_with_threads};
 use crate::scene::Scene;
-use crate::shading::{Method, RenderContext, RenderOptions, Shading};
+use crate::shading::{Method, RenderContext, RenderOptions, Shading, Shadows};
 use clap::{Parser, Subcommand, ValueEnum};
 use std::ffi::OsString;
 use std::io::IsTerminal;
@@ -66,11 +66,17 @@ pub enum ShadingArg {
     Flat,
 }
 
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum ShadowsArg {
+    Sampled,
+    Exact,
+}
+
 #[derive(clap::Args, Debug)]
 pub struct RenderArgs {
     /// Scene file (TOML); without it the embedded default scene.
     pub scene: Option<PathBuf>,
-    /// Output image, .exr (linear f32 R, G, B, Z) or .png (8-bit sRGB).
+    /// Output image, .exr (linear f32 R, G, B, Z, shadow) or .png (8-bit sRGB).
     #[arg(short = 'o', long = "output", default_value = DEFAULT_OUTPUT)]
     pub output: PathBuf,
     #[arg(long, value_enum, default_value = "ray")]
@@ -85,6 +91,9 @@ pub struct RenderArgs {
     pub light_samples: u32,
     #[arg(long, value_enum, default_value = "full")]
     pub shading: ShadingArg,
+    /// Area-light shadows: sampled shadow rays, or exact shadow beams.
+    #[arg(long, value_enum, default_value = "sampled")]
+    pub shadows: ShadowsArg,
     /// Image width (overrides the scene's [image]).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=i64::from(MAX_SIDE)))]
     pub width: Option<u32>,
@@ -109,6 +118,7 @@ impl RenderArgs {
             spp: 16,
             light_samples: 1,
             shading: ShadingArg::Full,
+            shadows: ShadowsArg::Sampled,
             width: None,
             height: None,
             threads: None,
@@ -128,6 +138,10 @@ impl RenderArgs {
             shading: match self.shading {
                 ShadingArg::Full => Shading::Full,
                 ShadingArg::Flat => Shading::Flat,
+            },
+            shadows: match self.shadows {
+                ShadowsArg::Sampled => Shadows::Sampled,
+                ShadowsArg::Exact => Shadows::Exact,
             },
             seed: self.seed,
             threads: self.threads.unwrap_or(0) as usize,
@@ -246,7 +260,19 @@ fn render_command(args: &RenderArgs, bare: bool) -> Result<()> {
     let secs = start.elapsed().as_secs_f64();
     bar.finish_and_clear();
     write_rendered(&out, &args.output)?;
-    println!("{}", summary_line(&out, "ray", secs, &[]));
+    let c = &out.counts;
+    let shadow_counts = [
+        ("shadow beams", c.shadow_beams),
+        ("shadow gathers", c.shadow_gathers),
+        ("shadow partitions", c.shadow_partitions),
+        ("shadow fallbacks", c.shadow_fallbacks),
+    ];
+    let extra: &[(&str, u64)] = if opts.shadows == Shadows::Exact {
+        &shadow_counts
+    } else {
+        &[]
+    };
+    println!("{}", summary_line(&out, "ray", secs, extra));
     if bare {
         println!(
             "svazek: rendered the default scene to {} (see `svazek --help`)",

@@ -15,6 +15,7 @@ pub mod raytrace;
 pub mod sampling;
 pub mod scene;
 pub mod shading;
+pub mod shadow;
 pub mod triangulate;
 
 pub use beams::tol;

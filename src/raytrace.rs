@@ -5,6 +5,12 @@
 //! tiles with rayon; each pixel has its own generator (seed, i, j), so images are bit-identical
 //! for any thread count. Depth Z is the distance along forward of the hit of the pixel-centre
 //! ray, 0 where that ray hits nothing (background).
+//!
+//! The `shadow` layer is the box-filtered unoccluded fraction of the area lights' area: per
+//! film sample, the area of the area lights that the shaded point sees (above its horizon, in
+//! front of the light, unblocked) over their total area, averaged like the radiance. Film
+//! samples that hit nothing, flat shading and scenes without area lights count 0. Exact with
+//! `--shadows exact`, a Monte Carlo estimate (the unblocked samples' weights) otherwise.
 
 use crate::kdtree::Hit;
 use crate::output::Image;
@@ -24,17 +30,24 @@ pub struct Rendered {
     pub rgb: Vec<[f32; 3]>,
     /// Depth along forward of the pixel-centre hit; 0 for background.
     pub depth: Vec<f32>,
+    /// The `shadow` layer (module doc); empty when a renderer does not produce it.
+    pub shadow: Vec<f32>,
     pub counts: RayCounts,
 }
 
 impl Rendered {
-    /// The image to write: RGB plus the depth as layer `Z` (EXR only).
+    /// The image to write: RGB plus the depth as layer `Z` and, when present, the unoccluded
+    /// fraction as layer `shadow` (EXR only).
     pub fn to_image(&self) -> Image {
+        let mut layers = vec![("Z".into(), self.depth.clone())];
+        if !self.shadow.is_empty() && self.shadow.len() == self.depth.len() {
+            layers.push(("shadow".into(), self.shadow.clone()));
+        }
         Image {
             width: self.width,
             height: self.height,
             rgb: self.rgb.clone(),
-            layers: vec![("Z".into(), self.depth.clone())],
+            layers,
         }
     }
 }
@@ -74,19 +87,39 @@ pub fn render_pixel(
     scratch: &mut Scratch,
     counts: &mut RayCounts,
 ) -> DVec3 {
+    render_pixel_with_shadow(ctx, i, j, scratch, counts).0
+}
+
+/// [`render_pixel`] and the pixel's `shadow` value (module doc), from the same samples.
+pub fn render_pixel_with_shadow(
+    ctx: &RenderContext,
+    i: u32,
+    j: u32,
+    scratch: &mut Scratch,
+    counts: &mut RayCounts,
+) -> (DVec3, f64) {
     let mut rng = Rng::for_pixel(ctx.opts.seed, i, j, Purpose::Pixel);
     let spp = ctx.opts.spp.max(1);
     let mut film = Vec::with_capacity(spp as usize);
     stratified_2d(spp, &mut rng, &mut film);
     // Running mean: exact when all samples are equal (flat shading inside one polygon).
     let mut mean = DVec3::ZERO;
+    let mut shadow = 0.0;
     for (k, s) in film.iter().enumerate() {
         let (x, y) = (f64::from(i) + s.x, f64::from(j) + s.y);
+        scratch.lit_area = 0.0;
+        scratch.light_area = 0.0;
         let l = trace_film_point(ctx, x, y, &mut rng, scratch, counts);
         debug_assert!(l.is_finite(), "non-finite radiance at ({x}, {y})");
         mean += (l - mean) / (k + 1) as f64;
+        let f = if scratch.light_area > 0.0 {
+            (scratch.lit_area / scratch.light_area).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        shadow += (f - shadow) / (k + 1) as f64;
     }
-    sanitise(mean)
+    (sanitise(mean), fix(shadow, 1.0))
 }
 
 /// Depth along forward of the pixel-centre hit of pixel (i, j); 0 for background.
@@ -113,7 +146,7 @@ fn fix(x: f64, m: f64) -> f64 {
 }
 
 /// One finished tile: its index, row-major RGB and depth, and its ray counts.
-type TileOut = (u32, Vec<[f32; 3]>, Vec<f32>, RayCounts);
+type TileOut = (u32, Vec<[f32; 3]>, Vec<f32>, Vec<f32>, RayCounts);
 
 /// Renders the whole image with point rays on the current rayon pool. `progress` is called
 /// with the number of pixels of each finished tile.
@@ -130,16 +163,18 @@ pub fn render(ctx: &RenderContext, progress: &(dyn Fn(u64) + Sync)) -> Rendered 
             let mut counts = RayCounts::default();
             let n = ((x1 - x0) * (y1 - y0)) as usize;
             let (mut rgb, mut depth) = (Vec::with_capacity(n), Vec::with_capacity(n));
+            let mut shadow = Vec::with_capacity(n);
             for j in y0..y1 {
                 for i in x0..x1 {
-                    let l = render_pixel(ctx, i, j, &mut scratch, &mut counts);
+                    let (l, f) = render_pixel_with_shadow(ctx, i, j, &mut scratch, &mut counts);
                     rgb.push([l.x as f32, l.y as f32, l.z as f32]);
+                    shadow.push(f as f32);
                     let z = pixel_depth(ctx, i, j, &mut counts);
                     depth.push(fix(z, f64::from(f32::MAX)) as f32);
                 }
             }
             progress(n as u64);
-            (t, rgb, depth, counts)
+            (t, rgb, depth, shadow, counts)
         })
         .collect();
     let mut out = Rendered {
@@ -147,16 +182,23 @@ pub fn render(ctx: &RenderContext, progress: &(dyn Fn(u64) + Sync)) -> Rendered 
         height: h,
         rgb: vec![[0.0; 3]; (w as usize) * (h as usize)],
         depth: vec![0.0; (w as usize) * (h as usize)],
+        shadow: vec![0.0; (w as usize) * (h as usize)],
         counts: RayCounts::default(),
     };
-    for (t, rgb, depth, counts) in tiles {
+    for (t, rgb, depth, shadow, counts) in tiles {
         let (x0, y0) = ((t % tx) * TILE, (t / tx) * TILE);
         let x1 = (x0 + TILE).min(w);
         let row = (x1 - x0) as usize;
-        for (r, (c, d)) in rgb.chunks(row).zip(depth.chunks(row)).enumerate() {
+        for (r, ((c, d), f)) in rgb
+            .chunks(row)
+            .zip(depth.chunks(row))
+            .zip(shadow.chunks(row))
+            .enumerate()
+        {
             let at = (y0 as usize + r) * w as usize + x0 as usize;
             out.rgb[at..at + row].copy_from_slice(c);
             out.depth[at..at + row].copy_from_slice(d);
+            out.shadow[at..at + row].copy_from_slice(f);
         }
         out.counts.add(&counts);
     }

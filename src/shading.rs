@@ -5,12 +5,17 @@
 //! `light_samples` stratified area samples (geometry term cos_s cos_l / r^2, one-sided emission
 //! from the light polygon's front), each with a shadow ray that stops short of the light.
 //! [`shade_hit`] is public: the beam renderer calls it for its quadrature points.
+//!
+//! With [`Shadows::Exact`] area lights are not sampled: each shading point gets a shadow beam
+//! to each area light and the exact irradiance of the light's visible part
+//! ([`crate::shadow`]); a failed partition falls back on the sampled estimate for that light.
 
 use crate::camera::CameraFrame;
 use crate::error::Result;
 use crate::kdtree::{KdTree, Ray};
 use crate::sampling::{AreaSample, AreaSampler, Rng};
 use crate::scene::{Light, Scene};
+use crate::shadow::{ShadowScratch, exact_area_light};
 use beams::tol::{RAY_OFFSET_MIN_SCALE, RAY_OFFSET_REL};
 use glam::{DVec2, DVec3};
 use std::f64::consts::PI;
@@ -23,6 +28,16 @@ pub enum Shading {
     Full,
     /// Unlit colour: albedo, emission for emitter fronts, 0 for background.
     Flat,
+}
+
+/// How area lights are shadowed (`--shadows`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Shadows {
+    /// `light_samples` stratified area samples with a shadow ray each (Monte Carlo).
+    #[default]
+    Sampled,
+    /// Shadow beams: the exact irradiance of the light's visible part.
+    Exact,
 }
 
 /// The three renderers (`--method`).
@@ -46,6 +61,7 @@ pub struct RenderOptions {
     /// Area-light samples per shaded point and per area light (>= 1).
     pub light_samples: u32,
     pub shading: Shading,
+    pub shadows: Shadows,
     pub seed: u64,
     /// Worker threads; 0 = all cores (rayon's global pool).
     pub threads: usize,
@@ -58,6 +74,7 @@ impl Default for RenderOptions {
             spp: 16,
             light_samples: 1,
             shading: Shading::Full,
+            shadows: Shadows::Sampled,
             seed: 0,
             threads: 0,
         }
@@ -71,6 +88,14 @@ pub struct RayCounts {
     pub primary: u64,
     /// Shadow rays toward point lights and area-light samples.
     pub shadow: u64,
+    /// Exact shadows: shadow beams built (one per shading point and area light in front).
+    pub shadow_beams: u64,
+    /// Exact shadows: KD-tree gathers (one per coherence cell and light, per worker).
+    pub shadow_gathers: u64,
+    /// Exact shadows: beams that needed a partition (some occluder candidate overlapped).
+    pub shadow_partitions: u64,
+    /// Exact shadows: failed partitions that fell back on sampled shadow rays.
+    pub shadow_fallbacks: u64,
 }
 
 impl RayCounts {
@@ -81,6 +106,10 @@ impl RayCounts {
     pub fn add(&mut self, o: &RayCounts) {
         self.primary += o.primary;
         self.shadow += o.shadow;
+        self.shadow_beams += o.shadow_beams;
+        self.shadow_gathers += o.shadow_gathers;
+        self.shadow_partitions += o.shadow_partitions;
+        self.shadow_fallbacks += o.shadow_fallbacks;
     }
 }
 
@@ -183,12 +212,22 @@ impl<'a> RenderContext<'a> {
 pub struct Scratch {
     pub square: Vec<DVec2>,
     pub area: Vec<AreaSample>,
+    /// Exact-shadow scratch (occlusion engine, KD gather, candidate cache).
+    pub shadow: ShadowScratch,
+    /// Accumulated by [`irradiance`]: the area of the area lights that the shaded points see
+    /// unblocked (above the horizon, in front of the light; sampled: the weights of the
+    /// unblocked samples) and the lights' total area. Callers reset them; their ratio is the
+    /// `shadow` layer's unoccluded fraction.
+    pub lit_area: f64,
+    pub light_area: f64,
 }
 
 /// Irradiance (per colour channel, W/m^2 times the lights' colours) at `point` on a surface
 /// with unit normal `normal` (one-sided: light from behind `normal` counts zero), from every
 /// light, with shadows. `skip_polygon` is the polygon the point lies on (it neither lights
-/// nor shadows itself). Area lights use `ctx.opts.light_samples` stratified samples each.
+/// nor shadows itself). Area lights use `ctx.opts.light_samples` stratified samples each, or
+/// with [`Shadows::Exact`] the exact visible part of the light. Adds to `scratch.lit_area` and
+/// `scratch.light_area` (see [`Scratch`]).
 pub fn irradiance(
     ctx: &RenderContext,
     point: DVec3,
@@ -200,7 +239,7 @@ pub fn irradiance(
 ) -> DVec3 {
     let origin = point + normal * ctx.offset;
     let mut e = DVec3::ZERO;
-    for light in &ctx.lights {
+    for (li, light) in ctx.lights.iter().enumerate() {
         match light {
             LightInfo::Point {
                 position,
@@ -224,13 +263,32 @@ pub fn irradiance(
                 radiance,
                 sampler,
             } => {
+                scratch.light_area += sampler.area;
                 if skip_polygon == Some(*polygon) {
+                    continue;
+                }
+                // Exact shadows; when the partition fails (counted) this light is sampled.
+                if ctx.opts.shadows == Shadows::Exact
+                    && let Ok(x) = exact_area_light(
+                        ctx,
+                        li as u32,
+                        *polygon,
+                        point,
+                        normal,
+                        skip_polygon,
+                        &mut scratch.shadow,
+                        counts,
+                    )
+                {
+                    e += *radiance * x.cos_integral;
+                    scratch.lit_area += x.visible_area.min(sampler.area);
                     continue;
                 }
                 let n = ctx.opts.light_samples.max(1);
                 scratch.area.clear();
                 sampler.sample(n, rng, &mut scratch.square, &mut scratch.area);
                 let mut sum = 0.0;
+                let mut lit = 0.0;
                 for s in &scratch.area {
                     // Geometry term cos_s cos_l / r^2 with one-sided emission (front = ln).
                     let d = s.point - point;
@@ -242,9 +300,11 @@ pub fn irradiance(
                     }
                     if !shadowed(ctx, origin, s.point, counts) {
                         sum += s.weight * cos_s * cos_l / (r2 * r2);
+                        lit += s.weight;
                     }
                 }
                 e += *radiance * sum;
+                scratch.lit_area += lit;
             }
         }
     }

@@ -145,3 +145,19 @@ pub const PARTITION_AREA_REL: f64 = 1e-9;
 /// input: squares and cross products of them must stay finite (1e100^2 < f64::MAX = 1.8e308), and
 /// spade refuses coordinates beyond about 3e60 anyway.
 pub const PARTITION_MAX_COORD: f64 = 1e100;
+
+// ---- Exact soft shadows (beams::occlusion, svazek::shadow) --------------------------------
+
+/// Relative slack of the coherence culler's separating-axis test (the convex hull of a
+/// coherence cell and a light against KD node boxes): a box is rejected on an axis `a` only
+/// when it is beyond the hull's interval by more than `SHADOW_HULL_SLACK_REL * |a|_1 * M`,
+/// `M` the largest coordinate magnitude of the scene and the hull. The dot products carry a
+/// few 2^-52 of `|a|_1 M`; 1e-10 is the culling slack of `CULL_PLANE_REL`: generous (culling
+/// must be conservative) and still far below any modelled gap.
+pub const SHADOW_HULL_SLACK_REL: f64 = 1e-10;
+
+/// A coherence cell `[k h, (k + 1) h]` (k = floor(p / h)) is padded by this times
+/// `h + |k h|` on every side, so the points assigned to it lie inside it despite the
+/// rounding of `p / h` and `k h` (a few 2^-52 of `|p|`). 1e-9 is far above that and a
+/// negligible enlargement of the cell.
+pub const SHADOW_CELL_PAD_REL: f64 = 1e-9;

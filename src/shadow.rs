@@ -1,0 +1,325 @@
+//! Exact soft shadows: shadow beams from shading points to area lights through the KD-tree.
+//!
+//! For a shading point `p` (unit normal `n`) and an area light polygon, [`exact_area_light`]
+//! gathers the triangles that may block some ray from `p` to the light and hands them to
+//! [`beams::occlusion::Occlusion::visible_light`], which computes the visible part of the light
+//! and its exact cosine-weighted solid angle. The irradiance is `radiance * cos_integral`.
+//!
+//! # Coherence
+//! Gathering walks the KD-tree once per **coherence cell**, not once per point: space is cut
+//! into cubes of side [`CELL_REL`] times the scene's diagonal, and the first point of a cell
+//! (per light) gathers, with the [`HullCuller`], every triangle that meets the convex hull of
+//! the cell and the light, which holds every segment from any point of the cell to any point
+//! of the light. Later points of the cell reuse that list from a small per-worker cache and
+//! only test each listed triangle's box against their own shadow beam's [`BeamCuller`]. A
+//! point whose beam keeps no candidate skips the partition (Lambert of the clipped light).
+//! The cell of a point depends only on the point, so results do not depend on the order of
+//! points or on the thread count.
+//!
+//! The light polygon itself and the receiver's own polygon are never occluders.
+
+use crate::gather::Gather;
+use crate::shading::{RayCounts, RenderContext};
+use beams::beam::Beam;
+use beams::cull::{BeamCuller, Cull};
+use beams::irradiance::emitter_faces;
+use beams::occlusion::{Occlusion, OcclusionPath};
+use beams::{Aabb, PartitionError, tol};
+use glam::DVec3;
+
+/// Side of a coherence cell relative to the scene's bounding-box diagonal. Smaller cells give
+/// tighter candidate lists (fewer per-point box tests), larger ones fewer KD walks; 1/64 of
+/// the diagonal is a few pixels' footprint of a 512-pixel Cornell-box image, so a tile's
+/// points fall in a handful of cells.
+pub const CELL_REL: f64 = 1.0 / 64.0;
+
+/// Slots of the per-worker candidate-list cache (direct mapped by cell and light).
+pub const CACHE_SLOTS: usize = 64;
+
+/// The exact contribution of one area light at one point.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ExactLight {
+    /// Cosine-weighted solid angle of the visible part of the light (irradiance per unit
+    /// radiance).
+    pub cos_integral: f64,
+    /// Area of the light that the point sees: above its horizon, on the light's emitting side,
+    /// unblocked (0 when the point is behind the light).
+    pub visible_area: f64,
+}
+
+/// One cached candidate list: the triangles meeting the hull of a cell and a light.
+#[derive(Clone, Debug, Default)]
+struct Slot {
+    key: Option<(u32, [i64; 3])>,
+    tris: Vec<u32>,
+}
+
+/// Per-worker scratch of [`exact_area_light`]: the occlusion engine, the KD gather mailbox,
+/// the candidate cache and vertex buffers.
+#[derive(Default)]
+pub struct ShadowScratch {
+    occ: Occlusion,
+    gather: Gather,
+    slots: Vec<Slot>,
+    light: Vec<DVec3>,
+    cand: Vec<(u32, [DVec3; 3])>,
+}
+
+/// Conservative culler of the convex hull of a point set (a cell's corners and a light's
+/// vertices) by separating axes: the coordinate axes, the light's normal, and the side-plane
+/// normals of the beam from the cell's centre to the light. A box is `Outside` only when its
+/// projection on one of these axes misses the hull's projection (with slack
+/// [`tol::SHADOW_HULL_SLACK_REL`]), so it never rejects a box that meets the hull.
+#[derive(Clone, Debug)]
+pub struct HullCuller {
+    /// (axis, lowest and highest projection of the hull, slack).
+    axes: Vec<(DVec3, f64, f64, f64)>,
+}
+
+impl HullCuller {
+    /// The culler of `conv(points)`; `light` supplies the extra axes (`centre` = the apex of
+    /// the beam whose side planes are used); `scale` bounds every coordinate magnitude met.
+    pub fn new(points: &[DVec3], light: &[DVec3], centre: DVec3, scale: f64) -> HullCuller {
+        let mut dirs = vec![DVec3::X, DVec3::Y, DVec3::Z];
+        let m = light.len();
+        if m >= 3 {
+            dirs.push(beams::poly::newell_normal(light));
+            for i in 0..m {
+                let (a, b) = (light[i], light[(i + 1) % m]);
+                dirs.push((b - a).cross(a - centre));
+            }
+        }
+        let mut axes = Vec::with_capacity(dirs.len());
+        for a in dirs {
+            if !(a.is_finite() && a != DVec3::ZERO) {
+                continue;
+            }
+            let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+            for &p in points {
+                let d = a.dot(p);
+                lo = lo.min(d);
+                hi = hi.max(d);
+            }
+            let slack = tol::SHADOW_HULL_SLACK_REL * a.abs().element_sum() * scale;
+            axes.push((a, lo, hi, slack));
+        }
+        HullCuller { axes }
+    }
+
+    /// `Outside` when a separating axis is found, otherwise `Intersects`.
+    pub fn classify(&self, b: &Aabb) -> Cull {
+        if b.is_empty() {
+            return Cull::Outside;
+        }
+        let c = b.center();
+        let e = 0.5 * b.extent();
+        for &(a, lo, hi, slack) in &self.axes {
+            // Projection of the box on a: centre . a +- extent . |a|.
+            let mid = a.dot(c);
+            let r = e.dot(a.abs());
+            if mid + r < lo - slack || mid - r > hi + slack {
+                return Cull::Outside;
+            }
+        }
+        Cull::Intersects
+    }
+}
+
+/// The exact irradiance contribution (per unit radiance) and visible area of the area light
+/// `light_polygon` (the `light_index`-th light of `ctx`, a key of the cache) at `point` with unit
+/// normal `normal`, on polygon `skip_polygon`. `Err` when the partition fails (counted in
+/// `counts.shadow_fallbacks`); the caller then samples the light. Never NaN.
+#[allow(clippy::too_many_arguments)]
+pub fn exact_area_light(
+    ctx: &RenderContext,
+    light_index: u32,
+    light_polygon: u32,
+    point: DVec3,
+    normal: DVec3,
+    skip_polygon: Option<u32>,
+    s: &mut ShadowScratch,
+    counts: &mut RayCounts,
+) -> Result<ExactLight, PartitionError> {
+    let scene = ctx.scene;
+    s.light.clear();
+    s.light.extend(scene.polygon_positions(light_polygon));
+    // Step 1: one-sided emission; the beam from the point to the light.
+    if !emitter_faces(&s.light, point) || !normal.is_finite() {
+        return Ok(ExactLight::default());
+    }
+    let Some(beam) = Beam::towards_polygon(point, &s.light) else {
+        return Ok(ExactLight::default());
+    };
+    counts.shadow_beams += 1;
+    // Step 2: the cell's candidate list (cached), or a direct gather when no cell applies.
+    let root = ctx.kd.bounds();
+    let diag = if root.is_empty() {
+        0.0
+    } else {
+        root.extent().length()
+    };
+    let h = CELL_REL * diag;
+    let culler = BeamCuller::new(&beam);
+    let ShadowScratch {
+        occ,
+        gather,
+        slots,
+        light,
+        cand,
+    } = s;
+    let cell = cell_of(point, h);
+    let tris: &[u32] = match cell {
+        Some(k) => {
+            if slots.is_empty() {
+                slots.resize(CACHE_SLOTS, Slot::default());
+            }
+            let slot = &mut slots[slot_of(light_index, k)];
+            if slot.key != Some((light_index, k)) {
+                counts.shadow_gathers += 1;
+                let cell_box = cell_box(k, h);
+                let mut pts: Vec<DVec3> = cell_box.corners().to_vec();
+                pts.extend_from_slice(light);
+                let scale = root
+                    .min
+                    .abs()
+                    .max(root.max.abs())
+                    .max(cell_box.min.abs())
+                    .max(cell_box.max.abs())
+                    .max_element();
+                let hull = HullCuller::new(&pts, light, cell_box.center(), scale);
+                gather.collect(&ctx.kd, |b| hull.classify(b));
+                slot.key = Some((light_index, k));
+                slot.tris.clear();
+                slot.tris.extend_from_slice(&gather.tris);
+            }
+            &slot.tris
+        }
+        None => {
+            counts.shadow_gathers += 1;
+            gather.collect(&ctx.kd, |b| culler.classify(b));
+            &gather.tris
+        }
+    };
+    // Step 3: this point's candidates: not the light, not the receiver, box in the beam.
+    cand.clear();
+    for &t in tris {
+        let poly = scene.tri_polygon[t as usize];
+        if poly == light_polygon || Some(poly) == skip_polygon {
+            continue;
+        }
+        let corners = ctx.kd.triangle(t);
+        if culler.classify(&Aabb::from_points(&corners)) == Cull::Outside {
+            continue;
+        }
+        cand.push((poly, corners));
+    }
+    // Step 4: the visible part (no candidate: Lambert of the clipped light, no partition).
+    let v = match occ.visible_light(point, normal, light, cand.iter().copied()) {
+        Ok(v) => v,
+        Err(e) => {
+            counts.shadow_fallbacks += 1;
+            return Err(e);
+        }
+    };
+    if v.path == OcclusionPath::Partitioned {
+        counts.shadow_partitions += 1;
+    }
+    Ok(ExactLight {
+        cos_integral: v.cos_integral,
+        visible_area: v.visible_area,
+    })
+}
+
+/// The coherence cell of `p` for cell side `h`, `None` when `h` is not a usable side or the
+/// cell index would not fit (then the caller gathers per point).
+fn cell_of(p: DVec3, h: f64) -> Option<[i64; 3]> {
+    if !(h > 0.0 && h.is_finite()) {
+        return None;
+    }
+    let q = (p / h).floor();
+    // Beyond 2^52 cells floor(p / h) is no longer a distinct integer per cell.
+    const LIMIT: f64 = 4.0e15;
+    if !(q.abs().max_element() < LIMIT) {
+        return None;
+    }
+    Some([q.x as i64, q.y as i64, q.z as i64])
+}
+
+/// The cell's box, padded so that every point assigned to it lies inside (see
+/// [`tol::SHADOW_CELL_PAD_REL`]).
+fn cell_box(k: [i64; 3], h: f64) -> Aabb {
+    let lo = DVec3::new(k[0] as f64, k[1] as f64, k[2] as f64) * h;
+    let hi = lo + DVec3::splat(h);
+    let pad = tol::SHADOW_CELL_PAD_REL * (h + lo.abs().max(hi.abs()).max_element());
+    Aabb::new(lo - DVec3::splat(pad), hi + DVec3::splat(pad))
+}
+
+fn slot_of(light: u32, k: [i64; 3]) -> usize {
+    let mut z = u64::from(light);
+    for c in k {
+        z = crate::sampling::mix64(z ^ (c as u64));
+    }
+    (z % CACHE_SLOTS as u64) as usize
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cells_hold_their_points() {
+        let h = 0.37;
+        for &p in &[
+            DVec3::new(0.0, 0.0, 0.0),
+            DVec3::new(-1e-300, 5.55, -3.7),
+            DVec3::new(1234.5678, -0.37, 0.74),
+            DVec3::new(3.7e6, -2.2e7, 1.0),
+        ] {
+            let k = cell_of(p, h).unwrap();
+            let b = cell_box(k, h);
+            assert!(
+                p.cmpge(b.min).all() && p.cmple(b.max).all(),
+                "{p} not in {b:?}"
+            );
+        }
+        assert_eq!(cell_of(DVec3::NAN, h), None);
+        assert_eq!(cell_of(DVec3::ONE, 0.0), None);
+        assert_eq!(cell_of(DVec3::splat(1e300), h), None);
+    }
+
+    /// The hull culler never rejects a box that a segment from a cell point to a light point
+    /// passes through (brute force over sampled segments and small boxes around their points).
+    #[test]
+    fn hull_culler_is_conservative_and_culls() {
+        let light = [
+            DVec3::new(0.0, 5.0, 0.0),
+            DVec3::new(1.0, 5.0, 0.0),
+            DVec3::new(1.0, 5.0, 1.0),
+            DVec3::new(0.0, 5.0, 1.0),
+        ];
+        let cell = Aabb::new(DVec3::new(2.0, 0.0, 2.0), DVec3::new(2.5, 0.5, 2.5));
+        let mut pts = cell.corners().to_vec();
+        pts.extend_from_slice(&light);
+        let hull = HullCuller::new(&pts, &light, cell.center(), 10.0);
+        let mut rng = crate::sampling::Rng::new(7, 3);
+        let mut r = || rng.next_f64();
+        for _ in 0..20000 {
+            let a = cell.min + DVec3::new(r(), r(), r()) * cell.extent();
+            let b = DVec3::new(r(), 5.0, r());
+            let x = a + r() * (b - a);
+            let half = DVec3::new(r(), r(), r()) * 0.01;
+            let bx = Aabb::new(x - half, x + half);
+            assert_ne!(hull.classify(&bx), Cull::Outside, "{x}");
+        }
+        // Boxes clearly off the hull are rejected: beside it, above the light, under the cell.
+        for c in [
+            DVec3::new(-2.0, 2.0, 3.0),
+            DVec3::new(0.5, 6.0, 0.5),
+            DVec3::new(2.2, -1.0, 2.2),
+            DVec3::new(2.0, 2.5, -1.0),
+        ] {
+            let bx = Aabb::new(c - DVec3::splat(0.1), c + DVec3::splat(0.1));
+            assert_eq!(hull.classify(&bx), Cull::Outside, "{c}");
+        }
+    }
+}

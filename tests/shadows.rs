@@ -1,0 +1,329 @@
+//! Exact soft shadows (`--shadows exact`) against the Monte Carlo reference (sampled shadow
+//! rays) on the real Cornell box (`svazek::load::default_scene()`).
+
+use glam::DVec3;
+use svazek::compare::compare;
+use svazek::load::default_scene;
+use svazek::output::Image;
+use svazek::raytrace::{Rendered, render, trace_film_point};
+use svazek::sampling::{Purpose, Rng, mix64, stratified_2d};
+use svazek::scene::Scene;
+use svazek::shading::{RayCounts, RenderContext, RenderOptions, Scratch, Shadows, irradiance};
+
+fn no_progress(_: u64) {}
+
+/// Visible points of the scene: camera rays through pseudo-random film points (the lower
+/// two thirds are oversampled: the floor holds the blocks' penumbrae). Each is (point,
+/// normal facing the camera, polygon).
+fn visible_points(ctx: &RenderContext, n: usize) -> Vec<(DVec3, DVec3, u32)> {
+    let mut rng = Rng::new(0x5eed, 11);
+    let mut out = Vec::new();
+    let (w, h) = (f64::from(ctx.frame.width), f64::from(ctx.frame.height));
+    while out.len() < n {
+        let x = rng.next_f64() * w;
+        let y = if out.len() % 2 == 0 {
+            rng.next_f64() * h
+        } else {
+            (0.33 + 0.67 * rng.next_f64()) * h
+        };
+        let ray = ctx.frame.primary_ray(x, y);
+        let Some(hit) = ctx.kd.intersect(&ray, 0.0, f64::INFINITY) else {
+            continue;
+        };
+        let [a, b, c] = ctx.kd.triangle(hit.tri);
+        let p = a * (1.0 - hit.u - hit.v) + b * hit.u + c * hit.v;
+        let mut nrm = (b - a).cross(c - a).normalize();
+        if nrm.dot(ray.dir) > 0.0 {
+            nrm = -nrm;
+        }
+        out.push((p, nrm, ctx.scene.tri_polygon[hit.tri as usize]));
+    }
+    out
+}
+
+fn ctx_for(scene: &Scene, shadows: Shadows, light_samples: u32) -> RenderContext<'_> {
+    let opts = RenderOptions {
+        shadows,
+        light_samples,
+        ..RenderOptions::default()
+    };
+    RenderContext::new(scene, opts).unwrap()
+}
+
+/// Irradiance (all channels) and unoccluded fraction at a point.
+fn eval(
+    ctx: &RenderContext,
+    (p, n, poly): (DVec3, DVec3, u32),
+    rng: &mut Rng,
+    scratch: &mut Scratch,
+    counts: &mut RayCounts,
+) -> (DVec3, f64) {
+    scratch.lit_area = 0.0;
+    scratch.light_area = 0.0;
+    let e = irradiance(ctx, p, n, Some(poly), rng, scratch, counts);
+    assert!(e.is_finite());
+    (e, scratch.lit_area / scratch.light_area)
+}
+
+/// Mean and standard error of the mean from independent runs.
+fn mean_se(xs: &[f64]) -> (f64, f64) {
+    let k = xs.len() as f64;
+    let m = xs.iter().sum::<f64>() / k;
+    let var = xs.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (k - 1.0);
+    (m, (var / k).sqrt())
+}
+
+#[test]
+fn exact_irradiance_agrees_with_stratified_estimates() {
+    // 4096 light samples per point as 64 independent stratified runs of 64 samples: the runs'
+    // spread gives the standard error of their mean (63 degrees of freedom, so a 4 SE bound
+    // is exceeded with probability ~2e-4 per point and channel; seeds are fixed).
+    let scene = default_scene().unwrap();
+    let exact = ctx_for(&scene, Shadows::Exact, 1);
+    let sampled = ctx_for(&scene, Shadows::Sampled, 64);
+    let pts = visible_points(&exact, 40);
+    let (mut sx, mut ss) = (Scratch::default(), Scratch::default());
+    let (mut cx, mut cs) = (RayCounts::default(), RayCounts::default());
+    let mut rng = Rng::new(1, 1);
+    let mut kinds = [0usize; 3];
+    for (k, &pt) in pts.iter().enumerate() {
+        let (e, fr) = eval(&exact, pt, &mut rng, &mut sx, &mut cx);
+        assert!((0.0..=1.0).contains(&fr));
+        let runs: Vec<(DVec3, f64)> = (0..64)
+            .map(|r| {
+                let mut rr = Rng::new(mix64(k as u64 * 1000 + r), 7);
+                eval(&sampled, pt, &mut rr, &mut ss, &mut cs)
+            })
+            .collect();
+        for ch in 0..3 {
+            let xs: Vec<f64> = runs.iter().map(|(e, _)| e[ch]).collect();
+            let (m, se) = mean_se(&xs);
+            // Floor: the sampled rays start RAY_OFFSET_REL * diagonal off the surface and stop
+            // as far short of the light; relative 1e-6 bounds that geometric difference.
+            // In an umbra every sample is blocked (m = se = 0) while the partition may leave
+            // slivers of rounding size: an absolute 1e-12 (against values ~1..10) covers them.
+            let tol = 4.0 * se + 1e-6 * m.abs().max(e[ch].abs()) + 1e-12;
+            assert!(
+                (e[ch] - m).abs() <= tol,
+                "point {k} {pt:?} channel {ch}: exact {} vs {m} +- {se}",
+                e[ch]
+            );
+        }
+        let fs: Vec<f64> = runs.iter().map(|(_, f)| *f).collect();
+        let (m, se) = mean_se(&fs);
+        assert!(
+            (fr - m).abs() <= 4.0 * se + 1e-6,
+            "point {k}: fraction {fr} vs {m} +- {se}"
+        );
+        kinds[if fr == 0.0 {
+            0
+        } else if fr < 1.0 - 1e-12 {
+            1
+        } else {
+            2
+        }] += 1;
+    }
+    // The sample covers penumbrae, and the exact path did its work without falling back.
+    assert!(kinds[1] > 0, "penumbra points: {kinds:?}");
+    assert!(cx.shadow_beams > 0 && cx.shadow_partitions > 0, "{cx:?}");
+    assert_eq!(cx.shadow_fallbacks, 0);
+}
+
+#[test]
+fn neighbouring_points_share_one_gather_and_get_the_same_answer() {
+    // 100 points on a 4 x 4 patch of the floor in the short block's penumbra: the candidate
+    // list is gathered once per coherence cell, and a point's result does not depend on
+    // whether the cache was warm (fresh scratch: bit-identical).
+    let scene = default_scene().unwrap();
+    let ctx = ctx_for(&scene, Shadows::Exact, 1);
+    let floor = (0..scene.polygons.len() as u32)
+        .find(|&p| scene.polygons[p as usize].normal.y > 0.9)
+        .unwrap();
+    let (mut s, mut c, mut rng) = (Scratch::default(), RayCounts::default(), Rng::new(3, 3));
+    let mut kinds = [0usize; 2];
+    for k in 0..100 {
+        let p = DVec3::new(
+            120.0 + 0.4 * (k % 10) as f64,
+            0.0,
+            40.0 + 0.4 * (k / 10) as f64,
+        );
+        let warm = eval(&ctx, (p, DVec3::Y, floor), &mut rng, &mut s, &mut c);
+        let mut fresh = Scratch::default();
+        let mut c2 = RayCounts::default();
+        let cold = eval(&ctx, (p, DVec3::Y, floor), &mut rng, &mut fresh, &mut c2);
+        assert_eq!(warm, cold, "point {p}");
+        kinds[usize::from(warm.1 > 0.0 && warm.1 < 1.0)] += 1;
+    }
+    assert_eq!(c.shadow_beams, 100);
+    assert!(c.shadow_gathers <= 8, "{c:?}");
+    assert!(kinds[1] > 0, "penumbra points: {kinds:?}");
+}
+
+#[test]
+fn points_without_occluders_skip_the_partition() {
+    // A point high on the back wall sees the whole light with nothing in between (the
+    // blocks are far lower): no partition.
+    let scene = default_scene().unwrap();
+    let ctx = ctx_for(&scene, Shadows::Exact, 1);
+    let (mut s, mut c, mut rng) = (Scratch::default(), RayCounts::default(), Rng::new(2, 2));
+    let back = (0..scene.polygons.len() as u32)
+        .find(|&p| scene.polygons[p as usize].normal.z < -0.9)
+        .unwrap();
+    let before = c.shadow_partitions;
+    let q = DVec3::new(278.0, 500.0, 559.2);
+    let (e, fr) = eval(&ctx, (q, -DVec3::Z, back), &mut rng, &mut s, &mut c);
+    assert!(e.x > 0.0 && fr == 1.0, "{e} {fr}");
+    assert_eq!(c.shadow_partitions, before, "{c:?}");
+}
+
+const SIDE: u32 = 32;
+const SPP: u32 = 4;
+
+/// A small render of the Cornell box with fixed film samples (from `film_seed`) and light
+/// samples from a separate stream (`light_seed`), so that two references differ only by
+/// their light sampling: returns RGB and the shadow layer (the per-sample unoccluded
+/// fraction averaged like the radiance, as in the renderer).
+fn render_cornell(shadows: Shadows, light_samples: u32, light_seed: u64) -> (Image, Image) {
+    let mut scene = default_scene().unwrap();
+    scene.width = SIDE;
+    scene.height = SIDE;
+    let opts = RenderOptions {
+        shadows,
+        light_samples,
+        ..RenderOptions::default()
+    };
+    let ctx = RenderContext::new(&scene, opts).unwrap();
+    let (mut scratch, mut counts) = (Scratch::default(), RayCounts::default());
+    let (mut rgb, mut shadow) = (Vec::new(), Vec::new());
+    let mut film = Vec::new();
+    for j in 0..SIDE {
+        for i in 0..SIDE {
+            let mut frng = Rng::for_pixel(1, i, j, Purpose::Other);
+            film.clear();
+            stratified_2d(SPP, &mut frng, &mut film);
+            let mut lrng = Rng::for_pixel(light_seed, i, j, Purpose::Pixel);
+            let (mut l, mut f) = (DVec3::ZERO, 0.0);
+            for s in &film {
+                scratch.lit_area = 0.0;
+                scratch.light_area = 0.0;
+                let x = f64::from(i) + s.x;
+                let y = f64::from(j) + s.y;
+                l += trace_film_point(&ctx, x, y, &mut lrng, &mut scratch, &mut counts);
+                if scratch.light_area > 0.0 {
+                    f += scratch.lit_area / scratch.light_area;
+                }
+            }
+            let k = f64::from(SPP);
+            rgb.push([(l.x / k) as f32, (l.y / k) as f32, (l.z / k) as f32]);
+            shadow.push([(f / k) as f32; 3]);
+        }
+    }
+    if shadows == Shadows::Exact {
+        assert!(
+            counts.shadow_beams > 0 && counts.shadow_fallbacks == 0,
+            "{counts:?}"
+        );
+    }
+    let img = |rgb| Image {
+        width: SIDE,
+        height: SIDE,
+        rgb,
+        layers: Vec::new(),
+    };
+    (img(rgb), img(shadow))
+}
+
+fn mean_image(a: &Image, b: &Image) -> Image {
+    Image {
+        rgb: a
+            .rgb
+            .iter()
+            .zip(&b.rgb)
+            .map(|(x, y)| {
+                [
+                    0.5 * (x[0] + y[0]),
+                    0.5 * (x[1] + y[1]),
+                    0.5 * (x[2] + y[2]),
+                ]
+            })
+            .collect(),
+        ..a.clone()
+    }
+}
+
+#[test]
+fn exact_render_is_within_the_references_own_error() {
+    // Two sampled references (64 light samples per film sample, independent light seeds,
+    // the same film samples as the exact render). Their RMSE against each other is sqrt(2)
+    // times one reference's own error sigma; an unbiased exact render is sigma away from one
+    // reference and sigma / sqrt(2) from their mean. A bias b would add in quadrature. The
+    // factor 1.25 allows for the spread of these RMSE estimates over 1024 pixels.
+    let (r1, s1) = render_cornell(Shadows::Sampled, 64, 11);
+    let (r2, s2) = render_cornell(Shadows::Sampled, 64, 12);
+    let (ex, sx) = render_cornell(Shadows::Exact, 1, 13);
+    for (what, a, b, e) in [("rgb", &r1, &r2, &ex), ("shadow", &s1, &s2, &sx)] {
+        let own = compare(a, b).unwrap().rmse;
+        let sigma = own / 2f64.sqrt();
+        let to1 = compare(e, a).unwrap().rmse;
+        let to2 = compare(e, b).unwrap().rmse;
+        let to_mean = compare(e, &mean_image(a, b)).unwrap().rmse;
+        println!("{what}: reference sigma {sigma}, exact vs refs {to1} {to2}, vs mean {to_mean}");
+        assert!(sigma > 0.0, "{what}");
+        assert!(
+            to1 <= 1.25 * sigma && to2 <= 1.25 * sigma,
+            "{what}: {to1} {to2} vs {sigma}"
+        );
+        assert!(
+            to_mean <= 1.25 * sigma / 2f64.sqrt(),
+            "{what}: {to_mean} vs {sigma}"
+        );
+    }
+    // The shadow layer is a fraction in [0, 1] with penumbra pixels.
+    assert!(sx.rgb.iter().all(|f| (0.0..=1.0).contains(&f[0])));
+    assert!(
+        sx.rgb.iter().any(|f| f[0] > 0.0 && f[0] < 1.0),
+        "penumbra pixels"
+    );
+}
+
+#[test]
+fn renderer_writes_the_shadow_layer() {
+    let mut scene = default_scene().unwrap();
+    scene.width = 16;
+    scene.height = 12;
+    for shadows in [Shadows::Sampled, Shadows::Exact] {
+        let opts = RenderOptions {
+            shadows,
+            spp: 2,
+            ..RenderOptions::default()
+        };
+        let ctx = RenderContext::new(&scene, opts).unwrap();
+        let r: Rendered = render(&ctx, &no_progress);
+        assert_eq!(r.shadow.len(), r.rgb.len());
+        assert!(r.shadow.iter().all(|f| (0.0..=1.0).contains(f)));
+        assert!(r.shadow.iter().any(|&f| f > 0.0));
+        let img = r.to_image();
+        assert!(
+            img.layers
+                .iter()
+                .any(|(n, v)| n == "shadow" && v == &r.shadow)
+        );
+    }
+}
+
+#[test]
+fn exact_render_does_not_depend_on_thread_count() {
+    let mut scene = default_scene().unwrap();
+    scene.width = 24;
+    scene.height = 20;
+    let opts = RenderOptions {
+        shadows: Shadows::Exact,
+        spp: 2,
+        ..RenderOptions::default()
+    };
+    let ctx = RenderContext::new(&scene, opts).unwrap();
+    let a = svazek::raytrace::render_with_threads(&ctx, 1, &no_progress).unwrap();
+    let b = svazek::raytrace::render_with_threads(&ctx, 2, &no_progress).unwrap();
+    assert_eq!(a.rgb, b.rgb);
+    assert_eq!(a.shadow, b.shadow);
+}
