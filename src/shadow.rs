@@ -214,7 +214,7 @@ pub fn exact_area_light(
         cand.push((poly, corners));
     }
     // Step 4: the visible part (no candidate: Lambert of the clipped light, no partition).
-    let v = match occ.visible_light(point, normal, light, cand.iter().copied()) {
+    let v = match occ.visible_through(beam, normal, cand.iter().copied()) {
         Ok(v) => v,
         Err(e) => {
             counts.shadow_fallbacks += 1;

@@ -32,7 +32,7 @@ use glam::{DVec2, DVec3};
 
 use crate::Facet;
 use crate::PartitionError;
-use crate::beam::{Beam, Frame, polygon_extent};
+use crate::beam::{Beam, Frame, section_extent};
 use crate::clip::{ClipScratch, project_polygon_with};
 use crate::irradiance::lambert_in_frame;
 use crate::partition::Partitioner;
@@ -125,6 +125,27 @@ impl Occlusion {
         let Some(beam) = Beam::towards_polygon(p, light) else {
             return Ok(&self.out);
         };
+        self.visible_through(beam, n, occluders)
+    }
+
+    /// [`Occlusion::visible_light`] with the beam already built by
+    /// [`Beam::towards_polygon`]`(p, light)` (its apex is `p`; callers that also cull with
+    /// the beam build it once).
+    pub fn visible_through<I, P>(
+        &mut self,
+        beam: Beam,
+        n: DVec3,
+        occluders: I,
+    ) -> Result<&VisibleLight, PartitionError>
+    where
+        I: IntoIterator<Item = (u32, P)>,
+        P: AsRef<[DVec3]>,
+    {
+        self.out.reset();
+        let p = beam.apex;
+        if !p.is_finite() || !n.is_finite() || beam.section.len() < 3 {
+            return Ok(&self.out);
+        }
         let light_area = beam.section_area();
         self.out.light_area = light_area;
         self.out.frame = Some(beam.frame);
@@ -135,7 +156,7 @@ impl Occlusion {
         self.section.clear();
         poly::clip_half_plane(&beam.section, hn, hd, &mut self.section);
         poly::dedup_closed(&mut self.section);
-        let ext = polygon_extent(light);
+        let ext = section_extent(&beam.section);
         let clipped_area = poly::signed_area(&self.section);
         if self.section.len() < 3
             || poly::not_above(clipped_area, tol::DEGENERATE_AREA_REL * ext * ext)

@@ -341,7 +341,6 @@ fn continuity_across_the_penumbra() {
 #[test]
 fn boundaries_corners_and_touching_occluders_give_finite_values() {
     let light = square(0.0, 0.0, H, A);
-    let blocker = square(0.0, 0.0, HO, B);
     // Points where the shadow's edges or corners fall exactly on the light's edges/corners.
     let special = [
         (1.0, 0.0),

@@ -1,0 +1,92 @@
+//! Exact shadow irradiance per shading point against sampled shadows with 1, 16 and 256 light
+//! samples, on the same visible points of the Cornell box (`default_scene`, 512 x 512): the
+//! hits of camera rays through 1024 pixel centres, in three sets:
+//! - `sparse`: every 16th pixel of the whole image (no two points share a coherence cell);
+//! - `tile_penumbra`: a contiguous 32 x 32 pixel block of floor in the short block's penumbra
+//!   (pixels 100..132 x 420..452: every point needs a partition);
+//! - `tile_lit`: a contiguous 32 x 32 block of lit floor (pixels 300..332 x 400..432).
+//!
+//! Each iteration shades all 1024 points with a fresh scratch (cold candidate cache, as a
+//! render tile starts). Divide by 1024 for the time per point.
+use criterion::{Criterion, criterion_group, criterion_main};
+use glam::DVec3;
+use std::hint::black_box;
+use svazek::load::default_scene;
+use svazek::sampling::Rng;
+use svazek::shading::{RayCounts, RenderContext, RenderOptions, Scratch, Shadows, irradiance};
+
+fn points(ctx: &RenderContext, pixels: &[(u32, u32)]) -> Vec<(DVec3, DVec3, u32)> {
+    let mut out = Vec::new();
+    for &(i, j) in pixels {
+        {
+            let ray = ctx
+                .frame
+                .primary_ray(f64::from(i) + 0.5, f64::from(j) + 0.5);
+            let Some(hit) = ctx.kd.intersect(&ray, 0.0, f64::INFINITY) else {
+                continue;
+            };
+            let [a, b, c] = ctx.kd.triangle(hit.tri);
+            let p = a * (1.0 - hit.u - hit.v) + b * hit.u + c * hit.v;
+            let mut n = (b - a).cross(c - a).normalize();
+            if n.dot(ray.dir) > 0.0 {
+                n = -n;
+            }
+            out.push((p, n, ctx.scene.tri_polygon[hit.tri as usize]));
+        }
+    }
+    out
+}
+
+fn shade_all(ctx: &RenderContext, pts: &[(DVec3, DVec3, u32)]) -> DVec3 {
+    let (mut s, mut c, mut rng) = (Scratch::default(), RayCounts::default(), Rng::new(1, 1));
+    let mut acc = DVec3::ZERO;
+    for &(p, n, poly) in pts {
+        acc += irradiance(ctx, p, n, Some(poly), &mut rng, &mut s, &mut c);
+    }
+    acc
+}
+
+fn shadows(c: &mut Criterion) {
+    let mut scene = default_scene().unwrap();
+    scene.width = 512;
+    scene.height = 512;
+    let mut g = c.benchmark_group("shadows_1024_points");
+    g.sample_size(10);
+    let configs = [
+        ("exact", Shadows::Exact, 1),
+        ("sampled_1", Shadows::Sampled, 1),
+        ("sampled_16", Shadows::Sampled, 16),
+        ("sampled_256", Shadows::Sampled, 256),
+    ];
+    let block = |i0: u32, j0: u32| -> Vec<(u32, u32)> {
+        (j0..j0 + 32)
+            .flat_map(|j| (i0..i0 + 32).map(move |i| (i, j)))
+            .collect()
+    };
+    let sparse: Vec<(u32, u32)> = (0..32)
+        .flat_map(|j| (0..32).map(move |i| (8 + 16 * i, 8 + 16 * j)))
+        .collect();
+    let sets = [
+        ("sparse", sparse),
+        ("tile_penumbra", block(100, 420)),
+        ("tile_lit", block(300, 400)),
+    ];
+    for (set, pixels) in &sets {
+        for (name, shadows, light_samples) in configs {
+            let opts = RenderOptions {
+                shadows,
+                light_samples,
+                ..RenderOptions::default()
+            };
+            let ctx = RenderContext::new(&scene, opts).unwrap();
+            let pts = points(&ctx, pixels);
+            g.bench_function(format!("{set}/{name}"), |b| {
+                b.iter(|| black_box(shade_all(black_box(&ctx), black_box(&pts))))
+            });
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(benches, shadows);
+criterion_main!(benches);
