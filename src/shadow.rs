@@ -239,7 +239,7 @@ fn cell_of(p: DVec3, h: f64) -> Option<[i64; 3]> {
     let q = (p / h).floor();
     // Beyond 2^52 cells floor(p / h) is no longer a distinct integer per cell.
     const LIMIT: f64 = 4.0e15;
-    if !(q.abs().max_element() < LIMIT) {
+    if !q.is_finite() || q.abs().max_element() >= LIMIT {
         return None;
     }
     Some([q.x as i64, q.y as i64, q.z as i64])
