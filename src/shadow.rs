@@ -159,7 +159,9 @@ pub fn exact_area_light(
         root.extent().length()
     };
     let h = CELL_REL * diag;
-    let culler = BeamCuller::new(&beam);
+    // The point's own culler, built only when some candidate needs testing (lit points of
+    // an empty cell never build it).
+    let mut culler: Option<BeamCuller> = None;
     let ShadowScratch {
         occ,
         gather,
@@ -196,7 +198,8 @@ pub fn exact_area_light(
         }
         None => {
             counts.shadow_gathers += 1;
-            gather.collect(&ctx.kd, |b| culler.classify(b));
+            let c = culler.insert(BeamCuller::new(&beam));
+            gather.collect(&ctx.kd, |b| c.classify(b));
             &gather.tris
         }
     };
@@ -208,7 +211,8 @@ pub fn exact_area_light(
             continue;
         }
         let corners = ctx.kd.triangle(t);
-        if culler.classify(&Aabb::from_points(&corners)) == Cull::Outside {
+        let c = culler.get_or_insert_with(|| BeamCuller::new(&beam));
+        if c.classify(&Aabb::from_points(&corners)) == Cull::Outside {
             continue;
         }
         cand.push((poly, corners));
