@@ -327,3 +327,26 @@ fn exact_render_does_not_depend_on_thread_count() {
     assert_eq!(a.rgb, b.rgb);
     assert_eq!(a.shadow, b.shadow);
 }
+
+#[test]
+fn frozen_partition_refusals_fall_back_without_harm() {
+    // Floor points of a 256 x 256, 4 spp exact render where the partition refused a
+    // constraint (spade) on the first run: the light is then sampled for that point. Whatever
+    // the partition does with them, the answer is finite and non-negative, never a panic.
+    let scene = default_scene().unwrap();
+    let ctx = ctx_for(&scene, Shadows::Exact, 16);
+    let floor = (0..scene.polygons.len() as u32)
+        .find(|&p| scene.polygons[p as usize].normal.y > 0.9)
+        .unwrap();
+    let (mut s, mut c, mut rng) = (Scratch::default(), RayCounts::default(), Rng::new(4, 4));
+    for p in [
+        DVec3::new(543.6990803054622, 0.0, 120.8401827325397),
+        DVec3::new(297.667907677882, 0.0, 89.65868528695991),
+    ] {
+        let (e, fr) = eval(&ctx, (p, DVec3::Y, floor), &mut rng, &mut s, &mut c);
+        assert!(e.is_finite() && e.min_element() >= 0.0, "{p}: {e}");
+        assert!((0.0..=1.0).contains(&fr), "{p}: {fr}");
+    }
+    assert_eq!(c.shadow_beams, 2);
+    assert!(c.shadow_fallbacks <= 2);
+}
