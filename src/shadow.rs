@@ -62,7 +62,7 @@ pub struct ShadowScratch {
     gather: Gather,
     slots: Vec<Slot>,
     light: Vec<DVec3>,
-    cand: Vec<(u32, [DVec3; 3])>,
+    cand: Vec<[DVec3; 3]>,
 }
 
 /// Conservative culler of the convex hull of a point set (a cell's corners and a light's
@@ -215,7 +215,7 @@ pub fn exact_area_light(
         if c.classify(&Aabb::from_points(&corners)) == Cull::Outside {
             continue;
         }
-        cand.push((poly, corners));
+        cand.push(corners);
     }
     // Step 4: the visible part (no candidate: Lambert of the clipped light, no partition).
     let v = match occ.visible_through(beam, normal, cand.iter().copied()) {

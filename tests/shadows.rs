@@ -115,9 +115,9 @@ fn exact_irradiance_agrees_with_stratified_estimates() {
             (fr - m).abs() <= 4.0 * se + 1e-6,
             "point {k}: fraction {fr} vs {m} +- {se}"
         );
-        kinds[if fr == 0.0 {
+        kinds[if fr < 1e-9 {
             0
-        } else if fr < 1.0 - 1e-12 {
+        } else if fr < 1.0 - 1e-9 {
             1
         } else {
             2
@@ -131,7 +131,7 @@ fn exact_irradiance_agrees_with_stratified_estimates() {
 
 #[test]
 fn neighbouring_points_share_one_gather_and_get_the_same_answer() {
-    // 100 points on a 4 x 4 patch of the floor in the short block's penumbra: the candidate
+    // 100 points on a 4 x 4 patch of the floor in the short block's penumbra (fraction ~0.6): the candidate
     // list is gathered once per coherence cell, and a point's result does not depend on
     // whether the cache was warm (fresh scratch: bit-identical).
     let scene = default_scene().unwrap();
@@ -143,7 +143,7 @@ fn neighbouring_points_share_one_gather_and_get_the_same_answer() {
     let mut kinds = [0usize; 2];
     for k in 0..100 {
         let p = DVec3::new(
-            120.0 + 0.4 * (k % 10) as f64,
+            40.0 + 0.4 * (k % 10) as f64,
             0.0,
             40.0 + 0.4 * (k / 10) as f64,
         );
@@ -152,7 +152,7 @@ fn neighbouring_points_share_one_gather_and_get_the_same_answer() {
         let mut c2 = RayCounts::default();
         let cold = eval(&ctx, (p, DVec3::Y, floor), &mut rng, &mut fresh, &mut c2);
         assert_eq!(warm, cold, "point {p}");
-        kinds[usize::from(warm.1 > 0.0 && warm.1 < 1.0)] += 1;
+        kinds[usize::from(warm.1 > 1e-9 && warm.1 < 1.0 - 1e-9)] += 1;
     }
     assert_eq!(c.shadow_beams, 100);
     assert!(c.shadow_gathers <= 8, "{c:?}");

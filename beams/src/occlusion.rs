@@ -39,6 +39,13 @@ use crate::partition::Partitioner;
 use crate::poly::{self, Plane};
 use crate::tol;
 
+/// The one facet id every occluder gets. Only the region covered by no occluder matters, so
+/// occluders need not be told apart: with one id the partition adds no depth-flip lines
+/// between them (fewer constraints, none along the shared edges of a solid's faces), and
+/// coplanar neighbours with a shared edge (a quad's two triangles, adjacent faces) have that
+/// edge dropped as an internal diagonal, which is exact for their union.
+const OCCLUDER_ID: u32 = 0;
+
 /// How [`Occlusion::visible_light`] got its answer (for statistics and tests).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum OcclusionPath {
@@ -99,9 +106,8 @@ impl Occlusion {
     }
 
     /// The part of the convex planar `light` that `p` (unit normal `n`) sees past
-    /// `occluders` (`(id, polygon)` pairs; polygons may be any planar polygons; facets of one
-    /// polygon should share an id so their internal diagonals are not treated as edges).
-    /// The caller leaves out the light itself and the receiver's own polygon.
+    /// `occluders` (planar polygons, for example a mesh's triangles). The caller leaves out
+    /// the light itself and the receiver's own polygon.
     ///
     /// Bad or degenerate input (non-finite values, a light with no area or not convex as seen
     /// from its own plane, `p` in the light's plane) gives a result with nothing visible.
@@ -114,7 +120,7 @@ impl Occlusion {
         occluders: I,
     ) -> Result<&VisibleLight, PartitionError>
     where
-        I: IntoIterator<Item = (u32, P)>,
+        I: IntoIterator<Item = P>,
         P: AsRef<[DVec3]>,
     {
         self.out.reset();
@@ -138,7 +144,7 @@ impl Occlusion {
         occluders: I,
     ) -> Result<&VisibleLight, PartitionError>
     where
-        I: IntoIterator<Item = (u32, P)>,
+        I: IntoIterator<Item = P>,
         P: AsRef<[DVec3]>,
     {
         self.out.reset();
@@ -175,9 +181,9 @@ impl Occlusion {
         // Step 3: project the occluders (tangent plane as the extra half-space).
         let extra = [Plane::through(p, n)];
         self.facets.clear();
-        for (id, poly3) in occluders {
+        for poly3 in occluders {
             if let Some(fa) =
-                project_polygon_with(&mut self.clip, &beam, poly3.as_ref(), &extra, id)
+                project_polygon_with(&mut self.clip, &beam, poly3.as_ref(), &extra, OCCLUDER_ID)
             {
                 self.facets.push(fa);
             }
@@ -228,7 +234,7 @@ pub fn visible_light<I, P>(
     occluders: I,
 ) -> Result<VisibleLight, PartitionError>
 where
-    I: IntoIterator<Item = (u32, P)>,
+    I: IntoIterator<Item = P>,
     P: AsRef<[DVec3]>,
 {
     Occlusion::new()
@@ -250,7 +256,7 @@ mod tests {
         ]
     }
 
-    const NONE: [(u32, [DVec3; 3]); 0] = [];
+    const NONE: [[DVec3; 3]; 0] = [];
 
     #[test]
     fn no_occluder_is_lambert_of_whole_light() {
@@ -288,7 +294,7 @@ mod tests {
         let light = square(DVec3::new(0.0, 2.0, 0.0), 0.5);
         let occ = square(DVec3::new(0.3, 1.0, 0.1), 0.2);
         let p = DVec3::ZERO;
-        let v = visible_light(p, DVec3::Y, &light, [(7u32, &occ)]).unwrap();
+        let v = visible_light(p, DVec3::Y, &light, [&occ]).unwrap();
         assert_eq!(v.path, OcclusionPath::Partitioned);
         let f = v.frame.unwrap();
         let a: f64 = v.pieces.iter().map(|t| poly::signed_area(t)).sum();

@@ -152,7 +152,7 @@ fn reference(px: f64, pz: f64, nx: f64, ny: f64, b: f64) -> (f64, f64) {
 fn exact(px: f64, pz: f64, n: DVec3, b: f64) -> (f64, f64, OcclusionPath) {
     let light = square(0.0, 0.0, H, A);
     let occ = square(0.0, 0.0, HO, b);
-    let v = visible_light(DVec3::new(px, 0.0, pz), n, &light, [(1u32, &occ)]).unwrap();
+    let v = visible_light(DVec3::new(px, 0.0, pz), n, &light, [&occ]).unwrap();
     (v.fraction, v.cos_integral, v.path)
 }
 
@@ -236,7 +236,7 @@ fn umbra_is_exactly_zero() {
 #[test]
 fn no_occluder_is_the_whole_light() {
     let light = square(0.0, 0.0, H, A);
-    let none: [(u32, Vec<DVec3>); 0] = [];
+    let none: [Vec<DVec3>; 0] = [];
     for &(px, pz) in &[(0.0, 0.0), (0.3, 0.9), (-2.0, 1.0)] {
         let v = visible_light(DVec3::new(px, 0.0, pz), DVec3::Y, &light, none.clone()).unwrap();
         let (_, want) = reference(px, pz, 0.0, 1.0, 0.0);
@@ -254,13 +254,7 @@ fn no_occluder_is_the_whole_light() {
     let beside = square(3.0, 0.0, HO, B);
     let beyond = square(0.0, 0.0, H + 1.0, 2.0);
     let behind = square(0.0, 0.0, -1.0, 2.0);
-    let v = visible_light(
-        p,
-        DVec3::Y,
-        &light,
-        [(1u32, &beside), (2, &beyond), (3, &behind)],
-    )
-    .unwrap();
+    let v = visible_light(p, DVec3::Y, &light, [&beside, &beyond, &behind]).unwrap();
     assert_eq!(v.path, OcclusionPath::Unoccluded);
     assert_eq!(v.fraction, 1.0);
 }
@@ -311,12 +305,7 @@ fn continuity_across_the_penumbra() {
     for k in 0..m {
         let x = -1.6 + 3.2 * k as f64 / (m - 1) as f64;
         let v = occ
-            .visible_light(
-                DVec3::new(x, 0.0, 0.03),
-                DVec3::Y,
-                &light,
-                [(1u32, &blocker)],
-            )
+            .visible_light(DVec3::new(x, 0.0, 0.03), DVec3::Y, &light, [&blocker])
             .unwrap();
         assert!(v.cos_integral.is_finite() && v.fraction.is_finite());
         e.push(v.cos_integral);
@@ -389,7 +378,7 @@ fn boundaries_corners_and_touching_occluders_give_finite_values() {
     ];
     let (_, full) = reference(p.x, p.z, 0.0, 1.0, 0.0);
     for occ in [&wall, &floor] {
-        let v = visible_light(p, DVec3::Y, &light, [(1u32, occ)]).unwrap();
+        let v = visible_light(p, DVec3::Y, &light, [occ]).unwrap();
         // Neither can block a ray leaving p upwards: the exact unoccluded answer.
         assert!(
             close(v.cos_integral, full, 1e-12),
@@ -400,13 +389,7 @@ fn boundaries_corners_and_touching_occluders_give_finite_values() {
     }
     // Every ray from p towards x > 0.2 enters the block at once; rays towards x < 0.2 miss
     // it: the visible light is the rectangle x < 0.2.
-    let v = visible_light(
-        p,
-        DVec3::Y,
-        &light,
-        block.iter().enumerate().map(|(k, q)| (k as u32, q)),
-    )
-    .unwrap();
+    let v = visible_light(p, DVec3::Y, &light, block.iter()).unwrap();
     let lit = Rect {
         x1: 0.2,
         ..light_rect()
