@@ -350,3 +350,41 @@ fn frozen_partition_refusals_fall_back_without_harm() {
     assert_eq!(c.shadow_beams, 2);
     assert!(c.shadow_fallbacks <= 2);
 }
+
+#[test]
+fn cli_exact_shadows_write_the_shadow_layer() {
+    let dir = std::env::temp_dir().join(format!("svazek-shadows-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("exact.exr");
+    let args = [
+        "svazek",
+        "render",
+        "--shadows",
+        "exact",
+        "--width",
+        "12",
+        "--height",
+        "10",
+        "--spp",
+        "1",
+        "-o",
+        out.to_str().unwrap(),
+    ];
+    assert_eq!(svazek::cli::run(args), 0);
+    let img = Image::read(&out).unwrap();
+    let shadow = &img
+        .layers
+        .iter()
+        .find(|(n, _)| n == "shadow")
+        .expect("shadow layer")
+        .1;
+    assert_eq!(shadow.len(), 120);
+    assert!(shadow.iter().all(|f| (0.0..=1.0).contains(f)));
+    assert!(shadow.iter().any(|&f| f > 0.0));
+    // A bad value is a one-line usage error, not a panic.
+    assert_ne!(
+        svazek::cli::run(["svazek", "render", "--shadows", "maybe"]),
+        0
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
