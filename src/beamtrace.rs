@@ -185,6 +185,8 @@ pub fn render_with(
             height: h,
             rgb: vec![[0.0; 3]; n],
             depth: vec![0.0; n],
+            // The beam renderer does not produce the shadow layer yet.
+            shadow: Vec::new(),
             counts: RayCounts::default(),
         },
         fallback: vec![0.0; n],

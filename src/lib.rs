@@ -16,6 +16,7 @@ pub mod raytrace;
 pub mod sampling;
 pub mod scene;
 pub mod shading;
+pub mod shadow;
 pub mod sweep;
 pub mod triangulate;
 
