@@ -3,7 +3,7 @@
 //! ```text
 //! svazek render [SCENE] [-o OUT.exr|OUT.png] [--method ray|beam|cone] [--spp N]
 //!               [--light-samples M] [--shading full|flat] [--width W] [--height H]
-//!               [--threads T] [--seed S]
+//!               [--threads T] [--seed S] [--filter box|disk] [--filter-radius R]
 //! svazek compare A B
 //! svazek                      (renders the embedded default scene to render.png)
 //! ```
@@ -16,7 +16,9 @@ use crate::load::{default_scene, load_scene};
 use crate::output::{Image, format_of};
 use crate::raytrace::{Rendered, render_with_threads};
 use crate::scene::Scene;
-use crate::shading::{Method, RenderContext, RenderOptions, Shading};
+use crate::shading::{
+    DEFAULT_FILTER_RADIUS, Filter, Method, RenderContext, RenderOptions, Shading,
+};
 use clap::{Parser, Subcommand, ValueEnum};
 use std::ffi::OsString;
 use std::io::IsTerminal;
@@ -61,6 +63,15 @@ pub enum MethodArg {
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum FilterArg {
+    Box,
+    Disk,
+}
+
+/// Largest disk-filter radius accepted, in pixels.
+pub const MAX_FILTER_RADIUS: f64 = 64.0;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum ShadingArg {
     Full,
     Flat,
@@ -97,6 +108,13 @@ pub struct RenderArgs {
     /// Seed of every random sample.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Pixel filter: box (the pixel square; default of ray and beam) or disk (about the pixel
+    /// centre; always used by cone). Giving --filter-radius selects the disk for ray.
+    #[arg(long, value_enum)]
+    pub filter: Option<FilterArg>,
+    /// Radius of the disk filter in pixels (default 0.5).
+    #[arg(long = "filter-radius")]
+    pub filter_radius: Option<f64>,
 }
 
 impl RenderArgs {
@@ -113,7 +131,46 @@ impl RenderArgs {
             height: None,
             threads: None,
             seed: 0,
+            filter: None,
+            filter_radius: None,
         }
+    }
+
+    /// The pixel filter: `cone` always uses the disk; `ray` the box unless `--filter disk`
+    /// or `--filter-radius` is given; `beam` only the box. Errors name the bad flag.
+    pub fn pixel_filter(&self) -> Result<Filter> {
+        let radius = self.filter_radius.unwrap_or(DEFAULT_FILTER_RADIUS);
+        if !(radius > 0.0 && radius <= MAX_FILTER_RADIUS) {
+            return Err(Error::Usage(format!(
+                "--filter-radius must be in (0, {MAX_FILTER_RADIUS}] pixels, got {radius}"
+            )));
+        }
+        let disk = match (self.method, self.filter) {
+            (MethodArg::Cone, Some(FilterArg::Box)) => {
+                return Err(Error::Usage(
+                    "--method cone uses the disk filter; --filter box is not available".into(),
+                ));
+            }
+            (MethodArg::Cone, _) => true,
+            (MethodArg::Beam, f) if f == Some(FilterArg::Disk) || self.filter_radius.is_some() => {
+                return Err(Error::Usage(
+                    "--method beam uses the box filter; use --method cone for a disk".into(),
+                ));
+            }
+            (_, Some(FilterArg::Box)) if self.filter_radius.is_some() => {
+                return Err(Error::Usage(
+                    "--filter-radius applies to the disk filter, not --filter box".into(),
+                ));
+            }
+            (_, Some(FilterArg::Disk)) => true,
+            (_, None) => self.filter_radius.is_some(),
+            (_, Some(FilterArg::Box)) => false,
+        };
+        Ok(if disk {
+            Filter::Disk { radius }
+        } else {
+            Filter::Box
+        })
     }
 
     pub fn options(&self) -> RenderOptions {
@@ -131,6 +188,7 @@ impl RenderArgs {
             },
             seed: self.seed,
             threads: self.threads.unwrap_or(0) as usize,
+            filter: self.pixel_filter().unwrap_or_default(),
         }
     }
 }
@@ -215,13 +273,8 @@ fn compare_command(a: &Path, b: &Path) -> Result<()> {
 fn render_command(args: &RenderArgs, bare: bool) -> Result<()> {
     // Cheap checks first: output format and method, before any loading.
     format_of(&args.output)?;
+    args.pixel_filter()?;
     let opts = args.options();
-    if opts.method == Method::Cone {
-        let name = format!("{:?}", args.method).to_lowercase();
-        return Err(Error::Usage(format!(
-            "--method {name} is not yet implemented"
-        )));
-    }
     let mut scene = match &args.scene {
         Some(p) => load_scene(p)?,
         None => default_scene()?,
@@ -260,11 +313,34 @@ fn render_command(args: &RenderArgs, bare: bool) -> Result<()> {
             ("fallbacks", st.fallbacks),
         ];
         println!("{}", summary_line(&out.image, "beam", secs, &extra));
+    } else if opts.method == Method::Cone {
+        let out = crate::conetrace::render_with_threads(&ctx, opts.threads, &|n| bar.inc(n))
+            .map_err(Error::Usage)?;
+        let secs = start.elapsed().as_secs_f64();
+        bar.finish_and_clear();
+        let mut img = out.image.to_image();
+        img.layers.push(("fallback".into(), out.fallback.clone()));
+        img.layers.push(("regions".into(), out.regions.clone()));
+        write_with_filter(&img, &args.output, &out.filter)?;
+        let st = &out.stats;
+        let extra = [
+            ("tile beams", st.tile_beams),
+            ("pixel partitions", st.partitions),
+            ("regions", st.regions),
+            ("fallbacks", st.fallbacks),
+            ("shadow cones", st.shadow_cones),
+            ("shadow fallbacks", st.shadow_fallbacks),
+        ];
+        println!("{}", summary_line(&out.image, "cone", secs, &extra));
     } else {
         let out = render_with_threads(&ctx, opts.threads, &|n| bar.inc(n)).map_err(Error::Usage)?;
         let secs = start.elapsed().as_secs_f64();
         bar.finish_and_clear();
-        write_rendered(&out, &args.output)?;
+        if opts.filter == Filter::Box {
+            write_rendered(&out, &args.output)?;
+        } else {
+            write_with_filter(&out.to_image(), &args.output, &opts.filter.describe())?;
+        }
         println!("{}", summary_line(&out, "ray", secs, &[]));
     }
     if bare {
@@ -306,6 +382,45 @@ fn check_size(scene: &Scene) -> Result<()> {
         )));
     }
     Ok(())
+}
+
+/// Writes `img`; to EXR with the text attribute `filter` (e.g. `disk r=0.5`) in the header.
+/// (A PNG has no such header; the summary line names the method.)
+pub fn write_with_filter(img: &Image, path: &Path, filter: &str) -> Result<()> {
+    use crate::output::Format;
+    use exr::prelude::{
+        AnyChannel, AnyChannels, AttributeValue, Encoding, FlatSamples, LayerAttributes, Text,
+    };
+    if format_of(path)? != Format::Exr {
+        return img.write(path);
+    }
+    // As Image::write_exr, plus the attribute (output.rs has no attribute hook yet).
+    let mut chans: Vec<AnyChannel<FlatSamples>> = Vec::new();
+    for (k, name) in ["R", "G", "B"].into_iter().enumerate() {
+        let v = img.rgb.iter().map(|p| p[k]).collect();
+        chans.push(AnyChannel::new(name, FlatSamples::F32(v)));
+    }
+    for (name, v) in &img.layers {
+        chans.push(AnyChannel::new(name.as_str(), FlatSamples::F32(v.clone())));
+    }
+    let mut attrs = LayerAttributes::default();
+    attrs.other.insert(
+        Text::from("filter"),
+        AttributeValue::Text(Text::from(filter)),
+    );
+    let size = (img.width as usize, img.height as usize);
+    let layer = exr::prelude::Layer::new(
+        size,
+        attrs,
+        Encoding::FAST_LOSSLESS,
+        AnyChannels::sort(chans.into()),
+    );
+    exr::prelude::WritableImage::write(&exr::prelude::Image::from_layer(layer))
+        .to_file(path)
+        .map_err(|e| Error::Image {
+            path: path.into(),
+            msg: e.to_string(),
+        })
 }
 
 /// Writes RGB and, to EXR, the depth as layer Z.

@@ -135,6 +135,8 @@ struct MeshToml {
 enum LightKind {
     Area,
     Point,
+    Sphere,
+    Distant,
 }
 
 /// One `[[light]]` table: the keys of both kinds; which are allowed depends on `type`.
@@ -147,6 +149,36 @@ struct LightToml {
     radiance: Option<Spanned<[f64; 3]>>,
     position: Option<Spanned<[f64; 3]>>,
     intensity: Option<Spanned<[f64; 3]>>,
+    /// Sphere light: centre and radius.
+    center: Option<Spanned<[f64; 3]>>,
+    radius: Option<Spanned<f64>>,
+    /// Distant light: direction toward the light and full angular diameter in degrees.
+    direction: Option<Spanned<[f64; 3]>>,
+    angular_diameter: Option<Spanned<f64>>,
+}
+
+impl LightToml {
+    /// The keys present besides `type`, with their spans (for "not allowed" errors).
+    fn present(&self) -> Vec<(&'static str, std::ops::Range<usize>)> {
+        let mut v = Vec::new();
+        let mut push = |k: &'static str, sp: Option<std::ops::Range<usize>>| {
+            if let Some(sp) = sp {
+                v.push((k, sp));
+            }
+        };
+        push("vertices", self.vertices.as_ref().map(Spanned::span));
+        push("radiance", self.radiance.as_ref().map(Spanned::span));
+        push("position", self.position.as_ref().map(Spanned::span));
+        push("intensity", self.intensity.as_ref().map(Spanned::span));
+        push("center", self.center.as_ref().map(Spanned::span));
+        push("radius", self.radius.as_ref().map(Spanned::span));
+        push("direction", self.direction.as_ref().map(Spanned::span));
+        push(
+            "angular_diameter",
+            self.angular_diameter.as_ref().map(Spanned::span),
+        );
+        v
+    }
 }
 
 /// 1-based line of byte offset `at` in `text`.
@@ -294,7 +326,68 @@ fn load_with(text: &str, path: &Path, base_dir: &Path, files: &Files) -> Result<
                 None => Ok(()),
             }
         };
+        // Keys of the round lights are not allowed in area and point lights, and vice versa.
+        let allowed: &[&str] = match *l.kind.get_ref() {
+            LightKind::Area => &["vertices", "radiance", "position", "intensity"],
+            LightKind::Point => &["vertices", "radiance", "position", "intensity"],
+            LightKind::Sphere => &["center", "radius", "radiance"],
+            LightKind::Distant => &["direction", "angular_diameter", "radiance"],
+        };
+        let kind_name = match *l.kind.get_ref() {
+            LightKind::Area => "an area",
+            LightKind::Point => "a point",
+            LightKind::Sphere => "a sphere",
+            LightKind::Distant => "a distant",
+        };
+        for (key, sp) in l.present() {
+            if !allowed.contains(&key) {
+                not_for(key, Some(sp), kind_name)?;
+            }
+        }
         match *l.kind.get_ref() {
+            LightKind::Sphere => {
+                let (Some(c), Some(r), Some(rad)) = (&l.center, &l.radius, &l.radiance) else {
+                    return Err(cx.err(
+                        span,
+                        "a sphere light needs `center`, `radius` and `radiance`",
+                    ));
+                };
+                let center = cx.vec3(c, "sphere light center")?;
+                let radius = *r.get_ref();
+                if !(radius > 0.0 && radius.is_finite()) {
+                    return Err(cx.err(
+                        r.span(),
+                        format!("sphere light radius must be positive and finite, got {radius}"),
+                    ));
+                }
+                let radiance = cx.colour(rad, "sphere light radiance")?;
+                scene.add_sphere_light(center, radius, radiance);
+            }
+            LightKind::Distant => {
+                let (Some(d), Some(a), Some(rad)) =
+                    (&l.direction, &l.angular_diameter, &l.radiance)
+                else {
+                    return Err(cx.err(
+                        span,
+                        "a distant light needs `direction`, `angular_diameter` and `radiance`",
+                    ));
+                };
+                let direction = cx.vec3(d, "distant light direction")?;
+                if direction.length() == 0.0 || !direction.length().is_finite() {
+                    return Err(cx.err(d.span(), "distant light direction must not be zero"));
+                }
+                let deg = *a.get_ref();
+                if !(deg > 0.0 && deg < 180.0) {
+                    return Err(cx.err(
+                        a.span(),
+                        format!(
+                            "distant light angular_diameter (degrees) must be in (0, 180), got {deg}"
+                        ),
+                    ));
+                }
+                let radiance = cx.colour(rad, "distant light radiance")?;
+                scene.add_distant_light(direction, deg.to_radians(), radiance);
+            }
             LightKind::Area => {
                 not_for(
                     "position",

@@ -9,8 +9,8 @@
 use crate::kdtree::Hit;
 use crate::output::Image;
 use crate::sampling::{Purpose, Rng, stratified_2d};
-use crate::shading::{RayCounts, RenderContext, Scratch, shade_hit};
-use glam::DVec3;
+use crate::shading::{Filter, RayCounts, RenderContext, Scratch, shade_hit};
+use glam::{DVec2, DVec3};
 use rayon::prelude::*;
 
 /// Side of the square tiles handed to rayon workers.
@@ -65,12 +65,42 @@ fn hit_point(ctx: &RenderContext, hit: &Hit) -> DVec3 {
     a * (1.0 - hit.u - hit.v) + b * hit.u + c * hit.v
 }
 
-/// The box-filtered radiance of pixel (i, j): the mean of `spp` stratified jittered samples.
-/// Deterministic in (seed, i, j); never NaN or infinite.
+/// The filtered radiance of pixel (i, j) with `ctx.opts.filter`: the mean of `spp`
+/// stratified jittered samples over the pixel square (box) or the disk about the pixel centre
+/// (disk, by the concentric map of the stratified square). Deterministic in (seed, i, j);
+/// never NaN or infinite.
 pub fn render_pixel(
     ctx: &RenderContext,
     i: u32,
     j: u32,
+    scratch: &mut Scratch,
+    counts: &mut RayCounts,
+) -> DVec3 {
+    render_pixel_filtered(ctx, i, j, ctx.opts.filter, scratch, counts)
+}
+
+/// Shirley-Chiu concentric map of the unit square onto the unit disk (area-preserving up to
+/// a constant, so stratification of the square carries over to the disk).
+pub fn concentric_disk(s: DVec2) -> DVec2 {
+    let (a, b) = (2.0 * s.x - 1.0, 2.0 * s.y - 1.0);
+    if a == 0.0 && b == 0.0 {
+        return DVec2::ZERO;
+    }
+    let q = std::f64::consts::FRAC_PI_4;
+    let (r, phi) = if a.abs() > b.abs() {
+        (a, q * (b / a))
+    } else {
+        (b, 2.0 * q - q * (a / b))
+    };
+    DVec2::new(phi.cos(), phi.sin()) * r
+}
+
+/// [`render_pixel`] with an explicit filter (the cone renderer's fallback uses its disk).
+pub fn render_pixel_filtered(
+    ctx: &RenderContext,
+    i: u32,
+    j: u32,
+    filter: Filter,
     scratch: &mut Scratch,
     counts: &mut RayCounts,
 ) -> DVec3 {
@@ -81,7 +111,13 @@ pub fn render_pixel(
     // Running mean: exact when all samples are equal (flat shading inside one polygon).
     let mut mean = DVec3::ZERO;
     for (k, s) in film.iter().enumerate() {
-        let (x, y) = (f64::from(i) + s.x, f64::from(j) + s.y);
+        let (x, y) = match filter {
+            Filter::Box => (f64::from(i) + s.x, f64::from(j) + s.y),
+            Filter::Disk { radius } => {
+                let d = concentric_disk(*s) * radius;
+                (f64::from(i) + 0.5 + d.x, f64::from(j) + 0.5 + d.y)
+            }
+        };
         let l = trace_film_point(ctx, x, y, &mut rng, scratch, counts);
         debug_assert!(l.is_finite(), "non-finite radiance at ({x}, {y})");
         mean += (l - mean) / (k + 1) as f64;

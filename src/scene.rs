@@ -62,6 +62,22 @@ pub enum Light {
     Point { position: DVec3, intensity: DVec3 },
     /// An emissive polygon (its material's `emission` is the radiance of its front side).
     Area { polygon: u32 },
+    /// A sphere of uniform radiance (W/(m^2 sr) per channel) seen from every side. It only
+    /// lights the scene: it is not geometry, so the camera does not see it and it casts no
+    /// shadow. Soft shadows (exact by shadow cones, or sampled uniformly in its cone).
+    Sphere {
+        center: DVec3,
+        radius: f64,
+        radiance: DVec3,
+    },
+    /// A distant round light (the sun): a disk of directions about the unit `direction`
+    /// (pointing FROM the scene TOWARD the light) of full angular diameter
+    /// `angular_diameter` (radians), of uniform radiance; invisible to the camera.
+    Distant {
+        direction: DVec3,
+        angular_diameter: f64,
+        radiance: DVec3,
+    },
 }
 
 /// What loading skipped or noticed, reported in the render summary.
@@ -212,6 +228,25 @@ impl Scene {
     /// Bounding box of all vertex positions (empty for a scene without vertices).
     pub fn bounds(&self) -> Aabb {
         Aabb::from_points(&self.positions)
+    }
+
+    /// Adds a sphere light (not geometry: see [`Light::Sphere`]).
+    pub fn add_sphere_light(&mut self, center: DVec3, radius: f64, radiance: DVec3) {
+        self.lights.push(Light::Sphere {
+            center,
+            radius,
+            radiance,
+        });
+    }
+
+    /// Adds a distant light; `direction` (toward the light) is normalised here,
+    /// `angular_diameter` is in radians.
+    pub fn add_distant_light(&mut self, direction: DVec3, angular_diameter: f64, radiance: DVec3) {
+        self.lights.push(Light::Distant {
+            direction: direction.normalize_or_zero(),
+            angular_diameter,
+            radiance,
+        });
     }
 
     pub fn add_point_light(&mut self, position: DVec3, intensity: DVec3) {

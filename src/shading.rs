@@ -9,6 +9,7 @@
 use crate::camera::CameraFrame;
 use crate::error::Result;
 use crate::kdtree::{KdTree, Ray};
+use crate::roundlight::{RoundLight, ShadowScratch};
 use crate::sampling::{AreaSample, AreaSampler, Rng};
 use crate::scene::{Light, Scene};
 use beams::tol::{RAY_OFFSET_MIN_SCALE, RAY_OFFSET_REL};
@@ -37,6 +38,30 @@ pub enum Method {
     Cone,
 }
 
+/// The pixel filter (README: "Pixel filters").
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub enum Filter {
+    /// Uniform over the pixel square (CONVENTIONS.md; the default of `ray` and `beam`).
+    #[default]
+    Box,
+    /// Uniform over the disk of `radius` pixels about the pixel centre (normalised: weights
+    /// sum to 1). Always used by `cone` (radius 0.5 unless given).
+    Disk { radius: f64 },
+}
+
+/// Default radius of the disk filter, in pixels (the disk inscribed in the pixel).
+pub const DEFAULT_FILTER_RADIUS: f64 = 0.5;
+
+impl Filter {
+    /// The filter's name for the EXR header and the summary, e.g. `box` or `disk r=0.5`.
+    pub fn describe(&self) -> String {
+        match self {
+            Filter::Box => "box".into(),
+            Filter::Disk { radius } => format!("disk r={radius}"),
+        }
+    }
+}
+
 /// Everything a render needs besides the scene.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RenderOptions {
@@ -49,6 +74,8 @@ pub struct RenderOptions {
     pub seed: u64,
     /// Worker threads; 0 = all cores (rayon's global pool).
     pub threads: usize,
+    /// Pixel filter of the point-ray renderer (the cone renderer always uses a disk).
+    pub filter: Filter,
 }
 
 impl Default for RenderOptions {
@@ -60,6 +87,7 @@ impl Default for RenderOptions {
             shading: Shading::Full,
             seed: 0,
             threads: 0,
+            filter: Filter::Box,
         }
     }
 }
@@ -98,6 +126,8 @@ pub enum LightInfo {
         radiance: DVec3,
         sampler: AreaSampler,
     },
+    /// A sphere or distant light ([`crate::roundlight`]).
+    Round(RoundLight),
 }
 
 /// What shading needs, built once per render: the scene, its KD-tree, the camera frame, the
@@ -111,6 +141,9 @@ pub struct RenderContext<'a> {
     /// Offset of secondary-ray origins off their surface (world units):
     /// `RAY_OFFSET_REL` times the scene's bounding-box diagonal.
     pub offset: f64,
+    /// Round lights (sphere, distant) by exact shadow cones instead of sampling; set for
+    /// every method but `Ray` (which stays the Monte Carlo reference).
+    pub round_shadows_exact: bool,
 }
 
 impl<'a> RenderContext<'a> {
@@ -165,6 +198,20 @@ impl<'a> RenderContext<'a> {
                         });
                     }
                 }
+                Light::Sphere {
+                    center,
+                    radius,
+                    radiance,
+                } => lights
+                    .extend(RoundLight::sphere(center, radius, radiance).map(LightInfo::Round)),
+                Light::Distant {
+                    direction,
+                    angular_diameter,
+                    radiance,
+                } => lights.extend(
+                    RoundLight::distant(direction, angular_diameter, radiance)
+                        .map(LightInfo::Round),
+                ),
             }
         }
         Ok(RenderContext {
@@ -174,6 +221,7 @@ impl<'a> RenderContext<'a> {
             opts,
             lights,
             offset: RAY_OFFSET_REL * scale,
+            round_shadows_exact: opts.method != crate::shading::Method::Ray,
         })
     }
 }
@@ -183,6 +231,8 @@ impl<'a> RenderContext<'a> {
 pub struct Scratch {
     pub square: Vec<DVec2>,
     pub area: Vec<AreaSample>,
+    /// Shadow-cone buffers of the round lights.
+    pub round: ShadowScratch,
 }
 
 /// Irradiance (per colour channel, W/m^2 times the lights' colours) at `point` on a surface
@@ -245,6 +295,19 @@ pub fn irradiance(
                     }
                 }
                 e += *radiance * sum;
+            }
+            LightInfo::Round(l) => {
+                e += crate::roundlight::irradiance(
+                    ctx,
+                    l,
+                    origin,
+                    normal,
+                    skip_polygon,
+                    rng,
+                    &mut scratch.square,
+                    &mut scratch.round,
+                    counts,
+                );
             }
         }
     }

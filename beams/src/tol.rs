@@ -145,3 +145,17 @@ pub const PARTITION_AREA_REL: f64 = 1e-9;
 /// input: squares and cross products of them must stay finite (1e100^2 < f64::MAX = 1.8e308), and
 /// spade refuses coordinates beyond about 3e60 anyway.
 pub const PARTITION_MAX_COORD: f64 = 1e100;
+
+// ---- cones and round lights ----
+
+/// A receiver closer to a sphere light's centre than `radius * (1 + this)` counts as inside
+/// (or on) the light and gets nothing from it: there the cap's half-angle tends to 90 degrees
+/// and `tan` of it overflows. 1e-9 is far above the rounding of `|c - p|` (1e-16 relative) and
+/// far below any meaningful gap between a receiver and a light.
+pub const ROUND_LIGHT_INSIDE_REL: f64 = 1e-9;
+
+/// The cone renderer's tile beam is the bounding rectangle of its pixels' 16-gons enlarged by
+/// this fraction of its size, so that every pixel's 16-gon lies strictly inside the rectangle
+/// the tile's facets are clipped to (a facet edge on the section boundary is legal but pointless
+/// work). 1e-6 of a tile is far above rounding and adds < 1e-5 of the tile area.
+pub const CONE_TILE_PAD_REL: f64 = 1e-6;

@@ -1,0 +1,502 @@
+//! The cone renderer (`--method cone`): exact disk-filtered pixels.
+//!
+//! A pixel's value is the average of radiance over the disk (an ellipse with the anisotropy
+//! option) of `radius` pixels about its centre on the film: the cone from the eye through that
+//! disk. Steps, per 16 x 16 tile (rayon over tiles, one generator per pixel, so the image does
+//! not depend on the thread count):
+//! 1. the tile beam over the tile's rectangle of pixel centres dilated by the circumscribed
+//!    radius of the pixel's 16-gon walks the KD-tree with beam-box culling and collects the
+//!    triangles it may meet; each is projected into the film frame, clipped to that rectangle;
+//! 2. per pixel, the cone's section is the [`CONE_CLIP_SIDES`]-gon circumscribing the ellipse;
+//!    the tile facets whose bounding box meets the 16-gon's are its candidates (the cone's
+//!    culling of the tile's facets by bounding box);
+//! 3. the exact partition of the 16-gon gives the visible regions; each region triangle is
+//!    measured exactly inside the ellipse ([`polygon_ellipse_area`]); a region's weight is that
+//!    area over the ellipse's area (the normalised disk filter);
+//! 4. shading as in the beam renderer: flat shading is exact (one point per region); full
+//!    shading subdivides each region triangle (midpoint rule, about `spp` points per unit of
+//!    pixel area) and weights every sub-triangle by its exact area inside the ellipse;
+//! 5. fallback: a pixel with more than [`ConeParams::max_pixel_facets`] candidates or a failed
+//!    partition is rendered with point rays under the same disk filter
+//!    ([`render_pixel_filtered`]; an ellipse falls back on the disk of its larger semi-axis
+//!    only if `aspect != 1`, counted in the stats).
+//!
+//! Round lights are shaded with exact shadow cones ([`crate::roundlight`]) because the render
+//! context sets `round_shadows_exact` for every method but `ray`.
+
+use crate::gather::Gather;
+use crate::raytrace::{Rendered, pixel_depth, render_pixel_filtered, sanitise};
+use crate::sampling::{Purpose, Rng};
+use crate::shading::{
+    DEFAULT_FILTER_RADIUS, Filter, RayCounts, RenderContext, Scratch, Shading, shade_hit,
+};
+use beams::Facet;
+use beams::area::polygon_ellipse_area;
+use beams::beam::Beam;
+use beams::clip::{CONE_CLIP_SIDES, project_polygon};
+use beams::cone::Ellipse;
+use beams::cull::BeamCuller;
+use beams::partition::Partitioner;
+use glam::{DVec2, DVec3};
+use rayon::prelude::*;
+
+/// Side of the square tiles, in pixels.
+pub const TILE: u32 = 16;
+
+/// Most facets a pixel cone may meet before it falls back on point rays (a work budget, as
+/// in the beam renderer).
+pub const MAX_PIXEL_FACETS: usize = 48;
+
+/// Most midpoint subdivision levels of a region triangle (4^6 points): a cap on work.
+const MAX_SUBDIVISION: f64 = 6.0;
+
+/// Knobs of the cone renderer.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ConeParams {
+    /// Radius of the disk filter in pixels (the ellipse's semi-axis along `angle`).
+    pub radius: f64,
+    /// Ratio of the second semi-axis to the first (1: a disk). Cheap anisotropy: an elliptic
+    /// footprint `radius x radius * aspect` rotated by `angle`.
+    pub aspect: f64,
+    /// Rotation of the ellipse, radians counter-clockwise from the film's x axis (pixel
+    /// columns; note the film's y points down).
+    pub angle: f64,
+    /// Side of the tiles in pixels (>= 1).
+    pub tile: u32,
+    /// Facets a pixel cone may meet before it falls back on point rays.
+    pub max_pixel_facets: usize,
+}
+
+impl Default for ConeParams {
+    fn default() -> ConeParams {
+        ConeParams {
+            radius: DEFAULT_FILTER_RADIUS,
+            aspect: 1.0,
+            angle: 0.0,
+            tile: TILE,
+            max_pixel_facets: MAX_PIXEL_FACETS,
+        }
+    }
+}
+
+impl ConeParams {
+    /// Params with the radius of `filter` (a box filter gives the default radius).
+    pub fn for_filter(filter: Filter) -> ConeParams {
+        match filter {
+            Filter::Disk { radius } => ConeParams {
+                radius,
+                ..ConeParams::default()
+            },
+            Filter::Box => ConeParams::default(),
+        }
+    }
+
+    /// True when radius, aspect and angle are finite and positive (angle any finite).
+    pub fn is_valid(&self) -> bool {
+        self.radius > 0.0
+            && self.radius.is_finite()
+            && self.aspect > 0.0
+            && self.aspect.is_finite()
+            && self.angle.is_finite()
+    }
+
+    /// The footprint of pixel (i, j).
+    pub fn ellipse(&self, i: u32, j: u32) -> Ellipse {
+        Ellipse {
+            center: DVec2::new(f64::from(i) + 0.5, f64::from(j) + 0.5),
+            semi_axes: DVec2::new(self.radius, self.radius * self.aspect),
+            angle: self.angle,
+        }
+    }
+}
+
+/// What the cone renderer did.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ConeStats {
+    pub tile_beams: u64,
+    /// Pixel cones partitioned exactly.
+    pub partitions: u64,
+    /// Pixel cones that met no facet (background).
+    pub empty: u64,
+    pub regions: u64,
+    /// Pixels rendered with point rays instead.
+    pub fallbacks: u64,
+    pub quad_points: u64,
+    /// Shadow cones of round lights computed, and shaded points that fell back on sampling.
+    pub shadow_cones: u64,
+    pub shadow_fallbacks: u64,
+}
+
+impl ConeStats {
+    fn add(&mut self, o: &ConeStats) {
+        self.tile_beams += o.tile_beams;
+        self.partitions += o.partitions;
+        self.empty += o.empty;
+        self.regions += o.regions;
+        self.fallbacks += o.fallbacks;
+        self.quad_points += o.quad_points;
+        self.shadow_cones += o.shadow_cones;
+        self.shadow_fallbacks += o.shadow_fallbacks;
+    }
+}
+
+/// A cone render: the image, per pixel the fallback flag (0/1) and the region count.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ConeRendered {
+    pub image: Rendered,
+    pub fallback: Vec<f32>,
+    pub regions: Vec<f32>,
+    pub stats: ConeStats,
+    /// The filter used, for the EXR header.
+    pub filter: String,
+}
+
+struct Work {
+    gather: Gather,
+    partitioner: Partitioner,
+    scratch: Scratch,
+    local: Vec<Facet>,
+}
+
+struct TileOut {
+    rgb: Vec<[f32; 3]>,
+    depth: Vec<f32>,
+    fallback: Vec<f32>,
+    regions: Vec<f32>,
+    counts: RayCounts,
+    stats: ConeStats,
+}
+
+/// Renders with cones and the disk filter of `ctx.opts.filter` (default radius for a box).
+pub fn render(ctx: &RenderContext, progress: &(dyn Fn(u64) + Sync)) -> ConeRendered {
+    render_with(ctx, &ConeParams::for_filter(ctx.opts.filter), progress)
+}
+
+/// [`render`] with explicit [`ConeParams`]; invalid params fall back on the defaults.
+pub fn render_with(
+    ctx: &RenderContext,
+    params: &ConeParams,
+    progress: &(dyn Fn(u64) + Sync),
+) -> ConeRendered {
+    let params = if params.is_valid() {
+        *params
+    } else {
+        ConeParams::default()
+    };
+    let tile = params.tile.max(1);
+    let (w, h) = (ctx.frame.width, ctx.frame.height);
+    let (tx, ty) = (w.div_ceil(tile), h.div_ceil(tile));
+    let ntris = ctx.kd.triangle_count();
+    let tiles: Vec<(u32, TileOut)> = (0..tx * ty)
+        .into_par_iter()
+        .map_init(
+            || Work {
+                gather: Gather::new(ntris),
+                partitioner: Partitioner::new(),
+                scratch: Scratch::default(),
+                local: Vec::new(),
+            },
+            |work, t| {
+                let (x0, y0) = ((t % tx) * tile, (t / tx) * tile);
+                let (x1, y1) = ((x0 + tile).min(w), (y0 + tile).min(h));
+                let out = render_tile(ctx, &params, work, x0, y0, x1, y1);
+                progress(u64::from((x1 - x0) * (y1 - y0)));
+                (t, out)
+            },
+        )
+        .collect();
+    let n = (w as usize) * (h as usize);
+    let filter = if params.aspect == 1.0 {
+        format!("disk r={}", params.radius)
+    } else {
+        format!(
+            "ellipse a={} b={} angle={}",
+            params.radius,
+            params.radius * params.aspect,
+            params.angle
+        )
+    };
+    let mut out = ConeRendered {
+        image: Rendered {
+            width: w,
+            height: h,
+            rgb: vec![[0.0; 3]; n],
+            depth: vec![0.0; n],
+            counts: RayCounts::default(),
+        },
+        fallback: vec![0.0; n],
+        regions: vec![0.0; n],
+        stats: ConeStats::default(),
+        filter,
+    };
+    for (t, o) in tiles {
+        let (x0, y0) = ((t % tx) * tile, (t / tx) * tile);
+        let row = ((x0 + tile).min(w) - x0) as usize;
+        for r in 0..o.rgb.len() / row {
+            let at = (y0 as usize + r) * w as usize + x0 as usize;
+            let src = r * row..(r + 1) * row;
+            out.image.rgb[at..at + row].copy_from_slice(&o.rgb[src.clone()]);
+            out.image.depth[at..at + row].copy_from_slice(&o.depth[src.clone()]);
+            out.fallback[at..at + row].copy_from_slice(&o.fallback[src.clone()]);
+            out.regions[at..at + row].copy_from_slice(&o.regions[src]);
+        }
+        out.image.counts.add(&o.counts);
+        out.stats.add(&o.stats);
+    }
+    out
+}
+
+/// [`render`] on a rayon pool of `threads` workers (0: the global pool). This is the entry
+/// point for the sweep: the image and the stats.
+pub fn render_with_threads(
+    ctx: &RenderContext,
+    threads: usize,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<ConeRendered, String> {
+    if threads == 0 {
+        return Ok(render(ctx, progress));
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| format!("cannot start {threads} threads: {e}"))?;
+    Ok(pool.install(|| render(ctx, progress)))
+}
+
+/// Bounding box of a point list.
+fn bbox(pts: &[DVec2]) -> (DVec2, DVec2) {
+    pts.iter().fold(
+        (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)),
+        |(lo, hi), &p| (lo.min(p), hi.max(p)),
+    )
+}
+
+fn render_tile(
+    ctx: &RenderContext,
+    params: &ConeParams,
+    work: &mut Work,
+    x0: u32,
+    y0: u32,
+    x1: u32,
+    y1: u32,
+) -> TileOut {
+    let n = ((x1 - x0) * (y1 - y0)) as usize;
+    let mut rgb = Vec::with_capacity(n);
+    let mut depth = Vec::with_capacity(n);
+    let mut fallback = Vec::with_capacity(n);
+    let mut regions = Vec::with_capacity(n);
+    let mut counts = RayCounts::default();
+    let mut stats = ConeStats::default();
+    let (sc0, sf0) = (work.scratch.round.cones, work.scratch.round.fallbacks);
+    // Step 1: the tile beam over the union of the pixels' 16-gons (their bounding boxes).
+    let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+    for (i, j) in [(x0, y0), (x1 - 1, y1 - 1)] {
+        let (a, b) = bbox(&params.ellipse(i, j).polygon(CONE_CLIP_SIDES, true));
+        lo = lo.min(a);
+        hi = hi.max(b);
+    }
+    // A little margin so that the 16-gons lie strictly inside the tile section.
+    let pad = (hi - lo).max_element() * beams::tol::CONE_TILE_PAD_REL;
+    let (lo, hi) = (lo - DVec2::splat(pad), hi + DVec2::splat(pad));
+    let section = vec![lo, DVec2::new(hi.x, lo.y), hi, DVec2::new(lo.x, hi.y)];
+    let eye = ctx.frame.eye;
+    let film = crate::beamtrace::film_frame(ctx);
+    let mut facets: Vec<Facet> = Vec::new();
+    let tile_ok = match Beam::new(eye, film, section, 0.0, f64::INFINITY) {
+        Some(beam) => {
+            stats.tile_beams += 1;
+            let culler = BeamCuller::new(&beam);
+            work.gather.collect(&ctx.kd, |b| culler.classify(b));
+            for &t in &work.gather.tris {
+                let id = ctx.scene.tri_polygon[t as usize];
+                if let Some(f) = project_polygon(&beam, &ctx.kd.triangle(t), &[], id) {
+                    facets.push(f);
+                }
+            }
+            true
+        }
+        None => false,
+    };
+    let boxes: Vec<(DVec2, DVec2)> = facets.iter().map(|f| bbox(&f.verts)).collect();
+    let disk = Filter::Disk {
+        radius: params.radius * params.aspect.max(1.0),
+    };
+    for j in y0..y1 {
+        for i in x0..x1 {
+            let ell = params.ellipse(i, j);
+            let sec = ell.polygon(CONE_CLIP_SIDES, true);
+            let (slo, shi) = bbox(&sec);
+            // Step 2: candidates by bounding box.
+            work.local.clear();
+            for (f, (flo, fhi)) in facets.iter().zip(&boxes) {
+                if flo.x < shi.x && fhi.x > slo.x && flo.y < shi.y && fhi.y > slo.y {
+                    work.local.push(f.clone());
+                }
+            }
+            let mut value = None;
+            let mut nreg = 1.0;
+            if !tile_ok || work.local.len() > params.max_pixel_facets {
+                // fall back below
+            } else if work.local.is_empty() {
+                stats.empty += 1;
+                value = Some(DVec3::ZERO);
+            } else {
+                // Step 3: exact partition of the 16-gon; weights inside the ellipse.
+                stats.partitions += 1;
+                let local = std::mem::take(&mut work.local);
+                if let Ok(part) = work.partitioner.partition(&sec, &local) {
+                    let inv_area = 1.0 / ell.area();
+                    let mut l = DVec3::ZERO;
+                    for r in &part.regions {
+                        stats.regions += 1;
+                        if let Some(id) = r.id {
+                            l +=
+                                shade_region(ctx, work, &mut stats, &mut counts, id, i, j, r, &ell)
+                                    * inv_area;
+                        }
+                    }
+                    nreg = part.regions.len() as f32;
+                    value = Some(l);
+                }
+                work.local = local;
+            }
+            let l = match value {
+                Some(l) => l,
+                None => {
+                    // Step 5: point rays with the same disk filter.
+                    stats.fallbacks += 1;
+                    fallback.push(1.0);
+                    render_pixel_filtered(ctx, i, j, disk, &mut work.scratch, &mut counts)
+                }
+            };
+            if value.is_some() {
+                fallback.push(0.0);
+            }
+            let l = sanitise(l);
+            rgb.push([l.x as f32, l.y as f32, l.z as f32]);
+            regions.push(nreg);
+            depth.push(pixel_depth(ctx, i, j, &mut counts) as f32);
+        }
+    }
+    stats.shadow_cones = work.scratch.round.cones - sc0;
+    stats.shadow_fallbacks = work.scratch.round.fallbacks - sf0;
+    TileOut {
+        rgb,
+        depth,
+        fallback,
+        regions,
+        counts,
+        stats,
+    }
+}
+
+/// The integral over (region ∩ ellipse) of the radiance of polygon `poly` (film area units).
+#[allow(clippy::too_many_arguments)]
+fn shade_region(
+    ctx: &RenderContext,
+    work: &mut Work,
+    stats: &mut ConeStats,
+    counts: &mut RayCounts,
+    poly: u32,
+    i: u32,
+    j: u32,
+    region: &beams::Region,
+    ell: &Ellipse,
+) -> DVec3 {
+    let flat = ctx.opts.shading == Shading::Flat;
+    let mut rng = Rng::for_pixel(ctx.opts.seed, i, j, Purpose::Other);
+    let mut sum = DVec3::ZERO;
+    if flat {
+        // Constant over the polygon: weight = exact area inside the ellipse, one point.
+        let w: f64 = region
+            .triangles
+            .iter()
+            .map(|t| polygon_ellipse_area(t, ell))
+            .sum();
+        if w > 0.0
+            && let Some(t) = region
+                .triangles
+                .iter()
+                .find(|t| polygon_ellipse_area(*t, ell) > 0.0)
+        {
+            let c = (t[0] + t[1] + t[2]) / 3.0;
+            stats.quad_points += 1;
+            sum = w * shade_film_point(ctx, poly, c, &mut rng, &mut work.scratch, counts);
+        }
+        return sum;
+    }
+    let density = f64::from(ctx.opts.spp.max(1));
+    for t in &region.triangles {
+        let ta = 0.5 * (t[1] - t[0]).perp_dot(t[2] - t[0]).abs();
+        if !(ta > 0.0) || polygon_ellipse_area(t, ell) <= 0.0 {
+            continue;
+        }
+        // 4^m congruent sub-triangles; each weighted by its exact area inside the ellipse,
+        // shaded at its centroid.
+        let want = (density * ta / ell.area()).ceil().max(1.0);
+        let m = (want.log2() / 2.0).ceil().clamp(0.0, MAX_SUBDIVISION) as u32;
+        let k = 1u32 << m;
+        let (e1, e2) = ((t[1] - t[0]) / f64::from(k), (t[2] - t[0]) / f64::from(k));
+        for a in 0..k {
+            for b in 0..k - a {
+                let (fa, fb) = (f64::from(a), f64::from(b));
+                let p0 = t[0] + e1 * fa + e2 * fb;
+                let up = [p0, p0 + e1, p0 + e2];
+                let mut one = |tri: [DVec2; 3], work: &mut Work, rng: &mut Rng| {
+                    let w = polygon_ellipse_area(&tri, ell);
+                    if w > 0.0 {
+                        stats.quad_points += 1;
+                        let c = (tri[0] + tri[1] + tri[2]) / 3.0;
+                        sum += w * shade_film_point(ctx, poly, c, rng, &mut work.scratch, counts);
+                    }
+                };
+                one(up, work, &mut rng);
+                if a + b + 1 < k {
+                    one([p0 + e1, p0 + e1 + e2, p0 + e2], work, &mut rng);
+                }
+            }
+        }
+    }
+    sum
+}
+
+/// Radiance of polygon `poly` seen through film point `p` (the region says the ray sees
+/// this polygon; the triangle whose plane the ray meets inside, or nearest to inside, is
+/// shaded).
+fn shade_film_point(
+    ctx: &RenderContext,
+    poly: u32,
+    p: DVec2,
+    rng: &mut Rng,
+    scratch: &mut Scratch,
+    counts: &mut RayCounts,
+) -> DVec3 {
+    let ray = ctx.frame.primary_ray(p.x, p.y);
+    let pg = &ctx.scene.polygons[poly as usize];
+    let mut best: Option<(f64, DVec3, DVec3, u32)> = None;
+    for t in pg.first_tri..pg.first_tri + pg.tri_count {
+        let [a, b, c] = ctx.kd.triangle(t);
+        let n = (b - a).cross(c - a);
+        let denom = n.dot(ray.dir);
+        if denom == 0.0 || !denom.is_finite() {
+            continue;
+        }
+        let s = n.dot(a - ray.origin) / denom;
+        if !(s > 0.0 && s.is_finite()) {
+            continue;
+        }
+        let x = ray.origin + ray.dir * s;
+        // Smallest barycentric coordinate: >= 0 inside the triangle.
+        let n2 = n.length_squared();
+        let inside = ((c - b).cross(x - b).dot(n) / n2)
+            .min((a - c).cross(x - c).dot(n) / n2)
+            .min((b - a).cross(x - a).dot(n) / n2);
+        if best.is_none_or(|(bi, ..)| inside > bi) {
+            best = Some((inside, x, n, t));
+        }
+    }
+    match best {
+        Some((_, x, n, t)) => shade_hit(ctx, x, n, t, -ray.dir, rng, scratch, counts),
+        None => DVec3::ZERO,
+    }
+}

@@ -1,0 +1,416 @@
+//! Whole-render tests of the cone renderer (disk filter) and of the round lights (sphere,
+//! distant) against independent references: polar quadrature of the disk filter, closed forms
+//! of circle-segment areas and moments, dense Monte Carlo, and point rays.
+
+use beams::cone::Ellipse;
+use beams::poly::point_in_polygon;
+use glam::{DVec2, DVec3};
+use std::f64::consts::{PI, TAU};
+use svazek::conetrace::{ConeParams, render_with};
+use svazek::raytrace::{self, test_scenes::cornell_like};
+use svazek::roundlight::{RoundLight, ShadowScratch, sampled_projected, shadow_cone_projected};
+use svazek::sampling::Rng;
+use svazek::scene::{Camera, Light, Material, Scene};
+use svazek::shading::{Filter, Method, RayCounts, RenderContext, RenderOptions, Shading};
+
+fn no_progress(_: u64) {}
+
+fn mat(s: &mut Scene, albedo: f64) -> u32 {
+    s.add_material(Material {
+        name: "m".into(),
+        albedo: DVec3::splat(albedo),
+        emission: DVec3::ZERO,
+    })
+}
+
+/// Screen-parallel squares (centre x, y, half side, depth z, albedo) seen from the origin.
+fn parallel_scene(w: u32, h: u32, squares: &[(f64, f64, f64, f64, f64)]) -> Scene {
+    let cam = Camera {
+        eye: DVec3::ZERO,
+        target: DVec3::Z,
+        up: DVec3::Y,
+        fov_y_deg: 40.0,
+    };
+    let mut s = Scene::new(cam, w, h);
+    for &(cx, cy, hs, z, a) in squares {
+        let m = mat(&mut s, a);
+        let q = [
+            DVec3::new(cx - hs, cy - hs, z),
+            DVec3::new(cx + hs, cy - hs, z),
+            DVec3::new(cx + hs, cy + hs, z),
+            DVec3::new(cx - hs, cy + hs, z),
+        ];
+        s.add_polygon(&q, m).unwrap();
+    }
+    s
+}
+
+fn flat_opts() -> RenderOptions {
+    RenderOptions {
+        method: Method::Cone,
+        shading: Shading::Flat,
+        ..RenderOptions::default()
+    }
+}
+
+/// Flat-shaded reference of the footprint `ell` by polar midpoint quadrature of the unit disk
+/// mapped onto the ellipse (equal-area map up to the constant a b): front-most square
+/// containing each point (squares sorted by depth), background 0.
+fn polar_reference(ctx: &RenderContext, ell: &Ellipse, nr: usize, na: usize) -> f64 {
+    let s = ctx.scene;
+    // Projected outlines with depth and albedo, nearest first.
+    let mut outl: Vec<(f64, Vec<DVec2>, f64)> = (0..s.polygons.len() as u32)
+        .map(|p| {
+            let pts: Vec<DVec3> = s.polygon_positions(p).collect();
+            let film = pts.iter().map(|&x| ctx.frame.project(x).unwrap()).collect();
+            let albedo = s.materials[s.polygons[p as usize].material as usize]
+                .albedo
+                .x;
+            (pts[0].z, film, albedo)
+        })
+        .collect();
+    outl.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let m = ell.from_unit_disk();
+    let (mut sum, mut wsum) = (0.0, 0.0);
+    for i in 0..nr {
+        let rho = (i as f64 + 0.5) / nr as f64;
+        for k in 0..na {
+            let th = TAU * (k as f64 + 0.5) / na as f64;
+            let x = m.transform_point2(DVec2::new(th.cos(), th.sin()) * rho);
+            let w = rho;
+            wsum += w;
+            if let Some(o) = outl.iter().find(|o| point_in_polygon(x, &o.1)) {
+                sum += w * o.2;
+            }
+        }
+    }
+    sum / wsum
+}
+
+const SQUARES: [(f64, f64, f64, f64, f64); 3] = [
+    (0.0, 0.0, 0.5, 3.0, 0.3),
+    (0.3, 0.2, 0.35, 2.0, 0.9),
+    (-0.25, 0.15, 0.2, 1.5, 0.6),
+];
+
+#[test]
+fn disk_filter_flat_matches_polar_quadrature() {
+    let s = parallel_scene(12, 12, &SQUARES);
+    let ctx = RenderContext::new(&s, flat_opts()).unwrap();
+    for params in [
+        ConeParams::default(),
+        ConeParams {
+            radius: 0.9,
+            ..ConeParams::default()
+        },
+    ] {
+        let out = render_with(&ctx, &params, &no_progress);
+        assert_eq!(out.stats.fallbacks, 0);
+        let mut worst: f64 = 0.0;
+        for j in 0..12 {
+            for i in 0..12 {
+                let want = polar_reference(&ctx, &params.ellipse(i, j), 120, 480);
+                let got = f64::from(out.image.rgb[(j * 12 + i) as usize][0]);
+                worst = worst.max((got - want).abs());
+            }
+        }
+        // Polar midpoint quadrature of a discontinuous integrand: about one cell row per
+        // crossing edge, < 3e-3 of the disk here.
+        assert!(worst < 3e-3, "radius {}: worst {worst}", params.radius);
+    }
+    // The filter matters: the box-filtered beam image differs by far more at the edges.
+    let beam = svazek::beamtrace::render(&ctx, &no_progress);
+    let cone = render_with(&ctx, &ConeParams::default(), &no_progress);
+    let diff = beam
+        .image
+        .rgb
+        .iter()
+        .zip(&cone.image.rgb)
+        .map(|(a, b)| (a[0] - b[0]).abs())
+        .fold(0.0f32, f32::max);
+    assert!(diff > 0.02, "box and disk agree too well: {diff}");
+}
+
+#[test]
+fn eccentric_ellipse_matches_polar_quadrature() {
+    let s = parallel_scene(10, 10, &SQUARES);
+    let ctx = RenderContext::new(&s, flat_opts()).unwrap();
+    for (aspect, angle) in [(0.01, 0.3), (4.0, -1.1)] {
+        let params = ConeParams {
+            radius: 0.4,
+            aspect,
+            angle,
+            ..ConeParams::default()
+        };
+        let out = render_with(&ctx, &params, &no_progress);
+        for j in 0..10 {
+            for i in 0..10 {
+                let want = polar_reference(&ctx, &params.ellipse(i, j), 120, 480);
+                let got = f64::from(out.image.rgb[(j * 10 + i) as usize][0]);
+                assert!(got.is_finite());
+                assert!(
+                    (got - want).abs() < 4e-3,
+                    "aspect {aspect} pixel ({i}, {j}): {got} vs {want}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn point_rays_with_disk_filter_converge_to_cones() {
+    let s = parallel_scene(12, 12, &SQUARES);
+    let ctx = RenderContext::new(&s, flat_opts()).unwrap();
+    let cone = render_with(&ctx, &ConeParams::default(), &no_progress);
+    let err = |spp: u32| {
+        let opts = RenderOptions {
+            method: Method::Ray,
+            spp,
+            filter: Filter::Disk { radius: 0.5 },
+            ..flat_opts()
+        };
+        let ctx = RenderContext::new(&s, opts).unwrap();
+        let ray = raytrace::render(&ctx, &no_progress);
+        let se: f64 = ray
+            .rgb
+            .iter()
+            .zip(&cone.image.rgb)
+            .map(|(a, b)| f64::from(a[0] - b[0]).powi(2))
+            .sum();
+        (se / ray.rgb.len() as f64).sqrt()
+    };
+    let (e16, e1024) = (err(16), err(1024));
+    // Stratified disk sampling of edges: error ~ N^-3/4; 64x the samples, > 8x less error.
+    assert!(e1024 < 2e-3, "rmse at 1024 spp {e1024}");
+    assert!(e1024 < e16 / 4.0, "{e16} -> {e1024}");
+}
+
+#[test]
+fn tiny_cones_agree_with_centre_rays_and_edge_on_polygons_are_harmless() {
+    // One extra polygon whose plane contains the eye (seen edge-on).
+    let mut s = parallel_scene(12, 12, &SQUARES);
+    let m = mat(&mut s, 0.5);
+    s.add_polygon(
+        &[
+            DVec3::new(-1.0, 0.0, 1.0),
+            DVec3::new(1.0, 0.0, 1.0),
+            DVec3::new(1.0, 0.0, 4.0),
+            DVec3::new(-1.0, 0.0, 4.0),
+        ],
+        m,
+    )
+    .unwrap();
+    let ctx = RenderContext::new(&s, flat_opts()).unwrap();
+    let params = ConeParams {
+        radius: 1e-6,
+        ..ConeParams::default()
+    };
+    let cone = render_with(&ctx, &params, &no_progress);
+    let ray_opts = RenderOptions {
+        method: Method::Ray,
+        spp: 1,
+        filter: Filter::Disk { radius: 1e-6 },
+        ..flat_opts()
+    };
+    let rctx = RenderContext::new(&s, ray_opts).unwrap();
+    let ray = raytrace::render(&rctx, &no_progress);
+    let mut differ = 0;
+    for (a, b) in cone.image.rgb.iter().zip(&ray.rgb) {
+        assert!(a.iter().all(|v| v.is_finite()));
+        if (a[0] - b[0]).abs() > 1e-5 {
+            differ += 1;
+        }
+    }
+    // Pixel centres lie on no edge here (edges at non-centre film positions), so all agree.
+    assert_eq!(differ, 0, "{differ} pixels differ");
+    // Full shading with a sphere light, cones and rays also stay finite.
+    let mut s2 = s.clone();
+    s2.add_sphere_light(DVec3::new(0.0, 1.0, 0.5), 0.2, DVec3::splat(3.0));
+    let opts = RenderOptions {
+        shading: Shading::Full,
+        ..flat_opts()
+    };
+    let ctx2 = RenderContext::new(&s2, opts).unwrap();
+    let out = render_with(&ctx2, &params, &no_progress);
+    assert!(out.image.rgb.iter().flatten().all(|v| v.is_finite()));
+}
+
+/// A floor y = 0 (normal +y), an occluding slab y = h over x < 0, and a light above.
+fn shadow_scene(h: f64) -> Scene {
+    let cam = Camera {
+        eye: DVec3::new(0.0, 5.0, -10.0),
+        target: DVec3::ZERO,
+        up: DVec3::Y,
+        fov_y_deg: 40.0,
+    };
+    let mut s = Scene::new(cam, 8, 8);
+    let m = mat(&mut s, 0.5);
+    let l = 50.0;
+    s.add_polygon(
+        &[
+            DVec3::new(-l, 0.0, -l),
+            DVec3::new(-l, 0.0, l),
+            DVec3::new(l, 0.0, l),
+            DVec3::new(l, 0.0, -l),
+        ],
+        m,
+    )
+    .unwrap();
+    s.add_polygon(
+        &[
+            DVec3::new(-l, h, -l),
+            DVec3::new(-l, h, l),
+            DVec3::new(0.0, h, l),
+            DVec3::new(0.0, h, -l),
+        ],
+        m,
+    )
+    .unwrap();
+    s
+}
+
+/// Area and first moment (along the outward normal of the cut) of the part of the disk of
+/// radius `r` beyond the chord at signed distance `c` from the centre: the visible segment.
+fn segment(r: f64, c: f64) -> (f64, f64) {
+    let c = c.clamp(-r, r);
+    let area = r * r * (c / r).acos() - c * (r * r - c * c).sqrt();
+    let moment = 2.0 / 3.0 * (r * r - c * c).powf(1.5);
+    (area, moment)
+}
+
+#[test]
+fn sphere_light_behind_half_plane_closed_form_and_monte_carlo() {
+    let h = 1.0;
+    let s = {
+        let mut s = shadow_scene(h);
+        s.add_sphere_light(DVec3::new(0.0, 6.0, 0.0), 0.6, DVec3::ONE);
+        s
+    };
+    let opts = RenderOptions {
+        light_samples: 1 << 16,
+        ..RenderOptions::default()
+    };
+    let ctx = RenderContext::new(&s, opts).unwrap();
+    let Light::Sphere {
+        center,
+        radius,
+        radiance,
+    } = s.lights[0]
+    else {
+        unreachable!()
+    };
+    let light = RoundLight::sphere(center, radius, radiance).unwrap();
+    let mut scratch = ShadowScratch::default();
+    let n = DVec3::Y;
+    let mut partial = 0;
+    for k in 0..=20 {
+        let x = -0.3 + 0.03 * f64::from(k);
+        let p = DVec3::new(x, 1e-7, 0.1);
+        let cap = light.cap(p).unwrap();
+        let exact = shadow_cone_projected(&ctx, &cap, p, n, Some(0), &mut scratch).unwrap();
+        // Closed form: the occluder's edge line (x = 0, y = h) and p span a plane; in the
+        // cap's gnomonic frame it is the chord at distance tan(delta) from the centre.
+        let m = (DVec3::new(0.0, h, 0.0) - p).cross(DVec3::Z).normalize(); // toward +x side
+        let m = if m.x < 0.0 { -m } else { m };
+        let (e1, e2) = cap.axis.any_orthonormal_pair();
+        let mxy = DVec2::new(m.dot(e1), m.dot(e2));
+        // Visible: m . d >= 0 (toward the lit side); the chord is m_w + m_xy . x = 0.
+        let c = -m.dot(cap.axis) / mxy.length();
+        let (a, mom) = segment(cap.tan_half, c);
+        let dir = mxy / mxy.length();
+        let nxy = DVec2::new(n.dot(e1), n.dot(e2));
+        let closed = cap.cos_half * cap.cos_half * (n.dot(cap.axis) * a + nxy.dot(dir) * mom);
+        assert!(
+            (exact - closed).abs() < 1e-9 * cap.solid_angle(),
+            "x {x}: {exact} vs {closed}"
+        );
+        // Dense Monte Carlo (stratified, 65536 samples): the approximation's bias is below
+        // tan^2(alpha) = 1 % of the unoccluded value, MC error far below that.
+        let mut rng = Rng::new(7, k as u64);
+        let (mut sq, mut cnt) = (Vec::new(), RayCounts::default());
+        let mc = sampled_projected(&ctx, &cap, p, n, &mut rng, &mut sq, &mut cnt);
+        let full = cap.projected_unoccluded(n).unwrap();
+        let bound = cap.tan_half * cap.tan_half * full + 2e-3 * full;
+        assert!((exact - mc).abs() < bound, "x {x}: exact {exact} mc {mc}");
+        if exact > 0.05 * full && exact < 0.95 * full {
+            partial += 1;
+        }
+    }
+    assert!(partial >= 5, "the sweep should cross the penumbra");
+}
+
+#[test]
+fn distant_light_penumbra_width() {
+    let h = 2.0;
+    let deg = 4.0_f64;
+    let mut s = shadow_scene(h);
+    s.add_distant_light(DVec3::Y, deg.to_radians(), DVec3::ONE);
+    let ctx = RenderContext::new(&s, RenderOptions::default()).unwrap();
+    let light = RoundLight::distant(DVec3::Y, deg.to_radians(), DVec3::ONE).unwrap();
+    let mut scratch = ShadowScratch::default();
+    let e = |x: f64, scratch: &mut ShadowScratch| {
+        let p = DVec3::new(x, 1e-7, 0.0);
+        let cap = light.cap(p).unwrap();
+        let v = shadow_cone_projected(&ctx, &cap, p, DVec3::Y, Some(0), scratch).unwrap();
+        v / cap.projected_unoccluded(DVec3::Y).unwrap()
+    };
+    // Sun overhead, edge at height h: the penumbra spans |x| <= h tan(alpha).
+    let half = h * (0.5 * deg.to_radians()).tan();
+    assert!(e(-1.02 * half, &mut scratch) < 1e-12);
+    assert!(e(-0.98 * half, &mut scratch) > 1e-5);
+    assert!(e(0.98 * half, &mut scratch) < 1.0 - 1e-5);
+    assert!((e(1.02 * half, &mut scratch) - 1.0).abs() < 1e-12);
+    assert!((e(0.0, &mut scratch) - 0.5).abs() < 1e-9);
+    // Point-ray sampling of the same light agrees at the penumbra's middle.
+    let opts = RenderOptions {
+        light_samples: 1 << 14,
+        ..RenderOptions::default()
+    };
+    let mctx = RenderContext::new(&s, opts).unwrap();
+    let p = DVec3::new(0.3 * half, 1e-7, 0.0);
+    let cap = light.cap(p).unwrap();
+    let mut rng = Rng::new(3, 3);
+    let (mut sq, mut cnt) = (Vec::new(), RayCounts::default());
+    let mc = sampled_projected(&mctx, &cap, p, DVec3::Y, &mut rng, &mut sq, &mut cnt)
+        / cap.projected_unoccluded(DVec3::Y).unwrap();
+    assert!((mc - e(0.3 * half, &mut scratch)).abs() < 5e-3, "mc {mc}");
+}
+
+#[test]
+fn cornell_sphere_light_cones_match_point_rays_and_threads() {
+    let mut s = cornell_like(20, 20);
+    // The ceiling light's emission off: a sphere light instead.
+    s.lights.clear();
+    s.add_sphere_light(DVec3::new(278.0, 450.0, 280.0), 40.0, DVec3::splat(20.0));
+    let opts = RenderOptions {
+        method: Method::Cone,
+        spp: 4,
+        ..RenderOptions::default()
+    };
+    let ctx = RenderContext::new(&s, opts).unwrap();
+    let cone = render_with(&ctx, &ConeParams::default(), &no_progress);
+    assert!(cone.stats.shadow_cones > 0);
+    let one = svazek::conetrace::render_with_threads(&ctx, 1, &no_progress).unwrap();
+    assert_eq!(
+        one.image.rgb, cone.image.rgb,
+        "thread count changed the image"
+    );
+    let ray_opts = RenderOptions {
+        method: Method::Ray,
+        spp: 64,
+        light_samples: 64,
+        filter: Filter::Disk { radius: 0.5 },
+        ..RenderOptions::default()
+    };
+    let rctx = RenderContext::new(&s, ray_opts).unwrap();
+    let ray = raytrace::render(&rctx, &no_progress);
+    let (mut se, mut sr) = (0.0, 0.0);
+    for (a, b) in cone.image.rgb.iter().zip(&ray.rgb) {
+        se += f64::from(a[1] - b[1]).powi(2);
+        sr += f64::from(b[1]).powi(2);
+    }
+    let rel = (se / sr).sqrt();
+    assert!(rel < 0.05, "relative rms difference {rel}");
+    assert!(cone.image.rgb.iter().flatten().all(|v| v.is_finite()));
+    let _ = PI;
+}
