@@ -428,7 +428,7 @@ fn shade_region(
     let density = f64::from(ctx.opts.spp.max(1));
     for t in &region.triangles {
         let ta = 0.5 * (t[1] - t[0]).perp_dot(t[2] - t[0]).abs();
-        if !(ta > 0.0) || polygon_ellipse_area(t, ell) <= 0.0 {
+        if ta.is_nan() || ta <= 0.0 || polygon_ellipse_area(t, ell) <= 0.0 {
             continue;
         }
         // 4^m congruent sub-triangles; each weighted by its exact area inside the ellipse,

@@ -117,7 +117,8 @@ impl RoundLight {
             RoundLight::Sphere { center, radius, .. } => {
                 let v = center - p;
                 let d = v.length();
-                if !(d > radius * (1.0 + tol::ROUND_LIGHT_INSIDE_REL)) || !d.is_finite() {
+                if d.is_nan() || d <= radius * (1.0 + tol::ROUND_LIGHT_INSIDE_REL) || !d.is_finite()
+                {
                     return None;
                 }
                 let s = radius / d;
@@ -183,7 +184,7 @@ impl Cap {
     /// Unoccluded projected solid angle when the whole cap is above the horizon of `n`.
     pub fn projected_unoccluded(&self, n: DVec3) -> Option<f64> {
         let nw = n.dot(self.axis);
-        (nw >= self.sin_half).then(|| PI * self.sin_half * self.sin_half * nw)
+        (nw >= self.sin_half).then_some(PI * self.sin_half * self.sin_half * nw)
     }
 }
 
@@ -250,7 +251,7 @@ pub fn sampled_projected(
     for u in square.iter() {
         let d = cap.direction(*u);
         let cos = n.dot(d);
-        if !(cos > 0.0) {
+        if cos.is_nan() || cos <= 0.0 {
             continue;
         }
         counts.shadow += 1;

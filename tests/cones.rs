@@ -5,7 +5,7 @@
 use beams::cone::Ellipse;
 use beams::poly::point_in_polygon;
 use glam::{DVec2, DVec3};
-use std::f64::consts::{PI, TAU};
+use std::f64::consts::TAU;
 use svazek::conetrace::{ConeParams, render_with};
 use svazek::raytrace::{self, test_scenes::cornell_like};
 use svazek::roundlight::{RoundLight, ShadowScratch, sampled_projected, shadow_cone_projected};
@@ -114,9 +114,11 @@ fn disk_filter_flat_matches_polar_quadrature() {
                 worst = worst.max((got - want).abs());
             }
         }
-        // Polar midpoint quadrature of a discontinuous integrand: about one cell row per
-        // crossing edge, < 3e-3 of the disk here.
-        assert!(worst < 3e-3, "radius {}: worst {worst}", params.radius);
+        // Polar midpoint quadrature (120 x 480 cells) of a discontinuous integrand: about
+        // one cell row per crossing edge, measured 2e-4 here; 1e-3 catches a 0.2 % weight
+        // error on the brightest square (albedo 0.9) and any misplaced edge.
+        eprintln!("radius {}: worst {worst}", params.radius);
+        assert!(worst < 1e-3, "radius {}: worst {worst}", params.radius);
     }
     // The filter matters: the box-filtered beam image differs by far more at the edges.
     let beam = svazek::beamtrace::render(&ctx, &no_progress);
@@ -128,6 +130,7 @@ fn disk_filter_flat_matches_polar_quadrature() {
         .zip(&cone.image.rgb)
         .map(|(a, b)| (a[0] - b[0]).abs())
         .fold(0.0f32, f32::max);
+    eprintln!("box vs disk max diff {diff}");
     assert!(diff > 0.02, "box and disk agree too well: {diff}");
 }
 
@@ -180,9 +183,11 @@ fn point_rays_with_disk_filter_converge_to_cones() {
         (se / ray.rgb.len() as f64).sqrt()
     };
     let (e16, e1024) = (err(16), err(1024));
-    // Stratified disk sampling of edges: error ~ N^-3/4; 64x the samples, > 8x less error.
+    eprintln!("disk rays rmse {e16} (16 spp) {e1024} (1024 spp)");
+    // Stratified disk sampling of edges: error ~ N^-3/4; 64x the samples, about 22x less
+    // error (measured 26x).
     assert!(e1024 < 2e-3, "rmse at 1024 spp {e1024}");
-    assert!(e1024 < e16 / 4.0, "{e16} -> {e1024}");
+    assert!(e1024 < e16 / 10.0, "{e16} -> {e1024}");
 }
 
 #[test]
@@ -410,7 +415,28 @@ fn cornell_sphere_light_cones_match_point_rays_and_threads() {
         sr += f64::from(b[1]).powi(2);
     }
     let rel = (se / sr).sqrt();
+    let ray2 = raytrace::render(
+        &RenderContext::new(
+            &s,
+            RenderOptions {
+                seed: 9,
+                ..ray_opts
+            },
+        )
+        .unwrap(),
+        &no_progress,
+    );
+    let (mut se2, mut sr2) = (0.0, 0.0);
+    for (a, b) in ray2.rgb.iter().zip(&ray.rgb) {
+        se2 += f64::from(a[1] - b[1]).powi(2);
+        sr2 += f64::from(b[1]).powi(2);
+    }
+    let noise = (se2 / sr2).sqrt();
+    eprintln!("ray vs ray {noise}");
+    // Two independent ray images differ by sqrt(2) times the ray noise; an exact cone image
+    // differs from one by the noise alone (ratio 0.71); a bias of the cones would raise it.
+    assert!(rel < 0.85 * noise, "cone vs ray {rel}, ray vs ray {noise}");
+    eprintln!("cornell sphere: relative rms cone vs ray {rel}");
     assert!(rel < 0.05, "relative rms difference {rel}");
     assert!(cone.image.rgb.iter().flatten().all(|v| v.is_finite()));
-    let _ = PI;
 }
