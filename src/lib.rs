@@ -18,6 +18,7 @@ pub mod roundlight;
 pub mod sampling;
 pub mod scene;
 pub mod shading;
+pub mod sweep;
 pub mod triangulate;
 
 pub use beams::tol;
