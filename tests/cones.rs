@@ -440,3 +440,126 @@ fn cornell_sphere_light_cones_match_point_rays_and_threads() {
     assert!(rel < 0.05, "relative rms difference {rel}");
     assert!(cone.image.rgb.iter().flatten().all(|v| v.is_finite()));
 }
+
+fn scenes_dir() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes")
+}
+
+#[test]
+fn round_light_scene_files_load_and_bad_ones_name_the_line() {
+    let s = svazek::load::load_scene(&scenes_dir().join("square-sun.toml")).unwrap();
+    match s.lights[..] {
+        [
+            Light::Distant {
+                direction,
+                angular_diameter,
+                radiance,
+            },
+        ] => {
+            assert_eq!(direction, DVec3::Y);
+            assert!((angular_diameter - 5f64.to_radians()).abs() < 1e-15);
+            // The scene's comment: unoccluded irradiance 1.0.
+            let e = PI_ * (0.5 * angular_diameter).sin().powi(2) * radiance.x;
+            assert!((e - 1.0).abs() < 1e-3, "{e}");
+        }
+        _ => panic!("{:?}", s.lights),
+    }
+    let s = svazek::load::load_scene(&scenes_dir().join("cornell-sphere.toml")).unwrap();
+    assert!(matches!(s.lights[..], [Light::Sphere { radius: 40.0, .. }]));
+    let head = "[camera]\neye = [0.0, 0.0, -5.0]\ntarget = [0.0, 0.0, 0.0]\nfov_y = 40.0\n\
+                [[mesh]]\npath = \"square-receiver.obj\"\n[[light]]\n";
+    let cases = [
+        (
+            "type = \"sphere\"\ncenter = [0.0, 1.0, 0.0]\nradius = -1.0\nradiance = [1.0, 1.0, 1.0]\n",
+            "radius",
+            10,
+        ),
+        (
+            "type = \"distant\"\ndirection = [0.0, 0.0, 0.0]\nangular_diameter = 1.0\nradiance = [1.0, 1.0, 1.0]\n",
+            "direction",
+            9,
+        ),
+        (
+            "type = \"distant\"\ndirection = [0.0, 1.0, 0.0]\nangular_diameter = 200.0\nradiance = [1.0, 1.0, 1.0]\n",
+            "angular_diameter",
+            10,
+        ),
+        (
+            "type = \"sphere\"\ncenter = [0.0, 1.0, 0.0]\nradius = 1.0\nintensity = [1.0, 1.0, 1.0]\n",
+            "intensity",
+            11,
+        ),
+        // A missing key: the error names the table's `[[light]]` line.
+        ("type = \"sphere\"\ncenter = [0.0, 1.0, 0.0]\n", "needs", 7),
+    ];
+    for (body, word, line) in cases {
+        let text = format!("{head}{body}");
+        let e = svazek::load::load_scene_str(&text, &scenes_dir(), "t.toml")
+            .err()
+            .unwrap_or_else(|| panic!("accepted: {body}"))
+            .to_string();
+        assert!(e.contains(word), "{e}");
+        assert!(e.contains(&format!(":{line}")), "line {line}: {e}");
+    }
+}
+
+const PI_: f64 = std::f64::consts::PI;
+
+#[test]
+fn cli_cone_render_states_the_filter_in_the_exr_header() {
+    let dir = std::env::temp_dir().join(format!("svazek-cones-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("sun.exr");
+    let scene = scenes_dir().join("square-sun.toml");
+    let args = |m: &str, extra: &[&str]| {
+        let mut v = vec![
+            "svazek".to_string(),
+            "render".into(),
+            scene.to_str().unwrap().into(),
+            "-o".into(),
+            out.to_str().unwrap().into(),
+            "--method".into(),
+            m.into(),
+            "--width".into(),
+            "12".into(),
+            "--height".into(),
+            "12".into(),
+            "--spp".into(),
+            "2".into(),
+        ];
+        v.extend(extra.iter().map(|s| s.to_string()));
+        v
+    };
+    let filter_attr = |p: &std::path::Path| {
+        let meta = exr::meta::MetaData::read_from_file(p, false).unwrap();
+        meta.headers[0]
+            .own_attributes
+            .other
+            .get(&exr::meta::attribute::Text::from("filter"))
+            .map(|a| format!("{a:?}"))
+    };
+    assert_eq!(
+        svazek::cli::run(args("cone", &["--filter-radius", "0.7"])),
+        0
+    );
+    let a = filter_attr(&out).expect("no filter attribute");
+    assert!(a.contains("disk r=0.7"), "{a}");
+    let img = svazek::output::Image::read(&out).unwrap();
+    assert!(img.rgb.iter().flatten().all(|v| v.is_finite()));
+    assert!(
+        img.rgb.iter().any(|p| p[1] > 0.1),
+        "the sun lights the receiver"
+    );
+    assert_eq!(svazek::cli::run(args("ray", &["--filter", "disk"])), 0);
+    assert!(filter_attr(&out).unwrap().contains("disk r=0.5"));
+    // Refused combinations: a box for cones, a disk for beams, a bad radius.
+    for extra in [
+        &["--filter", "box"][..],
+        &["--filter-radius", "0"][..],
+        &["--filter-radius", "NaN"][..],
+    ] {
+        assert_ne!(svazek::cli::run(args("cone", extra)), 0, "{extra:?}");
+    }
+    assert_ne!(svazek::cli::run(args("beam", &["--filter", "disk"])), 0);
+    std::fs::remove_dir_all(&dir).ok();
+}
