@@ -18,8 +18,8 @@
 //!    pixel area) and weights every sub-triangle by its exact area inside the ellipse;
 //! 5. fallback: a pixel with more than [`ConeParams::max_pixel_facets`] candidates or a failed
 //!    partition is rendered with point rays under the same disk filter
-//!    ([`render_pixel_filtered`]; an ellipse falls back on the disk of its larger semi-axis
-//!    only if `aspect != 1`, counted in the stats).
+//!    ([`render_pixel_filtered`]; with `aspect != 1` the fallback uses the disk of the larger
+//!    semi-axis, since point rays have no elliptic filter).
 //!
 //! Round lights are shaded with exact shadow cones ([`crate::roundlight`]) because the render
 //! context sets `round_shadows_exact` for every method but `ray`.

@@ -4,7 +4,10 @@
 //! naming it); every error is an [`Error::Input`] with the file and, where known, the 1-based
 //! line. Meshes go through [`obj`] (tobj with a pre-scan that finds error lines). Area lights
 //! of the scene file become emissive polygons (albedo 0, emission = radiance) and
-//! [`Light::Area`](crate::scene::Light); point lights [`Light::Point`](crate::scene::Light).
+//! [`Light::Area`](crate::scene::Light); point lights [`Light::Point`](crate::scene::Light);
+//! `type = "sphere"` (center, radius, radiance) [`Light::Sphere`](crate::scene::Light) and
+//! `type = "distant"` (direction toward the light, full `angular_diameter` in degrees,
+//! radiance) [`Light::Distant`](crate::scene::Light) (radians in the model).
 
 mod obj;
 

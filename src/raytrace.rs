@@ -1,7 +1,9 @@
 //! The point-ray renderer (`--method ray`), the Monte Carlo reference of svazek.
 //!
-//! Per pixel: `spp` stratified jittered film samples over the pixel square, each traced and
-//! shaded ([`shade_hit`]); the box filter is their plain average. Pixels are rendered in 16x16
+//! Per pixel: `spp` stratified jittered film samples over the pixel square (box filter, the
+//! default) or over the disk about the pixel centre (`Filter::Disk`, the stratified square
+//! through the concentric map), each traced and shaded ([`shade_hit`]); the pixel is their
+//! plain average. Pixels are rendered in 16x16
 //! tiles with rayon; each pixel has its own generator (seed, i, j), so images are bit-identical
 //! for any thread count. Depth Z is the distance along forward of the hit of the pixel-centre
 //! ray, 0 where that ray hits nothing (background).
