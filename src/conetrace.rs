@@ -500,3 +500,53 @@ fn shade_film_point(
         None => DVec3::ZERO,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::raytrace::concentric_disk;
+
+    #[test]
+    fn params_and_filter_names() {
+        let p = ConeParams::default();
+        assert!(p.is_valid());
+        let e = p.ellipse(3, 4);
+        assert_eq!(e.center, DVec2::new(3.5, 4.5));
+        assert_eq!(e.semi_axes, DVec2::splat(DEFAULT_FILTER_RADIUS));
+        for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+            assert!(!ConeParams { radius: bad, ..p }.is_valid());
+            assert!(!ConeParams { aspect: bad, ..p }.is_valid());
+        }
+        assert_eq!(
+            ConeParams::for_filter(Filter::Disk { radius: 2.0 }).radius,
+            2.0
+        );
+        assert_eq!(ConeParams::for_filter(Filter::Box), p);
+    }
+
+    #[test]
+    fn concentric_map_is_uniform_on_the_disk() {
+        // A fine grid of the square maps into the unit disk with the moments of the uniform
+        // distribution: mean 0, E|x|^2 = 1/2, E x^2 = E y^2 = 1/4; and a quarter of the
+        // points in each quadrant-sized sector.
+        let n = 400;
+        let (mut m, mut r2, mut xx, mut q) = (DVec2::ZERO, 0.0, 0.0, 0usize);
+        for a in 0..n {
+            for b in 0..n {
+                let s = DVec2::new((a as f64 + 0.5) / n as f64, (b as f64 + 0.5) / n as f64);
+                let d = concentric_disk(s);
+                assert!(d.length() <= 1.0 + 1e-15);
+                m += d;
+                r2 += d.length_squared();
+                xx += d.x * d.x;
+                q += usize::from(d.x > d.y.abs());
+            }
+        }
+        let k = (n * n) as f64;
+        assert!((m / k).length() < 1e-12);
+        assert!((r2 / k - 0.5).abs() < 1e-4);
+        assert!((xx / k - 0.25).abs() < 1e-4);
+        assert!((q as f64 / k - 0.25).abs() < 1e-3);
+        assert_eq!(concentric_disk(DVec2::splat(0.5)), DVec2::ZERO);
+    }
+}
