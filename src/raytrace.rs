@@ -1,7 +1,9 @@
 //! The point-ray renderer (`--method ray`), the Monte Carlo reference of svazek.
 //!
-//! Per pixel: `spp` stratified jittered film samples over the pixel square, each traced and
-//! shaded ([`shade_hit`]); the box filter is their plain average. Pixels are rendered in 16x16
+//! Per pixel: `spp` stratified jittered film samples over the pixel square (box filter, the
+//! default) or over the disk about the pixel centre (`Filter::Disk`, the stratified square
+//! through the concentric map), each traced and shaded ([`shade_hit`]); the pixel is their
+//! plain average. Pixels are rendered in 16x16
 //! tiles with rayon; each pixel has its own generator (seed, i, j), so images are bit-identical
 //! for any thread count. Depth Z is the distance along forward of the hit of the pixel-centre
 //! ray, 0 where that ray hits nothing (background).
@@ -15,8 +17,8 @@
 use crate::kdtree::Hit;
 use crate::output::Image;
 use crate::sampling::{Purpose, Rng, stratified_2d};
-use crate::shading::{RayCounts, RenderContext, Scratch, shade_hit};
-use glam::DVec3;
+use crate::shading::{Filter, RayCounts, RenderContext, Scratch, shade_hit};
+use glam::{DVec2, DVec3};
 use rayon::prelude::*;
 
 /// Side of the square tiles handed to rayon workers.
@@ -78,8 +80,10 @@ fn hit_point(ctx: &RenderContext, hit: &Hit) -> DVec3 {
     a * (1.0 - hit.u - hit.v) + b * hit.u + c * hit.v
 }
 
-/// The box-filtered radiance of pixel (i, j): the mean of `spp` stratified jittered samples.
-/// Deterministic in (seed, i, j); never NaN or infinite.
+/// The filtered radiance of pixel (i, j) with `ctx.opts.filter`: the mean of `spp`
+/// stratified jittered samples over the pixel square (box) or the disk about the pixel centre
+/// (disk, by the concentric map of the stratified square). Deterministic in (seed, i, j);
+/// never NaN or infinite.
 pub fn render_pixel(
     ctx: &RenderContext,
     i: u32,
@@ -98,6 +102,46 @@ pub fn render_pixel_with_shadow(
     scratch: &mut Scratch,
     counts: &mut RayCounts,
 ) -> (DVec3, f64) {
+    render_pixel_filtered_with_shadow(ctx, i, j, ctx.opts.filter, scratch, counts)
+}
+
+/// Shirley-Chiu concentric map of the unit square onto the unit disk (area-preserving up to
+/// a constant, so stratification of the square carries over to the disk).
+pub fn concentric_disk(s: DVec2) -> DVec2 {
+    let (a, b) = (2.0 * s.x - 1.0, 2.0 * s.y - 1.0);
+    if a == 0.0 && b == 0.0 {
+        return DVec2::ZERO;
+    }
+    let q = std::f64::consts::FRAC_PI_4;
+    let (r, phi) = if a.abs() > b.abs() {
+        (a, q * (b / a))
+    } else {
+        (b, 2.0 * q - q * (a / b))
+    };
+    DVec2::new(phi.cos(), phi.sin()) * r
+}
+
+/// [`render_pixel`] with an explicit filter (the cone renderer's fallback uses its disk).
+pub fn render_pixel_filtered(
+    ctx: &RenderContext,
+    i: u32,
+    j: u32,
+    filter: Filter,
+    scratch: &mut Scratch,
+    counts: &mut RayCounts,
+) -> DVec3 {
+    render_pixel_filtered_with_shadow(ctx, i, j, filter, scratch, counts).0
+}
+
+/// [`render_pixel_filtered`] and the pixel's `shadow` value, from the same samples.
+pub fn render_pixel_filtered_with_shadow(
+    ctx: &RenderContext,
+    i: u32,
+    j: u32,
+    filter: Filter,
+    scratch: &mut Scratch,
+    counts: &mut RayCounts,
+) -> (DVec3, f64) {
     let mut rng = Rng::for_pixel(ctx.opts.seed, i, j, Purpose::Pixel);
     let spp = ctx.opts.spp.max(1);
     let mut film = Vec::with_capacity(spp as usize);
@@ -106,7 +150,13 @@ pub fn render_pixel_with_shadow(
     let mut mean = DVec3::ZERO;
     let mut shadow = 0.0;
     for (k, s) in film.iter().enumerate() {
-        let (x, y) = (f64::from(i) + s.x, f64::from(j) + s.y);
+        let (x, y) = match filter {
+            Filter::Box => (f64::from(i) + s.x, f64::from(j) + s.y),
+            Filter::Disk { radius } => {
+                let d = concentric_disk(*s) * radius;
+                (f64::from(i) + 0.5 + d.x, f64::from(j) + 0.5 + d.y)
+            }
+        };
         scratch.lit_area = 0.0;
         scratch.light_area = 0.0;
         let l = trace_film_point(ctx, x, y, &mut rng, scratch, counts);

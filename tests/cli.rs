@@ -196,8 +196,16 @@ fn bad_usage_is_one_clean_error_line() {
         ),
         ("bad extension", vec!["render", "-o", jpg.to_str().unwrap()]),
         (
-            "cone",
-            vec!["render", "--method", "cone", "-o", exr.to_str().unwrap()],
+            "cone with box filter",
+            vec![
+                "render",
+                "--method",
+                "cone",
+                "--filter",
+                "box",
+                "-o",
+                exr.to_str().unwrap(),
+            ],
         ),
         ("compare missing", vec!["compare", missing, missing]),
         ("unknown command", vec!["paint"]),
@@ -208,7 +216,7 @@ fn bad_usage_is_one_clean_error_line() {
         match what {
             "missing scene" => assert!(line.contains("no-such-scene.toml"), "{line}"),
             "bad extension" => assert!(line.contains(".exr or .png"), "{line}"),
-            "cone" => assert!(line.contains("not yet implemented"), "{line}"),
+            "cone with box filter" => assert!(line.contains("filter"), "{line}"),
             _ => {}
         }
     }
