@@ -95,6 +95,17 @@ pub struct SweepArgs {
     pub threads: Option<u64>,
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Soft shadows: point rays with 1, 4, 16, ... light samples up to this (0: leave the
+    /// comparison out), against exact shadow beams, all at --shadow-spp.
+    #[arg(long = "max-light-samples", default_value_t = 1024,
+          value_parser = clap::value_parser!(u32).range(0..=i64::from(MAX_SAMPLES)))]
+    pub max_light_samples: u32,
+    #[arg(long = "shadow-spp", default_value_t = 4,
+          value_parser = clap::value_parser!(u32).range(1..=i64::from(MAX_SAMPLES)))]
+    pub shadow_spp: u32,
+    /// Also compare cones with disk-filtered point rays (sweep-cones.*).
+    #[arg(long)]
+    pub cones: bool,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -464,6 +475,9 @@ fn sweep_command(args: &SweepArgs) -> Result<()> {
         },
         out_dir: args.out_dir.clone(),
         scene_name: name,
+        max_light_samples: args.max_light_samples,
+        shadow_spp: args.shadow_spp,
+        cones: args.cones,
     };
     let start = Instant::now();
     crate::sweep::run(&cfg, &scene, &mut |line| eprintln!("svazek: sweep: {line}"))?;
@@ -473,9 +487,7 @@ fn sweep_command(args: &SweepArgs) -> Result<()> {
         scene.width,
         scene.height,
         start.elapsed().as_secs_f64(),
-        ["sweep.csv", "sweep.svg", "sweep.png"]
-            .map(|f| args.out_dir.join(f).display().to_string())
-            .join(", ")
+        args.out_dir.join("sweep.{csv,svg,png}").display()
     );
     Ok(())
 }

@@ -16,7 +16,9 @@ use crate::compare::compare;
 use crate::error::{Error, Result};
 use crate::output::Image;
 use crate::scene::Scene;
-use crate::shading::{Method, RenderContext, RenderOptions, Shading};
+use crate::shading::{
+    DEFAULT_FILTER_RADIUS, Filter, Method, RenderContext, RenderOptions, Shading, Shadows,
+};
 use crate::{beamtrace, raytrace};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -38,6 +40,14 @@ pub struct SweepConfig {
     pub out_dir: PathBuf,
     /// Names the scene in the CSV and the chart title.
     pub scene_name: String,
+    /// Soft shadows (full shading, scenes with area lights): point rays at `shadow_spp` with
+    /// 1, 4, 16, ... light samples up to this, against exact shadow beams at the same spp.
+    /// 0 leaves the comparison out.
+    pub max_light_samples: u32,
+    pub shadow_spp: u32,
+    /// Cones against point rays with the same disk filter (radius 0.5), written as
+    /// `sweep-cones.{csv,svg,png}` with a disk-filtered reference.
+    pub cones: bool,
 }
 
 /// The point-ray spp values of a sweep: powers of 4 from 1 up to `max_spp`.
@@ -68,7 +78,7 @@ pub fn reference_cache_path(cfg: &SweepConfig, scene: &Scene) -> PathBuf {
     // camera (so an edited mesh file changes the key), the size and the render options.
     let o = &cfg.base;
     let key = format!(
-        "{:?}|{:?}|{:?}|{:?}|{:?}|{}x{}|{:?}|ls{}|spp{}|seed{}",
+        "{:?}|{:?}|{:?}|{:?}|{:?}|{}x{}|{:?}|ls{}|spp{}|seed{}|{:?}",
         scene.camera,
         scene.positions,
         scene.triangles,
@@ -79,7 +89,8 @@ pub fn reference_cache_path(cfg: &SweepConfig, scene: &Scene) -> PathBuf {
         o.shading,
         o.light_samples,
         cfg.reference_spp,
-        o.seed
+        o.seed,
+        o.filter
     );
     let key = key.as_bytes();
     cfg.out_dir
@@ -109,7 +120,9 @@ fn render_once(scene: &Scene, opts: RenderOptions) -> Result<Measured> {
             (r.image.to_image(), r.image.counts.total())
         }
         Method::Cone => {
-            return Err(Error::Usage("the sweep does not render cones yet".into()));
+            let r = crate::conetrace::render_with_threads(&ctx, opts.threads, &quiet)
+                .map_err(Error::Usage)?;
+            (r.image.to_image(), r.image.counts.total())
         }
     };
     Ok(Measured {
@@ -120,7 +133,18 @@ fn render_once(scene: &Scene, opts: RenderOptions) -> Result<Measured> {
 }
 
 /// Loads or renders (and caches) the reference image.
-fn reference(cfg: &SweepConfig, scene: &Scene, log: &mut dyn FnMut(&str)) -> Result<Image> {
+fn load_reference(cfg: &SweepConfig, scene: &Scene, log: &mut dyn FnMut(&str)) -> Result<Image> {
+    load_reference_seeded(cfg, scene, true, log)
+}
+
+/// [`load_reference`]; `own_seed` false renders it with the base seed itself, so that it
+/// shares the measured point-ray renders' film samples.
+fn load_reference_seeded(
+    cfg: &SweepConfig,
+    scene: &Scene,
+    own_seed: bool,
+    log: &mut dyn FnMut(&str),
+) -> Result<Image> {
     if let Some(p) = &cfg.reference {
         let img = Image::read(p)?;
         if (img.width, img.height) != (scene.width, scene.height) {
@@ -148,7 +172,11 @@ fn reference(cfg: &SweepConfig, scene: &Scene, log: &mut dyn FnMut(&str)) -> Res
         spp: cfg.reference_spp,
         // The reference uses its own seed stream, so it is independent of the measured
         // point-ray renders (which use the base seed).
-        seed: cfg.base.seed ^ 0x005e_ed0f_2e7e_2e4c,
+        seed: if own_seed {
+            cfg.base.seed ^ 0x005e_ed0f_2e7e_2e4c
+        } else {
+            cfg.base.seed
+        },
         ..cfg.base
     };
     log(&format!(
@@ -161,74 +189,263 @@ fn reference(cfg: &SweepConfig, scene: &Scene, log: &mut dyn FnMut(&str)) -> Res
     Ok(m.image)
 }
 
-/// Runs the sweep and writes its CSV and charts; returns the measured series.
-pub fn run(cfg: &SweepConfig, scene: &Scene, log: &mut dyn FnMut(&str)) -> Result<Vec<Series>> {
-    std::fs::create_dir_all(&cfg.out_dir).map_err(|e| Error::Image {
-        path: cfg.out_dir.clone(),
-        msg: format!("cannot create the output folder: {e}"),
-    })?;
-    let reference = reference(cfg, scene, log)?;
-    let mut measure = |method: Method, spp: u32, label: String| -> Result<SweepPoint> {
-        let opts = RenderOptions {
-            method,
-            spp,
-            ..cfg.base
-        };
-        let m = render_once(scene, opts)?;
-        let e = compare(&m.image, &reference)?;
-        log(&format!(
-            "{:>5} {:>10}: {:9.3} s, rmse {:.4e}, max abs {:.4e}",
-            format!("{method:?}").to_lowercase(),
-            label,
-            m.seconds,
-            e.rmse,
-            e.max_abs
-        ));
-        Ok(SweepPoint {
-            label,
-            seconds: m.seconds,
-            rmse: e.rmse,
-            max_abs: e.max_abs,
-            rays: m.rays,
-        })
-    };
-    let mut ray = Series {
-        method: "ray".into(),
-        points: Vec::new(),
-    };
-    for spp in ray_spp_values(cfg.max_spp) {
-        ray.points
-            .push(measure(Method::Ray, spp, format!("{spp} spp"))?);
-    }
-    let mut beam = Series {
-        method: "beam".into(),
-        points: Vec::new(),
-    };
-    if cfg.base.shading == Shading::Flat {
-        beam.points.push(measure(Method::Beam, 1, "exact".into())?);
-    } else {
-        for &q in &cfg.beam_spp {
-            beam.points
-                .push(measure(Method::Beam, q, format!("{q} q/px"))?);
-        }
-    }
-    let series = vec![ray, beam];
-    chart::write_csv(&cfg.out_dir.join("sweep.csv"), &cfg.scene_name, &series)?;
+/// Renders `method` with `opts` (on top of `cfg.base`), compares it with `reference` and logs.
+fn measure(
+    scene: &Scene,
+    reference: &Image,
+    opts: RenderOptions,
+    label: String,
+    log: &mut dyn FnMut(&str),
+) -> Result<SweepPoint> {
+    let m = render_once(scene, opts)?;
+    let e = compare(&m.image, reference)?;
+    log(&format!(
+        "{:>5} {:>14}: {:9.3} s, rmse {:.4e}, max abs {:.4e}",
+        format!("{:?}", opts.method).to_lowercase(),
+        label,
+        m.seconds,
+        e.rmse,
+        e.max_abs
+    ));
+    Ok(SweepPoint {
+        label,
+        seconds: m.seconds,
+        rmse: e.rmse,
+        max_abs: e.max_abs,
+        rays: m.rays,
+    })
+}
+
+/// Writes `<stem>.csv`, `<stem>.svg` and `<stem>.png`.
+fn write_outputs(
+    cfg: &SweepConfig,
+    scene: &Scene,
+    stem: &str,
+    what: &str,
+    series: &[Series],
+    log: &mut dyn FnMut(&str),
+) -> Result<()> {
+    chart::write_csv(
+        &cfg.out_dir.join(format!("{stem}.csv")),
+        &cfg.scene_name,
+        series,
+    )?;
     let title = format!(
-        "{} {}x{}, {} shading: RMSE against time",
-        cfg.scene_name,
-        scene.width,
-        scene.height,
-        format!("{:?}", cfg.base.shading).to_lowercase()
+        "{} {}x{}, {what}: RMSE against time",
+        cfg.scene_name, scene.width, scene.height
     );
-    for name in ["sweep.svg", "sweep.png"] {
-        let notes = chart::write_chart(&cfg.out_dir.join(name), &title, &series)?;
+    for ext in ["svg", "png"] {
+        let notes = chart::write_chart(&cfg.out_dir.join(format!("{stem}.{ext}")), &title, series)?;
         let s = chart::notes_summary(&notes);
         if !s.is_empty() {
             log(&s);
         }
     }
+    Ok(())
+}
+
+/// Runs the sweep and writes its CSV and charts; returns the measured series (those of
+/// `sweep.*`, then those of `sweep-cones.*` when asked for).
+pub fn run(cfg: &SweepConfig, scene: &Scene, log: &mut dyn FnMut(&str)) -> Result<Vec<Series>> {
+    std::fs::create_dir_all(&cfg.out_dir).map_err(|e| Error::Image {
+        path: cfg.out_dir.clone(),
+        msg: format!("cannot create the output folder: {e}"),
+    })?;
+    let base = RenderOptions {
+        filter: Filter::Box,
+        shadows: Shadows::Sampled,
+        ..cfg.base
+    };
+    let box_cfg = SweepConfig {
+        base,
+        ..cfg.clone()
+    };
+    let reference = load_reference(&box_cfg, scene, log)?;
+    let with = |method: Method, spp: u32| RenderOptions {
+        method,
+        spp,
+        ..base
+    };
+    // Step 1: point rays at 1, 4, 16, ... spp.
+    let mut ray = Series {
+        method: "ray".into(),
+        points: Vec::new(),
+    };
+    for spp in ray_spp_values(cfg.max_spp) {
+        let p = measure(
+            scene,
+            &reference,
+            with(Method::Ray, spp),
+            format!("{spp} spp"),
+            log,
+        )?;
+        ray.points.push(p);
+    }
+    // Step 2: beams (exact coverage; in full shading at several quadrature densities).
+    let mut beam = Series {
+        method: "beam".into(),
+        points: Vec::new(),
+    };
+    if base.shading == Shading::Flat {
+        let p = measure(
+            scene,
+            &reference,
+            with(Method::Beam, 1),
+            "exact".into(),
+            log,
+        )?;
+        beam.points.push(p);
+    } else {
+        for &q in &cfg.beam_spp {
+            let p = measure(
+                scene,
+                &reference,
+                with(Method::Beam, q),
+                format!("{q} q/px"),
+                log,
+            )?;
+            beam.points.push(p);
+        }
+    }
+    let mut series = vec![ray, beam];
+    // Step 3: soft shadows. Exact shadow beams with exact coverage (the product's best mode)
+    // against the same reference; then, in a chart of their own, point rays at `shadow_spp`
+    // with 1, 4, 16, ... light samples against exact shadows at the same spp. Those share
+    // their film samples (same seed: the pixel's generator draws the film positions first),
+    // so their reference is a render with the same film samples and `reference_spp / spp`
+    // light samples: only the shadow error is left.
+    let has_area = scene
+        .lights
+        .iter()
+        .any(|l| matches!(l, crate::scene::Light::Area { .. }));
+    let shadows = cfg.max_light_samples > 0 && has_area && base.shading == Shading::Full;
+    let exact = |method, spp| RenderOptions {
+        shadows: Shadows::Exact,
+        ..with(method, spp)
+    };
+    if shadows {
+        let mut beam_exact = Series {
+            method: "beam + exact shadows".into(),
+            points: Vec::new(),
+        };
+        for &q in &cfg.beam_spp {
+            let opts = exact(Method::Beam, q);
+            let p = measure(scene, &reference, opts, format!("{q} q/px"), log)?;
+            beam_exact.points.push(p);
+        }
+        series.push(beam_exact);
+    }
+    let what = shading_name(base.shading);
+    write_outputs(cfg, scene, "sweep", &what, &series, log)?;
+    if shadows {
+        let spp = cfg.shadow_spp;
+        let ref_ls = (cfg.reference_spp / spp).max(1);
+        let shadow_cfg = SweepConfig {
+            base: RenderOptions {
+                light_samples: ref_ls,
+                ..with(Method::Ray, spp)
+            },
+            reference_spp: spp,
+            reference: None,
+            ..cfg.clone()
+        };
+        log(&format!(
+            "shadow reference: {spp} spp x {ref_ls} light samples on the sweep's film samples"
+        ));
+        let shadow_ref = load_reference_seeded(&shadow_cfg, scene, false, log)?;
+        let mut sampled = Series {
+            method: format!("ray {spp} spp, sampled shadows"),
+            points: Vec::new(),
+        };
+        for ls in ray_spp_values(cfg.max_light_samples) {
+            let opts = RenderOptions {
+                light_samples: ls,
+                ..with(Method::Ray, spp)
+            };
+            let p = measure(scene, &shadow_ref, opts, format!("{ls} ls"), log)?;
+            sampled.points.push(p);
+        }
+        let p = measure(
+            scene,
+            &shadow_ref,
+            exact(Method::Ray, spp),
+            "exact".into(),
+            log,
+        )?;
+        let shadow_series = vec![
+            sampled,
+            Series {
+                method: format!("ray {spp} spp, exact shadows"),
+                points: vec![p],
+            },
+        ];
+        let what = format!("soft shadows at {spp} spp");
+        write_outputs(cfg, scene, "sweep-shadows", &what, &shadow_series, log)?;
+        series.extend(shadow_series);
+    }
+    // Step 4: cones against point rays with the same disk filter.
+    if cfg.cones {
+        let filter = Filter::Disk {
+            radius: DEFAULT_FILTER_RADIUS,
+        };
+        let disk_cfg = SweepConfig {
+            base: RenderOptions { filter, ..base },
+            ..cfg.clone()
+        };
+        let disk_ref = load_reference(&disk_cfg, scene, log)?;
+        let with_disk = |method: Method, spp: u32| RenderOptions {
+            filter,
+            ..with(method, spp)
+        };
+        let mut ray_disk = Series {
+            method: "ray, disk filter".into(),
+            points: Vec::new(),
+        };
+        for spp in ray_spp_values(cfg.max_spp) {
+            let p = measure(
+                scene,
+                &disk_ref,
+                with_disk(Method::Ray, spp),
+                format!("{spp} spp"),
+                log,
+            )?;
+            ray_disk.points.push(p);
+        }
+        let mut cone = Series {
+            method: "cone".into(),
+            points: Vec::new(),
+        };
+        if base.shading == Shading::Flat {
+            let p = measure(
+                scene,
+                &disk_ref,
+                with_disk(Method::Cone, 1),
+                "exact".into(),
+                log,
+            )?;
+            cone.points.push(p);
+        } else {
+            for &q in &cfg.beam_spp {
+                let p = measure(
+                    scene,
+                    &disk_ref,
+                    with_disk(Method::Cone, q),
+                    format!("{q} q/px"),
+                    log,
+                )?;
+                cone.points.push(p);
+            }
+        }
+        let cone_series = vec![ray_disk, cone];
+        let what = format!("{}, disk filter r = 0.5", shading_name(base.shading));
+        write_outputs(cfg, scene, "sweep-cones", &what, &cone_series, log)?;
+        series.extend(cone_series);
+    }
     Ok(series)
+}
+
+fn shading_name(s: Shading) -> String {
+    format!("{} shading", format!("{s:?}").to_lowercase())
 }
 
 /// Whether `p` is a folder we may write into (for early, clear errors).
@@ -265,6 +482,9 @@ mod tests {
             base: RenderOptions::default(),
             out_dir: PathBuf::from("x"),
             scene_name: "s".into(),
+            max_light_samples: 0,
+            shadow_spp: 4,
+            cones: false,
         };
         let a = reference_cache_path(&cfg, &scene);
         let mut c2 = cfg.clone();
