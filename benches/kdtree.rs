@@ -2,8 +2,8 @@
 //!
 //! Run briefly: `cargo bench --bench kdtree -- --warm-up-time 1 --measurement-time 3`.
 //! Scenes are procedural and deterministic: random small triangles in a cube (build, and a
-//! 10^5-triangle ray scene), a 10^5-triangle wavy terrain seen by a camera, and a 36-triangle
-//! open box standing in for the Cornell box.
+//! 10^5-triangle ray scene), a 10^5-triangle wavy terrain seen by a camera, and the real
+//! Cornell box (`svazek::load::default_scene()`) seen by its own camera.
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use glam::DVec3;
@@ -62,79 +62,6 @@ fn terrain(nx: usize, ny: usize) -> Mesh {
             t.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
         }
     }
-    (p, t)
-}
-
-fn quad(p: &mut Vec<DVec3>, t: &mut Vec<[u32; 3]>, q: [DVec3; 4]) {
-    let b = p.len() as u32;
-    p.extend(q);
-    t.push([b, b + 1, b + 2]);
-    t.push([b, b + 2, b + 3]);
-}
-
-fn block(p: &mut Vec<DVec3>, t: &mut Vec<[u32; 3]>, lo: DVec3, hi: DVec3) {
-    let c = |i: usize| {
-        DVec3::new(
-            if i & 1 != 0 { hi.x } else { lo.x },
-            if i & 2 != 0 { hi.y } else { lo.y },
-            if i & 4 != 0 { hi.z } else { lo.z },
-        )
-    };
-    for f in [
-        [0, 2, 3, 1],
-        [4, 5, 7, 6],
-        [0, 1, 5, 4],
-        [2, 6, 7, 3],
-        [0, 4, 6, 2],
-        [1, 3, 7, 5],
-    ] {
-        quad(p, t, f.map(c));
-    }
-}
-
-/// Cornell-box stand-in: five walls (open at z = 0), two blocks, a light quad: 36 triangles.
-fn cornell_like() -> Mesh {
-    let (mut p, mut t) = (Vec::new(), Vec::new());
-    let s = 555.0;
-    let v = DVec3::new;
-    quad(
-        &mut p,
-        &mut t,
-        [v(0., 0., 0.), v(s, 0., 0.), v(s, 0., s), v(0., 0., s)],
-    );
-    quad(
-        &mut p,
-        &mut t,
-        [v(0., s, 0.), v(0., s, s), v(s, s, s), v(s, s, 0.)],
-    );
-    quad(
-        &mut p,
-        &mut t,
-        [v(0., 0., s), v(s, 0., s), v(s, s, s), v(0., s, s)],
-    );
-    quad(
-        &mut p,
-        &mut t,
-        [v(0., 0., 0.), v(0., 0., s), v(0., s, s), v(0., s, 0.)],
-    );
-    quad(
-        &mut p,
-        &mut t,
-        [v(s, 0., 0.), v(s, s, 0.), v(s, s, s), v(s, 0., s)],
-    );
-    block(&mut p, &mut t, v(130., 0., 65.), v(295., 165., 230.));
-    block(&mut p, &mut t, v(265., 0., 295.), v(430., 330., 460.));
-    let y = 548.7;
-    quad(
-        &mut p,
-        &mut t,
-        [
-            v(213., y, 227.),
-            v(343., y, 227.),
-            v(343., y, 332.),
-            v(213., y, 332.),
-        ],
-    );
     (p, t)
 }
 
@@ -221,22 +148,26 @@ fn bench_scene(c: &mut Criterion, name: &str, kd: &KdTree, cam: &[Ray], shadow: 
 }
 
 fn bench_rays(c: &mut Criterion) {
-    // Cornell-box stand-in, camera of the conventions' default scene.
-    let (p, t) = cornell_like();
-    let kd = KdTree::build(&p, &t);
-    let cam = camera_rays(
-        DVec3::new(278.0, 273.0, -800.0),
-        DVec3::new(278.0, 273.0, 0.0),
-        37.0,
-        128,
-    );
-    let light = [
-        DVec3::new(213.0, 548.7, 227.0),
-        DVec3::new(343.0, 548.7, 227.0),
-        DVec3::new(213.0, 548.7, 332.0),
-    ];
-    let shadow = shadow_rays(&kd, &cam, light, 1);
-    bench_scene(c, "cornell36", &kd, &cam, &shadow);
+    // The real Cornell box (the embedded default scene): primary rays of its camera at
+    // 512 x 512, shadow rays from their hits to random points of the ceiling light.
+    let scene = svazek::load::default_scene().expect("embedded scene");
+    let kd = KdTree::build(&scene.positions, &scene.triangles);
+    let frame = svazek::camera::CameraFrame::new(&scene.camera, 512, 512).expect("camera");
+    let cam: Vec<Ray> = (0..512 * 512)
+        .map(|k| frame.primary_ray((k % 512) as f64 + 0.5, (k / 512) as f64 + 0.5))
+        .collect();
+    let light = scene
+        .lights
+        .iter()
+        .find_map(|l| match l {
+            svazek::scene::Light::Area { polygon } => {
+                Some(scene.polygon_positions(*polygon).collect::<Vec<_>>())
+            }
+            _ => None,
+        })
+        .expect("area light");
+    let shadow = shadow_rays(&kd, &cam, [light[0], light[1], light[3]], 1);
+    bench_scene(c, "cornell", &kd, &cam, &shadow);
 
     // Terrain of 10^5 triangles seen from above at an angle, lit by a quad above it.
     let (p, t) = terrain(250, 200);

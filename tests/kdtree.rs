@@ -545,6 +545,44 @@ fn cornell_like_box_matches_brute_force() {
 }
 
 #[test]
+fn real_cornell_box_matches_brute_force() {
+    let scene = svazek::load::default_scene().unwrap();
+    let (p, t) = (&scene.positions, &scene.triangles);
+    assert!(t.len() >= 30, "{} triangles", t.len());
+    let hits = check_against_brute_force(p, t, 10_000, 31);
+    assert!(hits > 3000, "{hits} hits");
+    // Primary rays of its camera (one per pixel of a 64 x 64 image) against brute force:
+    // through the open front every one of them hits a wall, block or the light.
+    let kd = KdTree::build(p, t);
+    kd.validate().unwrap();
+    let corners: Vec<[DVec3; 3]> = t.iter().map(|x| x.map(|i| p[i as usize])).collect();
+    let w = 64u32;
+    let frame = svazek::camera::CameraFrame::new(&scene.camera, w, w).unwrap();
+    for j in 0..w {
+        for i in 0..w {
+            let ray = frame.primary_ray(i as f64 + 0.5, j as f64 + 0.5);
+            let got = kd.intersect(&ray, 0.0, f64::INFINITY);
+            let want = brute_closest(&corners, &ray, 0.0, f64::INFINITY);
+            let (g, b) = (got.expect("primary ray must hit"), want.unwrap());
+            assert!(close(g.t, b.t), "pixel {i},{j}: t {} vs {}", g.t, b.t);
+            // Shadow ray from the hit to the light's centre: the tree's any-hit answer is
+            // brute force's (up to rays grazing an edge).
+            let x = ray.origin + g.t * ray.dir;
+            let l = DVec3::new(278.0, 548.6, 279.5);
+            let sray = Ray {
+                origin: x,
+                dir: l - x,
+            };
+            let occ = kd.occluded(&sray, 1e-6, 1.0 - 1e-6);
+            let bocc = brute_closest(&corners, &sray, 1e-6, 1.0 - 1e-6);
+            if bocc.as_ref().is_none_or(|h| h.min_bary >= EDGE_AMBIGUITY) {
+                assert_eq!(occ, bocc.is_some(), "pixel {i},{j}: shadow ray");
+            }
+        }
+    }
+}
+
+#[test]
 fn empty_input_works() {
     let kd = KdTree::build(&[], &[]);
     kd.validate().unwrap();
