@@ -157,6 +157,9 @@ pub struct KdTree {
     tris: Vec<[DVec3; 3]>,
     nodes: Vec<Node>,
     prims: Vec<u32>,
+    /// The corners of `tris[prims[i]]` at index `i`: a leaf's triangles lie contiguous in
+    /// leaf order, so the traversal reads them without an indirection.
+    leaf_tris: Vec<[DVec3; 3]>,
     bounds: Aabb,
     depth_limit: usize,
 }
@@ -187,10 +190,12 @@ impl KdTree {
             .filter(|t| t.iter().all(|p| p.is_finite()))
             .fold(Aabb::EMPTY, |b, t| b.grow(t[0]).grow(t[1]).grow(t[2]));
         let built = build::build(&tris, bounds, params);
+        let leaf_tris = built.prims.iter().map(|&p| tris[p as usize]).collect();
         KdTree {
             tris,
             nodes: built.nodes,
             prims: built.prims,
+            leaf_tris,
             bounds,
             depth_limit: built.max_depth,
         }
@@ -354,8 +359,12 @@ impl KdTree {
             }
             // Step 3: leaf: test its triangles against (t_min, t_best).
             let first = (n.bits >> 2) as usize;
-            for &p in &self.prims[first..first + n.count as usize] {
-                if let Some((t, u, v)) = shear.intersect(&self.tris[p as usize], t_min, t_best) {
+            let end = first + n.count as usize;
+            for (tri, &p) in self.leaf_tris[first..end]
+                .iter()
+                .zip(&self.prims[first..end])
+            {
+                if let Some((t, u, v)) = shear.intersect(tri, t_min, t_best) {
                     let h = Hit { t, tri: p, u, v };
                     if ANY {
                         return Some(h);
@@ -417,10 +426,16 @@ impl KdTree {
                 if end > self.prims.len() {
                     return Err(format!("leaf {i} prims {first}..{end} out of range"));
                 }
-                for &p in &self.prims[first..end] {
+                if self.leaf_tris.len() != self.prims.len() {
+                    return Err("leaf triangle copies out of step with the prims".into());
+                }
+                for (j, &p) in (first..end).zip(&self.prims[first..end]) {
                     let Some(t) = self.tris.get(p as usize) else {
                         return Err(format!("leaf {i} has invalid triangle {p}"));
                     };
+                    if self.leaf_tris[j] != *t {
+                        return Err(format!("leaf {i}: copy of triangle {p} differs"));
+                    }
                     let tb = Aabb::from_points(t);
                     if !(tb.min.cmple(bx.max).all() && bx.min.cmple(tb.max).all()) {
                         return Err(format!("leaf {i}: triangle {p} misses the leaf box"));

@@ -53,6 +53,12 @@ struct Builder<'a> {
     side: Vec<u8>,
     nodes: Vec<Node>,
     prims: Vec<u32>,
+    /// Event lists of finished subtrees, kept for reuse (no allocation per node).
+    pool: Vec<Vec<Event>>,
+    /// Per-split scratch: straddling triangles and their new events for each child.
+    straddlers: Vec<u32>,
+    new_left: [Vec<Event>; 3],
+    new_right: [Vec<Event>; 3],
 }
 
 /// The depth limit for `n` triangles: `8 + 1.3 log2 n`, capped so the traversal stack fits.
@@ -78,6 +84,10 @@ pub(crate) fn build(tris: &[[DVec3; 3]], bounds: Aabb, params: &KdParams) -> Bui
         side: vec![BOTH; tris.len()],
         nodes: Vec::new(),
         prims: Vec::new(),
+        pool: Vec::new(),
+        straddlers: Vec::new(),
+        new_left: Default::default(),
+        new_right: Default::default(),
     };
     if usable.is_empty() || bounds.is_empty() {
         b.nodes.push(Node::leaf(0, 0));
@@ -149,6 +159,7 @@ impl<'a> Builder<'a> {
         };
         let Some(s) = split.filter(|s| s.cost < self.params.intersection_cost * n as f64) else {
             self.make_leaf(&events[0]);
+            self.recycle(events);
             return id;
         };
         // Placeholder; the above child index is patched after the below subtree is built.
@@ -186,6 +197,10 @@ impl<'a> Builder<'a> {
             side: vec![BOTH; self.tris.len()],
             nodes: Vec::new(),
             prims: Vec::new(),
+            pool: Vec::new(),
+            straddlers: Vec::new(),
+            new_left: Default::default(),
+            new_right: Default::default(),
         }
     }
 
@@ -196,6 +211,19 @@ impl<'a> Builder<'a> {
         self.nodes
             .extend(sub.nodes.iter().map(|n| n.shifted(node_base, prim_base)));
         self.prims.extend_from_slice(&sub.prims);
+    }
+
+    /// Keeps a finished node's event lists for reuse.
+    fn recycle(&mut self, events: [Vec<Event>; 3]) {
+        for mut e in events {
+            e.clear();
+            self.pool.push(e);
+        }
+    }
+
+    /// An empty event list, reused when one is pooled.
+    fn take_list(&mut self) -> Vec<Event> {
+        self.pool.pop().unwrap_or_default()
     }
 
     fn make_leaf(&mut self, ev0: &[Event]) {
@@ -317,7 +345,8 @@ impl<'a> Builder<'a> {
             }
         }
         // Step 2: count and collect straddlers (one START event each on axis k).
-        let mut straddlers = Vec::new();
+        let mut straddlers = std::mem::take(&mut self.straddlers);
+        straddlers.clear();
         let (mut nl, mut nr) = (0, 0);
         for e in &events[k] {
             if e.kind == END {
@@ -336,7 +365,7 @@ impl<'a> Builder<'a> {
         // Step 3: stable filter of the one-sided triangles' events: the left ones compacted in
         // place in the node's own list, the right ones copied out.
         let mut lev = events;
-        let mut rev: [Vec<Event>; 3] = Default::default();
+        let mut rev: [Vec<Event>; 3] = [self.take_list(), self.take_list(), self.take_list()];
         for (l, r) in lev.iter_mut().zip(rev.iter_mut()) {
             r.reserve(l.len() / 2 + 2 * straddlers.len());
             let mut w = 0;
@@ -355,8 +384,11 @@ impl<'a> Builder<'a> {
         }
         // Step 4: new events of the straddlers clipped to each child, sorted, merged in.
         if !straddlers.is_empty() {
-            let mut nlev: [Vec<Event>; 3] = Default::default();
-            let mut nrev: [Vec<Event>; 3] = Default::default();
+            let mut nlev = std::mem::take(&mut self.new_left);
+            let mut nrev = std::mem::take(&mut self.new_right);
+            for e in nlev.iter_mut().chain(nrev.iter_mut()) {
+                e.clear();
+            }
             for &t in &straddlers {
                 let tri = &self.tris[t as usize];
                 push_events(&mut nlev, t, &clip_bounds(tri, lb));
