@@ -28,11 +28,13 @@ struct Event {
     kind: u8,
 }
 
-fn ev_cmp(a: &Event, b: &Event) -> std::cmp::Ordering {
-    a.pos
-        .total_cmp(&b.pos)
-        .then(a.kind.cmp(&b.kind))
-        .then(a.tri.cmp(&b.tri))
+/// The event order (position, then kind, then triangle) as one integer, so sorting compares
+/// without branches: the position's bits mapped to an unsigned key in `f64::total_cmp` order.
+#[inline]
+fn ev_key(e: &Event) -> u128 {
+    let b = e.pos.to_bits();
+    let pos = if b >> 63 == 1 { !b } else { b | (1 << 63) };
+    ((pos as u128) << 64) | ((e.kind as u128) << 32) | e.tri as u128
 }
 
 /// Side of a triangle with respect to the chosen split.
@@ -103,7 +105,7 @@ pub(crate) fn build(tris: &[[DVec3; 3]], bounds: Aabb, params: &KdParams) -> Bui
         push_events(&mut events, t, &cb);
     }
     for e in events.iter_mut() {
-        e.sort_unstable_by(ev_cmp);
+        e.sort_unstable_by_key(ev_key);
     }
     let n = usable.len();
     b.recurse(bounds, events, n, 0);
@@ -395,8 +397,8 @@ impl<'a> Builder<'a> {
                 push_events(&mut nrev, t, &clip_bounds(tri, rb));
             }
             for j in 0..3 {
-                nlev[j].sort_unstable_by(ev_cmp);
-                nrev[j].sort_unstable_by(ev_cmp);
+                nlev[j].sort_unstable_by_key(ev_key);
+                nrev[j].sort_unstable_by_key(ev_key);
                 merge_into(&mut lev[j], &nlev[j]);
                 merge_into(&mut rev[j], &nrev[j]);
             }
@@ -418,7 +420,7 @@ fn merge_into(a: &mut Vec<Event>, b: &[Event]) {
         if j == 0 {
             break; // the rest of `a` is in place
         }
-        if i > 0 && ev_cmp(&a[i - 1], &b[j - 1]).is_gt() {
+        if i > 0 && ev_key(&a[i - 1]) > ev_key(&b[j - 1]) {
             a[k] = a[i - 1];
             i -= 1;
         } else {
@@ -507,6 +509,45 @@ mod tests {
     }
 
     #[test]
+    fn event_key_orders_by_position_kind_triangle() {
+        // Reference: the lexicographic order on (position by total_cmp, kind, triangle).
+        let lex = |a: &Event, b: &Event| {
+            a.pos
+                .total_cmp(&b.pos)
+                .then(a.kind.cmp(&b.kind))
+                .then(a.tri.cmp(&b.tri))
+        };
+        let pos = [
+            -f64::INFINITY,
+            -1e300,
+            -2.5,
+            -1.0,
+            -f64::MIN_POSITIVE,
+            0.0,
+            f64::MIN_POSITIVE,
+            1e-300,
+            1.0,
+            1.0 + f64::EPSILON,
+            3.0,
+            f64::MAX,
+            f64::INFINITY,
+        ];
+        let mut evs = Vec::new();
+        for &p in &pos {
+            for kind in [END, PLANAR, START] {
+                for tri in [0, 1, 7, u32::MAX] {
+                    evs.push(Event { pos: p, tri, kind });
+                }
+            }
+        }
+        for a in &evs {
+            for b in &evs {
+                assert_eq!(ev_key(a).cmp(&ev_key(b)), lex(a, b), "{a:?} {b:?}");
+            }
+        }
+    }
+
+    #[test]
     fn merge_keeps_order() {
         let e = |pos: f64, kind: u8, tri: u32| Event { pos, tri, kind };
         let a = vec![e(0.0, START, 0), e(1.0, END, 0), e(3.0, PLANAR, 2)];
@@ -517,12 +558,12 @@ mod tests {
             e(4.0, END, 3),
         ];
         let mut want: Vec<Event> = a.iter().chain(&b).copied().collect();
-        want.sort_unstable_by(ev_cmp);
+        want.sort_unstable_by_key(ev_key);
         let mut m = a.clone();
         merge_into(&mut m, &b);
         assert_eq!(m.len(), 7);
         for (x, y) in m.iter().zip(&want) {
-            assert!(ev_cmp(x, y).is_eq());
+            assert_eq!(ev_key(x), ev_key(y));
         }
         let mut only_b = Vec::new();
         merge_into(&mut only_b, &b);
