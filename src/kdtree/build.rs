@@ -402,7 +402,11 @@ impl<'a> Builder<'a> {
                 merge_into(&mut lev[j], &nlev[j]);
                 merge_into(&mut rev[j], &nrev[j]);
             }
+            // Hand the scratch lists back for the next split.
+            self.new_left = nlev;
+            self.new_right = nrev;
         }
+        self.straddlers = straddlers;
         (lev, rev, nl, nr)
     }
 }
