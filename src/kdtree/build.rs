@@ -28,11 +28,13 @@ struct Event {
     kind: u8,
 }
 
-fn ev_cmp(a: &Event, b: &Event) -> std::cmp::Ordering {
-    a.pos
-        .total_cmp(&b.pos)
-        .then(a.kind.cmp(&b.kind))
-        .then(a.tri.cmp(&b.tri))
+/// The event order (position, then kind, then triangle) as one integer, so sorting compares
+/// without branches: the position's bits mapped to an unsigned key in `f64::total_cmp` order.
+#[inline]
+fn ev_key(e: &Event) -> u128 {
+    let b = e.pos.to_bits();
+    let pos = if b >> 63 == 1 { !b } else { b | (1 << 63) };
+    ((pos as u128) << 64) | ((e.kind as u128) << 32) | e.tri as u128
 }
 
 /// Side of a triangle with respect to the chosen split.
@@ -53,6 +55,12 @@ struct Builder<'a> {
     side: Vec<u8>,
     nodes: Vec<Node>,
     prims: Vec<u32>,
+    /// Event lists of finished subtrees, kept for reuse (no allocation per node).
+    pool: Vec<Vec<Event>>,
+    /// Per-split scratch: straddling triangles and their new events for each child.
+    straddlers: Vec<u32>,
+    new_left: [Vec<Event>; 3],
+    new_right: [Vec<Event>; 3],
 }
 
 /// The depth limit for `n` triangles: `8 + 1.3 log2 n`, capped so the traversal stack fits.
@@ -78,6 +86,10 @@ pub(crate) fn build(tris: &[[DVec3; 3]], bounds: Aabb, params: &KdParams) -> Bui
         side: vec![BOTH; tris.len()],
         nodes: Vec::new(),
         prims: Vec::new(),
+        pool: Vec::new(),
+        straddlers: Vec::new(),
+        new_left: Default::default(),
+        new_right: Default::default(),
     };
     if usable.is_empty() || bounds.is_empty() {
         b.nodes.push(Node::leaf(0, 0));
@@ -93,7 +105,7 @@ pub(crate) fn build(tris: &[[DVec3; 3]], bounds: Aabb, params: &KdParams) -> Bui
         push_events(&mut events, t, &cb);
     }
     for e in events.iter_mut() {
-        e.sort_unstable_by(ev_cmp);
+        e.sort_unstable_by_key(ev_key);
     }
     let n = usable.len();
     b.recurse(bounds, events, n, 0);
@@ -149,6 +161,7 @@ impl<'a> Builder<'a> {
         };
         let Some(s) = split.filter(|s| s.cost < self.params.intersection_cost * n as f64) else {
             self.make_leaf(&events[0]);
+            self.recycle(events);
             return id;
         };
         // Placeholder; the above child index is patched after the below subtree is built.
@@ -186,6 +199,10 @@ impl<'a> Builder<'a> {
             side: vec![BOTH; self.tris.len()],
             nodes: Vec::new(),
             prims: Vec::new(),
+            pool: Vec::new(),
+            straddlers: Vec::new(),
+            new_left: Default::default(),
+            new_right: Default::default(),
         }
     }
 
@@ -196,6 +213,19 @@ impl<'a> Builder<'a> {
         self.nodes
             .extend(sub.nodes.iter().map(|n| n.shifted(node_base, prim_base)));
         self.prims.extend_from_slice(&sub.prims);
+    }
+
+    /// Keeps a finished node's event lists for reuse.
+    fn recycle(&mut self, events: [Vec<Event>; 3]) {
+        for mut e in events {
+            e.clear();
+            self.pool.push(e);
+        }
+    }
+
+    /// An empty event list, reused when one is pooled.
+    fn take_list(&mut self) -> Vec<Event> {
+        self.pool.pop().unwrap_or_default()
     }
 
     fn make_leaf(&mut self, ev0: &[Event]) {
@@ -317,7 +347,8 @@ impl<'a> Builder<'a> {
             }
         }
         // Step 2: count and collect straddlers (one START event each on axis k).
-        let mut straddlers = Vec::new();
+        let mut straddlers = std::mem::take(&mut self.straddlers);
+        straddlers.clear();
         let (mut nl, mut nr) = (0, 0);
         for e in &events[k] {
             if e.kind == END {
@@ -336,7 +367,7 @@ impl<'a> Builder<'a> {
         // Step 3: stable filter of the one-sided triangles' events: the left ones compacted in
         // place in the node's own list, the right ones copied out.
         let mut lev = events;
-        let mut rev: [Vec<Event>; 3] = Default::default();
+        let mut rev: [Vec<Event>; 3] = [self.take_list(), self.take_list(), self.take_list()];
         for (l, r) in lev.iter_mut().zip(rev.iter_mut()) {
             r.reserve(l.len() / 2 + 2 * straddlers.len());
             let mut w = 0;
@@ -355,20 +386,27 @@ impl<'a> Builder<'a> {
         }
         // Step 4: new events of the straddlers clipped to each child, sorted, merged in.
         if !straddlers.is_empty() {
-            let mut nlev: [Vec<Event>; 3] = Default::default();
-            let mut nrev: [Vec<Event>; 3] = Default::default();
+            let mut nlev = std::mem::take(&mut self.new_left);
+            let mut nrev = std::mem::take(&mut self.new_right);
+            for e in nlev.iter_mut().chain(nrev.iter_mut()) {
+                e.clear();
+            }
             for &t in &straddlers {
                 let tri = &self.tris[t as usize];
                 push_events(&mut nlev, t, &clip_bounds(tri, lb));
                 push_events(&mut nrev, t, &clip_bounds(tri, rb));
             }
             for j in 0..3 {
-                nlev[j].sort_unstable_by(ev_cmp);
-                nrev[j].sort_unstable_by(ev_cmp);
+                nlev[j].sort_unstable_by_key(ev_key);
+                nrev[j].sort_unstable_by_key(ev_key);
                 merge_into(&mut lev[j], &nlev[j]);
                 merge_into(&mut rev[j], &nrev[j]);
             }
+            // Hand the scratch lists back for the next split.
+            self.new_left = nlev;
+            self.new_right = nrev;
         }
+        self.straddlers = straddlers;
         (lev, rev, nl, nr)
     }
 }
@@ -386,7 +424,7 @@ fn merge_into(a: &mut Vec<Event>, b: &[Event]) {
         if j == 0 {
             break; // the rest of `a` is in place
         }
-        if i > 0 && ev_cmp(&a[i - 1], &b[j - 1]).is_gt() {
+        if i > 0 && ev_key(&a[i - 1]) > ev_key(&b[j - 1]) {
             a[k] = a[i - 1];
             i -= 1;
         } else {
@@ -475,6 +513,45 @@ mod tests {
     }
 
     #[test]
+    fn event_key_orders_by_position_kind_triangle() {
+        // Reference: the lexicographic order on (position by total_cmp, kind, triangle).
+        let lex = |a: &Event, b: &Event| {
+            a.pos
+                .total_cmp(&b.pos)
+                .then(a.kind.cmp(&b.kind))
+                .then(a.tri.cmp(&b.tri))
+        };
+        let pos = [
+            -f64::INFINITY,
+            -1e300,
+            -2.5,
+            -1.0,
+            -f64::MIN_POSITIVE,
+            0.0,
+            f64::MIN_POSITIVE,
+            1e-300,
+            1.0,
+            1.0 + f64::EPSILON,
+            3.0,
+            f64::MAX,
+            f64::INFINITY,
+        ];
+        let mut evs = Vec::new();
+        for &p in &pos {
+            for kind in [END, PLANAR, START] {
+                for tri in [0, 1, 7, u32::MAX] {
+                    evs.push(Event { pos: p, tri, kind });
+                }
+            }
+        }
+        for a in &evs {
+            for b in &evs {
+                assert_eq!(ev_key(a).cmp(&ev_key(b)), lex(a, b), "{a:?} {b:?}");
+            }
+        }
+    }
+
+    #[test]
     fn merge_keeps_order() {
         let e = |pos: f64, kind: u8, tri: u32| Event { pos, tri, kind };
         let a = vec![e(0.0, START, 0), e(1.0, END, 0), e(3.0, PLANAR, 2)];
@@ -485,12 +562,12 @@ mod tests {
             e(4.0, END, 3),
         ];
         let mut want: Vec<Event> = a.iter().chain(&b).copied().collect();
-        want.sort_unstable_by(ev_cmp);
+        want.sort_unstable_by_key(ev_key);
         let mut m = a.clone();
         merge_into(&mut m, &b);
         assert_eq!(m.len(), 7);
         for (x, y) in m.iter().zip(&want) {
-            assert!(ev_cmp(x, y).is_eq());
+            assert_eq!(ev_key(x), ev_key(y));
         }
         let mut only_b = Vec::new();
         merge_into(&mut only_b, &b);
