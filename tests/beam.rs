@@ -1,0 +1,777 @@
+//! Whole-render tests of the beam renderer (`--method beam`, src/beamtrace.rs) against
+//! independent references: exact convex clipping (no `beams::partition`), dense point rays
+//! with a stated bound, closed-mesh coverage, tile-size and thread-count invariance.
+//!
+//! Dense point-ray bound used by the stability cases (flat shading, values in [0, 1]): with
+//! `N = n x n` stratified jittered samples per pixel the ray estimate's error is a sum of
+//! independent terms, one per stratum crossed by an edge or depth-flip line of the scene,
+//! each of range at most 1 / N. A straight line crosses at most 2n - 1 strata of the grid, so
+//! with at most `K` lines in the scene at most `2 n K` terms are non-zero, and Hoeffding's
+//! inequality gives `P(|err| > t) <= 2 exp(-2 t^2 N^2 / (2 n K))`. We allow a failure
+//! probability `DELTA` per pixel value: `t = sqrt(n K ln(2 / DELTA)) / N`.
+
+use glam::{DVec2, DVec3};
+use svazek::beamtrace::{BeamParams, BeamRendered, render_with, render_with_threads};
+use svazek::camera::CameraFrame;
+use svazek::load::{default_scene, load_scene};
+use svazek::raytrace::{Rendered, render as ray_render};
+use svazek::sampling::Rng;
+use svazek::scene::{Camera, Material, Scene};
+use svazek::shading::{RenderContext, RenderOptions, Shading};
+
+fn no_progress(_: u64) {}
+
+/// Failure probability allowed per pixel channel in the Hoeffding bound (module doc).
+const DELTA: f64 = 1e-7;
+
+fn flat(spp: u32, seed: u64) -> RenderOptions {
+    RenderOptions {
+        spp,
+        shading: Shading::Flat,
+        seed,
+        ..RenderOptions::default()
+    }
+}
+
+fn beam(scene: &Scene, opts: RenderOptions, tile: u32) -> BeamRendered {
+    let ctx = RenderContext::new(scene, opts).unwrap();
+    let params = BeamParams {
+        tile,
+        ..BeamParams::default()
+    };
+    let out = render_with(&ctx, &params, &no_progress);
+    assert_finite(&out.image);
+    out
+}
+
+fn rays(scene: &Scene, opts: RenderOptions) -> Rendered {
+    let ctx = RenderContext::new(scene, opts).unwrap();
+    ray_render(&ctx, &no_progress)
+}
+
+fn assert_finite(r: &Rendered) {
+    assert!(r.rgb.iter().flatten().all(|v| v.is_finite()));
+    assert!(r.depth.iter().all(|v| v.is_finite()));
+}
+
+/// Root mean square difference over all pixels and channels.
+fn rmse(a: &Rendered, b: &Rendered) -> f64 {
+    assert_eq!((a.width, a.height), (b.width, b.height));
+    let mut s = 0.0;
+    for (p, q) in a.rgb.iter().zip(&b.rgb) {
+        for k in 0..3 {
+            let d = f64::from(p[k]) - f64::from(q[k]);
+            s += d * d;
+        }
+    }
+    (s / (3 * a.rgb.len()) as f64).sqrt()
+}
+
+/// Largest absolute difference and the pixel where it is.
+fn max_abs(a: &Rendered, b: &Rendered) -> (f64, (u32, u32)) {
+    let mut best = (0.0, (0, 0));
+    for (n, (p, q)) in a.rgb.iter().zip(&b.rgb).enumerate() {
+        for k in 0..3 {
+            let d = (f64::from(p[k]) - f64::from(q[k])).abs();
+            if d > best.0 {
+                best = (d, (n as u32 % a.width, n as u32 / a.width));
+            }
+        }
+    }
+    best
+}
+
+/// The Hoeffding bound of the module doc for `spp` = n^2 samples and `k` lines.
+fn ray_bound(spp: u32, k: usize) -> f64 {
+    let n = f64::from(spp).sqrt();
+    debug_assert_eq!(n * n, f64::from(spp));
+    (n * k as f64 * (2.0 / DELTA).ln()).sqrt() / f64::from(spp)
+}
+
+fn material(s: &mut Scene, albedo: DVec3) -> u32 {
+    s.add_material(Material {
+        name: format!("m{}", s.materials.len()),
+        albedo,
+        emission: DVec3::ZERO,
+    })
+}
+
+fn random_albedo(rng: &mut Rng) -> DVec3 {
+    DVec3::new(
+        0.05 + 0.9 * rng.next_f64(),
+        0.05 + 0.9 * rng.next_f64(),
+        0.05 + 0.9 * rng.next_f64(),
+    )
+}
+
+/// A camera at the origin looking down +z.
+fn camera() -> Camera {
+    Camera {
+        eye: DVec3::ZERO,
+        target: DVec3::Z,
+        up: DVec3::Y,
+        fov_y_deg: 40.0,
+    }
+}
+
+/// The world point seen through film point `f` (pixel units) at depth `d` along forward.
+fn at_depth(frame: &CameraFrame, f: DVec2, d: f64) -> DVec3 {
+    frame.eye + (frame.film_point(f.x, f.y) - frame.eye) * d
+}
+
+// ---------------------------------------------------------------------------------------
+// Exact reference: plain convex clipping, front to back.
+// ---------------------------------------------------------------------------------------
+
+/// The part of convex polygon `p` on the left of the directed line a -> b (`left`) or on its
+/// right (Sutherland-Hodgman against one half-plane).
+fn clip_half(p: &[DVec2], a: DVec2, b: DVec2, left: bool) -> Vec<DVec2> {
+    let side = |x: DVec2| {
+        let s = (b - a).perp_dot(x - a);
+        if left { s } else { -s }
+    };
+    let mut out = Vec::with_capacity(p.len() + 1);
+    for k in 0..p.len() {
+        let (c, d) = (p[k], p[(k + 1) % p.len()]);
+        let (sc, sd) = (side(c), side(d));
+        if sc >= 0.0 {
+            out.push(c);
+        }
+        if (sc > 0.0 && sd < 0.0) || (sc < 0.0 && sd > 0.0) {
+            out.push(c + (d - c) * (sc / (sc - sd)));
+        }
+    }
+    out
+}
+
+fn area(p: &[DVec2]) -> f64 {
+    let mut s = 0.0;
+    for k in 0..p.len() {
+        s += p[k].perp_dot(p[(k + 1) % p.len()]);
+    }
+    0.5 * s.abs()
+}
+
+/// Box-filtered flat colour of pixel (i, j) seen through the film triangles `tris` (in
+/// front-to-back order, each with its albedo): the uncovered part of the pixel is a list of
+/// convex pieces; each triangle takes the part of every piece inside it (its area times the
+/// albedo) and leaves the parts outside its edge half-planes.
+fn reference_pixel(tris: &[([DVec2; 3], DVec3)], i: u32, j: u32) -> DVec3 {
+    let (x, y) = (f64::from(i), f64::from(j));
+    let mut pieces = vec![vec![
+        DVec2::new(x, y),
+        DVec2::new(x + 1.0, y),
+        DVec2::new(x + 1.0, y + 1.0),
+        DVec2::new(x, y + 1.0),
+    ]];
+    let mut sum = DVec3::ZERO;
+    for (t, albedo) in tris {
+        // Counter-clockwise, so the inside is on the left of every edge.
+        let mut t = *t;
+        if (t[1] - t[0]).perp_dot(t[2] - t[0]) < 0.0 {
+            t.swap(1, 2);
+        }
+        let mut next = Vec::new();
+        for piece in &pieces {
+            let mut inside = piece.clone();
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                let out = clip_half(&inside, a, b, false);
+                if out.len() >= 3 && area(&out) > 0.0 {
+                    next.push(out);
+                }
+                inside = clip_half(&inside, a, b, true);
+                if inside.len() < 3 {
+                    break;
+                }
+            }
+            if inside.len() >= 3 {
+                sum += *albedo * area(&inside);
+            }
+        }
+        pieces = next;
+    }
+    sum
+}
+
+/// Screen-parallel triangles at distinct depths: returns the scene and, front to back, the
+/// film triangles with their albedos. A third of the triangles are right triangles with
+/// integer corners (edges on pixel borders, vertices on pixel corners), a third have
+/// vertices snapped to pixel corners, the rest are arbitrary.
+fn parallel_scene(seed: u64, w: u32, h: u32, count: usize) -> (Scene, Vec<([DVec2; 3], DVec3)>) {
+    let mut s = Scene::new(camera(), w, h);
+    let frame = CameraFrame::new(&s.camera, w, h).unwrap();
+    let mut rng = Rng::new(seed, 17);
+    let mut tris = Vec::new();
+    for k in 0..count {
+        let depth = 2.0 + 0.25 * k as f64 + 0.1 * rng.next_f64();
+        let (fw, fh) = (f64::from(w), f64::from(h));
+        let mut r = |lo: f64, hi: f64| lo + (hi - lo) * rng.next_f64();
+        let t = match k % 3 {
+            0 => {
+                let (x0, y0) = (r(-2.0, fw).round(), r(-2.0, fh).round());
+                let (a, b) = (r(-8.0, 8.0).round(), r(-8.0, 8.0).round());
+                [
+                    DVec2::new(x0, y0),
+                    DVec2::new(x0 + a, y0),
+                    DVec2::new(x0, y0 + b),
+                ]
+            }
+            1 => {
+                let c = DVec2::new(r(0.0, fw), r(0.0, fh));
+                let mut v = || (c + DVec2::new(r(-7.0, 7.0), r(-7.0, 7.0))).round();
+                [v(), v(), v()]
+            }
+            _ => {
+                let c = DVec2::new(r(0.0, fw), r(0.0, fh));
+                let mut v = || c + DVec2::new(r(-7.0, 7.0), r(-7.0, 7.0));
+                [v(), v(), v()]
+            }
+        };
+        let albedo = random_albedo(&mut rng);
+        let m = material(&mut s, albedo);
+        let world: Vec<DVec3> = t.iter().map(|&f| at_depth(&frame, f, depth)).collect();
+        if s.add_polygon(&world, m).is_some() {
+            tris.push((t, albedo));
+        }
+    }
+    (s, tris)
+}
+
+#[test]
+fn flat_parallel_triangles_match_exact_clipping() {
+    let (w, h) = (16, 16);
+    for seed in 0..6 {
+        let (scene, tris) = parallel_scene(seed, w, h, 14);
+        assert!(
+            tris.len() >= 10,
+            "seed {seed}: too many degenerate triangles"
+        );
+        let b = beam(&scene, flat(1, 0), 16);
+        let mut worst = (0.0, (0, 0));
+        for j in 0..h {
+            for i in 0..w {
+                let want = reference_pixel(&tris, i, j);
+                let got = b.image.rgb[(j * w + i) as usize];
+                for k in 0..3 {
+                    let d = (f64::from(got[k]) - want[k]).abs();
+                    if d > worst.0 {
+                        worst = (d, (i, j));
+                    }
+                }
+            }
+        }
+        assert!(
+            worst.0 <= 1e-6,
+            "seed {seed}: max abs error {} at pixel {:?}",
+            worst.0,
+            worst.1
+        );
+        assert!(
+            b.stats.partitions > 0,
+            "seed {seed}: nothing was partitioned"
+        );
+    }
+}
+
+/// The reference itself: a pixel-aligned square split into two triangles covers exactly
+/// the pixels inside it, and a triangle behind another is hidden.
+#[test]
+fn reference_clipping_sanity() {
+    let a = DVec3::splat(0.5);
+    let b = DVec3::splat(0.25);
+    let sq = |x0: f64, y0: f64, x1: f64, y1: f64, c: DVec3| {
+        [
+            (
+                [DVec2::new(x0, y0), DVec2::new(x1, y0), DVec2::new(x1, y1)],
+                c,
+            ),
+            (
+                [DVec2::new(x0, y0), DVec2::new(x1, y1), DVec2::new(x0, y1)],
+                c,
+            ),
+        ]
+    };
+    let mut tris = sq(0.5, 0.0, 1.0, 1.0, a).to_vec();
+    tris.extend(sq(0.0, 0.0, 1.0, 1.0, b));
+    let v = reference_pixel(&tris, 0, 0);
+    assert!((v.x - (0.5 * 0.5 + 0.5 * 0.25)).abs() < 1e-15);
+    assert_eq!(reference_pixel(&tris, 1, 0), DVec3::ZERO);
+}
+
+// ---------------------------------------------------------------------------------------
+// Convergence of point rays to the beam image; no noise in the beam image.
+// ---------------------------------------------------------------------------------------
+
+fn cornell(size: u32) -> Scene {
+    let mut s = default_scene().unwrap();
+    s.width = size;
+    s.height = size;
+    s
+}
+
+/// Random triangles (interpenetrating, any orientation) in front of the camera.
+fn soup(seed: u64, size: u32, count: usize) -> Scene {
+    let mut s = Scene::new(camera(), size, size);
+    let mut rng = Rng::new(seed, 5);
+    for _ in 0..count {
+        let c = DVec3::new(
+            4.0 * rng.next_f64() - 2.0,
+            4.0 * rng.next_f64() - 2.0,
+            4.0 + 4.0 * rng.next_f64(),
+        );
+        let mut v = || {
+            c + DVec3::new(
+                2.0 * rng.next_f64() - 1.0,
+                2.0 * rng.next_f64() - 1.0,
+                2.0 * rng.next_f64() - 1.0,
+            )
+        };
+        let t = [v(), v(), v()];
+        let albedo = random_albedo(&mut rng);
+        let m = material(&mut s, albedo);
+        s.add_polygon(&t, m);
+    }
+    s
+}
+
+fn assert_noise_free(scene: &Scene, name: &str) -> BeamRendered {
+    let base = beam(scene, flat(1, 0), 16);
+    let again = beam(scene, flat(1, 0), 16);
+    assert_eq!(base, again, "{name}: two renders differ");
+    for tile in [1, 5, 64] {
+        let other = beam(scene, flat(1, 0), tile);
+        let (d, at) = max_abs(&base.image, &other.image);
+        assert!(d <= 1e-9, "{name}: tile {tile} differs by {d} at {at:?}");
+    }
+    base
+}
+
+fn assert_rays_converge(scene: &Scene, b: &BeamRendered, name: &str) {
+    let e: Vec<f64> = [4, 64, 1024]
+        .iter()
+        .map(|&spp| rmse(&rays(scene, flat(spp, 3)), &b.image))
+        .collect();
+    assert!(
+        e[2] < e[1] && e[1] < e[0],
+        "{name}: RMSE at 4, 64, 1024 spp: {e:?}"
+    );
+    // Stratified sampling of edges: the error falls about as spp^-3/4; from 4 to 1024 spp
+    // it must fall at least by 16 (spp^-1/2 would be the unstratified rate).
+    assert!(e[2] < e[0] / 16.0, "{name}: RMSE at 4, 64, 1024 spp: {e:?}");
+}
+
+#[test]
+fn flat_cornell_rays_converge_to_beam() {
+    let scene = cornell(48);
+    let b = assert_noise_free(&scene, "cornell");
+    assert_eq!(b.stats.fallbacks, 0, "cornell flat: {:?}", b.stats);
+    assert_rays_converge(&scene, &b, "cornell");
+}
+
+#[test]
+fn flat_soup_rays_converge_to_beam() {
+    let scene = soup(11, 32, 60);
+    let b = assert_noise_free(&scene, "soup");
+    assert!(b.stats.partitions > 50, "soup: {:?}", b.stats);
+    assert_rays_converge(&scene, &b, "soup");
+}
+
+// ---------------------------------------------------------------------------------------
+// Closed mesh: coverage exactly 1 inside the silhouette.
+// ---------------------------------------------------------------------------------------
+
+#[test]
+fn closed_icosphere_interior_has_coverage_one() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/icosphere.toml");
+    let mut scene = load_scene(&path).unwrap();
+    scene.width = 48;
+    scene.height = 48;
+    // The sphere white, everything else black, nothing emits.
+    for m in &mut scene.materials {
+        m.albedo = if m.name == "sphere" {
+            DVec3::ONE
+        } else {
+            DVec3::ZERO
+        };
+        m.emission = DVec3::ZERO;
+    }
+    let sphere: Vec<u32> = (0..scene.polygons.len() as u32)
+        .filter(|&p| scene.materials[scene.polygons[p as usize].material as usize].name == "sphere")
+        .collect();
+    assert_eq!(sphere.len(), 320);
+    // Centre and inscribed radius (nearest face plane) of the mesh.
+    let mut centre = DVec3::ZERO;
+    let mut n = 0.0;
+    for &p in &sphere {
+        for v in scene.polygon_positions(p) {
+            centre += v;
+            n += 1.0;
+        }
+    }
+    centre /= n;
+    let inscribed = sphere
+        .iter()
+        .map(|&p| {
+            let pg = &scene.polygons[p as usize];
+            let v = scene.polygon_positions(p).next().unwrap();
+            (v - centre).dot(pg.normal.normalize()).abs()
+        })
+        .fold(f64::INFINITY, f64::min);
+    assert!(inscribed > 0.9 && inscribed < 1.0, "{inscribed}");
+    let b = beam(&scene, flat(1, 0), 16);
+    let frame = CameraFrame::new(&scene.camera, scene.width, scene.height).unwrap();
+    // A pixel is wholly inside the silhouette when its four corner rays meet the sphere of
+    // radius 0.99 * inscribed (the pixel's pyramid and the ball are convex).
+    let r = 0.99 * inscribed;
+    let hits_ball = |x: f64, y: f64| {
+        let ray = frame.primary_ray(x, y);
+        let d = ray.dir.normalize();
+        let oc = ray.origin - centre;
+        let b = oc.dot(d);
+        b * b - (oc.length_squared() - r * r) > 0.0 && b < 0.0
+    };
+    let mut inside = 0;
+    for j in 0..scene.height {
+        for i in 0..scene.width {
+            let px = b.image.rgb[(j * scene.width + i) as usize];
+            for c in px {
+                assert!(
+                    f64::from(c) <= 1.0 + 1e-9,
+                    "pixel ({i}, {j}) = {c}: double coverage"
+                );
+            }
+            let (x, y) = (f64::from(i), f64::from(j));
+            if [(x, y), (x + 1.0, y), (x, y + 1.0), (x + 1.0, y + 1.0)]
+                .iter()
+                .all(|&(x, y)| hits_ball(x, y))
+            {
+                inside += 1;
+                for c in px {
+                    assert!(
+                        (f64::from(c) - 1.0).abs() <= 1e-9,
+                        "pixel ({i}, {j}) = {c}: coverage is not 1 inside the silhouette"
+                    );
+                }
+            }
+        }
+    }
+    assert!(inside > 100, "only {inside} interior pixels tested");
+    assert!(b.stats.partitions > 50, "{:?}", b.stats);
+}
+
+// ---------------------------------------------------------------------------------------
+// Stability cases against dense point rays.
+// ---------------------------------------------------------------------------------------
+
+const DENSE_SPP: u32 = 4096;
+
+/// Beam against dense rays, pixel by pixel, with the Hoeffding bound for `lines` lines.
+fn check_against_dense(scene: &Scene, lines: usize, name: &str) -> BeamRendered {
+    let b = beam(scene, flat(1, 0), 16);
+    let r = rays(scene, flat(DENSE_SPP, 1));
+    let bound = ray_bound(DENSE_SPP, lines);
+    let (d, at) = max_abs(&b.image, &r);
+    assert!(
+        d <= bound,
+        "{name}: beam vs {DENSE_SPP}-spp rays: max abs {d} at {at:?} > bound {bound}"
+    );
+    assert_eq!(b.stats.fallbacks, 0, "{name}: {:?}", b.stats);
+    b
+}
+
+fn stability_scene() -> (Scene, CameraFrame) {
+    let s = Scene::new(camera(), 24, 24);
+    let frame = CameraFrame::new(&s.camera, 24, 24).unwrap();
+    (s, frame)
+}
+
+#[test]
+fn stability_interpenetrating_triangles() {
+    let (mut s, _) = stability_scene();
+    let (a, b) = (
+        material(&mut s, DVec3::new(0.9, 0.2, 0.1)),
+        material(&mut s, DVec3::new(0.1, 0.3, 0.8)),
+    );
+    let p = DVec3::new;
+    // Two triangles tilted opposite ways, crossing along a line near z = 5.
+    s.add_polygon(
+        &[p(-2.0, -1.5, 3.0), p(2.0, -1.5, 7.0), p(0.0, 2.0, 5.0)],
+        a,
+    );
+    s.add_polygon(&[p(-2.0, 1.5, 7.0), p(2.0, 1.5, 3.0), p(0.2, -2.0, 5.0)], b);
+    // 6 edges and 1 intersection line.
+    check_against_dense(&s, 7, "interpenetrating");
+}
+
+#[test]
+fn stability_edges_on_borders_and_vertices_on_corners() {
+    let (mut s, frame) = stability_scene();
+    let (a, b, c) = (
+        material(&mut s, DVec3::splat(0.8)),
+        material(&mut s, DVec3::new(0.2, 0.6, 0.4)),
+        material(&mut s, DVec3::new(0.5, 0.1, 0.9)),
+    );
+    // Tilted triangles (each vertex at its own depth) whose projections have integer
+    // corners and pixel-border edges; a quad behind them covering the image.
+    let f = |x: f64, y: f64, d: f64| at_depth(&frame, DVec2::new(x, y), d);
+    s.add_polygon(&[f(3.0, 3.0, 3.0), f(15.0, 3.0, 4.0), f(3.0, 17.0, 5.0)], a);
+    s.add_polygon(
+        &[f(15.0, 3.0, 3.5), f(21.0, 9.0, 3.0), f(15.0, 20.0, 4.5)],
+        b,
+    );
+    s.add_polygon(
+        &[
+            f(-1.0, -1.0, 8.0),
+            f(25.0, -1.0, 8.0),
+            f(25.0, 12.0, 8.0),
+            f(-1.0, 12.0, 8.0),
+        ],
+        c,
+    );
+    check_against_dense(&s, 10, "pixel borders");
+}
+
+#[test]
+fn stability_triangle_crossing_camera_plane() {
+    let (mut s, _) = stability_scene();
+    let (a, b) = (
+        material(&mut s, DVec3::new(0.9, 0.5, 0.1)),
+        material(&mut s, DVec3::splat(0.3)),
+    );
+    let p = DVec3::new;
+    // One vertex behind the eye (z < 0), two in front.
+    s.add_polygon(
+        &[p(-1.0, -1.0, -2.0), p(1.5, -0.5, 4.0), p(0.0, 1.5, 4.0)],
+        a,
+    );
+    s.add_polygon(
+        &[
+            p(-4.0, -4.0, 6.0),
+            p(4.0, -4.0, 6.0),
+            p(4.0, 4.0, 6.0),
+            p(-4.0, 4.0, 6.0),
+        ],
+        b,
+    );
+    // Another one with two vertices behind the eye.
+    s.add_polygon(
+        &[p(0.5, 0.5, -1.0), p(1.0, -0.2, -3.0), p(0.8, 0.9, 3.0)],
+        a,
+    );
+    check_against_dense(&s, 10, "camera plane");
+}
+
+#[test]
+fn stability_camera_inside_closed_box() {
+    let mut s = Scene::new(
+        Camera {
+            eye: DVec3::new(0.3, 0.2, -0.4),
+            target: DVec3::new(1.0, 0.5, 1.0),
+            up: DVec3::Y,
+            fov_y_deg: 100.0,
+        },
+        24,
+        24,
+    );
+    let first = s.polygons.len();
+    let m0 = material(&mut s, DVec3::splat(0.5));
+    svazek::raytrace::test_scenes::add_box(
+        &mut s,
+        DVec3::splat(-1.0),
+        DVec3::splat(1.5),
+        m0,
+        false,
+    );
+    assert_eq!(s.polygons.len() - first, 6);
+    let mut rng = Rng::new(3, 3);
+    for k in first..s.polygons.len() {
+        let albedo = DVec3::splat(0.2 + 0.1 * (k - first) as f64) + 0.05 * rng.next_f64();
+        let m = material(&mut s, albedo);
+        s.polygons[k].material = m;
+    }
+    let b = check_against_dense(&s, 12 + 6, "inside box");
+    // Closed around the eye: no background anywhere (every pixel at least the darkest wall).
+    for (n, px) in b.image.rgb.iter().enumerate() {
+        for c in px {
+            assert!(
+                f64::from(*c) >= 0.2 - 1e-9,
+                "pixel {n}: {c} (background seen)"
+            );
+        }
+    }
+}
+
+/// Two coplanar overlapping polygons: where both are seen, the lower polygon index wins
+/// (the beam's tie rule; the point-ray renderer's choice between exactly tied hits depends
+/// on rounding of each triangle's t, so the rule is tested directly against the exact
+/// clipping reference with the lower index in front).
+#[test]
+fn coplanar_overlap_lower_index_wins() {
+    for flip in [false, true] {
+        let (mut s, frame) = stability_scene();
+        let (ca, cb) = (DVec3::new(0.9, 0.4, 0.1), DVec3::new(0.1, 0.5, 0.9));
+        let (a, b) = (material(&mut s, ca), material(&mut s, cb));
+        let ta = [
+            DVec2::new(2.0, 3.0),
+            DVec2::new(17.3, 4.1),
+            DVec2::new(6.5, 19.7),
+        ];
+        let tb = [
+            DVec2::new(8.0, 2.0),
+            DVec2::new(22.0, 12.0),
+            DVec2::new(5.0, 15.0),
+        ];
+        let (first, second) = if flip {
+            ((tb, cb, b), (ta, ca, a))
+        } else {
+            ((ta, ca, a), (tb, cb, b))
+        };
+        for (t, _, m) in [first, second] {
+            let w: Vec<DVec3> = t.iter().map(|&f| at_depth(&frame, f, 4.0)).collect();
+            s.add_polygon(&w, m).unwrap();
+        }
+        let tris = [(first.0, first.1), (second.0, second.1)];
+        let out = beam(&s, flat(1, 0), 16);
+        for j in 0..24 {
+            for i in 0..24 {
+                let want = reference_pixel(&tris, i, j);
+                let got = out.image.rgb[(j * 24 + i) as usize];
+                for k in 0..3 {
+                    let d = (f64::from(got[k]) - want[k]).abs();
+                    assert!(
+                        d <= 1e-6,
+                        "flip {flip}: pixel ({i}, {j}): {got:?} vs {want}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// Thousands of sub-pixel triangles: the fallback takes over there, and the image still
+/// converges to dense point rays as the fallback's spp grows.
+#[test]
+fn subpixel_triangles_fall_back_and_converge() {
+    let (mut s, frame) = stability_scene();
+    let mut rng = Rng::new(9, 9);
+    let back = material(&mut s, DVec3::splat(0.4));
+    let mats: Vec<u32> = (0..8)
+        .map(|_| {
+            let a = random_albedo(&mut rng);
+            material(&mut s, a)
+        })
+        .collect();
+    // 70 x 70 cells of 0.1 pixel over film [8, 15]^2, one small triangle per cell
+    // (reaching a little into the neighbour cells), at random depths.
+    let cells = 70;
+    for cy in 0..cells {
+        for cx in 0..cells {
+            let o = DVec2::new(8.0 + 0.1 * f64::from(cx), 8.0 + 0.1 * f64::from(cy));
+            let mut v = || o + DVec2::new(0.14 * rng.next_f64(), 0.14 * rng.next_f64());
+            let t = [v(), v(), v()];
+            let d = 3.0 + rng.next_f64();
+            let m = mats[(rng.next_u32() % 8) as usize];
+            let w: Vec<DVec3> = t.iter().map(|&f| at_depth(&frame, f, d)).collect();
+            s.add_polygon(&w, m);
+        }
+    }
+    assert!(s.triangles.len() > 4000, "{}", s.triangles.len());
+    let f = |x: f64, y: f64| at_depth(&frame, DVec2::new(x, y), 6.0);
+    s.add_polygon(
+        &[f(-1.0, -1.0), f(25.0, -1.0), f(25.0, 25.0), f(-1.0, 25.0)],
+        back,
+    );
+    let reference = rays(&s, flat(DENSE_SPP, 1));
+    let mut errors = Vec::new();
+    for spp in [4, 64, 1024] {
+        let b = beam(&s, flat(spp, 0), 16);
+        // Every pixel wholly inside the dense block falls back; pixels far from it do not.
+        for j in 9..14 {
+            for i in 9..14 {
+                assert_eq!(b.fallback[(j * 24 + i) as usize], 1.0, "pixel ({i}, {j})");
+            }
+        }
+        for j in 0..24 {
+            for i in 0..24 {
+                if !(6..=16).contains(&i) || !(6..=16).contains(&j) {
+                    assert_eq!(b.fallback[(j * 24 + i) as usize], 0.0, "pixel ({i}, {j})");
+                }
+            }
+        }
+        assert!(b.stats.fallbacks >= 25, "{:?}", b.stats);
+        errors.push(rmse(&b.image, &reference));
+    }
+    assert!(
+        errors[2] < errors[1] && errors[1] < errors[0],
+        "RMSE at fallback spp 4, 64, 1024: {errors:?}"
+    );
+}
+
+// ---------------------------------------------------------------------------------------
+// Full shading and determinism.
+// ---------------------------------------------------------------------------------------
+
+fn full(spp: u32, seed: u64) -> RenderOptions {
+    RenderOptions {
+        spp,
+        light_samples: 1,
+        shading: Shading::Full,
+        seed,
+        ..RenderOptions::default()
+    }
+}
+
+/// The beam's full-shading error is quadrature plus light sampling only (coverage is
+/// exact): at equal samples per pixel it is at most the point-ray error, whose variance has
+/// the same shading part plus the coverage part; and it falls as the samples grow.
+#[test]
+fn full_shading_cornell_within_point_ray_error() {
+    let scene = cornell(24);
+    let reference = rays(&scene, full(4096, 77));
+    let mut beam_err = Vec::new();
+    for spp in [4, 16, 64] {
+        let b = beam(&scene, full(spp, 0), 16);
+        assert_eq!(b.stats.fallbacks, 0, "{:?}", b.stats);
+        let eb = rmse(&b.image, &reference);
+        let er = rmse(&rays(&scene, full(spp, 0)), &reference);
+        eprintln!("full shading spp {spp}: beam RMSE {eb:.5}, ray RMSE {er:.5}");
+        assert!(eb <= er, "spp {spp}: beam RMSE {eb} > ray RMSE {er}");
+        beam_err.push(eb);
+    }
+    assert!(
+        beam_err[2] < beam_err[1] && beam_err[1] < beam_err[0],
+        "beam RMSE at 4, 16, 64 spp: {beam_err:?}"
+    );
+}
+
+fn assert_same_bits(a: &BeamRendered, b: &BeamRendered, name: &str) {
+    let bits = |r: &BeamRendered| -> Vec<u32> {
+        r.image
+            .rgb
+            .iter()
+            .flatten()
+            .chain(&r.image.depth)
+            .chain(&r.fallback)
+            .chain(&r.regions)
+            .map(|v| v.to_bits())
+            .collect()
+    };
+    assert!(bits(a) == bits(b), "{name}: 1 and 2 threads differ");
+    assert_eq!(a.stats, b.stats, "{name}");
+    assert_eq!(a.image.counts, b.image.counts, "{name}");
+}
+
+#[test]
+fn one_and_two_threads_give_the_same_bits() {
+    let scene = cornell(24);
+    let ctx = RenderContext::new(&scene, full(4, 0)).unwrap();
+    let one = render_with_threads(&ctx, 1, &no_progress).unwrap();
+    let two = render_with_threads(&ctx, 2, &no_progress).unwrap();
+    assert_same_bits(&one, &two, "cornell full");
+    let scene = soup(4, 32, 80);
+    let ctx = RenderContext::new(&scene, flat(4, 0)).unwrap();
+    let one = render_with_threads(&ctx, 1, &no_progress).unwrap();
+    let two = render_with_threads(&ctx, 2, &no_progress).unwrap();
+    assert_same_bits(&one, &two, "soup flat");
+}
