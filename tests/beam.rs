@@ -602,6 +602,44 @@ fn stability_camera_inside_closed_box() {
     }
 }
 
+/// Triangles whose planes pass through the eye (seen edge-on: no area) in front of a wall.
+#[test]
+fn stability_edge_on_triangles() {
+    let (mut s, frame) = stability_scene();
+    let (a, b) = (
+        material(&mut s, DVec3::splat(0.9)),
+        material(&mut s, DVec3::splat(0.3)),
+    );
+    let f = |x: f64, y: f64, d: f64| at_depth(&frame, DVec2::new(x, y), d);
+    // Each vertex on the film line x = 7.5 (a plane through the eye) or y = 12, at
+    // different depths; one more on a pixel border line x = 16.
+    s.add_polygon(&[f(7.5, 2.0, 2.0), f(7.5, 20.0, 3.0), f(7.5, 9.0, 5.0)], a);
+    s.add_polygon(
+        &[f(2.0, 12.0, 2.5), f(21.0, 12.0, 2.0), f(9.0, 12.0, 6.0)],
+        a,
+    );
+    s.add_polygon(
+        &[f(16.0, 1.0, 2.5), f(16.0, 22.0, 2.0), f(16.0, 5.0, 6.0)],
+        a,
+    );
+    s.add_polygon(
+        &[
+            f(-1.0, -1.0, 7.0),
+            f(25.0, -1.0, 7.0),
+            f(25.0, 25.0, 7.0),
+            f(-1.0, 25.0, 7.0),
+        ],
+        b,
+    );
+    let out = check_against_dense(&s, 4, "edge-on");
+    // Edge-on triangles cover nothing: the wall everywhere.
+    for px in &out.image.rgb {
+        for c in px {
+            assert!((f64::from(*c) - 0.3).abs() <= 1e-6, "{px:?}");
+        }
+    }
+}
+
 /// Two coplanar overlapping polygons: where both are seen, the lower polygon index wins
 /// (the beam's tie rule; the point-ray renderer's choice between exactly tied hits depends
 /// on rounding of each triangle's t, so the rule is tested directly against the exact
@@ -739,8 +777,11 @@ fn full_shading_cornell_within_point_ray_error() {
         assert!(eb <= er, "spp {spp}: beam RMSE {eb} > ray RMSE {er}");
         beam_err.push(eb);
     }
+    // Light sampling is Monte Carlo over the quadrature points: the error falls about as
+    // spp^-1/2 (a factor 2 per 4x samples; at least 1.5 asked). A coverage error would not
+    // fall with spp and would stop this.
     assert!(
-        beam_err[2] < beam_err[1] && beam_err[1] < beam_err[0],
+        beam_err[1] < beam_err[0] / 1.5 && beam_err[2] < beam_err[1] / 1.5,
         "beam RMSE at 4, 16, 64 spp: {beam_err:?}"
     );
 }

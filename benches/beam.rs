@@ -1,0 +1,143 @@
+//! The beam renderer against point rays on the Cornell box (default scene) at 512 x 512, flat
+//! and full shading (one area light, light_samples 1): the beam render and point rays at
+//! 1, 4, 16, 64 spp, each timed by criterion; each one's RMSE against a 4096-spp point-ray
+//! reference is computed once in the setup and printed (eprintln).
+//!
+//! The reference is cached as an EXR under `target/beam-bench/`, keyed by scene, size and
+//! options; delete it to recompute. In criterion's test mode (`cargo test --all-targets`,
+//! `--test`) the image is 32 x 32 and the reference 64 spp, not cached.
+use criterion::{Criterion, criterion_group, criterion_main};
+use std::hint::black_box;
+use std::path::PathBuf;
+use svazek::beamtrace::{BeamParams, render_with};
+use svazek::load::default_scene;
+use svazek::output::Image;
+use svazek::raytrace::{Rendered, render};
+use svazek::scene::Scene;
+use svazek::shading::{RenderContext, RenderOptions, Shading};
+
+fn no_progress(_: u64) {}
+
+/// Criterion's test mode: `--test`, or no `--bench` (what `cargo test` passes).
+fn test_mode() -> bool {
+    let args: Vec<String> = std::env::args().collect();
+    args.iter().any(|a| a == "--test") || !args.iter().any(|a| a == "--bench")
+}
+
+fn opts(shading: Shading, spp: u32, seed: u64) -> RenderOptions {
+    RenderOptions {
+        spp,
+        light_samples: 1,
+        shading,
+        seed,
+        ..RenderOptions::default()
+    }
+}
+
+fn to_image(r: &Rendered) -> Image {
+    Image {
+        width: r.width,
+        height: r.height,
+        rgb: r.rgb.clone(),
+        layers: Vec::new(),
+    }
+}
+
+fn rmse(a: &[[f32; 3]], b: &[[f32; 3]]) -> f64 {
+    let mut s = 0.0;
+    for (p, q) in a.iter().zip(b) {
+        for k in 0..3 {
+            let d = f64::from(p[k]) - f64::from(q[k]);
+            s += d * d;
+        }
+    }
+    (s / (3 * a.len()) as f64).sqrt()
+}
+
+/// The point-ray reference, from the cache when present (only outside test mode).
+fn reference(scene: &Scene, o: RenderOptions, name: &str) -> Vec<[f32; 3]> {
+    let key = format!(
+        "cornell-default-{}x{}-{:?}-spp{}-ls{}-seed{}.exr",
+        scene.width, scene.height, o.shading, o.spp, o.light_samples, o.seed
+    );
+    let path: PathBuf = [env!("CARGO_MANIFEST_DIR"), "target", "beam-bench", &key]
+        .iter()
+        .collect();
+    let cache = !test_mode();
+    if cache && let Ok(img) = Image::read(&path) {
+        if (img.width, img.height) == (scene.width, scene.height) {
+            eprintln!("{name}: reference from {}", path.display());
+            return img.rgb;
+        }
+    }
+    eprintln!("{name}: rendering the {}-spp reference ...", o.spp);
+    let ctx = RenderContext::new(scene, o).unwrap();
+    let r = render(&ctx, &no_progress);
+    if cache {
+        let _ = std::fs::create_dir_all(path.parent().unwrap());
+        if let Err(e) = to_image(&r).write_exr(&path) {
+            eprintln!("{name}: cannot cache the reference: {e}");
+        }
+    }
+    r.rgb
+}
+
+fn bench_shading(c: &mut Criterion, shading: Shading, name: &str) {
+    let size = if test_mode() { 32 } else { 512 };
+    let ref_spp = if test_mode() { 64 } else { 4096 };
+    let mut scene = default_scene().unwrap();
+    scene.width = size;
+    scene.height = size;
+    let want = reference(&scene, opts(shading, ref_spp, 4096), name);
+    // The beam at equal light samples: quadrature density 4 points per pixel area (full
+    // shading); flat shading does not use it.
+    let beam_ctx = RenderContext::new(&scene, opts(shading, 4, 0)).unwrap();
+    let params = BeamParams::default();
+    let b = render_with(&beam_ctx, &params, &no_progress);
+    eprintln!(
+        "{name} {size}x{size}: beam RMSE {:.6} (fallback pixels {}, regions {})",
+        rmse(&b.image.rgb, &want),
+        b.stats.fallbacks,
+        b.stats.regions
+    );
+    let ray_ctx: Vec<(u32, RenderContext)> = [1, 4, 16, 64]
+        .iter()
+        .map(|&spp| {
+            (
+                spp,
+                RenderContext::new(&scene, opts(shading, spp, 0)).unwrap(),
+            )
+        })
+        .collect();
+    for (spp, ctx) in &ray_ctx {
+        let r = render(ctx, &no_progress);
+        eprintln!(
+            "{name} {size}x{size}: ray {spp} spp RMSE {:.6}",
+            rmse(&r.rgb, &want)
+        );
+    }
+    let mut g = c.benchmark_group(format!("beam_{name}"));
+    g.sample_size(10);
+    g.warm_up_time(std::time::Duration::from_millis(500));
+    g.measurement_time(std::time::Duration::from_secs(2));
+    g.bench_function("beam", |bn| {
+        bn.iter(|| black_box(render_with(black_box(&beam_ctx), &params, &no_progress)))
+    });
+    for (spp, ctx) in &ray_ctx {
+        g.bench_function(format!("ray_{spp}spp"), |bn| {
+            bn.iter(|| black_box(render(black_box(ctx), &no_progress)))
+        });
+    }
+    g.finish();
+}
+
+fn flat(c: &mut Criterion) {
+    bench_shading(c, Shading::Flat, "flat");
+}
+
+fn full(c: &mut Criterion) {
+    bench_shading(c, Shading::Full, "full");
+}
+
+criterion_group!(benches, flat, full);
+criterion_main!(benches);
