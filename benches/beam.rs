@@ -64,11 +64,12 @@ fn reference(scene: &Scene, o: RenderOptions, name: &str) -> Vec<[f32; 3]> {
         .iter()
         .collect();
     let cache = !test_mode();
-    if cache && let Ok(img) = Image::read(&path) {
-        if (img.width, img.height) == (scene.width, scene.height) {
-            eprintln!("{name}: reference from {}", path.display());
-            return img.rgb;
-        }
+    if cache
+        && let Ok(img) = Image::read(&path)
+        && (img.width, img.height) == (scene.width, scene.height)
+    {
+        eprintln!("{name}: reference from {}", path.display());
+        return img.rgb;
     }
     eprintln!("{name}: rendering the {}-spp reference ...", o.spp);
     let ctx = RenderContext::new(scene, o).unwrap();

@@ -274,6 +274,75 @@ fn flat_parallel_triangles_match_exact_clipping() {
     }
 }
 
+/// A non-square image whose sides are not multiples of the tile.
+#[test]
+fn flat_parallel_triangles_odd_image_and_tiles() {
+    let (w, h) = (19, 13);
+    let (scene, tris) = parallel_scene(42, w, h, 12);
+    for tile in [3, 7, 16] {
+        let b = beam(&scene, flat(1, 0), tile);
+        for j in 0..h {
+            for i in 0..w {
+                let want = reference_pixel(&tris, i, j);
+                let got = b.image.rgb[(j * w + i) as usize];
+                for k in 0..3 {
+                    let d = (f64::from(got[k]) - want[k]).abs();
+                    assert!(
+                        d <= 1e-6,
+                        "tile {tile}: pixel ({i}, {j}): {got:?} vs {want}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// Bad or extreme input: an empty scene is black; huge and tiny coordinates give finite
+/// values and no panic.
+#[test]
+fn extreme_inputs_do_not_panic() {
+    let s = Scene::new(camera(), 8, 8);
+    let b = beam(&s, flat(1, 0), 16);
+    assert!(b.image.rgb.iter().flatten().all(|&c| c == 0.0));
+    let mut s = Scene::new(camera(), 8, 8);
+    let m = material(&mut s, DVec3::splat(0.5));
+    let p = DVec3::new;
+    s.add_polygon(
+        &[
+            p(-1e150, -1e150, 1e150),
+            p(1e150, -1e150, 1e150),
+            p(0.0, 1e150, 1e150),
+        ],
+        m,
+    );
+    s.add_polygon(
+        &[
+            p(0.0, 0.0, 1e-150),
+            p(1e-150, 0.0, 1e-150),
+            p(0.0, 1e-150, 1e-150),
+        ],
+        m,
+    );
+    s.add_polygon(
+        &[p(0.0, 0.0, 3.0), p(1e-12, 0.0, 3.0), p(0.0, 1e-12, 3.0)],
+        m,
+    );
+    for shading in [Shading::Flat, Shading::Full] {
+        let o = RenderOptions {
+            shading,
+            ..flat(4, 0)
+        };
+        let b = beam(&s, o, 16);
+        assert!(
+            b.image
+                .rgb
+                .iter()
+                .flatten()
+                .all(|c| (0.0..=1.0).contains(c))
+        );
+    }
+}
+
 /// The reference itself: a pixel-aligned square split into two triangles covers exactly
 /// the pixels inside it, and a triangle behind another is hidden.
 #[test]
@@ -599,6 +668,36 @@ fn stability_camera_inside_closed_box() {
                 "pixel {n}: {c} (background seen)"
             );
         }
+    }
+}
+
+/// Random interpenetrating triangles around the eye: many cross the camera plane.
+#[test]
+fn stability_random_triangles_around_eye() {
+    for seed in 0..3 {
+        let (mut s, _) = stability_scene();
+        let mut rng = Rng::new(seed, 5);
+        let count = 12;
+        for _ in 0..count {
+            let c = DVec3::new(
+                2.0 * rng.next_f64() - 1.0,
+                2.0 * rng.next_f64() - 1.0,
+                3.0 * rng.next_f64() - 1.0,
+            );
+            let mut v = || {
+                c + DVec3::new(
+                    3.0 * rng.next_f64() - 1.5,
+                    3.0 * rng.next_f64() - 1.5,
+                    3.0 * rng.next_f64() - 1.5,
+                )
+            };
+            let t = [v(), v(), v()];
+            let albedo = random_albedo(&mut rng);
+            let m = material(&mut s, albedo);
+            s.add_polygon(&t, m);
+        }
+        // 3 edges per triangle and at most one intersection line per pair.
+        check_against_dense(&s, 3 * count + count * (count - 1) / 2, "around the eye");
     }
 }
 
