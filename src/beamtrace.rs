@@ -22,7 +22,7 @@
 use crate::gather::Gather;
 use crate::kdtree::Ray;
 use crate::raytrace::{Rendered, pixel_depth, render_pixel, sanitise};
-use crate::sampling::{Purpose, Rng};
+use crate::sampling::{Purpose, Rng, grid_dims};
 use crate::shading::{RayCounts, RenderContext, Scratch, Shading, shade_hit};
 use beams::beam::{Beam, Frame};
 use beams::clip::project_polygon;
@@ -430,7 +430,7 @@ impl Square<'_, '_> {
             let id = self.facets[c as usize].id;
             for j in y0..y1 {
                 for i in x0..x1 {
-                    let l = self.shade_region(id, i, j, &pixel_triangles(i, j), 1.0);
+                    let l = self.shade_pixel(id, i, j);
                     let at = self.buf.at(i, j);
                     self.buf.rgb[at] = l;
                     self.buf.regions[at] = 1.0;
@@ -476,10 +476,12 @@ impl Square<'_, '_> {
             match self.work.partitioner.partition(&section, &local) {
                 Ok(part) => {
                     let mut l = DVec3::ZERO;
+                    // One generator for the pixel: its regions draw independent light samples.
+                    let mut rng = Rng::for_pixel(self.ctx.opts.seed, i, j, Purpose::Other);
                     for r in &part.regions {
                         self.stats.regions += 1;
                         if let Some(id) = r.id {
-                            l += self.shade_region(id, i, j, &r.triangles, r.area);
+                            l += self.shade_region(id, &r.triangles, r.area, &mut rng);
                         }
                     }
                     self.buf.rgb[at] = l;
@@ -495,10 +497,37 @@ impl Square<'_, '_> {
         }
     }
 
+    /// The box-filtered radiance of pixel (i, j) wholly covered by polygon `poly`: the
+    /// midpoint rule on the `spp` cells of the point renderer's stratification grid
+    /// ([`grid_dims`]), so a covered pixel costs as many shaded points as a point-ray pixel;
+    /// one point (the centre) with flat shading, which is constant over the polygon.
+    fn shade_pixel(&mut self, poly: u32, i: u32, j: u32) -> DVec3 {
+        let ctx = self.ctx;
+        let n = if ctx.opts.shading == Shading::Flat {
+            1
+        } else {
+            ctx.opts.spp.max(1)
+        };
+        let (nx, ny) = grid_dims(n);
+        let mut rng = Rng::for_pixel(ctx.opts.seed, i, j, Purpose::Other);
+        let mut sum = DVec3::ZERO;
+        for cy in 0..ny {
+            for cx in 0..nx {
+                let p = DVec2::new(
+                    f64::from(i) + (f64::from(cx) + 0.5) / f64::from(nx),
+                    f64::from(j) + (f64::from(cy) + 0.5) / f64::from(ny),
+                );
+                sum += self.shade_film_point(poly, p, &mut rng);
+            }
+        }
+        sum / f64::from(nx * ny)
+    }
+
     /// The integral over a region (film triangles `tris` of total area `area`, pixel units)
     /// of the radiance of polygon `poly` seen through it; the pixel's area is 1, so this is
-    /// the region's contribution to the box-filtered value of pixel (i, j).
-    fn shade_region(&mut self, poly: u32, i: u32, j: u32, tris: &[[DVec2; 3]], area: f64) -> DVec3 {
+    /// the region's contribution to the box-filtered value of its pixel. `rng` is the
+    /// pixel's generator (light samples).
+    fn shade_region(&mut self, poly: u32, tris: &[[DVec2; 3]], area: f64, rng: &mut Rng) -> DVec3 {
         let ctx = self.ctx;
         let flat = ctx.opts.shading == Shading::Flat;
         // Flat shading is constant over a polygon's visible side: one point per triangle.
@@ -507,7 +536,6 @@ impl Square<'_, '_> {
         } else {
             f64::from(ctx.opts.spp.max(1))
         };
-        let mut rng = Rng::for_pixel(ctx.opts.seed, i, j, Purpose::Other);
         let (mut sum, mut wsum) = (DVec3::ZERO, 0.0);
         for t in tris {
             let ta = 0.5 * (t[1] - t[0]).perp_dot(t[2] - t[0]).abs();
@@ -526,11 +554,11 @@ impl Square<'_, '_> {
                     let (fa, fb) = (f64::from(a), f64::from(b));
                     // The upward sub-triangle (a, b) and, where it exists, the downward one.
                     let up = t[0] + e1 * (fa + 1.0 / 3.0) + e2 * (fb + 1.0 / 3.0);
-                    sum += sub * self.shade_film_point(poly, up, &mut rng);
+                    sum += sub * self.shade_film_point(poly, up, rng);
                     wsum += sub;
                     if a + b + 1 < k {
                         let down = t[0] + e1 * (fa + 2.0 / 3.0) + e2 * (fb + 2.0 / 3.0);
-                        sum += sub * self.shade_film_point(poly, down, &mut rng);
+                        sum += sub * self.shade_film_point(poly, down, rng);
                         wsum += sub;
                     }
                 }
@@ -554,18 +582,6 @@ impl Square<'_, '_> {
 /// Most midpoint subdivision levels of a region triangle (4^6 = 4096 points per triangle):
 /// a cap on work, reached only with very large `spp`.
 const MAX_SUBDIVISION: f64 = 6.0;
-
-/// The unit pixel square (i, j) as two counter-clockwise triangles.
-fn pixel_triangles(i: u32, j: u32) -> [[DVec2; 3]; 2] {
-    let (x, y) = (f64::from(i), f64::from(j));
-    let (a, b, c, d) = (
-        DVec2::new(x, y),
-        DVec2::new(x + 1.0, y),
-        DVec2::new(x + 1.0, y + 1.0),
-        DVec2::new(x, y + 1.0),
-    );
-    [[a, b, c], [a, c, d]]
-}
 
 /// Radiance of polygon `poly` seen through film point `p`.
 fn shade_film_point(
