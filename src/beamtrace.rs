@@ -261,12 +261,15 @@ fn render_tile(
     let mut counts = RayCounts::default();
     let mut stats = BeamStats::default();
     let (fx0, fy0, fx1, fy1) = (f64::from(x0), f64::from(y0), f64::from(x1), f64::from(y1));
-    match rect_beam(ctx, fx0, fy0, fx1, fy1) {
+    // The beam reaches a little past the tile, so facets covering the tile are not clipped
+    // to its border (tol::BEAM_TILE_MARGIN_PX).
+    let m = tol::BEAM_TILE_MARGIN_PX;
+    match rect_beam(ctx, fx0 - m, fy0 - m, fx1 + m, fy1 + m) {
         Some(beam) => {
             stats.tile_beams += 1;
             let culler = BeamCuller::new(&beam);
             work.gather.collect(&ctx.kd, |b| culler.classify(b));
-            // Project every candidate into the film frame, clipped to the tile.
+            // Project every candidate into the film frame, clipped to the grown tile.
             work.facets.clear();
             for &t in &work.gather.tris {
                 let tri = ctx.kd.triangle(t);
@@ -390,7 +393,7 @@ struct Square<'a, 'c> {
     ctx: &'a RenderContext<'c>,
     params: &'a BeamParams,
     work: &'a mut Work,
-    /// The tile's facets, in the film frame, clipped to the tile.
+    /// The tile's facets, in the film frame, clipped to the tile grown by the margin.
     facets: &'a [Facet],
     buf: &'a mut TileBuf,
     counts: &'a mut RayCounts,

@@ -885,6 +885,72 @@ fn full_shading_cornell_within_point_ray_error() {
     );
 }
 
+/// Full shading under a point light has no sampling noise (shadow rays only), so the beam's
+/// error is its quadrature error alone: a covered pixel uses the midpoint rule on the spp
+/// cells (exactly spp shaded points), second order in the cell size h, so going from 2 x 2
+/// to 8 x 8 cells divides the error by about 16 (at least 8 asked). Reference: the closed
+/// form albedo / pi * I cos / r^2 integrated on 64 x 64 midpoint cells per pixel.
+#[test]
+fn full_shading_point_light_quadrature_converges() {
+    let (mut s, frame) = stability_scene();
+    let albedo = 0.6;
+    let m = material(&mut s, DVec3::splat(albedo));
+    let depth = 3.0;
+    let f = |x: f64, y: f64| at_depth(&frame, DVec2::new(x, y), depth);
+    // One triangle over the whole image (a quad's diagonal would be partitioned: a covered
+    // square needs one facet containing it).
+    s.add_polygon(&[f(-2.0, -2.0), f(60.0, -2.0), f(-2.0, 60.0)], m)
+        .unwrap();
+    let (light, intensity) = (DVec3::new(0.4, 0.3, 1.0), 2.0);
+    s.add_point_light(light, DVec3::splat(intensity));
+    let radiance = |fx: f64, fy: f64| {
+        let x = at_depth(&frame, DVec2::new(fx, fy), depth);
+        let d = light - x;
+        let r2 = d.length_squared();
+        let cos = d.z.abs() / r2.sqrt();
+        albedo / std::f64::consts::PI * intensity * cos / r2
+    };
+    let cells = 64;
+    let mut want = Vec::new();
+    for j in 0..24 {
+        for i in 0..24 {
+            let mut sum = 0.0;
+            for cy in 0..cells {
+                for cx in 0..cells {
+                    let h = 1.0 / f64::from(cells);
+                    sum += radiance(
+                        f64::from(i) + (f64::from(cx) + 0.5) * h,
+                        f64::from(j) + (f64::from(cy) + 0.5) * h,
+                    );
+                }
+            }
+            want.push(sum / f64::from(cells * cells));
+        }
+    }
+    let mut errs = Vec::new();
+    for spp in [4, 64] {
+        let b = beam(&s, full(spp, 0), 16);
+        assert_eq!(b.stats.partitions, 0, "{:?}", b.stats);
+        assert_eq!(
+            b.stats.quad_points,
+            u64::from(spp) * 24 * 24,
+            "{:?}",
+            b.stats
+        );
+        let mut worst: f64 = 0.0;
+        for (px, w) in b.image.rgb.iter().zip(&want) {
+            for c in px {
+                worst = worst.max((f64::from(*c) - w).abs() / w);
+            }
+        }
+        errs.push(worst);
+    }
+    eprintln!("point light quadrature: max relative error at 4, 64 spp: {errs:?}");
+    assert!(errs[0] < 1e-2, "{errs:?}");
+    // f32 output limits the second figure to ~1e-7 relative.
+    assert!(errs[1] < (errs[0] / 8.0).max(1e-6), "{errs:?}");
+}
+
 fn assert_same_bits(a: &BeamRendered, b: &BeamRendered, name: &str) {
     let bits = |r: &BeamRendered| -> Vec<u32> {
         r.image

@@ -145,3 +145,13 @@ pub const PARTITION_AREA_REL: f64 = 1e-9;
 /// input: squares and cross products of them must stay finite (1e100^2 < f64::MAX = 1.8e308), and
 /// spade refuses coordinates beyond about 3e60 anyway.
 pub const PARTITION_MAX_COORD: f64 = 1e100;
+
+// ---- beam renderer (src/beamtrace.rs) ----
+
+/// Margin (pixels) by which a tile beam's section extends past its tile when its facets are
+/// projected and clipped. Without it a facet covering the tile is clipped exactly to the tile's
+/// border, and the rounding of that clip leaves the border corners a few ulps outside it: every
+/// square on the tile border fails the "one facet covers it" test and is split down to pixels
+/// that are partitioned for nothing. Any margin well above rounding (~1e-12 px) works; half a
+/// pixel keeps the extra candidates few (facets are still culled against the beam).
+pub const BEAM_TILE_MARGIN_PX: f64 = 0.5;
