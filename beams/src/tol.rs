@@ -175,3 +175,13 @@ pub const ROUND_LIGHT_INSIDE_REL: f64 = 1e-9;
 /// the tile's facets are clipped to (a facet edge on the section boundary is legal but pointless
 /// work). 1e-6 of a tile is far above rounding and adds < 1e-5 of the tile area.
 pub const CONE_TILE_PAD_REL: f64 = 1e-6;
+
+// ---- beam renderer (src/beamtrace.rs) ----
+
+/// Margin (pixels) by which a tile beam's section extends past its tile when its facets are
+/// projected and clipped. Without it a facet covering the tile is clipped exactly to the tile's
+/// border, and the rounding of that clip leaves the border corners a few ulps outside it: every
+/// square on the tile border fails the "one facet covers it" test and is split down to pixels
+/// that are partitioned for nothing. Any margin well above rounding (~1e-12 px) works; half a
+/// pixel keeps the extra candidates few (facets are still culled against the beam).
+pub const BEAM_TILE_MARGIN_PX: f64 = 0.5;
