@@ -97,7 +97,7 @@ pub struct SweepArgs {
     pub seed: u64,
     /// Soft shadows: point rays with 1, 4, 16, ... light samples up to this (0: leave the
     /// comparison out), against exact shadow beams, all at --shadow-spp.
-    #[arg(long = "max-light-samples", default_value_t = 1024,
+    #[arg(long = "max-light-samples", default_value_t = 256,
           value_parser = clap::value_parser!(u32).range(0..=i64::from(MAX_SAMPLES)))]
     pub max_light_samples: u32,
     #[arg(long = "shadow-spp", default_value_t = 4,

@@ -312,8 +312,8 @@ pub fn run(cfg: &SweepConfig, scene: &Scene, log: &mut dyn FnMut(&str)) -> Resul
     // against the same reference; then, in a chart of their own, point rays at `shadow_spp`
     // with 1, 4, 16, ... light samples against exact shadows at the same spp. Those share
     // their film samples (same seed: the pixel's generator draws the film positions first),
-    // so their reference is a render with the same film samples and `reference_spp / spp`
-    // light samples: only the shadow error is left.
+    // so their reference is a render with the same film samples and max(`reference_spp /
+    // spp`, 4 x `max_light_samples`) light samples: only the shadow error is left.
     let has_area = scene
         .lights
         .iter()
@@ -339,7 +339,9 @@ pub fn run(cfg: &SweepConfig, scene: &Scene, log: &mut dyn FnMut(&str)) -> Resul
     write_outputs(cfg, scene, "sweep", &what, &series, log)?;
     if shadows {
         let spp = cfg.shadow_spp;
-        let ref_ls = (cfg.reference_spp / spp).max(1);
+        // At least 4x the largest measured light-sample count, so that no measured render
+        // is (nearly) the reference itself.
+        let ref_ls = (cfg.reference_spp / spp).max(4 * cfg.max_light_samples);
         let shadow_cfg = SweepConfig {
             base: RenderOptions {
                 light_samples: ref_ls,

@@ -22,7 +22,8 @@ fn sweep_writes_csv_and_charts_and_caches_the_reference() {
                 "--max-spp",
                 "16",
             ])
-            .args(["--reference-spp", "64", "--beam-spp", "1,4", "--out-dir"])
+            .args(["--reference-spp", "64", "--beam-spp", "1,4"])
+            .args(["--max-light-samples", "16", "--out-dir"])
             .arg(&dir)
             .output()
             .unwrap()
@@ -34,8 +35,8 @@ fn sweep_writes_csv_and_charts_and_caches_the_reference() {
     let csv = std::fs::read_to_string(dir.join("sweep.csv")).unwrap();
     let rows: Vec<&str> = csv.lines().collect();
     assert_eq!(rows[0], svazek::chart::CSV_HEADER);
-    // 1, 4, 16 spp point rays and two beam densities.
-    assert_eq!(rows.len(), 1 + 3 + 2, "{csv}");
+    // 1, 4, 16 spp point rays, two beam densities, the same with exact shadows.
+    assert_eq!(rows.len(), 1 + 3 + 2 + 2, "{csv}");
     for r in &rows[1..] {
         let f: Vec<&str> = r.split(',').collect();
         assert_eq!(f.len(), 7, "{r}");
@@ -47,7 +48,20 @@ fn sweep_writes_csv_and_charts_and_caches_the_reference() {
     // Point-ray error falls from 1 to 16 spp.
     let rmse = |k: usize| rows[k].split(',').nth(4).unwrap().parse::<f64>().unwrap();
     assert!(rmse(3) < rmse(1), "{csv}");
-    for f in ["sweep.svg", "sweep.png"] {
+    // The soft-shadow comparison: 1, 4, 16 light samples and exact, on shared film samples;
+    // exact is closer to the many-sample reference than one light sample.
+    let csv = std::fs::read_to_string(dir.join("sweep-shadows.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().collect();
+    assert_eq!(rows.len(), 1 + 3 + 1, "{csv}");
+    // The method names hold a comma (quoted): read the numbers from the end of the row.
+    let rmse = |k: usize| rows[k].rsplit(',').nth(2).unwrap().parse::<f64>().unwrap();
+    assert!(rmse(4) < rmse(1), "{csv}");
+    for f in [
+        "sweep.svg",
+        "sweep.png",
+        "sweep-shadows.svg",
+        "sweep-shadows.png",
+    ] {
         assert!(std::fs::metadata(dir.join(f)).unwrap().len() > 1000, "{f}");
     }
     // A second sweep reuses the cached reference.
