@@ -390,9 +390,9 @@ fn shadowed(ctx: &RenderContext, origin: DVec3, target: DVec3, counts: &mut RayC
 
 /// Radiance leaving visible point `point` of triangle `tri` toward the viewer: `normal` is the
 /// triangle's geometric normal (any orientation), `wo` points from the surface toward the
-/// viewer. Full shading: emission (if `point` is on an emitter's front) plus albedo / pi times
-/// the irradiance on the side facing `wo`. Flat shading: albedo, or the emission for an
-/// emitter's front.
+/// viewer. An emitter shows its emission from its front and black from its back, in both
+/// modes (it reflects nothing). Other surfaces: full shading, albedo / pi times the
+/// irradiance on the side facing `wo`; flat shading, the albedo.
 #[allow(clippy::too_many_arguments)]
 pub fn shade_hit(
     ctx: &RenderContext,
@@ -408,30 +408,26 @@ pub fn shade_hit(
     let polygon = scene.tri_polygon[tri as usize];
     let poly = &scene.polygons[polygon as usize];
     let mat = &scene.materials[poly.material as usize];
-    // Emission is one-sided: the front is the side the polygon's normal points to.
-    let front = poly.normal.dot(wo) > 0.0;
-    let emitted = if mat.is_emissive() && front {
-        mat.emission
-    } else {
-        DVec3::ZERO
-    };
+    // CONVENTIONS.md: an emitter is seen as its radiance from its front (the side its normal
+    // points to) and black from its back, in both shading modes; it reflects nothing.
+    if mat.is_emissive() {
+        return if poly.normal.dot(wo) > 0.0 {
+            mat.emission
+        } else {
+            DVec3::ZERO
+        };
+    }
     match ctx.opts.shading {
-        Shading::Flat => {
-            if mat.is_emissive() && front {
-                emitted
-            } else {
-                mat.albedo
-            }
-        }
+        Shading::Flat => mat.albedo,
         Shading::Full => {
             // Two-sided Lambertian: use the normal on the viewer's side.
             let n = normal.normalize_or_zero();
             let n = if n.dot(wo) < 0.0 { -n } else { n };
             if n == DVec3::ZERO {
-                return emitted;
+                return DVec3::ZERO;
             }
             let e = irradiance(ctx, point, n, Some(polygon), rng, scratch, counts);
-            emitted + mat.albedo * (1.0 / PI) * e
+            mat.albedo * (1.0 / PI) * e
         }
     }
 }
@@ -487,7 +483,7 @@ mod tests {
     }
 
     #[test]
-    fn emitter_front_emits_and_back_reflects() {
+    fn emitter_front_emits_and_back_is_black() {
         let mut s = scene();
         let mut lm = Material::default_grey();
         lm.albedo = DVec3::new(0.1, 0.2, 0.3);
@@ -507,6 +503,10 @@ mod tests {
             .unwrap();
         assert!(s.polygons[p as usize].normal.y < 0.0);
         let tri = s.polygons[p as usize].first_tri;
+        // Point lights on both sides: a reflecting emitter would show more than its
+        // emission in front and more than black behind.
+        s.add_point_light(DVec3::new(0.1, 3.0, 0.0), DVec3::ONE);
+        s.add_point_light(DVec3::new(0.1, 1.5, 0.0), DVec3::ONE);
         let (mut rng, mut sc, mut c) = (Rng::new(1, 1), Scratch::default(), RayCounts::default());
         let at = DVec3::new(0.0, 2.0, 0.0);
         for shading in [Shading::Full, Shading::Flat] {
@@ -519,11 +519,9 @@ mod tests {
             let below = shade_hit(&ctx, at, n, tri, -DVec3::Y, &mut rng, &mut sc, &mut c);
             assert_eq!(below, DVec3::new(5.0, 6.0, 7.0));
             let above = shade_hit(&ctx, at, n, tri, DVec3::Y, &mut rng, &mut sc, &mut c);
-            // Full: nothing lights the back (the light's only light is itself) -> black.
-            let want = match shading {
-                Shading::Full => DVec3::ZERO,
-                Shading::Flat => DVec3::new(0.1, 0.2, 0.3),
-            };
+            // An emitter's back is black in both modes, even with an albedo and a point
+            // light shining on it (CONVENTIONS.md).
+            let want = DVec3::ZERO;
             assert_eq!(above, want);
         }
     }

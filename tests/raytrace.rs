@@ -394,8 +394,10 @@ fn flat_shading_is_exact_inside_polygons() {
                 tested[0] += 1;
                 Some((f32v(emission), 8.0))
             } else if inside(fb, i, j) {
+                // An emitter's back is black (CONVENTIONS.md: "the camera sees an emitter's
+                // front as its radiance, its back as black"), whatever its albedo.
                 tested[1] += 1;
-                Some((f32v(light_albedo), 8.0))
+                Some(([0.0; 3], 8.0))
             } else if inside(fw, i, j) && !touches(ff, i, j) && !touches(fb, i, j) {
                 tested[2] += 1;
                 Some((f32v(wall_albedo), 10.0))
