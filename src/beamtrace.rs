@@ -21,7 +21,7 @@
 
 use crate::gather::Gather;
 use crate::kdtree::Ray;
-use crate::raytrace::{Rendered, pixel_depth, render_pixel, sanitise};
+use crate::raytrace::{Rendered, in_pool, pixel_depth, render_pixel, sanitise, scatter_tile};
 use crate::sampling::{Purpose, Rng, grid_dims};
 use crate::shading::{RayCounts, RenderContext, Scratch, Shading, shade_hit};
 use beams::beam::{Beam, Frame};
@@ -196,14 +196,10 @@ pub fn render_with(
     for (t, out_tile) in tiles {
         let (x0, y0) = ((t % tx) * tile, (t / tx) * tile);
         let row = ((x0 + tile).min(w) - x0) as usize;
-        for r in 0..out_tile.rgb.len() / row {
-            let at = (y0 as usize + r) * w as usize + x0 as usize;
-            let src = r * row..(r + 1) * row;
-            out.image.rgb[at..at + row].copy_from_slice(&out_tile.rgb[src.clone()]);
-            out.image.depth[at..at + row].copy_from_slice(&out_tile.depth[src.clone()]);
-            out.fallback[at..at + row].copy_from_slice(&out_tile.fallback[src.clone()]);
-            out.regions[at..at + row].copy_from_slice(&out_tile.regions[src]);
-        }
+        scatter_tile(&mut out.image.rgb, w, x0, y0, row, &out_tile.rgb);
+        scatter_tile(&mut out.image.depth, w, x0, y0, row, &out_tile.depth);
+        scatter_tile(&mut out.fallback, w, x0, y0, row, &out_tile.fallback);
+        scatter_tile(&mut out.regions, w, x0, y0, row, &out_tile.regions);
         out.image.counts.add(&out_tile.counts);
         out.stats.add(&out_tile.stats);
     }
@@ -216,14 +212,7 @@ pub fn render_with_threads(
     threads: usize,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<BeamRendered, String> {
-    if threads == 0 {
-        return Ok(render(ctx, progress));
-    }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|e| format!("cannot start {threads} threads: {e}"))?;
-    Ok(pool.install(|| render(ctx, progress)))
+    in_pool(threads, || render(ctx, progress))
 }
 
 /// Pixel values of one tile being rendered.

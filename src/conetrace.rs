@@ -25,7 +25,9 @@
 //! context sets `round_shadows_exact` for every method but `ray`.
 
 use crate::gather::Gather;
-use crate::raytrace::{Rendered, pixel_depth, render_pixel_filtered, sanitise};
+use crate::raytrace::{
+    Rendered, in_pool, pixel_depth, render_pixel_filtered, sanitise, scatter_tile,
+};
 use crate::sampling::{Purpose, Rng};
 use crate::shading::{
     DEFAULT_FILTER_RADIUS, Filter, RayCounts, RenderContext, Scratch, Shading, shade_hit,
@@ -234,14 +236,10 @@ pub fn render_with(
     for (t, o) in tiles {
         let (x0, y0) = ((t % tx) * tile, (t / tx) * tile);
         let row = ((x0 + tile).min(w) - x0) as usize;
-        for r in 0..o.rgb.len() / row {
-            let at = (y0 as usize + r) * w as usize + x0 as usize;
-            let src = r * row..(r + 1) * row;
-            out.image.rgb[at..at + row].copy_from_slice(&o.rgb[src.clone()]);
-            out.image.depth[at..at + row].copy_from_slice(&o.depth[src.clone()]);
-            out.fallback[at..at + row].copy_from_slice(&o.fallback[src.clone()]);
-            out.regions[at..at + row].copy_from_slice(&o.regions[src]);
-        }
+        scatter_tile(&mut out.image.rgb, w, x0, y0, row, &o.rgb);
+        scatter_tile(&mut out.image.depth, w, x0, y0, row, &o.depth);
+        scatter_tile(&mut out.fallback, w, x0, y0, row, &o.fallback);
+        scatter_tile(&mut out.regions, w, x0, y0, row, &o.regions);
         out.image.counts.add(&o.counts);
         out.stats.add(&o.stats);
     }
@@ -255,14 +253,7 @@ pub fn render_with_threads(
     threads: usize,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<ConeRendered, String> {
-    if threads == 0 {
-        return Ok(render(ctx, progress));
-    }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|e| format!("cannot start {threads} threads: {e}"))?;
-    Ok(pool.install(|| render(ctx, progress)))
+    in_pool(threads, || render(ctx, progress))
 }
 
 /// Bounding box of a point list.

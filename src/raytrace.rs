@@ -239,17 +239,9 @@ pub fn render(ctx: &RenderContext, progress: &(dyn Fn(u64) + Sync)) -> Rendered 
         let (x0, y0) = ((t % tx) * TILE, (t / tx) * TILE);
         let x1 = (x0 + TILE).min(w);
         let row = (x1 - x0) as usize;
-        for (r, ((c, d), f)) in rgb
-            .chunks(row)
-            .zip(depth.chunks(row))
-            .zip(shadow.chunks(row))
-            .enumerate()
-        {
-            let at = (y0 as usize + r) * w as usize + x0 as usize;
-            out.rgb[at..at + row].copy_from_slice(c);
-            out.depth[at..at + row].copy_from_slice(d);
-            out.shadow[at..at + row].copy_from_slice(f);
-        }
+        scatter_tile(&mut out.rgb, w, x0, y0, row, &rgb);
+        scatter_tile(&mut out.depth, w, x0, y0, row, &depth);
+        scatter_tile(&mut out.shadow, w, x0, y0, row, &shadow);
         out.counts.add(&counts);
     }
     out
@@ -261,14 +253,29 @@ pub fn render_with_threads(
     threads: usize,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<Rendered, String> {
+    in_pool(threads, || render(ctx, progress))
+}
+
+/// Runs `f` on a rayon pool of `threads` workers (0: the global pool, all cores). Every
+/// renderer's `render_with_threads` goes through here.
+pub fn in_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> Result<T, String> {
     if threads == 0 {
-        return Ok(render(ctx, progress));
+        return Ok(f());
     }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
         .map_err(|e| format!("cannot start {threads} threads: {e}"))?;
-    Ok(pool.install(|| render(ctx, progress)))
+    Ok(pool.install(f))
+}
+
+/// Copies a tile's values `src` (row-major, rows of `row` values) into the row-major image
+/// `dst` of width `w`, with the tile's top-left pixel at (x0, y0).
+pub fn scatter_tile<T: Copy>(dst: &mut [T], w: u32, x0: u32, y0: u32, row: usize, src: &[T]) {
+    for (r, line) in src.chunks(row).enumerate() {
+        let at = (y0 as usize + r) * w as usize + x0 as usize;
+        dst[at..at + row].copy_from_slice(line);
+    }
 }
 
 /// Synthetic scenes built in code, for tests and benchmarks (the real Cornell box comes from
