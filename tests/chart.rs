@@ -354,7 +354,12 @@ fn svg_escapes_markup_in_names() {
     let (svg, _) = render_svg("x & y", &series, 640, 480).unwrap();
     let (texts, _) = svg_texts(&svg);
     assert!(texts.iter().any(|t| t == "x &amp; y"), "{texts:?}");
-    assert!(texts.iter().any(|t| t.starts_with("beam &amp; &lt;soft&gt;")), "{texts:?}");
+    assert!(
+        texts
+            .iter()
+            .any(|t| t.starts_with("beam &amp; &lt;soft&gt;")),
+        "{texts:?}"
+    );
     assert!(texts.iter().any(|t| t == "a&lt;b"), "{texts:?}");
     // No raw markup characters leaked into text content.
     for t in &texts {
