@@ -17,11 +17,13 @@
 //!    a regular subdivision of the region's triangles, about `spp` points per pixel area),
 //!    each shaded like a point-ray hit ([`shade_hit`]: shadow rays, stratified light samples);
 //! 6. fallback: a pixel with more candidate facets than [`MAX_PIXEL_FACETS`], or whose
-//!    partition fails, is rendered with stratified point rays ([`render_pixel`]) and counted.
+//!    partition fails, is rendered with stratified point rays ([`crate::raytrace::render_pixel`]) and counted.
 
 use crate::gather::Gather;
 use crate::kdtree::Ray;
-use crate::raytrace::{Rendered, in_pool, pixel_depth, render_pixel, sanitise, scatter_tile};
+use crate::raytrace::{
+    Rendered, in_pool, pixel_depth, render_pixel_with_shadow, sanitise, scatter_tile,
+};
 use crate::sampling::{Purpose, Rng, grid_dims};
 use crate::shading::{RayCounts, RenderContext, Scratch, Shading, shade_hit};
 use beams::beam::{Beam, Frame};
@@ -123,6 +125,7 @@ impl Work {
 struct TileOut {
     rgb: Vec<[f32; 3]>,
     depth: Vec<f32>,
+    shadow: Vec<f32>,
     fallback: Vec<f32>,
     regions: Vec<f32>,
     counts: RayCounts,
@@ -185,8 +188,7 @@ pub fn render_with(
             height: h,
             rgb: vec![[0.0; 3]; n],
             depth: vec![0.0; n],
-            // The beam renderer does not produce the shadow layer yet.
-            shadow: Vec::new(),
+            shadow: vec![0.0; n],
             counts: RayCounts::default(),
         },
         fallback: vec![0.0; n],
@@ -198,6 +200,7 @@ pub fn render_with(
         let row = ((x0 + tile).min(w) - x0) as usize;
         scatter_tile(&mut out.image.rgb, w, x0, y0, row, &out_tile.rgb);
         scatter_tile(&mut out.image.depth, w, x0, y0, row, &out_tile.depth);
+        scatter_tile(&mut out.image.shadow, w, x0, y0, row, &out_tile.shadow);
         scatter_tile(&mut out.fallback, w, x0, y0, row, &out_tile.fallback);
         scatter_tile(&mut out.regions, w, x0, y0, row, &out_tile.regions);
         out.image.counts.add(&out_tile.counts);
@@ -221,6 +224,8 @@ struct TileBuf {
     y0: u32,
     row: u32,
     rgb: Vec<DVec3>,
+    /// The `shadow` layer: area-weighted mean unoccluded fraction of the area lights.
+    shadow: Vec<f64>,
     fallback: Vec<f32>,
     regions: Vec<f32>,
 }
@@ -246,6 +251,7 @@ fn render_tile(
         y0,
         row: x1 - x0,
         rgb: vec![DVec3::ZERO; n],
+        shadow: vec![0.0; n],
         fallback: vec![0.0; n],
         regions: vec![0.0; n],
     };
@@ -288,7 +294,8 @@ fn render_tile(
             for j in y0..y1 {
                 for i in x0..x1 {
                     let at = buf.at(i, j);
-                    buf.rgb[at] = render_pixel(ctx, i, j, &mut work.scratch, &mut counts);
+                    (buf.rgb[at], buf.shadow[at]) =
+                        render_pixel_with_shadow(ctx, i, j, &mut work.scratch, &mut counts);
                     buf.fallback[at] = 1.0;
                     stats.fallbacks += 1;
                 }
@@ -311,6 +318,17 @@ fn render_tile(
             })
             .collect(),
         depth,
+        shadow: buf
+            .shadow
+            .iter()
+            .map(|&f| {
+                if f.is_nan() {
+                    0.0
+                } else {
+                    f.clamp(0.0, 1.0) as f32
+                }
+            })
+            .collect(),
         fallback: buf.fallback,
         regions: buf.regions,
         counts,
@@ -424,9 +442,10 @@ impl Square<'_, '_> {
             let id = self.facets[c as usize].id;
             for j in y0..y1 {
                 for i in x0..x1 {
-                    let l = self.shade_pixel(id, i, j);
+                    let (l, f) = self.shade_pixel(id, i, j);
                     let at = self.buf.at(i, j);
                     self.buf.rgb[at] = l;
+                    self.buf.shadow[at] = f;
                     self.buf.regions[at] = 1.0;
                 }
             }
@@ -469,16 +488,19 @@ impl Square<'_, '_> {
             self.stats.partitions += 1;
             match self.work.partitioner.partition(&section, &local) {
                 Ok(part) => {
-                    let mut l = DVec3::ZERO;
+                    let (mut l, mut f) = (DVec3::ZERO, 0.0);
                     // One generator for the pixel: its regions draw independent light samples.
                     let mut rng = Rng::for_pixel(self.ctx.opts.seed, i, j, Purpose::Other);
                     for r in &part.regions {
                         self.stats.regions += 1;
                         if let Some(id) = r.id {
-                            l += self.shade_region(id, &r.triangles, r.area, &mut rng);
+                            let (rl, rf) = self.shade_region(id, &r.triangles, r.area, &mut rng);
+                            l += rl;
+                            f += rf;
                         }
                     }
                     self.buf.rgb[at] = l;
+                    self.buf.shadow[at] = f;
                     self.buf.regions[at] = part.regions.len() as f32;
                 }
                 Err(_) => fall_back = true,
@@ -486,7 +508,8 @@ impl Square<'_, '_> {
         }
         if fall_back {
             self.stats.fallbacks += 1;
-            self.buf.rgb[at] = render_pixel(self.ctx, i, j, &mut self.work.scratch, self.counts);
+            (self.buf.rgb[at], self.buf.shadow[at]) =
+                render_pixel_with_shadow(self.ctx, i, j, &mut self.work.scratch, self.counts);
             self.buf.fallback[at] = 1.0;
         }
     }
@@ -495,7 +518,7 @@ impl Square<'_, '_> {
     /// midpoint rule on the `spp` cells of the point renderer's stratification grid
     /// ([`grid_dims`]), so a covered pixel costs as many shaded points as a point-ray pixel;
     /// one point (the centre) with flat shading, which is constant over the polygon.
-    fn shade_pixel(&mut self, poly: u32, i: u32, j: u32) -> DVec3 {
+    fn shade_pixel(&mut self, poly: u32, i: u32, j: u32) -> (DVec3, f64) {
         let ctx = self.ctx;
         let n = if ctx.opts.shading == Shading::Flat {
             1
@@ -504,24 +527,33 @@ impl Square<'_, '_> {
         };
         let (nx, ny) = grid_dims(n);
         let mut rng = Rng::for_pixel(ctx.opts.seed, i, j, Purpose::Other);
-        let mut sum = DVec3::ZERO;
+        let (mut sum, mut fsum) = (DVec3::ZERO, 0.0);
         for cy in 0..ny {
             for cx in 0..nx {
                 let p = DVec2::new(
                     f64::from(i) + (f64::from(cx) + 0.5) / f64::from(nx),
                     f64::from(j) + (f64::from(cy) + 0.5) / f64::from(ny),
                 );
-                sum += self.shade_film_point(poly, p, &mut rng);
+                let (l, f) = self.shade_film_point(poly, p, &mut rng);
+                sum += l;
+                fsum += f;
             }
         }
-        sum / f64::from(nx * ny)
+        let n = f64::from(nx * ny);
+        (sum / n, fsum / n)
     }
 
     /// The integral over a region (film triangles `tris` of total area `area`, pixel units)
     /// of the radiance of polygon `poly` seen through it; the pixel's area is 1, so this is
     /// the region's contribution to the box-filtered value of its pixel. `rng` is the
     /// pixel's generator (light samples).
-    fn shade_region(&mut self, poly: u32, tris: &[[DVec2; 3]], area: f64, rng: &mut Rng) -> DVec3 {
+    fn shade_region(
+        &mut self,
+        poly: u32,
+        tris: &[[DVec2; 3]],
+        area: f64,
+        rng: &mut Rng,
+    ) -> (DVec3, f64) {
         let ctx = self.ctx;
         let flat = ctx.opts.shading == Shading::Flat;
         // Flat shading is constant over a polygon's visible side: one point per triangle.
@@ -530,7 +562,7 @@ impl Square<'_, '_> {
         } else {
             f64::from(ctx.opts.spp.max(1))
         };
-        let (mut sum, mut wsum) = (DVec3::ZERO, 0.0);
+        let (mut sum, mut fsum, mut wsum) = (DVec3::ZERO, 0.0, 0.0);
         for t in tris {
             let ta = 0.5 * (t[1] - t[0]).perp_dot(t[2] - t[0]).abs();
             if ta.is_nan() || ta <= 0.0 {
@@ -548,11 +580,15 @@ impl Square<'_, '_> {
                     let (fa, fb) = (f64::from(a), f64::from(b));
                     // The upward sub-triangle (a, b) and, where it exists, the downward one.
                     let up = t[0] + e1 * (fa + 1.0 / 3.0) + e2 * (fb + 1.0 / 3.0);
-                    sum += sub * self.shade_film_point(poly, up, rng);
+                    let (l, f) = self.shade_film_point(poly, up, rng);
+                    sum += sub * l;
+                    fsum += sub * f;
                     wsum += sub;
                     if a + b + 1 < k {
                         let down = t[0] + e1 * (fa + 2.0 / 3.0) + e2 * (fb + 2.0 / 3.0);
-                        sum += sub * self.shade_film_point(poly, down, rng);
+                        let (l, f) = self.shade_film_point(poly, down, rng);
+                        sum += sub * l;
+                        fsum += sub * f;
                         wsum += sub;
                     }
                 }
@@ -561,13 +597,13 @@ impl Square<'_, '_> {
         if wsum > 0.0 {
             // Scale to the region's exact area (the weights sum to it up to rounding, and
             // slivers the partition left out of `tris` still count in `area`).
-            sum * (area / wsum)
+            (sum * (area / wsum), fsum * (area / wsum))
         } else {
-            DVec3::ZERO
+            (DVec3::ZERO, 0.0)
         }
     }
 
-    fn shade_film_point(&mut self, poly: u32, p: DVec2, rng: &mut Rng) -> DVec3 {
+    fn shade_film_point(&mut self, poly: u32, p: DVec2, rng: &mut Rng) -> (DVec3, f64) {
         self.stats.quad_points += 1;
         shade_film_point(self.ctx, poly, p, rng, &mut self.work.scratch, self.counts)
     }
@@ -577,7 +613,9 @@ impl Square<'_, '_> {
 /// a cap on work, reached only with very large `spp`.
 const MAX_SUBDIVISION: f64 = 6.0;
 
-/// Radiance of polygon `poly` seen through film point `p`.
+/// Radiance of polygon `poly` seen through film point `p`, and the point's unoccluded
+/// fraction of the area lights (`lit_area / light_area`, 0 without area lights; the `shadow`
+/// layer's definition in [`crate::raytrace`]).
 fn shade_film_point(
     ctx: &RenderContext,
     poly: u32,
@@ -585,12 +623,20 @@ fn shade_film_point(
     rng: &mut Rng,
     scratch: &mut Scratch,
     counts: &mut RayCounts,
-) -> DVec3 {
+) -> (DVec3, f64) {
     let ray = ctx.frame.primary_ray(p.x, p.y);
     let Some((point, normal, tri)) = hit_polygon(ctx, poly, &ray) else {
-        return DVec3::ZERO;
+        return (DVec3::ZERO, 0.0);
     };
-    shade_hit(ctx, point, normal, tri, -ray.dir, rng, scratch, counts)
+    scratch.lit_area = 0.0;
+    scratch.light_area = 0.0;
+    let l = shade_hit(ctx, point, normal, tri, -ray.dir, rng, scratch, counts);
+    let f = if scratch.light_area > 0.0 {
+        (scratch.lit_area / scratch.light_area).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (l, f)
 }
 
 /// Where `ray` meets polygon `poly`: the point, the geometric normal and the triangle.
