@@ -367,12 +367,17 @@ fn convex_contains(f: &Facet, p: DVec2) -> bool {
 
 /// The facet that covers the whole rectangle in front of every other facet meeting it, if
 /// one does (decided conservatively at the rectangle's corners: inverse depth is affine, so
-/// a plane in front at the four corners is in front over the whole rectangle).
+/// a plane in front at the four corners is in front over the whole rectangle). The covering
+/// may be shared by a group of coplanar facets of one id (the triangles of one polygon, see
+/// [`group_covers`]); the facet returned is then one of the group (the caller needs its id).
 fn covering_facet(facets: &[Facet], live: &[u32], corners: &[DVec2; 4]) -> Option<u32> {
     'cand: for &c in live {
         let f = &facets[c as usize];
         if !corners.iter().all(|&p| convex_contains(f, p)) {
-            continue;
+            // A group is tried once, by its members containing the first corner.
+            if !(convex_contains(f, corners[0]) && group_covers(facets, live, c, corners)) {
+                continue;
+            }
         }
         for &o in live {
             if o == c {
@@ -395,6 +400,84 @@ fn covering_facet(facets: &[Facet], live: &[u32], corners: &[DVec2; 4]) -> Optio
         return Some(c);
     }
     None
+}
+
+/// Whether the facets of `live` coplanar with facet `c` and of its id (its group) together
+/// cover the rectangle with corners `corners`: every corner lies in some member, and no edge
+/// of the group's outline (an edge that no other member has, up to [`tol::BEAM_GROUP_EDGE_PX`])
+/// comes within [`tol::BEAM_GROUP_EDGE_PX`] of the rectangle. The rectangle is connected, so
+/// it then lies wholly inside the union (its border cannot meet the union's boundary).
+/// Conservative: a shared edge that does not match is taken as outline, so the answer is
+/// then "no" and the quadtree splits as before.
+fn group_covers(facets: &[Facet], live: &[u32], c: u32, corners: &[DVec2; 4]) -> bool {
+    let f = &facets[c as usize];
+    let group = |k: &u32| {
+        let g = &facets[*k as usize];
+        g.id == f.id && g.inv_depth == f.inv_depth
+    };
+    // Step 1: every corner inside some member.
+    if !corners.iter().all(|&p| {
+        live.iter()
+            .filter(|k| group(k))
+            .any(|&k| convex_contains(&facets[k as usize], p))
+    }) {
+        return false;
+    }
+    let e = tol::BEAM_GROUP_EDGE_PX;
+    let near = |a: DVec2, b: DVec2| (a - b).abs().max_element() <= e;
+    let (lo, hi) = (
+        corners[0].min(corners[2]) - e,
+        corners[0].max(corners[2]) + e,
+    );
+    // Step 2: every member edge meeting the (grown) rectangle must be shared.
+    for &m in live.iter().filter(|k| group(k)) {
+        let mv = &facets[m as usize].verts;
+        for i in 0..mv.len() {
+            let (a, b) = (mv[i], mv[(i + 1) % mv.len()]);
+            if !segment_meets_box(a, b, lo, hi) {
+                continue;
+            }
+            let shared = live.iter().filter(|k| group(k)).any(|&o| {
+                let ov = &facets[o as usize].verts;
+                o != m
+                    && (0..ov.len()).any(|j| {
+                        let (p, q) = (ov[j], ov[(j + 1) % ov.len()]);
+                        (near(a, q) && near(b, p)) || (near(a, p) && near(b, q))
+                    })
+            });
+            if !shared {
+                return false;
+            }
+        }
+    }
+    true
+}
+
+/// Whether the segment `ab` meets the closed box `[lo, hi]` (Liang-Barsky clipping).
+fn segment_meets_box(a: DVec2, b: DVec2, lo: DVec2, hi: DVec2) -> bool {
+    let d = b - a;
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    for (p, q) in [
+        (-d.x, a.x - lo.x),
+        (d.x, hi.x - a.x),
+        (-d.y, a.y - lo.y),
+        (d.y, hi.y - a.y),
+    ] {
+        if p == 0.0 {
+            // Parallel to this side: inside its slab or not at all.
+            if q < 0.0 {
+                return false;
+            }
+        } else {
+            let r = q / p;
+            if p < 0.0 {
+                t0 = t0.max(r);
+            } else {
+                t1 = t1.min(r);
+            }
+        }
+    }
+    t0 <= t1
 }
 
 /// The state of one tile's quadtree walk.
@@ -668,4 +751,149 @@ fn hit_polygon(ctx: &RenderContext, poly: u32, ray: &Ray) -> Option<(DVec3, DVec
         }
     }
     best.map(|(_, x, n, t)| (x, n, t))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn facet(id: u32, verts: &[[f64; 2]], inv_depth: DVec3) -> Facet {
+        Facet {
+            id,
+            verts: verts.iter().map(|&[x, y]| DVec2::new(x, y)).collect(),
+            inv_depth,
+        }
+    }
+
+    fn rect(x0: f64, y0: f64, x1: f64, y1: f64) -> [DVec2; 4] {
+        [
+            DVec2::new(x0, y0),
+            DVec2::new(x1, y0),
+            DVec2::new(x1, y1),
+            DVec2::new(x0, y1),
+        ]
+    }
+
+    const Q: DVec3 = DVec3::new(0.0, 0.0, 1.0);
+
+    /// Brute-force reference: every point of a fine grid over the rectangle (borders
+    /// included) lies inside some facet of `facets`.
+    fn grid_covered(facets: &[Facet], c: &[DVec2; 4]) -> bool {
+        let n = 64;
+        (0..=n).all(|a| {
+            (0..=n).all(|b| {
+                let p = c[0] + (c[2] - c[0]) * DVec2::new(f64::from(a), f64::from(b)) / 64.0;
+                facets.iter().any(|f| convex_contains(f, p))
+            })
+        })
+    }
+
+    #[test]
+    fn two_triangles_of_a_quad_cover_a_square_their_diagonal_crosses() {
+        let fs = vec![
+            facet(3, &[[0.0, 0.0], [4.0, 0.0], [4.0, 4.0]], Q),
+            facet(3, &[[0.0, 0.0], [4.0, 4.0], [0.0, 4.0]], Q),
+        ];
+        let c = rect(1.0, 1.0, 3.0, 3.0);
+        // Neither triangle alone covers it.
+        assert!(!c.iter().all(|&p| convex_contains(&fs[0], p)));
+        assert!(!c.iter().all(|&p| convex_contains(&fs[1], p)));
+        assert!(grid_covered(&fs, &c));
+        assert!(covering_facet(&fs, &[0, 1], &c).is_some());
+        // The clip of the shared diagonal may round differently in each triangle.
+        let fs2 = vec![
+            facet(3, &[[0.0, 0.0], [4.0, 0.0], [4.0, 4.0 + 1e-13]], Q),
+            facet(3, &[[0.0, 0.0], [4.0, 4.0], [0.0, 4.0]], Q),
+        ];
+        assert!(covering_facet(&fs2, &[0, 1], &c).is_some());
+    }
+
+    #[test]
+    fn groups_with_a_gap_a_notch_another_id_or_a_plane_in_front_do_not_cover() {
+        let c = rect(1.0, 1.0, 3.0, 3.0);
+        // A gap along the diagonal.
+        let gap = vec![
+            facet(3, &[[0.0, 0.0], [4.0, 0.0], [4.0, 4.0]], Q),
+            facet(3, &[[0.0, 0.1], [3.9, 4.0], [0.0, 4.0]], Q),
+        ];
+        assert!(!grid_covered(&gap, &c));
+        assert_eq!(covering_facet(&gap, &[0, 1], &c), None);
+        // Different ids (two polygons): not one group.
+        let ids = vec![
+            facet(3, &[[0.0, 0.0], [4.0, 0.0], [4.0, 4.0]], Q),
+            facet(4, &[[0.0, 0.0], [4.0, 4.0], [0.0, 4.0]], Q),
+        ];
+        assert_eq!(covering_facet(&ids, &[0, 1], &c), None);
+        // An L-shaped polygon whose notch reaches into the square.
+        let l = vec![
+            facet(3, &[[0.0, 0.0], [4.0, 0.0], [4.0, 2.0], [0.0, 2.0]], Q),
+            facet(3, &[[0.0, 2.0], [2.0, 2.0], [2.0, 4.0], [0.0, 4.0]], Q),
+        ];
+        let c_l = rect(1.0, 1.0, 3.0, 3.0);
+        assert!(!grid_covered(&l, &c_l));
+        assert_eq!(covering_facet(&l, &[0, 1], &c_l), None);
+        // A quad covered by a group, with another facet in front over part of it.
+        let front = vec![
+            facet(3, &[[0.0, 0.0], [4.0, 0.0], [4.0, 4.0]], Q),
+            facet(3, &[[0.0, 0.0], [4.0, 4.0], [0.0, 4.0]], Q),
+            facet(5, &[[1.5, 1.5], [2.5, 1.5], [2.0, 2.5]], 2.0 * Q),
+        ];
+        assert_eq!(covering_facet(&front, &[0, 1, 2], &c), None);
+        // The same facet behind the quad: the group covers, in front.
+        let behind = vec![front[0].clone(), front[1].clone(), {
+            let mut f = front[2].clone();
+            f.inv_depth = 0.5 * Q;
+            f
+        }];
+        assert!(matches!(
+            covering_facet(&behind, &[0, 1, 2], &c),
+            Some(0 | 1)
+        ));
+    }
+
+    #[test]
+    fn group_cover_is_sound_on_random_fans() {
+        // Fan triangulations of random convex polygons (one id, one plane) and random
+        // rectangles: whenever the group is said to cover, the brute-force grid agrees.
+        let mut rng = Rng::for_pixel(11, 0, 0, Purpose::Other);
+        let (mut said, mut by_group, mut tried) = (0, 0, 0);
+        for _ in 0..400 {
+            let n = 3 + (rng.next_f64() * 6.0) as usize;
+            let centre = DVec2::new(8.0, 8.0);
+            let mut ang: Vec<f64> = (0..n)
+                .map(|_| rng.next_f64() * std::f64::consts::TAU)
+                .collect();
+            ang.sort_by(f64::total_cmp);
+            let r = 3.0 + rng.next_f64() * 4.0;
+            let poly: Vec<DVec2> = ang
+                .iter()
+                .map(|&a| centre + DVec2::new(a.cos(), a.sin()) * r)
+                .collect();
+            let fs: Vec<Facet> = (1..n - 1)
+                .map(|k| Facet {
+                    id: 1,
+                    verts: vec![poly[0], poly[k], poly[k + 1]],
+                    inv_depth: Q,
+                })
+                .collect();
+            let live: Vec<u32> = (0..fs.len() as u32).collect();
+            let p0 = DVec2::new(rng.next_f64(), rng.next_f64()) * 12.0 + 2.0;
+            let s = 0.25 + rng.next_f64() * 3.0;
+            let c = rect(p0.x, p0.y, p0.x + s, p0.y + s);
+            tried += 1;
+            if covering_facet(&fs, &live, &c).is_some() {
+                said += 1;
+                assert!(grid_covered(&fs, &c), "{poly:?} {c:?}");
+                if !fs.iter().any(|f| c.iter().all(|&p| convex_contains(f, p))) {
+                    by_group += 1;
+                }
+            }
+        }
+        // The test must exercise the covering case (and not only the refusals).
+        assert!(said > tried / 20, "{said} of {tried}");
+        assert!(
+            by_group > 0,
+            "no rectangle covered only by a group ({said} of {tried})"
+        );
+    }
 }

@@ -131,3 +131,48 @@ fn beam_shadow_layer_does_not_depend_on_thread_count() {
     assert_eq!(a.image.shadow, b.image.shadow);
     assert_eq!(a.image.rgb, b.image.rgb);
 }
+
+/// A quad (two triangles of one polygon) filling the whole view in flat shading: every
+/// pixel sees its albedo exactly, and since the triangles of one polygon together cover
+/// every square their diagonal crosses, no pixel needs a partition (before coplanar groups
+/// counted, the pixels along the diagonal were each partitioned).
+#[test]
+fn a_quad_filling_the_view_needs_no_partition() {
+    use glam::DVec3;
+    use svazek::scene::{Camera, Material};
+    let cam = Camera {
+        eye: DVec3::ZERO,
+        target: DVec3::Z,
+        up: DVec3::Y,
+        fov_y_deg: 40.0,
+    };
+    let mut s = Scene::new(cam, 40, 24);
+    let m = s.add_material(Material {
+        name: "q".into(),
+        albedo: DVec3::new(0.25, 0.5, 0.75),
+        emission: DVec3::ZERO,
+    });
+    // A tilted quad at depth ~5, far larger than the view there.
+    s.add_polygon(
+        &[
+            DVec3::new(-20.0, -20.0, 4.0),
+            DVec3::new(20.0, -20.0, 5.0),
+            DVec3::new(20.0, 20.0, 6.0),
+            DVec3::new(-20.0, 20.0, 5.0),
+        ],
+        m,
+    )
+    .unwrap();
+    let o = RenderOptions {
+        shading: Shading::Flat,
+        spp: 4,
+        ..RenderOptions::default()
+    };
+    let ctx = RenderContext::new(&s, o).unwrap();
+    let out = render_with(&ctx, &BeamParams::default(), &no_progress);
+    assert_eq!(out.stats.partitions, 0, "{:?}", out.stats);
+    assert_eq!(out.stats.fallbacks, 0, "{:?}", out.stats);
+    for p in &out.image.rgb {
+        assert_eq!(*p, [0.25, 0.5, 0.75]);
+    }
+}
