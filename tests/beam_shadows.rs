@@ -176,3 +176,18 @@ fn a_quad_filling_the_view_needs_no_partition() {
         assert_eq!(*p, [0.25, 0.5, 0.75]);
     }
 }
+
+/// The layer reaches the EXR file: written and read back with the other layers.
+#[test]
+fn beam_exr_carries_the_shadow_layer() {
+    use svazek::output::Image;
+    let img = beam_image(&cornell(), opts(4, Shadows::Exact));
+    let dir = std::env::temp_dir().join(format!("svazek-beam-shadows-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("beam.exr");
+    img.to_image().write(&path).unwrap();
+    let back = Image::read(&path).unwrap();
+    let layer = &back.layers.iter().find(|(n, _)| n == "shadow").unwrap().1;
+    assert_eq!(layer, &img.shadow);
+    std::fs::remove_dir_all(&dir).ok();
+}
