@@ -17,11 +17,13 @@
 //!    a regular subdivision of the region's triangles, about `spp` points per pixel area),
 //!    each shaded like a point-ray hit ([`shade_hit`]: shadow rays, stratified light samples);
 //! 6. fallback: a pixel with more candidate facets than [`MAX_PIXEL_FACETS`], or whose
-//!    partition fails, is rendered with stratified point rays ([`render_pixel`]) and counted.
+//!    partition fails, is rendered with stratified point rays ([`crate::raytrace::render_pixel`]) and counted.
 
 use crate::gather::Gather;
 use crate::kdtree::Ray;
-use crate::raytrace::{Rendered, in_pool, pixel_depth, render_pixel, sanitise, scatter_tile};
+use crate::raytrace::{
+    Rendered, in_pool, pixel_depth, render_pixel_with_shadow, sanitise, scatter_tile,
+};
 use crate::sampling::{Purpose, Rng, grid_dims};
 use crate::shading::{RayCounts, RenderContext, Scratch, Shading, shade_hit};
 use beams::beam::{Beam, Frame};
@@ -123,6 +125,7 @@ impl Work {
 struct TileOut {
     rgb: Vec<[f32; 3]>,
     depth: Vec<f32>,
+    shadow: Vec<f32>,
     fallback: Vec<f32>,
     regions: Vec<f32>,
     counts: RayCounts,
@@ -185,8 +188,7 @@ pub fn render_with(
             height: h,
             rgb: vec![[0.0; 3]; n],
             depth: vec![0.0; n],
-            // The beam renderer does not produce the shadow layer yet.
-            shadow: Vec::new(),
+            shadow: vec![0.0; n],
             counts: RayCounts::default(),
         },
         fallback: vec![0.0; n],
@@ -198,6 +200,7 @@ pub fn render_with(
         let row = ((x0 + tile).min(w) - x0) as usize;
         scatter_tile(&mut out.image.rgb, w, x0, y0, row, &out_tile.rgb);
         scatter_tile(&mut out.image.depth, w, x0, y0, row, &out_tile.depth);
+        scatter_tile(&mut out.image.shadow, w, x0, y0, row, &out_tile.shadow);
         scatter_tile(&mut out.fallback, w, x0, y0, row, &out_tile.fallback);
         scatter_tile(&mut out.regions, w, x0, y0, row, &out_tile.regions);
         out.image.counts.add(&out_tile.counts);
@@ -221,6 +224,8 @@ struct TileBuf {
     y0: u32,
     row: u32,
     rgb: Vec<DVec3>,
+    /// The `shadow` layer: area-weighted mean unoccluded fraction of the area lights.
+    shadow: Vec<f64>,
     fallback: Vec<f32>,
     regions: Vec<f32>,
 }
@@ -246,6 +251,7 @@ fn render_tile(
         y0,
         row: x1 - x0,
         rgb: vec![DVec3::ZERO; n],
+        shadow: vec![0.0; n],
         fallback: vec![0.0; n],
         regions: vec![0.0; n],
     };
@@ -288,7 +294,8 @@ fn render_tile(
             for j in y0..y1 {
                 for i in x0..x1 {
                     let at = buf.at(i, j);
-                    buf.rgb[at] = render_pixel(ctx, i, j, &mut work.scratch, &mut counts);
+                    (buf.rgb[at], buf.shadow[at]) =
+                        render_pixel_with_shadow(ctx, i, j, &mut work.scratch, &mut counts);
                     buf.fallback[at] = 1.0;
                     stats.fallbacks += 1;
                 }
@@ -311,6 +318,17 @@ fn render_tile(
             })
             .collect(),
         depth,
+        shadow: buf
+            .shadow
+            .iter()
+            .map(|&f| {
+                if f.is_nan() {
+                    0.0
+                } else {
+                    f.clamp(0.0, 1.0) as f32
+                }
+            })
+            .collect(),
         fallback: buf.fallback,
         regions: buf.regions,
         counts,
@@ -349,12 +367,17 @@ fn convex_contains(f: &Facet, p: DVec2) -> bool {
 
 /// The facet that covers the whole rectangle in front of every other facet meeting it, if
 /// one does (decided conservatively at the rectangle's corners: inverse depth is affine, so
-/// a plane in front at the four corners is in front over the whole rectangle).
+/// a plane in front at the four corners is in front over the whole rectangle). The covering
+/// may be shared by a group of coplanar facets of one id (the triangles of one polygon, see
+/// [`group_covers`]); the facet returned is then one of the group (the caller needs its id).
 fn covering_facet(facets: &[Facet], live: &[u32], corners: &[DVec2; 4]) -> Option<u32> {
     'cand: for &c in live {
         let f = &facets[c as usize];
         if !corners.iter().all(|&p| convex_contains(f, p)) {
-            continue;
+            // A group is tried once, by its members containing the first corner.
+            if !(convex_contains(f, corners[0]) && group_covers(facets, live, c, corners)) {
+                continue;
+            }
         }
         for &o in live {
             if o == c {
@@ -377,6 +400,84 @@ fn covering_facet(facets: &[Facet], live: &[u32], corners: &[DVec2; 4]) -> Optio
         return Some(c);
     }
     None
+}
+
+/// Whether the facets of `live` coplanar with facet `c` and of its id (its group) together
+/// cover the rectangle with corners `corners`: every corner lies in some member, and no edge
+/// of the group's outline (an edge that no other member has, up to [`tol::BEAM_GROUP_EDGE_PX`])
+/// comes within [`tol::BEAM_GROUP_EDGE_PX`] of the rectangle. The rectangle is connected, so
+/// it then lies wholly inside the union (its border cannot meet the union's boundary).
+/// Conservative: a shared edge that does not match is taken as outline, so the answer is
+/// then "no" and the quadtree splits as before.
+fn group_covers(facets: &[Facet], live: &[u32], c: u32, corners: &[DVec2; 4]) -> bool {
+    let f = &facets[c as usize];
+    let group = |k: &u32| {
+        let g = &facets[*k as usize];
+        g.id == f.id && g.inv_depth == f.inv_depth
+    };
+    // Step 1: every corner inside some member.
+    if !corners.iter().all(|&p| {
+        live.iter()
+            .filter(|k| group(k))
+            .any(|&k| convex_contains(&facets[k as usize], p))
+    }) {
+        return false;
+    }
+    let e = tol::BEAM_GROUP_EDGE_PX;
+    let near = |a: DVec2, b: DVec2| (a - b).abs().max_element() <= e;
+    let (lo, hi) = (
+        corners[0].min(corners[2]) - e,
+        corners[0].max(corners[2]) + e,
+    );
+    // Step 2: every member edge meeting the (grown) rectangle must be shared.
+    for &m in live.iter().filter(|k| group(k)) {
+        let mv = &facets[m as usize].verts;
+        for i in 0..mv.len() {
+            let (a, b) = (mv[i], mv[(i + 1) % mv.len()]);
+            if !segment_meets_box(a, b, lo, hi) {
+                continue;
+            }
+            let shared = live.iter().filter(|k| group(k)).any(|&o| {
+                let ov = &facets[o as usize].verts;
+                o != m
+                    && (0..ov.len()).any(|j| {
+                        let (p, q) = (ov[j], ov[(j + 1) % ov.len()]);
+                        (near(a, q) && near(b, p)) || (near(a, p) && near(b, q))
+                    })
+            });
+            if !shared {
+                return false;
+            }
+        }
+    }
+    true
+}
+
+/// Whether the segment `ab` meets the closed box `[lo, hi]` (Liang-Barsky clipping).
+fn segment_meets_box(a: DVec2, b: DVec2, lo: DVec2, hi: DVec2) -> bool {
+    let d = b - a;
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    for (p, q) in [
+        (-d.x, a.x - lo.x),
+        (d.x, hi.x - a.x),
+        (-d.y, a.y - lo.y),
+        (d.y, hi.y - a.y),
+    ] {
+        if p == 0.0 {
+            // Parallel to this side: inside its slab or not at all.
+            if q < 0.0 {
+                return false;
+            }
+        } else {
+            let r = q / p;
+            if p < 0.0 {
+                t0 = t0.max(r);
+            } else {
+                t1 = t1.min(r);
+            }
+        }
+    }
+    t0 <= t1
 }
 
 /// The state of one tile's quadtree walk.
@@ -424,9 +525,10 @@ impl Square<'_, '_> {
             let id = self.facets[c as usize].id;
             for j in y0..y1 {
                 for i in x0..x1 {
-                    let l = self.shade_pixel(id, i, j);
+                    let (l, f) = self.shade_pixel(id, i, j);
                     let at = self.buf.at(i, j);
                     self.buf.rgb[at] = l;
+                    self.buf.shadow[at] = f;
                     self.buf.regions[at] = 1.0;
                 }
             }
@@ -469,16 +571,19 @@ impl Square<'_, '_> {
             self.stats.partitions += 1;
             match self.work.partitioner.partition(&section, &local) {
                 Ok(part) => {
-                    let mut l = DVec3::ZERO;
+                    let (mut l, mut f) = (DVec3::ZERO, 0.0);
                     // One generator for the pixel: its regions draw independent light samples.
                     let mut rng = Rng::for_pixel(self.ctx.opts.seed, i, j, Purpose::Other);
                     for r in &part.regions {
                         self.stats.regions += 1;
                         if let Some(id) = r.id {
-                            l += self.shade_region(id, &r.triangles, r.area, &mut rng);
+                            let (rl, rf) = self.shade_region(id, &r.triangles, r.area, &mut rng);
+                            l += rl;
+                            f += rf;
                         }
                     }
                     self.buf.rgb[at] = l;
+                    self.buf.shadow[at] = f;
                     self.buf.regions[at] = part.regions.len() as f32;
                 }
                 Err(_) => fall_back = true,
@@ -486,7 +591,8 @@ impl Square<'_, '_> {
         }
         if fall_back {
             self.stats.fallbacks += 1;
-            self.buf.rgb[at] = render_pixel(self.ctx, i, j, &mut self.work.scratch, self.counts);
+            (self.buf.rgb[at], self.buf.shadow[at]) =
+                render_pixel_with_shadow(self.ctx, i, j, &mut self.work.scratch, self.counts);
             self.buf.fallback[at] = 1.0;
         }
     }
@@ -495,7 +601,7 @@ impl Square<'_, '_> {
     /// midpoint rule on the `spp` cells of the point renderer's stratification grid
     /// ([`grid_dims`]), so a covered pixel costs as many shaded points as a point-ray pixel;
     /// one point (the centre) with flat shading, which is constant over the polygon.
-    fn shade_pixel(&mut self, poly: u32, i: u32, j: u32) -> DVec3 {
+    fn shade_pixel(&mut self, poly: u32, i: u32, j: u32) -> (DVec3, f64) {
         let ctx = self.ctx;
         let n = if ctx.opts.shading == Shading::Flat {
             1
@@ -504,24 +610,33 @@ impl Square<'_, '_> {
         };
         let (nx, ny) = grid_dims(n);
         let mut rng = Rng::for_pixel(ctx.opts.seed, i, j, Purpose::Other);
-        let mut sum = DVec3::ZERO;
+        let (mut sum, mut fsum) = (DVec3::ZERO, 0.0);
         for cy in 0..ny {
             for cx in 0..nx {
                 let p = DVec2::new(
                     f64::from(i) + (f64::from(cx) + 0.5) / f64::from(nx),
                     f64::from(j) + (f64::from(cy) + 0.5) / f64::from(ny),
                 );
-                sum += self.shade_film_point(poly, p, &mut rng);
+                let (l, f) = self.shade_film_point(poly, p, &mut rng);
+                sum += l;
+                fsum += f;
             }
         }
-        sum / f64::from(nx * ny)
+        let n = f64::from(nx * ny);
+        (sum / n, fsum / n)
     }
 
     /// The integral over a region (film triangles `tris` of total area `area`, pixel units)
     /// of the radiance of polygon `poly` seen through it; the pixel's area is 1, so this is
     /// the region's contribution to the box-filtered value of its pixel. `rng` is the
     /// pixel's generator (light samples).
-    fn shade_region(&mut self, poly: u32, tris: &[[DVec2; 3]], area: f64, rng: &mut Rng) -> DVec3 {
+    fn shade_region(
+        &mut self,
+        poly: u32,
+        tris: &[[DVec2; 3]],
+        area: f64,
+        rng: &mut Rng,
+    ) -> (DVec3, f64) {
         let ctx = self.ctx;
         let flat = ctx.opts.shading == Shading::Flat;
         // Flat shading is constant over a polygon's visible side: one point per triangle.
@@ -530,7 +645,7 @@ impl Square<'_, '_> {
         } else {
             f64::from(ctx.opts.spp.max(1))
         };
-        let (mut sum, mut wsum) = (DVec3::ZERO, 0.0);
+        let (mut sum, mut fsum, mut wsum) = (DVec3::ZERO, 0.0, 0.0);
         for t in tris {
             let ta = 0.5 * (t[1] - t[0]).perp_dot(t[2] - t[0]).abs();
             if ta.is_nan() || ta <= 0.0 {
@@ -548,11 +663,15 @@ impl Square<'_, '_> {
                     let (fa, fb) = (f64::from(a), f64::from(b));
                     // The upward sub-triangle (a, b) and, where it exists, the downward one.
                     let up = t[0] + e1 * (fa + 1.0 / 3.0) + e2 * (fb + 1.0 / 3.0);
-                    sum += sub * self.shade_film_point(poly, up, rng);
+                    let (l, f) = self.shade_film_point(poly, up, rng);
+                    sum += sub * l;
+                    fsum += sub * f;
                     wsum += sub;
                     if a + b + 1 < k {
                         let down = t[0] + e1 * (fa + 2.0 / 3.0) + e2 * (fb + 2.0 / 3.0);
-                        sum += sub * self.shade_film_point(poly, down, rng);
+                        let (l, f) = self.shade_film_point(poly, down, rng);
+                        sum += sub * l;
+                        fsum += sub * f;
                         wsum += sub;
                     }
                 }
@@ -561,13 +680,13 @@ impl Square<'_, '_> {
         if wsum > 0.0 {
             // Scale to the region's exact area (the weights sum to it up to rounding, and
             // slivers the partition left out of `tris` still count in `area`).
-            sum * (area / wsum)
+            (sum * (area / wsum), fsum * (area / wsum))
         } else {
-            DVec3::ZERO
+            (DVec3::ZERO, 0.0)
         }
     }
 
-    fn shade_film_point(&mut self, poly: u32, p: DVec2, rng: &mut Rng) -> DVec3 {
+    fn shade_film_point(&mut self, poly: u32, p: DVec2, rng: &mut Rng) -> (DVec3, f64) {
         self.stats.quad_points += 1;
         shade_film_point(self.ctx, poly, p, rng, &mut self.work.scratch, self.counts)
     }
@@ -577,7 +696,9 @@ impl Square<'_, '_> {
 /// a cap on work, reached only with very large `spp`.
 const MAX_SUBDIVISION: f64 = 6.0;
 
-/// Radiance of polygon `poly` seen through film point `p`.
+/// Radiance of polygon `poly` seen through film point `p`, and the point's unoccluded
+/// fraction of the area lights (`lit_area / light_area`, 0 without area lights; the `shadow`
+/// layer's definition in [`crate::raytrace`]).
 fn shade_film_point(
     ctx: &RenderContext,
     poly: u32,
@@ -585,12 +706,20 @@ fn shade_film_point(
     rng: &mut Rng,
     scratch: &mut Scratch,
     counts: &mut RayCounts,
-) -> DVec3 {
+) -> (DVec3, f64) {
     let ray = ctx.frame.primary_ray(p.x, p.y);
     let Some((point, normal, tri)) = hit_polygon(ctx, poly, &ray) else {
-        return DVec3::ZERO;
+        return (DVec3::ZERO, 0.0);
     };
-    shade_hit(ctx, point, normal, tri, -ray.dir, rng, scratch, counts)
+    scratch.lit_area = 0.0;
+    scratch.light_area = 0.0;
+    let l = shade_hit(ctx, point, normal, tri, -ray.dir, rng, scratch, counts);
+    let f = if scratch.light_area > 0.0 {
+        (scratch.lit_area / scratch.light_area).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (l, f)
 }
 
 /// Where `ray` meets polygon `poly`: the point, the geometric normal and the triangle.
@@ -622,4 +751,149 @@ fn hit_polygon(ctx: &RenderContext, poly: u32, ray: &Ray) -> Option<(DVec3, DVec
         }
     }
     best.map(|(_, x, n, t)| (x, n, t))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn facet(id: u32, verts: &[[f64; 2]], inv_depth: DVec3) -> Facet {
+        Facet {
+            id,
+            verts: verts.iter().map(|&[x, y]| DVec2::new(x, y)).collect(),
+            inv_depth,
+        }
+    }
+
+    fn rect(x0: f64, y0: f64, x1: f64, y1: f64) -> [DVec2; 4] {
+        [
+            DVec2::new(x0, y0),
+            DVec2::new(x1, y0),
+            DVec2::new(x1, y1),
+            DVec2::new(x0, y1),
+        ]
+    }
+
+    const Q: DVec3 = DVec3::new(0.0, 0.0, 1.0);
+
+    /// Brute-force reference: every point of a fine grid over the rectangle (borders
+    /// included) lies inside some facet of `facets`.
+    fn grid_covered(facets: &[Facet], c: &[DVec2; 4]) -> bool {
+        let n = 64;
+        (0..=n).all(|a| {
+            (0..=n).all(|b| {
+                let p = c[0] + (c[2] - c[0]) * DVec2::new(f64::from(a), f64::from(b)) / 64.0;
+                facets.iter().any(|f| convex_contains(f, p))
+            })
+        })
+    }
+
+    #[test]
+    fn two_triangles_of_a_quad_cover_a_square_their_diagonal_crosses() {
+        let fs = vec![
+            facet(3, &[[0.0, 0.0], [4.0, 0.0], [4.0, 4.0]], Q),
+            facet(3, &[[0.0, 0.0], [4.0, 4.0], [0.0, 4.0]], Q),
+        ];
+        let c = rect(1.0, 1.0, 3.0, 3.0);
+        // Neither triangle alone covers it.
+        assert!(!c.iter().all(|&p| convex_contains(&fs[0], p)));
+        assert!(!c.iter().all(|&p| convex_contains(&fs[1], p)));
+        assert!(grid_covered(&fs, &c));
+        assert!(covering_facet(&fs, &[0, 1], &c).is_some());
+        // The clip of the shared diagonal may round differently in each triangle.
+        let fs2 = vec![
+            facet(3, &[[0.0, 0.0], [4.0, 0.0], [4.0, 4.0 + 1e-13]], Q),
+            facet(3, &[[0.0, 0.0], [4.0, 4.0], [0.0, 4.0]], Q),
+        ];
+        assert!(covering_facet(&fs2, &[0, 1], &c).is_some());
+    }
+
+    #[test]
+    fn groups_with_a_gap_a_notch_another_id_or_a_plane_in_front_do_not_cover() {
+        let c = rect(1.0, 1.0, 3.0, 3.0);
+        // A gap along the diagonal.
+        let gap = vec![
+            facet(3, &[[0.0, 0.0], [4.0, 0.0], [4.0, 4.0]], Q),
+            facet(3, &[[0.0, 0.1], [3.9, 4.0], [0.0, 4.0]], Q),
+        ];
+        assert!(!grid_covered(&gap, &c));
+        assert_eq!(covering_facet(&gap, &[0, 1], &c), None);
+        // Different ids (two polygons): not one group.
+        let ids = vec![
+            facet(3, &[[0.0, 0.0], [4.0, 0.0], [4.0, 4.0]], Q),
+            facet(4, &[[0.0, 0.0], [4.0, 4.0], [0.0, 4.0]], Q),
+        ];
+        assert_eq!(covering_facet(&ids, &[0, 1], &c), None);
+        // An L-shaped polygon whose notch reaches into the square.
+        let l = vec![
+            facet(3, &[[0.0, 0.0], [4.0, 0.0], [4.0, 2.0], [0.0, 2.0]], Q),
+            facet(3, &[[0.0, 2.0], [2.0, 2.0], [2.0, 4.0], [0.0, 4.0]], Q),
+        ];
+        let c_l = rect(1.0, 1.0, 3.0, 3.0);
+        assert!(!grid_covered(&l, &c_l));
+        assert_eq!(covering_facet(&l, &[0, 1], &c_l), None);
+        // A quad covered by a group, with another facet in front over part of it.
+        let front = vec![
+            facet(3, &[[0.0, 0.0], [4.0, 0.0], [4.0, 4.0]], Q),
+            facet(3, &[[0.0, 0.0], [4.0, 4.0], [0.0, 4.0]], Q),
+            facet(5, &[[1.5, 1.5], [2.5, 1.5], [2.0, 2.5]], 2.0 * Q),
+        ];
+        assert_eq!(covering_facet(&front, &[0, 1, 2], &c), None);
+        // The same facet behind the quad: the group covers, in front.
+        let behind = vec![front[0].clone(), front[1].clone(), {
+            let mut f = front[2].clone();
+            f.inv_depth = 0.5 * Q;
+            f
+        }];
+        assert!(matches!(
+            covering_facet(&behind, &[0, 1, 2], &c),
+            Some(0 | 1)
+        ));
+    }
+
+    #[test]
+    fn group_cover_is_sound_on_random_fans() {
+        // Fan triangulations of random convex polygons (one id, one plane) and random
+        // rectangles: whenever the group is said to cover, the brute-force grid agrees.
+        let mut rng = Rng::for_pixel(11, 0, 0, Purpose::Other);
+        let (mut said, mut by_group, mut tried) = (0, 0, 0);
+        for _ in 0..400 {
+            let n = 3 + (rng.next_f64() * 6.0) as usize;
+            let centre = DVec2::new(8.0, 8.0);
+            let mut ang: Vec<f64> = (0..n)
+                .map(|_| rng.next_f64() * std::f64::consts::TAU)
+                .collect();
+            ang.sort_by(f64::total_cmp);
+            let r = 3.0 + rng.next_f64() * 4.0;
+            let poly: Vec<DVec2> = ang
+                .iter()
+                .map(|&a| centre + DVec2::new(a.cos(), a.sin()) * r)
+                .collect();
+            let fs: Vec<Facet> = (1..n - 1)
+                .map(|k| Facet {
+                    id: 1,
+                    verts: vec![poly[0], poly[k], poly[k + 1]],
+                    inv_depth: Q,
+                })
+                .collect();
+            let live: Vec<u32> = (0..fs.len() as u32).collect();
+            let p0 = DVec2::new(rng.next_f64(), rng.next_f64()) * 12.0 + 2.0;
+            let s = 0.25 + rng.next_f64() * 3.0;
+            let c = rect(p0.x, p0.y, p0.x + s, p0.y + s);
+            tried += 1;
+            if covering_facet(&fs, &live, &c).is_some() {
+                said += 1;
+                assert!(grid_covered(&fs, &c), "{poly:?} {c:?}");
+                if !fs.iter().any(|f| c.iter().all(|&p| convex_contains(f, p))) {
+                    by_group += 1;
+                }
+            }
+        }
+        // The test must exercise the covering case (and not only the refusals).
+        assert!(said > tried / 20, "{said} of {tried}");
+        assert!(
+            by_group > 0,
+            "no rectangle covered only by a group ({said} of {tried})"
+        );
+    }
 }
