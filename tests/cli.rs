@@ -492,7 +492,7 @@ fn beam_render_to_exr_has_all_layers_and_matches_point_rays() {
     assert_eq!((img.width, img.height), (32, 32));
     let mut names: Vec<&str> = img.layers.iter().map(|(n, _)| n.as_str()).collect();
     names.sort_unstable();
-    assert_eq!(names, ["Z", "fallback", "regions"]);
+    assert_eq!(names, ["Z", "fallback", "regions", "shadow"]);
     let layer = |n: &str| &img.layers.iter().find(|(m, _)| m == n).unwrap().1;
     assert!(layer("fallback").iter().all(|&f| f == 0.0 || f == 1.0));
     assert!(
