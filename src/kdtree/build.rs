@@ -6,6 +6,11 @@
 //! sweep per axis evaluates the SAH at every candidate plane in linear time; after the split,
 //! triangles wholly on one side keep their events (order is preserved by a stable filter), and
 //! only the straddling ones are clipped to both children, their new events sorted and merged.
+//!
+//! Nodes with more than `BIN_MIN_TRIS` triangles skip the event lists: a binned SAH (32 bins
+//! per axis over the triangles' clipped bounds) picks their plane in linear time, and the
+//! exact sweep starts from one sort of each small node's events. This is what makes the
+//! build O(N log N) with a small constant: the upper levels never sort or merge events.
 
 use super::{KdParams, Node};
 use beams::Aabb;
@@ -99,16 +104,14 @@ pub(crate) fn build(tris: &[[DVec3; 3]], bounds: Aabb, params: &KdParams) -> Bui
             max_depth,
         };
     }
-    let mut events: [Vec<Event>; 3] = Default::default();
-    for &t in &usable {
-        let cb = clip_bounds(&tris[t as usize], &bounds);
-        push_events(&mut events, t, &cb);
-    }
-    for e in events.iter_mut() {
-        e.sort_unstable_by_key(ev_key);
-    }
-    let n = usable.len();
-    b.recurse(bounds, events, n, 0);
+    let refs: Vec<TriRef> = usable
+        .iter()
+        .map(|&t| TriRef {
+            tri: t,
+            cb: clip_bounds(&tris[t as usize], &bounds),
+        })
+        .collect();
+    b.recurse_binned(bounds, refs, 0);
     Built {
         nodes: b.nodes,
         prims: b.prims,
@@ -141,6 +144,21 @@ fn push_events(events: &mut [Vec<Event>; 3], tri: u32, cb: &Aabb) {
         }
     }
 }
+
+/// A triangle of a node in the binned upper levels, with its bounds clipped to the node box.
+#[derive(Clone, Copy, Debug)]
+struct TriRef {
+    tri: u32,
+    cb: Aabb,
+}
+
+/// Bins per axis of the binned SAH (upper levels): 32 candidate planes per axis cost within a
+/// few per cent of the exact sweep on SAH-built trees (Wald 2007, Shevtsov et al. 2007).
+const BINS: usize = 32;
+/// Nodes with more triangles than this choose their split from [`BINS`] bins per axis, in
+/// linear time without sorted event lists; smaller nodes get their events sorted once and
+/// continue with the exact sweep (perfect splits, planar triangles, tight empty cut-offs).
+const BIN_MIN_TRIS: usize = 32;
 
 /// The best split of a node: axis, plane, whether planar triangles go below, and its cost.
 #[derive(Clone, Copy, Debug)]
@@ -188,6 +206,133 @@ impl<'a> Builder<'a> {
         };
         self.nodes[id as usize] = Node::inner(s.axis, s.pos, above);
         id
+    }
+
+    /// Upper levels: binned SAH over the node's triangle refs; hands over to the exact event
+    /// sweep ([`Builder::recurse`]) when the node is small, at the depth limit, or when no
+    /// binned plane beats a leaf (the exact sweep then decides).
+    fn recurse_binned(&mut self, bx: Aabb, refs: Vec<TriRef>, depth: usize) -> u32 {
+        let n = refs.len();
+        let split = if n <= BIN_MIN_TRIS || depth >= self.max_depth {
+            None
+        } else {
+            self.find_split_binned(&bx, &refs)
+        };
+        let Some(s) = split.filter(|s| s.cost < self.params.intersection_cost * n as f64) else {
+            // Step 1: the node's events, sorted once; the exact sweep takes over.
+            let mut events: [Vec<Event>; 3] =
+                [self.take_list(), self.take_list(), self.take_list()];
+            for r in &refs {
+                push_events(&mut events, r.tri, &r.cb);
+            }
+            for e in events.iter_mut() {
+                e.sort_unstable_by_key(ev_key);
+            }
+            return self.recurse(bx, events, n, depth);
+        };
+        let id = self.nodes.len() as u32;
+        self.nodes.push(Node::inner(s.axis, s.pos, 0));
+        let (lb, rb) = bx.split(s.axis, s.pos);
+        // Step 2: distribute; straddlers are clipped to each child (as in the exact path).
+        let (k, p) = (s.axis, s.pos);
+        let mut lrefs = Vec::with_capacity(n / 2 + n / 8);
+        let mut rrefs = Vec::with_capacity(n / 2 + n / 8);
+        for r in refs {
+            if r.cb.max[k] <= p {
+                lrefs.push(r); // includes a triangle lying in the plane: below
+            } else if r.cb.min[k] >= p {
+                rrefs.push(r);
+            } else {
+                let tri = &self.tris[r.tri as usize];
+                lrefs.push(TriRef {
+                    tri: r.tri,
+                    cb: clip_bounds(tri, &lb),
+                });
+                rrefs.push(TriRef {
+                    tri: r.tri,
+                    cb: clip_bounds(tri, &rb),
+                });
+            }
+        }
+        let above = if depth < PAR_DEPTH && n >= PAR_MIN_TRIS {
+            let mut lbuild = self.child();
+            let mut rbuild = self.child();
+            rayon::join(
+                || lbuild.recurse_binned(lb, lrefs, depth + 1),
+                || rbuild.recurse_binned(rb, rrefs, depth + 1),
+            );
+            self.append(lbuild);
+            let above = self.nodes.len() as u32;
+            self.append(rbuild);
+            above
+        } else {
+            let below = self.recurse_binned(lb, lrefs, depth + 1);
+            debug_assert_eq!(below, id + 1);
+            self.recurse_binned(rb, rrefs, depth + 1)
+        };
+        self.nodes[id as usize] = Node::inner(s.axis, s.pos, above);
+        id
+    }
+
+    /// Binned SAH: per axis, counts of clipped-bound starts and ends in [`BINS`] equal bins,
+    /// costs at the `BINS - 1` inner bin boundaries (same cost model as the exact sweep).
+    fn find_split_binned(&self, bx: &Aabb, refs: &[TriRef]) -> Option<Split> {
+        let sa = bx.surface_area();
+        if !(sa > 0.0 && sa.is_finite()) {
+            return None;
+        }
+        let inv_sa = 1.0 / sa;
+        let ext = bx.extent();
+        let prm = self.params;
+        let n = refs.len();
+        let mut best: Option<Split> = None;
+        for k in 0..3 {
+            let (lo, hi) = (bx.min[k], bx.max[k]);
+            if !(lo < hi) || !(ext[k].is_finite()) {
+                continue;
+            }
+            // Step 1: bin the starts and ends.
+            let scale = BINS as f64 / (hi - lo);
+            let bin = |x: f64| (((x - lo) * scale) as usize).min(BINS - 1);
+            let mut starts = [0u32; BINS];
+            let mut ends = [0u32; BINS];
+            for r in refs {
+                starts[bin(r.cb.min[k])] += 1;
+                ends[bin(r.cb.max[k])] += 1;
+            }
+            // Step 2: sweep the inner bin boundaries.
+            let (e1, e2) = (ext[(k + 1) % 3], ext[(k + 2) % 3]);
+            let cap = 2.0 * e1 * e2;
+            let perim = 2.0 * (e1 + e2);
+            let (mut nl, mut nr) = (0usize, n);
+            for b in 1..BINS {
+                nl += starts[b - 1] as usize;
+                nr -= ends[b - 1] as usize;
+                let p = lo + (hi - lo) * (b as f64 / BINS as f64);
+                if !(lo < p && p < hi) {
+                    continue;
+                }
+                let pl = (cap + perim * (p - lo)) * inv_sa;
+                let pr = (cap + perim * (hi - p)) * inv_sa;
+                let lambda = if nl == 0 || nr == 0 {
+                    prm.empty_bonus
+                } else {
+                    1.0
+                };
+                let c = lambda
+                    * (prm.traversal_cost
+                        + prm.intersection_cost * (pl * nl as f64 + pr * nr as f64));
+                if best.is_none_or(|s| c < s.cost) {
+                    best = Some(Split {
+                        axis: k,
+                        pos: p,
+                        planar_left: true,
+                        cost: c,
+                    });
+                }
+            }
+        }
+        best
     }
 
     /// An empty builder for a subtree (own node, prim and scratch arrays).
@@ -549,6 +694,52 @@ mod tests {
                 assert_eq!(ev_key(a).cmp(&ev_key(b)), lex(a, b), "{a:?} {b:?}");
             }
         }
+    }
+
+    #[test]
+    fn binned_split_separates_two_clusters() {
+        // 200 small triangles near x = 0.1 and 200 near x = 0.9 in the unit cube: the binned
+        // SAH must cut on x between the clusters (brute reference: every ref on one side).
+        let mut tris = Vec::new();
+        for i in 0..400 {
+            let x = if i < 200 { 0.1 } else { 0.9 };
+            let y = (i % 20) as f64 / 20.0;
+            let z = (i / 20 % 10) as f64 / 10.0;
+            let o = DVec3::new(x, y, z);
+            tris.push([
+                o,
+                o + DVec3::new(0.01, 0.0, 0.0),
+                o + DVec3::new(0.0, 0.02, 0.02),
+            ]);
+        }
+        let bx = Aabb::new(DVec3::ZERO, DVec3::ONE);
+        let refs: Vec<TriRef> = (0..tris.len() as u32)
+            .map(|t| TriRef {
+                tri: t,
+                cb: clip_bounds(&tris[t as usize], &bx),
+            })
+            .collect();
+        let params = KdParams::default();
+        let b = Builder {
+            tris: &tris,
+            params: &params,
+            max_depth: 20,
+            side: Vec::new(),
+            nodes: Vec::new(),
+            prims: Vec::new(),
+            pool: Vec::new(),
+            straddlers: Vec::new(),
+            new_left: Default::default(),
+            new_right: Default::default(),
+        };
+        let s = b.find_split_binned(&bx, &refs).expect("a split");
+        assert_eq!(s.axis, 0);
+        assert!(s.pos > 0.11 && s.pos < 0.9, "{s:?}");
+        let left = refs.iter().filter(|r| r.cb.max.x <= s.pos).count();
+        let right = refs.iter().filter(|r| r.cb.min.x >= s.pos).count();
+        assert_eq!((left, right), (200, 200));
+        // And it beats a leaf by far.
+        assert!(s.cost < 0.75 * params.intersection_cost * refs.len() as f64);
     }
 
     #[test]
