@@ -288,7 +288,7 @@ impl<'a> Builder<'a> {
         let mut best: Option<Split> = None;
         for k in 0..3 {
             let (lo, hi) = (bx.min[k], bx.max[k]);
-            if !(lo < hi) || !(ext[k].is_finite()) {
+            if lo >= hi || !(hi - lo).is_finite() {
                 continue;
             }
             // Step 1: bin the starts and ends.
