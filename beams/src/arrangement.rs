@@ -53,7 +53,16 @@ pub struct Arrangement {
     /// Output, parallel to `edges`: the sub-segment lies only on segments added with
     /// `border = true` (no other segment runs along it).
     pub border_only: Vec<bool>,
-    cut: Vec<([u32; 2], bool)>,
+    /// Pieces as packed (low << 32 | high) point pairs, with their border flag.
+    cut: Vec<(u64, bool)>,
+    /// (x order key, point index) for the clustering sweep.
+    xkeys: Vec<(u64, u32)>,
+    /// Per segment: start of its incidences in `grouped` (prefix sums; `n + 1` entries).
+    start: Vec<usize>,
+    /// Fill cursors of the counting sort.
+    fill: Vec<usize>,
+    /// Incidences grouped by segment: (parameter bits, point index).
+    grouped: Vec<(u64, u32)>,
     raw: Vec<(DVec2, PointKind)>,
     inc: Vec<(u32, f64, u32)>,
     order: Vec<u32>,
@@ -198,11 +207,18 @@ impl Arrangement {
             return Err(ArrangementError::TooManyPoints(m));
         }
         // Step 2: single-linkage clusters of points closer than tol (sweep over x).
+        // sort (x key, index) pairs: integer keys compare in one instruction
+        self.xkeys.clear();
+        self.xkeys.extend(
+            self.raw
+                .iter()
+                .enumerate()
+                .map(|(k, r)| (order_key(r.0.x), k as u32)),
+        );
+        self.xkeys.sort_unstable();
         self.order.clear();
-        self.order.extend(0..m as u32);
+        self.order.extend(self.xkeys.iter().map(|&(_, k)| k));
         let raw = &self.raw;
-        self.order
-            .sort_unstable_by(|&a, &b| raw[a as usize].0.x.total_cmp(&raw[b as usize].0.x));
         self.parent.clear();
         self.parent.extend(0..m as u32);
         let tol2 = tol * tol;
@@ -239,27 +255,56 @@ impl Arrangement {
             self.map[i] = self.map[root];
         }
         // Step 3: cut every segment at its incidences, in parameter order.
-        // parameters are in [0, 1] and never -0.0 (unit_param): their bits sort like values
-        self.inc.sort_unstable_by_key(|a| (a.0, a.1.to_bits()));
-        let mut k = 0;
-        while k < self.inc.len() {
-            let seg = self.inc[k].0;
-            let border = self.seg_border[seg as usize];
+        // Step 3a: group the incidences by segment (counting sort: O(n + incidences)).
+        self.start.clear();
+        self.start.resize(n + 1, 0);
+        for &(s, _, _) in &self.inc {
+            self.start[s as usize + 1] += 1;
+        }
+        for s in 0..n {
+            self.start[s + 1] += self.start[s];
+        }
+        self.fill.clear();
+        self.fill.extend_from_slice(&self.start[..n]);
+        self.grouped.clear();
+        self.grouped.resize(self.inc.len(), (0, 0));
+        for &(s, t, idx) in &self.inc {
+            let slot = &mut self.fill[s as usize];
+            // parameters are in [0, 1] and never -0.0 (unit_param): their bits sort like values
+            self.grouped[*slot] = (t.to_bits(), idx);
+            *slot += 1;
+        }
+        for s in 0..n {
+            let (lo, hi) = (self.start[s], self.start[s + 1]);
+            // Step 3b: order one segment's incidences by (parameter, point): a segment has
+            // few of them (two end points and its crossings), so insertion sort.
+            let g = &mut self.grouped[lo..hi];
+            for a in 1..g.len() {
+                let mut b = a;
+                while b > 0 && g[b - 1] > g[b] {
+                    g.swap(b - 1, b);
+                    b -= 1;
+                }
+            }
+            // Step 3c: consecutive distinct cluster representatives are the pieces.
+            let border = self.seg_border[s];
             let mut prev = u32::MAX;
-            while k < self.inc.len() && self.inc[k].0 == seg {
-                let o = self.map[self.inc[k].2 as usize];
+            for &(_, idx) in g.iter() {
+                let o = self.map[idx as usize];
                 if o != prev {
                     if prev != u32::MAX {
-                        self.cut.push(([prev.min(o), prev.max(o)], border));
+                        let (a, b) = (prev.min(o), prev.max(o));
+                        self.cut.push(((u64::from(a) << 32) | u64::from(b), border));
                     }
                     prev = o;
                 }
-                k += 1;
             }
         }
-        // sort; duplicates merge, border-only if all copies are
+        // sort (packed pairs compare as integers); duplicates merge, border-only if all
+        // copies are
         self.cut.sort_unstable();
-        for &(e, border) in &self.cut {
+        for &(key, border) in &self.cut {
+            let e = [(key >> 32) as u32, key as u32];
             if self.edges.last() == Some(&e) {
                 let last = self.border_only.len() - 1;
                 self.border_only[last] &= border;
@@ -284,6 +329,12 @@ fn on_segment(p: DVec2, r: DVec2, len_r: f64, x: DVec2, tol: f64) -> Option<f64>
         return None;
     }
     Some(unit_param(t))
+}
+
+/// A key whose unsigned order is the total order of `x` (`f64::total_cmp`).
+fn order_key(x: f64) -> u64 {
+    let b = x.to_bits();
+    if b >> 63 == 1 { !b } else { b | (1 << 63) }
 }
 
 /// `t` clamped to [0, 1] and never -0.0, so that its bits sort like its value.
@@ -388,6 +439,28 @@ mod tests {
             let on_piece =
                 (p.y == 0.0 && q.y == 0.0 && p.x.min(q.x) >= 0.5) || (p.y == 0.5 && q.y == 0.5);
             assert_eq!(!*b, on_piece, "{p:?} {q:?}");
+        }
+    }
+
+    #[test]
+    fn order_key_sorts_like_total_cmp() {
+        let xs = [
+            f64::NEG_INFINITY,
+            -1e300,
+            -1.5,
+            -f64::MIN_POSITIVE,
+            -0.0,
+            0.0,
+            5e-324,
+            1.0,
+            1.0 + f64::EPSILON,
+            1e300,
+            f64::INFINITY,
+        ];
+        for a in xs {
+            for b in xs {
+                assert_eq!(order_key(a).cmp(&order_key(b)), a.total_cmp(&b), "{a} {b}");
+            }
         }
     }
 
