@@ -31,6 +31,7 @@
 use glam::{DVec2, DVec3};
 
 use crate::Facet;
+use crate::Partition;
 use crate::PartitionError;
 use crate::beam::{Beam, Frame, section_extent};
 use crate::clip::{ClipScratch, project_polygon_with};
@@ -94,6 +95,8 @@ impl VisibleLight {
 #[derive(Default)]
 pub struct Occlusion {
     partitioner: Partitioner,
+    /// The partition's result, kept to reuse its buffers.
+    part: Partition,
     clip: ClipScratch,
     facets: Vec<Facet>,
     section: Vec<DVec2>,
@@ -201,11 +204,12 @@ impl Occlusion {
         } else {
             // Step 4b: partition; the region with id None is the visible part.
             self.out.path = OcclusionPath::Partitioned;
-            let part = self.partitioner.partition(&beam.section, &self.facets)?;
+            self.partitioner
+                .partition_into(&beam.section, &self.facets, &mut self.part)?;
             let mut area = 0.0;
-            if let Some(r) = part.regions.into_iter().find(|r| r.id.is_none()) {
+            if let Some(r) = self.part.regions.iter().find(|r| r.id.is_none()) {
                 area = r.area;
-                self.out.pieces = r.triangles;
+                self.out.pieces.extend_from_slice(&r.triangles);
             }
             visible_area = area.max(0.0);
             // Step 5: Lambert of the visible pieces.

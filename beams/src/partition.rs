@@ -101,6 +101,8 @@ pub struct Partitioner {
     /// Scratch of `front_most`: (q, facet index) of the facets covering a point.
     cover: Vec<(f64, u32)>,
     handles: Vec<FixedVertexHandle>,
+    /// Triangle buffers of recycled regions (see [`Partitioner::partition_into`]).
+    spare: Vec<Vec<[DVec2; 3]>>,
     fast_paths: bool,
     last_path: PathTaken,
 }
@@ -150,6 +152,7 @@ impl Partitioner {
             morton: Vec::new(),
             cover: Vec::new(),
             handles: Vec::new(),
+            spare: Vec::new(),
             fast_paths: true,
             last_path: PathTaken::None,
         }
@@ -174,6 +177,43 @@ impl Partitioner {
         section: &[DVec2],
         facets: &[Facet],
     ) -> Result<Partition, PartitionError> {
+        let mut out = Partition::default();
+        self.partition_into(section, facets, &mut out)?;
+        Ok(out)
+    }
+
+    /// [`Partitioner::partition`] into a caller-kept `out`, whose regions' triangle buffers
+    /// are reused (keep one `Partition` per worker: no allocation once warm). On `Err`, `out`
+    /// holds no region and a zero section area.
+    pub fn partition_into(
+        &mut self,
+        section: &[DVec2],
+        facets: &[Facet],
+        out: &mut Partition,
+    ) -> Result<(), PartitionError> {
+        self.recycle(out);
+        let r = self.partition_inner(section, facets, out);
+        if r.is_err() {
+            self.recycle(out);
+        }
+        r
+    }
+
+    /// Empty `out`, keeping its triangle buffers in the spare pool.
+    fn recycle(&mut self, out: &mut Partition) {
+        for mut r in out.regions.drain(..) {
+            r.triangles.clear();
+            self.spare.push(r.triangles);
+        }
+        out.section_area = 0.0;
+    }
+
+    fn partition_inner(
+        &mut self,
+        section: &[DVec2],
+        facets: &[Facet],
+        out: &mut Partition,
+    ) -> Result<(), PartitionError> {
         self.last_path = PathTaken::None;
         let frame = self.load_section(section)?;
         let section_area_n = polygon_area(&self.section);
@@ -243,17 +283,18 @@ impl Partitioner {
             && let Some((id, path)) = self.fast_path()
         {
             self.last_path = path;
-            return Ok(Partition {
-                regions: vec![Region {
-                    id,
-                    area: section_area,
-                    triangles: fan(section),
-                }],
-                section_area,
+            let mut triangles = self.spare.pop().unwrap_or_default();
+            fan_into(section, &mut triangles);
+            out.regions.push(Region {
+                id,
+                area: section_area,
+                triangles,
             });
+            out.section_area = section_area;
+            return Ok(());
         }
         self.last_path = PathTaken::General;
-        self.general_path(&frame, convex, section_area_n, smin, smax)
+        self.general_path(&frame, convex, section_area_n, smin, smax, out)
     }
 
     /// Validate and normalise the section into `self.section` (CCW, no repeated vertices).
@@ -531,7 +572,8 @@ impl Partitioner {
         section_area_n: f64,
         smin: DVec2,
         smax: DVec2,
-    ) -> Result<Partition, PartitionError> {
+        out: &mut Partition,
+    ) -> Result<(), PartitionError> {
         let mtol = tol::PARTITION_MERGE_REL;
         self.arr.clear();
         let n = self.section.len();
@@ -624,7 +666,8 @@ impl Partitioner {
         let finfo = &self.finfo;
         self.by_qmax
             .sort_unstable_by(|&a, &b| finfo[b as usize].qmax.total_cmp(&finfo[a as usize].qmax));
-        let mut regions: Vec<Region> = Vec::new();
+        let regions = &mut out.regions;
+        debug_assert!(regions.is_empty());
         let s2 = frame.s * frame.s;
         let mut total = 0.0;
         for face in self.cdt.inner_faces() {
@@ -656,7 +699,7 @@ impl Partitioner {
                     regions.push(Region {
                         id,
                         area: 0.0,
-                        triangles: Vec::new(),
+                        triangles: self.spare.pop().unwrap_or_default(),
                     });
                     regions.last_mut().unwrap()
                 }
@@ -672,10 +715,8 @@ impl Partitioner {
             )));
         }
         regions.sort_by_key(|r| r.id);
-        Ok(Partition {
-            regions,
-            section_area: section_area_n * s2,
-        })
+        out.section_area = section_area_n * s2;
+        Ok(())
     }
 
     /// The segment of the line `q_f = q_g` inside the section and both facets (facets that are
@@ -968,18 +1009,17 @@ fn point_in_polygon(p: DVec2, poly: &[DVec2]) -> bool {
 }
 
 /// Fan triangulation of a convex section in the caller's coordinates, counter-clockwise.
-fn fan(section: &[DVec2]) -> Vec<[DVec2; 3]> {
+fn fan_into(section: &[DVec2], tris: &mut Vec<[DVec2; 3]>) {
     let n = section.len();
     let rev = polygon_area(section) < 0.0;
     let at = |k: usize| if rev { section[n - 1 - k] } else { section[k] };
-    let mut tris = Vec::with_capacity(n.saturating_sub(2));
+    tris.clear();
     for k in 1..n.saturating_sub(1) {
         let t = [at(0), at(k), at(k + 1)];
         if (t[1] - t[0]).perp_dot(t[2] - t[0]) > 0.0 {
             tris.push(t);
         }
     }
-    tris
 }
 
 #[cfg(test)]
@@ -1022,6 +1062,47 @@ mod tests {
             assert!((x.1 - y.1).abs() <= 1e-12, "{aa:?} vs {bb:?}");
         }
         (a, path)
+    }
+
+    /// One reused `Partition` through a sequence of general, fast-path and failing calls
+    /// gives exactly what fresh `partition` calls give; a failure leaves it empty.
+    #[test]
+    fn partition_into_reuses_buffers_and_matches_partition() {
+        let sq = unit_square();
+        let q = DVec3::new(0.0, 0.0, 1.0);
+        let cases: Vec<Vec<Facet>> = vec![
+            // two crossing triangles, different ids and depths (general path, 3 regions)
+            vec![
+                facet(1, &[v(-1.0, 0.3), v(2.0, 0.3), v(0.5, 2.0)], q),
+                facet(2, &[v(0.4, -1.0), v(0.4, 2.0), v(-1.0, 0.5)], q * 2.0),
+            ],
+            // one covering triangle (fast path)
+            vec![facet(3, &[v(-5.0, -5.0), v(5.0, -5.0), v(0.0, 5.0)], q)],
+            // nothing
+            vec![],
+            // NaN: Err
+            vec![facet(4, &[v(f64::NAN, 0.0), v(1.0, 0.0), v(0.0, 1.0)], q)],
+            // one edge through the square
+            vec![facet(5, &[v(-1.0, -1.0), v(2.0, 2.0), v(-1.0, 2.0)], q)],
+        ];
+        let mut reused = Partitioner::new();
+        let mut out = Partition::default();
+        for round in 0..2 {
+            for (k, f) in cases.iter().enumerate() {
+                let want = Partitioner::new().partition(&sq, f);
+                let got = reused.partition_into(&sq, f, &mut out);
+                match want {
+                    Ok(w) => {
+                        got.unwrap();
+                        assert_eq!(out, w, "round {round} case {k}");
+                    }
+                    Err(e) => {
+                        assert_eq!(got, Err(e));
+                        assert!(out.regions.is_empty() && out.section_area == 0.0);
+                    }
+                }
+            }
+        }
     }
 
     #[test]
