@@ -63,6 +63,69 @@ pub struct ShadowScratch {
     slots: Vec<Slot>,
     light: Vec<DVec3>,
     cand: Vec<[DVec3; 3]>,
+    tri_culler: TriCuller,
+}
+
+/// Per-point culler of candidate triangles by their vertices: a triangle cannot block any
+/// ray from the point to the part of the light above its horizon when all three vertices lie
+/// strictly outside one of the half-spaces that hold every such ray: the shadow pyramid's
+/// side planes (through the point and one light edge), the light's plane (the point's side)
+/// and the point's tangent plane. Tighter than testing the triangle's box and far cheaper to
+/// build than a [`BeamCuller`].
+#[derive(Clone, Debug, Default)]
+pub struct TriCuller {
+    /// (normal, a point of the plane); inside is `normal . (x - point) >= -slack`.
+    planes: Vec<(DVec3, DVec3)>,
+}
+
+impl TriCuller {
+    /// Build for the point `p` (unit normal `n`) and the convex light polygon `light`.
+    /// Planes whose orientation cannot be decided (degenerate edges, `p` in the light's
+    /// plane) are left out, which only makes the culler keep more.
+    pub fn reset(&mut self, p: DVec3, n: DVec3, light: &[DVec3]) {
+        self.planes.clear();
+        let m = light.len();
+        if m < 3 {
+            return;
+        }
+        let c = light.iter().copied().sum::<DVec3>() / m as f64;
+        // Step 1: side planes through p and each light edge, oriented towards the centroid.
+        for i in 0..m {
+            let (a, b) = (light[i], light[(i + 1) % m]);
+            let nrm = (a - p).cross(b - p);
+            let side = nrm.dot(c - p);
+            if side > 0.0 {
+                self.planes.push((nrm, p));
+            } else if side < 0.0 {
+                self.planes.push((-nrm, p));
+            }
+        }
+        // Step 2: the light's plane, p's side inside.
+        let nl = beams::poly::newell_normal(light);
+        let side = nl.dot(p - c);
+        if side > 0.0 {
+            self.planes.push((nl, c));
+        } else if side < 0.0 {
+            self.planes.push((-nl, c));
+        }
+        // Step 3: the tangent plane.
+        self.planes.push((n, p));
+        self.planes
+            .retain(|(nrm, _)| nrm.is_finite() && *nrm != DVec3::ZERO);
+    }
+
+    /// `true` when the triangle surely misses every ray the culler stands for.
+    pub fn rejects(&self, tri: &[DVec3; 3]) -> bool {
+        self.planes.iter().any(|&(nrm, o)| {
+            tri.iter().all(|&x| {
+                let d = x - o;
+                // rounding of the dot product is far below this slack
+                let slack =
+                    tol::SHADOW_TRI_SLACK_REL * nrm.abs().element_sum() * d.abs().element_sum();
+                nrm.dot(d) < -slack
+            })
+        })
+    }
 }
 
 /// Conservative culler of the convex hull of a point set (a cell's corners and a light's
@@ -159,15 +222,13 @@ pub fn exact_area_light(
         root.extent().length()
     };
     let h = CELL_REL * diag;
-    // The point's own culler, built only when some candidate needs testing (lit points of
-    // an empty cell never build it).
-    let mut culler: Option<BeamCuller> = None;
     let ShadowScratch {
         occ,
         gather,
         slots,
         light,
         cand,
+        tri_culler,
     } = s;
     let cell = cell_of(point, h);
     let tris: &[u32] = match cell {
@@ -198,21 +259,23 @@ pub fn exact_area_light(
         }
         None => {
             counts.shadow_gathers += 1;
-            let c = culler.insert(BeamCuller::new(&beam));
+            let c = BeamCuller::new(&beam);
             gather.collect(&ctx.kd, |b| c.classify(b));
             &gather.tris
         }
     };
     // Step 3: this point's candidates: not the light, not the receiver, box in the beam.
     cand.clear();
+    if !tris.is_empty() {
+        tri_culler.reset(point, normal, light);
+    }
     for &t in tris {
         let poly = scene.tri_polygon[t as usize];
         if poly == light_polygon || Some(poly) == skip_polygon {
             continue;
         }
         let corners = ctx.kd.triangle(t);
-        let c = culler.get_or_insert_with(|| BeamCuller::new(&beam));
-        if c.classify(&Aabb::from_points(&corners)) == Cull::Outside {
+        if tri_culler.rejects(&corners) {
             continue;
         }
         cand.push(corners);
@@ -289,6 +352,55 @@ mod tests {
         assert_eq!(cell_of(DVec3::NAN, h), None);
         assert_eq!(cell_of(DVec3::ONE, 0.0), None);
         assert_eq!(cell_of(DVec3::splat(1e300), h), None);
+    }
+
+    /// The triangle culler never rejects a triangle that a segment from the point to a light
+    /// point above its horizon passes through (brute force over sampled segments and small
+    /// triangles around their points), and rejects triangles off the shadow pyramid.
+    #[test]
+    fn tri_culler_is_conservative_and_culls() {
+        let light = [
+            DVec3::new(0.0, 5.0, 0.0),
+            DVec3::new(1.0, 5.0, 0.0),
+            DVec3::new(1.0, 5.0, 1.0),
+            DVec3::new(0.0, 5.0, 1.0),
+        ];
+        let p = DVec3::new(2.0, 0.0, 2.0);
+        let n = DVec3::new(-0.6, 0.8, 0.0);
+        let mut tc = TriCuller::default();
+        tc.reset(p, n, &light);
+        assert_eq!(tc.planes.len(), 6);
+        let mut rng = crate::sampling::Rng::new(11, 5);
+        let mut r = || rng.next_f64();
+        let mut kept = 0;
+        for _ in 0..20000 {
+            let y = DVec3::new(r(), 5.0, r());
+            if n.dot(y - p) < 0.0 {
+                continue;
+            }
+            let x = p + r() * (y - p);
+            let e = 0.01;
+            let tri = [
+                x + DVec3::new(r(), r(), r()) * e,
+                x - DVec3::new(r(), 0.0, r()) * e,
+                x + DVec3::new(-r(), -r(), r()) * e,
+            ];
+            // x lies in the triangle's neighbourhood but maybe not on it: use a triangle that
+            // surely contains x (a vertex at x)
+            let tri = [x, tri[1], tri[2]];
+            assert!(!tc.rejects(&tri), "{x}");
+            kept += 1;
+        }
+        assert!(kept > 1000);
+        let off = |c: DVec3| [c, c + DVec3::X * 0.1, c + DVec3::Z * 0.1];
+        for c in [
+            DVec3::new(-2.0, 2.0, 3.0), // beside the pyramid
+            DVec3::new(0.5, 6.0, 0.5),  // beyond the light
+            DVec3::new(2.0, -1.0, 2.0), // behind the point
+            DVec3::new(3.0, 0.2, 2.0),  // below the tangent plane
+        ] {
+            assert!(tc.rejects(&off(c)), "{c}");
+        }
     }
 
     /// The hull culler never rejects a box that a segment from a cell point to a light point

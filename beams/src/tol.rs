@@ -185,3 +185,12 @@ pub const CONE_TILE_PAD_REL: f64 = 1e-6;
 /// that are partitioned for nothing. Any margin well above rounding (~1e-12 px) works; half a
 /// pixel keeps the extra candidates few (facets are still culled against the beam).
 pub const BEAM_TILE_MARGIN_PX: f64 = 0.5;
+
+// ---- shadowperf ----
+
+/// Slack of the per-point triangle culler of exact soft shadows (`svazek::shadow::TriCuller`):
+/// a vertex `x` is outside a plane `(nrm, o)` only when `nrm . (x - o) < -slack` with
+/// `slack = SHADOW_TRI_SLACK_REL * |nrm|_1 * |x - o|_1`. The dot product's rounding error is
+/// below `3 eps |nrm|_1 |x - o|_1` (~7e-16 of that product), so 1e-9 never rejects a triangle
+/// that touches a plane, and it is far below any geometric gap that matters.
+pub const SHADOW_TRI_SLACK_REL: f64 = 1e-9;
