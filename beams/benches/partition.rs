@@ -3,10 +3,11 @@
 //! Each crossing edge is the edge of a long triangle whose other two edges stay far from the
 //! section; depths are constant per triangle (no depth-flip segments), so "n edges" means
 //! exactly n constraint segments besides the section's border. n = 0 is one triangle covering
-//! the section (the no-edge fast path).
+//! the section (the no-edge fast path). Group `partition_edges_in_pixel` returns a fresh
+//! `Partition` per call; `partition_into_edges_in_pixel` reuses one.
 
-use beams::Facet;
 use beams::partition::Partitioner;
+use beams::{Facet, Partition};
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use glam::{DVec2, DVec3};
 use std::hint::black_box;
@@ -67,6 +68,21 @@ fn bench_partition(c: &mut Criterion) {
         part.partition(&section, &facets).expect("benchmark input");
         group.bench_with_input(BenchmarkId::from_parameter(n), &facets, |b, f| {
             b.iter(|| black_box(part.partition(black_box(&section), black_box(f))))
+        });
+    }
+    group.finish();
+    // The same with a kept `Partition` (`partition_into`: no allocation once warm).
+    let mut group = c.benchmark_group("partition_into_edges_in_pixel");
+    for n in [0usize, 1, 2, 4, 8, 16, 64] {
+        let facets = crossing_triangles(n, 0x5eed + n as u64);
+        let mut part = Partitioner::new();
+        let mut out = Partition::default();
+        group.bench_with_input(BenchmarkId::from_parameter(n), &facets, |b, f| {
+            b.iter(|| {
+                part.partition_into(black_box(&section), black_box(f), &mut out)
+                    .expect("benchmark input");
+                black_box(out.regions.len())
+            })
         });
     }
     group.finish();
