@@ -195,3 +195,12 @@ pub const BEAM_TILE_MARGIN_PX: f64 = 0.5;
 /// differ by rounding (~1e-12 px at film coordinates of 1e4 px). 1e-9 px is far above that;
 /// treating a gap that thin as closed changes a pixel's coverage by under 1e-9 of its area.
 pub const BEAM_GROUP_EDGE_PX: f64 = 1e-9;
+
+// ---- shadowperf ----
+
+/// Slack of the per-point triangle culler of exact soft shadows (`svazek::shadow::TriCuller`):
+/// a vertex `x` is outside a plane `(nrm, o)` only when `nrm . (x - o) < -slack` with
+/// `slack = SHADOW_TRI_SLACK_REL * |nrm|_1 * |x - o|_1`. The dot product's rounding error is
+/// below `3 eps |nrm|_1 |x - o|_1` (~7e-16 of that product), so 1e-9 never rejects a triangle
+/// that touches a plane, and it is far below any geometric gap that matters.
+pub const SHADOW_TRI_SLACK_REL: f64 = 1e-9;
