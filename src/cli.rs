@@ -60,10 +60,74 @@ pub enum Command {
     Sweep(SweepArgs),
 }
 
+/// Flags shared by `render` and `sweep`: the scene, its size, and the sampling settings.
+#[derive(clap::Args, Debug)]
+pub struct SceneArgs {
+    /// Scene file (TOML); without it the embedded default scene (the Cornell box).
+    pub scene: Option<PathBuf>,
+    /// Area-light samples per shaded point and per area light.
+    #[arg(long = "light-samples", default_value_t = 1,
+          value_parser = clap::value_parser!(u32).range(1..=i64::from(MAX_SAMPLES)))]
+    pub light_samples: u32,
+    #[arg(long, value_enum, default_value = "full")]
+    pub shading: ShadingArg,
+    /// Image width (overrides the scene's [image]).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=i64::from(MAX_SIDE)))]
+    pub width: Option<u32>,
+    /// Image height (overrides the scene's [image]).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=i64::from(MAX_SIDE)))]
+    pub height: Option<u32>,
+    /// Worker threads (default: all cores).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=MAX_THREADS as u64))]
+    pub threads: Option<u64>,
+    /// Seed of every random sample.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+}
+
+impl SceneArgs {
+    /// Loads the scene (or the embedded one), prints its warnings, applies --width and
+    /// --height and checks the size. Also returns a short name of the scene.
+    fn load(&self) -> Result<(Scene, String)> {
+        let (mut scene, name) = match &self.scene {
+            Some(p) => (
+                load_scene(p)?,
+                p.file_stem()
+                    .map(|s| s.to_string_lossy().into_owned())
+                    .unwrap_or_else(|| p.display().to_string()),
+            ),
+            None => (default_scene()?, "cornell-box".to_string()),
+        };
+        report_warnings(&scene);
+        if let Some(w) = self.width {
+            scene.width = w;
+        }
+        if let Some(h) = self.height {
+            scene.height = h;
+        }
+        check_size(&scene)?;
+        Ok((scene, name))
+    }
+
+    /// The render options these flags set (method, spp, shadows and filter at defaults).
+    fn base_options(&self) -> RenderOptions {
+        RenderOptions {
+            light_samples: self.light_samples,
+            shading: match self.shading {
+                ShadingArg::Full => Shading::Full,
+                ShadingArg::Flat => Shading::Flat,
+            },
+            seed: self.seed,
+            threads: self.threads.unwrap_or(0) as usize,
+            ..RenderOptions::default()
+        }
+    }
+}
+
 #[derive(clap::Args, Debug)]
 pub struct SweepArgs {
-    /// Scene file (TOML); the embedded Cornell box when omitted.
-    pub scene: Option<PathBuf>,
+    #[command(flatten)]
+    pub common: SceneArgs,
     /// Folder for sweep.csv, sweep.svg, sweep.png and the cached reference.
     #[arg(long = "out-dir", default_value = "sweep")]
     pub out_dir: PathBuf,
@@ -82,19 +146,6 @@ pub struct SweepArgs {
     #[arg(long = "beam-spp", value_delimiter = ',', default_value = "1,4,16",
           value_parser = clap::value_parser!(u32).range(1..=i64::from(MAX_SAMPLES)))]
     pub beam_spp: Vec<u32>,
-    #[arg(long = "light-samples", default_value_t = 1,
-          value_parser = clap::value_parser!(u32).range(1..=i64::from(MAX_SAMPLES)))]
-    pub light_samples: u32,
-    #[arg(long, value_enum, default_value = "full")]
-    pub shading: ShadingArg,
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=i64::from(MAX_SIDE)))]
-    pub width: Option<u32>,
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=i64::from(MAX_SIDE)))]
-    pub height: Option<u32>,
-    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=MAX_THREADS as u64))]
-    pub threads: Option<u64>,
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
     /// Soft shadows: point rays with 1, 4, 16, ... light samples up to this (0: leave the
     /// comparison out), against exact shadow beams, all at --shadow-spp.
     #[arg(long = "max-light-samples", default_value_t = 256,
@@ -138,8 +189,8 @@ pub enum ShadowsArg {
 
 #[derive(clap::Args, Debug)]
 pub struct RenderArgs {
-    /// Scene file (TOML); without it the embedded default scene.
-    pub scene: Option<PathBuf>,
+    #[command(flatten)]
+    pub common: SceneArgs,
     /// Output image, .exr (linear f32 R, G, B, Z, shadow) or .png (8-bit sRGB).
     #[arg(short = 'o', long = "output", default_value = DEFAULT_OUTPUT)]
     pub output: PathBuf,
@@ -149,27 +200,9 @@ pub struct RenderArgs {
     #[arg(long, default_value_t = 16,
           value_parser = clap::value_parser!(u32).range(1..=i64::from(MAX_SAMPLES)))]
     pub spp: u32,
-    /// Area-light samples per shaded point and per area light.
-    #[arg(long = "light-samples", default_value_t = 1,
-          value_parser = clap::value_parser!(u32).range(1..=i64::from(MAX_SAMPLES)))]
-    pub light_samples: u32,
-    #[arg(long, value_enum, default_value = "full")]
-    pub shading: ShadingArg,
     /// Area-light shadows: sampled shadow rays, or exact shadow beams.
     #[arg(long, value_enum, default_value = "sampled")]
     pub shadows: ShadowsArg,
-    /// Image width (overrides the scene's [image]).
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=i64::from(MAX_SIDE)))]
-    pub width: Option<u32>,
-    /// Image height (overrides the scene's [image]).
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=i64::from(MAX_SIDE)))]
-    pub height: Option<u32>,
-    /// Worker threads (default: all cores).
-    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=MAX_THREADS as u64))]
-    pub threads: Option<u64>,
-    /// Seed of every random sample.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
     /// Pixel filter: box (the pixel square; default of ray and beam) or disk (about the pixel
     /// centre; always used by cone). Giving --filter-radius selects the disk for ray.
     #[arg(long, value_enum)]
@@ -180,22 +213,16 @@ pub struct RenderArgs {
 }
 
 impl RenderArgs {
-    /// The arguments of a bare `svazek` (no subcommand).
-    fn defaults() -> RenderArgs {
-        RenderArgs {
-            scene: None,
-            output: PathBuf::from(DEFAULT_OUTPUT),
-            method: MethodArg::Ray,
-            spp: 16,
-            light_samples: 1,
-            shading: ShadingArg::Full,
-            shadows: ShadowsArg::Sampled,
-            width: None,
-            height: None,
-            threads: None,
-            seed: 0,
-            filter: None,
-            filter_radius: None,
+    /// The arguments of a bare `svazek` (no subcommand): those of `svazek render`, taken
+    /// from the parser itself so that they cannot drift from the flags' defaults.
+    fn defaults() -> Result<RenderArgs> {
+        match Cli::try_parse_from(["svazek", "render"]) {
+            Ok(Cli {
+                command: Some(Command::Render(a)),
+            }) => Ok(a),
+            _ => Err(Error::Usage(
+                "cannot build the default render arguments".into(),
+            )),
         }
     }
 
@@ -244,18 +271,12 @@ impl RenderArgs {
                 MethodArg::Cone => Method::Cone,
             },
             spp: self.spp,
-            light_samples: self.light_samples,
-            shading: match self.shading {
-                ShadingArg::Full => Shading::Full,
-                ShadingArg::Flat => Shading::Flat,
-            },
             shadows: match self.shadows {
                 ShadowsArg::Sampled => Shadows::Sampled,
                 ShadowsArg::Exact => Shadows::Exact,
             },
-            seed: self.seed,
-            threads: self.threads.unwrap_or(0) as usize,
             filter: self.pixel_filter().unwrap_or_default(),
+            ..self.common.base_options()
         }
     }
 }
@@ -280,7 +301,7 @@ where
         }
     };
     let result = match cli.command {
-        None => render_command(&RenderArgs::defaults(), true),
+        None => RenderArgs::defaults().and_then(|a| render_command(&a, true)),
         Some(Command::Render(a)) => render_command(&a, false),
         Some(Command::Compare { a, b }) => compare_command(&a, &b),
         Some(Command::Sweep(a)) => sweep_command(&a),
@@ -343,18 +364,7 @@ fn render_command(args: &RenderArgs, bare: bool) -> Result<()> {
     format_of(&args.output)?;
     args.pixel_filter()?;
     let opts = args.options();
-    let mut scene = match &args.scene {
-        Some(p) => load_scene(p)?,
-        None => default_scene()?,
-    };
-    report_warnings(&scene);
-    if let Some(w) = args.width {
-        scene.width = w;
-    }
-    if let Some(h) = args.height {
-        scene.height = h;
-    }
-    check_size(&scene)?;
+    let (scene, _) = args.common.load()?;
     let ctx = RenderContext::new(&scene, opts)?;
     let pixels = u64::from(scene.width) * u64::from(scene.height);
     let bar = if std::io::stderr().is_terminal() {
@@ -441,38 +451,13 @@ fn render_command(args: &RenderArgs, bare: bool) -> Result<()> {
 
 fn sweep_command(args: &SweepArgs) -> Result<()> {
     crate::sweep::check_out_dir(&args.out_dir)?;
-    let (mut scene, name) = match &args.scene {
-        Some(p) => (
-            load_scene(p)?,
-            p.file_stem()
-                .map(|s| s.to_string_lossy().into_owned())
-                .unwrap_or_else(|| p.display().to_string()),
-        ),
-        None => (default_scene()?, "cornell-box".to_string()),
-    };
-    report_warnings(&scene);
-    if let Some(w) = args.width {
-        scene.width = w;
-    }
-    if let Some(h) = args.height {
-        scene.height = h;
-    }
-    check_size(&scene)?;
+    let (scene, name) = args.common.load()?;
     let cfg = crate::sweep::SweepConfig {
         max_spp: args.max_spp,
         beam_spp: args.beam_spp.clone(),
         reference: args.reference.clone(),
         reference_spp: args.reference_spp,
-        base: RenderOptions {
-            light_samples: args.light_samples,
-            shading: match args.shading {
-                ShadingArg::Full => Shading::Full,
-                ShadingArg::Flat => Shading::Flat,
-            },
-            seed: args.seed,
-            threads: args.threads.unwrap_or(0) as usize,
-            ..RenderOptions::default()
-        },
+        base: args.common.base_options(),
         out_dir: args.out_dir.clone(),
         scene_name: name,
         max_light_samples: args.max_light_samples,
