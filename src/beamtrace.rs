@@ -21,11 +21,14 @@
 
 use crate::gather::Gather;
 use crate::kdtree::Ray;
+use crate::pointshadow::{Lit, PointShadows, Surface, convex_hull};
 use crate::raytrace::{
     Rendered, in_pool, pixel_depth, render_pixel_with_shadow, sanitise, scatter_tile,
 };
 use crate::sampling::{Purpose, Rng, grid_dims};
-use crate::shading::{RayCounts, RenderContext, Scratch, Shading, shade_hit};
+use crate::shading::{
+    LightInfo, RayCounts, RenderContext, Scratch, Shading, point_light_irradiance, shade_hit,
+};
 use beams::beam::{Beam, Frame};
 use beams::clip::project_polygon;
 use beams::cull::BeamCuller;
@@ -50,6 +53,10 @@ pub struct BeamParams {
     pub tile: u32,
     /// Facets a pixel beam may meet before it falls back on point rays.
     pub max_pixel_facets: usize,
+    /// Point lights' hard shadows cut the regions exactly ([`crate::pointshadow`]); when off,
+    /// they are shadow rays at the quadrature points (a shadow edge inside a pixel is then
+    /// resolved only to the quadrature's spacing).
+    pub exact_point_shadows: bool,
 }
 
 impl Default for BeamParams {
@@ -57,6 +64,7 @@ impl Default for BeamParams {
         BeamParams {
             tile: TILE,
             max_pixel_facets: MAX_PIXEL_FACETS,
+            exact_point_shadows: true,
         }
     }
 }
@@ -78,6 +86,13 @@ pub struct BeamStats {
     pub fallbacks: u64,
     /// Quadrature points shaded.
     pub quad_points: u64,
+    /// Light beams from point lights gathered through the KD-tree (exact hard shadows).
+    pub light_beams: u64,
+    /// Pixels or region triangles cut by a point light's shadow edge (partitioned).
+    pub shadow_splits: u64,
+    /// Squares or regions whose point lights fell back on shadow rays (non-planar polygon,
+    /// failed partition, too many shadow facets).
+    pub shadow_fallbacks: u64,
 }
 
 impl BeamStats {
@@ -89,6 +104,9 @@ impl BeamStats {
         self.regions += o.regions;
         self.fallbacks += o.fallbacks;
         self.quad_points += o.quad_points;
+        self.light_beams += o.light_beams;
+        self.shadow_splits += o.shadow_splits;
+        self.shadow_fallbacks += o.shadow_fallbacks;
     }
 }
 
@@ -108,6 +126,14 @@ struct Work {
     facets: Vec<Facet>,
     partitioner: Partitioner,
     scratch: Scratch,
+    /// Exact point-light shadows: shadow facets, and per section the lights that see all of
+    /// it (`mask`), the partly lit ones (`parts`: light, range of `lit`) and lit triangles.
+    ps: PointShadows,
+    mask: Vec<bool>,
+    parts: Vec<(usize, usize, usize)>,
+    lit: Vec<[DVec2; 3]>,
+    hull_in: Vec<DVec2>,
+    hull: Vec<DVec2>,
 }
 
 impl Work {
@@ -117,6 +143,12 @@ impl Work {
             facets: Vec::new(),
             partitioner: Partitioner::new(),
             scratch: Scratch::default(),
+            ps: PointShadows::default(),
+            mask: Vec::new(),
+            parts: Vec::new(),
+            lit: Vec::new(),
+            hull_in: Vec::new(),
+            hull: Vec::new(),
         }
     }
 }
@@ -168,6 +200,7 @@ pub fn render_with(
     let (w, h) = (ctx.frame.width, ctx.frame.height);
     let (tx, ty) = (w.div_ceil(tile), h.div_ceil(tile));
     let ntris = ctx.kd.triangle_count();
+    let lights = PointLights::of(ctx);
     let tiles: Vec<(u32, TileOut)> = (0..tx * ty)
         .into_par_iter()
         .map_init(
@@ -175,7 +208,7 @@ pub fn render_with(
             |work, t| {
                 let (x0, y0) = ((t % tx) * tile, (t / tx) * tile);
                 let (x1, y1) = ((x0 + tile).min(w), (y0 + tile).min(h));
-                let out = render_tile(ctx, params, work, x0, y0, x1, y1);
+                let out = render_tile(ctx, params, &lights, work, x0, y0, x1, y1);
                 progress(u64::from((x1 - x0) * (y1 - y0)));
                 (t, out)
             },
@@ -236,9 +269,45 @@ impl TileBuf {
     }
 }
 
+/// The point lights of a render (positions and intensities) and the scene's size.
+struct PointLights {
+    position: Vec<DVec3>,
+    intensity: Vec<DVec3>,
+    scale: f64,
+}
+
+impl PointLights {
+    fn of(ctx: &RenderContext) -> PointLights {
+        let (mut position, mut intensity) = (Vec::new(), Vec::new());
+        for l in &ctx.lights {
+            if let LightInfo::Point {
+                position: p,
+                intensity: i,
+            } = l
+            {
+                position.push(*p);
+                intensity.push(*i);
+            }
+        }
+        let b = ctx.kd.bounds();
+        let scale = if b.is_empty() {
+            0.0
+        } else {
+            b.extent().length()
+        };
+        PointLights {
+            position,
+            intensity,
+            scale,
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
 fn render_tile(
     ctx: &RenderContext,
     params: &BeamParams,
+    lights: &PointLights,
     work: &mut Work,
     x0: u32,
     y0: u32,
@@ -280,6 +349,7 @@ fn render_tile(
             let mut sq = Square {
                 ctx,
                 params,
+                lights,
                 work,
                 facets: &facets,
                 buf: &mut buf,
@@ -288,6 +358,8 @@ fn render_tile(
             };
             sq.square(&all, x0, y0, x1, y1);
             work.facets = facets;
+            stats.light_beams += std::mem::take(&mut work.ps.gathers);
+            stats.shadow_splits += std::mem::take(&mut work.ps.partitions);
         }
         None => {
             // A degenerate tile beam cannot happen for a valid camera; render with rays.
@@ -484,6 +556,7 @@ fn segment_meets_box(a: DVec2, b: DVec2, lo: DVec2, hi: DVec2) -> bool {
 struct Square<'a, 'c> {
     ctx: &'a RenderContext<'c>,
     params: &'a BeamParams,
+    lights: &'a PointLights,
     work: &'a mut Work,
     /// The tile's facets, in the film frame, clipped to the tile grown by the margin.
     facets: &'a [Facet],
@@ -523,9 +596,29 @@ impl Square<'_, '_> {
         if let Some(c) = covering_facet(self.facets, &here, &corners) {
             self.stats.filled_squares += 1;
             let id = self.facets[c as usize].id;
+            // Point lights: one light beam per square, then each pixel cut by shadow edges;
+            // a folded polygon pixel by pixel, by its triangles.
+            let exact = self.exact_points(id);
+            let surf = exact
+                .then(|| Surface::of_polygon(self.ctx, id, self.lights.scale))
+                .flatten();
+            let folded = exact && surf.is_none();
+            let prepared = surf.is_some_and(|s| self.prepare_points(&s, &corners));
             for j in y0..y1 {
                 for i in x0..x1 {
-                    let (l, f) = self.shade_pixel(id, i, j);
+                    let (l, f) = if folded {
+                        let (x, y) = (f64::from(i), f64::from(j));
+                        let (a, b, c, d) = (
+                            DVec2::new(x, y),
+                            DVec2::new(x + 1.0, y),
+                            DVec2::new(x + 1.0, y + 1.0),
+                            DVec2::new(x, y + 1.0),
+                        );
+                        let mut rng = Rng::for_pixel(self.ctx.opts.seed, i, j, Purpose::Other);
+                        self.shade_folded(id, &[[a, b, c], [a, c, d]], &mut rng)
+                    } else {
+                        self.shade_pixel(id, i, j, prepared)
+                    };
                     let at = self.buf.at(i, j);
                     self.buf.rgb[at] = l;
                     self.buf.shadow[at] = f;
@@ -600,36 +693,54 @@ impl Square<'_, '_> {
     /// The box-filtered radiance of pixel (i, j) wholly covered by polygon `poly`: the
     /// midpoint rule on the `spp` cells of the point renderer's stratification grid
     /// ([`grid_dims`]), so a covered pixel costs as many shaded points as a point-ray pixel;
-    /// one point (the centre) with flat shading, which is constant over the polygon.
-    fn shade_pixel(&mut self, poly: u32, i: u32, j: u32) -> (DVec3, f64) {
+    /// one point (the centre) with flat shading, which is constant over the polygon. With
+    /// `exact` (shadow facets prepared for this polygon) the point lights are cut exactly:
+    /// lights that see the whole pixel are shaded at the grid points without shadow rays,
+    /// partly lit ones are integrated over their lit triangles.
+    fn shade_pixel(&mut self, poly: u32, i: u32, j: u32, exact: bool) -> (DVec3, f64) {
         let ctx = self.ctx;
         let n = if ctx.opts.shading == Shading::Flat {
             1
         } else {
             ctx.opts.spp.max(1)
         };
+        let (x, y) = (f64::from(i), f64::from(j));
+        let pixel = [
+            DVec2::new(x, y),
+            DVec2::new(x + 1.0, y),
+            DVec2::new(x + 1.0, y + 1.0),
+            DVec2::new(x, y + 1.0),
+        ];
+        let exact = exact && self.classify_points(&[&pixel]);
+        let mask = std::mem::take(&mut self.work.mask);
         let (nx, ny) = grid_dims(n);
         let mut rng = Rng::for_pixel(ctx.opts.seed, i, j, Purpose::Other);
         let (mut sum, mut fsum) = (DVec3::ZERO, 0.0);
         for cy in 0..ny {
             for cx in 0..nx {
                 let p = DVec2::new(
-                    f64::from(i) + (f64::from(cx) + 0.5) / f64::from(nx),
-                    f64::from(j) + (f64::from(cy) + 0.5) / f64::from(ny),
+                    x + (f64::from(cx) + 0.5) / f64::from(nx),
+                    y + (f64::from(cy) + 0.5) / f64::from(ny),
                 );
-                let (l, f) = self.shade_film_point(poly, p, &mut rng);
+                let (l, f) = self.shade_film_point(poly, p, &mut rng, exact.then_some(&mask[..]));
                 sum += l;
                 fsum += f;
             }
         }
+        self.work.mask = mask;
         let n = f64::from(nx * ny);
-        (sum / n, fsum / n)
+        let mut l = sum / n;
+        if exact {
+            l += self.partly_lit(poly);
+        }
+        (l, fsum / n)
     }
 
     /// The integral over a region (film triangles `tris` of total area `area`, pixel units)
     /// of the radiance of polygon `poly` seen through it; the pixel's area is 1, so this is
     /// the region's contribution to the box-filtered value of its pixel. `rng` is the
-    /// pixel's generator (light samples).
+    /// pixel's generator (light samples). Point lights are cut exactly where
+    /// [`Square::exact_points`] allows.
     fn shade_region(
         &mut self,
         poly: u32,
@@ -637,8 +748,90 @@ impl Square<'_, '_> {
         area: f64,
         rng: &mut Rng,
     ) -> (DVec3, f64) {
+        if !self.exact_points(poly) {
+            return self.shade_region_on(poly, None, tris, area, rng);
+        }
+        match Surface::of_polygon(self.ctx, poly, self.lights.scale) {
+            Some(surf) => self.shade_region_on(poly, Some(&surf), tris, area, rng),
+            None => self.shade_folded(poly, tris, rng),
+        }
+    }
+
+    /// [`Square::shade_region`] for a folded (non-planar) polygon: the region is cut by the
+    /// film images of the polygon's triangles (convex clips), and each piece is shaded on its
+    /// triangle's plane.
+    fn shade_folded(&mut self, poly: u32, tris: &[[DVec2; 3]], rng: &mut Rng) -> (DVec3, f64) {
+        let ctx = self.ctx;
+        let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+        for p in tris.iter().flatten() {
+            lo = lo.min(*p);
+            hi = hi.max(*p);
+        }
+        let area: f64 = tris
+            .iter()
+            .map(|t| 0.5 * (t[1] - t[0]).perp_dot(t[2] - t[0]).abs())
+            .sum();
+        let Some(beam) = rect_beam(ctx, lo.x, lo.y, hi.x, hi.y) else {
+            return self.shade_region_on(poly, None, tris, area, rng);
+        };
+        let pg = &ctx.scene.polygons[poly as usize];
+        let (mut l, mut f) = (DVec3::ZERO, 0.0);
+        let mut pieces = Vec::new();
+        for t in pg.first_tri..pg.first_tri + pg.tri_count {
+            let Some(surf) = Surface::of_triangle(ctx, t) else {
+                continue;
+            };
+            let Some(img) = project_polygon(&beam, &ctx.kd.triangle(t), &[], 0) else {
+                continue;
+            };
+            pieces.clear();
+            let mut piece_area = 0.0;
+            for tri in tris {
+                let piece = beams::poly::clip_convex(tri, &img.verts);
+                for m in 1..piece.len().saturating_sub(1) {
+                    let pt = [piece[0], piece[m], piece[m + 1]];
+                    piece_area += 0.5 * (pt[1] - pt[0]).perp_dot(pt[2] - pt[0]).abs();
+                    pieces.push(pt);
+                }
+            }
+            if !pieces.is_empty() {
+                let (pl, pf) = self.shade_region_on(poly, Some(&surf), &pieces, piece_area, rng);
+                l += pl;
+                f += pf;
+            }
+        }
+        (l, f)
+    }
+
+    /// [`Square::shade_region`] on one planar `surf` of the polygon (`None`: point lights by
+    /// shadow rays).
+    fn shade_region_on(
+        &mut self,
+        poly: u32,
+        surf: Option<&Surface>,
+        tris: &[[DVec2; 3]],
+        area: f64,
+        rng: &mut Rng,
+    ) -> (DVec3, f64) {
         let ctx = self.ctx;
         let flat = ctx.opts.shading == Shading::Flat;
+        let exact = surf.is_some_and(|surf| {
+            // One light beam over the convex hull of the region.
+            let mut pts = std::mem::take(&mut self.work.hull_in);
+            let mut hull = std::mem::take(&mut self.work.hull);
+            pts.clear();
+            pts.extend(tris.iter().flatten().copied());
+            convex_hull(&mut pts, &mut hull);
+            let ok = hull.len() >= 3 && self.prepare_points(surf, &hull) && {
+                let secs: Vec<&[DVec2]> = tris.iter().map(|t| &t[..]).collect();
+                self.classify_points(&secs)
+            };
+            self.work.hull_in = pts;
+            self.work.hull = hull;
+            ok
+        });
+        let mask = std::mem::take(&mut self.work.mask);
+        let mask = exact.then_some(&mask[..]);
         // Flat shading is constant over a polygon's visible side: one point per triangle.
         let density = if flat {
             0.0
@@ -647,48 +840,178 @@ impl Square<'_, '_> {
         };
         let (mut sum, mut fsum, mut wsum) = (DVec3::ZERO, 0.0, 0.0);
         for t in tris {
-            let ta = 0.5 * (t[1] - t[0]).perp_dot(t[2] - t[0]).abs();
-            if ta.is_nan() || ta <= 0.0 {
-                continue;
-            }
-            // 4^m congruent sub-triangles (midpoint subdivision), about density * ta points,
-            // each shaded at its centroid with weight = its area (midpoint rule).
-            let want = (density * ta).ceil().max(1.0);
-            let m = (want.log2() / 2.0).ceil().clamp(0.0, MAX_SUBDIVISION) as u32;
-            let k = 1u32 << m;
-            let (e1, e2) = ((t[1] - t[0]) / f64::from(k), (t[2] - t[0]) / f64::from(k));
-            let sub = ta / f64::from(k * k);
-            for a in 0..k {
-                for b in 0..k - a {
-                    let (fa, fb) = (f64::from(a), f64::from(b));
-                    // The upward sub-triangle (a, b) and, where it exists, the downward one.
-                    let up = t[0] + e1 * (fa + 1.0 / 3.0) + e2 * (fb + 1.0 / 3.0);
-                    let (l, f) = self.shade_film_point(poly, up, rng);
-                    sum += sub * l;
-                    fsum += sub * f;
-                    wsum += sub;
-                    if a + b + 1 < k {
-                        let down = t[0] + e1 * (fa + 2.0 / 3.0) + e2 * (fb + 2.0 / 3.0);
-                        let (l, f) = self.shade_film_point(poly, down, rng);
-                        sum += sub * l;
-                        fsum += sub * f;
-                        wsum += sub;
-                    }
-                }
-            }
+            midpoints(t, density, |p, w| {
+                let (l, f) = self.shade_film_point(poly, p, rng, mask);
+                sum += w * l;
+                fsum += w * f;
+                wsum += w;
+            });
         }
+        if let Some(m) = mask {
+            self.work.mask = m.to_vec();
+        }
+        let (mut l, mut f) = (DVec3::ZERO, 0.0);
         if wsum > 0.0 {
             // Scale to the region's exact area (the weights sum to it up to rounding, and
             // slivers the partition left out of `tris` still count in `area`).
-            (sum * (area / wsum), fsum * (area / wsum))
-        } else {
-            (DVec3::ZERO, 0.0)
+            (l, f) = (sum * (area / wsum), fsum * (area / wsum));
         }
+        if exact {
+            l += self.partly_lit(poly);
+        }
+        (l, f)
     }
 
-    fn shade_film_point(&mut self, poly: u32, p: DVec2, rng: &mut Rng) -> (DVec3, f64) {
+    /// Whether the point lights on polygon `poly` take the exact path: asked for, point
+    /// lights present, full shading, and a reflector (an emitter shows only its emission).
+    fn exact_points(&self, poly: u32) -> bool {
+        let ctx = self.ctx;
+        let mat = ctx.scene.polygons[poly as usize].material;
+        self.params.exact_point_shadows
+            && !self.lights.position.is_empty()
+            && ctx.opts.shading == Shading::Full
+            && !ctx.scene.materials[mat as usize].is_emissive()
+    }
+
+    /// Shadow facets of every point light on `surf` over the convex film `patch`; `false`
+    /// (counted) when the exact path does not apply there.
+    fn prepare_points(&mut self, surf: &Surface, patch: &[DVec2]) -> bool {
+        let ok = self
+            .work
+            .ps
+            .prepare(self.ctx, surf, &self.lights.position, patch)
+            .is_ok();
+        if !ok {
+            self.stats.shadow_fallbacks += 1;
+        }
+        ok
+    }
+
+    /// For the union of the convex `sections`, sets per point light whether it sees all of
+    /// it (`work.mask`) and lists the partly lit lights with their lit triangles
+    /// (`work.parts`, `work.lit`); `false` (counted) when a section cannot be classified.
+    fn classify_points(&mut self, sections: &[&[DVec2]]) -> bool {
+        let w = &mut *self.work;
+        let nl = self.lights.position.len();
+        w.mask.clear();
+        w.mask.resize(nl, false);
+        w.parts.clear();
+        w.lit.clear();
+        for k in 0..nl {
+            let start = w.lit.len();
+            let (mut all, mut none) = (true, true);
+            for sec in sections {
+                // A section of no area adds nothing (and the partition refuses it).
+                let a2: f64 = (0..sec.len())
+                    .map(|m| sec[m].perp_dot(sec[(m + 1) % sec.len()]))
+                    .sum();
+                let ext = sec
+                    .iter()
+                    .fold(0.0f64, |m, p| m.max((*p - sec[0]).abs().max_element()));
+                if beams::poly::not_above(a2, 2.0 * tol::DEGENERATE_AREA_REL * ext * ext) {
+                    continue;
+                }
+                match w
+                    .ps
+                    .lit_part(k, sec, self.params.max_pixel_facets, &mut w.lit)
+                {
+                    Ok(Lit::All) => {
+                        none = false;
+                        for m in 1..sec.len() - 1 {
+                            w.lit.push([sec[0], sec[m], sec[m + 1]]);
+                        }
+                    }
+                    Ok(Lit::Nothing) => all = false,
+                    Ok(Lit::Part) => (all, none) = (false, false),
+                    Err(_) => {
+                        self.stats.shadow_fallbacks += 1;
+                        return false;
+                    }
+                }
+            }
+            if all || none {
+                w.lit.truncate(start);
+                w.mask[k] = all;
+            } else {
+                w.parts.push((k, start, w.lit.len()));
+            }
+        }
+        true
+    }
+
+    /// The radiance of `poly` from the partly lit point lights of the last
+    /// [`Square::classify_points`], integrated over their lit triangles (film, pixel units):
+    /// midpoint rule at `spp` points per pixel area, no shadow rays.
+    fn partly_lit(&mut self, poly: u32) -> DVec3 {
+        let ctx = self.ctx;
+        let albedo =
+            ctx.scene.materials[ctx.scene.polygons[poly as usize].material as usize].albedo;
+        let density = f64::from(ctx.opts.spp.max(1));
+        let mut e = DVec3::ZERO;
+        let mut points = 0;
+        for &(k, a, b) in &self.work.parts {
+            let (pos, int) = (self.lights.position[k], self.lights.intensity[k]);
+            for t in &self.work.lit[a..b] {
+                midpoints(t, density, |p, w| {
+                    points += 1;
+                    let ray = ctx.frame.primary_ray(p.x, p.y);
+                    if let Some((x, n, _)) = hit_polygon(ctx, poly, &ray) {
+                        let n = n.normalize_or_zero();
+                        let n = if n.dot(ray.dir) > 0.0 { -n } else { n };
+                        if let Some(ep) = point_light_irradiance(pos, int, x, n) {
+                            e += w * ep;
+                        }
+                    }
+                });
+            }
+        }
+        self.stats.quad_points += points;
+        albedo * (1.0 / std::f64::consts::PI) * e
+    }
+
+    fn shade_film_point(
+        &mut self,
+        poly: u32,
+        p: DVec2,
+        rng: &mut Rng,
+        lit: Option<&[bool]>,
+    ) -> (DVec3, f64) {
         self.stats.quad_points += 1;
-        shade_film_point(self.ctx, poly, p, rng, &mut self.work.scratch, self.counts)
+        let lights = lit.map(|m| (m, self.lights));
+        shade_film_point(
+            self.ctx,
+            poly,
+            p,
+            rng,
+            lights,
+            &mut self.work.scratch,
+            self.counts,
+        )
+    }
+}
+
+/// Calls `f(point, weight)` for the midpoint rule on triangle `t` (film, pixel units) at
+/// about `density` points per unit area (at least one): 4^m congruent sub-triangles by
+/// midpoint subdivision, each shaded at its centroid with weight = its area.
+fn midpoints(t: &[DVec2; 3], density: f64, mut f: impl FnMut(DVec2, f64)) {
+    let ta = 0.5 * (t[1] - t[0]).perp_dot(t[2] - t[0]).abs();
+    if ta.is_nan() || ta <= 0.0 {
+        return;
+    }
+    let want = (density * ta).ceil().max(1.0);
+    let m = (want.log2() / 2.0).ceil().clamp(0.0, MAX_SUBDIVISION) as u32;
+    let k = 1u32 << m;
+    let (e1, e2) = ((t[1] - t[0]) / f64::from(k), (t[2] - t[0]) / f64::from(k));
+    let sub = ta / f64::from(k * k);
+    for a in 0..k {
+        for b in 0..k - a {
+            let (fa, fb) = (f64::from(a), f64::from(b));
+            // The upward sub-triangle (a, b) and, where it exists, the downward one.
+            f(t[0] + e1 * (fa + 1.0 / 3.0) + e2 * (fb + 1.0 / 3.0), sub);
+            if a + b + 1 < k {
+                f(t[0] + e1 * (fa + 2.0 / 3.0) + e2 * (fb + 2.0 / 3.0), sub);
+            }
+        }
     }
 }
 
@@ -699,11 +1022,15 @@ const MAX_SUBDIVISION: f64 = 6.0;
 /// Radiance of polygon `poly` seen through film point `p`, and the point's unoccluded
 /// fraction of the area lights (`lit_area / light_area`, 0 without area lights; the `shadow`
 /// layer's definition in [`crate::raytrace`]).
+/// With `lit` (per point light: whether it sees this point's whole section, and the lights)
+/// the point lights are not traced: those marked lit add their unshadowed irradiance, the
+/// others nothing here (the caller integrates partly lit ones over their lit part).
 fn shade_film_point(
     ctx: &RenderContext,
     poly: u32,
     p: DVec2,
     rng: &mut Rng,
+    lit: Option<(&[bool], &PointLights)>,
     scratch: &mut Scratch,
     counts: &mut RayCounts,
 ) -> (DVec3, f64) {
@@ -713,7 +1040,24 @@ fn shade_film_point(
     };
     scratch.lit_area = 0.0;
     scratch.light_area = 0.0;
-    let l = shade_hit(ctx, point, normal, tri, -ray.dir, rng, scratch, counts);
+    scratch.skip_point_lights = lit.is_some();
+    let mut l = shade_hit(ctx, point, normal, tri, -ray.dir, rng, scratch, counts);
+    scratch.skip_point_lights = false;
+    if let Some((mask, lights)) = lit {
+        // The exact path is only taken for full shading of reflectors (Square::exact_points).
+        let n = normal.normalize_or_zero();
+        let n = if n.dot(ray.dir) > 0.0 { -n } else { n };
+        let mut e = DVec3::ZERO;
+        for (k, _) in mask.iter().enumerate().filter(|(_, m)| **m) {
+            if let Some(ep) =
+                point_light_irradiance(lights.position[k], lights.intensity[k], point, n)
+            {
+                e += ep;
+            }
+        }
+        let mat = ctx.scene.polygons[poly as usize].material;
+        l += ctx.scene.materials[mat as usize].albedo * (1.0 / std::f64::consts::PI) * e;
+    }
     let f = if scratch.light_area > 0.0 {
         (scratch.lit_area / scratch.light_area).clamp(0.0, 1.0)
     } else {

@@ -398,6 +398,13 @@ fn render_command(args: &RenderArgs, bare: bool) -> Result<()> {
             ("splits", st.splits),
             ("fallbacks", st.fallbacks),
         ];
+        if st.light_beams + st.shadow_fallbacks > 0 {
+            extra.extend([
+                ("point-light beams", st.light_beams),
+                ("shadow-edge splits", st.shadow_splits),
+                ("point-shadow fallbacks", st.shadow_fallbacks),
+            ]);
+        }
         if opts.shadows == Shadows::Exact {
             extra.extend(c_extra(&out.image.counts));
         }

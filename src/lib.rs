@@ -13,6 +13,7 @@ pub mod gather;
 pub mod kdtree;
 pub mod load;
 pub mod output;
+pub mod pointshadow;
 pub mod raytrace;
 pub mod roundlight;
 pub mod sampling;

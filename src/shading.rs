@@ -270,6 +270,9 @@ pub struct Scratch {
     pub light_area: f64,
     /// Shadow-cone buffers of the round lights.
     pub round: RoundScratch,
+    /// When set, [`irradiance`] leaves out the point lights (the beam renderer integrates
+    /// them itself over the exactly lit part of a region, [`crate::pointshadow`]).
+    pub skip_point_lights: bool,
 }
 
 /// Irradiance (per colour channel, W/m^2 times the lights' colours) at `point` on a surface
@@ -295,16 +298,13 @@ pub fn irradiance(
                 position,
                 intensity,
             } => {
-                // Point light: I cos / r^2, measured from the surface point itself.
-                let d = *position - point;
-                let r2 = d.length_squared();
-                let cos = normal.dot(d);
-                if !(cos > 0.0 && r2 > 0.0) {
+                if scratch.skip_point_lights {
                     continue;
                 }
-                let r = r2.sqrt();
-                if !shadowed(ctx, origin, *position, counts) {
-                    e += *intensity * (cos / (r * r2));
+                if let Some(ep) = point_light_irradiance(*position, *intensity, point, normal)
+                    && !shadowed(ctx, origin, *position, counts)
+                {
+                    e += ep;
                 }
             }
             LightInfo::Area {
@@ -372,6 +372,25 @@ pub fn irradiance(
         }
     }
     e
+}
+
+/// Unshadowed irradiance `I cos / r^2` of a point light at `position` on a surface point with
+/// unit normal `normal` (one-sided), measured from the point itself; `None` when the light is
+/// behind the surface or at the point.
+pub fn point_light_irradiance(
+    position: DVec3,
+    intensity: DVec3,
+    point: DVec3,
+    normal: DVec3,
+) -> Option<DVec3> {
+    let d = position - point;
+    let r2 = d.length_squared();
+    let cos = normal.dot(d);
+    if !(cos > 0.0 && r2 > 0.0) {
+        return None;
+    }
+    let r = r2.sqrt();
+    Some(intensity * (cos / (r * r2)))
 }
 
 /// Whether the segment from `origin` to `target` is blocked, stopping `ctx.offset` short of

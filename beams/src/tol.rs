@@ -204,3 +204,15 @@ pub const BEAM_GROUP_EDGE_PX: f64 = 1e-9;
 /// below `3 eps |nrm|_1 |x - o|_1` (~7e-16 of that product), so 1e-9 never rejects a triangle
 /// that touches a plane, and it is far below any geometric gap that matters.
 pub const SHADOW_TRI_SLACK_REL: f64 = 1e-9;
+
+// ---- exact point-light shadows in the beam renderer (src/pointshadow.rs) ----
+
+/// A polygon counts as planar for the exact point-light shadow path when every vertex lies
+/// within this fraction of the scene's bounding-box diagonal of the plane through its first
+/// vertex with its Newell normal; other polygons are shaded with shadow rays at their
+/// quadrature points. Its own triangles are then not occluders of the polygon: a fold of
+/// 1e-6 of the scene would cast a shadow sliver of that width (over a pixel of a 512-pixel
+/// image of the scene, under 1e-3 of the pixel), while quads that are planar to their file's
+/// printed digits deviate by ~1e-17 of it. (The Cornell box's left wall is folded by 1.7e-3
+/// of the diagonal in the published data: it is shaded with shadow rays.)
+pub const POINT_SHADOW_PLANAR_REL: f64 = 1e-6;
