@@ -195,6 +195,7 @@ impl PointShadows {
             let culler = BeamCuller::new(&light_beam);
             self.gather.collect(&ctx.kd, |b| culler.classify(b));
             self.gathers += 1;
+            let sides = light_beam.side_planes();
             // Step 3: clip to the slab, project from the light, then from the eye.
             let near = Plane::through(q + n * off, n);
             let far = Plane::through(l - n * off, -n);
@@ -204,6 +205,19 @@ impl PointShadows {
                     continue;
                 }
                 let tri = ctx.kd.triangle(t);
+                // Cheap rejection: all corners beyond one side plane of the light beam
+                // (the slack of the area lights' triangle culler, same reasoning).
+                if sides.iter().any(|p| {
+                    tri.iter().all(|&x| {
+                        let d = x - l;
+                        let slack = tol::SHADOW_TRI_SLACK_REL
+                            * p.n.abs().element_sum()
+                            * d.abs().element_sum();
+                        p.n.dot(d) < -slack
+                    })
+                }) {
+                    continue;
+                }
                 clip_plane_3d(&tri, &near, &mut self.slab_a);
                 if self.slab_a.len() < 3 {
                     continue;
