@@ -279,3 +279,64 @@ fn cornell_point_light_shadow_edges_beat_shadow_rays() {
     assert!(n >= 16, "{n} edge pixels");
     assert!(eb < 0.5 * ec, "exact {eb}, shadow rays {ec}");
 }
+
+/// Random interpenetrating triangles under two point lights (one inside the soup): many
+/// overlapping shadow facets per pixel, lights close to surfaces. No NaN, no panic, and the
+/// beam image (16 points per pixel) is closer to a 1024-spp point-ray render than a 16-spp
+/// point-ray render is.
+#[test]
+fn random_soup_under_point_lights() {
+    use svazek::sampling::Rng;
+    let camera = Camera {
+        eye: DVec3::ZERO,
+        target: DVec3::Z,
+        up: DVec3::Y,
+        fov_y_deg: 50.0,
+    };
+    let mut s = Scene::new(camera, 24, 24);
+    let mut rng = Rng::new(11, 5);
+    for _ in 0..60 {
+        let c = DVec3::new(
+            4.0 * rng.next_f64() - 2.0,
+            4.0 * rng.next_f64() - 2.0,
+            4.0 + 4.0 * rng.next_f64(),
+        );
+        let mut v = || {
+            c + DVec3::new(
+                2.0 * rng.next_f64() - 1.0,
+                2.0 * rng.next_f64() - 1.0,
+                2.0 * rng.next_f64() - 1.0,
+            )
+        };
+        let t = [v(), v(), v()];
+        let m = s.add_material(Material {
+            albedo: DVec3::new(0.3 + 0.6 * rng.next_f64(), 0.5, 0.7),
+            ..Material::default_grey()
+        });
+        s.add_polygon(&t, m);
+    }
+    s.add_point_light(DVec3::new(0.5, 3.0, 1.0), DVec3::splat(20.0));
+    s.add_point_light(DVec3::new(0.0, 0.2, 6.0), DVec3::splat(2.0));
+    let b = beam(&s, 16, true);
+    let rays = |spp| {
+        let ctx = RenderContext::new(&s, full(spp)).unwrap();
+        ray_render(&ctx, &no_progress)
+    };
+    let reference = rays(1024);
+    let r16 = rays(16);
+    let rmse = |a: &Rendered| {
+        let n = a.rgb.len() * 3;
+        let e: f64 = a
+            .rgb
+            .iter()
+            .flatten()
+            .zip(reference.rgb.iter().flatten())
+            .map(|(x, y)| (f64::from(*x) - f64::from(*y)).powi(2))
+            .sum();
+        (e / n as f64).sqrt()
+    };
+    let (eb, er) = (rmse(&b.image), rmse(&r16));
+    eprintln!("soup: beam {eb:.5}, rays 16 spp {er:.5}; {:?}", b.stats);
+    assert!(b.stats.shadow_splits > 0, "{:?}", b.stats);
+    assert!(eb < er, "beam {eb}, rays {er}");
+}
