@@ -37,6 +37,7 @@ fn points(ctx: &RenderContext, pixels: &[(u32, u32)]) -> Vec<(DVec3, DVec3, u32)
     out
 }
 
+#[inline(never)]
 fn shade_all(ctx: &RenderContext, pts: &[(DVec3, DVec3, u32)]) -> DVec3 {
     let (mut s, mut c, mut rng) = (Scratch::default(), RayCounts::default(), Rng::new(1, 1));
     let mut acc = DVec3::ZERO;

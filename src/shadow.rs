@@ -47,11 +47,90 @@ pub struct ExactLight {
     pub visible_area: f64,
 }
 
-/// One cached candidate list: the triangles meeting the hull of a cell and a light.
+/// One cached candidate list: the occluders meeting the hull of a cell and a light, as
+/// [`Occluders`].
 #[derive(Clone, Debug, Default)]
 struct Slot {
     key: Option<(u32, [i64; 3])>,
-    tris: Vec<u32>,
+    occ: Occluders,
+}
+
+/// A list of occluder polygons, flat: `(scene polygon, start, end)` into `verts`. A scene
+/// polygon that is convex and planar and has a triangle in the list appears once, whole (its
+/// triangles' union, with no internal diagonals: fewer and larger occluders for the
+/// occlusion); any other polygon appears as its listed triangles.
+#[derive(Clone, Debug, Default)]
+pub struct Occluders {
+    pub items: Vec<(u32, u32, u32)>,
+    pub verts: Vec<DVec3>,
+    sorted: Vec<u32>,
+    flat: Vec<glam::DVec2>,
+}
+
+impl Occluders {
+    /// Build from triangle indices of `ctx`'s scene (KD-tree triangle numbering). Using a
+    /// whole polygon where only some of its triangles are listed is exact: the parts not
+    /// listed cannot block (they lie outside the region the list was gathered for).
+    pub fn build(&mut self, ctx: &RenderContext, tris: &[u32]) {
+        let scene = ctx.scene;
+        self.items.clear();
+        self.verts.clear();
+        self.sorted.clear();
+        self.sorted.extend_from_slice(tris);
+        // Triangles of one polygon are numbered contiguously: sorting groups them.
+        self.sorted.sort_unstable();
+        self.sorted.dedup();
+        let mut i = 0;
+        while i < self.sorted.len() {
+            let t = self.sorted[i];
+            let poly = scene.tri_polygon[t as usize];
+            let mut j = i + 1;
+            while j < self.sorted.len() && scene.tri_polygon[self.sorted[j] as usize] == poly {
+                j += 1;
+            }
+            let start = self.verts.len() as u32;
+            if scene.polygons[poly as usize].tri_count > 1 && self.convex_planar(ctx, poly) {
+                self.verts.extend(scene.polygon_positions(poly));
+                self.items.push((poly, start, self.verts.len() as u32));
+            } else {
+                for &t in &self.sorted[i..j] {
+                    let s = self.verts.len() as u32;
+                    self.verts.extend_from_slice(&ctx.kd.triangle(t));
+                    self.items.push((poly, s, self.verts.len() as u32));
+                }
+            }
+            i = j;
+        }
+    }
+
+    /// Whether scene polygon `poly` is planar (every vertex within
+    /// [`tol::SHADOW_MERGE_PLANAR_REL`] of its extent off its plane) and convex in it.
+    fn convex_planar(&mut self, ctx: &RenderContext, poly: u32) -> bool {
+        let scene = ctx.scene;
+        let nrm = scene.polygons[poly as usize].normal;
+        let mut it = scene.polygon_positions(poly);
+        let Some(o) = it.next() else {
+            return false;
+        };
+        if !(nrm.is_finite() && nrm != DVec3::ZERO) {
+            return false;
+        }
+        let (u, mut v) = nrm.any_orthonormal_pair();
+        if u.cross(v).dot(nrm) < 0.0 {
+            v = -v;
+        }
+        self.flat.clear();
+        self.flat.push(glam::DVec2::ZERO);
+        let (mut ext, mut off) = (0.0f64, 0.0f64);
+        for x in it {
+            let d = x - o;
+            ext = ext.max(d.abs().max_element());
+            off = off.max(nrm.dot(d).abs());
+            self.flat.push(glam::DVec2::new(d.dot(u), d.dot(v)));
+        }
+        // (u, v, nrm) is right-handed, so a counter-clockwise polygon about nrm is CCW here.
+        off <= tol::SHADOW_MERGE_PLANAR_REL * ext && beams::poly::is_convex_ccw(&self.flat)
+    }
 }
 
 /// Per-worker scratch of [`exact_area_light`]: the occlusion engine, the KD gather mailbox,
@@ -62,7 +141,8 @@ pub struct ShadowScratch {
     gather: Gather,
     slots: Vec<Slot>,
     light: Vec<DVec3>,
-    cand: Vec<[DVec3; 3]>,
+    cand: Vec<(u32, u32)>,
+    direct: Occluders,
     tri_culler: TriCuller,
 }
 
@@ -74,57 +154,67 @@ pub struct ShadowScratch {
 /// build than a [`BeamCuller`].
 #[derive(Clone, Debug, Default)]
 pub struct TriCuller {
-    /// (normal, a point of the plane); inside is `normal . (x - point) >= -slack`.
-    planes: Vec<(DVec3, DVec3)>,
+    /// (normal, threshold); a vertex `x` is outside when `normal . x < threshold`, the
+    /// threshold being `normal . point - slack`.
+    planes: Vec<(DVec3, f64)>,
 }
 
 impl TriCuller {
-    /// Build for the point `p` (unit normal `n`) and the convex light polygon `light`.
-    /// Planes whose orientation cannot be decided (degenerate edges, `p` in the light's
-    /// plane) are left out, which only makes the culler keep more.
-    pub fn reset(&mut self, p: DVec3, n: DVec3, light: &[DVec3]) {
+    /// Build for the point `p` (unit normal `n`) and the convex light polygon `light`;
+    /// `scale` bounds every coordinate magnitude of the points tested, of `p` and of the light
+    /// (the slack of each plane is [`tol::SHADOW_TRI_SLACK_SCENE_REL`] times `|normal|_1`
+    /// times `scale`). Planes whose orientation cannot be decided (degenerate edges, `p` in
+    /// the light's plane) are left out, which only makes the culler keep more.
+    pub fn reset(&mut self, p: DVec3, n: DVec3, light: &[DVec3], scale: f64) {
         self.planes.clear();
         let m = light.len();
-        if m < 3 {
+        if m < 3 || !(scale.is_finite() && scale >= 0.0) {
             return;
         }
         let c = light.iter().copied().sum::<DVec3>() / m as f64;
+        let mut push = |nrm: DVec3, o: DVec3| {
+            if nrm.is_finite() && nrm != DVec3::ZERO {
+                let slack = tol::SHADOW_TRI_SLACK_SCENE_REL * nrm.abs().element_sum() * scale;
+                self.planes.push((nrm, nrm.dot(o) - slack));
+            }
+        };
         // Step 1: side planes through p and each light edge, oriented towards the centroid.
         for i in 0..m {
             let (a, b) = (light[i], light[(i + 1) % m]);
             let nrm = (a - p).cross(b - p);
             let side = nrm.dot(c - p);
             if side > 0.0 {
-                self.planes.push((nrm, p));
+                push(nrm, p);
             } else if side < 0.0 {
-                self.planes.push((-nrm, p));
+                push(-nrm, p);
             }
         }
         // Step 2: the light's plane, p's side inside.
         let nl = beams::poly::newell_normal(light);
         let side = nl.dot(p - c);
         if side > 0.0 {
-            self.planes.push((nl, c));
+            push(nl, c);
         } else if side < 0.0 {
-            self.planes.push((-nl, c));
+            push(-nl, c);
         }
         // Step 3: the tangent plane.
-        self.planes.push((n, p));
-        self.planes
-            .retain(|(nrm, _)| nrm.is_finite() && *nrm != DVec3::ZERO);
+        push(n, p);
     }
 
     /// `true` when the triangle surely misses every ray the culler stands for.
+    #[inline]
     pub fn rejects(&self, tri: &[DVec3; 3]) -> bool {
-        self.planes.iter().any(|&(nrm, o)| {
-            tri.iter().all(|&x| {
-                let d = x - o;
-                // rounding of the dot product is far below this slack
-                let slack =
-                    tol::SHADOW_TRI_SLACK_REL * nrm.abs().element_sum() * d.abs().element_sum();
-                nrm.dot(d) < -slack
-            })
-        })
+        self.planes
+            .iter()
+            .any(|&(nrm, t)| nrm.dot(tri[0]) < t && nrm.dot(tri[1]) < t && nrm.dot(tri[2]) < t)
+    }
+
+    /// [`TriCuller::rejects`] for a convex polygon (all its vertices outside one plane).
+    #[inline]
+    pub fn rejects_polygon(&self, poly: &[DVec3]) -> bool {
+        self.planes
+            .iter()
+            .any(|&(nrm, t)| poly.iter().all(|&x| nrm.dot(x) < t))
     }
 }
 
@@ -228,10 +318,11 @@ pub fn exact_area_light(
         slots,
         light,
         cand,
+        direct,
         tri_culler,
     } = s;
     let cell = cell_of(point, h);
-    let tris: &[u32] = match cell {
+    let list: &Occluders = match cell {
         Some(k) => {
             if slots.is_empty() {
                 slots.resize(CACHE_SLOTS, Slot::default());
@@ -252,43 +343,52 @@ pub fn exact_area_light(
                 let hull = HullCuller::new(&pts, light, cell_box.center(), scale);
                 gather.collect(&ctx.kd, |b| hull.classify(b));
                 slot.key = Some((light_index, k));
-                slot.tris.clear();
-                slot.tris.extend_from_slice(&gather.tris);
+                slot.occ.build(ctx, &gather.tris);
             }
-            &slot.tris
+            &slot.occ
         }
         None => {
             counts.shadow_gathers += 1;
             let c = BeamCuller::new(&beam);
             gather.collect(&ctx.kd, |b| c.classify(b));
-            &gather.tris
+            direct.build(ctx, &gather.tris);
+            direct
         }
     };
-    // Step 3: this point's candidates: not the light, not the receiver, box in the beam.
+    // Step 3: this point's candidates: not the light, not the receiver, not off the pyramid.
     cand.clear();
-    if !tris.is_empty() {
-        tri_culler.reset(point, normal, light);
+    if !list.items.is_empty() {
+        // every tested vertex, the point and the light lie in the KD root's box
+        let scale = root
+            .min
+            .abs()
+            .max(root.max.abs())
+            .max(point.abs())
+            .max_element()
+            * 6.0;
+        tri_culler.reset(point, normal, light, scale);
     }
-    for &t in tris {
-        let poly = scene.tri_polygon[t as usize];
+    for &(poly, a, b) in &list.items {
         if poly == light_polygon || Some(poly) == skip_polygon {
             continue;
         }
-        let corners = ctx.kd.triangle(t);
-        if tri_culler.rejects(&corners) {
+        if tri_culler.rejects_polygon(&list.verts[a as usize..b as usize]) {
             continue;
         }
-        cand.push(corners);
+        cand.push((a, b));
     }
     // Step 4: the visible part (no candidate: Lambert of the clipped light, no partition).
-    let v = match occ.visible_through(beam, normal, cand.iter().copied()) {
+    let verts = &list.verts;
+    let polys = cand.iter().map(|&(a, b)| &verts[a as usize..b as usize]);
+    let v = match occ.visible_through(beam, normal, polys) {
         Ok(v) => v,
         Err(e) => {
             counts.shadow_fallbacks += 1;
             return Err(e);
         }
     };
-    if v.path == OcclusionPath::Partitioned {
+    // "partitions" counts beams with some occluder over the light, whichever path decided
+    if matches!(v.path, OcclusionPath::Partitioned | OcclusionPath::Boundary) {
         counts.shadow_partitions += 1;
     }
     Ok(ExactLight {
@@ -368,7 +468,7 @@ mod tests {
         let p = DVec3::new(2.0, 0.0, 2.0);
         let n = DVec3::new(-0.6, 0.8, 0.0);
         let mut tc = TriCuller::default();
-        tc.reset(p, n, &light);
+        tc.reset(p, n, &light, 30.0);
         assert_eq!(tc.planes.len(), 6);
         let mut rng = crate::sampling::Rng::new(11, 5);
         let mut r = || rng.next_f64();

@@ -91,6 +91,32 @@ pub fn project_polygon_cone(
     )
 }
 
+/// [`project_polygon_with`] that appends the facet's vertices (counter-clockwise) to `out`
+/// instead of allocating a [`Facet`], and returns its inverse depth; `pr` must be
+/// `beam.projector()` (computed once per beam by the caller). `None` (and `out` unchanged)
+/// when nothing of positive area remains.
+pub fn project_polygon_into(
+    scratch: &mut ClipScratch,
+    beam: &Beam,
+    pr: &Projector,
+    polygon: &[DVec3],
+    extra: &[Plane],
+    out: &mut Vec<DVec2>,
+) -> Option<DVec3> {
+    let q = project_core(
+        scratch,
+        pr,
+        &beam.frame,
+        beam.near,
+        beam.far,
+        &beam.section,
+        polygon,
+        extra,
+    )?;
+    out.extend_from_slice(&scratch.a2);
+    Some(q)
+}
+
 #[allow(clippy::too_many_arguments)]
 fn project_polygon_to(
     scratch: &mut ClipScratch,
@@ -103,6 +129,27 @@ fn project_polygon_to(
     extra: &[Plane],
     id: u32,
 ) -> Option<Facet> {
+    let inv_depth = project_core(scratch, pr, f, near, far, section, polygon, extra)?;
+    Some(Facet {
+        id,
+        verts: scratch.a2.clone(),
+        inv_depth,
+    })
+}
+
+/// Steps 1-5 of the module doc; the facet's vertices are left in `scratch.a2`, the inverse
+/// depth is returned.
+#[allow(clippy::too_many_arguments)]
+fn project_core(
+    scratch: &mut ClipScratch,
+    pr: &Projector,
+    f: &Frame,
+    near: f64,
+    far: f64,
+    section: &[DVec2],
+    polygon: &[DVec3],
+    extra: &[Plane],
+) -> Option<DVec3> {
     let apex = pr.apex;
     if pr.is_degenerate() || section.len() < 3 || !poly::all_finite2(section) {
         return None;
@@ -120,8 +167,9 @@ fn project_polygon_to(
     let k = nrm.dot(x0 - apex);
     let reach = polygon
         .iter()
-        .map(|&x| (x - apex).length())
-        .fold(0.0, f64::max);
+        .map(|&x| (x - apex).length_squared())
+        .fold(0.0, f64::max)
+        .sqrt();
     if poly::not_above(k.abs(), tol::EDGE_ON_REL * nrm.length() * reach) {
         return None;
     }
@@ -135,6 +183,9 @@ fn project_polygon_to(
     a.clear();
     a.extend_from_slice(polygon);
     for pl in extra {
+        if a.iter().all(|&x| pl.eval(x) >= 0.0) {
+            continue;
+        }
         poly::clip_plane_3d(a, pl, b);
         std::mem::swap(a, b);
         if a.len() < 3 {
@@ -180,6 +231,10 @@ fn project_polygon_to(
         np += 1;
     }
     for pl in &planes[..np] {
+        // a plane with every vertex inside changes nothing (Sutherland-Hodgman would copy)
+        if a.iter().all(|&x| pl.eval(x) >= 0.0) {
+            continue;
+        }
         poly::clip_plane_3d(a, pl, b);
         std::mem::swap(a, b);
         if a.len() < 3 {
@@ -212,11 +267,7 @@ fn project_polygon_to(
     if !inv_depth.is_finite() {
         return None;
     }
-    Some(Facet {
-        id,
-        verts: verts.clone(),
-        inv_depth,
-    })
+    Some(inv_depth)
 }
 
 #[cfg(test)]

@@ -72,6 +72,27 @@ pub fn lambert_in_frame(p: DVec3, n: DVec3, frame: &Frame, poly: &[DVec2]) -> f6
     })
 }
 
+/// Cosine-weighted solid angle of a region of a plane given by its **boundary**: oriented
+/// segments `[from, to]` in `frame` (the region on their left, or consistently on their
+/// right), for example [`crate::boundary::Boundary::segments`]. Lambert's formula is a sum
+/// over edges, so the segments need not form closed loops one by one, only together. The
+/// region must lie above `p`'s horizon (no clipping here; the occlusion clips the light
+/// first). Returns `0.5 |n . sum Theta g|`, at most `pi`; 0 for non-finite input.
+pub fn lambert_segments_in_frame(p: DVec3, n: DVec3, frame: &Frame, segs: &[[DVec2; 2]]) -> f64 {
+    let w = frame.origin - p;
+    let rel = |q: DVec2| w + q.x * frame.u + q.y * frame.v;
+    let mut acc = DVec3::ZERO;
+    for s in segs {
+        acc += edge_term(rel(s[0]), rel(s[1]));
+    }
+    let i = 0.5 * n.dot(acc).abs();
+    if i.is_finite() {
+        i.min(std::f64::consts::PI)
+    } else {
+        0.0
+    }
+}
+
 /// Lambert's sum over the `m` vertices `rel(i)` (relative to the receiver point).
 #[inline]
 fn lambert_core(n: DVec3, m: usize, rel: impl Fn(usize) -> DVec3) -> f64 {

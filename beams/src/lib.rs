@@ -10,6 +10,7 @@
 pub mod area;
 pub mod arrangement;
 pub mod beam;
+pub mod boundary;
 pub mod clip;
 pub mod cone;
 pub mod cull;

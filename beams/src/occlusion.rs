@@ -17,9 +17,15 @@
 //!    by the far plane (only what lies between `p` and the light counts), and to the clipped
 //!    light;
 //! 4. fast path: no occluder facet left means the whole clipped light is visible, no
-//!    partition; otherwise the [`Partitioner`] splits the clipped light and the region with id
-//!    `None` (covered by no occluder) is the visible part;
-//! 5. `cos_integral` = the sum of [`lambert_in_frame`] over the visible triangles.
+//!    partition;
+//! 5. otherwise, by default ([`OcclusionMethod::Boundary`]), the boundary of the clipped light
+//!    minus the union of the facets is found by [`Boundary::build`] (no triangulation), and
+//!    the visible area is its shoelace sum and `cos_integral` the Lambert sum over its
+//!    segments ([`lambert_segments_in_frame`]): both formulas are sums over boundary edges;
+//! 6. when the boundary path doubts (a non-convex facet, an undecidable side test, a failed
+//!    closure check), or with [`OcclusionMethod::Partition`], the [`Partitioner`] splits the
+//!    clipped light, the region with id `None` (covered by no occluder) is the visible part
+//!    and `cos_integral` is the sum of [`lambert_in_frame`] over its triangles.
 //!
 //! # The fraction
 //! [`VisibleLight::fraction`] is the visible area divided by the area of the **whole** light
@@ -34,8 +40,9 @@ use crate::Facet;
 use crate::Partition;
 use crate::PartitionError;
 use crate::beam::{Beam, Frame, section_extent};
-use crate::clip::{ClipScratch, project_polygon_with};
-use crate::irradiance::lambert_in_frame;
+use crate::boundary::Boundary;
+use crate::clip::{ClipScratch, project_polygon_into};
+use crate::irradiance::{lambert_in_frame, lambert_segments_in_frame};
 use crate::partition::Partitioner;
 use crate::poly::{self, Plane};
 use crate::tol;
@@ -56,8 +63,20 @@ pub enum OcclusionPath {
     NoLight,
     /// No occluder facet overlaps the (clipped) light: Lambert of the whole clipped light.
     Unoccluded,
-    /// The partition decided what is visible.
+    /// The boundary of the visible part decided (no partition, no pieces).
+    Boundary,
+    /// The partition decided what is visible (by choice or as the boundary path's fallback).
     Partitioned,
+}
+
+/// The algorithm for lights that some occluder overlaps.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum OcclusionMethod {
+    /// The boundary path, with the partition as fallback on doubt (fast; no pieces).
+    #[default]
+    Boundary,
+    /// Always the partition (fills [`VisibleLight::pieces`]; the reference of the tests).
+    Partition,
 }
 
 /// The visible part of a light (see the module doc).
@@ -71,7 +90,8 @@ pub struct VisibleLight {
     pub visible_area: f64,
     /// Area of the whole light polygon.
     pub light_area: f64,
-    /// The visible part as disjoint triangles in the light's frame (`frame`).
+    /// The visible part as disjoint triangles in the light's frame (`frame`), on the paths
+    /// `Unoccluded` and `Partitioned`; empty on the path `Boundary`.
     pub pieces: Vec<[DVec2; 3]>,
     /// The light's frame from [`Beam::towards_polygon`] (`frame.point(xy)` is the 3D point).
     pub frame: Option<Frame>,
@@ -99,6 +119,12 @@ pub struct Occlusion {
     part: Partition,
     clip: ClipScratch,
     facets: Vec<Facet>,
+    /// The projected occluders, flat: vertices, (start, end) per facet, inverse depths.
+    fverts: Vec<DVec2>,
+    franges: Vec<(u32, u32)>,
+    finv: Vec<DVec3>,
+    boundary: Boundary,
+    method: OcclusionMethod,
     section: Vec<DVec2>,
     out: VisibleLight,
 }
@@ -106,6 +132,19 @@ pub struct Occlusion {
 impl Occlusion {
     pub fn new() -> Occlusion {
         Occlusion::default()
+    }
+
+    /// Number of occluder facets (projected, overlapping the clipped light) of the last call.
+    pub fn last_facet_count(&self) -> usize {
+        self.franges.len()
+    }
+
+    /// An engine that uses `method` for occluded lights.
+    pub fn with_method(method: OcclusionMethod) -> Occlusion {
+        Occlusion {
+            method,
+            ..Occlusion::default()
+        }
     }
 
     /// The part of the convex planar `light` that `p` (unit normal `n`) sees past
@@ -181,19 +220,29 @@ impl Occlusion {
             Beam::new(p, beam.frame, self.section.clone(), 0.0, 1.0)
                 .ok_or_else(|| PartitionError::Failed("light clipped by the horizon".into()))?
         };
-        // Step 3: project the occluders (tangent plane as the extra half-space).
+        // Step 3: project the occluders (tangent plane as the extra half-space), flat.
         let extra = [Plane::through(p, n)];
-        self.facets.clear();
+        let pr = beam.projector();
+        self.fverts.clear();
+        self.franges.clear();
+        self.finv.clear();
         for poly3 in occluders {
-            if let Some(fa) =
-                project_polygon_with(&mut self.clip, &beam, poly3.as_ref(), &extra, OCCLUDER_ID)
-            {
-                self.facets.push(fa);
+            let start = self.fverts.len() as u32;
+            if let Some(q) = project_polygon_into(
+                &mut self.clip,
+                &beam,
+                &pr,
+                poly3.as_ref(),
+                &extra,
+                &mut self.fverts,
+            ) {
+                self.franges.push((start, self.fverts.len() as u32));
+                self.finv.push(q);
             }
         }
         let visible_area;
-        if self.facets.is_empty() {
-            // Step 4a: nothing in the way: the whole clipped light, as a fan (it is convex).
+        if self.franges.is_empty() {
+            // Step 4: nothing in the way: the whole clipped light, as a fan (it is convex).
             self.out.path = OcclusionPath::Unoccluded;
             visible_area = poly::signed_area(&beam.section).max(0.0);
             let s = &beam.section;
@@ -201,9 +250,26 @@ impl Occlusion {
                 self.out.pieces.push([s[0], s[k], s[k + 1]]);
             }
             self.out.cos_integral = lambert_in_frame(p, n, &beam.frame, &beam.section);
+        } else if let Some(a) = (self.method == OcclusionMethod::Boundary)
+            .then(|| self.boundary_area(&beam.section, ext))
+            .flatten()
+        {
+            // Step 5: the boundary of the visible part: shoelace and Lambert over it.
+            self.out.path = OcclusionPath::Boundary;
+            visible_area = a.clamp(0.0, clipped_area);
+            self.out.cos_integral =
+                lambert_segments_in_frame(p, n, &beam.frame, &self.boundary.segments);
         } else {
-            // Step 4b: partition; the region with id None is the visible part.
+            // Step 6: partition; the region with id None is the visible part.
             self.out.path = OcclusionPath::Partitioned;
+            self.facets.clear();
+            for (&(a, b), &q) in self.franges.iter().zip(&self.finv) {
+                self.facets.push(Facet {
+                    id: OCCLUDER_ID,
+                    verts: self.fverts[a as usize..b as usize].to_vec(),
+                    inv_depth: q,
+                });
+            }
             self.partitioner
                 .partition_into(&beam.section, &self.facets, &mut self.part)?;
             let mut area = 0.0;
@@ -212,7 +278,7 @@ impl Occlusion {
                 self.out.pieces.extend_from_slice(&r.triangles);
             }
             visible_area = area.max(0.0);
-            // Step 5: Lambert of the visible pieces.
+            // Lambert of the visible pieces.
             let mut c = 0.0;
             for t in &self.out.pieces {
                 c += lambert_in_frame(p, n, &beam.frame, t);
@@ -227,6 +293,21 @@ impl Occlusion {
         self.out.cos_integral = self.out.cos_integral.clamp(0.0, std::f64::consts::PI);
         debug_assert!(self.out.fraction.is_finite());
         Ok(&self.out)
+    }
+}
+
+impl Occlusion {
+    /// The visible area of `section` minus the projected facets by the boundary path
+    /// (segments left in `self.boundary`), `None` on doubt.
+    fn boundary_area(&mut self, section: &[DVec2], ext: f64) -> Option<f64> {
+        let b = &mut self.boundary;
+        b.clear();
+        b.push_polygon(section).ok()?;
+        for &(s, e) in &self.franges {
+            b.push_polygon(&self.fverts[s as usize..e as usize]).ok()?;
+        }
+        b.build(tol::SHADOW_BOUNDARY_TOL_REL * ext).ok()?;
+        Some(b.area())
     }
 }
 
@@ -298,8 +379,18 @@ mod tests {
         let light = square(DVec3::new(0.0, 2.0, 0.0), 0.5);
         let occ = square(DVec3::new(0.3, 1.0, 0.1), 0.2);
         let p = DVec3::ZERO;
-        let v = visible_light(p, DVec3::Y, &light, [&occ]).unwrap();
+        let mut engine = Occlusion::with_method(OcclusionMethod::Partition);
+        let v = engine
+            .visible_light(p, DVec3::Y, &light, [&occ])
+            .unwrap()
+            .clone();
         assert_eq!(v.path, OcclusionPath::Partitioned);
+        // The default (boundary) path agrees and has no pieces.
+        let b = visible_light(p, DVec3::Y, &light, [&occ]).unwrap();
+        assert_eq!(b.path, OcclusionPath::Boundary);
+        assert!(b.pieces.is_empty());
+        assert!((b.visible_area - 0.79).abs() < 1e-12, "{}", b.visible_area);
+        assert!((b.cos_integral - v.cos_integral).abs() < 1e-13 * v.cos_integral);
         let f = v.frame.unwrap();
         let a: f64 = v.pieces.iter().map(|t| poly::signed_area(t)).sum();
         assert!((a - v.visible_area).abs() < 1e-12);

@@ -116,6 +116,10 @@ pub fn is_convex_ccw(poly: &[DVec2]) -> bool {
     if n < 3 || !all_finite2(poly) || signed_area(poly) <= 0.0 {
         return false;
     }
+    if n == 3 {
+        // a triangle of positive area is convex and winds once
+        return true;
+    }
     let (mut lo, mut hi) = (poly[0], poly[0]);
     for &p in poly {
         lo = lo.min(p);
@@ -129,20 +133,28 @@ pub fn is_convex_ccw(poly: &[DVec2]) -> bool {
             return false;
         }
     }
-    // Winding once: the angles subtended at the (interior) centroid sum to 2 pi, each >= 0.
+    // Winding once around the (interior) centroid, each edge turning counter-clockwise about
+    // it: the winding number is the signed count of edges crossing the ray from the centroid
+    // along +x (upwards with the crossing at x > 0, i.e. cross > 0, counts +1; downwards with
+    // cross < 0 counts -1). No angles are summed.
     let Some(c) = centroid(poly) else {
         return false;
     };
-    let mut total = 0.0;
+    let mut winding = 0i32;
     for i in 0..n {
         let (p, q) = (poly[i] - c, poly[(i + 1) % n] - c);
         let cr = cross2(p, q);
         if cr < -slack {
             return false;
         }
-        total += cr.atan2(p.dot(q));
+        let (pb, qb) = (p.y < 0.0, q.y < 0.0);
+        if pb && !qb && cr > 0.0 {
+            winding += 1;
+        } else if !pb && qb && cr < 0.0 {
+            winding -= 1;
+        }
     }
-    (total - std::f64::consts::TAU).abs() < 1.0
+    winding == 1
 }
 
 /// Remove consecutive repeated vertices (exact equality, including last == first).
@@ -243,6 +255,10 @@ pub fn clip_convex_in_place(poly: &mut Vec<DVec2>, clip: &[DVec2], tmp: &mut Vec
         let b = clip[(i + 1) % m];
         // Left of a->b is inside: cross(b - a, x - a) >= 0.
         let e = b - a;
+        // every vertex inside: Sutherland-Hodgman would give the same list, skip the copy
+        if poly.iter().all(|&x| cross2(e, x - a) >= 0.0) {
+            continue;
+        }
         clip_generic(poly, |x| cross2(e, x - a), |p, q, s| p + s * (q - p), tmp);
         std::mem::swap(poly, tmp);
     }

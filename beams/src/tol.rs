@@ -204,3 +204,53 @@ pub const BEAM_GROUP_EDGE_PX: f64 = 1e-9;
 /// below `3 eps |nrm|_1 |x - o|_1` (~7e-16 of that product), so 1e-9 never rejects a triangle
 /// that touches a plane, and it is far below any geometric gap that matters.
 pub const SHADOW_TRI_SLACK_REL: f64 = 1e-9;
+
+// ---- shadow cost round 3 ----
+
+/// Distance (relative to the light's extent, in the light's frame) below which the boundary
+/// path of the occlusion ([`crate::boundary`]) treats a point as on a line: end points this
+/// close to an edge split it, sub-segments shorter than this are dropped, and a midpoint this
+/// close to an edge line has its sides decided by that edge's direction. The same value as
+/// `PARTITION_MERGE_REL` (far above the rounding of clipped coordinates, ~1e-15 of the
+/// extent, even after the amplification of a shallow crossing; a dropped sub-segment moves
+/// less than 1e-10 of the light's area per segment).
+pub const SHADOW_BOUNDARY_TOL_REL: f64 = 1e-10;
+
+/// An edge line through a midpoint (within the tolerance) decides the side test by the sign of
+/// `cos` of its inward normal against the side's direction only when `|cos|` is at least this;
+/// below, the edge is nearly perpendicular to the segment and passes through its midpoint,
+/// which only a crossing missed by the splitting can cause: a doubt, the partition decides.
+/// 1e-3 is far from both the parallel edges of shared or clipped lines (|cos| = 1) and from
+/// rounding, and such near-perpendicular incidences are rare enough that the fallback costs
+/// nothing measurable.
+pub const SHADOW_BOUNDARY_SIDE_MIN: f64 = 1e-3;
+
+/// Edges whose inward normals have `|cos| >=` this against a segment's normal are collinear
+/// with it (the segment lies on them, within the tolerance): the earlier polygon owns the
+/// segment. 1 - 1e-6 is an angle below 1.5e-3 rad; over the tolerance band of an edge this
+/// only matters for lines that coincide up to rounding (shared triangle edges, lines clipped
+/// to the same light edge).
+pub const SHADOW_BOUNDARY_PARALLEL_COS: f64 = 1.0 - 1e-6;
+
+/// Factor of the boundary's consistency checks: the vector sum of the boundary segments must
+/// be below this times the tolerance times (segments + 1) (each dropped or merged piece moves
+/// an end point by at most about twice the tolerance), and the area within this times the
+/// tolerance times the light's perimeter of [0, light area]. A missing or doubled segment
+/// longer than a few tolerances fails the first check.
+pub const SHADOW_BOUNDARY_CLOSURE: f64 = 8.0;
+
+/// Slack of the per-point triangle culler of exact soft shadows (`svazek::shadow::TriCuller`)
+/// in its cheap form: a vertex `x` is outside a plane `(nrm, o)` only when
+/// `nrm . x < nrm . o - slack` with `slack = SHADOW_TRI_SLACK_SCENE_REL * |nrm|_1 * S`, `S`
+/// six times the largest coordinate magnitude of the scene and the point (so `S` bounds
+/// `|x|_1 + |o|_1`). The rounding of the two dot products is below `4 eps |nrm|_1 S`; 1e-9
+/// never rejects a triangle that touches a plane and is far below any modelled gap. One
+/// threshold per plane, no per-vertex slack.
+pub const SHADOW_TRI_SLACK_SCENE_REL: f64 = 1e-9;
+
+/// A scene polygon is handed to the exact-shadow occlusion whole (instead of its triangles)
+/// only when every vertex lies within this times its extent of its Newell plane: then the
+/// polygon and the union of its triangles differ by at most that distance, which moves the
+/// visible light's area by less than 1e-12 of it. Exactly planar faces (quads of boxes) pass
+/// at rounding level (~1e-16).
+pub const SHADOW_MERGE_PLANAR_REL: f64 = 1e-12;

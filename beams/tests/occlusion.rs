@@ -7,8 +7,9 @@
 //! that rectangle's, each from the point-to-rectangle closed forms written below (not from
 //! Lambert's edge sum that the library uses).
 
-use beams::occlusion::{Occlusion, OcclusionPath, visible_light};
+use beams::occlusion::{Occlusion, OcclusionMethod, OcclusionPath, visible_light};
 use glam::DVec3;
+use proptest::prelude::*;
 use std::f64::consts::PI;
 
 /// Light height, light half side, occluder height and half side.
@@ -152,7 +153,18 @@ fn reference(px: f64, pz: f64, nx: f64, ny: f64, b: f64) -> (f64, f64) {
 fn exact(px: f64, pz: f64, n: DVec3, b: f64) -> (f64, f64, OcclusionPath) {
     let light = square(0.0, 0.0, H, A);
     let occ = square(0.0, 0.0, HO, b);
-    let v = visible_light(DVec3::new(px, 0.0, pz), n, &light, [&occ]).unwrap();
+    let p = DVec3::new(px, 0.0, pz);
+    let v = visible_light(p, n, &light, [&occ]).unwrap();
+    // The partition path (the reference of the boundary path) gives the same answer.
+    let w = Occlusion::with_method(OcclusionMethod::Partition)
+        .visible_light(p, n, &light, [&occ])
+        .unwrap()
+        .clone();
+    assert!(
+        (v.fraction - w.fraction).abs() <= 1e-10
+            && (v.cos_integral - w.cos_integral).abs() <= 1e-10,
+        "boundary {v:?} vs partition {w:?}"
+    );
     (v.fraction, v.cos_integral, v.path)
 }
 
@@ -226,7 +238,7 @@ fn umbra_is_exactly_zero() {
     for &(px, pz) in &[(0.0, 0.0), (0.05, -0.03), (-0.1, 0.1)] {
         let (fr, cos, path) = exact(px, pz, DVec3::Y, 0.4);
         assert_eq!((fr, cos), (0.0, 0.0), "at ({px}, {pz})");
-        assert_eq!(path, OcclusionPath::Partitioned);
+        assert_eq!(path, OcclusionPath::Boundary);
     }
     // The occluder of the closed-form test at p = 0 casts exactly the light's outline.
     let (fr, cos, _) = exact(0.0, 0.0, DVec3::Y, B);
@@ -401,4 +413,88 @@ fn boundaries_corners_and_touching_occluders_give_finite_values() {
         v.cos_integral
     );
     assert!(close(v.fraction, lit.area() / light_rect().area(), 1e-9));
+}
+
+/// Random triangles between a receiver point and a light (a quad, tilted), many overlapping,
+/// some sharing edges (quads split in two) or repeated: the boundary path and the partition
+/// path agree on the visible fraction and the cosine integral.
+fn random_scene(seed: u64) -> (DVec3, DVec3, Vec<DVec3>, Vec<[DVec3; 3]>) {
+    let mut z = seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1;
+    let mut r = move || {
+        // xorshift64*
+        z ^= z >> 12;
+        z ^= z << 25;
+        z ^= z >> 27;
+        (z.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let tilt = 0.3 * (r() - 0.5);
+    let light = vec![
+        DVec3::new(-0.5, 2.0 - tilt, -0.5),
+        DVec3::new(-0.5, 2.0 - tilt, 0.5),
+        DVec3::new(0.5, 2.0 + tilt, 0.5),
+        DVec3::new(0.5, 2.0 + tilt, -0.5),
+    ];
+    let p = DVec3::new(2.0 * r() - 1.0, 0.0, 2.0 * r() - 1.0);
+    let n = DVec3::new(0.6 * (r() - 0.5), 1.0, 0.6 * (r() - 0.5)).normalize();
+    let mut tris = Vec::new();
+    let k = 1 + (r() * 12.0) as usize;
+    for _ in 0..k {
+        // a point on a segment from p to the light, and a small triangle or quad around it
+        let q = DVec3::new(r() - 0.5, 2.0, r() - 0.5);
+        let c = p + (0.2 + 0.7 * r()) * (q - p);
+        let s = 0.05 + 0.4 * r();
+        let a = c + DVec3::new(s * (r() - 0.5), 0.2 * s * (r() - 0.5), s * (r() - 0.5));
+        let b = c + DVec3::new(s * (r() - 0.5), 0.2 * s * (r() - 0.5), s * (r() - 0.5));
+        let d = c + DVec3::new(s * (r() - 0.5), 0.2 * s * (r() - 0.5), s * (r() - 0.5));
+        tris.push([a, b, d]);
+        match (r() * 4.0) as u32 {
+            // the other half of a quad: shares the edge a-d
+            0 => tris.push([a, d, d + (a - b)]),
+            // the same triangle again
+            1 => tris.push([a, b, d]),
+            _ => {}
+        }
+    }
+    (p, n, light, tris)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(400))]
+    #[test]
+    fn boundary_path_agrees_with_partition(seed in any::<u64>()) {
+        let (p, n, light, tris) = random_scene(seed);
+        let mut fast = Occlusion::new();
+        let mut slow = Occlusion::with_method(OcclusionMethod::Partition);
+        let v = fast.visible_light(p, n, &light, tris.iter()).unwrap().clone();
+        let w = slow.visible_light(p, n, &light, tris.iter()).unwrap().clone();
+        prop_assert!((v.fraction - w.fraction).abs() <= 1e-9, "{:?} {:?}", v, w);
+        prop_assert!((v.cos_integral - w.cos_integral).abs() <= 1e-9 * w.cos_integral.max(1e-3),
+            "{} {}", v.cos_integral, w.cos_integral);
+        prop_assert!(v.fraction.is_finite() && v.cos_integral.is_finite());
+    }
+}
+
+/// Most random scenes take the boundary path (not the fallback) with a partly visible light,
+/// so the comparison above really tests it.
+#[test]
+fn boundary_path_is_taken() {
+    let mut fast = Occlusion::new();
+    let (mut boundary, mut other, mut partial) = (0, 0, 0);
+    for seed in 0..300 {
+        let (p, n, light, tris) = random_scene(seed);
+        let v = fast.visible_light(p, n, &light, tris.iter()).unwrap();
+        match v.path {
+            OcclusionPath::Boundary => boundary += 1,
+            OcclusionPath::Partitioned => other += 1,
+            _ => {}
+        }
+        if v.fraction > 0.0 && v.fraction < 0.99 {
+            partial += 1;
+        }
+    }
+    assert!(
+        boundary > 200 && other <= boundary / 50,
+        "{boundary} {other}"
+    );
+    assert!(partial > 150, "{partial}");
 }
