@@ -71,11 +71,15 @@ impl Occluders {
     /// Build from triangle indices of `ctx`'s scene (KD-tree triangle numbering). Using a
     /// whole polygon where only some of its triangles are listed is exact: the parts not
     /// listed cannot block (they lie outside the region the list was gathered for).
-    pub fn build(&mut self, ctx: &RenderContext, tris: &[u32]) {
+    pub fn build(&mut self, ctx: &RenderContext, tris: &[u32], convex: &mut Vec<u8>) {
         let scene = ctx.scene;
         self.items.clear();
         self.verts.clear();
         self.sorted.clear();
+        // one allocation each for a fresh list (triangles give at most 3 vertices each)
+        self.items.reserve(tris.len());
+        self.verts.reserve(3 * tris.len());
+        self.sorted.reserve(tris.len());
         self.sorted.extend_from_slice(tris);
         // Triangles of one polygon are numbered contiguously: sorting groups them.
         self.sorted.sort_unstable();
@@ -89,7 +93,17 @@ impl Occluders {
                 j += 1;
             }
             let start = self.verts.len() as u32;
-            if scene.polygons[poly as usize].tri_count > 1 && self.convex_planar(ctx, poly) {
+            let merge = scene.polygons[poly as usize].tri_count > 1 && {
+                if convex.len() < scene.polygons.len() {
+                    convex.resize(scene.polygons.len(), 0);
+                }
+                let c = &mut convex[poly as usize];
+                if *c == 0 {
+                    *c = if self.convex_planar(ctx, poly) { 1 } else { 2 };
+                }
+                *c == 1
+            };
+            if merge {
                 self.verts.extend(scene.polygon_positions(poly));
                 self.items.push((poly, start, self.verts.len() as u32));
             } else {
@@ -140,10 +154,26 @@ pub struct ShadowScratch {
     occ: Occlusion,
     gather: Gather,
     slots: Vec<Slot>,
-    light: Vec<DVec3>,
     cand: Vec<(u32, u32)>,
     direct: Occluders,
     tri_culler: TriCuller,
+    /// One per light index.
+    light_cache: Vec<LightCache>,
+    /// Per scene polygon: 0 not yet known, 1 convex and planar, 2 not (see [`Occluders`]).
+    convex: Vec<u8>,
+    hull: HullCuller,
+    pts: Vec<DVec3>,
+}
+
+/// The last light polygon met: its vertices, centroid, Newell normal and the shadow beam
+/// towards it (whose frame and section depend on the light only; each point moves the apex).
+#[derive(Default)]
+struct LightCache {
+    polygon: Option<u32>,
+    verts: Vec<DVec3>,
+    centroid: DVec3,
+    normal: DVec3,
+    beam: Option<Beam>,
 }
 
 /// Per-point culler of candidate triangles by their vertices: a triangle cannot block any
@@ -166,12 +196,28 @@ impl TriCuller {
     /// times `scale`). Planes whose orientation cannot be decided (degenerate edges, `p` in
     /// the light's plane) are left out, which only makes the culler keep more.
     pub fn reset(&mut self, p: DVec3, n: DVec3, light: &[DVec3], scale: f64) {
+        let m = light.len().max(1);
+        let c = light.iter().copied().sum::<DVec3>() / m as f64;
+        let nl = beams::poly::newell_normal(light);
+        self.reset_with(p, n, light, c, nl, scale);
+    }
+
+    /// [`TriCuller::reset`] with the light's centroid `c` (mean of its vertices) and Newell
+    /// normal `nl` already known.
+    pub fn reset_with(
+        &mut self,
+        p: DVec3,
+        n: DVec3,
+        light: &[DVec3],
+        c: DVec3,
+        nl: DVec3,
+        scale: f64,
+    ) {
         self.planes.clear();
         let m = light.len();
         if m < 3 || !(scale.is_finite() && scale >= 0.0) {
             return;
         }
-        let c = light.iter().copied().sum::<DVec3>() / m as f64;
         let mut push = |nrm: DVec3, o: DVec3| {
             if nrm.is_finite() && nrm != DVec3::ZERO {
                 let slack = tol::SHADOW_TRI_SLACK_SCENE_REL * nrm.abs().element_sum() * scale;
@@ -190,7 +236,6 @@ impl TriCuller {
             }
         }
         // Step 2: the light's plane, p's side inside.
-        let nl = beams::poly::newell_normal(light);
         let side = nl.dot(p - c);
         if side > 0.0 {
             push(nl, c);
@@ -223,40 +268,48 @@ impl TriCuller {
 /// normals of the beam from the cell's centre to the light. A box is `Outside` only when its
 /// projection on one of these axes misses the hull's projection (with slack
 /// [`tol::SHADOW_HULL_SLACK_REL`]), so it never rejects a box that meets the hull.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 pub struct HullCuller {
-    /// (axis, lowest and highest projection of the hull, slack).
-    axes: Vec<(DVec3, f64, f64, f64)>,
+    /// (axis, |axis|, lowest projection of the hull minus slack, highest plus slack).
+    axes: Vec<(DVec3, DVec3, f64, f64)>,
 }
 
 impl HullCuller {
     /// The culler of `conv(points)`; `light` supplies the extra axes (`centre` = the apex of
     /// the beam whose side planes are used); `scale` bounds every coordinate magnitude met.
     pub fn new(points: &[DVec3], light: &[DVec3], centre: DVec3, scale: f64) -> HullCuller {
-        let mut dirs = vec![DVec3::X, DVec3::Y, DVec3::Z];
-        let m = light.len();
-        if m >= 3 {
-            dirs.push(beams::poly::newell_normal(light));
-            for i in 0..m {
-                let (a, b) = (light[i], light[(i + 1) % m]);
-                dirs.push((b - a).cross(a - centre));
-            }
-        }
-        let mut axes = Vec::with_capacity(dirs.len());
-        for a in dirs {
+        let mut h = HullCuller::default();
+        h.reset(points, light, centre, scale);
+        h
+    }
+
+    /// [`HullCuller::new`] into an existing culler (no allocation once grown).
+    pub fn reset(&mut self, points: &[DVec3], light: &[DVec3], centre: DVec3, scale: f64) {
+        self.axes.clear();
+        let mut push = |a: DVec3| {
             if !(a.is_finite() && a != DVec3::ZERO) {
-                continue;
+                return;
             }
             let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
             for &p in points {
                 let d = a.dot(p);
-                lo = lo.min(d);
-                hi = hi.max(d);
+                lo = if d < lo { d } else { lo };
+                hi = if d > hi { d } else { hi };
             }
             let slack = tol::SHADOW_HULL_SLACK_REL * a.abs().element_sum() * scale;
-            axes.push((a, lo, hi, slack));
+            self.axes.push((a, a.abs(), lo - slack, hi + slack));
+        };
+        push(DVec3::X);
+        push(DVec3::Y);
+        push(DVec3::Z);
+        let m = light.len();
+        if m >= 3 {
+            push(beams::poly::newell_normal(light));
+            for i in 0..m {
+                let (a, b) = (light[i], light[(i + 1) % m]);
+                push((b - a).cross(a - centre));
+            }
         }
-        HullCuller { axes }
     }
 
     /// `Outside` when a separating axis is found, otherwise `Intersects`.
@@ -266,11 +319,11 @@ impl HullCuller {
         }
         let c = b.center();
         let e = 0.5 * b.extent();
-        for &(a, lo, hi, slack) in &self.axes {
+        for &(a, a_abs, lo, hi) in &self.axes {
             // Projection of the box on a: centre . a +- extent . |a|.
             let mid = a.dot(c);
-            let r = e.dot(a.abs());
-            if mid + r < lo - slack || mid - r > hi + slack {
+            let r = e.dot(a_abs);
+            if mid + r < lo || mid - r > hi {
                 return Cull::Outside;
             }
         }
@@ -294,15 +347,44 @@ pub fn exact_area_light(
     counts: &mut RayCounts,
 ) -> Result<ExactLight, PartitionError> {
     let scene = ctx.scene;
-    s.light.clear();
-    s.light.extend(scene.polygon_positions(light_polygon));
-    // Step 1: one-sided emission; the beam from the point to the light.
-    if !emitter_faces(&s.light, point) || !normal.is_finite() {
+    let li = light_index as usize;
+    if s.light_cache.len() <= li {
+        s.light_cache.resize_with(li + 1, LightCache::default);
+    }
+    let lc = &mut s.light_cache[li];
+    if lc.polygon != Some(light_polygon) {
+        lc.verts.clear();
+        lc.verts.extend(scene.polygon_positions(light_polygon));
+        lc.polygon = Some(light_polygon);
+        lc.centroid = lc.verts.iter().copied().sum::<DVec3>() / lc.verts.len().max(1) as f64;
+        lc.normal = beams::poly::newell_normal(&lc.verts);
+        lc.beam = None;
+    }
+    let light: &[DVec3] = &lc.verts;
+    // Step 1: one-sided emission (as `emitter_faces`, with the cached centroid and normal);
+    // the beam from the point to the light (the cached one with its apex moved).
+    if light.len() < 3
+        || !beams::poly::all_finite3(light)
+        || !point.is_finite()
+        || !(lc.normal.dot(point - lc.centroid) > 0.0)
+        || !normal.is_finite()
+    {
         return Ok(ExactLight::default());
     }
-    let Some(beam) = Beam::towards_polygon(point, &s.light) else {
-        return Ok(ExactLight::default());
+    let (light_c, light_n) = (lc.centroid, lc.normal);
+    let beam = match &mut lc.beam {
+        Some(b) => {
+            if !b.set_apex(point) {
+                return Ok(ExactLight::default());
+            }
+            b
+        }
+        slot @ None => match Beam::towards_polygon(point, light) {
+            Some(b) => slot.insert(b),
+            None => return Ok(ExactLight::default()),
+        },
     };
+    debug_assert!(emitter_faces(light, point));
     counts.shadow_beams += 1;
     // Step 2: the cell's candidate list (cached), or a direct gather when no cell applies.
     let root = ctx.kd.bounds();
@@ -316,10 +398,13 @@ pub fn exact_area_light(
         occ,
         gather,
         slots,
-        light,
         cand,
         direct,
         tri_culler,
+        light_cache: _,
+        convex,
+        hull,
+        pts,
     } = s;
     let cell = cell_of(point, h);
     let list: &Occluders = match cell {
@@ -331,7 +416,8 @@ pub fn exact_area_light(
             if slot.key != Some((light_index, k)) {
                 counts.shadow_gathers += 1;
                 let cell_box = cell_box(k, h);
-                let mut pts: Vec<DVec3> = cell_box.corners().to_vec();
+                pts.clear();
+                pts.extend_from_slice(&cell_box.corners());
                 pts.extend_from_slice(light);
                 let scale = root
                     .min
@@ -340,18 +426,18 @@ pub fn exact_area_light(
                     .max(cell_box.min.abs())
                     .max(cell_box.max.abs())
                     .max_element();
-                let hull = HullCuller::new(&pts, light, cell_box.center(), scale);
+                hull.reset(&pts, light, cell_box.center(), scale);
                 gather.collect(&ctx.kd, |b| hull.classify(b));
                 slot.key = Some((light_index, k));
-                slot.occ.build(ctx, &gather.tris);
+                slot.occ.build(ctx, &gather.tris, convex);
             }
             &slot.occ
         }
         None => {
             counts.shadow_gathers += 1;
-            let c = BeamCuller::new(&beam);
+            let c = BeamCuller::new(beam);
             gather.collect(&ctx.kd, |b| c.classify(b));
-            direct.build(ctx, &gather.tris);
+            direct.build(ctx, &gather.tris, convex);
             direct
         }
     };
@@ -366,7 +452,7 @@ pub fn exact_area_light(
             .max(point.abs())
             .max_element()
             * 6.0;
-        tri_culler.reset(point, normal, light, scale);
+        tri_culler.reset_with(point, normal, light, light_c, light_n, scale);
     }
     for &(poly, a, b) in &list.items {
         if poly == light_polygon || Some(poly) == skip_polygon {

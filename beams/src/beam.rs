@@ -187,6 +187,19 @@ impl Beam {
         Beam::new(apex, frame, section, 0.0, 1.0)
     }
 
+    /// Move the apex to `apex`, keeping frame, section and `near`/`far`: for a beam from
+    /// [`Beam::towards_polygon`], whose frame and section depend on the polygon only, this is
+    /// the beam `towards_polygon(apex, polygon)` without recomputing (or allocating) them.
+    /// `false`, and the beam unchanged, when `apex` is not finite or lies on the frame plane
+    /// (where `towards_polygon` gives `None`).
+    pub fn set_apex(&mut self, apex: DVec3) -> bool {
+        if !apex.is_finite() || Projector::new(apex, &self.frame).is_none() {
+            return false;
+        }
+        self.apex = apex;
+        true
+    }
+
     /// The projector of this beam. A beam built by hand (public fields) with a degenerate
     /// frame gets [`Projector::degenerate`]: nothing is in front of it.
     pub fn projector(&self) -> Projector {
@@ -321,6 +334,35 @@ pub(crate) fn section_extent(p: &[DVec2]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn set_apex_is_towards_polygon_from_the_new_apex() {
+        let light = [
+            DVec3::new(343.0, 548.7, 227.0),
+            DVec3::new(343.0, 548.7, 332.0),
+            DVec3::new(213.0, 548.7, 332.0),
+            DVec3::new(213.0, 548.7, 227.0),
+        ];
+        let mut b = Beam::towards_polygon(DVec3::new(1.0, 2.0, 3.0), &light).unwrap();
+        for (k, &apex) in [
+            DVec3::new(300.0, 100.0, 200.0),
+            DVec3::new(-5.0, 1000.0, 7.5),
+            DVec3::new(278.0, 0.0, 280.0),
+        ]
+        .iter()
+        .enumerate()
+        {
+            assert!(b.set_apex(apex), "{k}");
+            assert_eq!(Some(b.clone()), Beam::towards_polygon(apex, &light));
+        }
+        // In the light's plane, or not finite: refused like towards_polygon, beam unchanged.
+        let before = b.clone();
+        for apex in [DVec3::new(0.0, 548.7, 0.0), DVec3::NAN] {
+            assert!(!b.set_apex(apex));
+            assert_eq!(Beam::towards_polygon(apex, &light), None);
+            assert_eq!(b, before);
+        }
+    }
     use proptest::prelude::*;
 
     fn pixel_beam() -> Beam {

@@ -173,7 +173,7 @@ impl Occlusion {
         let Some(beam) = Beam::towards_polygon(p, light) else {
             return Ok(&self.out);
         };
-        self.visible_through(beam, n, occluders)
+        self.visible_through(&beam, n, occluders)
     }
 
     /// [`Occlusion::visible_light`] with the beam already built by
@@ -181,7 +181,7 @@ impl Occlusion {
     /// the beam build it once).
     pub fn visible_through<I, P>(
         &mut self,
-        beam: Beam,
+        beam: &Beam,
         n: DVec3,
         occluders: I,
     ) -> Result<&VisibleLight, PartitionError>
@@ -212,13 +212,15 @@ impl Occlusion {
             return Ok(&self.out);
         }
         let whole = clipped_area >= light_area;
+        let clipped;
         let beam = if whole {
             beam
         } else {
             // The clipped light is convex (a convex polygon cut by a line); rounding that
             // Beam::new's convexity test refuses is a failure the caller falls back on.
-            Beam::new(p, beam.frame, self.section.clone(), 0.0, 1.0)
-                .ok_or_else(|| PartitionError::Failed("light clipped by the horizon".into()))?
+            clipped = Beam::new(p, beam.frame, self.section.clone(), 0.0, 1.0)
+                .ok_or_else(|| PartitionError::Failed("light clipped by the horizon".into()))?;
+            &clipped
         };
         // Step 3: project the occluders (tangent plane as the extra half-space), flat.
         let extra = [Plane::through(p, n)];
@@ -230,7 +232,7 @@ impl Occlusion {
             let start = self.fverts.len() as u32;
             if let Some(q) = project_polygon_into(
                 &mut self.clip,
-                &beam,
+                beam,
                 &pr,
                 poly3.as_ref(),
                 &extra,
