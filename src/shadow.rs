@@ -366,7 +366,7 @@ pub fn exact_area_light(
     if light.len() < 3
         || !beams::poly::all_finite3(light)
         || !point.is_finite()
-        || !(lc.normal.dot(point - lc.centroid) > 0.0)
+        || lc.normal.dot(point - lc.centroid).partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)
         || !normal.is_finite()
     {
         return Ok(ExactLight::default());
@@ -426,7 +426,7 @@ pub fn exact_area_light(
                     .max(cell_box.min.abs())
                     .max(cell_box.max.abs())
                     .max_element();
-                hull.reset(&pts, light, cell_box.center(), scale);
+                hull.reset(pts, light, cell_box.center(), scale);
                 gather.collect(&ctx.kd, |b| hull.classify(b));
                 slot.key = Some((light_index, k));
                 slot.occ.build(ctx, &gather.tris, convex);
