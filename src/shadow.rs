@@ -36,6 +36,20 @@ pub const CELL_REL: f64 = 1.0 / 64.0;
 /// Slots of the per-worker candidate-list cache (direct mapped by cell and light).
 pub const CACHE_SLOTS: usize = 64;
 
+/// A coarse coherence cell is this many cells on a side. Its candidate list comes from one KD
+/// walk and is filtered per (fine) cell by the triangles' boxes, so points far apart (a sparse
+/// set of pixels, the first points of many cells) share KD walks: 8 cells are a few tens of
+/// pixels of a 512-pixel Cornell-box image.
+pub const COARSE_CELLS: i64 = 8;
+
+/// Slots of the coarse-cell cache (direct mapped, as [`CACHE_SLOTS`]).
+pub const COARSE_SLOTS: usize = 16;
+
+/// A coarse list longer than this is not filtered (a fine cell then walks the KD-tree
+/// itself): filtering costs a box test per listed triangle, a walk about one per visited node
+/// plus its leaves, so past a few hundred triangles the walk is cheaper.
+pub const COARSE_MAX_TRIS: usize = 256;
+
 /// The exact contribution of one area light at one point.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ExactLight {
@@ -163,6 +177,37 @@ pub struct ShadowScratch {
     convex: Vec<u8>,
     hull: HullCuller,
     pts: Vec<DVec3>,
+    coarse: Vec<CoarseSlot>,
+    fine: Vec<u32>,
+}
+
+/// One cached coarse-cell list: the triangles (KD numbering) meeting the hull of a coarse
+/// cell and a light.
+#[derive(Clone, Debug, Default)]
+struct CoarseSlot {
+    key: Option<(u32, [i64; 3])>,
+    tris: Vec<u32>,
+}
+
+/// The hull culler of `cell` and `light` into `hull` (`pts` is scratch).
+fn hull_of_cell(
+    hull: &mut HullCuller,
+    pts: &mut Vec<DVec3>,
+    root: Aabb,
+    cell: Aabb,
+    light: &[DVec3],
+) {
+    pts.clear();
+    pts.extend_from_slice(&cell.corners());
+    pts.extend_from_slice(light);
+    let scale = root
+        .min
+        .abs()
+        .max(root.max.abs())
+        .max(cell.min.abs())
+        .max(cell.max.abs())
+        .max_element();
+    hull.reset(pts, light, cell.center(), scale);
 }
 
 /// The last light polygon met: its vertices, centroid, Newell normal and the shadow beam
@@ -405,6 +450,8 @@ pub fn exact_area_light(
         convex,
         hull,
         pts,
+        coarse,
+        fine,
     } = s;
     let cell = cell_of(point, h);
     let list: &Occluders = match cell {
@@ -412,24 +459,48 @@ pub fn exact_area_light(
             if slots.is_empty() {
                 slots.resize(CACHE_SLOTS, Slot::default());
             }
+            if coarse.is_empty() {
+                coarse.resize(COARSE_SLOTS, CoarseSlot::default());
+            }
             let slot = &mut slots[slot_of(light_index, k)];
             if slot.key != Some((light_index, k)) {
-                counts.shadow_gathers += 1;
-                let cell_box = cell_box(k, h);
-                pts.clear();
-                pts.extend_from_slice(&cell_box.corners());
-                pts.extend_from_slice(light);
-                let scale = root
-                    .min
-                    .abs()
-                    .max(root.max.abs())
-                    .max(cell_box.min.abs())
-                    .max(cell_box.max.abs())
-                    .max_element();
-                hull.reset(pts, light, cell_box.center(), scale);
-                gather.collect(&ctx.kd, |b| hull.classify(b));
+                // Step 2a: the coarse cell's list (cached): a KD walk with the hull of the
+                // coarse cell and the light, which holds the fine cell's hull.
+                let kc = k.map(|c| c.div_euclid(COARSE_CELLS));
+                let cslot = &mut coarse[slot_of(light_index, kc) % COARSE_SLOTS];
+                if cslot.key != Some((light_index, kc)) {
+                    counts.shadow_gathers += 1;
+                    hull_of_cell(
+                        hull,
+                        pts,
+                        root,
+                        cell_box(kc, COARSE_CELLS as f64 * h),
+                        light,
+                    );
+                    gather.collect(&ctx.kd, |b| hull.classify(b));
+                    cslot.key = Some((light_index, kc));
+                    cslot.tris.clear();
+                    cslot.tris.extend_from_slice(&gather.tris);
+                }
+                // Step 2b: the fine cell's list: the coarse list filtered by each triangle's
+                // box against the fine hull, or its own KD walk when the coarse list is long.
+                hull_of_cell(hull, pts, root, cell_box(k, h), light);
+                let tris: &[u32] = if cslot.tris.len() <= COARSE_MAX_TRIS {
+                    fine.clear();
+                    for &t in &cslot.tris {
+                        let b = Aabb::from_points(&ctx.kd.triangle(t));
+                        if hull.classify(&b) != Cull::Outside {
+                            fine.push(t);
+                        }
+                    }
+                    fine
+                } else {
+                    counts.shadow_gathers += 1;
+                    gather.collect(&ctx.kd, |b| hull.classify(b));
+                    &gather.tris
+                };
                 slot.key = Some((light_index, k));
-                slot.occ.build(ctx, &gather.tris, convex);
+                slot.occ.build(ctx, tris, convex);
             }
             &slot.occ
         }

@@ -498,3 +498,100 @@ fn boundary_path_is_taken() {
     );
     assert!(partial > 150, "{partial}");
 }
+
+/// Triangles with vertices on a coarse grid over the unit square (shared vertices, collinear
+/// and coincident edges, pencils of edges through grid points, edges on the square's border),
+/// clipped to the square: the boundary's area equals the partition's uncovered area (a
+/// reference built by spade's triangulation, not by edge sums) whenever the boundary path
+/// answers, and it answers for most inputs.
+fn grid_case(seed: u64, scale: f64, offset: f64) -> (Vec<glam::DVec2>, Vec<Vec<glam::DVec2>>) {
+    use glam::DVec2;
+    let mut z = seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1;
+    let mut r = move |k: u64| {
+        z ^= z >> 12;
+        z ^= z << 25;
+        z ^= z >> 27;
+        (z.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) % k
+    };
+    let g = |i: u64| offset + scale * (i as f64 - 1.0) / 6.0; // grid -1/6 .. 7/6 of the square
+    let mask = vec![
+        DVec2::new(offset, offset),
+        DVec2::new(offset + scale, offset),
+        DVec2::new(offset + scale, offset + scale),
+        DVec2::new(offset, offset + scale),
+    ];
+    let mut occ = Vec::new();
+    for _ in 0..1 + r(10) {
+        let t: Vec<DVec2> = (0..3).map(|_| DVec2::new(g(r(9)), g(r(9)))).collect();
+        let mut t = t;
+        beams::poly::make_ccw(&mut t);
+        if beams::poly::signed_area(&t) <= 0.0 {
+            continue;
+        }
+        let c = beams::poly::clip_convex(&t, &mask);
+        if c.len() >= 3 && beams::poly::signed_area(&c) > 1e-12 * scale * scale {
+            occ.push(c);
+        }
+    }
+    (mask, occ)
+}
+
+fn grid_check(scale: f64, offset: f64, cases: u64) {
+    use beams::boundary::Boundary;
+    use beams::partition::Partitioner;
+    let mut part = Partitioner::default();
+    let (mut answered, mut total) = (0, 0);
+    for seed in 0..cases {
+        let (mask, occ) = grid_case(seed, scale, offset);
+        if occ.is_empty() {
+            continue;
+        }
+        total += 1;
+        let facets: Vec<beams::Facet> = occ
+            .iter()
+            .map(|v| beams::Facet {
+                id: 0,
+                verts: v.clone(),
+                inv_depth: DVec3::new(0.0, 0.0, 1.0),
+            })
+            .collect();
+        let want = match part.partition(&mask, &facets) {
+            Ok(p) => p
+                .regions
+                .iter()
+                .find(|r| r.id.is_none())
+                .map_or(0.0, |r| r.area),
+            Err(_) => continue,
+        };
+        let mut b = Boundary::new();
+        b.push_polygon(&mask).unwrap();
+        let pushed = occ.iter().all(|o| b.push_polygon(o).is_ok());
+        if pushed && b.build(1e-10 * scale).is_ok() {
+            answered += 1;
+            let got = b.area();
+            // Both merge points within 1e-10 of the scale; coordinates far from the origin
+            // carry a rounding of eps * |offset| each, which moves an area by about that
+            // times the perimeter per edge (tens of edges): a bound of 100 eps |offset| s.
+            let bound =
+                1e-9 * scale * scale + 100.0 * f64::EPSILON * (offset.abs() + scale) * scale;
+            assert!(
+                (got - want).abs() <= bound,
+                "seed {seed}: boundary {got} vs partition {want}"
+            );
+            assert!(got.is_finite());
+        }
+    }
+    assert!(answered * 10 >= total * 9, "{answered} of {total}");
+}
+
+#[test]
+fn boundary_on_grid_coordinates_agrees_with_partition() {
+    grid_check(1.0, 0.0, 1500);
+}
+
+#[test]
+fn boundary_far_from_origin_and_tiny_agrees_with_partition() {
+    grid_check(1.0, 1e6, 500);
+    grid_check(1e-6, 0.0, 500);
+    grid_check(1e-6, 3.0, 500);
+}
