@@ -6,15 +6,20 @@
 //! and its exact cosine-weighted solid angle. The irradiance is `radiance * cos_integral`.
 //!
 //! # Coherence
-//! Gathering walks the KD-tree once per **coherence cell**, not once per point: space is cut
-//! into cubes of side [`CELL_REL`] times the scene's diagonal, and the first point of a cell
-//! (per light) gathers, with the [`HullCuller`], every triangle that meets the convex hull of
-//! the cell and the light, which holds every segment from any point of the cell to any point
-//! of the light. Later points of the cell reuse that list from a small per-worker cache and
-//! only test each listed triangle's box against their own shadow beam's [`BeamCuller`]. A
-//! point whose beam keeps no candidate skips the partition (Lambert of the clipped light).
-//! The cell of a point depends only on the point, so results do not depend on the order of
-//! points or on the thread count.
+//! Gathering walks the KD-tree once per **coarse coherence cell**, not once per point: space
+//! is cut into cubes of side [`CELL_REL`] times the scene's diagonal, grouped by
+//! [`COARSE_CELLS`]^3 into coarse cells. The first point of a coarse cell (per light)
+//! gathers, with the [`HullCuller`], every triangle that meets the convex hull of the coarse
+//! cell and the light, which holds every segment from any point of the cell to any point of
+//! the light. The first point of a (fine) cell filters that list by each triangle's box
+//! against the fine cell's hull (or walks the KD-tree itself when the coarse list is longer
+//! than [`COARSE_MAX_TRIS`]) and turns it into [`Occluders`]: convex planar scene polygons
+//! whole, other polygons as triangles. Later points of the cell reuse that list from a small
+//! per-worker cache and only cull each listed polygon by its vertices against their own shadow
+//! pyramid ([`TriCuller`]). A point whose pyramid keeps no candidate skips the occlusion
+//! (Lambert of the clipped light). The cells of a point depend only on the point, so results
+//! do not depend on the order of points or on the thread count. The shadow beam towards each
+//! light is built once per worker and light ([`Beam::set_apex`] moves its apex per point).
 //!
 //! The light polygon itself and the receiver's own polygon are never occluders.
 
