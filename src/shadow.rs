@@ -595,6 +595,44 @@ fn slot_of(light: u32, k: [i64; 3]) -> usize {
 mod tests {
     use super::*;
 
+    /// Whole convex polygons replace their triangles with the same area per polygon, in an
+    /// order that does not depend on the order of the input list; a polygon given only in
+    /// part is still whole.
+    #[test]
+    fn occluders_merge_convex_polygons_and_keep_their_area() {
+        use crate::shading::{RenderContext, RenderOptions};
+        let scene = crate::load::default_scene().unwrap();
+        let ctx = RenderContext::new(&scene, RenderOptions::default()).unwrap();
+        let all: Vec<u32> = (0..scene.triangles.len() as u32).collect();
+        let (mut o, mut convex) = (Occluders::default(), Vec::new());
+        o.build(&ctx, &all, &mut convex);
+        assert!(o.items.len() < all.len(), "{} {}", o.items.len(), all.len());
+        let mut area = vec![0.0; scene.polygons.len()];
+        for &(p, a, b) in &o.items {
+            let v = &o.verts[a as usize..b as usize];
+            area[p as usize] += 0.5 * beams::poly::newell_normal(v).length();
+        }
+        for (p, poly) in scene.polygons.iter().enumerate() {
+            let want = poly.area;
+            assert!(
+                (area[p] - want).abs() <= 1e-12 * want.max(1.0),
+                "{p}: {} {want}",
+                area[p]
+            );
+        }
+        let mut rev = all.clone();
+        rev.reverse();
+        let mut r = Occluders::default();
+        r.build(&ctx, &rev, &mut convex);
+        assert_eq!((&r.items, &r.verts), (&o.items, &o.verts));
+        // One triangle of a merged quad brings the whole quad.
+        let (p, a, b) = *o.items.iter().find(|it| it.2 - it.1 == 4).unwrap();
+        let t = scene.polygons[p as usize].first_tri;
+        r.build(&ctx, &[t], &mut convex);
+        assert_eq!(r.items.len(), 1);
+        assert_eq!(&r.verts[..], &o.verts[a as usize..b as usize]);
+    }
+
     #[test]
     fn cells_hold_their_points() {
         let h = 0.37;
