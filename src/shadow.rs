@@ -6,15 +6,20 @@
 //! and its exact cosine-weighted solid angle. The irradiance is `radiance * cos_integral`.
 //!
 //! # Coherence
-//! Gathering walks the KD-tree once per **coherence cell**, not once per point: space is cut
-//! into cubes of side [`CELL_REL`] times the scene's diagonal, and the first point of a cell
-//! (per light) gathers, with the [`HullCuller`], every triangle that meets the convex hull of
-//! the cell and the light, which holds every segment from any point of the cell to any point
-//! of the light. Later points of the cell reuse that list from a small per-worker cache and
-//! only test each listed triangle's box against their own shadow beam's [`BeamCuller`]. A
-//! point whose beam keeps no candidate skips the partition (Lambert of the clipped light).
-//! The cell of a point depends only on the point, so results do not depend on the order of
-//! points or on the thread count.
+//! Gathering walks the KD-tree once per **coarse coherence cell**, not once per point: space
+//! is cut into cubes of side [`CELL_REL`] times the scene's diagonal, grouped by
+//! [`COARSE_CELLS`]^3 into coarse cells. The first point of a coarse cell (per light)
+//! gathers, with the [`HullCuller`], every triangle that meets the convex hull of the coarse
+//! cell and the light, which holds every segment from any point of the cell to any point of
+//! the light. The first point of a (fine) cell filters that list by each triangle's box
+//! against the fine cell's hull (or walks the KD-tree itself when the coarse list is longer
+//! than [`COARSE_MAX_TRIS`]) and turns it into [`Occluders`]: convex planar scene polygons
+//! whole, other polygons as triangles. Later points of the cell reuse that list from a small
+//! per-worker cache and only cull each listed polygon by its vertices against their own shadow
+//! pyramid ([`TriCuller`]). A point whose pyramid keeps no candidate skips the occlusion
+//! (Lambert of the clipped light). The cells of a point depend only on the point, so results
+//! do not depend on the order of points or on the thread count. The shadow beam towards each
+//! light is built once per worker and light ([`Beam::set_apex`] moves its apex per point).
 //!
 //! The light polygon itself and the receiver's own polygon are never occluders.
 
@@ -36,6 +41,20 @@ pub const CELL_REL: f64 = 1.0 / 64.0;
 /// Slots of the per-worker candidate-list cache (direct mapped by cell and light).
 pub const CACHE_SLOTS: usize = 64;
 
+/// A coarse coherence cell is this many cells on a side. Its candidate list comes from one KD
+/// walk and is filtered per (fine) cell by the triangles' boxes, so points far apart (a sparse
+/// set of pixels, the first points of many cells) share KD walks: 8 cells are a few tens of
+/// pixels of a 512-pixel Cornell-box image.
+pub const COARSE_CELLS: i64 = 8;
+
+/// Slots of the coarse-cell cache (direct mapped, as [`CACHE_SLOTS`]).
+pub const COARSE_SLOTS: usize = 16;
+
+/// A coarse list longer than this is not filtered (a fine cell then walks the KD-tree
+/// itself): filtering costs a box test per listed triangle, a walk about one per visited node
+/// plus its leaves, so past a few hundred triangles the walk is cheaper.
+pub const COARSE_MAX_TRIS: usize = 256;
+
 /// The exact contribution of one area light at one point.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ExactLight {
@@ -47,11 +66,104 @@ pub struct ExactLight {
     pub visible_area: f64,
 }
 
-/// One cached candidate list: the triangles meeting the hull of a cell and a light.
+/// One cached candidate list: the occluders meeting the hull of a cell and a light, as
+/// [`Occluders`].
 #[derive(Clone, Debug, Default)]
 struct Slot {
     key: Option<(u32, [i64; 3])>,
-    tris: Vec<u32>,
+    occ: Occluders,
+}
+
+/// A list of occluder polygons, flat: `(scene polygon, start, end)` into `verts`. A scene
+/// polygon that is convex and planar and has a triangle in the list appears once, whole (its
+/// triangles' union, with no internal diagonals: fewer and larger occluders for the
+/// occlusion); any other polygon appears as its listed triangles.
+#[derive(Clone, Debug, Default)]
+pub struct Occluders {
+    pub items: Vec<(u32, u32, u32)>,
+    pub verts: Vec<DVec3>,
+    sorted: Vec<u32>,
+    flat: Vec<glam::DVec2>,
+}
+
+impl Occluders {
+    /// Build from triangle indices of `ctx`'s scene (KD-tree triangle numbering). Using a
+    /// whole polygon where only some of its triangles are listed is exact: the parts not
+    /// listed cannot block (they lie outside the region the list was gathered for).
+    pub fn build(&mut self, ctx: &RenderContext, tris: &[u32], convex: &mut Vec<u8>) {
+        let scene = ctx.scene;
+        self.items.clear();
+        self.verts.clear();
+        self.sorted.clear();
+        // one allocation each for a fresh list (triangles give at most 3 vertices each)
+        self.items.reserve(tris.len());
+        self.verts.reserve(3 * tris.len());
+        self.sorted.reserve(tris.len());
+        self.sorted.extend_from_slice(tris);
+        // Triangles of one polygon are numbered contiguously: sorting groups them.
+        self.sorted.sort_unstable();
+        self.sorted.dedup();
+        let mut i = 0;
+        while i < self.sorted.len() {
+            let t = self.sorted[i];
+            let poly = scene.tri_polygon[t as usize];
+            let mut j = i + 1;
+            while j < self.sorted.len() && scene.tri_polygon[self.sorted[j] as usize] == poly {
+                j += 1;
+            }
+            let start = self.verts.len() as u32;
+            let merge = scene.polygons[poly as usize].tri_count > 1 && {
+                if convex.len() < scene.polygons.len() {
+                    convex.resize(scene.polygons.len(), 0);
+                }
+                let c = &mut convex[poly as usize];
+                if *c == 0 {
+                    *c = if self.convex_planar(ctx, poly) { 1 } else { 2 };
+                }
+                *c == 1
+            };
+            if merge {
+                self.verts.extend(scene.polygon_positions(poly));
+                self.items.push((poly, start, self.verts.len() as u32));
+            } else {
+                for &t in &self.sorted[i..j] {
+                    let s = self.verts.len() as u32;
+                    self.verts.extend_from_slice(&ctx.kd.triangle(t));
+                    self.items.push((poly, s, self.verts.len() as u32));
+                }
+            }
+            i = j;
+        }
+    }
+
+    /// Whether scene polygon `poly` is planar (every vertex within
+    /// [`tol::SHADOW_MERGE_PLANAR_REL`] of its extent off its plane) and convex in it.
+    fn convex_planar(&mut self, ctx: &RenderContext, poly: u32) -> bool {
+        let scene = ctx.scene;
+        let nrm = scene.polygons[poly as usize].normal;
+        let mut it = scene.polygon_positions(poly);
+        let Some(o) = it.next() else {
+            return false;
+        };
+        if !(nrm.is_finite() && nrm != DVec3::ZERO) {
+            return false;
+        }
+        let (u, mut v) = nrm.any_orthonormal_pair();
+        if u.cross(v).dot(nrm) < 0.0 {
+            v = -v;
+        }
+        self.flat.clear();
+        self.flat.push(glam::DVec2::ZERO);
+        let (mut ext, mut off) = (0.0f64, 0.0f64);
+        for x in it {
+            let d = x - o;
+            ext = ext.max(d.abs().max_element());
+            off = off.max(nrm.dot(d).abs());
+            self.flat.push(glam::DVec2::new(d.dot(u), d.dot(v)));
+        }
+        // (u, v, nrm) is right-handed, so a counter-clockwise polygon about nrm is CCW here.
+        off <= tol::SHADOW_MERGE_PLANAR_REL * ext && beams::poly::is_convex_ccw(&self.flat)
+    }
 }
 
 /// Per-worker scratch of [`exact_area_light`]: the occlusion engine, the KD gather mailbox,
@@ -61,9 +173,57 @@ pub struct ShadowScratch {
     occ: Occlusion,
     gather: Gather,
     slots: Vec<Slot>,
-    light: Vec<DVec3>,
-    cand: Vec<[DVec3; 3]>,
+    cand: Vec<(u32, u32)>,
+    direct: Occluders,
     tri_culler: TriCuller,
+    /// One per light index.
+    light_cache: Vec<LightCache>,
+    /// Per scene polygon: 0 not yet known, 1 convex and planar, 2 not (see [`Occluders`]).
+    convex: Vec<u8>,
+    hull: HullCuller,
+    pts: Vec<DVec3>,
+    coarse: Vec<CoarseSlot>,
+    fine: Vec<u32>,
+}
+
+/// One cached coarse-cell list: the triangles (KD numbering) meeting the hull of a coarse
+/// cell and a light.
+#[derive(Clone, Debug, Default)]
+struct CoarseSlot {
+    key: Option<(u32, [i64; 3])>,
+    tris: Vec<u32>,
+}
+
+/// The hull culler of `cell` and `light` into `hull` (`pts` is scratch).
+fn hull_of_cell(
+    hull: &mut HullCuller,
+    pts: &mut Vec<DVec3>,
+    root: Aabb,
+    cell: Aabb,
+    light: &[DVec3],
+) {
+    pts.clear();
+    pts.extend_from_slice(&cell.corners());
+    pts.extend_from_slice(light);
+    let scale = root
+        .min
+        .abs()
+        .max(root.max.abs())
+        .max(cell.min.abs())
+        .max(cell.max.abs())
+        .max_element();
+    hull.reset(pts, light, cell.center(), scale);
+}
+
+/// The last light polygon met: its vertices, centroid, Newell normal and the shadow beam
+/// towards it (whose frame and section depend on the light only; each point moves the apex).
+#[derive(Default)]
+struct LightCache {
+    polygon: Option<u32>,
+    verts: Vec<DVec3>,
+    centroid: DVec3,
+    normal: DVec3,
+    beam: Option<Beam>,
 }
 
 /// Per-point culler of candidate triangles by their vertices: a triangle cannot block any
@@ -74,57 +234,82 @@ pub struct ShadowScratch {
 /// build than a [`BeamCuller`].
 #[derive(Clone, Debug, Default)]
 pub struct TriCuller {
-    /// (normal, a point of the plane); inside is `normal . (x - point) >= -slack`.
-    planes: Vec<(DVec3, DVec3)>,
+    /// (normal, threshold); a vertex `x` is outside when `normal . x < threshold`, the
+    /// threshold being `normal . point - slack`.
+    planes: Vec<(DVec3, f64)>,
 }
 
 impl TriCuller {
-    /// Build for the point `p` (unit normal `n`) and the convex light polygon `light`.
-    /// Planes whose orientation cannot be decided (degenerate edges, `p` in the light's
-    /// plane) are left out, which only makes the culler keep more.
-    pub fn reset(&mut self, p: DVec3, n: DVec3, light: &[DVec3]) {
+    /// Build for the point `p` (unit normal `n`) and the convex light polygon `light`;
+    /// `scale` bounds every coordinate magnitude of the points tested, of `p` and of the light
+    /// (the slack of each plane is [`tol::SHADOW_TRI_SLACK_SCENE_REL`] times `|normal|_1`
+    /// times `scale`). Planes whose orientation cannot be decided (degenerate edges, `p` in
+    /// the light's plane) are left out, which only makes the culler keep more.
+    pub fn reset(&mut self, p: DVec3, n: DVec3, light: &[DVec3], scale: f64) {
+        let m = light.len().max(1);
+        let c = light.iter().copied().sum::<DVec3>() / m as f64;
+        let nl = beams::poly::newell_normal(light);
+        self.reset_with(p, n, light, c, nl, scale);
+    }
+
+    /// [`TriCuller::reset`] with the light's centroid `c` (mean of its vertices) and Newell
+    /// normal `nl` already known.
+    pub fn reset_with(
+        &mut self,
+        p: DVec3,
+        n: DVec3,
+        light: &[DVec3],
+        c: DVec3,
+        nl: DVec3,
+        scale: f64,
+    ) {
         self.planes.clear();
         let m = light.len();
-        if m < 3 {
+        if m < 3 || !(scale.is_finite() && scale >= 0.0) {
             return;
         }
-        let c = light.iter().copied().sum::<DVec3>() / m as f64;
+        let mut push = |nrm: DVec3, o: DVec3| {
+            if nrm.is_finite() && nrm != DVec3::ZERO {
+                let slack = tol::SHADOW_TRI_SLACK_SCENE_REL * nrm.abs().element_sum() * scale;
+                self.planes.push((nrm, nrm.dot(o) - slack));
+            }
+        };
         // Step 1: side planes through p and each light edge, oriented towards the centroid.
         for i in 0..m {
             let (a, b) = (light[i], light[(i + 1) % m]);
             let nrm = (a - p).cross(b - p);
             let side = nrm.dot(c - p);
             if side > 0.0 {
-                self.planes.push((nrm, p));
+                push(nrm, p);
             } else if side < 0.0 {
-                self.planes.push((-nrm, p));
+                push(-nrm, p);
             }
         }
         // Step 2: the light's plane, p's side inside.
-        let nl = beams::poly::newell_normal(light);
         let side = nl.dot(p - c);
         if side > 0.0 {
-            self.planes.push((nl, c));
+            push(nl, c);
         } else if side < 0.0 {
-            self.planes.push((-nl, c));
+            push(-nl, c);
         }
         // Step 3: the tangent plane.
-        self.planes.push((n, p));
-        self.planes
-            .retain(|(nrm, _)| nrm.is_finite() && *nrm != DVec3::ZERO);
+        push(n, p);
     }
 
     /// `true` when the triangle surely misses every ray the culler stands for.
+    #[inline]
     pub fn rejects(&self, tri: &[DVec3; 3]) -> bool {
-        self.planes.iter().any(|&(nrm, o)| {
-            tri.iter().all(|&x| {
-                let d = x - o;
-                // rounding of the dot product is far below this slack
-                let slack =
-                    tol::SHADOW_TRI_SLACK_REL * nrm.abs().element_sum() * d.abs().element_sum();
-                nrm.dot(d) < -slack
-            })
-        })
+        self.planes
+            .iter()
+            .any(|&(nrm, t)| nrm.dot(tri[0]) < t && nrm.dot(tri[1]) < t && nrm.dot(tri[2]) < t)
+    }
+
+    /// [`TriCuller::rejects`] for a convex polygon (all its vertices outside one plane).
+    #[inline]
+    pub fn rejects_polygon(&self, poly: &[DVec3]) -> bool {
+        self.planes
+            .iter()
+            .any(|&(nrm, t)| poly.iter().all(|&x| nrm.dot(x) < t))
     }
 }
 
@@ -133,40 +318,48 @@ impl TriCuller {
 /// normals of the beam from the cell's centre to the light. A box is `Outside` only when its
 /// projection on one of these axes misses the hull's projection (with slack
 /// [`tol::SHADOW_HULL_SLACK_REL`]), so it never rejects a box that meets the hull.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 pub struct HullCuller {
-    /// (axis, lowest and highest projection of the hull, slack).
-    axes: Vec<(DVec3, f64, f64, f64)>,
+    /// (axis, |axis|, lowest projection of the hull minus slack, highest plus slack).
+    axes: Vec<(DVec3, DVec3, f64, f64)>,
 }
 
 impl HullCuller {
     /// The culler of `conv(points)`; `light` supplies the extra axes (`centre` = the apex of
     /// the beam whose side planes are used); `scale` bounds every coordinate magnitude met.
     pub fn new(points: &[DVec3], light: &[DVec3], centre: DVec3, scale: f64) -> HullCuller {
-        let mut dirs = vec![DVec3::X, DVec3::Y, DVec3::Z];
-        let m = light.len();
-        if m >= 3 {
-            dirs.push(beams::poly::newell_normal(light));
-            for i in 0..m {
-                let (a, b) = (light[i], light[(i + 1) % m]);
-                dirs.push((b - a).cross(a - centre));
-            }
-        }
-        let mut axes = Vec::with_capacity(dirs.len());
-        for a in dirs {
+        let mut h = HullCuller::default();
+        h.reset(points, light, centre, scale);
+        h
+    }
+
+    /// [`HullCuller::new`] into an existing culler (no allocation once grown).
+    pub fn reset(&mut self, points: &[DVec3], light: &[DVec3], centre: DVec3, scale: f64) {
+        self.axes.clear();
+        let mut push = |a: DVec3| {
             if !(a.is_finite() && a != DVec3::ZERO) {
-                continue;
+                return;
             }
             let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
             for &p in points {
                 let d = a.dot(p);
-                lo = lo.min(d);
-                hi = hi.max(d);
+                lo = if d < lo { d } else { lo };
+                hi = if d > hi { d } else { hi };
             }
             let slack = tol::SHADOW_HULL_SLACK_REL * a.abs().element_sum() * scale;
-            axes.push((a, lo, hi, slack));
+            self.axes.push((a, a.abs(), lo - slack, hi + slack));
+        };
+        push(DVec3::X);
+        push(DVec3::Y);
+        push(DVec3::Z);
+        let m = light.len();
+        if m >= 3 {
+            push(beams::poly::newell_normal(light));
+            for i in 0..m {
+                let (a, b) = (light[i], light[(i + 1) % m]);
+                push((b - a).cross(a - centre));
+            }
         }
-        HullCuller { axes }
     }
 
     /// `Outside` when a separating axis is found, otherwise `Intersects`.
@@ -176,11 +369,11 @@ impl HullCuller {
         }
         let c = b.center();
         let e = 0.5 * b.extent();
-        for &(a, lo, hi, slack) in &self.axes {
+        for &(a, a_abs, lo, hi) in &self.axes {
             // Projection of the box on a: centre . a +- extent . |a|.
             let mid = a.dot(c);
-            let r = e.dot(a.abs());
-            if mid + r < lo - slack || mid - r > hi + slack {
+            let r = e.dot(a_abs);
+            if mid + r < lo || mid - r > hi {
                 return Cull::Outside;
             }
         }
@@ -204,15 +397,44 @@ pub fn exact_area_light(
     counts: &mut RayCounts,
 ) -> Result<ExactLight, PartitionError> {
     let scene = ctx.scene;
-    s.light.clear();
-    s.light.extend(scene.polygon_positions(light_polygon));
-    // Step 1: one-sided emission; the beam from the point to the light.
-    if !emitter_faces(&s.light, point) || !normal.is_finite() {
+    let li = light_index as usize;
+    if s.light_cache.len() <= li {
+        s.light_cache.resize_with(li + 1, LightCache::default);
+    }
+    let lc = &mut s.light_cache[li];
+    if lc.polygon != Some(light_polygon) {
+        lc.verts.clear();
+        lc.verts.extend(scene.polygon_positions(light_polygon));
+        lc.polygon = Some(light_polygon);
+        lc.centroid = lc.verts.iter().copied().sum::<DVec3>() / lc.verts.len().max(1) as f64;
+        lc.normal = beams::poly::newell_normal(&lc.verts);
+        lc.beam = None;
+    }
+    let light: &[DVec3] = &lc.verts;
+    // Step 1: one-sided emission (as `emitter_faces`, with the cached centroid and normal);
+    // the beam from the point to the light (the cached one with its apex moved).
+    if light.len() < 3
+        || !beams::poly::all_finite3(light)
+        || !point.is_finite()
+        || lc.normal.dot(point - lc.centroid).partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)
+        || !normal.is_finite()
+    {
         return Ok(ExactLight::default());
     }
-    let Some(beam) = Beam::towards_polygon(point, &s.light) else {
-        return Ok(ExactLight::default());
+    let (light_c, light_n) = (lc.centroid, lc.normal);
+    let beam = match &mut lc.beam {
+        Some(b) => {
+            if !b.set_apex(point) {
+                return Ok(ExactLight::default());
+            }
+            b
+        }
+        slot @ None => match Beam::towards_polygon(point, light) {
+            Some(b) => slot.insert(b),
+            None => return Ok(ExactLight::default()),
+        },
     };
+    debug_assert!(emitter_faces(light, point));
     counts.shadow_beams += 1;
     // Step 2: the cell's candidate list (cached), or a direct gather when no cell applies.
     let root = ctx.kd.bounds();
@@ -226,69 +448,109 @@ pub fn exact_area_light(
         occ,
         gather,
         slots,
-        light,
         cand,
+        direct,
         tri_culler,
+        light_cache: _,
+        convex,
+        hull,
+        pts,
+        coarse,
+        fine,
     } = s;
     let cell = cell_of(point, h);
-    let tris: &[u32] = match cell {
+    let list: &Occluders = match cell {
         Some(k) => {
             if slots.is_empty() {
                 slots.resize(CACHE_SLOTS, Slot::default());
             }
+            if coarse.is_empty() {
+                coarse.resize(COARSE_SLOTS, CoarseSlot::default());
+            }
             let slot = &mut slots[slot_of(light_index, k)];
             if slot.key != Some((light_index, k)) {
-                counts.shadow_gathers += 1;
-                let cell_box = cell_box(k, h);
-                let mut pts: Vec<DVec3> = cell_box.corners().to_vec();
-                pts.extend_from_slice(light);
-                let scale = root
-                    .min
-                    .abs()
-                    .max(root.max.abs())
-                    .max(cell_box.min.abs())
-                    .max(cell_box.max.abs())
-                    .max_element();
-                let hull = HullCuller::new(&pts, light, cell_box.center(), scale);
-                gather.collect(&ctx.kd, |b| hull.classify(b));
+                // Step 2a: the coarse cell's list (cached): a KD walk with the hull of the
+                // coarse cell and the light, which holds the fine cell's hull.
+                let kc = k.map(|c| c.div_euclid(COARSE_CELLS));
+                let cslot = &mut coarse[slot_of(light_index, kc) % COARSE_SLOTS];
+                if cslot.key != Some((light_index, kc)) {
+                    counts.shadow_gathers += 1;
+                    hull_of_cell(
+                        hull,
+                        pts,
+                        root,
+                        cell_box(kc, COARSE_CELLS as f64 * h),
+                        light,
+                    );
+                    gather.collect(&ctx.kd, |b| hull.classify(b));
+                    cslot.key = Some((light_index, kc));
+                    cslot.tris.clear();
+                    cslot.tris.extend_from_slice(&gather.tris);
+                }
+                // Step 2b: the fine cell's list: the coarse list filtered by each triangle's
+                // box against the fine hull, or its own KD walk when the coarse list is long.
+                hull_of_cell(hull, pts, root, cell_box(k, h), light);
+                let tris: &[u32] = if cslot.tris.len() <= COARSE_MAX_TRIS {
+                    fine.clear();
+                    for &t in &cslot.tris {
+                        let b = Aabb::from_points(&ctx.kd.triangle(t));
+                        if hull.classify(&b) != Cull::Outside {
+                            fine.push(t);
+                        }
+                    }
+                    fine
+                } else {
+                    counts.shadow_gathers += 1;
+                    gather.collect(&ctx.kd, |b| hull.classify(b));
+                    &gather.tris
+                };
                 slot.key = Some((light_index, k));
-                slot.tris.clear();
-                slot.tris.extend_from_slice(&gather.tris);
+                slot.occ.build(ctx, tris, convex);
             }
-            &slot.tris
+            &slot.occ
         }
         None => {
             counts.shadow_gathers += 1;
-            let c = BeamCuller::new(&beam);
+            let c = BeamCuller::new(beam);
             gather.collect(&ctx.kd, |b| c.classify(b));
-            &gather.tris
+            direct.build(ctx, &gather.tris, convex);
+            direct
         }
     };
-    // Step 3: this point's candidates: not the light, not the receiver, box in the beam.
+    // Step 3: this point's candidates: not the light, not the receiver, not off the pyramid.
     cand.clear();
-    if !tris.is_empty() {
-        tri_culler.reset(point, normal, light);
+    if !list.items.is_empty() {
+        // every tested vertex, the point and the light lie in the KD root's box
+        let scale = root
+            .min
+            .abs()
+            .max(root.max.abs())
+            .max(point.abs())
+            .max_element()
+            * 6.0;
+        tri_culler.reset_with(point, normal, light, light_c, light_n, scale);
     }
-    for &t in tris {
-        let poly = scene.tri_polygon[t as usize];
+    for &(poly, a, b) in &list.items {
         if poly == light_polygon || Some(poly) == skip_polygon {
             continue;
         }
-        let corners = ctx.kd.triangle(t);
-        if tri_culler.rejects(&corners) {
+        if tri_culler.rejects_polygon(&list.verts[a as usize..b as usize]) {
             continue;
         }
-        cand.push(corners);
+        cand.push((a, b));
     }
     // Step 4: the visible part (no candidate: Lambert of the clipped light, no partition).
-    let v = match occ.visible_through(beam, normal, cand.iter().copied()) {
+    let verts = &list.verts;
+    let polys = cand.iter().map(|&(a, b)| &verts[a as usize..b as usize]);
+    let v = match occ.visible_through(beam, normal, polys) {
         Ok(v) => v,
         Err(e) => {
             counts.shadow_fallbacks += 1;
             return Err(e);
         }
     };
-    if v.path == OcclusionPath::Partitioned {
+    // "partitions" counts beams with some occluder over the light, whichever path decided
+    if matches!(v.path, OcclusionPath::Partitioned | OcclusionPath::Boundary) {
         counts.shadow_partitions += 1;
     }
     Ok(ExactLight {
@@ -333,6 +595,44 @@ fn slot_of(light: u32, k: [i64; 3]) -> usize {
 mod tests {
     use super::*;
 
+    /// Whole convex polygons replace their triangles with the same area per polygon, in an
+    /// order that does not depend on the order of the input list; a polygon given only in
+    /// part is still whole.
+    #[test]
+    fn occluders_merge_convex_polygons_and_keep_their_area() {
+        use crate::shading::{RenderContext, RenderOptions};
+        let scene = crate::load::default_scene().unwrap();
+        let ctx = RenderContext::new(&scene, RenderOptions::default()).unwrap();
+        let all: Vec<u32> = (0..scene.triangles.len() as u32).collect();
+        let (mut o, mut convex) = (Occluders::default(), Vec::new());
+        o.build(&ctx, &all, &mut convex);
+        assert!(o.items.len() < all.len(), "{} {}", o.items.len(), all.len());
+        let mut area = vec![0.0; scene.polygons.len()];
+        for &(p, a, b) in &o.items {
+            let v = &o.verts[a as usize..b as usize];
+            area[p as usize] += 0.5 * beams::poly::newell_normal(v).length();
+        }
+        for (p, poly) in scene.polygons.iter().enumerate() {
+            let want = poly.area;
+            assert!(
+                (area[p] - want).abs() <= 1e-12 * want.max(1.0),
+                "{p}: {} {want}",
+                area[p]
+            );
+        }
+        let mut rev = all.clone();
+        rev.reverse();
+        let mut r = Occluders::default();
+        r.build(&ctx, &rev, &mut convex);
+        assert_eq!((&r.items, &r.verts), (&o.items, &o.verts));
+        // One triangle of a merged quad brings the whole quad.
+        let (p, a, b) = *o.items.iter().find(|it| it.2 - it.1 == 4).unwrap();
+        let t = scene.polygons[p as usize].first_tri;
+        r.build(&ctx, &[t], &mut convex);
+        assert_eq!(r.items.len(), 1);
+        assert_eq!(&r.verts[..], &o.verts[a as usize..b as usize]);
+    }
+
     #[test]
     fn cells_hold_their_points() {
         let h = 0.37;
@@ -368,7 +668,7 @@ mod tests {
         let p = DVec3::new(2.0, 0.0, 2.0);
         let n = DVec3::new(-0.6, 0.8, 0.0);
         let mut tc = TriCuller::default();
-        tc.reset(p, n, &light);
+        tc.reset(p, n, &light, 30.0);
         assert_eq!(tc.planes.len(), 6);
         let mut rng = crate::sampling::Rng::new(11, 5);
         let mut r = || rng.next_f64();
