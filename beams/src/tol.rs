@@ -202,7 +202,9 @@ pub const BEAM_GROUP_EDGE_PX: f64 = 1e-9;
 /// a vertex `x` is outside a plane `(nrm, o)` only when `nrm . (x - o) < -slack` with
 /// `slack = SHADOW_TRI_SLACK_REL * |nrm|_1 * |x - o|_1`. The dot product's rounding error is
 /// below `3 eps |nrm|_1 |x - o|_1` (~7e-16 of that product), so 1e-9 never rejects a triangle
-/// that touches a plane, and it is far below any geometric gap that matters.
+/// that touches a plane, and it is far below any geometric gap that matters. (Since round 3
+/// the area lights' culler uses `SHADOW_TRI_SLACK_SCENE_REL`; this one serves the light beams
+/// of point lights in `svazek::pointshadow`, same reasoning.)
 pub const SHADOW_TRI_SLACK_REL: f64 = 1e-9;
 
 // ---- exact point-light shadows in the beam renderer (src/pointshadow.rs) ----
