@@ -41,6 +41,13 @@ const MERGE2: f64 = tol::PARTITION_MERGE_REL * tol::PARTITION_MERGE_REL;
 /// memory and time at budget * 64 points).
 const POINTS_PER_SEGMENT: usize = 64;
 
+/// The split path is taken (convex sections, fast paths on) when at most this many segments
+/// (clipped facet edges and depth-flip segments) cut the section. n lines in general position
+/// make up to `1 + n + n (n - 1) / 2` cells and each line tests every cell its segment's box
+/// overlaps, so its cost grows like n^3 against the triangulation's ~n^2 log n; the criterion
+/// benchmark (`partition_edges_in_pixel`) puts the crossover above 64 chords of a pixel.
+pub const SPLIT_MAX_LINES: usize = 64;
+
 /// Which way the last call of [`Partitioner::partition`] went (for tests and statistics).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum PathTaken {
@@ -50,6 +57,9 @@ pub enum PathTaken {
     NoEdge,
     /// One facet covers the section and is in front of all others over it.
     Cover,
+    /// Convex section cut by the lines of at most [`SPLIT_MAX_LINES`] segments into convex
+    /// cells, each labelled at its centroid and fanned into triangles; no triangulation.
+    Split,
     /// The arrangement and constrained triangulation.
     General,
 }
@@ -80,6 +90,26 @@ struct FacetInfo {
     group: u32,
 }
 
+/// A cutting line of the split path: signed distance `n . p + c` (`|n| = 1`), and the box of
+/// its segment (inflated by the merge tolerance): only cells overlapping the box are cut.
+#[derive(Clone, Copy, Debug)]
+struct CutLine {
+    n: DVec2,
+    c: f64,
+    bmin: DVec2,
+    bmax: DVec2,
+}
+
+/// A convex cell of the split path: vertices `start..start + len` of `cell_verts`
+/// (counter-clockwise) and their bounding box.
+#[derive(Clone, Copy, Debug)]
+struct Cell {
+    start: u32,
+    len: u32,
+    bmin: DVec2,
+    bmax: DVec2,
+}
+
 /// Reusable partition engine: keeps the triangulation and all scratch buffers between calls.
 pub struct Partitioner {
     max_segments: usize,
@@ -101,6 +131,14 @@ pub struct Partitioner {
     /// Scratch of `front_most`: (q, facet index) of the facets covering a point.
     cover: Vec<(f64, u32)>,
     handles: Vec<FixedVertexHandle>,
+    /// Depth-flip segments of overlapping facet pairs (normalised frame).
+    flips: Vec<(DVec2, DVec2)>,
+    /// Split path: the cutting lines, the current convex cells and their vertex pool.
+    lines: Vec<CutLine>,
+    cells: Vec<Cell>,
+    cell_verts: Vec<DVec2>,
+    /// Split path scratch: signed distances of one cell's vertices to a line.
+    side: Vec<f64>,
     /// Triangle buffers of recycled regions (see [`Partitioner::partition_into`]).
     spare: Vec<Vec<[DVec2; 3]>>,
     fast_paths: bool,
@@ -152,6 +190,11 @@ impl Partitioner {
             morton: Vec::new(),
             cover: Vec::new(),
             handles: Vec::new(),
+            flips: Vec::new(),
+            lines: Vec::new(),
+            cells: Vec::new(),
+            cell_verts: Vec::new(),
+            side: Vec::new(),
             spare: Vec::new(),
             fast_paths: true,
             last_path: PathTaken::None,
@@ -226,6 +269,7 @@ impl Partitioner {
 
         // Clip every facet edge to the section (convex) or its bounding box.
         self.clipped.clear();
+        self.lines.clear();
         let (smin, smax) = bounds(&self.section);
         for fi in 0..self.finfo.len() {
             let f = self.finfo[fi];
@@ -265,6 +309,8 @@ impl Partitioner {
                     }
                 };
                 self.clipped.push((p0, p1, [kind(t0), kind(t1)]));
+                // the split path cuts along the whole edge's line (a, b), not the clipped piece
+                self.lines.push(cut_line(a, b, p0, p1));
             }
             self.finfo[fi].crosses = crosses || !convex;
         }
@@ -293,8 +339,48 @@ impl Partitioner {
             out.section_area = section_area;
             return Ok(());
         }
+        self.collect_flips(convex, smin, smax);
+        let nseg = self.section.len() + self.clipped.len() + self.flips.len();
+        if nseg > self.max_segments {
+            return Err(PartitionError::TooComplex { segments: nseg });
+        }
+        if convex && self.fast_paths && self.clipped.len() + self.flips.len() <= SPLIT_MAX_LINES {
+            self.last_path = PathTaken::Split;
+            match self.split_path(&frame, section_area_n, out) {
+                Ok(()) => return Ok(()),
+                // on any doubt the triangulation decides
+                Err(_) => self.recycle(out),
+            }
+        }
         self.last_path = PathTaken::General;
-        self.general_path(&frame, convex, section_area_n, smin, smax, out)
+        self.general_path(&frame, convex, section_area_n, out)
+    }
+
+    /// Depth-flip segments of overlapping facet pairs into `self.flips` (stops once the
+    /// segment budget is exceeded).
+    fn collect_flips(&mut self, convex: bool, smin: DVec2, smax: DVec2) {
+        let mtol = tol::PARTITION_MERGE_REL;
+        self.flips.clear();
+        let base = self.section.len() + self.clipped.len();
+        for i in 0..self.finfo.len() {
+            for j in (i + 1)..self.finfo.len() {
+                let (f, g) = (self.finfo[i], self.finfo[j]);
+                if f.id == g.id || coplanar(&f, &g) {
+                    continue;
+                }
+                let bmin = f.bmin.max(g.bmin);
+                let bmax = f.bmax.min(g.bmax);
+                if bmin.x > bmax.x + mtol || bmin.y > bmax.y + mtol {
+                    continue;
+                }
+                if let Some(seg) = self.flip_segment(&f, &g, convex, smin, smax) {
+                    self.flips.push(seg);
+                }
+                if base + self.flips.len() > self.max_segments {
+                    return;
+                }
+            }
+        }
     }
 
     /// Validate and normalise the section into `self.section` (CCW, no repeated vertices).
@@ -570,8 +656,6 @@ impl Partitioner {
         frame: &Frame,
         convex: bool,
         section_area_n: f64,
-        smin: DVec2,
-        smax: DVec2,
         out: &mut Partition,
     ) -> Result<(), PartitionError> {
         let mtol = tol::PARTITION_MERGE_REL;
@@ -588,30 +672,10 @@ impl Partitioner {
         for &(a, b, kinds) in &self.clipped {
             self.arr.add_segment(a, b, kinds, false);
         }
-        // depth-flip segments of overlapping facet pairs
-        for i in 0..self.finfo.len() {
-            for j in (i + 1)..self.finfo.len() {
-                let (f, g) = (self.finfo[i], self.finfo[j]);
-                if f.id == g.id || coplanar(&f, &g) {
-                    continue;
-                }
-                let bmin = f.bmin.max(g.bmin);
-                let bmax = f.bmax.min(g.bmax);
-                if bmin.x > bmax.x + mtol || bmin.y > bmax.y + mtol {
-                    continue;
-                }
-                if let Some((a, b)) = self.flip_segment(&f, &g, convex, smin, smax) {
-                    self.arr.add_segment(a, b, [PointKind::Crossing; 2], false);
-                }
-                if self.arr.num_segments() > self.max_segments {
-                    break;
-                }
-            }
+        for &(a, b) in &self.flips {
+            self.arr.add_segment(a, b, [PointKind::Crossing; 2], false);
         }
         let nseg = self.arr.num_segments();
-        if nseg > self.max_segments {
-            return Err(PartitionError::TooComplex { segments: nseg });
-        }
         let max_points = self.max_segments.saturating_mul(POINTS_PER_SEGMENT);
         self.arr.build(mtol, max_points).map_err(|e| match e {
             ArrangementError::TooManyPoints(_) => PartitionError::TooComplex { segments: nseg },
@@ -661,11 +725,7 @@ impl Partitioner {
         }
 
         // Classify every triangle by its centroid; facets scanned front to back.
-        self.by_qmax.clear();
-        self.by_qmax.extend(0..self.finfo.len() as u32);
-        let finfo = &self.finfo;
-        self.by_qmax
-            .sort_unstable_by(|&a, &b| finfo[b as usize].qmax.total_cmp(&finfo[a as usize].qmax));
+        self.sort_by_qmax();
         let regions = &mut out.regions;
         debug_assert!(regions.is_empty());
         let s2 = frame.s * frame.s;
@@ -709,14 +769,122 @@ impl Partitioner {
                 r.triangles.push(tri);
             }
         }
-        if !((total - section_area_n).abs() <= tol::PARTITION_AREA_REL * section_area_n) {
-            return Err(PartitionError::Failed(format!(
-                "area not conserved: {total} vs {section_area_n} (normalised)"
-            )));
+        finish(out, total, section_area_n, s2)
+    }
+
+    /// Facet indices by decreasing `qmax` into `self.by_qmax` (the depth test's scan order).
+    fn sort_by_qmax(&mut self) {
+        self.by_qmax.clear();
+        self.by_qmax.extend(0..self.finfo.len() as u32);
+        let finfo = &self.finfo;
+        self.by_qmax
+            .sort_unstable_by(|&a, &b| finfo[b as usize].qmax.total_cmp(&finfo[a as usize].qmax));
+    }
+
+    /// Split path (convex section): cut the section into convex cells along the lines of the
+    /// clipped facet edges (already in `self.lines`) and of the depth-flip segments, then label
+    /// each cell at its vertex average and fan it into triangles.
+    ///
+    /// Why it is exact: a line only cuts the cells its segment's box overlaps, and afterwards no
+    /// cell's interior meets that segment; so no facet edge and no depth-flip segment crosses a
+    /// final cell, and each cell lies wholly inside or outside every facet with one depth order.
+    fn split_path(
+        &mut self,
+        frame: &Frame,
+        section_area_n: f64,
+        out: &mut Partition,
+    ) -> Result<(), PartitionError> {
+        let mtol = tol::PARTITION_MERGE_REL;
+        for k in 0..self.flips.len() {
+            let (a, b) = self.flips[k];
+            self.lines.push(cut_line(a, b, a, b));
         }
-        regions.sort_by_key(|r| r.id);
-        out.section_area = section_area_n * s2;
-        Ok(())
+        // step 1: one cell, the section
+        self.cells.clear();
+        self.cell_verts.clear();
+        self.cell_verts.extend_from_slice(&self.section);
+        let (bmin, bmax) = bounds(&self.section);
+        self.cells.push(Cell {
+            start: 0,
+            len: self.section.len() as u32,
+            bmin,
+            bmax,
+        });
+        // step 2: every line cuts the cells its segment's box overlaps (cells made by this
+        // line are not looked at again: they lie on one side of it)
+        for li in 0..self.lines.len() {
+            let line = self.lines[li];
+            let m = self.cells.len();
+            for ci in 0..m {
+                let cell = self.cells[ci];
+                if cell.bmax.x < line.bmin.x
+                    || cell.bmin.x > line.bmax.x
+                    || cell.bmax.y < line.bmin.y
+                    || cell.bmin.y > line.bmax.y
+                {
+                    continue;
+                }
+                if let Some((a, b)) =
+                    cut_cell(&mut self.cell_verts, &mut self.side, cell, &line, mtol)
+                {
+                    self.cells[ci] = a;
+                    self.cells.push(b);
+                }
+            }
+        }
+        // step 3: label each cell, fan it into its region
+        self.sort_by_qmax();
+        let regions = &mut out.regions;
+        debug_assert!(regions.is_empty());
+        let s2 = frame.s * frame.s;
+        let mut total = 0.0;
+        for cell in &self.cells {
+            let vs = &self.cell_verts[cell.start as usize..(cell.start + cell.len) as usize];
+            let o = vs[0];
+            let mut a2 = 0.0;
+            let mut sum = o;
+            for k in 1..vs.len() - 1 {
+                a2 += (vs[k] - o).perp_dot(vs[k + 1] - o);
+                sum += vs[k];
+            }
+            sum += vs[vs.len() - 1];
+            if !(a2 > 0.0) {
+                continue;
+            }
+            let cen = sum / vs.len() as f64;
+            let id = front_most(
+                &self.finfo,
+                &self.by_qmax,
+                &self.fverts,
+                &mut self.cover,
+                cen,
+            );
+            total += 0.5 * a2;
+            let r = match regions.iter().position(|r| r.id == id) {
+                Some(k) => &mut regions[k],
+                None => {
+                    regions.push(Region {
+                        id,
+                        area: 0.0,
+                        triangles: self.spare.pop().unwrap_or_default(),
+                    });
+                    regions.last_mut().unwrap()
+                }
+            };
+            r.area += 0.5 * a2 * s2;
+            let t0 = frame.from(o);
+            let mut prev = frame.from(vs[1]);
+            for &p in &vs[2..] {
+                let cur = frame.from(p);
+                // collinear vertices give empty fan triangles; rounding slivers can turn
+                // clockwise in the caller's coordinates: counted in the area, not reported
+                if (prev - t0).perp_dot(cur - t0) > 0.0 {
+                    r.triangles.push([t0, prev, cur]);
+                }
+                prev = cur;
+            }
+        }
+        finish(out, total, section_area_n, s2)
     }
 
     /// The segment of the line `q_f = q_g` inside the section and both facets (facets that are
@@ -775,6 +943,110 @@ fn morton(p: DVec2) -> u64 {
         v
     };
     spread(quant(p.x)) | (spread(quant(p.y)) << 1)
+}
+
+/// Check the regions' areas (normalised `total` against the section's), sort them, set the
+/// section area.
+fn finish(
+    out: &mut Partition,
+    total: f64,
+    section_area_n: f64,
+    s2: f64,
+) -> Result<(), PartitionError> {
+    if !((total - section_area_n).abs() <= tol::PARTITION_AREA_REL * section_area_n) {
+        return Err(PartitionError::Failed(format!(
+            "area not conserved: {total} vs {section_area_n} (normalised)"
+        )));
+    }
+    out.regions.sort_by_key(|r| r.id);
+    out.section_area = section_area_n * s2;
+    Ok(())
+}
+
+/// The cutting line through `a` and `b` (distinct), for the segment `p0 p1` on it.
+fn cut_line(a: DVec2, b: DVec2, p0: DVec2, p1: DVec2) -> CutLine {
+    let d = b - a;
+    let n = d.perp() / d.length();
+    let pad = DVec2::splat(tol::PARTITION_MERGE_REL);
+    CutLine {
+        n,
+        c: -n.dot(a),
+        bmin: p0.min(p1) - pad,
+        bmax: p0.max(p1) + pad,
+    }
+}
+
+/// Cut a convex cell by a line into the part on its left (`n . p + c >= 0`) and the part on
+/// its right, appended to `verts`; `None` unless vertices lie farther than `tol` on both sides
+/// (a vertex within `tol` of the line goes to both parts, so no sliver thinner than `tol` is
+/// made). The crossing point of an edge is computed from its end points in a canonical order,
+/// so the two cells sharing an edge get the same point.
+fn cut_cell(
+    verts: &mut Vec<DVec2>,
+    side: &mut Vec<f64>,
+    cell: Cell,
+    line: &CutLine,
+    tol: f64,
+) -> Option<(Cell, Cell)> {
+    let (start, len) = (cell.start as usize, cell.len as usize);
+    // step 1: signed distances
+    side.clear();
+    let (mut pos, mut neg) = (false, false);
+    for p in &verts[start..start + len] {
+        let s = line.n.dot(*p) + line.c;
+        pos |= s > tol;
+        neg |= s < -tol;
+        side.push(s);
+    }
+    if !(pos && neg) {
+        return None;
+    }
+    // step 2: the two parts, in the cell's (counter-clockwise) order
+    let left = cut_part(verts, side, start, len, tol, true);
+    let right = cut_part(verts, side, start, len, tol, false);
+    debug_assert!(left.len >= 3 && right.len >= 3);
+    Some((left, right))
+}
+
+/// One part of [`cut_cell`]: the vertices on the `left` side (or the right), within `tol`
+/// counted on both, and the crossing points of the edges between strict sides.
+fn cut_part(
+    verts: &mut Vec<DVec2>,
+    side: &[f64],
+    start: usize,
+    len: usize,
+    tol: f64,
+    left: bool,
+) -> Cell {
+    let first = verts.len();
+    let mut lo = DVec2::splat(f64::INFINITY);
+    let mut hi = DVec2::splat(f64::NEG_INFINITY);
+    for k in 0..len {
+        let k1 = next(k, len);
+        let (p, q) = (verts[start + k], verts[start + k1]);
+        let (s, t) = (side[k], side[k1]);
+        if (left && s >= -tol) || (!left && s <= tol) {
+            verts.push(p);
+            lo = lo.min(p);
+            hi = hi.max(p);
+        }
+        if (s > tol && t < -tol) || (s < -tol && t > tol) {
+            let x = if (p.x, p.y) <= (q.x, q.y) {
+                p + (q - p) * (s / (s - t))
+            } else {
+                q + (p - q) * (t / (t - s))
+            };
+            verts.push(x);
+            lo = lo.min(x);
+            hi = hi.max(x);
+        }
+    }
+    Cell {
+        start: first as u32,
+        len: (verts.len() - first) as u32,
+        bmin: lo,
+        bmax: hi,
+    }
 }
 
 /// Front-most id at `p`: largest inverse depth; ties within the depth tolerance go to the
@@ -1137,6 +1409,50 @@ mod tests {
         assert!(clip_convex(v(-1.0, 2.0), v(3.0, 0.0), 0.0, 1.0, &sq, 1.0).is_none());
     }
 
+    fn cell_of(verts: &[DVec2], c: Cell) -> Vec<DVec2> {
+        verts[c.start as usize..(c.start + c.len) as usize].to_vec()
+    }
+
+    #[test]
+    fn cut_cell_splits_a_square_exactly_and_leaves_touching_lines_alone() {
+        let sq = unit_square();
+        let (lo, hi) = bounds(&sq);
+        let whole = Cell {
+            start: 0,
+            len: 4,
+            bmin: lo,
+            bmax: hi,
+        };
+        let tol = tol::PARTITION_MERGE_REL;
+        let mut side = Vec::new();
+        // the line y = 0.25 + 0.5 x (left of it: above)
+        let line = cut_line(v(0.0, 0.25), v(1.0, 0.75), v(0.0, 0.25), v(1.0, 0.75));
+        let mut verts = sq.clone();
+        let (a, b) = cut_cell(&mut verts, &mut side, whole, &line, tol).unwrap();
+        let (pa, pb) = (cell_of(&verts, a), cell_of(&verts, b));
+        assert!((polygon_area(&pa) - 0.5).abs() < 1e-15, "{pa:?}");
+        assert!((polygon_area(&pb) - 0.5).abs() < 1e-15, "{pb:?}");
+        assert!(pa.iter().all(|p| p.y >= 0.25 + 0.5 * p.x - 1e-15));
+        assert!(pb.iter().all(|p| p.y <= 0.25 + 0.5 * p.x + 1e-15));
+        assert_eq!((a.bmin, a.bmax), bounds(&pa));
+        // through two opposite corners: both parts are triangles sharing the corners
+        let diag = cut_line(v(0.0, 0.0), v(1.0, 1.0), v(0.0, 0.0), v(1.0, 1.0));
+        let mut verts = sq.clone();
+        let (a, b) = cut_cell(&mut verts, &mut side, whole, &diag, tol).unwrap();
+        assert_eq!((a.len, b.len), (3, 3));
+        // along an edge, through one corner only, or within tol of a corner: no cut
+        for (p, q) in [
+            (v(0.0, 0.0), v(1.0, 0.0)),
+            (v(1.0, 0.0), v(2.0, 1.0)),
+            (v(-1.0, 1.0 - 0.5 * tol), v(1.0, -1.0 - 0.5 * tol)),
+        ] {
+            let l = cut_line(p, q, p, q);
+            let mut verts = sq.clone();
+            assert!(cut_cell(&mut verts, &mut side, whole, &l, tol).is_none());
+            assert_eq!(verts.len(), 4);
+        }
+    }
+
     #[test]
     fn morton_interleaves_bits() {
         assert_eq!(morton(v(-1.0, -1.0)), 0);
@@ -1189,12 +1505,12 @@ mod tests {
     }
 
     #[test]
-    fn depth_flip_of_covering_facets_takes_the_general_path() {
+    fn depth_flip_of_covering_facets_takes_the_split_path() {
         let cover = [v(-5.0, -5.0), v(5.0, -5.0), v(0.0, 9.0)];
         let a = facet(1, &cover, DVec3::new(1.0, 0.0, 1.0)); // q = x + 1
         let b = facet(2, &cover, DVec3::new(-1.0, 0.0, 2.0)); // q = 2 - x
         let (p, path) = both(&unit_square(), &[a, b]);
-        assert_eq!(path, PathTaken::General);
+        assert_eq!(path, PathTaken::Split);
         let ar = areas(&p);
         assert_eq!(ar.len(), 2);
         assert!(
@@ -1222,7 +1538,7 @@ mod tests {
             ),
         ];
         let (p, path) = both(&unit_square(), &f);
-        assert_eq!(path, PathTaken::General);
+        assert_eq!(path, PathTaken::Split);
         let hex = polygon_area(&[pa, pb, pc]);
         let ar = areas(&p);
         assert!(

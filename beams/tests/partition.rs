@@ -243,6 +243,33 @@ fn compare_with_sampling(p: &Partition, section: &[DVec2], facets: &[Facet], n: 
     }
 }
 
+/// Partition with the default partitioner (fast and split paths on) and with the general path
+/// forced (spade triangulation); both must pass the invariants and give every id the same area
+/// within `rel` of the section's area. Returns the default result.
+fn both_paths(section: &[DVec2], facets: &[Facet], rel: f64) -> Partition {
+    let mut fast = Partitioner::new();
+    let a = fast.partition(section, facets).unwrap();
+    let mut slow = Partitioner::new();
+    slow.set_fast_paths(false);
+    let b = slow.partition(section, facets).unwrap();
+    assert_eq!(slow.last_path(), PathTaken::General);
+    check_invariants(&a, section, rel);
+    check_invariants(&b, section, rel);
+    let sec_area = shoelace(section).abs();
+    let mut ids: Vec<Option<u32>> = a.regions.iter().chain(&b.regions).map(|r| r.id).collect();
+    ids.sort();
+    ids.dedup();
+    for id in ids {
+        let (x, y) = (area_of(&a, id), area_of(&b, id));
+        assert!(
+            (x - y).abs() <= rel * sec_area,
+            "{id:?}: {x} ({:?}) vs {y} (general)",
+            fast.last_path()
+        );
+    }
+    a
+}
+
 fn unit_square() -> Vec<DVec2> {
     vec![v(0.0, 0.0), v(1.0, 0.0), v(1.0, 1.0), v(0.0, 1.0)]
 }
@@ -389,12 +416,56 @@ fn non_convex_section_matches_sampling() {
             DVec3::new(0.5, 0.5, 0.7),
         ),
     ];
-    let p = Partitioner::new().partition(&sec, &f).unwrap();
+    let mut part = Partitioner::new();
+    let p = part.partition(&sec, &f).unwrap();
+    // the split path needs a convex section
+    assert_eq!(part.last_path(), PathTaken::General);
     check_invariants(&p, &sec, 1e-12);
     compare_with_sampling(&p, &sec, &f, 300);
 }
 
 // ---- fast paths ----------------------------------------------------------------------------
+
+/// `n` long triangles, each with one edge through the unit square at a random line (their
+/// other edges far outside), random constant depths.
+fn chords(n: usize, seed: u64) -> Vec<Facet> {
+    let mut rng = Lcg(seed);
+    (0..n)
+        .map(|k| {
+            let c = v(0.1 + 0.8 * rng.next(), 0.1 + 0.8 * rng.next());
+            let ang = std::f64::consts::PI * rng.next();
+            let d = v(ang.cos(), ang.sin());
+            let side = d.perp() * if rng.next() < 0.5 { 1.0 } else { -1.0 };
+            facet(
+                k as u32,
+                &[c - d * 50.0, c + d * 50.0, c + side * 40.0],
+                DVec3::new(0.0, 0.0, 1.0 + rng.next()),
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn split_path_up_to_its_line_limit_then_the_triangulation() {
+    use beams::partition::SPLIT_MAX_LINES;
+    let sec = unit_square();
+    let mut part = Partitioner::new();
+    for (n, want) in [
+        (1, PathTaken::Split),
+        (SPLIT_MAX_LINES, PathTaken::Split),
+        (SPLIT_MAX_LINES + 1, PathTaken::General),
+    ] {
+        let f = chords(n, 77 + n as u64);
+        let p = part.partition(&sec, &f).unwrap();
+        assert_eq!(part.last_path(), want, "{n} chords");
+        check_invariants(&p, &sec, 1e-9);
+        compare_with_sampling(&p, &sec, &f, 200);
+        both_paths(&sec, &f, 1e-9);
+    }
+    // the pencil of 40 edges takes the split path too
+    part.partition(&sec, &pencil(v(0.5, 0.5), 1.0)).unwrap();
+    assert_eq!(part.last_path(), PathTaken::Split);
+}
 
 #[test]
 fn fast_paths_equal_general_path() {
@@ -599,13 +670,11 @@ fn pencil(center: DVec2, scale: f64) -> Vec<Facet> {
 fn pencil_of_forty_edges_through_one_point() {
     let sec = unit_square();
     let f = pencil(v(0.5, 0.5), 1.0);
-    let p = Partitioner::new().partition(&sec, &f).unwrap();
-    check_invariants(&p, &sec, 1e-9);
+    let p = both_paths(&sec, &f, 1e-9);
     compare_with_sampling(&p, &sec, &f, 200);
     // and through a section corner
     let f = pencil(v(1.0, 1.0), 1.0);
-    let p = Partitioner::new().partition(&sec, &f).unwrap();
-    check_invariants(&p, &sec, 1e-9);
+    both_paths(&sec, &f, 1e-9);
 }
 
 #[test]
@@ -760,15 +829,13 @@ proptest! {
 
     #[test]
     fn random_facets_conserve_area(sec in section_strategy(), f in facets_strategy(8)) {
-        let p = Partitioner::new().partition(&sec, &f).unwrap();
-        check_invariants(&p, &sec, 1e-9);
+        both_paths(&sec, &f, 1e-9);
     }
 
     #[test]
     fn random_facets_match_sampling(f in facets_strategy(5)) {
         let sec = unit_square();
-        let p = Partitioner::new().partition(&sec, &f).unwrap();
-        check_invariants(&p, &sec, 1e-9);
+        let p = both_paths(&sec, &f, 1e-9);
         compare_with_sampling(&p, &sec, &f, 120);
         // every non-sliver triangle is labelled as the reference labels its centroid
         for r in &p.regions {
@@ -786,9 +853,8 @@ proptest! {
 
     #[test]
     fn tilings_match_exact_clip((f, tris) in tiling_strategy(), sec in section_strategy()) {
-        let p = Partitioner::new().partition(&sec, &f).unwrap();
+        let p = both_paths(&sec, &f, 1e-9);
         let sec_ccw = ccw(&sec);
-        check_invariants(&p, &sec, 1e-9);
         let mut exact = [0.0f64; 4];
         for (g, t) in f.iter().zip(&tris) {
             exact[g.id as usize] += shoelace(&sutherland_hodgman(&ccw(t), &sec_ccw));
@@ -817,13 +883,8 @@ proptest! {
             })
             .collect();
         let sec = unit_square();
-        match Partitioner::new().partition(&sec, &facets) {
-            Ok(p) => {
-                check_invariants(&p, &sec, 1e-9);
-                compare_with_sampling(&p, &sec, &facets, 64);
-            }
-            Err(e) => prop_assert!(false, "{e}"),
-        }
+        let p = both_paths(&sec, &facets, 1e-9);
+        compare_with_sampling(&p, &sec, &facets, 64);
     }
 }
 
@@ -850,8 +911,7 @@ proptest! {
                 facet(k as u32, &[centre - d * 3.0, centre + d * 3.0, centre + d.perp() * 2.0], q)
             })
             .collect();
-        let p = Partitioner::new().partition(&sec, &f).unwrap();
-        check_invariants(&p, &sec, 1e-9);
+        let p = both_paths(&sec, &f, 1e-9);
         compare_with_sampling(&p, &sec, &f, 64);
     }
 }
