@@ -137,8 +137,10 @@ pub struct Partitioner {
     lines: Vec<CutLine>,
     cells: Vec<Cell>,
     cell_verts: Vec<DVec2>,
-    /// Split path scratch: signed distances of one cell's vertices to a line.
+    /// Split path scratch: signed distances of one cell's vertices to a line, and the right
+    /// part of a cut cell.
     side: Vec<f64>,
+    right: Vec<DVec2>,
     /// Triangle buffers of recycled regions (see [`Partitioner::partition_into`]).
     spare: Vec<Vec<[DVec2; 3]>>,
     fast_paths: bool,
@@ -195,6 +197,7 @@ impl Partitioner {
             cells: Vec::new(),
             cell_verts: Vec::new(),
             side: Vec::new(),
+            right: Vec::new(),
             spare: Vec::new(),
             fast_paths: true,
             last_path: PathTaken::None,
@@ -275,11 +278,21 @@ impl Partitioner {
             let f = self.finfo[fi];
             let mut crosses = false;
             for k in 0..f.len {
-                if self.diagonal[f.start + k] {
+                if self.diagonal.get(f.start + k) == Some(&true) {
                     continue;
                 }
                 let a = self.fverts[f.start + k];
                 let b = self.fverts[f.start + next(k, f.len)];
+                // box test first: an edge beyond the section's box (by more than the merge
+                // tolerance) cannot leave a piece inside
+                let (elo, ehi) = (a.min(b), a.max(b));
+                if elo.x > smax.x + mtol
+                    || elo.y > smax.y + mtol
+                    || ehi.x < smin.x - mtol
+                    || ehi.y < smin.y - mtol
+                {
+                    continue;
+                }
                 // canonical direction: facets sharing the edge clip it bit-identically
                 let (a, b) = if (a.x, a.y) <= (b.x, b.y) {
                     (a, b)
@@ -364,16 +377,17 @@ impl Partitioner {
         let base = self.section.len() + self.clipped.len();
         for i in 0..self.finfo.len() {
             for j in (i + 1)..self.finfo.len() {
-                let (f, g) = (self.finfo[i], self.finfo[j]);
-                if f.id == g.id || coplanar(&f, &g) {
-                    continue;
-                }
+                let (f, g) = (&self.finfo[i], &self.finfo[j]);
                 let bmin = f.bmin.max(g.bmin);
                 let bmax = f.bmax.min(g.bmax);
-                if bmin.x > bmax.x + mtol || bmin.y > bmax.y + mtol {
+                if f.id == g.id
+                    || bmin.x > bmax.x + mtol
+                    || bmin.y > bmax.y + mtol
+                    || coplanar(f, g)
+                {
                     continue;
                 }
-                if let Some(seg) = self.flip_segment(&f, &g, convex, smin, smax) {
+                if let Some(seg) = self.flip_segment(f, g, convex, smin, smax) {
                     self.flips.push(seg);
                 }
                 if base + self.flips.len() > self.max_segments {
@@ -506,7 +520,8 @@ impl Partitioner {
                 )));
             }
             let orient = if area > 0.0 { 1.0 } else { -1.0 };
-            let convex = is_convex_oriented(&self.fverts[start..], orient);
+            // every turn of a triangle is twice its signed area: always convex
+            let convex = len == 3 || is_convex_oriented(&self.fverts[start..], orient);
             self.finfo.push(FacetInfo {
                 id: f.id,
                 start,
@@ -530,9 +545,9 @@ impl Partitioner {
     }
 
     /// Mark edges shared by two coplanar facets of one id lying on opposite sides of it.
+    /// `self.diagonal` stays empty when there can be none (read it with `get`).
     fn find_diagonals(&mut self) {
         self.diagonal.clear();
-        self.diagonal.resize(self.fverts.len(), false);
         if self.finfo.len() < 2 {
             return;
         }
@@ -546,6 +561,7 @@ impl Partitioner {
         {
             return;
         }
+        self.diagonal.resize(self.fverts.len(), false);
         self.edge_keys.clear();
         for (fi, f) in self.finfo.iter().enumerate() {
             for k in 0..f.len {
@@ -824,9 +840,14 @@ impl Partitioner {
                 {
                     continue;
                 }
-                if let Some((a, b)) =
-                    cut_cell(&mut self.cell_verts, &mut self.side, cell, &line, mtol)
-                {
+                if let Some((a, b)) = cut_cell(
+                    &mut self.cell_verts,
+                    &mut self.side,
+                    &mut self.right,
+                    cell,
+                    &line,
+                    mtol,
+                ) {
                     self.cells[ci] = a;
                     self.cells.push(b);
                 }
@@ -980,10 +1001,11 @@ fn cut_line(a: DVec2, b: DVec2, p0: DVec2, p1: DVec2) -> CutLine {
 /// its right, appended to `verts`; `None` unless vertices lie farther than `tol` on both sides
 /// (a vertex within `tol` of the line goes to both parts, so no sliver thinner than `tol` is
 /// made). The crossing point of an edge is computed from its end points in a canonical order,
-/// so the two cells sharing an edge get the same point.
+/// so the two cells sharing an edge get the same point. `side` and `right` are scratch.
 fn cut_cell(
     verts: &mut Vec<DVec2>,
     side: &mut Vec<f64>,
+    right: &mut Vec<DVec2>,
     cell: Cell,
     line: &CutLine,
     tol: f64,
@@ -1001,34 +1023,23 @@ fn cut_cell(
     if !(pos && neg) {
         return None;
     }
-    // step 2: the two parts, in the cell's (counter-clockwise) order
-    let left = cut_part(verts, side, start, len, tol, true);
-    let right = cut_part(verts, side, start, len, tol, false);
-    debug_assert!(left.len >= 3 && right.len >= 3);
-    Some((left, right))
-}
-
-/// One part of [`cut_cell`]: the vertices on the `left` side (or the right), within `tol`
-/// counted on both, and the crossing points of the edges between strict sides.
-fn cut_part(
-    verts: &mut Vec<DVec2>,
-    side: &[f64],
-    start: usize,
-    len: usize,
-    tol: f64,
-    left: bool,
-) -> Cell {
+    // step 2: one walk around the cell; the left part goes to `verts`, the right to `right`
+    right.clear();
     let first = verts.len();
-    let mut lo = DVec2::splat(f64::INFINITY);
-    let mut hi = DVec2::splat(f64::NEG_INFINITY);
+    let (mut llo, mut lhi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+    let (mut rlo, mut rhi) = (llo, lhi);
+    let mut p = verts[start];
+    let mut s = side[0];
     for k in 0..len {
         let k1 = next(k, len);
-        let (p, q) = (verts[start + k], verts[start + k1]);
-        let (s, t) = (side[k], side[k1]);
-        if (left && s >= -tol) || (!left && s <= tol) {
+        let (q, t) = (verts[start + k1], side[k1]);
+        if s >= -tol {
             verts.push(p);
-            lo = lo.min(p);
-            hi = hi.max(p);
+            (llo, lhi) = (llo.min(p), lhi.max(p));
+        }
+        if s <= tol {
+            right.push(p);
+            (rlo, rhi) = (rlo.min(p), rhi.max(p));
         }
         if (s > tol && t < -tol) || (s < -tol && t > tol) {
             let x = if (p.x, p.y) <= (q.x, q.y) {
@@ -1037,16 +1048,28 @@ fn cut_part(
                 q + (p - q) * (t / (t - s))
             };
             verts.push(x);
-            lo = lo.min(x);
-            hi = hi.max(x);
+            right.push(x);
+            (llo, lhi) = (llo.min(x), lhi.max(x));
+            (rlo, rhi) = (rlo.min(x), rhi.max(x));
         }
+        (p, s) = (q, t);
     }
-    Cell {
+    let mid = verts.len();
+    verts.extend_from_slice(right);
+    let left = Cell {
         start: first as u32,
-        len: (verts.len() - first) as u32,
-        bmin: lo,
-        bmax: hi,
-    }
+        len: (mid - first) as u32,
+        bmin: llo,
+        bmax: lhi,
+    };
+    let right = Cell {
+        start: mid as u32,
+        len: (verts.len() - mid) as u32,
+        bmin: rlo,
+        bmax: rhi,
+    };
+    debug_assert!(left.len >= 3 && right.len >= 3);
+    Some((left, right))
 }
 
 /// Front-most id at `p`: largest inverse depth; ties within the depth tolerance go to the
@@ -1424,11 +1447,11 @@ mod tests {
             bmax: hi,
         };
         let tol = tol::PARTITION_MERGE_REL;
-        let mut side = Vec::new();
+        let (mut side, mut right) = (Vec::new(), Vec::new());
         // the line y = 0.25 + 0.5 x (left of it: above)
         let line = cut_line(v(0.0, 0.25), v(1.0, 0.75), v(0.0, 0.25), v(1.0, 0.75));
         let mut verts = sq.clone();
-        let (a, b) = cut_cell(&mut verts, &mut side, whole, &line, tol).unwrap();
+        let (a, b) = cut_cell(&mut verts, &mut side, &mut right, whole, &line, tol).unwrap();
         let (pa, pb) = (cell_of(&verts, a), cell_of(&verts, b));
         assert!((polygon_area(&pa) - 0.5).abs() < 1e-15, "{pa:?}");
         assert!((polygon_area(&pb) - 0.5).abs() < 1e-15, "{pb:?}");
@@ -1438,7 +1461,7 @@ mod tests {
         // through two opposite corners: both parts are triangles sharing the corners
         let diag = cut_line(v(0.0, 0.0), v(1.0, 1.0), v(0.0, 0.0), v(1.0, 1.0));
         let mut verts = sq.clone();
-        let (a, b) = cut_cell(&mut verts, &mut side, whole, &diag, tol).unwrap();
+        let (a, b) = cut_cell(&mut verts, &mut side, &mut right, whole, &diag, tol).unwrap();
         assert_eq!((a.len, b.len), (3, 3));
         // along an edge, through one corner only, or within tol of a corner: no cut
         for (p, q) in [
@@ -1448,7 +1471,7 @@ mod tests {
         ] {
             let l = cut_line(p, q, p, q);
             let mut verts = sq.clone();
-            assert!(cut_cell(&mut verts, &mut side, whole, &l, tol).is_none());
+            assert!(cut_cell(&mut verts, &mut side, &mut right, whole, &l, tol).is_none());
             assert_eq!(verts.len(), 4);
         }
     }
