@@ -77,7 +77,8 @@ struct FacetInfo {
     q: DVec3,
     /// |A| + |B| + |C|: bound of |q| over the unit-radius section.
     qscale: f64,
-    /// Largest q over the section (at one of its vertices; q is affine).
+    /// Largest q over the section (at one of its vertices; q is affine); set by
+    /// `sort_by_qmax` before the depth test, NaN before.
     qmax: f64,
     convex: bool,
     /// +1 counter-clockwise, -1 clockwise.
@@ -158,6 +159,19 @@ impl Default for Partitioner {
 struct Frame {
     c: DVec2,
     s: f64,
+}
+
+/// What [`Partitioner::load_section`] learns about the section.
+#[derive(Clone, Copy, Debug)]
+struct SectionInfo {
+    frame: Frame,
+    /// Area in the normalised frame (positive).
+    area: f64,
+    /// Bounding box in the normalised frame.
+    smin: DVec2,
+    smax: DVec2,
+    /// The caller's section is clockwise (`self.section` is its reverse).
+    reversed: bool,
 }
 
 impl Frame {
@@ -261,19 +275,19 @@ impl Partitioner {
         out: &mut Partition,
     ) -> Result<(), PartitionError> {
         self.last_path = PathTaken::None;
-        let frame = self.load_section(section)?;
-        let section_area_n = polygon_area(&self.section);
+        let info = self.load_section(section)?;
+        let (frame, smin, smax) = (info.frame, info.smin, info.smax);
+        let section_area_n = info.area;
         let s2 = frame.s * frame.s;
         let section_area = section_area_n * s2;
         let convex = is_convex(&self.section);
-        self.load_facets(facets, &frame)?;
+        self.load_facets(facets, &frame, smin, smax)?;
         self.find_diagonals();
         let mtol = tol::PARTITION_MERGE_REL;
 
         // Clip every facet edge to the section (convex) or its bounding box.
         self.clipped.clear();
         self.lines.clear();
-        let (smin, smax) = bounds(&self.section);
         for fi in 0..self.finfo.len() {
             let f = self.finfo[fi];
             let mut crosses = false;
@@ -343,7 +357,7 @@ impl Partitioner {
         {
             self.last_path = path;
             let mut triangles = self.spare.pop().unwrap_or_default();
-            fan_into(section, &mut triangles);
+            fan_into(section, info.reversed, &mut triangles);
             out.regions.push(Region {
                 id,
                 area: section_area,
@@ -398,7 +412,7 @@ impl Partitioner {
     }
 
     /// Validate and normalise the section into `self.section` (CCW, no repeated vertices).
-    fn load_section(&mut self, section: &[DVec2]) -> Result<Frame, PartitionError> {
+    fn load_section(&mut self, section: &[DVec2]) -> Result<SectionInfo, PartitionError> {
         if section.len() < 3 {
             return Err(PartitionError::BadInput(
                 "section needs at least 3 vertices".into(),
@@ -456,14 +470,26 @@ impl Partitioner {
         if self.section.len() < 3 || !(area > tol::PARTITION_MERGE_REL) {
             return Err(PartitionError::BadInput("section has zero area".into()));
         }
-        Ok(frame)
+        let (smin, smax) = bounds(&self.section);
+        Ok(SectionInfo {
+            frame,
+            area,
+            smin,
+            smax,
+            reversed: a2 < 0.0,
+        })
     }
 
     /// Validate all facets and normalise those that can touch the section.
-    fn load_facets(&mut self, facets: &[Facet], frame: &Frame) -> Result<(), PartitionError> {
+    fn load_facets(
+        &mut self,
+        facets: &[Facet],
+        frame: &Frame,
+        smin: DVec2,
+        smax: DVec2,
+    ) -> Result<(), PartitionError> {
         self.fverts.clear();
         self.finfo.clear();
-        let (smin, smax) = bounds(&self.section);
         let mtol = tol::PARTITION_MERGE_REL;
         for f in facets {
             let q = f.inv_depth;
@@ -530,11 +556,7 @@ impl Partitioner {
                 bmax,
                 q: qn,
                 qscale,
-                qmax: self
-                    .section
-                    .iter()
-                    .map(|p| qn.x * p.x + qn.y * p.y + qn.z)
-                    .fold(f64::NEG_INFINITY, f64::max),
+                qmax: f64::NAN, // set by `sort_by_qmax`: only the depth test needs it
                 convex,
                 orient,
                 crosses: false,
@@ -788,8 +810,17 @@ impl Partitioner {
         finish(out, total, section_area_n, s2)
     }
 
-    /// Facet indices by decreasing `qmax` into `self.by_qmax` (the depth test's scan order).
+    /// Set every facet's `qmax` and list the facet indices by decreasing `qmax` in
+    /// `self.by_qmax` (the depth test's scan order).
     fn sort_by_qmax(&mut self) {
+        for f in self.finfo.iter_mut() {
+            let q = f.q;
+            f.qmax = self
+                .section
+                .iter()
+                .map(|p| q.x * p.x + q.y * p.y + q.z)
+                .fold(f64::NEG_INFINITY, f64::max);
+        }
         self.by_qmax.clear();
         self.by_qmax.extend(0..self.finfo.len() as u32);
         let finfo = &self.finfo;
@@ -1192,15 +1223,16 @@ fn bounds(poly: &[DVec2]) -> (DVec2, DVec2) {
 /// Convex with orientation `orient` (+1 CCW, -1 CW); collinear vertices allowed.
 fn is_convex_oriented(poly: &[DVec2], orient: f64) -> bool {
     let n = poly.len();
+    // the turn at vertex k, from the edge into it to the edge out of it
+    let mut e0 = poly[0] - poly[n - 1];
     for k in 0..n {
-        let (k1, k2) = (next(k, n), next(next(k, n), n));
-        let e0 = poly[k1] - poly[k];
-        let e1 = poly[k2] - poly[k1];
+        let e1 = poly[next(k, n)] - poly[k];
         let c = e0.perp_dot(e1) * orient;
         // c < -tol |e0| |e1| without square roots
         if c < 0.0 && c * c > MERGE2 * e0.length_squared() * e1.length_squared() {
             return false;
         }
+        e0 = e1;
     }
     true
 }
@@ -1303,10 +1335,10 @@ fn point_in_polygon(p: DVec2, poly: &[DVec2]) -> bool {
     inside
 }
 
-/// Fan triangulation of a convex section in the caller's coordinates, counter-clockwise.
-fn fan_into(section: &[DVec2], tris: &mut Vec<[DVec2; 3]>) {
+/// Fan triangulation of a convex section in the caller's coordinates, counter-clockwise
+/// (`rev`: the section is clockwise).
+fn fan_into(section: &[DVec2], rev: bool, tris: &mut Vec<[DVec2; 3]>) {
     let n = section.len();
-    let rev = polygon_area(section) < 0.0;
     let at = |k: usize| if rev { section[n - 1 - k] } else { section[k] };
     tris.clear();
     for k in 1..n.saturating_sub(1) {
