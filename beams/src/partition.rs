@@ -154,11 +154,13 @@ impl Default for Partitioner {
     }
 }
 
-/// The similarity transform to the normalised frame: `X = (x - c) / s`.
+/// The similarity transform to the normalised frame: `X = (x - c) / s` (computed as
+/// `(x - c) * (1 / s)`: one division per call, not two per point).
 #[derive(Clone, Copy, Debug)]
 struct Frame {
     c: DVec2,
     s: f64,
+    inv_s: f64,
 }
 
 /// What [`Partitioner::load_section`] learns about the section.
@@ -176,7 +178,7 @@ struct SectionInfo {
 
 impl Frame {
     fn to(&self, p: DVec2) -> DVec2 {
-        (p - self.c) / self.s
+        (p - self.c) * self.inv_s
     }
     fn from(&self, p: DVec2) -> DVec2 {
         p * self.s + self.c
@@ -418,22 +420,30 @@ impl Partitioner {
                 "section needs at least 3 vertices".into(),
             ));
         }
-        if !section.iter().all(|p| finite_bounded(*p)) {
+        // pass 1: validity and bounding box
+        let (mut lo, mut hi) = (section[0], section[0]);
+        let mut ok = true;
+        for &p in section {
+            ok &= finite_bounded(p);
+            lo = lo.min(p);
+            hi = hi.max(p);
+        }
+        if !ok {
             return Err(PartitionError::BadInput(
                 "section has non-finite or huge coordinates".into(),
             ));
         }
-        let (lo, hi) = bounds(section);
         let c0 = 0.5 * (lo + hi);
-        // area centroid relative to the box centre
+        // pass 2: area centroid relative to the box centre
         let mut a2 = 0.0;
         let mut cen = DVec2::ZERO;
-        for k in 0..section.len() {
-            let p = section[k] - c0;
-            let q = section[next(k, section.len())] - c0;
+        let mut p = section[section.len() - 1] - c0;
+        for &x in section {
+            let q = x - c0;
             let w = p.perp_dot(q);
             a2 += w;
             cen += (p + q) * w;
+            p = q;
         }
         if !(a2.abs() > 0.0) {
             return Err(PartitionError::BadInput("section has zero area".into()));
@@ -441,12 +451,14 @@ impl Partitioner {
         let c = c0 + cen / (3.0 * a2);
         let s = section
             .iter()
-            .map(|p| (*p - c).length())
-            .fold(0.0, f64::max);
-        if !(s > 0.0 && s.is_finite() && finite_bounded(c)) {
+            .map(|p| (*p - c).length_squared())
+            .fold(0.0, f64::max)
+            .sqrt();
+        let inv_s = 1.0 / s;
+        if !(s > 0.0 && s.is_finite() && inv_s.is_finite() && finite_bounded(c)) {
             return Err(PartitionError::BadInput("section is degenerate".into()));
         }
-        let frame = Frame { c, s };
+        let frame = Frame { c, s, inv_s };
         self.section.clear();
         for p in section {
             let q = frame.to(*p);
@@ -491,30 +503,32 @@ impl Partitioner {
         self.fverts.clear();
         self.finfo.clear();
         let mtol = tol::PARTITION_MERGE_REL;
+        let max = tol::PARTITION_MAX_COORD;
         for f in facets {
             let q = f.inv_depth;
-            let ok = q.is_finite()
-                && q.abs().max_element() <= tol::PARTITION_MAX_COORD
-                && f.verts.iter().all(|p| finite_bounded(*p));
+            // one pass: validate, normalise and bound the vertices
+            let mut ok = q.x.abs() <= max && q.y.abs() <= max && q.z.abs() <= max;
+            let start = self.fverts.len();
+            let mut bmin = DVec2::splat(f64::INFINITY);
+            let mut bmax = DVec2::splat(f64::NEG_INFINITY);
+            for &p in &f.verts {
+                ok &= finite_bounded(p);
+                let v = frame.to(p);
+                bmin = bmin.min(v);
+                bmax = bmax.max(v);
+                self.fverts.push(v);
+            }
             if !ok {
                 return Err(PartitionError::BadInput(format!(
                     "facet {} has non-finite or huge values",
                     f.id
                 )));
             }
-            if f.verts.len() < 3 {
+            let len = f.verts.len();
+            if len < 3 {
+                self.fverts.truncate(start);
                 continue;
             }
-            let start = self.fverts.len();
-            let mut bmin = DVec2::splat(f64::INFINITY);
-            let mut bmax = DVec2::splat(f64::NEG_INFINITY);
-            for p in &f.verts {
-                let v = frame.to(*p);
-                bmin = bmin.min(v);
-                bmax = bmax.max(v);
-                self.fverts.push(v);
-            }
-            let len = f.verts.len();
             let overlaps = bmin.x <= smax.x + mtol
                 && bmin.y <= smax.y + mtol
                 && bmax.x >= smin.x - mtol
@@ -1148,8 +1162,9 @@ fn covers_point(f: &FacetInfo, p: DVec2, fverts: &[DVec2]) -> bool {
         && point_in_polygon(p, &fverts[f.start..f.start + f.len])
 }
 
+/// Finite and within [`tol::PARTITION_MAX_COORD`] (false for NaN: comparisons with NaN fail).
 fn finite_bounded(p: DVec2) -> bool {
-    p.is_finite() && p.abs().max_element() <= tol::PARTITION_MAX_COORD
+    p.x.abs() <= tol::PARTITION_MAX_COORD && p.y.abs() <= tol::PARTITION_MAX_COORD
 }
 
 /// Two facets have equal inverse depth over the whole unit-radius section (within tolerance).
@@ -1207,8 +1222,8 @@ fn polygon_area(poly: &[DVec2]) -> f64 {
     }
     let o = poly[0];
     let mut a2 = 0.0;
-    for k in 1..n - 1 {
-        a2 += (poly[k] - o).perp_dot(poly[k + 1] - o);
+    for w in poly[1..].windows(2) {
+        a2 += (w[0] - o).perp_dot(w[1] - o);
     }
     0.5 * a2
 }
@@ -1223,16 +1238,20 @@ fn bounds(poly: &[DVec2]) -> (DVec2, DVec2) {
 /// Convex with orientation `orient` (+1 CCW, -1 CW); collinear vertices allowed.
 fn is_convex_oriented(poly: &[DVec2], orient: f64) -> bool {
     let n = poly.len();
-    // the turn at vertex k, from the edge into it to the edge out of it
-    let mut e0 = poly[0] - poly[n - 1];
-    for k in 0..n {
-        let e1 = poly[next(k, n)] - poly[k];
-        let c = e0.perp_dot(e1) * orient;
-        // c < -tol |e0| |e1| without square roots
-        if c < 0.0 && c * c > MERGE2 * e0.length_squared() * e1.length_squared() {
+    if n < 3 {
+        return true;
+    }
+    // the turn at each vertex, from the edge into it to the edge out of it
+    let mut b = poly[n - 1];
+    let mut e0 = b - poly[n - 2];
+    for &c in poly {
+        let e1 = c - b;
+        let turn = e0.perp_dot(e1) * orient;
+        // turn < -tol |e0| |e1| without square roots
+        if turn < 0.0 && turn * turn > MERGE2 * e0.length_squared() * e1.length_squared() {
             return false;
         }
-        e0 = e1;
+        (b, e0) = (c, e1);
     }
     true
 }
@@ -1251,28 +1270,29 @@ fn clip_convex(
     poly: &[DVec2],
     orient: f64,
 ) -> Option<(f64, f64)> {
-    let n = poly.len();
-    for k in 0..n {
-        let e0 = poly[k];
-        let edge = (poly[next(k, n)] - e0) * orient;
-        // inside: edge x (x - e0) >= 0
+    let Some(&last) = poly.last() else {
+        return None;
+    };
+    let mut e0 = last;
+    for &e1 in poly {
+        let edge = (e1 - e0) * orient;
+        // inside: f(t) = edge x (p + t d - e0) = f0 + fd t >= 0
         let f0 = edge.perp_dot(p - e0);
         let fd = edge.perp_dot(d);
-        if fd == 0.0 {
-            if f0 < 0.0 {
-                return None;
-            }
-        } else {
-            let t = -f0 / fd;
-            if fd > 0.0 {
-                t0 = t0.max(t);
-            } else {
-                t1 = t1.min(t);
-            }
+        // divide only where an end of the current range is outside (f is affine in t)
+        let (g0, g1) = (f0 + fd * t0, f0 + fd * t1);
+        if g0 < 0.0 && g1 < 0.0 {
+            return None;
+        }
+        if g0 < 0.0 {
+            t0 = t0.max(-f0 / fd); // fd > 0 here
+        } else if g1 < 0.0 {
+            t1 = t1.min(-f0 / fd); // fd < 0 here
         }
         if !(t0 <= t1) {
             return None;
         }
+        e0 = e1;
     }
     Some((t0, t1))
 }
@@ -1306,24 +1326,32 @@ fn clip_box(
 
 /// `p` is inside the CCW convex polygon by more than `margin` from every edge line.
 fn inside_convex_by(p: DVec2, poly: &[DVec2], margin: f64) -> bool {
-    let n = poly.len();
-    (0..n).all(|k| {
-        let e0 = poly[k];
-        let edge = poly[next(k, n)] - e0;
+    let Some(&last) = poly.last() else {
+        return false;
+    };
+    let mut e0 = last;
+    for &e1 in poly {
+        let edge = e1 - e0;
         let c = edge.perp_dot(p - e0);
         // c > margin |edge| without a square root
-        c > 0.0 && c * c > margin * margin * edge.length_squared()
-    })
+        if !(c > 0.0 && c * c > margin * margin * edge.length_squared()) {
+            return false;
+        }
+        e0 = e1;
+    }
+    true
 }
 
 /// Even-odd point in polygon. The edge test orders each edge's end points by y before
 /// computing, so two polygons sharing an edge (in either direction) decide it identically.
 fn point_in_polygon(p: DVec2, poly: &[DVec2]) -> bool {
-    let n = poly.len();
+    let Some(&last) = poly.last() else {
+        return false;
+    };
     let mut inside = false;
-    for k in 0..n {
-        let a = poly[k];
-        let b = poly[next(k, n)];
+    // edges (a, b) walked with a rolling end point: no index arithmetic, no bounds checks
+    let mut a = last;
+    for &b in poly {
         if (a.y > p.y) != (b.y > p.y) {
             let (lo, hi) = if a.y < b.y { (a, b) } else { (b, a) };
             // p left of the upward edge: the ray to +x crosses it
@@ -1331,6 +1359,7 @@ fn point_in_polygon(p: DVec2, poly: &[DVec2]) -> bool {
                 inside = !inside;
             }
         }
+        a = b;
     }
     inside
 }
