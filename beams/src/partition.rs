@@ -478,11 +478,25 @@ impl Partitioner {
         if a2 < 0.0 {
             self.section.reverse();
         }
-        let area = polygon_area(&self.section);
-        if self.section.len() < 3 || !(area > tol::PARTITION_MERGE_REL) {
+        if self.section.len() < 3 {
             return Err(PartitionError::BadInput("section has zero area".into()));
         }
-        let (smin, smax) = bounds(&self.section);
+        // area (fan from vertex 0, as `polygon_area`) and bounding box in one pass
+        let o = self.section[0];
+        let (mut smin, mut smax) = (o, o);
+        let mut a2n = 0.0;
+        for w in self.section[1..].windows(2) {
+            a2n += (w[0] - o).perp_dot(w[1] - o);
+            smin = smin.min(w[0]);
+            smax = smax.max(w[0]);
+        }
+        let end = self.section[self.section.len() - 1];
+        (smin, smax) = (smin.min(end), smax.max(end));
+        let area = 0.5 * a2n;
+        if !(area > tol::PARTITION_MERGE_REL) {
+            return Err(PartitionError::BadInput("section has zero area".into()));
+        }
+        debug_assert_eq!(area, polygon_area(&self.section));
         Ok(SectionInfo {
             frame,
             area,
