@@ -4,9 +4,12 @@
 //! section; depths are constant per triangle (no depth-flip segments), so "n edges" means
 //! exactly n constraint segments besides the section's border. n = 0 is one triangle covering
 //! the section (the no-edge fast path). Group `partition_edges_in_pixel` returns a fresh
-//! `Partition` per call; `partition_into_edges_in_pixel` reuses one.
+//! `Partition` per call; `partition_into_edges_in_pixel` reuses one. Both take the default
+//! paths: the no-edge fast path for n = 0, the split path (convex cells, no triangulation) for
+//! 1 <= n <= `SPLIT_MAX_LINES`. `partition_general_edges_in_pixel` forces the general path
+//! (arrangement and spade triangulation) with `set_fast_paths(false)`.
 
-use beams::partition::Partitioner;
+use beams::partition::{Partitioner, PathTaken};
 use beams::{Facet, Partition};
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use glam::{DVec2, DVec3};
@@ -64,8 +67,14 @@ fn bench_partition(c: &mut Criterion) {
     for n in [0usize, 1, 2, 4, 8, 16, 64] {
         let facets = crossing_triangles(n, 0x5eed + n as u64);
         let mut part = Partitioner::new();
-        // check once that the input is usable
+        // check once that the input is usable and takes the path described above
         part.partition(&section, &facets).expect("benchmark input");
+        let want = if n == 0 {
+            PathTaken::NoEdge
+        } else {
+            PathTaken::Split
+        };
+        assert_eq!(part.last_path(), want, "{n} edges");
         group.bench_with_input(BenchmarkId::from_parameter(n), &facets, |b, f| {
             b.iter(|| black_box(part.partition(black_box(&section), black_box(f))))
         });
@@ -76,6 +85,22 @@ fn bench_partition(c: &mut Criterion) {
     for n in [0usize, 1, 2, 4, 8, 16, 64] {
         let facets = crossing_triangles(n, 0x5eed + n as u64);
         let mut part = Partitioner::new();
+        let mut out = Partition::default();
+        group.bench_with_input(BenchmarkId::from_parameter(n), &facets, |b, f| {
+            b.iter(|| {
+                part.partition_into(black_box(&section), black_box(f), &mut out)
+                    .expect("benchmark input");
+                black_box(out.regions.len())
+            })
+        });
+    }
+    group.finish();
+    // The general path (arrangement + constrained triangulation) on the same inputs.
+    let mut group = c.benchmark_group("partition_general_edges_in_pixel");
+    for n in [1usize, 4, 16] {
+        let facets = crossing_triangles(n, 0x5eed + n as u64);
+        let mut part = Partitioner::new();
+        part.set_fast_paths(false);
         let mut out = Partition::default();
         group.bench_with_input(BenchmarkId::from_parameter(n), &facets, |b, f| {
             b.iter(|| {
