@@ -1284,10 +1284,7 @@ fn clip_convex(
     poly: &[DVec2],
     orient: f64,
 ) -> Option<(f64, f64)> {
-    let Some(&last) = poly.last() else {
-        return None;
-    };
-    let mut e0 = last;
+    let mut e0 = *poly.last()?;
     for &e1 in poly {
         let edge = (e1 - e0) * orient;
         // inside: f(t) = edge x (p + t d - e0) = f0 + fd t >= 0
