@@ -869,7 +869,7 @@ impl Partitioner {
         section_area_n: f64,
         out: &mut Partition,
     ) -> Result<(), PartitionError> {
-        let mtol = tol::PARTITION_MERGE_REL;
+        let ctol = tol::PARTITION_CUT_REL;
         for k in 0..self.flips.len() {
             let (a, b) = self.flips[k];
             self.lines.push(cut_line(a, b, a, b));
@@ -886,8 +886,12 @@ impl Partitioner {
             bmax,
         });
         // step 2: every line cuts the cells its segment's box overlaps (cells made by this
-        // line are not looked at again: they lie on one side of it)
-        for li in 0..self.lines.len() {
+        // line are not looked at again: they lie on one side of it). n lines make at most
+        // 1 + n + n (n - 1) / 2 cells; rounding cannot make many more, so twice that is a hard
+        // cap (on any doubt the triangulation decides)
+        let nl = self.lines.len();
+        let max_cells = 2 * (1 + nl + nl * nl.saturating_sub(1) / 2);
+        for li in 0..nl {
             let line = self.lines[li];
             let m = self.cells.len();
             for ci in 0..m {
@@ -905,11 +909,14 @@ impl Partitioner {
                     &mut self.right,
                     cell,
                     &line,
-                    mtol,
+                    ctol,
                 ) {
                     self.cells[ci] = a;
                     self.cells.push(b);
                 }
+            }
+            if self.cells.len() > max_cells {
+                return Err(PartitionError::Failed("split path: too many cells".into()));
             }
         }
         // step 3: label each cell, fan it into its region
@@ -1047,7 +1054,7 @@ fn finish(
 fn cut_line(a: DVec2, b: DVec2, p0: DVec2, p1: DVec2) -> CutLine {
     let d = b - a;
     let n = d.perp() / d.length();
-    let pad = DVec2::splat(tol::PARTITION_MERGE_REL);
+    let pad = DVec2::splat(tol::PARTITION_CUT_REL);
     CutLine {
         n,
         c: -n.dot(a),
@@ -1518,7 +1525,7 @@ mod tests {
             bmin: lo,
             bmax: hi,
         };
-        let tol = tol::PARTITION_MERGE_REL;
+        let tol = tol::PARTITION_CUT_REL;
         let (mut side, mut right) = (Vec::new(), Vec::new());
         // the line y = 0.25 + 0.5 x (left of it: above)
         let line = cut_line(v(0.0, 0.25), v(1.0, 0.75), v(0.0, 0.25), v(1.0, 0.75));

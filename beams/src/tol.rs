@@ -204,3 +204,14 @@ pub const BEAM_GROUP_EDGE_PX: f64 = 1e-9;
 /// below `3 eps |nrm|_1 |x - o|_1` (~7e-16 of that product), so 1e-9 never rejects a triangle
 /// that touches a plane, and it is far below any geometric gap that matters.
 pub const SHADOW_TRI_SLACK_REL: f64 = 1e-9;
+
+// ---- partition round 3 ----
+
+/// Split path of the partition (convex cells cut along segment lines): a cell vertex closer
+/// than this (relative to the section's radius, absolute in the normalised frame) to a cutting
+/// line counts as on it and goes to both parts, and a cell is cut only when vertices lie
+/// farther than this on both sides. So no cell thinner than this is made (the slivers that
+/// rounding would otherwise produce around pencils and near-coincident edges), and a skipped
+/// cut moves less than this times the section's diameter of area (< 1e-9 of it). The same
+/// value as `PARTITION_MERGE_REL`, so both paths resolve features down to the same size.
+pub const PARTITION_CUT_REL: f64 = PARTITION_MERGE_REL;
