@@ -316,6 +316,11 @@ impl Partitioner {
                     (b, a)
                 };
                 let range = if convex {
+                    // the edge's line passing beside the section (the common case for the
+                    // edges of a covering facet) is cheaper to see than to clip
+                    if misses_unit_disk(a, b - a, mtol) {
+                        continue;
+                    }
                     clip_convex(a, b - a, 0.0, 1.0, &self.section, 1.0)
                 } else {
                     clip_box(a, b - a, 0.0, 1.0, smin, smax)
@@ -1281,6 +1286,16 @@ fn is_convex(poly: &[DVec2]) -> bool {
     is_convex_oriented(poly, 1.0)
 }
 
+/// The line `p + t d` (`d != 0`) passes farther than `1 + margin` from the origin, so it misses
+/// the normalised section (which lies in the unit disk: the frame's scale is the largest
+/// distance of a section vertex from the centre) by more than `margin`.
+fn misses_unit_disk(p: DVec2, d: DVec2, margin: f64) -> bool {
+    // distance |d x p| / |d| > 1 + margin, squared: no square root
+    let w = d.perp_dot(p);
+    let r = 1.0 + margin;
+    w * w > r * r * d.length_squared()
+}
+
 /// Parameter range of `p + t d`, `t` in `[t0, t1]`, inside the convex polygon `poly` of
 /// orientation `orient` (Cyrus-Beck); `None` if empty.
 fn clip_convex(
@@ -1553,6 +1568,43 @@ mod tests {
             assert!(cut_cell(&mut verts, &mut side, &mut right, whole, &l, tol).is_none());
             assert_eq!(verts.len(), 4);
         }
+    }
+
+    #[test]
+    fn misses_unit_disk_only_when_the_line_clears_the_disk() {
+        let m = 1e-10;
+        // tangent lines (distance 1) and lines within the margin of tangent do not miss
+        assert!(!misses_unit_disk(v(1.0, -5.0), v(0.0, 2.0), m));
+        assert!(!misses_unit_disk(v(-5.0, -1.0 - 5e-11), v(3.0, 0.0), m));
+        assert!(!misses_unit_disk(v(0.3, 0.2), v(1.0, 1.0), m));
+        assert!(misses_unit_disk(v(-5.0, 1.0 + 2e-10), v(3.0, 0.0), m));
+        assert!(misses_unit_disk(v(30.0, -20.0), v(-1.0, 2.5), m));
+        // it agrees with the clip against a polygon inscribed in the unit disk
+        let oct: Vec<DVec2> = (0..8)
+            .map(|k| {
+                let a = k as f64 * std::f64::consts::FRAC_PI_4 + 0.1;
+                v(a.cos(), a.sin())
+            })
+            .collect();
+        let mut s = 99u64;
+        let mut rnd = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64 * 4.0 - 2.0
+        };
+        let mut missed = 0;
+        for _ in 0..4000 {
+            let (p, d) = (v(rnd(), rnd()), v(rnd(), rnd()));
+            if misses_unit_disk(p, d, m) {
+                missed += 1;
+                assert!(
+                    clip_convex(p, d, -1e3, 1e3, &oct, 1.0).is_none(),
+                    "{p:?} {d:?}"
+                );
+            }
+        }
+        assert!(missed > 100, "{missed}");
     }
 
     #[test]
