@@ -916,6 +916,43 @@ proptest! {
     }
 }
 
+/// A star-shaped polygon (usually not convex): `k` vertices at increasing angles around a
+/// centre, each at its own radius.
+fn star_strategy() -> impl Strategy<Value = Facet> {
+    (
+        pt(),
+        prop::collection::vec((0.05..1.0f64, 0.1..1.0f64), 4..9),
+        plane(),
+        0u32..6,
+    )
+        .prop_map(|(c, rays, q, id)| {
+            let total: f64 = rays.iter().map(|r| r.0).sum();
+            let mut ang = 0.0;
+            let verts: Vec<DVec2> = rays
+                .iter()
+                .map(|&(da, r)| {
+                    ang += da / total * std::f64::consts::TAU;
+                    c + v(ang.cos(), ang.sin()) * r
+                })
+                .collect();
+            facet(id, &verts, q)
+        })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    /// Non-convex facets (stars) with random planes: both paths agree and match sampling.
+    #[test]
+    fn star_facets_match_sampling(
+        f in prop::collection::vec(star_strategy(), 1..5),
+        sec in section_strategy(),
+    ) {
+        let p = both_paths(&sec, &f, 1e-9);
+        compare_with_sampling(&p, &sec, &f, 120);
+    }
+}
+
 /// A facet covering the unit square (a big triangle around it), with a random plane.
 fn covering_strategy() -> impl Strategy<Value = Facet> {
     (0.0..std::f64::consts::TAU, plane(), 0u32..6).prop_map(|(a, q, id)| {
