@@ -10,15 +10,19 @@
 //! 2. fast paths (convex section): when no facet edge and no depth-flip line enters the
 //!    section's interior, or one facet covers the section and is in front of all others over
 //!    it, the answer is one region and nothing is triangulated;
-//! 3. otherwise build a segment arrangement ([`crate::arrangement`]) of the section's edges,
+//! 3. split path (convex section, at most [`SPLIT_MAX_LINES`] cutting segments): cut the
+//!    section into convex cells along the lines of the clipped facet edges and depth-flip
+//!    segments (each line cuts only the cells its segment's box overlaps), label every cell at
+//!    one inner point as in step 5 and fan it into triangles; if its checks fail, step 4;
+//! 4. otherwise build a segment arrangement ([`crate::arrangement`]) of the section's edges,
 //!    the facets' edges clipped to the section (internal diagonals between coplanar facets of
 //!    one id left out) and the lines where two facets' depth order flips, clipped to their
 //!    overlap; insert it into a spade constrained Delaunay triangulation with
 //!    `try_add_constraint` (refusals become `Err(Failed)`, never a panic);
-//! 4. every triangle lies wholly inside or outside each facet and has one depth order, so its
-//!    centroid decides its front-most facet (point in polygon with an edge test that is
-//!    bit-identical for two facets sharing an edge: no crack, no double cover);
-//! 5. check that the regions' areas sum to the section's area.
+//! 5. every triangle (or cell) lies wholly inside or outside each facet and has one depth
+//!    order, so its centroid decides its front-most facet (point in polygon with an edge test
+//!    that is bit-identical for two facets sharing an edge: no crack, no double cover);
+//! 6. check that the regions' areas sum to the section's area.
 
 // `!(x > y)` is used on purpose throughout: it is true for NaN, which must be rejected.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -44,8 +48,9 @@ const POINTS_PER_SEGMENT: usize = 64;
 /// The split path is taken (convex sections, fast paths on) when at most this many segments
 /// (clipped facet edges and depth-flip segments) cut the section. n lines in general position
 /// make up to `1 + n + n (n - 1) / 2` cells and each line tests every cell its segment's box
-/// overlaps, so its cost grows like n^3 against the triangulation's ~n^2 log n; the criterion
-/// benchmark (`partition_edges_in_pixel`) puts the crossover above 64 chords of a pixel.
+/// overlaps, so its cost grows like n^3 against the triangulation's ~n^2 log n; at 64 chords
+/// of a pixel (criterion `partition_edges_in_pixel/64`) it still takes 0.27 x the
+/// triangulation's instructions, and 64 keeps its worst case (~2000 cells) small.
 pub const SPLIT_MAX_LINES: usize = 64;
 
 /// Which way the last call of [`Partitioner::partition`] went (for tests and statistics).
@@ -58,7 +63,7 @@ pub enum PathTaken {
     /// One facet covers the section and is in front of all others over it.
     Cover,
     /// Convex section cut by the lines of at most [`SPLIT_MAX_LINES`] segments into convex
-    /// cells, each labelled at its centroid and fanned into triangles; no triangulation.
+    /// cells, each labelled at its vertex average and fanned into triangles; no triangulation.
     Split,
     /// The arrangement and constrained triangulation.
     General,
