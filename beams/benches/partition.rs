@@ -64,7 +64,7 @@ fn bench_partition(c: &mut Criterion) {
         DVec2::new(0.0, 1.0),
     ];
     let mut group = c.benchmark_group("partition_edges_in_pixel");
-    for n in [0usize, 1, 2, 4, 8, 16, 64] {
+    for n in [0usize, 1, 2, 4, 8, 16, 64, 256] {
         let facets = crossing_triangles(n, 0x5eed + n as u64);
         let mut part = Partitioner::new();
         // check once that the input is usable and takes the path described above
@@ -82,7 +82,7 @@ fn bench_partition(c: &mut Criterion) {
     group.finish();
     // The same with a kept `Partition` (`partition_into`: no allocation once warm).
     let mut group = c.benchmark_group("partition_into_edges_in_pixel");
-    for n in [0usize, 1, 2, 4, 8, 16, 64] {
+    for n in [0usize, 1, 2, 4, 8, 16, 64, 256] {
         let facets = crossing_triangles(n, 0x5eed + n as u64);
         let mut part = Partitioner::new();
         let mut out = Partition::default();
@@ -97,7 +97,7 @@ fn bench_partition(c: &mut Criterion) {
     group.finish();
     // The general path (arrangement + constrained triangulation) on the same inputs.
     let mut group = c.benchmark_group("partition_general_edges_in_pixel");
-    for n in [1usize, 4, 16] {
+    for n in [1usize, 4, 16, 64, 256] {
         let facets = crossing_triangles(n, 0x5eed + n as u64);
         let mut part = Partitioner::new();
         part.set_fast_paths(false);

@@ -48,10 +48,13 @@ const POINTS_PER_SEGMENT: usize = 64;
 /// The split path is taken (convex sections, fast paths on) when at most this many segments
 /// (clipped facet edges and depth-flip segments) cut the section. n lines in general position
 /// make up to `1 + n + n (n - 1) / 2` cells and each line tests every cell its segment's box
-/// overlaps, so its cost grows like n^3 against the triangulation's ~n^2 log n; at 64 chords
-/// of a pixel (criterion `partition_edges_in_pixel/64`) it still takes 0.27 x the
-/// triangulation's instructions, and 64 keeps its worst case (~2000 cells) small.
-pub const SPLIT_MAX_LINES: usize = 64;
+/// overlaps, so its cost grows like n^3 against the triangulation's ~n^2 log n; but with 256
+/// chords of a pixel (criterion `partition_*_edges_in_pixel/256`) it still takes 0.7 x the
+/// triangulation's time (64 chords: 0.33 x), and on near-parallel pencils with depth flips
+/// (hundreds of segments, few cells) it is cheap and far more robust: spade refuses
+/// constraints there (`near_parallel_pencils_with_depth_flips`). 256 bounds its worst case
+/// (about 33 k cells).
+pub const SPLIT_MAX_LINES: usize = 256;
 
 /// Which way the last call of [`Partitioner::partition`] went (for tests and statistics).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

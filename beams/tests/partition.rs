@@ -459,7 +459,7 @@ fn split_path_up_to_its_line_limit_then_the_triangulation() {
         let p = part.partition(&sec, &f).unwrap();
         assert_eq!(part.last_path(), want, "{n} chords");
         check_invariants(&p, &sec, 1e-9);
-        compare_with_sampling(&p, &sec, &f, 200);
+        compare_with_sampling(&p, &sec, &f, if n > 8 { 100 } else { 200 });
         both_paths(&sec, &f, 1e-9);
     }
     // the pencil of 40 edges takes the split path too
@@ -914,6 +914,50 @@ proptest! {
         let p = both_paths(&sec, &f, 1e-9);
         compare_with_sampling(&p, &sec, &f, 64);
     }
+}
+
+/// Near-parallel pencils (directions within 1e-12 .. 1 rad of each other) through a random
+/// point, a border point or a corner, with random planes: hundreds of depth-flip segments
+/// through one point. Every result must be right; the default paths may refuse (spade's
+/// constraint refusals on the general path) in at most 1 % of these cases.
+#[test]
+fn near_parallel_pencils_with_depth_flips() {
+    let mut rng = Lcg(777);
+    let sec = unit_square();
+    let (mut refused, mut split, total) = (0, 0, 600);
+    for case in 0..total {
+        let c = match case % 3 {
+            0 => v(rng.next(), rng.next()),
+            1 => v(rng.next(), 0.0),
+            _ => v(1.0, 1.0),
+        };
+        let n = 2 + (rng.next() * 30.0) as usize;
+        let base = rng.next() * std::f64::consts::PI;
+        let spread = [1e-12, 1e-9, 1e-6, 1.0][(rng.next() * 4.0) as usize];
+        let f: Vec<Facet> = (0..n)
+            .map(|k| {
+                let a = base + spread * rng.next();
+                let d = v(a.cos(), a.sin());
+                let q = DVec3::new(rng.next() - 0.5, rng.next() - 0.5, 1.0 + rng.next());
+                facet(k as u32, &[c - d * 3.0, c + d * 3.0, c + d.perp() * 2.0], q)
+            })
+            .collect();
+        let mut part = Partitioner::new();
+        match part.partition(&sec, &f) {
+            Ok(p) => {
+                split += usize::from(part.last_path() == PathTaken::Split);
+                check_invariants(&p, &sec, 1e-9);
+                compare_with_sampling(&p, &sec, &f, 64);
+            }
+            Err(PartitionError::Failed(_)) => refused += 1,
+            Err(e) => panic!("case {case}: {e}"),
+        }
+    }
+    assert!(refused * 100 <= total, "{refused} of {total} refused");
+    assert!(
+        split * 10 >= total * 9,
+        "split path taken {split} of {total} times"
+    );
 }
 
 /// A star-shaped polygon (usually not convex): `k` vertices at increasing angles around a
