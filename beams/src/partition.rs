@@ -10,15 +10,19 @@
 //! 2. fast paths (convex section): when no facet edge and no depth-flip line enters the
 //!    section's interior, or one facet covers the section and is in front of all others over
 //!    it, the answer is one region and nothing is triangulated;
-//! 3. otherwise build a segment arrangement ([`crate::arrangement`]) of the section's edges,
+//! 3. split path (convex section, at most [`SPLIT_MAX_LINES`] cutting segments): cut the
+//!    section into convex cells along the lines of the clipped facet edges and depth-flip
+//!    segments (each line cuts only the cells its segment's box overlaps), label every cell at
+//!    one inner point as in step 5 and fan it into triangles; if its checks fail, step 4;
+//! 4. otherwise build a segment arrangement ([`crate::arrangement`]) of the section's edges,
 //!    the facets' edges clipped to the section (internal diagonals between coplanar facets of
 //!    one id left out) and the lines where two facets' depth order flips, clipped to their
 //!    overlap; insert it into a spade constrained Delaunay triangulation with
 //!    `try_add_constraint` (refusals become `Err(Failed)`, never a panic);
-//! 4. every triangle lies wholly inside or outside each facet and has one depth order, so its
-//!    centroid decides its front-most facet (point in polygon with an edge test that is
-//!    bit-identical for two facets sharing an edge: no crack, no double cover);
-//! 5. check that the regions' areas sum to the section's area.
+//! 5. every triangle (or cell) lies wholly inside or outside each facet and has one depth
+//!    order, so its centroid decides its front-most facet (point in polygon with an edge test
+//!    that is bit-identical for two facets sharing an edge: no crack, no double cover);
+//! 6. check that the regions' areas sum to the section's area.
 
 // `!(x > y)` is used on purpose throughout: it is true for NaN, which must be rejected.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -41,6 +45,17 @@ const MERGE2: f64 = tol::PARTITION_MERGE_REL * tol::PARTITION_MERGE_REL;
 /// memory and time at budget * 64 points).
 const POINTS_PER_SEGMENT: usize = 64;
 
+/// The split path is taken (convex sections, fast paths on) when at most this many segments
+/// (clipped facet edges and depth-flip segments) cut the section. n lines in general position
+/// make up to `1 + n + n (n - 1) / 2` cells and each line tests every cell its segment's box
+/// overlaps, so its cost grows like n^3 against the triangulation's ~n^2 log n; but with 256
+/// chords of a pixel (criterion `partition_*_edges_in_pixel/256`) it still takes 0.7 x the
+/// triangulation's time (64 chords: 0.33 x), and on near-parallel pencils with depth flips
+/// (hundreds of segments, few cells) it is cheap and far more robust: spade refuses
+/// constraints there (`near_parallel_pencils_with_depth_flips`). 256 bounds its worst case
+/// (about 33 k cells).
+pub const SPLIT_MAX_LINES: usize = 256;
+
 /// Which way the last call of [`Partitioner::partition`] went (for tests and statistics).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum PathTaken {
@@ -50,6 +65,9 @@ pub enum PathTaken {
     NoEdge,
     /// One facet covers the section and is in front of all others over it.
     Cover,
+    /// Convex section cut by the lines of at most [`SPLIT_MAX_LINES`] segments into convex
+    /// cells, each labelled at its vertex average and fanned into triangles; no triangulation.
+    Split,
     /// The arrangement and constrained triangulation.
     General,
 }
@@ -67,7 +85,8 @@ struct FacetInfo {
     q: DVec3,
     /// |A| + |B| + |C|: bound of |q| over the unit-radius section.
     qscale: f64,
-    /// Largest q over the section (at one of its vertices; q is affine).
+    /// Largest q over the section (at one of its vertices; q is affine); set by
+    /// `sort_by_qmax` before the depth test, NaN before.
     qmax: f64,
     convex: bool,
     /// +1 counter-clockwise, -1 clockwise.
@@ -78,6 +97,26 @@ struct FacetInfo {
     crosses: bool,
     /// Group representative (a facet index; see `crosses`).
     group: u32,
+}
+
+/// A cutting line of the split path: signed distance `n . p + c` (`|n| = 1`), and the box of
+/// its segment (inflated by the merge tolerance): only cells overlapping the box are cut.
+#[derive(Clone, Copy, Debug)]
+struct CutLine {
+    n: DVec2,
+    c: f64,
+    bmin: DVec2,
+    bmax: DVec2,
+}
+
+/// A convex cell of the split path: vertices `start..start + len` of `cell_verts`
+/// (counter-clockwise) and their bounding box.
+#[derive(Clone, Copy, Debug)]
+struct Cell {
+    start: u32,
+    len: u32,
+    bmin: DVec2,
+    bmax: DVec2,
 }
 
 /// Reusable partition engine: keeps the triangulation and all scratch buffers between calls.
@@ -101,6 +140,16 @@ pub struct Partitioner {
     /// Scratch of `front_most`: (q, facet index) of the facets covering a point.
     cover: Vec<(f64, u32)>,
     handles: Vec<FixedVertexHandle>,
+    /// Depth-flip segments of overlapping facet pairs (normalised frame).
+    flips: Vec<(DVec2, DVec2)>,
+    /// Split path: the cutting lines, the current convex cells and their vertex pool.
+    lines: Vec<CutLine>,
+    cells: Vec<Cell>,
+    cell_verts: Vec<DVec2>,
+    /// Split path scratch: signed distances of one cell's vertices to a line, and the right
+    /// part of a cut cell.
+    side: Vec<f64>,
+    right: Vec<DVec2>,
     /// Triangle buffers of recycled regions (see [`Partitioner::partition_into`]).
     spare: Vec<Vec<[DVec2; 3]>>,
     fast_paths: bool,
@@ -113,16 +162,31 @@ impl Default for Partitioner {
     }
 }
 
-/// The similarity transform to the normalised frame: `X = (x - c) / s`.
+/// The similarity transform to the normalised frame: `X = (x - c) / s` (computed as
+/// `(x - c) * (1 / s)`: one division per call, not two per point).
 #[derive(Clone, Copy, Debug)]
 struct Frame {
     c: DVec2,
     s: f64,
+    inv_s: f64,
+}
+
+/// What [`Partitioner::load_section`] learns about the section.
+#[derive(Clone, Copy, Debug)]
+struct SectionInfo {
+    frame: Frame,
+    /// Area in the normalised frame (positive).
+    area: f64,
+    /// Bounding box in the normalised frame.
+    smin: DVec2,
+    smax: DVec2,
+    /// The caller's section is clockwise (`self.section` is its reverse).
+    reversed: bool,
 }
 
 impl Frame {
     fn to(&self, p: DVec2) -> DVec2 {
-        (p - self.c) / self.s
+        (p - self.c) * self.inv_s
     }
     fn from(&self, p: DVec2) -> DVec2 {
         p * self.s + self.c
@@ -152,6 +216,12 @@ impl Partitioner {
             morton: Vec::new(),
             cover: Vec::new(),
             handles: Vec::new(),
+            flips: Vec::new(),
+            lines: Vec::new(),
+            cells: Vec::new(),
+            cell_verts: Vec::new(),
+            side: Vec::new(),
+            right: Vec::new(),
             spare: Vec::new(),
             fast_paths: true,
             last_path: PathTaken::None,
@@ -215,27 +285,38 @@ impl Partitioner {
         out: &mut Partition,
     ) -> Result<(), PartitionError> {
         self.last_path = PathTaken::None;
-        let frame = self.load_section(section)?;
-        let section_area_n = polygon_area(&self.section);
+        let info = self.load_section(section)?;
+        let (frame, smin, smax) = (info.frame, info.smin, info.smax);
+        let section_area_n = info.area;
         let s2 = frame.s * frame.s;
         let section_area = section_area_n * s2;
         let convex = is_convex(&self.section);
-        self.load_facets(facets, &frame)?;
+        self.load_facets(facets, &frame, smin, smax)?;
         self.find_diagonals();
         let mtol = tol::PARTITION_MERGE_REL;
 
         // Clip every facet edge to the section (convex) or its bounding box.
         self.clipped.clear();
-        let (smin, smax) = bounds(&self.section);
+        self.lines.clear();
         for fi in 0..self.finfo.len() {
             let f = self.finfo[fi];
             let mut crosses = false;
             for k in 0..f.len {
-                if self.diagonal[f.start + k] {
+                if self.diagonal.get(f.start + k) == Some(&true) {
                     continue;
                 }
                 let a = self.fverts[f.start + k];
                 let b = self.fverts[f.start + next(k, f.len)];
+                // box test first: an edge beyond the section's box (by more than the merge
+                // tolerance) cannot leave a piece inside
+                let (elo, ehi) = (a.min(b), a.max(b));
+                if elo.x > smax.x + mtol
+                    || elo.y > smax.y + mtol
+                    || ehi.x < smin.x - mtol
+                    || ehi.y < smin.y - mtol
+                {
+                    continue;
+                }
                 // canonical direction: facets sharing the edge clip it bit-identically
                 let (a, b) = if (a.x, a.y) <= (b.x, b.y) {
                     (a, b)
@@ -243,6 +324,11 @@ impl Partitioner {
                     (b, a)
                 };
                 let range = if convex {
+                    // the edge's line passing beside the section (the common case for the
+                    // edges of a covering facet) is cheaper to see than to clip
+                    if misses_unit_disk(a, b - a, mtol) {
+                        continue;
+                    }
                     clip_convex(a, b - a, 0.0, 1.0, &self.section, 1.0)
                 } else {
                     clip_box(a, b - a, 0.0, 1.0, smin, smax)
@@ -265,6 +351,8 @@ impl Partitioner {
                     }
                 };
                 self.clipped.push((p0, p1, [kind(t0), kind(t1)]));
+                // the split path cuts along the whole edge's line (a, b), not the clipped piece
+                self.lines.push(cut_line(a, b, p0, p1));
             }
             self.finfo[fi].crosses = crosses || !convex;
         }
@@ -284,7 +372,7 @@ impl Partitioner {
         {
             self.last_path = path;
             let mut triangles = self.spare.pop().unwrap_or_default();
-            fan_into(section, &mut triangles);
+            fan_into(section, info.reversed, &mut triangles);
             out.regions.push(Region {
                 id,
                 area: section_area,
@@ -293,33 +381,82 @@ impl Partitioner {
             out.section_area = section_area;
             return Ok(());
         }
+        self.collect_flips(convex, smin, smax);
+        let nseg = self.section.len() + self.clipped.len() + self.flips.len();
+        if nseg > self.max_segments {
+            return Err(PartitionError::TooComplex { segments: nseg });
+        }
+        if convex && self.fast_paths && self.clipped.len() + self.flips.len() <= SPLIT_MAX_LINES {
+            self.last_path = PathTaken::Split;
+            match self.split_path(&frame, section_area_n, out) {
+                Ok(()) => return Ok(()),
+                // on any doubt the triangulation decides
+                Err(_) => self.recycle(out),
+            }
+        }
         self.last_path = PathTaken::General;
-        self.general_path(&frame, convex, section_area_n, smin, smax, out)
+        self.general_path(&frame, convex, section_area_n, out)
+    }
+
+    /// Depth-flip segments of overlapping facet pairs into `self.flips` (stops once the
+    /// segment budget is exceeded).
+    fn collect_flips(&mut self, convex: bool, smin: DVec2, smax: DVec2) {
+        let mtol = tol::PARTITION_MERGE_REL;
+        self.flips.clear();
+        let base = self.section.len() + self.clipped.len();
+        for i in 0..self.finfo.len() {
+            for j in (i + 1)..self.finfo.len() {
+                let (f, g) = (&self.finfo[i], &self.finfo[j]);
+                let bmin = f.bmin.max(g.bmin);
+                let bmax = f.bmax.min(g.bmax);
+                if f.id == g.id
+                    || bmin.x > bmax.x + mtol
+                    || bmin.y > bmax.y + mtol
+                    || coplanar(f, g)
+                {
+                    continue;
+                }
+                if let Some(seg) = self.flip_segment(f, g, convex, smin, smax) {
+                    self.flips.push(seg);
+                }
+                if base + self.flips.len() > self.max_segments {
+                    return;
+                }
+            }
+        }
     }
 
     /// Validate and normalise the section into `self.section` (CCW, no repeated vertices).
-    fn load_section(&mut self, section: &[DVec2]) -> Result<Frame, PartitionError> {
+    fn load_section(&mut self, section: &[DVec2]) -> Result<SectionInfo, PartitionError> {
         if section.len() < 3 {
             return Err(PartitionError::BadInput(
                 "section needs at least 3 vertices".into(),
             ));
         }
-        if !section.iter().all(|p| finite_bounded(*p)) {
+        // pass 1: validity and bounding box
+        let (mut lo, mut hi) = (section[0], section[0]);
+        let mut ok = true;
+        for &p in section {
+            ok &= finite_bounded(p);
+            lo = lo.min(p);
+            hi = hi.max(p);
+        }
+        if !ok {
             return Err(PartitionError::BadInput(
                 "section has non-finite or huge coordinates".into(),
             ));
         }
-        let (lo, hi) = bounds(section);
         let c0 = 0.5 * (lo + hi);
-        // area centroid relative to the box centre
+        // pass 2: area centroid relative to the box centre
         let mut a2 = 0.0;
         let mut cen = DVec2::ZERO;
-        for k in 0..section.len() {
-            let p = section[k] - c0;
-            let q = section[next(k, section.len())] - c0;
+        let mut p = section[section.len() - 1] - c0;
+        for &x in section {
+            let q = x - c0;
             let w = p.perp_dot(q);
             a2 += w;
             cen += (p + q) * w;
+            p = q;
         }
         if !(a2.abs() > 0.0) {
             return Err(PartitionError::BadInput("section has zero area".into()));
@@ -327,12 +464,14 @@ impl Partitioner {
         let c = c0 + cen / (3.0 * a2);
         let s = section
             .iter()
-            .map(|p| (*p - c).length())
-            .fold(0.0, f64::max);
-        if !(s > 0.0 && s.is_finite() && finite_bounded(c)) {
+            .map(|p| (*p - c).length_squared())
+            .fold(0.0, f64::max)
+            .sqrt();
+        let inv_s = 1.0 / s;
+        if !(s > 0.0 && s.is_finite() && inv_s.is_finite() && finite_bounded(c)) {
             return Err(PartitionError::BadInput("section is degenerate".into()));
         }
-        let frame = Frame { c, s };
+        let frame = Frame { c, s, inv_s };
         self.section.clear();
         for p in section {
             let q = frame.to(*p);
@@ -352,43 +491,71 @@ impl Partitioner {
         if a2 < 0.0 {
             self.section.reverse();
         }
-        let area = polygon_area(&self.section);
-        if self.section.len() < 3 || !(area > tol::PARTITION_MERGE_REL) {
+        if self.section.len() < 3 {
             return Err(PartitionError::BadInput("section has zero area".into()));
         }
-        Ok(frame)
+        // area (fan from vertex 0, as `polygon_area`) and bounding box in one pass
+        let o = self.section[0];
+        let (mut smin, mut smax) = (o, o);
+        let mut a2n = 0.0;
+        for w in self.section[1..].windows(2) {
+            a2n += (w[0] - o).perp_dot(w[1] - o);
+            smin = smin.min(w[0]);
+            smax = smax.max(w[0]);
+        }
+        let end = self.section[self.section.len() - 1];
+        (smin, smax) = (smin.min(end), smax.max(end));
+        let area = 0.5 * a2n;
+        if !(area > tol::PARTITION_MERGE_REL) {
+            return Err(PartitionError::BadInput("section has zero area".into()));
+        }
+        debug_assert_eq!(area, polygon_area(&self.section));
+        Ok(SectionInfo {
+            frame,
+            area,
+            smin,
+            smax,
+            reversed: a2 < 0.0,
+        })
     }
 
     /// Validate all facets and normalise those that can touch the section.
-    fn load_facets(&mut self, facets: &[Facet], frame: &Frame) -> Result<(), PartitionError> {
+    fn load_facets(
+        &mut self,
+        facets: &[Facet],
+        frame: &Frame,
+        smin: DVec2,
+        smax: DVec2,
+    ) -> Result<(), PartitionError> {
         self.fverts.clear();
         self.finfo.clear();
-        let (smin, smax) = bounds(&self.section);
         let mtol = tol::PARTITION_MERGE_REL;
+        let max = tol::PARTITION_MAX_COORD;
         for f in facets {
             let q = f.inv_depth;
-            let ok = q.is_finite()
-                && q.abs().max_element() <= tol::PARTITION_MAX_COORD
-                && f.verts.iter().all(|p| finite_bounded(*p));
+            // one pass: validate, normalise and bound the vertices
+            let mut ok = q.x.abs() <= max && q.y.abs() <= max && q.z.abs() <= max;
+            let start = self.fverts.len();
+            let mut bmin = DVec2::splat(f64::INFINITY);
+            let mut bmax = DVec2::splat(f64::NEG_INFINITY);
+            for &p in &f.verts {
+                ok &= finite_bounded(p);
+                let v = frame.to(p);
+                bmin = bmin.min(v);
+                bmax = bmax.max(v);
+                self.fverts.push(v);
+            }
             if !ok {
                 return Err(PartitionError::BadInput(format!(
                     "facet {} has non-finite or huge values",
                     f.id
                 )));
             }
-            if f.verts.len() < 3 {
+            let len = f.verts.len();
+            if len < 3 {
+                self.fverts.truncate(start);
                 continue;
             }
-            let start = self.fverts.len();
-            let mut bmin = DVec2::splat(f64::INFINITY);
-            let mut bmax = DVec2::splat(f64::NEG_INFINITY);
-            for p in &f.verts {
-                let v = frame.to(*p);
-                bmin = bmin.min(v);
-                bmax = bmax.max(v);
-                self.fverts.push(v);
-            }
-            let len = f.verts.len();
             let overlaps = bmin.x <= smax.x + mtol
                 && bmin.y <= smax.y + mtol
                 && bmax.x >= smin.x - mtol
@@ -420,7 +587,8 @@ impl Partitioner {
                 )));
             }
             let orient = if area > 0.0 { 1.0 } else { -1.0 };
-            let convex = is_convex_oriented(&self.fverts[start..], orient);
+            // every turn of a triangle is twice its signed area: always convex
+            let convex = len == 3 || is_convex_oriented(&self.fverts[start..], orient);
             self.finfo.push(FacetInfo {
                 id: f.id,
                 start,
@@ -429,11 +597,7 @@ impl Partitioner {
                 bmax,
                 q: qn,
                 qscale,
-                qmax: self
-                    .section
-                    .iter()
-                    .map(|p| qn.x * p.x + qn.y * p.y + qn.z)
-                    .fold(f64::NEG_INFINITY, f64::max),
+                qmax: f64::NAN, // set by `sort_by_qmax`: only the depth test needs it
                 convex,
                 orient,
                 crosses: false,
@@ -444,9 +608,9 @@ impl Partitioner {
     }
 
     /// Mark edges shared by two coplanar facets of one id lying on opposite sides of it.
+    /// `self.diagonal` stays empty when there can be none (read it with `get`).
     fn find_diagonals(&mut self) {
         self.diagonal.clear();
-        self.diagonal.resize(self.fverts.len(), false);
         if self.finfo.len() < 2 {
             return;
         }
@@ -460,6 +624,7 @@ impl Partitioner {
         {
             return;
         }
+        self.diagonal.resize(self.fverts.len(), false);
         self.edge_keys.clear();
         for (fi, f) in self.finfo.iter().enumerate() {
             for k in 0..f.len {
@@ -570,8 +735,6 @@ impl Partitioner {
         frame: &Frame,
         convex: bool,
         section_area_n: f64,
-        smin: DVec2,
-        smax: DVec2,
         out: &mut Partition,
     ) -> Result<(), PartitionError> {
         let mtol = tol::PARTITION_MERGE_REL;
@@ -588,30 +751,10 @@ impl Partitioner {
         for &(a, b, kinds) in &self.clipped {
             self.arr.add_segment(a, b, kinds, false);
         }
-        // depth-flip segments of overlapping facet pairs
-        for i in 0..self.finfo.len() {
-            for j in (i + 1)..self.finfo.len() {
-                let (f, g) = (self.finfo[i], self.finfo[j]);
-                if f.id == g.id || coplanar(&f, &g) {
-                    continue;
-                }
-                let bmin = f.bmin.max(g.bmin);
-                let bmax = f.bmax.min(g.bmax);
-                if bmin.x > bmax.x + mtol || bmin.y > bmax.y + mtol {
-                    continue;
-                }
-                if let Some((a, b)) = self.flip_segment(&f, &g, convex, smin, smax) {
-                    self.arr.add_segment(a, b, [PointKind::Crossing; 2], false);
-                }
-                if self.arr.num_segments() > self.max_segments {
-                    break;
-                }
-            }
+        for &(a, b) in &self.flips {
+            self.arr.add_segment(a, b, [PointKind::Crossing; 2], false);
         }
         let nseg = self.arr.num_segments();
-        if nseg > self.max_segments {
-            return Err(PartitionError::TooComplex { segments: nseg });
-        }
         let max_points = self.max_segments.saturating_mul(POINTS_PER_SEGMENT);
         self.arr.build(mtol, max_points).map_err(|e| match e {
             ArrangementError::TooManyPoints(_) => PartitionError::TooComplex { segments: nseg },
@@ -661,11 +804,7 @@ impl Partitioner {
         }
 
         // Classify every triangle by its centroid; facets scanned front to back.
-        self.by_qmax.clear();
-        self.by_qmax.extend(0..self.finfo.len() as u32);
-        let finfo = &self.finfo;
-        self.by_qmax
-            .sort_unstable_by(|&a, &b| finfo[b as usize].qmax.total_cmp(&finfo[a as usize].qmax));
+        self.sort_by_qmax();
         let regions = &mut out.regions;
         debug_assert!(regions.is_empty());
         let s2 = frame.s * frame.s;
@@ -709,14 +848,143 @@ impl Partitioner {
                 r.triangles.push(tri);
             }
         }
-        if !((total - section_area_n).abs() <= tol::PARTITION_AREA_REL * section_area_n) {
-            return Err(PartitionError::Failed(format!(
-                "area not conserved: {total} vs {section_area_n} (normalised)"
-            )));
+        finish(out, total, section_area_n, s2)
+    }
+
+    /// Set every facet's `qmax` and list the facet indices by decreasing `qmax` in
+    /// `self.by_qmax` (the depth test's scan order).
+    fn sort_by_qmax(&mut self) {
+        for f in self.finfo.iter_mut() {
+            let q = f.q;
+            f.qmax = self
+                .section
+                .iter()
+                .map(|p| q.x * p.x + q.y * p.y + q.z)
+                .fold(f64::NEG_INFINITY, f64::max);
         }
-        regions.sort_by_key(|r| r.id);
-        out.section_area = section_area_n * s2;
-        Ok(())
+        self.by_qmax.clear();
+        self.by_qmax.extend(0..self.finfo.len() as u32);
+        let finfo = &self.finfo;
+        self.by_qmax
+            .sort_unstable_by(|&a, &b| finfo[b as usize].qmax.total_cmp(&finfo[a as usize].qmax));
+    }
+
+    /// Split path (convex section): cut the section into convex cells along the lines of the
+    /// clipped facet edges (already in `self.lines`) and of the depth-flip segments, then label
+    /// each cell at its vertex average and fan it into triangles.
+    ///
+    /// Why it is exact: a line only cuts the cells its segment's box overlaps, and afterwards no
+    /// cell's interior meets that segment; so no facet edge and no depth-flip segment crosses a
+    /// final cell, and each cell lies wholly inside or outside every facet with one depth order.
+    fn split_path(
+        &mut self,
+        frame: &Frame,
+        section_area_n: f64,
+        out: &mut Partition,
+    ) -> Result<(), PartitionError> {
+        let ctol = tol::PARTITION_CUT_REL;
+        for k in 0..self.flips.len() {
+            let (a, b) = self.flips[k];
+            self.lines.push(cut_line(a, b, a, b));
+        }
+        // step 1: one cell, the section
+        self.cells.clear();
+        self.cell_verts.clear();
+        self.cell_verts.extend_from_slice(&self.section);
+        let (bmin, bmax) = bounds(&self.section);
+        self.cells.push(Cell {
+            start: 0,
+            len: self.section.len() as u32,
+            bmin,
+            bmax,
+        });
+        // step 2: every line cuts the cells its segment's box overlaps (cells made by this
+        // line are not looked at again: they lie on one side of it). n lines make at most
+        // 1 + n + n (n - 1) / 2 cells; rounding cannot make many more, so twice that is a hard
+        // cap (on any doubt the triangulation decides)
+        let nl = self.lines.len();
+        let max_cells = 2 * (1 + nl + nl * nl.saturating_sub(1) / 2);
+        for li in 0..nl {
+            let line = self.lines[li];
+            let m = self.cells.len();
+            for ci in 0..m {
+                let cell = self.cells[ci];
+                if cell.bmax.x < line.bmin.x
+                    || cell.bmin.x > line.bmax.x
+                    || cell.bmax.y < line.bmin.y
+                    || cell.bmin.y > line.bmax.y
+                {
+                    continue;
+                }
+                if let Some((a, b)) = cut_cell(
+                    &mut self.cell_verts,
+                    &mut self.side,
+                    &mut self.right,
+                    cell,
+                    &line,
+                    ctol,
+                ) {
+                    self.cells[ci] = a;
+                    self.cells.push(b);
+                }
+            }
+            if self.cells.len() > max_cells {
+                return Err(PartitionError::Failed("split path: too many cells".into()));
+            }
+        }
+        // step 3: label each cell, fan it into its region
+        self.sort_by_qmax();
+        let regions = &mut out.regions;
+        debug_assert!(regions.is_empty());
+        let s2 = frame.s * frame.s;
+        let mut total = 0.0;
+        for cell in &self.cells {
+            let vs = &self.cell_verts[cell.start as usize..(cell.start + cell.len) as usize];
+            let o = vs[0];
+            let mut a2 = 0.0;
+            let mut sum = o;
+            for k in 1..vs.len() - 1 {
+                a2 += (vs[k] - o).perp_dot(vs[k + 1] - o);
+                sum += vs[k];
+            }
+            sum += vs[vs.len() - 1];
+            if !(a2 > 0.0) {
+                continue;
+            }
+            let cen = sum / vs.len() as f64;
+            let id = front_most(
+                &self.finfo,
+                &self.by_qmax,
+                &self.fverts,
+                &mut self.cover,
+                cen,
+            );
+            total += 0.5 * a2;
+            let r = match regions.iter().position(|r| r.id == id) {
+                Some(k) => &mut regions[k],
+                None => {
+                    regions.push(Region {
+                        id,
+                        area: 0.0,
+                        triangles: self.spare.pop().unwrap_or_default(),
+                    });
+                    regions.last_mut().unwrap()
+                }
+            };
+            r.area += 0.5 * a2 * s2;
+            let t0 = frame.from(o);
+            let mut prev = frame.from(vs[1]);
+            for &p in &vs[2..] {
+                let cur = frame.from(p);
+                // collinear vertices give empty fan triangles; rounding slivers can turn
+                // clockwise in the caller's coordinates: counted in the area, not reported
+                if (prev - t0).perp_dot(cur - t0) > 0.0 {
+                    r.triangles.push([t0, prev, cur]);
+                }
+                prev = cur;
+            }
+        }
+        finish(out, total, section_area_n, s2)
     }
 
     /// The segment of the line `q_f = q_g` inside the section and both facets (facets that are
@@ -777,6 +1045,112 @@ fn morton(p: DVec2) -> u64 {
     spread(quant(p.x)) | (spread(quant(p.y)) << 1)
 }
 
+/// Check the regions' areas (normalised `total` against the section's), sort them, set the
+/// section area.
+fn finish(
+    out: &mut Partition,
+    total: f64,
+    section_area_n: f64,
+    s2: f64,
+) -> Result<(), PartitionError> {
+    if !((total - section_area_n).abs() <= tol::PARTITION_AREA_REL * section_area_n) {
+        return Err(PartitionError::Failed(format!(
+            "area not conserved: {total} vs {section_area_n} (normalised)"
+        )));
+    }
+    out.regions.sort_by_key(|r| r.id);
+    out.section_area = section_area_n * s2;
+    Ok(())
+}
+
+/// The cutting line through `a` and `b` (distinct), for the segment `p0 p1` on it.
+fn cut_line(a: DVec2, b: DVec2, p0: DVec2, p1: DVec2) -> CutLine {
+    let d = b - a;
+    let n = d.perp() / d.length();
+    let pad = DVec2::splat(tol::PARTITION_CUT_REL);
+    CutLine {
+        n,
+        c: -n.dot(a),
+        bmin: p0.min(p1) - pad,
+        bmax: p0.max(p1) + pad,
+    }
+}
+
+/// Cut a convex cell by a line into the part on its left (`n . p + c >= 0`) and the part on
+/// its right, appended to `verts`; `None` unless vertices lie farther than `tol` on both sides
+/// (a vertex within `tol` of the line goes to both parts, so no sliver thinner than `tol` is
+/// made). The crossing point of an edge is computed from its end points in a canonical order,
+/// so the two cells sharing an edge get the same point. `side` and `right` are scratch.
+fn cut_cell(
+    verts: &mut Vec<DVec2>,
+    side: &mut Vec<f64>,
+    right: &mut Vec<DVec2>,
+    cell: Cell,
+    line: &CutLine,
+    tol: f64,
+) -> Option<(Cell, Cell)> {
+    let (start, len) = (cell.start as usize, cell.len as usize);
+    // step 1: signed distances
+    side.clear();
+    let (mut pos, mut neg) = (false, false);
+    for p in &verts[start..start + len] {
+        let s = line.n.dot(*p) + line.c;
+        pos |= s > tol;
+        neg |= s < -tol;
+        side.push(s);
+    }
+    if !(pos && neg) {
+        return None;
+    }
+    // step 2: one walk around the cell; the left part goes to `verts`, the right to `right`
+    right.clear();
+    let first = verts.len();
+    let (mut llo, mut lhi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+    let (mut rlo, mut rhi) = (llo, lhi);
+    let mut p = verts[start];
+    let mut s = side[0];
+    for k in 0..len {
+        let k1 = next(k, len);
+        let (q, t) = (verts[start + k1], side[k1]);
+        if s >= -tol {
+            verts.push(p);
+            (llo, lhi) = (llo.min(p), lhi.max(p));
+        }
+        if s <= tol {
+            right.push(p);
+            (rlo, rhi) = (rlo.min(p), rhi.max(p));
+        }
+        if (s > tol && t < -tol) || (s < -tol && t > tol) {
+            let x = if (p.x, p.y) <= (q.x, q.y) {
+                p + (q - p) * (s / (s - t))
+            } else {
+                q + (p - q) * (t / (t - s))
+            };
+            verts.push(x);
+            right.push(x);
+            (llo, lhi) = (llo.min(x), lhi.max(x));
+            (rlo, rhi) = (rlo.min(x), rhi.max(x));
+        }
+        (p, s) = (q, t);
+    }
+    let mid = verts.len();
+    verts.extend_from_slice(right);
+    let left = Cell {
+        start: first as u32,
+        len: (mid - first) as u32,
+        bmin: llo,
+        bmax: lhi,
+    };
+    let right = Cell {
+        start: mid as u32,
+        len: (verts.len() - mid) as u32,
+        bmin: rlo,
+        bmax: rhi,
+    };
+    debug_assert!(left.len >= 3 && right.len >= 3);
+    Some((left, right))
+}
+
 /// Front-most id at `p`: largest inverse depth; ties within the depth tolerance go to the
 /// lowest id. `by_qmax` lists facet indices by decreasing `qmax`; `cover` is scratch.
 fn front_most(
@@ -822,8 +1196,9 @@ fn covers_point(f: &FacetInfo, p: DVec2, fverts: &[DVec2]) -> bool {
         && point_in_polygon(p, &fverts[f.start..f.start + f.len])
 }
 
+/// Finite and within [`tol::PARTITION_MAX_COORD`] (false for NaN: comparisons with NaN fail).
 fn finite_bounded(p: DVec2) -> bool {
-    p.is_finite() && p.abs().max_element() <= tol::PARTITION_MAX_COORD
+    p.x.abs() <= tol::PARTITION_MAX_COORD && p.y.abs() <= tol::PARTITION_MAX_COORD
 }
 
 /// Two facets have equal inverse depth over the whole unit-radius section (within tolerance).
@@ -881,8 +1256,8 @@ fn polygon_area(poly: &[DVec2]) -> f64 {
     }
     let o = poly[0];
     let mut a2 = 0.0;
-    for k in 1..n - 1 {
-        a2 += (poly[k] - o).perp_dot(poly[k + 1] - o);
+    for w in poly[1..].windows(2) {
+        a2 += (w[0] - o).perp_dot(w[1] - o);
     }
     0.5 * a2
 }
@@ -897,21 +1272,36 @@ fn bounds(poly: &[DVec2]) -> (DVec2, DVec2) {
 /// Convex with orientation `orient` (+1 CCW, -1 CW); collinear vertices allowed.
 fn is_convex_oriented(poly: &[DVec2], orient: f64) -> bool {
     let n = poly.len();
-    for k in 0..n {
-        let (k1, k2) = (next(k, n), next(next(k, n), n));
-        let e0 = poly[k1] - poly[k];
-        let e1 = poly[k2] - poly[k1];
-        let c = e0.perp_dot(e1) * orient;
-        // c < -tol |e0| |e1| without square roots
-        if c < 0.0 && c * c > MERGE2 * e0.length_squared() * e1.length_squared() {
+    if n < 3 {
+        return true;
+    }
+    // the turn at each vertex, from the edge into it to the edge out of it
+    let mut b = poly[n - 1];
+    let mut e0 = b - poly[n - 2];
+    for &c in poly {
+        let e1 = c - b;
+        let turn = e0.perp_dot(e1) * orient;
+        // turn < -tol |e0| |e1| without square roots
+        if turn < 0.0 && turn * turn > MERGE2 * e0.length_squared() * e1.length_squared() {
             return false;
         }
+        (b, e0) = (c, e1);
     }
     true
 }
 
 fn is_convex(poly: &[DVec2]) -> bool {
     is_convex_oriented(poly, 1.0)
+}
+
+/// The line `p + t d` (`d != 0`) passes farther than `1 + margin` from the origin, so it misses
+/// the normalised section (which lies in the unit disk: the frame's scale is the largest
+/// distance of a section vertex from the centre) by more than `margin`.
+fn misses_unit_disk(p: DVec2, d: DVec2, margin: f64) -> bool {
+    // distance |d x p| / |d| > 1 + margin, squared: no square root
+    let w = d.perp_dot(p);
+    let r = 1.0 + margin;
+    w * w > r * r * d.length_squared()
 }
 
 /// Parameter range of `p + t d`, `t` in `[t0, t1]`, inside the convex polygon `poly` of
@@ -924,28 +1314,26 @@ fn clip_convex(
     poly: &[DVec2],
     orient: f64,
 ) -> Option<(f64, f64)> {
-    let n = poly.len();
-    for k in 0..n {
-        let e0 = poly[k];
-        let edge = (poly[next(k, n)] - e0) * orient;
-        // inside: edge x (x - e0) >= 0
+    let mut e0 = *poly.last()?;
+    for &e1 in poly {
+        let edge = (e1 - e0) * orient;
+        // inside: f(t) = edge x (p + t d - e0) = f0 + fd t >= 0
         let f0 = edge.perp_dot(p - e0);
         let fd = edge.perp_dot(d);
-        if fd == 0.0 {
-            if f0 < 0.0 {
-                return None;
-            }
-        } else {
-            let t = -f0 / fd;
-            if fd > 0.0 {
-                t0 = t0.max(t);
-            } else {
-                t1 = t1.min(t);
-            }
+        // divide only where an end of the current range is outside (f is affine in t)
+        let (g0, g1) = (f0 + fd * t0, f0 + fd * t1);
+        if g0 < 0.0 && g1 < 0.0 {
+            return None;
+        }
+        if g0 < 0.0 {
+            t0 = t0.max(-f0 / fd); // fd > 0 here
+        } else if g1 < 0.0 {
+            t1 = t1.min(-f0 / fd); // fd < 0 here
         }
         if !(t0 <= t1) {
             return None;
         }
+        e0 = e1;
     }
     Some((t0, t1))
 }
@@ -979,24 +1367,32 @@ fn clip_box(
 
 /// `p` is inside the CCW convex polygon by more than `margin` from every edge line.
 fn inside_convex_by(p: DVec2, poly: &[DVec2], margin: f64) -> bool {
-    let n = poly.len();
-    (0..n).all(|k| {
-        let e0 = poly[k];
-        let edge = poly[next(k, n)] - e0;
+    let Some(&last) = poly.last() else {
+        return false;
+    };
+    let mut e0 = last;
+    for &e1 in poly {
+        let edge = e1 - e0;
         let c = edge.perp_dot(p - e0);
         // c > margin |edge| without a square root
-        c > 0.0 && c * c > margin * margin * edge.length_squared()
-    })
+        if !(c > 0.0 && c * c > margin * margin * edge.length_squared()) {
+            return false;
+        }
+        e0 = e1;
+    }
+    true
 }
 
 /// Even-odd point in polygon. The edge test orders each edge's end points by y before
 /// computing, so two polygons sharing an edge (in either direction) decide it identically.
 fn point_in_polygon(p: DVec2, poly: &[DVec2]) -> bool {
-    let n = poly.len();
+    let Some(&last) = poly.last() else {
+        return false;
+    };
     let mut inside = false;
-    for k in 0..n {
-        let a = poly[k];
-        let b = poly[next(k, n)];
+    // edges (a, b) walked with a rolling end point: no index arithmetic, no bounds checks
+    let mut a = last;
+    for &b in poly {
         if (a.y > p.y) != (b.y > p.y) {
             let (lo, hi) = if a.y < b.y { (a, b) } else { (b, a) };
             // p left of the upward edge: the ray to +x crosses it
@@ -1004,14 +1400,15 @@ fn point_in_polygon(p: DVec2, poly: &[DVec2]) -> bool {
                 inside = !inside;
             }
         }
+        a = b;
     }
     inside
 }
 
-/// Fan triangulation of a convex section in the caller's coordinates, counter-clockwise.
-fn fan_into(section: &[DVec2], tris: &mut Vec<[DVec2; 3]>) {
+/// Fan triangulation of a convex section in the caller's coordinates, counter-clockwise
+/// (`rev`: the section is clockwise).
+fn fan_into(section: &[DVec2], rev: bool, tris: &mut Vec<[DVec2; 3]>) {
     let n = section.len();
-    let rev = polygon_area(section) < 0.0;
     let at = |k: usize| if rev { section[n - 1 - k] } else { section[k] };
     tris.clear();
     for k in 1..n.saturating_sub(1) {
@@ -1137,6 +1534,87 @@ mod tests {
         assert!(clip_convex(v(-1.0, 2.0), v(3.0, 0.0), 0.0, 1.0, &sq, 1.0).is_none());
     }
 
+    fn cell_of(verts: &[DVec2], c: Cell) -> Vec<DVec2> {
+        verts[c.start as usize..(c.start + c.len) as usize].to_vec()
+    }
+
+    #[test]
+    fn cut_cell_splits_a_square_exactly_and_leaves_touching_lines_alone() {
+        let sq = unit_square();
+        let (lo, hi) = bounds(&sq);
+        let whole = Cell {
+            start: 0,
+            len: 4,
+            bmin: lo,
+            bmax: hi,
+        };
+        let tol = tol::PARTITION_CUT_REL;
+        let (mut side, mut right) = (Vec::new(), Vec::new());
+        // the line y = 0.25 + 0.5 x (left of it: above)
+        let line = cut_line(v(0.0, 0.25), v(1.0, 0.75), v(0.0, 0.25), v(1.0, 0.75));
+        let mut verts = sq.clone();
+        let (a, b) = cut_cell(&mut verts, &mut side, &mut right, whole, &line, tol).unwrap();
+        let (pa, pb) = (cell_of(&verts, a), cell_of(&verts, b));
+        assert!((polygon_area(&pa) - 0.5).abs() < 1e-15, "{pa:?}");
+        assert!((polygon_area(&pb) - 0.5).abs() < 1e-15, "{pb:?}");
+        assert!(pa.iter().all(|p| p.y >= 0.25 + 0.5 * p.x - 1e-15));
+        assert!(pb.iter().all(|p| p.y <= 0.25 + 0.5 * p.x + 1e-15));
+        assert_eq!((a.bmin, a.bmax), bounds(&pa));
+        // through two opposite corners: both parts are triangles sharing the corners
+        let diag = cut_line(v(0.0, 0.0), v(1.0, 1.0), v(0.0, 0.0), v(1.0, 1.0));
+        let mut verts = sq.clone();
+        let (a, b) = cut_cell(&mut verts, &mut side, &mut right, whole, &diag, tol).unwrap();
+        assert_eq!((a.len, b.len), (3, 3));
+        // along an edge, through one corner only, or within tol of a corner: no cut
+        for (p, q) in [
+            (v(0.0, 0.0), v(1.0, 0.0)),
+            (v(1.0, 0.0), v(2.0, 1.0)),
+            (v(-1.0, 1.0 - 0.5 * tol), v(1.0, -1.0 - 0.5 * tol)),
+        ] {
+            let l = cut_line(p, q, p, q);
+            let mut verts = sq.clone();
+            assert!(cut_cell(&mut verts, &mut side, &mut right, whole, &l, tol).is_none());
+            assert_eq!(verts.len(), 4);
+        }
+    }
+
+    #[test]
+    fn misses_unit_disk_only_when_the_line_clears_the_disk() {
+        let m = 1e-10;
+        // tangent lines (distance 1) and lines within the margin of tangent do not miss
+        assert!(!misses_unit_disk(v(1.0, -5.0), v(0.0, 2.0), m));
+        assert!(!misses_unit_disk(v(-5.0, -1.0 - 5e-11), v(3.0, 0.0), m));
+        assert!(!misses_unit_disk(v(0.3, 0.2), v(1.0, 1.0), m));
+        assert!(misses_unit_disk(v(-5.0, 1.0 + 2e-10), v(3.0, 0.0), m));
+        assert!(misses_unit_disk(v(30.0, -20.0), v(-1.0, 2.5), m));
+        // it agrees with the clip against a polygon inscribed in the unit disk
+        let oct: Vec<DVec2> = (0..8)
+            .map(|k| {
+                let a = k as f64 * std::f64::consts::FRAC_PI_4 + 0.1;
+                v(a.cos(), a.sin())
+            })
+            .collect();
+        let mut s = 99u64;
+        let mut rnd = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64 * 4.0 - 2.0
+        };
+        let mut missed = 0;
+        for _ in 0..4000 {
+            let (p, d) = (v(rnd(), rnd()), v(rnd(), rnd()));
+            if misses_unit_disk(p, d, m) {
+                missed += 1;
+                assert!(
+                    clip_convex(p, d, -1e3, 1e3, &oct, 1.0).is_none(),
+                    "{p:?} {d:?}"
+                );
+            }
+        }
+        assert!(missed > 100, "{missed}");
+    }
+
     #[test]
     fn morton_interleaves_bits() {
         assert_eq!(morton(v(-1.0, -1.0)), 0);
@@ -1189,12 +1667,12 @@ mod tests {
     }
 
     #[test]
-    fn depth_flip_of_covering_facets_takes_the_general_path() {
+    fn depth_flip_of_covering_facets_takes_the_split_path() {
         let cover = [v(-5.0, -5.0), v(5.0, -5.0), v(0.0, 9.0)];
         let a = facet(1, &cover, DVec3::new(1.0, 0.0, 1.0)); // q = x + 1
         let b = facet(2, &cover, DVec3::new(-1.0, 0.0, 2.0)); // q = 2 - x
         let (p, path) = both(&unit_square(), &[a, b]);
-        assert_eq!(path, PathTaken::General);
+        assert_eq!(path, PathTaken::Split);
         let ar = areas(&p);
         assert_eq!(ar.len(), 2);
         assert!(
@@ -1222,7 +1700,7 @@ mod tests {
             ),
         ];
         let (p, path) = both(&unit_square(), &f);
-        assert_eq!(path, PathTaken::General);
+        assert_eq!(path, PathTaken::Split);
         let hex = polygon_area(&[pa, pb, pc]);
         let ar = areas(&p);
         assert!(
