@@ -33,7 +33,7 @@ use beams::beam::{Beam, Frame};
 use beams::clip::project_polygon;
 use beams::cull::BeamCuller;
 use beams::partition::Partitioner;
-use beams::{Facet, tol};
+use beams::{Facet, Partition, tol};
 use glam::{DVec2, DVec3};
 use rayon::prelude::*;
 
@@ -125,6 +125,7 @@ struct Work {
     gather: Gather,
     facets: Vec<Facet>,
     partitioner: Partitioner,
+    part: Partition,
     scratch: Scratch,
     /// Exact point-light shadows: shadow facets, and per section the lights that see all of
     /// it (`mask`), the partly lit ones (`parts`: light, range of `lit`) and lit triangles.
@@ -142,6 +143,7 @@ impl Work {
             gather: Gather::new(tris),
             facets: Vec::new(),
             partitioner: Partitioner::new(),
+            part: Partition::default(),
             scratch: Scratch::default(),
             ps: PointShadows::default(),
             mask: Vec::new(),
@@ -662,8 +664,14 @@ impl Square<'_, '_> {
                 .map(|&k| self.facets[k as usize].clone())
                 .collect();
             self.stats.partitions += 1;
-            match self.work.partitioner.partition(&section, &local) {
-                Ok(part) => {
+            // The kept result buffers (no allocation once warm); put back below.
+            let mut part = std::mem::take(&mut self.work.part);
+            let res = self
+                .work
+                .partitioner
+                .partition_into(&section, &local, &mut part);
+            match res {
+                Ok(()) => {
                     let (mut l, mut f) = (DVec3::ZERO, 0.0);
                     // One generator for the pixel: its regions draw independent light samples.
                     let mut rng = Rng::for_pixel(self.ctx.opts.seed, i, j, Purpose::Other);
@@ -681,6 +689,7 @@ impl Square<'_, '_> {
                 }
                 Err(_) => fall_back = true,
             }
+            self.work.part = part;
         }
         if fall_back {
             self.stats.fallbacks += 1;
