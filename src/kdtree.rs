@@ -77,8 +77,14 @@ pub struct KdParams {
 pub const KD_TRAVERSAL_COST: f64 = 15.0;
 /// SAH intersection cost (see [`KD_TRAVERSAL_COST`]).
 pub const KD_INTERSECTION_COST: f64 = 20.0;
-/// SAH cost factor for a split with an empty child (see [`KD_TRAVERSAL_COST`]).
-pub const KD_EMPTY_BONUS: f64 = 0.8;
+/// SAH cost factor for a split with an empty child: 1.0, i.e. no bonus (round 3; was 0.8).
+/// With 0.8 any split cutting off an empty slab beats a leaf of 3 or more triangles however
+/// thin the slab ((0.8 (15 + 20 n) < 20 n for n >= 3), which doubled the node count (10^5
+/// soup 670 k against 307 k nodes, two thirds of the leaves empty). Measured with callgrind on
+/// the bench scenes (instructions and simulated branch mispredictions of all ray queries),
+/// 1.0 costs fewer of both on the Cornell box (1113 M / 8.6 M against 1160 M / 9.8 M), the
+/// terrain and the soup, and the 2 * 10^4 soup build takes 0.79 x the instructions.
+pub const KD_EMPTY_BONUS: f64 = 1.0;
 /// Hard depth cap: the traversal stack holds one entry per level.
 pub const MAX_DEPTH_CAP: usize = 60;
 const STACK_SIZE: usize = MAX_DEPTH_CAP + 4;
@@ -272,13 +278,29 @@ impl KdTree {
         self.traverse::<true>(ray, t_min, t_max).is_some()
     }
 
-    /// Ordered front-to-back traversal; `ANY`: return the first hit found.
+    /// Ordered front-to-back traversal; `ANY`: return the first hit found. Dispatches once per
+    /// ray on the dominant axis, so the triangle test has its axes as constants.
     #[inline]
     fn traverse<const ANY: bool>(&self, ray: &Ray, t_min: f64, t_max: f64) -> Option<Hit> {
         let shear = tri::RayShear::new(ray.origin, ray.dir)?;
         if t_min.is_nan() || t_max.is_nan() || t_min >= t_max {
             return None;
         }
+        match shear.kz {
+            0 => self.walk::<ANY, 0>(&shear, ray, t_min, t_max),
+            1 => self.walk::<ANY, 1>(&shear, ray, t_min, t_max),
+            _ => self.walk::<ANY, 2>(&shear, ray, t_min, t_max),
+        }
+    }
+
+    /// The traversal of [`KdTree::traverse`] for a ray with dominant axis `KZ`.
+    fn walk<const ANY: bool, const KZ: usize>(
+        &self,
+        shear: &tri::RayShear,
+        ray: &Ray,
+        t_min: f64,
+        t_max: f64,
+    ) -> Option<Hit> {
         let o = ray.origin.to_array();
         // Direction components whose reciprocal overflows count as 0 (parallel to planes), so
         // no 0 * inf occurs; the triangle test still uses the true direction.
@@ -364,7 +386,7 @@ impl KdTree {
                 .iter()
                 .zip(&self.prims[first..end])
             {
-                if let Some((t, u, v)) = shear.intersect(tri, t_min, t_best) {
+                if let Some((t, u, v)) = shear.hit::<KZ, ANY>(tri, t_min, t_best) {
                     let h = Hit { t, tri: p, u, v };
                     if ANY {
                         return Some(h);

@@ -155,10 +155,14 @@ struct TriRef {
 /// Bins per axis of the binned SAH (upper levels): 32 candidate planes per axis cost within a
 /// few per cent of the exact sweep on SAH-built trees (Wald 2007, Shevtsov et al. 2007).
 const BINS: usize = 32;
+/// Fewest bins per axis (nodes of fewer triangles than [`BINS`] get one bin per triangle).
+const BINS_MIN: usize = 8;
 /// Nodes with more triangles than this choose their split from [`BINS`] bins per axis, in
 /// linear time without sorted event lists; smaller nodes get their events sorted once and
 /// continue with the exact sweep (perfect splits, planar triangles, tight empty cut-offs).
-const BIN_MIN_TRIS: usize = 32;
+/// (Round 3: 16, was 32; on the 2 * 10^4 soup 5 % fewer build instructions for 1 % more
+/// triangle references, with the bins per axis shrunk to the triangle count below 32.)
+const BIN_MIN_TRIS: usize = 16;
 
 /// The best split of a node: axis, plane, whether planar triangles go below, and its cost.
 #[derive(Clone, Copy, Debug)]
@@ -285,6 +289,9 @@ impl<'a> Builder<'a> {
         let ext = bx.extent();
         let prm = self.params;
         let n = refs.len();
+        // Fewer bins for a small node: its planes are at most `2n` bound positions per axis,
+        // and the cost evaluations would otherwise outweigh the binning.
+        let nb = n.clamp(BINS_MIN, BINS);
         let mut best: Option<Split> = None;
         for k in 0..3 {
             let (lo, hi) = (bx.min[k], bx.max[k]);
@@ -292,8 +299,14 @@ impl<'a> Builder<'a> {
                 continue;
             }
             // Step 1: bin the starts and ends.
-            let scale = BINS as f64 / (hi - lo);
-            let bin = |x: f64| (((x - lo) * scale) as usize).min(BINS - 1);
+            let scale = nb as f64 / (hi - lo);
+            // Clamped in floating point first (a NaN becomes 0), so the conversion is the
+            // plain truncation; same bins as `((x - lo) * scale) as usize).min(nb - 1)`.
+            let bin = |x: f64| {
+                let b = ((x - lo) * scale).max(0.0).min((nb - 1) as f64);
+                // SAFETY: `b` is finite and in [0, nb - 1].
+                unsafe { b.to_int_unchecked::<u32>() as usize }
+            };
             let mut starts = [0u32; BINS];
             let mut ends = [0u32; BINS];
             for r in refs {
@@ -305,10 +318,10 @@ impl<'a> Builder<'a> {
             let cap = 2.0 * e1 * e2;
             let perim = 2.0 * (e1 + e2);
             let (mut nl, mut nr) = (0usize, n);
-            for b in 1..BINS {
+            for b in 1..nb {
                 nl += starts[b - 1] as usize;
                 nr -= ends[b - 1] as usize;
-                let p = lo + (hi - lo) * (b as f64 / BINS as f64);
+                let p = lo + (hi - lo) * (b as f64 / nb as f64);
                 if !(lo < p && p < hi) {
                     continue;
                 }
@@ -407,15 +420,13 @@ impl<'a> Builder<'a> {
             while i < ev.len() {
                 // Step 1: count the events at this plane by kind.
                 let p = ev[i].pos;
-                let (mut pe, mut pp, mut ps) = (0, 0, 0);
+                // (Indexed by kind: END, PLANAR, START; no data-dependent branch.)
+                let mut cnt = [0usize; 3];
                 while i < ev.len() && ev[i].pos == p {
-                    match ev[i].kind {
-                        END => pe += 1,
-                        PLANAR => pp += 1,
-                        _ => ps += 1,
-                    }
+                    cnt[ev[i].kind as usize] += 1;
                     i += 1;
                 }
+                let [pe, pp, ps] = cnt;
                 // Step 2: triangles ending or lying here leave the right side.
                 nr -= pe + pp;
                 // Step 3: cost of the plane, planar triangles on either side. A plane on the
@@ -596,6 +607,11 @@ pub(crate) fn clip_bounds(tri: &[DVec3; 3], bx: &Aabb) -> Aabb {
     let mut n = 3;
     for k in 0..3 {
         for (plane, keep_above) in [(bx.min[k], true), (bx.max[k], false)] {
+            // A plane the triangle lies wholly inside of keeps every vertex: skip it (the
+            // clipped polygon is inside the triangle's bounds).
+            if (keep_above && tb.min[k] >= plane) || (!keep_above && tb.max[k] <= plane) {
+                continue;
+            }
             let inside = |p: &DVec3| {
                 if keep_above {
                     p[k] >= plane
@@ -604,9 +620,11 @@ pub(crate) fn clip_bounds(tri: &[DVec3; 3], bx: &Aabb) -> Aabb {
                 }
             };
             let mut m = 0;
+            let mut b = poly[0];
             for i in 0..n {
-                let a = poly[i];
-                let b = poly[(i + 1) % n];
+                // Edge a -> b, b the next vertex cyclically (no modulo).
+                let a = b;
+                b = if i + 1 < n { poly[i + 1] } else { poly[0] };
                 let (ia, ib) = (inside(&a), inside(&b));
                 if ia {
                     tmp[m] = a;
@@ -763,5 +781,113 @@ mod tests {
         let mut only_b = Vec::new();
         merge_into(&mut only_b, &b);
         assert_eq!(only_b.len(), b.len());
+    }
+
+    /// The clipping of [`clip_bounds`] without its shortcuts (no fast path, every plane).
+    fn clip_bounds_reference(tri: &[DVec3; 3], bx: &Aabb) -> Aabb {
+        let mut poly: Vec<DVec3> = tri.to_vec();
+        for k in 0..3 {
+            for (plane, keep_above) in [(bx.min[k], true), (bx.max[k], false)] {
+                let inside = |p: &DVec3| {
+                    if keep_above {
+                        p[k] >= plane
+                    } else {
+                        p[k] <= plane
+                    }
+                };
+                let mut out = Vec::new();
+                for i in 0..poly.len() {
+                    let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
+                    if inside(&a) {
+                        out.push(a);
+                    }
+                    if inside(&a) != inside(&b) {
+                        let s = (plane - a[k]) / (b[k] - a[k]);
+                        let mut q = a + s * (b - a);
+                        q[k] = plane;
+                        out.push(q);
+                    }
+                }
+                poly = out;
+            }
+        }
+        let cb = poly.iter().fold(Aabb::EMPTY, |b, p| b.grow(*p));
+        Aabb::new(cb.min.max(bx.min), cb.max.min(bx.max))
+    }
+
+    #[test]
+    fn clip_bounds_matches_the_plain_clipping() {
+        let mut s = 0x9e37_79b9_7f4a_7c15u64;
+        let mut r = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let bx = Aabb::new(DVec3::new(0.3, 0.25, 0.4), DVec3::new(0.7, 0.8, 0.6));
+        let (mut cut, mut empty) = (0, 0);
+        for _ in 0..20_000 {
+            let tri = [
+                DVec3::new(r(), r(), r()),
+                DVec3::new(r(), r(), r()),
+                DVec3::new(r(), r(), r()),
+            ];
+            let want = clip_bounds_reference(&tri, &bx);
+            let got = clip_bounds(&tri, &bx);
+            if want.is_empty() {
+                // No part inside: the fallback is the bounds' overlap, inside the box.
+                empty += 1;
+                assert!(bx.min.cmple(got.min).all() && got.max.cmple(bx.max).all());
+                continue;
+            }
+            cut += 1;
+            // Skipped planes keep every vertex, so only rounding of crossing points differs.
+            let d = (got.min - want.min).abs().max((got.max - want.max).abs());
+            assert!(d.max_element() <= 1e-15, "{tri:?}: {got:?} vs {want:?}");
+        }
+        assert!(cut > 5000 && empty > 1000, "{cut} {empty}");
+    }
+
+    #[test]
+    fn fewer_bins_for_small_nodes_still_separate_clusters() {
+        // 12 triangles: 6 near x = 0 and 6 near x = 2 (bins = 12 < BINS).
+        let mut tris = Vec::new();
+        for i in 0..12 {
+            let x = if i < 6 { 0.0 } else { 2.0 };
+            let o = DVec3::new(x, 0.1 + 0.13 * (i % 6) as f64, 0.5);
+            tris.push([
+                o,
+                o + DVec3::new(0.02, 0.0, 0.0),
+                o + DVec3::new(0.0, 0.05, 0.1),
+            ]);
+        }
+        // The node box is the triangles' bounds (no empty space to cut off).
+        let bx = tris
+            .iter()
+            .fold(Aabb::EMPTY, |b, t| b.grow(t[0]).grow(t[1]).grow(t[2]));
+        let refs: Vec<TriRef> = (0..tris.len() as u32)
+            .map(|t| TriRef {
+                tri: t,
+                cb: clip_bounds(&tris[t as usize], &bx),
+            })
+            .collect();
+        let params = KdParams::default();
+        let b = Builder {
+            tris: &tris,
+            params: &params,
+            max_depth: 20,
+            side: Vec::new(),
+            nodes: Vec::new(),
+            prims: Vec::new(),
+            pool: Vec::new(),
+            straddlers: Vec::new(),
+            new_left: Default::default(),
+            new_right: Default::default(),
+        };
+        let s = b.find_split_binned(&bx, &refs).expect("a split");
+        assert_eq!(s.axis, 0, "{s:?}");
+        let left = refs.iter().filter(|r| r.cb.max.x <= s.pos).count();
+        let right = refs.iter().filter(|r| r.cb.min.x >= s.pos).count();
+        assert_eq!((left, right), (6, 6), "{s:?}");
     }
 }

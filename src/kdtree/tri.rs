@@ -15,9 +15,8 @@ use glam::DVec3;
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct RayShear {
     origin: [f64; 3],
-    kx: usize,
-    ky: usize,
-    kz: usize,
+    /// Dominant axis of the direction (becomes z); x and y are the next two axes cyclically.
+    pub(crate) kz: usize,
     sx: f64,
     sy: f64,
     sz: f64,
@@ -30,8 +29,9 @@ impl RayShear {
             return None;
         }
         let ad = dir.abs();
-        // Dominant axis becomes z; x, y follow cyclically (swapped to keep the winding when the
-        // dominant component is negative).
+        // Dominant axis becomes z; x, y follow cyclically. (Woop et al. swap x and y for a
+        // negative z to keep the winding; we accept either winding, and the swap would only
+        // negate the three edge functions exactly, so t and the barycentrics are the same.)
         let kz = if ad.x >= ad.y && ad.x >= ad.z {
             0
         } else if ad.y >= ad.z {
@@ -43,11 +43,7 @@ impl RayShear {
         if d[kz] == 0.0 {
             return None;
         }
-        let mut kx = (kz + 1) % 3;
-        let mut ky = (kx + 1) % 3;
-        if d[kz] < 0.0 {
-            std::mem::swap(&mut kx, &mut ky);
-        }
+        let (kx, ky) = ((kz + 1) % 3, (kz + 2) % 3);
         let sz = 1.0 / d[kz];
         let sx = d[kx] * sz;
         let sy = d[ky] * sz;
@@ -56,8 +52,6 @@ impl RayShear {
         }
         Some(RayShear {
             origin: origin.to_array(),
-            kx,
-            ky,
             kz,
             sx,
             sy,
@@ -66,29 +60,46 @@ impl RayShear {
     }
 
     /// Hit `(t, u, v)` with `t_min < t < t_max`; `u`, `v` weigh vertices 1 and 2.
-    #[inline]
+    #[cfg(test)]
     pub(crate) fn intersect(
         &self,
         tri: &[DVec3; 3],
         t_min: f64,
         t_max: f64,
     ) -> Option<(f64, f64, f64)> {
+        match self.kz {
+            0 => self.hit::<0, false>(tri, t_min, t_max),
+            1 => self.hit::<1, false>(tri, t_min, t_max),
+            _ => self.hit::<2, false>(tri, t_min, t_max),
+        }
+    }
+
+    /// The test for a ray whose dominant axis is `KZ` (= `self.kz`; the axes are compile-time
+    /// constants so the coordinates stay in registers). `ANY`: the same accept/reject
+    /// decision and the same `t`, without the barycentrics (returned as 0).
+    #[inline(always)]
+    pub(crate) fn hit<const KZ: usize, const ANY: bool>(
+        &self,
+        tri: &[DVec3; 3],
+        t_min: f64,
+        t_max: f64,
+    ) -> Option<(f64, f64, f64)> {
+        debug_assert_eq!(KZ, self.kz);
+        let (kx, ky) = ((KZ + 1) % 3, (KZ + 2) % 3);
         let o = self.origin;
-        let (kx, ky, kz) = (self.kx, self.ky, self.kz);
         // Step 1: vertices relative to the origin, sheared to ray space.
-        let rel = |p: DVec3| {
+        let rel = |p: &DVec3| {
             let p = p.to_array();
-            [p[0] - o[0], p[1] - o[1], p[2] - o[2]]
+            let z = p[KZ] - o[KZ];
+            (
+                (p[kx] - o[kx]) - self.sx * z,
+                (p[ky] - o[ky]) - self.sy * z,
+                z,
+            )
         };
-        let a = rel(tri[0]);
-        let b = rel(tri[1]);
-        let c = rel(tri[2]);
-        let ax = a[kx] - self.sx * a[kz];
-        let ay = a[ky] - self.sy * a[kz];
-        let bx = b[kx] - self.sx * b[kz];
-        let by = b[ky] - self.sy * b[kz];
-        let cx = c[kx] - self.sx * c[kz];
-        let cy = c[ky] - self.sy * c[kz];
+        let (ax, ay, az) = rel(&tri[0]);
+        let (bx, by, bz) = rel(&tri[1]);
+        let (cx, cy, cz) = rel(&tri[2]);
         // Step 2: edge functions with exact sign (u: edge BC, weight of A; v: CA; w: AB).
         let u = edge(cx, by, cy, bx);
         let v = edge(ax, cy, ay, cx);
@@ -101,10 +112,13 @@ impl RayShear {
             return None;
         }
         // Step 3: interpolated z gives t (the shear makes z distance along the ray).
-        let tz = u * (self.sz * a[kz]) + v * (self.sz * b[kz]) + w * (self.sz * c[kz]);
+        let tz = u * (self.sz * az) + v * (self.sz * bz) + w * (self.sz * cz);
         let t = tz / det;
         if !(t > t_min && t < t_max) {
             return None;
+        }
+        if ANY {
+            return Some((t, 0.0, 0.0));
         }
         let inv = 1.0 / det;
         Some((t, v * inv, w * inv))
@@ -203,5 +217,68 @@ mod tests {
         // Degenerate input.
         assert!(RayShear::new(DVec3::ZERO, DVec3::ZERO).is_none());
         assert!(RayShear::new(DVec3::NAN, DVec3::Z).is_none());
+    }
+
+    #[test]
+    fn every_dominant_axis_and_sign_agrees_with_moller_trumbore() {
+        // Independent reference: Moller-Trumbore in plain f64, trusted away from the edges.
+        let mt = |o: DVec3, d: DVec3, t: &[DVec3; 3]| -> Option<(f64, f64, f64, f64)> {
+            let (e1, e2) = (t[1] - t[0], t[2] - t[0]);
+            let p = d.cross(e2);
+            let det = e1.dot(p);
+            if det.abs() < 1e-14 {
+                return None;
+            }
+            let s = o - t[0];
+            let u = s.dot(p) / det;
+            let q = s.cross(e1);
+            let v = d.dot(q) / det;
+            let tt = e2.dot(q) / det;
+            Some((tt, u, v, u.min(v).min(1.0 - u - v)))
+        };
+        let mut s = 0x2545_f491_4f6c_dd1du64;
+        let mut r = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let mut counted = [[0usize; 2]; 3];
+        let mut hits = 0;
+        for _ in 0..20_000 {
+            let tri = [
+                DVec3::new(r(), r(), r()),
+                DVec3::new(r(), r(), r()),
+                DVec3::new(r(), r(), r()),
+            ];
+            let o = 3.0 * DVec3::new(r(), r(), r());
+            let target = tri[0] + 0.6 * (r() + 0.5) * (tri[1] - tri[0]) + 0.4 * (tri[2] - tri[0]);
+            let d = (target - o) * (1.0 + r());
+            let Some(rs) = RayShear::new(o, d) else {
+                continue;
+            };
+            counted[rs.kz][(d[rs.kz] < 0.0) as usize] += 1;
+            let got = rs.intersect(&tri, 0.0, f64::INFINITY);
+            let any = match rs.kz {
+                0 => rs.hit::<0, true>(&tri, 0.0, f64::INFINITY),
+                1 => rs.hit::<1, true>(&tri, 0.0, f64::INFINITY),
+                _ => rs.hit::<2, true>(&tri, 0.0, f64::INFINITY),
+            };
+            // Any-hit: the same decision and the same t.
+            assert_eq!(got.map(|h| h.0), any.map(|h| h.0));
+            match (got, mt(o, d, &tri)) {
+                (Some((t, u, v)), Some((tt, uu, vv, _))) => {
+                    hits += 1;
+                    assert!((t - tt).abs() <= 1e-9 * tt.abs().max(1.0), "t {t} vs {tt}");
+                    assert!((u - uu).abs() < 1e-7 && (v - vv).abs() < 1e-7);
+                }
+                (None, Some((tt, _, _, m))) => assert!(m < 1e-9 || tt <= 0.0, "missed"),
+                (Some((_, u, v)), None) => assert!(u.min(v).min(1.0 - u - v) < 1e-6),
+                (None, None) => {}
+            }
+        }
+        // Every dominant axis with both direction signs was exercised, and most rays hit.
+        assert!(counted.iter().flatten().all(|&c| c > 500), "{counted:?}");
+        assert!(hits > 10_000, "{hits}");
     }
 }
