@@ -772,3 +772,73 @@ fn hostile_coordinates_never_panic_or_give_nan() {
     // The hostile rays still meet some of the hostile triangles.
     assert!(hits > 0);
 }
+
+/// A wavy height field over [0, 1]^2 with `2 * n * n` triangles (a tessellated surface: many
+/// nodes near the 16-triangle hand-over from binned to exact splits share edges).
+fn height_field(n: usize) -> (Vec<DVec3>, Vec<[u32; 3]>) {
+    let mut p = Vec::with_capacity((n + 1) * (n + 1));
+    for j in 0..=n {
+        for i in 0..=n {
+            let (x, z) = (i as f64 / n as f64, j as f64 / n as f64);
+            let y = 0.05 * ((17.0 * x).sin() * (13.0 * z).cos() + 0.5 * (41.0 * (x + z)).sin());
+            p.push(DVec3::new(x, y, z));
+        }
+    }
+    let id = |i: usize, j: usize| (j * (n + 1) + i) as u32;
+    let mut t = Vec::with_capacity(2 * n * n);
+    for j in 0..n {
+        for i in 0..n {
+            t.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
+            t.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+        }
+    }
+    (p, t)
+}
+
+#[test]
+fn height_field_matches_brute_force_and_is_watertight_from_above() {
+    let (p, t) = height_field(40);
+    let hits = check_against_brute_force(&p, &t, 10_000, 21);
+    assert!(hits > 2000, "only {hits} hits");
+    // Rays straight down through every grid vertex and edge midpoint (shared by 2 to 6
+    // triangles) never slip through.
+    let kd = KdTree::build(&p, &t);
+    let n = 40;
+    for j in 0..2 * n {
+        for i in 0..2 * n {
+            let (x, z) = (i as f64 / (2 * n) as f64, j as f64 / (2 * n) as f64);
+            let r = Ray {
+                origin: DVec3::new(x, 1.0, z),
+                dir: DVec3::new(0.0, -1.0, 0.0),
+            };
+            assert!(kd.intersect(&r, 0.0, f64::INFINITY).is_some(), "{x} {z}");
+            assert!(kd.occluded(&r, 0.0, f64::INFINITY), "{x} {z}");
+        }
+    }
+}
+
+#[test]
+fn default_costs_keep_empty_leaves_a_minority() {
+    // Without an empty-space bonus the SAH cuts off only empty space that pays for itself:
+    // on small random triangles (where the former 0.8 bonus left two thirds of the leaves
+    // empty and 6.7 nodes per triangle) empty leaves stay under half and nodes under 4 per
+    // triangle, with about the same references.
+    let mut rng = Rng(8);
+    let (p, t) = soup(&mut rng, 20_000, 0.6 / 20_000f64.cbrt());
+    let kd = KdTree::build(&p, &t);
+    kd.validate().unwrap();
+    let s = kd.stats();
+    assert!(2 * s.empty_leaves < s.leaves, "{s:?}");
+    assert!(s.nodes < 4 * t.len(), "{s:?}");
+    assert!(s.prim_refs < 2 * t.len(), "{s:?}");
+    let old = KdTree::build_with(
+        &p,
+        &t,
+        &KdParams {
+            empty_bonus: 0.8,
+            ..KdParams::default()
+        },
+    );
+    old.validate().unwrap();
+    assert!(old.stats().nodes > s.nodes, "{:?} vs {s:?}", old.stats());
+}
