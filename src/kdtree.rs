@@ -63,7 +63,7 @@ pub struct KdParams {
     pub traversal_cost: f64,
     /// Cost of one ray/triangle test.
     pub intersection_cost: f64,
-    /// Factor (< 1) applied to the cost of a split that cuts off an empty cell.
+    /// Factor (<= 1; 1: none) applied to the cost of a split that cuts off an empty cell.
     pub empty_bonus: f64,
     /// Depth limit; `None`: `8 + 1.3 log2 N` (at most [`MAX_DEPTH_CAP`]).
     pub max_depth: Option<usize>,
@@ -74,12 +74,13 @@ pub struct KdParams {
 /// shared machine were too noisy to separate them): 10^5 random triangles 94 vs 119 traversal
 /// steps and 9.2 vs 18.8 triangle tests per ray; 10^5-triangle terrain 53 vs 63 steps and 3.3
 /// vs 6.8 tests. Ratios (1, 1.5..10, 0.8) gave the same counts as (15, 20, 0.8) on the terrain.
+/// (Those counts are with the former empty factor 0.8; see [`KD_EMPTY_BONUS`].)
 pub const KD_TRAVERSAL_COST: f64 = 15.0;
 /// SAH intersection cost (see [`KD_TRAVERSAL_COST`]).
 pub const KD_INTERSECTION_COST: f64 = 20.0;
 /// SAH cost factor for a split with an empty child: 1.0, i.e. no bonus (round 3; was 0.8).
 /// With 0.8 any split cutting off an empty slab beats a leaf of 3 or more triangles however
-/// thin the slab ((0.8 (15 + 20 n) < 20 n for n >= 3), which doubled the node count (10^5
+/// thin the slab (0.8 (15 + 20 n) < 20 n for n >= 3), which doubled the node count (10^5
 /// soup 670 k against 307 k nodes, two thirds of the leaves empty). Measured with callgrind on
 /// the bench scenes (instructions and simulated branch mispredictions of all ray queries),
 /// 1.0 costs fewer of both on the Cornell box (1113 M / 8.6 M against 1160 M / 9.8 M), the

@@ -155,14 +155,13 @@ struct TriRef {
 /// Bins per axis of the binned SAH (upper levels): 32 candidate planes per axis cost within a
 /// few per cent of the exact sweep on SAH-built trees (Wald 2007, Shevtsov et al. 2007).
 const BINS: usize = 32;
-/// Fewest bins per axis (nodes of fewer triangles than [`BINS`] get one bin per triangle).
-const BINS_MIN: usize = 8;
 /// Nodes with more triangles than this choose their split from [`BINS`] bins per axis, in
 /// linear time without sorted event lists; smaller nodes get their events sorted once and
 /// continue with the exact sweep (perfect splits, planar triangles, tight empty cut-offs).
-/// (Round 3: 16, was 32; on the 2 * 10^4 soup 5 % fewer build instructions for 1 % more
-/// triangle references, with the bins per axis shrunk to the triangle count below 32.)
-const BIN_MIN_TRIS: usize = 16;
+/// (Round 3: 16 with one bin per triangle below 32 built the 10^5 soup with 5 % fewer
+/// instructions, but grew the 10^5 terrain's tree from 423 k to 571 k nodes and made its
+/// rays slower; kept at 32.)
+const BIN_MIN_TRIS: usize = 32;
 
 /// The best split of a node: axis, plane, whether planar triangles go below, and its cost.
 #[derive(Clone, Copy, Debug)]
@@ -289,9 +288,6 @@ impl<'a> Builder<'a> {
         let ext = bx.extent();
         let prm = self.params;
         let n = refs.len();
-        // Fewer bins for a small node: its planes are at most `2n` bound positions per axis,
-        // and the cost evaluations would otherwise outweigh the binning.
-        let nb = n.clamp(BINS_MIN, BINS);
         let mut best: Option<Split> = None;
         for k in 0..3 {
             let (lo, hi) = (bx.min[k], bx.max[k]);
@@ -299,12 +295,12 @@ impl<'a> Builder<'a> {
                 continue;
             }
             // Step 1: bin the starts and ends.
-            let scale = nb as f64 / (hi - lo);
+            let scale = BINS as f64 / (hi - lo);
             // Clamped in floating point first (a NaN becomes 0), so the conversion is the
-            // plain truncation; same bins as `((x - lo) * scale) as usize).min(nb - 1)`.
+            // plain truncation; same bins as `((x - lo) * scale) as usize).min(BINS - 1)`.
             let bin = |x: f64| {
-                let b = ((x - lo) * scale).max(0.0).min((nb - 1) as f64);
-                // SAFETY: `b` is finite and in [0, nb - 1].
+                let b = ((x - lo) * scale).max(0.0).min((BINS - 1) as f64);
+                // SAFETY: `b` is finite and in [0, BINS - 1].
                 unsafe { b.to_int_unchecked::<u32>() as usize }
             };
             let mut starts = [0u32; BINS];
@@ -318,10 +314,10 @@ impl<'a> Builder<'a> {
             let cap = 2.0 * e1 * e2;
             let perim = 2.0 * (e1 + e2);
             let (mut nl, mut nr) = (0usize, n);
-            for b in 1..nb {
+            for b in 1..BINS {
                 nl += starts[b - 1] as usize;
                 nr -= ends[b - 1] as usize;
-                let p = lo + (hi - lo) * (b as f64 / nb as f64);
+                let p = lo + (hi - lo) * (b as f64 / BINS as f64);
                 if !(lo < p && p < hi) {
                     continue;
                 }
@@ -849,8 +845,8 @@ mod tests {
     }
 
     #[test]
-    fn fewer_bins_for_small_nodes_still_separate_clusters() {
-        // 12 triangles: 6 near x = 0 and 6 near x = 2 (bins = 12 < BINS).
+    fn binned_split_of_a_small_node_separates_clusters() {
+        // 12 triangles: 6 near x = 0 and 6 near x = 2.
         let mut tris = Vec::new();
         for i in 0..12 {
             let x = if i < 6 { 0.0 } else { 2.0 };
