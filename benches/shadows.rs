@@ -89,5 +89,38 @@ fn shadows(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, shadows);
+/// Whole renders, the comparison: the Cornell box at 512 x 512 (24 x 24 in
+/// criterion's test mode), full shading, 1 spp (the same camera samples for every render),
+/// exact shadow beams against 1, 4, 16 and 64 light samples per camera sample (256 and 1024
+/// are in `svazek sweep`'s shadow comparison; here they would take minutes per sample).
+fn renders(c: &mut Criterion) {
+    let test = std::env::args().any(|a| a == "--test") || !std::env::args().any(|a| a == "--bench");
+    let size = if test { 24 } else { 512 };
+    let mut scene = default_scene().unwrap();
+    scene.width = size;
+    scene.height = size;
+    let mut g = c.benchmark_group("shadows_render_512");
+    g.sample_size(10);
+    g.warm_up_time(std::time::Duration::from_millis(500));
+    g.measurement_time(std::time::Duration::from_secs(3));
+    let mut configs = vec![("exact".to_string(), Shadows::Exact, 1)];
+    for n in [1, 4, 16, 64] {
+        configs.push((format!("sampled_{n}"), Shadows::Sampled, n));
+    }
+    for (name, shadows, light_samples) in configs {
+        let opts = RenderOptions {
+            spp: 1,
+            shadows,
+            light_samples,
+            ..RenderOptions::default()
+        };
+        let ctx = RenderContext::new(&scene, opts).unwrap();
+        g.bench_function(name, |b| {
+            b.iter(|| black_box(svazek::raytrace::render(black_box(&ctx), &|_| {})))
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, shadows, renders);
 criterion_main!(benches);
