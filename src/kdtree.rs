@@ -89,6 +89,11 @@ pub const KD_EMPTY_BONUS: f64 = 1.0;
 /// Hard depth cap: the traversal stack holds one entry per level.
 pub const MAX_DEPTH_CAP: usize = 60;
 const STACK_SIZE: usize = MAX_DEPTH_CAP + 4;
+/// Traversal stack indices are taken modulo `STACK_SIZE` (a power of two) with this mask, a
+/// no-op (at most one entry per level is live and the depth is at most `MAX_DEPTH_CAP`) that
+/// drops the bounds checks.
+const STACK_MASK: usize = STACK_SIZE - 1;
+const _: () = assert!(STACK_SIZE.is_power_of_two() && MAX_DEPTH_CAP < STACK_SIZE);
 
 impl Default for KdParams {
     fn default() -> KdParams {
@@ -341,7 +346,11 @@ impl KdTree {
         let mut best: Option<Hit> = None;
         let mut t_best = t_max;
         loop {
-            let n = self.nodes[node as usize];
+            debug_assert!((node as usize) < self.nodes.len() && sp < STACK_SIZE);
+            // SAFETY: `node` is the root (0, and `nodes` is never empty) or a child index
+            // stored by the build, which are in range (checked by `validate`); the tree is
+            // immutable after the build.
+            let n = unsafe { *self.nodes.get_unchecked(node as usize) };
             let kind = n.bits & 3;
             if kind != LEAF {
                 // Step 2: inner node: descend into the near child, push the far one if the
@@ -356,37 +365,54 @@ impl KdTree {
                     } else if o[k] > n.split {
                         node = above;
                     } else {
-                        stack[sp].write((above, tn, tf));
+                        stack[sp & STACK_MASK].write((above, tn, tf));
                         sp += 1;
                         node = below;
                     }
                     continue;
                 }
                 let tp = (n.split - o[k]) * inv[k];
-                let (first, second) = if d[k] > 0.0 {
-                    (below, above)
+                let (lo, hi) = (tp - pad(tp), tp + pad(tp));
+                // The plane lies beyond [tn, tf]: near child only; before it: far child only;
+                // else both, the far cell pushed and the near one ending at the plane. One
+                // copy per direction sign: as branches (well predicted along a ray) they keep
+                // the next node's address off the split computation's latency.
+                if d[k] > 0.0 {
+                    if lo > tf {
+                        node = below;
+                    } else if hi < tn {
+                        node = above;
+                    } else {
+                        stack[sp & STACK_MASK].write((above, tn.max(lo), tf));
+                        sp += 1;
+                        node = below;
+                        tf = tf.min(hi);
+                    }
+                } else if lo > tf {
+                    node = above;
+                } else if hi < tn {
+                    node = below;
                 } else {
-                    (above, below)
-                };
-                if tp - pad(tp) > tf {
-                    node = first;
-                } else if tp + pad(tp) < tn {
-                    node = second;
-                } else {
-                    stack[sp].write((second, tn.max(tp - pad(tp)), tf));
+                    stack[sp & STACK_MASK].write((below, tn.max(lo), tf));
                     sp += 1;
-                    node = first;
-                    tf = tf.min(tp + pad(tp));
+                    node = above;
+                    tf = tf.min(hi);
                 }
                 continue;
             }
             // Step 3: leaf: test its triangles against (t_min, t_best).
             let first = (n.bits >> 2) as usize;
             let end = first + n.count as usize;
-            for (tri, &p) in self.leaf_tris[first..end]
-                .iter()
-                .zip(&self.prims[first..end])
-            {
+            debug_assert!(end <= self.prims.len() && self.leaf_tris.len() == self.prims.len());
+            // SAFETY: the build stores leaf ranges inside `prims`, and `leaf_tris` has the
+            // same length (both checked by `validate`); the tree is immutable after the build.
+            let (tris, prims) = unsafe {
+                (
+                    self.leaf_tris.get_unchecked(first..end),
+                    self.prims.get_unchecked(first..end),
+                )
+            };
+            for (tri, &p) in tris.iter().zip(prims) {
                 if let Some((t, u, v)) = shear.hit::<KZ, ANY>(tri, t_min, t_best) {
                     let h = Hit { t, tri: p, u, v };
                     if ANY {
@@ -405,7 +431,7 @@ impl KdTree {
             }
             sp -= 1;
             // SAFETY: every entry below the old `sp` was written by a push above.
-            let (nd, a, b) = unsafe { stack[sp].assume_init() };
+            let (nd, a, b) = unsafe { stack[sp & STACK_MASK].assume_init() };
             if best.is_some() && t_best < a {
                 return best;
             }
