@@ -358,45 +358,50 @@ impl KdTree {
                 let k = kind as usize;
                 let below = node + 1;
                 let above = n.bits >> 2;
-                if d[k] == 0.0 {
-                    // Parallel: one side, or both when the ray lies in the plane.
-                    if o[k] < n.split {
-                        node = below;
-                    } else if o[k] > n.split {
-                        node = above;
-                    } else {
-                        stack[sp & STACK_MASK].write((above, tn, tf));
-                        sp += 1;
-                        node = below;
-                    }
-                    continue;
-                }
-                let tp = (n.split - o[k]) * inv[k];
-                let (lo, hi) = (tp - pad(tp), tp + pad(tp));
                 // The plane lies beyond [tn, tf]: near child only; before it: far child only;
                 // else both, the far cell pushed and the near one ending at the plane. One
                 // copy per direction sign: as branches (well predicted along a ray) they keep
-                // the next node's address off the split computation's latency.
-                if d[k] > 0.0 {
+                // the next node's address off the split computation's latency. `tn`, `tf` are
+                // never NaN; `lo` or `hi` is NaN for an infinite `tp`, and the comparisons
+                // then keep `tn`, `tf`, as `f64::max` / `min` would (one maxsd / minsd each).
+                let dk = d[k];
+                if dk > 0.0 {
+                    let tp = (n.split - o[k]) * inv[k];
+                    let (lo, hi) = (tp - pad(tp), tp + pad(tp));
                     if lo > tf {
                         node = below;
                     } else if hi < tn {
                         node = above;
                     } else {
-                        stack[sp & STACK_MASK].write((above, tn.max(lo), tf));
+                        let far_tn = if lo > tn { lo } else { tn };
+                        stack[sp & STACK_MASK].write((above, far_tn, tf));
                         sp += 1;
                         node = below;
-                        tf = tf.min(hi);
+                        tf = if hi < tf { hi } else { tf };
                     }
-                } else if lo > tf {
-                    node = above;
-                } else if hi < tn {
+                } else if dk < 0.0 {
+                    let tp = (n.split - o[k]) * inv[k];
+                    let (lo, hi) = (tp - pad(tp), tp + pad(tp));
+                    if lo > tf {
+                        node = above;
+                    } else if hi < tn {
+                        node = below;
+                    } else {
+                        let far_tn = if lo > tn { lo } else { tn };
+                        stack[sp & STACK_MASK].write((below, far_tn, tf));
+                        sp += 1;
+                        node = above;
+                        tf = if hi < tf { hi } else { tf };
+                    }
+                } else if o[k] < n.split {
+                    // Parallel: one side, or both when the ray lies in the plane.
                     node = below;
-                } else {
-                    stack[sp & STACK_MASK].write((below, tn.max(lo), tf));
-                    sp += 1;
+                } else if o[k] > n.split {
                     node = above;
-                    tf = tf.min(hi);
+                } else {
+                    stack[sp & STACK_MASK].write((above, tn, tf));
+                    sp += 1;
+                    node = below;
                 }
                 continue;
             }
