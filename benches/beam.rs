@@ -6,6 +6,9 @@
 //! The reference is cached as an EXR under `target/beam-bench/`, keyed by scene, size and
 //! options; delete it to recompute. In criterion's test mode (`cargo test --all-targets`,
 //! `--test`) the image is 32 x 32 and the reference 64 spp, not cached.
+mod common;
+
+use common::{opts, rmse, test_mode};
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::path::PathBuf;
@@ -18,22 +21,6 @@ use svazek::shading::{RenderContext, RenderOptions, Shading};
 
 fn no_progress(_: u64) {}
 
-/// Criterion's test mode: `--test`, or no `--bench` (what `cargo test` passes).
-fn test_mode() -> bool {
-    let args: Vec<String> = std::env::args().collect();
-    args.iter().any(|a| a == "--test") || !args.iter().any(|a| a == "--bench")
-}
-
-fn opts(shading: Shading, spp: u32, seed: u64) -> RenderOptions {
-    RenderOptions {
-        spp,
-        light_samples: 1,
-        shading,
-        seed,
-        ..RenderOptions::default()
-    }
-}
-
 fn to_image(r: &Rendered) -> Image {
     Image {
         width: r.width,
@@ -41,17 +28,6 @@ fn to_image(r: &Rendered) -> Image {
         rgb: r.rgb.clone(),
         layers: Vec::new(),
     }
-}
-
-fn rmse(a: &[[f32; 3]], b: &[[f32; 3]]) -> f64 {
-    let mut s = 0.0;
-    for (p, q) in a.iter().zip(b) {
-        for k in 0..3 {
-            let d = f64::from(p[k]) - f64::from(q[k]);
-            s += d * d;
-        }
-    }
-    (s / (3 * a.len()) as f64).sqrt()
 }
 
 /// The point-ray reference, from the cache when present (only outside test mode).

@@ -1,40 +1,16 @@
 //! Exact point-light shadow edges in the beam renderer against shadow rays at its quadrature
 //! points and against point rays (`cargo bench --bench beam_point`). In criterion's test mode
 //! (`cargo test --all-targets`) the image is 24 x 24 and the reference 64 spp.
+mod common;
+
+use common::{opts, rmse, test_mode};
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use svazek::beamtrace::{BeamParams, render_with};
 use svazek::raytrace::render;
-use svazek::shading::{RenderContext, RenderOptions, Shading};
+use svazek::shading::{RenderContext, Shading};
 
 fn no_progress(_: u64) {}
-
-/// Criterion's test mode: `--test`, or no `--bench` (what `cargo test` passes).
-fn test_mode() -> bool {
-    let args: Vec<String> = std::env::args().collect();
-    args.iter().any(|a| a == "--test") || !args.iter().any(|a| a == "--bench")
-}
-
-fn opts(shading: Shading, spp: u32, seed: u64) -> RenderOptions {
-    RenderOptions {
-        spp,
-        light_samples: 1,
-        shading,
-        seed,
-        ..RenderOptions::default()
-    }
-}
-
-/// Root mean square difference over pixels and channels.
-fn rmse(a: &[[f32; 3]], b: &[[f32; 3]]) -> f64 {
-    let s: f64 = a
-        .iter()
-        .flatten()
-        .zip(b.iter().flatten())
-        .map(|(p, q)| (f64::from(*p) - f64::from(*q)).powi(2))
-        .sum();
-    (s / (3 * a.len()) as f64).sqrt()
-}
 
 /// The Cornell box under a point light (scenes/cornell-point.toml), 128 x 128, full shading:
 /// the beam with exact shadow edges, the beam with shadow rays at its quadrature points
