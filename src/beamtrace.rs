@@ -839,8 +839,8 @@ impl Square<'_, '_> {
             self.work.hull = hull;
             ok
         });
-        let mask = std::mem::take(&mut self.work.mask);
-        let mask = exact.then_some(&mask[..]);
+        let kept = std::mem::take(&mut self.work.mask);
+        let mask = exact.then_some(&kept[..]);
         // Flat shading is constant over a polygon's visible side: one point per triangle.
         let density = if flat {
             0.0
@@ -856,9 +856,7 @@ impl Square<'_, '_> {
                 wsum += w;
             });
         }
-        if let Some(m) = mask {
-            self.work.mask = m.to_vec();
-        }
+        self.work.mask = kept;
         let (mut l, mut f) = (DVec3::ZERO, 0.0);
         if wsum > 0.0 {
             // Scale to the region's exact area (the weights sum to it up to rounding, and

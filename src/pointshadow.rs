@@ -68,6 +68,16 @@ struct LightSet {
     /// The light is on the viewer's side of the plane (otherwise nothing is lit).
     faces: bool,
     facets: Vec<Facet>,
+    /// Each facet's bounding box (lower, upper corner), computed once per patch.
+    boxes: Vec<(DVec2, DVec2)>,
+}
+
+/// Bounding box (lower, upper corner) of a 2D point set.
+fn bbox(pts: &[DVec2]) -> (DVec2, DVec2) {
+    pts.iter().fold(
+        (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)),
+        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+    )
 }
 
 /// Per-worker state: the shadow facets of every point light over the current patch, and the
@@ -158,11 +168,7 @@ impl PointShadows {
             foot.push(ray.origin + ray.dir * s);
         }
         // The eye beam over the patch's bounding rectangle (film frame, pixel units).
-        let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
-        for p in patch {
-            lo = lo.min(*p);
-            hi = hi.max(*p);
-        }
+        let (lo, hi) = bbox(patch);
         let rect = vec![
             DVec2::new(lo.x, lo.y),
             DVec2::new(hi.x, lo.y),
@@ -182,6 +188,7 @@ impl PointShadows {
         for (k, &l) in lights.iter().enumerate() {
             let set = &mut self.sets[k];
             set.facets.clear();
+            set.boxes.clear();
             // Step 1: the light must be on the viewer's side, farther than the offset.
             let dl = n.dot(l - q);
             set.faces = dl > off;
@@ -237,6 +244,7 @@ impl PointShadows {
                     // All shadow facets lie on one plane and share one id: one constant
                     // depth, so the partition never sees a depth flip between them.
                     f.inv_depth = DVec3::Z;
+                    set.boxes.push(bbox(&f.verts));
                     set.facets.push(f);
                 }
             }
@@ -258,18 +266,9 @@ impl PointShadows {
         if !set.faces {
             return Ok(Lit::Nothing);
         }
-        let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
-        for p in section {
-            lo = lo.min(*p);
-            hi = hi.max(*p);
-        }
+        let (lo, hi) = bbox(section);
         self.here.clear();
-        for f in &set.facets {
-            let (mut flo, mut fhi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
-            for p in &f.verts {
-                flo = flo.min(*p);
-                fhi = fhi.max(*p);
-            }
+        for (f, &(flo, fhi)) in set.facets.iter().zip(&set.boxes) {
             if flo.x >= hi.x || flo.y >= hi.y || fhi.x <= lo.x || fhi.y <= lo.y {
                 continue;
             }
@@ -315,14 +314,12 @@ pub fn convex_hull(pts: &mut Vec<DVec2>, out: &mut Vec<DVec2>) {
         out.extend_from_slice(pts);
         return;
     }
+    // Lower chain left to right, then upper chain right to left.
+    let n = pts.len();
     for pass in 0..2 {
         let start = out.len();
-        let iter: Box<dyn Iterator<Item = &DVec2>> = if pass == 0 {
-            Box::new(pts.iter())
-        } else {
-            Box::new(pts.iter().rev())
-        };
-        for &p in iter {
+        for k in 0..n {
+            let p = pts[if pass == 0 { k } else { n - 1 - k }];
             while out.len() >= start + 2
                 && orient2d(out[out.len() - 2], out[out.len() - 1], p) <= 0.0
             {
