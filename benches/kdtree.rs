@@ -1,6 +1,8 @@
 //! KD-tree build time and ray throughput (closest hit and any hit), single-threaded.
 //!
 //! Run briefly: `cargo bench --bench kdtree -- --warm-up-time 1 --measurement-time 3`.
+//! Every ray set is timed one ray at a time and in 2 x 2 packets of neighbouring pixels
+//! (`*_packet4`), the same rays both ways.
 //! Scenes are procedural and deterministic: random small triangles in a cube (build, and a
 //! 10^5-triangle ray scene), a 10^5-triangle wavy terrain seen by a camera, and the real
 //! Cornell box (`svazek::load::default_scene()`) seen by its own camera.
@@ -85,22 +87,42 @@ fn camera_rays(eye: DVec3, target: DVec3, fov_y_deg: f64, w: usize) -> Vec<Ray> 
     out
 }
 
-/// Shadow rays from the camera rays' hit points to random points of the quad `light`.
-fn shadow_rays(kd: &KdTree, cam: &[Ray], light: [DVec3; 3], seed: u64) -> Vec<(Ray, f64)> {
+/// Shadow rays from the camera rays' hit points to random points of the quad `light`, per
+/// camera ray (`None` where it misses).
+fn shadow_rays(kd: &KdTree, cam: &[Ray], light: [DVec3; 3], seed: u64) -> Vec<Option<(Ray, f64)>> {
     let mut rng = Rng(seed);
-    let mut out = Vec::new();
-    for r in cam {
-        if let Some(h) = kd.intersect(r, 0.0, f64::INFINITY) {
+    cam.iter()
+        .map(|r| {
+            let h = kd.intersect(r, 0.0, f64::INFINITY)?;
             let x = r.origin + h.t * r.dir;
             let l = light[0] + rng.f() * (light[1] - light[0]) + rng.f() * (light[2] - light[0]);
             let d = l - x;
             // Start slightly off the surface, end just before the light.
-            out.push((
+            Some((
                 Ray {
                     origin: x + 1e-6 * d,
                     dir: d,
                 },
                 1.0 - 1e-6,
+            ))
+        })
+        .collect()
+}
+
+/// The rays of a `w x w` grid (row-major) in packets of 2 x 2 neighbours; a missing ray
+/// (`None`) becomes a lane with an empty interval.
+fn packets(grid: &[Option<(Ray, f64)>], w: usize) -> Vec<([Ray; 4], [f64; 4])> {
+    let mut out = Vec::with_capacity(grid.len() / 4);
+    for by in (0..w).step_by(2) {
+        for bx in (0..w).step_by(2) {
+            let cells = [(bx, by), (bx + 1, by), (bx, by + 1), (bx + 1, by + 1)]
+                .map(|(x, y)| grid[y * w + x]);
+            let Some(&Some((any, _))) = cells.iter().find(|c| c.is_some()) else {
+                continue;
+            };
+            out.push((
+                cells.map(|c| c.map_or(any, |(r, _)| r)),
+                cells.map(|c| c.map_or(0.0, |(_, t)| t)),
             ));
         }
     }
@@ -122,7 +144,20 @@ fn bench_build(c: &mut Criterion) {
     g.finish();
 }
 
-fn bench_scene(c: &mut Criterion, name: &str, kd: &KdTree, cam: &[Ray], shadow: &[(Ray, f64)]) {
+/// Closest-hit camera rays and any-hit shadow rays of a `w x w` grid, one by one and in 2 x 2
+/// packets ([`KdTree::intersect4`], [`KdTree::occluded4`]), the same rays both ways.
+fn bench_scene(
+    c: &mut Criterion,
+    name: &str,
+    kd: &KdTree,
+    cam: &[Ray],
+    w: usize,
+    shadow: &[Option<(Ray, f64)>],
+) {
+    let cam_grid: Vec<Option<(Ray, f64)>> = cam.iter().map(|&r| Some((r, f64::INFINITY))).collect();
+    let cam_packets = packets(&cam_grid, w);
+    let shadow_single: Vec<(Ray, f64)> = shadow.iter().flatten().copied().collect();
+    let shadow_packets = packets(shadow, w);
     let mut g = c.benchmark_group(format!("kdtree_rays_{name}"));
     g.throughput(Throughput::Elements(cam.len() as u64));
     g.bench_function("closest", |b| {
@@ -134,12 +169,32 @@ fn bench_scene(c: &mut Criterion, name: &str, kd: &KdTree, cam: &[Ray], shadow: 
             n
         })
     });
-    g.throughput(Throughput::Elements(shadow.len() as u64));
+    g.bench_function("closest_packet4", |b| {
+        b.iter(|| {
+            let mut n = 0u32;
+            for (r, t_max) in &cam_packets {
+                let h = kd.intersect4(black_box(r), [0.0; 4], *t_max);
+                n += h.iter().filter(|h| h.is_some()).count() as u32;
+            }
+            n
+        })
+    });
+    g.throughput(Throughput::Elements(shadow_single.len() as u64));
     g.bench_function("any_hit", |b| {
         b.iter(|| {
             let mut n = 0u32;
-            for (r, tmax) in shadow {
+            for (r, tmax) in &shadow_single {
                 n += kd.occluded(black_box(r), 0.0, *tmax) as u32;
+            }
+            n
+        })
+    });
+    g.bench_function("any_hit_packet4", |b| {
+        b.iter(|| {
+            let mut n = 0u32;
+            for (r, t_max) in &shadow_packets {
+                let o = kd.occluded4(black_box(r), [0.0; 4], *t_max);
+                n += o.iter().filter(|&&o| o).count() as u32;
             }
             n
         })
@@ -167,7 +222,7 @@ fn bench_rays(c: &mut Criterion) {
         })
         .expect("area light");
     let shadow = shadow_rays(&kd, &cam, [light[0], light[1], light[3]], 1);
-    bench_scene(c, "cornell", &kd, &cam, &shadow);
+    bench_scene(c, "cornell", &kd, &cam, 512, &shadow);
 
     // Terrain of 10^5 triangles seen from above at an angle, lit by a quad above it.
     let (p, t) = terrain(250, 200);
@@ -184,7 +239,17 @@ fn bench_rays(c: &mut Criterion) {
         DVec3::new(0.3, 1.0, 0.7),
     ];
     let shadow = shadow_rays(&kd, &cam, light, 2);
-    bench_scene(c, "terrain100k", &kd, &cam, &shadow);
+    bench_scene(c, "terrain100k", &kd, &cam, 128, &shadow);
+    // The same terrain and camera at 512 x 512 (the Cornell box's resolution): neighbouring
+    // rays 4 x closer, so more coherent packets and more cache reuse.
+    let cam = camera_rays(
+        DVec3::new(0.5, 0.6, -0.4),
+        DVec3::new(0.5, 0.0, 0.5),
+        50.0,
+        512,
+    );
+    let shadow = shadow_rays(&kd, &cam, light, 2);
+    bench_scene(c, "terrain100k_512", &kd, &cam, 512, &shadow);
 
     // 10^5 random triangles in a cube seen from outside.
     let (p, t) = soup(100_000, 5);
@@ -201,7 +266,7 @@ fn bench_rays(c: &mut Criterion) {
         DVec3::new(0.0, 2.0, 1.0),
     ];
     let shadow = shadow_rays(&kd, &cam, light, 3);
-    bench_scene(c, "soup100k", &kd, &cam, &shadow);
+    bench_scene(c, "soup100k", &kd, &cam, 128, &shadow);
 }
 
 criterion_group!(benches, bench_build, bench_rays);

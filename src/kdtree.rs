@@ -12,11 +12,13 @@
 //! SAH chose). A query lying exactly in a split plane must therefore visit both children.
 
 mod build;
+mod lanes;
 mod tri;
 
 use beams::Aabb;
 use beams::tol::KD_TRAVERSAL_PAD_REL;
 use glam::DVec3;
+use lanes::V4;
 use std::mem::MaybeUninit;
 
 /// A ray `origin + t * dir`; `dir` need not be unit length (t is in units of `dir`).
@@ -118,6 +120,39 @@ pub struct KdStats {
     pub depth: usize,
     /// The depth limit the build used.
     pub depth_limit: usize,
+}
+
+/// Rays per packet of [`KdTree::intersect4`] / [`KdTree::occluded4`].
+pub const PACKET: usize = 4;
+
+/// The per-lane inputs of a packet walk.
+struct Lanes {
+    /// Per axis: the lanes' origins and reciprocal directions (0 where it overflows).
+    o: [V4; 3],
+    inv: [V4; 3],
+    t_min: [f64; PACKET],
+    t_max: [f64; PACKET],
+    /// Lanes with a valid ray and interval.
+    live: u8,
+    /// Sign class per axis shared by the live lanes: 0 parallel, 1 positive, 2 negative,
+    /// or [`MIXED`] (any-hit packets only).
+    sign: [u8; 3],
+    /// Per axis: the lanes with a positive component, as bits and as a lane mask.
+    pos: [u8; 3],
+    pos_v: [V4; 3],
+}
+
+/// Sign class of an axis whose lanes' components have both signs (any hit only).
+const MIXED: u8 = 3;
+
+/// A far cell still to visit by a packet: per lane entry and exit parameters, and the lanes
+/// that reach it.
+#[derive(Clone, Copy)]
+struct Entry4 {
+    node: u32,
+    tn: V4,
+    tf: V4,
+    mask: u8,
 }
 
 /// A node packed in 16 bytes: `split` (inner) and `bits`: the low 2 bits are the axis (0..=2)
@@ -284,6 +319,341 @@ impl KdTree {
         self.traverse::<true>(ray, t_min, t_max).is_some()
     }
 
+    /// Closest hits of four rays traced together as a packet (each with its own interval
+    /// `t_min[i] < t < t_max[i]`). Each result is bit-identical to [`KdTree::intersect`] of
+    /// that ray alone. Coherent rays (the same dominant axis and direction signs, such as
+    /// the camera rays of one pixel) share one walk down the tree: one node load, one plane
+    /// test in SIMD lanes (SSE2 on x86_64) and one branch per step, and one 4-lane triangle
+    /// test per leaf triangle. Other packets are traced ray by ray.
+    pub fn intersect4(
+        &self,
+        rays: &[Ray; PACKET],
+        t_min: [f64; PACKET],
+        t_max: [f64; PACKET],
+    ) -> [Option<Hit>; PACKET] {
+        self.traverse4::<false>(rays, t_min, t_max)
+    }
+
+    /// Any-hit answers of four rays traced together (see [`KdTree::intersect4`]); each is
+    /// that of [`KdTree::occluded`] for the ray alone. Here the lanes may also differ in the
+    /// sign of a direction component (shadow rays from one point to the samples of a light
+    /// overhead), since the visiting order does not change an any-hit answer.
+    pub fn occluded4(
+        &self,
+        rays: &[Ray; PACKET],
+        t_min: [f64; PACKET],
+        t_max: [f64; PACKET],
+    ) -> [bool; PACKET] {
+        self.traverse4::<true>(rays, t_min, t_max)
+            .map(|h| h.is_some())
+    }
+
+    /// The packet traversal's dispatch: lanes with an invalid ray or interval hit nothing (as
+    /// in [`KdTree::traverse`]); a packet whose valid rays differ in dominant axis or in the
+    /// sign class (positive, negative, parallel) of a direction component is traced ray by
+    /// ray, since its rays would visit the children in different orders (any hit: only
+    /// parallel against not parallel).
+    fn traverse4<const ANY: bool>(
+        &self,
+        rays: &[Ray; PACKET],
+        t_min: [f64; PACKET],
+        t_max: [f64; PACKET],
+    ) -> [Option<Hit>; PACKET] {
+        // Step 1: per axis, the lanes' origins and directions; the reciprocal with the
+        // traversal's rule that an overflowing one makes the component parallel (0).
+        let o: [V4; 3] = std::array::from_fn(|k| V4::new(rays.map(|r| r.origin[k])));
+        let d: [V4; 3] = std::array::from_fn(|k| V4::new(rays.map(|r| r.dir[k])));
+        let one = V4::splat(1.0);
+        let zero = V4::splat(0.0);
+        let raw = d.map(|dk| one.div(dk));
+        let inv = raw.map(V4::finite_or_zero);
+        // Step 2: live lanes: a non-empty interval and what `RayShear::new` accepts (finite
+        // origin and direction, a nonzero dominant component, finite shear constants).
+        let finite = |v: V4| v.sub(v).eq(zero);
+        let mut live = V4::new(t_min).lt(V4::new(t_max));
+        for k in 0..3 {
+            live &= finite(o[k]) & finite(d[k]);
+        }
+        if live == 0 {
+            return [None; PACKET];
+        }
+        // The dominant axis as `RayShear::new` picks it (x on ties with y or z, then y).
+        let a = d.map(V4::abs);
+        let on_x = a[0].ge(a[1]) & a[0].ge(a[2]);
+        let on_y = !on_x & a[1].ge(a[2]);
+        let kz = if on_x & live != 0 {
+            0
+        } else if on_y & live != 0 {
+            1
+        } else {
+            2
+        };
+        let on_kz = [on_x, on_y, !on_x & !on_y][kz];
+        let (kx, ky) = ((kz + 1) % 3, (kz + 2) % 3);
+        let sz = raw[kz];
+        let (sx, sy) = (d[kx].mul(sz), d[ky].mul(sz));
+        let shear_ok = !d[kz].eq(zero) & finite(sx) & finite(sy) & finite(sz);
+        // Step 3: the dominant axis and the sign class per axis (0 parallel, 1 positive, 2
+        // negative) must be shared by all live lanes, or the packet is traced ray by ray; an
+        // any-hit packet may mix positive and negative components of an axis ([`MIXED`]).
+        let mut coherent = on_kz & live == live && shear_ok & live == live;
+        let mut sign = [0u8; 3];
+        let mut pos = [0u8; 3];
+        for k in 0..3 {
+            let par = !finite(raw[k]) & live;
+            pos[k] = d[k].gt(zero) & !par & live;
+            let uniform = pos[k] == 0 || pos[k] == live;
+            coherent &= (par == 0 || par == live) && (ANY || uniform);
+            sign[k] = if par != 0 {
+                0
+            } else if !uniform {
+                MIXED
+            } else if pos[k] != 0 {
+                1
+            } else {
+                2
+            };
+        }
+        if !coherent {
+            return std::array::from_fn(|i| self.traverse::<ANY>(&rays[i], t_min[i], t_max[i]));
+        }
+        let sh = tri::Shear4::from_lanes(o, sx, sy, sz);
+        let lanes = Lanes {
+            o,
+            inv,
+            t_min,
+            t_max,
+            live,
+            sign,
+            pos,
+            pos_v: d.map(|dk| dk.gt_mask(zero)),
+        };
+        match kz {
+            0 => self.walk4::<ANY, 0>(&sh, &lanes),
+            1 => self.walk4::<ANY, 1>(&sh, &lanes),
+            _ => self.walk4::<ANY, 2>(&sh, &lanes),
+        }
+    }
+
+    /// The packet form of [`KdTree::walk`]. Per lane it makes exactly the single ray's
+    /// decisions (the same interval arithmetic and comparisons), so each lane visits the
+    /// same cells in the same order with the same intervals, tests the same triangles in the
+    /// same order and stops at the same point; the packet descends into a child when any of
+    /// its active lanes does, with the others masked off. (On a [`MIXED`] axis of an any-hit
+    /// packet some lanes visit their two cells in the other order; without a hit a lane
+    /// visits all its cells either way, so its answer is the same.)
+    #[inline(never)]
+    fn walk4<const ANY: bool, const KZ: usize>(
+        &self,
+        shear: &tri::Shear4,
+        lanes: &Lanes,
+    ) -> [Option<Hit>; PACKET] {
+        const ALL: u8 = (1 << PACKET) - 1;
+        let (t_min, t_max) = (lanes.t_min, lanes.t_max);
+        let (ov, iv) = (&lanes.o, &lanes.inv);
+        let pad_rel = V4::splat(KD_TRAVERSAL_PAD_REL);
+        // Step 1: clip the lanes to the root box, as `walk` does: a parallel axis tests the
+        // origins; else the entry and exit parameters (ordered by the axis's sign), padded.
+        // (`max_sel` / `min_sel` with the new value first keep the old one for a NaN, as
+        // `f64::max` / `min` do.)
+        let (mut tn, mut tf) = (V4::new(t_min), V4::new(t_max));
+        let mut mask = lanes.live;
+        for k in 0..3 {
+            let (lo, hi) = (V4::splat(self.bounds.min[k]), V4::splat(self.bounds.max[k]));
+            if lanes.sign[k] == 0 {
+                mask &= ov[k].not_lt(lo) & ov[k].not_gt(hi);
+            } else {
+                let a = lo.sub(ov[k]).mul(iv[k]);
+                let b = hi.sub(ov[k]).mul(iv[k]);
+                let (a, b) = match lanes.sign[k] {
+                    1 => (a, b),
+                    MIXED => {
+                        let pv = lanes.pos_v[k];
+                        (V4::blend(pv, a, b), V4::blend(pv, b, a))
+                    }
+                    _ => (b, a),
+                };
+                tn = a.sub(a.abs().mul(pad_rel)).max_sel(tn);
+                tf = b.add(b.abs().mul(pad_rel)).min_sel(tf);
+            }
+        }
+        mask &= tn.not_gt(tf);
+        let mut best: [Option<Hit>; PACKET] = [None; PACKET];
+        let mut t_best = t_max;
+        if mask == 0 {
+            return best;
+        }
+        let t_min4 = V4::new(t_min);
+        let mut t_best4 = V4::new(t_max);
+        // Lanes finished (hit in the cell just left, or any hit found); lanes with a hit.
+        let mut done = !mask & ALL;
+        let mut hits = 0u8;
+        let mut stack = [const { MaybeUninit::<Entry4>::uninit() }; STACK_SIZE];
+        let mut sp = 0;
+        let mut node = 0u32;
+        loop {
+            debug_assert!((node as usize) < self.nodes.len() && sp < STACK_SIZE && mask != 0);
+            let n = self.load(node);
+            let kind = n.bits & 3;
+            if kind != LEAF {
+                // Step 2: per lane the single ray's choice; the packet goes near first when
+                // any lane does, the far cell pushed for the lanes that reach it.
+                let k = kind as usize;
+                let below = node + 1;
+                let above = n.bits >> 2;
+                let s = lanes.sign[k];
+                let split = V4::splat(n.split);
+                if s == 0 {
+                    // Parallel lanes: one side each, both for a lane in the plane.
+                    let mb = ov[k].not_gt(split) & mask;
+                    let ma = ov[k].not_lt(split) & mask;
+                    if mb != 0 {
+                        if ma != 0 {
+                            stack[sp & STACK_MASK].write(Entry4 {
+                                node: above,
+                                tn,
+                                tf,
+                                mask: ma,
+                            });
+                            sp += 1;
+                        }
+                        node = below;
+                        mask = mb;
+                    } else {
+                        node = above;
+                        mask = ma;
+                    }
+                    continue;
+                }
+                let tp = split.sub(ov[k]).mul(iv[k]);
+                let pd = tp.abs().mul(pad_rel);
+                let (lo, hi) = (tp.sub(pd), tp.add(pd));
+                // `walk`: lo > tf near only, hi < tn far only, else both.
+                let gn = hi.not_lt(tn) & mask;
+                let gf = lo.not_gt(tf) & mask;
+                if ANY && s == MIXED {
+                    // Any hit, lanes of both signs: each lane gets its own near and far cell
+                    // (as alone), the packet visits below first. The order does not change
+                    // an any-hit answer: without a hit a lane visits all its cells either way.
+                    let pos = lanes.pos[k];
+                    let pv = lanes.pos_v[k];
+                    let (far_tn, near_tf) = (lo.max_sel(tn), hi.min_sel(tf));
+                    let mb = (gn & pos) | (gf & !pos);
+                    let ma = (gf & pos) | (gn & !pos);
+                    let (b_tn, b_tf) = (V4::blend(pv, tn, far_tn), V4::blend(pv, near_tf, tf));
+                    let (a_tn, a_tf) = (V4::blend(pv, far_tn, tn), V4::blend(pv, tf, near_tf));
+                    if mb != 0 {
+                        if ma != 0 {
+                            stack[sp & STACK_MASK].write(Entry4 {
+                                node: above,
+                                tn: a_tn,
+                                tf: a_tf,
+                                mask: ma,
+                            });
+                            sp += 1;
+                        }
+                        (node, tn, tf, mask) = (below, b_tn, b_tf, mb);
+                    } else {
+                        (node, tn, tf, mask) = (above, a_tn, a_tf, ma);
+                    }
+                    continue;
+                }
+                let (near, far) = if s == 1 {
+                    (below, above)
+                } else {
+                    (above, below)
+                };
+                if gn != 0 {
+                    if gf != 0 {
+                        stack[sp & STACK_MASK].write(Entry4 {
+                            node: far,
+                            tn: lo.max_sel(tn),
+                            tf,
+                            mask: gf,
+                        });
+                        sp += 1;
+                    }
+                    node = near;
+                    tf = hi.min_sel(tf);
+                    mask = gn;
+                } else {
+                    // Far only for every lane: their `lo.max_sel(tn)` is their `tn`.
+                    node = far;
+                    mask = gf;
+                }
+                continue;
+            }
+            // Step 3: leaf: each triangle against every active lane, in the leaf's order.
+            let (tris, prims) = self.leaf_slices(n);
+            let mut testing = mask;
+            for (tri, &p) in tris.iter().zip(prims) {
+                let (m, t, u, v) = shear.hit::<KZ, ANY>(tri, t_min4, t_best4, testing);
+                if m == 0 {
+                    continue;
+                }
+                let (ta, ua, va) = (t.to_array(), u.to_array(), v.to_array());
+                for i in 0..PACKET {
+                    if m & (1 << i) != 0 {
+                        t_best[i] = ta[i];
+                        best[i] = Some(Hit {
+                            t: ta[i],
+                            tri: p,
+                            u: ua[i],
+                            v: va[i],
+                        });
+                    }
+                }
+                t_best4 = V4::new(t_best);
+                hits |= m;
+                if ANY {
+                    testing &= !m;
+                    if testing == 0 {
+                        break;
+                    }
+                }
+            }
+            // Step 4: a lane is done when its hit lies in this cell (any hit: when it has
+            // one); pop the next cell that still has lanes to visit.
+            if mask & hits != 0 {
+                if ANY {
+                    done |= mask & hits;
+                } else {
+                    let tfa = tf.to_array();
+                    for i in 0..PACKET {
+                        if mask & hits & (1 << i) != 0 && t_best[i] <= tfa[i] {
+                            done |= 1 << i;
+                        }
+                    }
+                }
+            }
+            loop {
+                if done == ALL || sp == 0 {
+                    return best;
+                }
+                sp -= 1;
+                // SAFETY: every entry below the old `sp` was written by a push above.
+                let e = unsafe { stack[sp & STACK_MASK].assume_init() };
+                let mut m = e.mask & !done;
+                if m & hits != 0 {
+                    let a = e.tn.to_array();
+                    for i in 0..PACKET {
+                        if m & hits & (1 << i) != 0 && t_best[i] < a[i] {
+                            done |= 1 << i;
+                            m &= !(1 << i);
+                        }
+                    }
+                }
+                if m != 0 {
+                    node = e.node;
+                    tn = e.tn;
+                    tf = e.tf;
+                    mask = m;
+                    break;
+                }
+            }
+        }
+    }
+
     /// Ordered front-to-back traversal; `ANY`: return the first hit found. Dispatches once per
     /// ray on the dominant axis, so the triangle test has its axes as constants.
     #[inline]
@@ -347,10 +717,7 @@ impl KdTree {
         let mut t_best = t_max;
         loop {
             debug_assert!((node as usize) < self.nodes.len() && sp < STACK_SIZE);
-            // SAFETY: `node` is the root (0, and `nodes` is never empty) or a child index
-            // stored by the build, which are in range (checked by `validate`); the tree is
-            // immutable after the build.
-            let n = unsafe { *self.nodes.get_unchecked(node as usize) };
+            let n = self.load(node);
             let kind = n.bits & 3;
             if kind != LEAF {
                 // Step 2: inner node: descend into the near child, push the far one if the
@@ -406,17 +773,7 @@ impl KdTree {
                 continue;
             }
             // Step 3: leaf: test its triangles against (t_min, t_best).
-            let first = (n.bits >> 2) as usize;
-            let end = first + n.count as usize;
-            debug_assert!(end <= self.prims.len() && self.leaf_tris.len() == self.prims.len());
-            // SAFETY: the build stores leaf ranges inside `prims`, and `leaf_tris` has the
-            // same length (both checked by `validate`); the tree is immutable after the build.
-            let (tris, prims) = unsafe {
-                (
-                    self.leaf_tris.get_unchecked(first..end),
-                    self.prims.get_unchecked(first..end),
-                )
-            };
+            let (tris, prims) = self.leaf_slices(n);
             for (tri, &p) in tris.iter().zip(prims) {
                 if let Some((t, u, v)) = shear.hit::<KZ, ANY>(tri, t_min, t_best) {
                     let h = Hit { t, tri: p, u, v };
@@ -443,6 +800,34 @@ impl KdTree {
             node = nd;
             tn = a;
             tf = b;
+        }
+    }
+
+    /// Node `node` of a traversal (the root or a child index read from the tree), without a
+    /// bounds check.
+    #[inline(always)]
+    fn load(&self, node: u32) -> Node {
+        debug_assert!((node as usize) < self.nodes.len());
+        // SAFETY: `node` is the root (0, and `nodes` is never empty) or a child index stored
+        // by the build, which are in range (checked by `validate`); the tree is immutable
+        // after the build.
+        unsafe { *self.nodes.get_unchecked(node as usize) }
+    }
+
+    /// The corners and the indices of leaf `n`'s triangles, without bounds checks.
+    #[inline(always)]
+    fn leaf_slices(&self, n: Node) -> (&[[DVec3; 3]], &[u32]) {
+        debug_assert!(n.bits & 3 == LEAF);
+        let first = (n.bits >> 2) as usize;
+        let end = first + n.count as usize;
+        debug_assert!(end <= self.prims.len() && self.leaf_tris.len() == self.prims.len());
+        // SAFETY: the build stores leaf ranges inside `prims`, and `leaf_tris` has the same
+        // length (both checked by `validate`); the tree is immutable after the build.
+        unsafe {
+            (
+                self.leaf_tris.get_unchecked(first..end),
+                self.prims.get_unchecked(first..end),
+            )
         }
     }
 

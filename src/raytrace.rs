@@ -14,7 +14,7 @@
 //! samples that hit nothing, flat shading and scenes without area lights count 0. Exact with
 //! `--shadows exact`, a Monte Carlo estimate (the unblocked samples' weights) otherwise.
 
-use crate::kdtree::Hit;
+use crate::kdtree::{Hit, PACKET, Ray};
 use crate::output::Image;
 use crate::sampling::{Purpose, Rng, stratified_2d};
 use crate::shading::{Filter, RayCounts, RenderContext, Scratch, shade_hit};
@@ -65,7 +65,44 @@ pub fn trace_film_point(
 ) -> DVec3 {
     let ray = ctx.frame.primary_ray(x, y);
     counts.primary += 1;
-    let Some(hit) = ctx.kd.intersect(&ray, 0.0, f64::INFINITY) else {
+    let hit = ctx.kd.intersect(&ray, 0.0, f64::INFINITY);
+    shade_traced(ctx, &ray, hit, rng, scratch, counts)
+}
+
+/// The primary rays through film points `film` and their closest hits, traced in packets
+/// of four (the samples of one pixel are coherent); the same hits as ray by ray.
+fn trace_film_points(
+    ctx: &RenderContext,
+    film: &[(f64, f64)],
+    out: &mut Vec<(Ray, Option<Hit>)>,
+    counts: &mut RayCounts,
+) {
+    out.clear();
+    counts.primary += film.len() as u64;
+    let mut chunks = film.chunks_exact(PACKET);
+    for c in &mut chunks {
+        let rays: [Ray; PACKET] = std::array::from_fn(|l| ctx.frame.primary_ray(c[l].0, c[l].1));
+        let hits = ctx
+            .kd
+            .intersect4(&rays, [0.0; PACKET], [f64::INFINITY; PACKET]);
+        out.extend(rays.into_iter().zip(hits));
+    }
+    for &(x, y) in chunks.remainder() {
+        let ray = ctx.frame.primary_ray(x, y);
+        out.push((ray, ctx.kd.intersect(&ray, 0.0, f64::INFINITY)));
+    }
+}
+
+/// Radiance along primary ray `ray` with closest hit `hit` (0 for background).
+fn shade_traced(
+    ctx: &RenderContext,
+    ray: &Ray,
+    hit: Option<Hit>,
+    rng: &mut Rng,
+    scratch: &mut Scratch,
+    counts: &mut RayCounts,
+) -> DVec3 {
+    let Some(hit) = hit else {
         return DVec3::ZERO;
     };
     let point = hit_point(ctx, &hit);
@@ -146,21 +183,29 @@ pub fn render_pixel_filtered_with_shadow(
     let spp = ctx.opts.spp.max(1);
     let mut film = Vec::with_capacity(spp as usize);
     stratified_2d(spp, &mut rng, &mut film);
-    // Running mean: exact when all samples are equal (flat shading inside one polygon).
-    let mut mean = DVec3::ZERO;
-    let mut shadow = 0.0;
-    for (k, s) in film.iter().enumerate() {
-        let (x, y) = match filter {
+    let points: Vec<(f64, f64)> = film
+        .iter()
+        .map(|s| match filter {
             Filter::Box => (f64::from(i) + s.x, f64::from(j) + s.y),
             Filter::Disk { radius } => {
                 let d = concentric_disk(*s) * radius;
                 (f64::from(i) + 0.5 + d.x, f64::from(j) + 0.5 + d.y)
             }
-        };
+        })
+        .collect();
+    // Step 1: all primary rays of the pixel (tracing draws no random numbers, so the
+    // shading below sees the generator exactly as sample by sample).
+    let mut traced = std::mem::take(&mut scratch.primary);
+    trace_film_points(ctx, &points, &mut traced, counts);
+    // Step 2: shade in sample order. Running mean: exact when all samples are equal (flat
+    // shading inside one polygon).
+    let mut mean = DVec3::ZERO;
+    let mut shadow = 0.0;
+    for (k, (ray, hit)) in traced.iter().enumerate() {
         scratch.lit_area = 0.0;
         scratch.light_area = 0.0;
-        let l = trace_film_point(ctx, x, y, &mut rng, scratch, counts);
-        debug_assert!(l.is_finite(), "non-finite radiance at ({x}, {y})");
+        let l = shade_traced(ctx, ray, *hit, &mut rng, scratch, counts);
+        debug_assert!(l.is_finite(), "non-finite radiance at {:?}", points[k]);
         mean += (l - mean) / (k + 1) as f64;
         let f = if scratch.light_area > 0.0 {
             (scratch.lit_area / scratch.light_area).clamp(0.0, 1.0)
@@ -169,6 +214,7 @@ pub fn render_pixel_filtered_with_shadow(
         };
         shadow += (f - shadow) / (k + 1) as f64;
     }
+    scratch.primary = traced;
     (sanitise(mean), fix(shadow, 1.0))
 }
 

@@ -12,7 +12,7 @@
 
 use crate::camera::CameraFrame;
 use crate::error::Result;
-use crate::kdtree::{KdTree, Ray};
+use crate::kdtree::{Hit, KdTree, PACKET, Ray};
 use crate::roundlight::{RoundLight, ShadowScratch as RoundScratch};
 use crate::sampling::{AreaSample, AreaSampler, Rng};
 use crate::scene::{Light, Scene};
@@ -273,6 +273,11 @@ pub struct Scratch {
     /// When set, [`irradiance`] leaves out the point lights (the beam renderer integrates
     /// them itself over the exactly lit part of a region, [`crate::pointshadow`]).
     pub skip_point_lights: bool,
+    /// The primary rays of one pixel and their hits (the point-ray renderer traces them as
+    /// packets before shading).
+    pub primary: Vec<(Ray, Option<Hit>)>,
+    /// Shadow rays of one area light awaiting their packet: (sample index, ray, t_max).
+    pub pending: Vec<(usize, Ray, f64)>,
 }
 
 /// Irradiance (per colour channel, W/m^2 times the lights' colours) at `point` on a surface
@@ -337,9 +342,46 @@ pub fn irradiance(
                 let n = ctx.opts.light_samples.max(1);
                 scratch.area.clear();
                 sampler.sample(n, rng, &mut scratch.square, &mut scratch.area);
+                // Step 1: the shadow rays of the samples facing both ways, traced in packets
+                // of four (one origin, one light: coherent).
+                let mut pending = std::mem::take(&mut scratch.pending);
+                pending.clear();
+                let mut blocked = [false; MAX_PACKED_SAMPLES];
+                let packed = scratch.area.len() <= MAX_PACKED_SAMPLES;
+                if packed {
+                    for (k, s) in scratch.area.iter().enumerate() {
+                        let d = s.point - point;
+                        if normal.dot(d) > 0.0
+                            && -ln.dot(d) > 0.0
+                            && d.length_squared() > 0.0
+                            && let Some((ray, t_max)) = shadow_ray(ctx, origin, s.point)
+                        {
+                            pending.push((k, ray, t_max));
+                        }
+                    }
+                    counts.shadow += pending.len() as u64;
+                    for c in pending.chunks(PACKET) {
+                        if c.len() < PACKET / 2 {
+                            // A lone ray costs less alone than in a packet.
+                            for &(k, ray, t_max) in c {
+                                blocked[k] = ctx.kd.occluded(&ray, 0.0, t_max);
+                            }
+                            continue;
+                        }
+                        // A short last packet: its empty lanes get an empty interval.
+                        let rays = std::array::from_fn(|l| c[l.min(c.len() - 1)].1);
+                        let t_max = std::array::from_fn(|l| c.get(l).map_or(0.0, |p| p.2));
+                        let occ = ctx.kd.occluded4(&rays, [0.0; PACKET], t_max);
+                        for (l, &(k, _, _)) in c.iter().enumerate() {
+                            blocked[k] = occ[l];
+                        }
+                    }
+                }
+                scratch.pending = pending;
+                // Step 2: sum in sample order (as ray by ray, so the same bits).
                 let mut sum = 0.0;
                 let mut lit = 0.0;
-                for s in &scratch.area {
+                for (k, s) in scratch.area.iter().enumerate() {
                     // Geometry term cos_s cos_l / r^2 with one-sided emission (front = ln).
                     let d = s.point - point;
                     let r2 = d.length_squared();
@@ -348,7 +390,12 @@ pub fn irradiance(
                     if !(cos_s > 0.0 && cos_l > 0.0 && r2 > 0.0) {
                         continue;
                     }
-                    if !shadowed(ctx, origin, s.point, counts) {
+                    let dark = if packed {
+                        blocked[k]
+                    } else {
+                        shadowed(ctx, origin, s.point, counts)
+                    };
+                    if !dark {
                         sum += s.weight * cos_s * cos_l / (r2 * r2);
                         lit += s.weight;
                     }
@@ -396,16 +443,27 @@ pub fn point_light_irradiance(
 /// Whether the segment from `origin` to `target` is blocked, stopping `ctx.offset` short of
 /// the target (so the light polygon does not shadow its own samples).
 fn shadowed(ctx: &RenderContext, origin: DVec3, target: DVec3, counts: &mut RayCounts) -> bool {
+    let Some((ray, t_max)) = shadow_ray(ctx, origin, target) else {
+        return false;
+    };
+    counts.shadow += 1;
+    ctx.kd.occluded(&ray, 0.0, t_max)
+}
+
+/// The shadow ray of [`shadowed`] and its `t_max`; `None` when the target is closer than
+/// the offset (nothing can fit between).
+fn shadow_ray(ctx: &RenderContext, origin: DVec3, target: DVec3) -> Option<(Ray, f64)> {
     let dir = target - origin;
     let len = dir.length();
     if len.is_nan() || len <= ctx.offset {
-        // Closer than the offset: nothing can fit between.
-        return false;
+        return None;
     }
-    counts.shadow += 1;
-    let t_max = 1.0 - ctx.offset / len;
-    ctx.kd.occluded(&Ray { origin, dir }, 0.0, t_max)
+    Some((Ray { origin, dir }, 1.0 - ctx.offset / len))
 }
+
+/// Area-light samples per shaded point whose shadow rays are traced in packets (more are
+/// traced one by one; a fixed array keeps the answers).
+const MAX_PACKED_SAMPLES: usize = 256;
 
 /// Radiance leaving visible point `point` of triangle `tri` toward the viewer: `normal` is the
 /// triangle's geometric normal (any orientation), `wo` points from the surface toward the

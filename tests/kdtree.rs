@@ -842,3 +842,219 @@ fn default_costs_keep_empty_leaves_a_minority() {
     old.validate().unwrap();
     assert!(old.stats().nodes > s.nodes, "{:?} vs {s:?}", old.stats());
 }
+
+// ---- packets -------------------------------------------------------------------------------
+
+/// Whether the packet's rays share the dominant axis and the sign class of every direction
+/// component (the condition for the shared walk; other packets are traced ray by ray).
+fn coherent(rays: &[Ray; 4]) -> bool {
+    let class = |d: DVec3| {
+        let a = d.abs();
+        let kz = if a.x >= a.y && a.x >= a.z {
+            0
+        } else if a.y >= a.z {
+            1
+        } else {
+            2
+        };
+        (kz, d.to_array().map(|c| c.partial_cmp(&0.0)))
+    };
+    rays.iter().all(|r| class(r.dir) == class(rays[0].dir))
+}
+
+/// Packets of four rays against the same rays traced alone: every closest hit and every
+/// any-hit answer must be bit-identical. Packet kinds: one origin with directions jittered
+/// about a target (camera / shadow rays), parallel rays from nearby origins, axis-parallel
+/// rays (parallel class), rays of random directions (mostly traced ray by ray), and lanes with
+/// an empty interval, a zero or a NaN direction mixed in. Returns (packets, coherent ones).
+fn check_packets(p: &[DVec3], t: &[[u32; 3]], n_packets: usize, seed: u64) -> (usize, usize) {
+    let kd = KdTree::build(p, t);
+    let corners: Vec<[DVec3; 3]> = t.iter().map(|x| x.map(|i| p[i as usize])).collect();
+    let mut rng = Rng(seed);
+    let bb = kd.bounds();
+    let pad = 0.25 * bb.extent().max_element().max(1e-3);
+    let (lo, hi) = (bb.min - DVec3::splat(pad), bb.max + DVec3::splat(pad));
+    let point = |rng: &mut Rng| {
+        DVec3::new(
+            rng.range(lo.x, hi.x),
+            rng.range(lo.y, hi.y),
+            rng.range(lo.z, hi.z),
+        )
+    };
+    let (mut n, mut n_coherent) = (0, 0);
+    for k in 0..n_packets {
+        let target = if corners.is_empty() {
+            point(&mut rng)
+        } else {
+            let c = &corners[rng.below(corners.len())];
+            let (a, b) = (rng.f() * 0.5, rng.f() * 0.5);
+            c[0] + a * (c[1] - c[0]) + b * (c[2] - c[0])
+        };
+        let o = point(&mut rng);
+        let spread = 1e-3 * pad * [1.0, 10.0, 100.0][k % 3];
+        let mut rays: [Ray; 4] = std::array::from_fn(|_| Ray {
+            origin: o,
+            dir: target + rng.v3(-spread, spread) - o,
+        });
+        match k % 6 {
+            1 => {
+                // Parallel rays from nearby origins.
+                let d = target - o;
+                for r in rays.iter_mut() {
+                    r.origin = o + rng.v3(-spread, spread);
+                    r.dir = d;
+                }
+            }
+            2 => {
+                // Axis-parallel: one axis, origins possibly in a split plane.
+                let axis = rng.below(3);
+                let mut d = DVec3::ZERO;
+                d[axis] = if rng.f() < 0.5 { 1.0 } else { -1.0 };
+                let split = match kd.node(kd.root()) {
+                    NodeRef::Inner { axis: a, split, .. } => Some((a, split)),
+                    NodeRef::Leaf { .. } => None,
+                };
+                for r in rays.iter_mut() {
+                    r.origin = target - 2.0 * pad * d + rng.v3(-spread, spread);
+                    if let Some((a, s)) = split
+                        && a != axis
+                        && rng.f() < 0.5
+                    {
+                        r.origin[a] = s;
+                    }
+                    r.dir = d;
+                }
+            }
+            3 => {
+                for r in rays.iter_mut() {
+                    r.dir = rng.unit();
+                }
+            }
+            5 => {
+                // Straight at the target along an axis: the other components change sign
+                // within the packet (a mixed any-hit packet).
+                let axis = rng.below(3);
+                let mut origin = target;
+                origin[axis] -= pad;
+                for r in rays.iter_mut() {
+                    r.origin = origin;
+                    r.dir = target + rng.v3(-spread, spread) - origin;
+                }
+            }
+            4 => {
+                // Nearly parallel to a plane: a subnormal component, whose reciprocal is
+                // finite but overflows the split parameters to infinity.
+                let axis = rng.below(3);
+                let tiny = if rng.f() < 0.5 { 1e-308 } else { -1e-308 };
+                for r in rays.iter_mut() {
+                    r.dir[axis] = tiny;
+                }
+            }
+            _ => {}
+        }
+        let mut t_min = [0.0; 4];
+        let mut t_max = [f64::INFINITY; 4];
+        for i in 0..4 {
+            if rng.f() < 0.3 {
+                t_max[i] = rng.range(0.2, 1.5);
+            }
+            if rng.f() < 0.1 {
+                t_min[i] = rng.range(0.0, 0.5);
+            }
+        }
+        if k % 7 == 5 {
+            // Dead lanes next to live ones.
+            match rng.below(3) {
+                0 => t_max[1] = t_min[1],
+                1 => rays[2].dir = DVec3::ZERO,
+                _ => rays[3].dir = DVec3::new(f64::NAN, 1.0, 0.0),
+            }
+        }
+        n += 1;
+        n_coherent += coherent(&rays) as usize;
+        let got = kd.intersect4(&rays, t_min, t_max);
+        let occ = kd.occluded4(&rays, t_min, t_max);
+        for i in 0..4 {
+            let want = kd.intersect(&rays[i], t_min[i], t_max[i]);
+            assert_eq!(got[i], want, "packet {k} lane {i}: {:?}", rays[i]);
+            assert_eq!(
+                occ[i],
+                kd.occluded(&rays[i], t_min[i], t_max[i]),
+                "packet {k} lane {i}"
+            );
+        }
+    }
+    (n, n_coherent)
+}
+
+#[test]
+fn packets_match_single_rays() {
+    let mut rng = Rng(7007);
+    let scenes = [
+        soup(&mut rng, 2000, 0.05),
+        slivers(&mut rng, 500),
+        axis_aligned(&mut rng, 1000),
+        cornell_like(),
+        icosphere(3),
+        tessellated_cube(7),
+    ];
+    for (s, (p, t)) in scenes.iter().enumerate() {
+        let (n, c) = check_packets(p, t, 3000, 40 + s as u64);
+        // Most packets take the shared walk (not only the ray-by-ray fallback).
+        assert!(c > n / 2, "scene {s}: {c} of {n} packets coherent");
+    }
+    let (n, c) = check_packets(&[], &[], 50, 3);
+    assert!(n == 50 && c > 0);
+}
+
+#[test]
+fn camera_packets_of_the_cornell_box_match_single_rays() {
+    // 2 x 2 pixel blocks of the real Cornell box camera (the renderer's packets are the
+    // samples of one pixel) and shadow-ray packets from one hit point to four light points.
+    let scene = svazek::load::default_scene().unwrap();
+    let kd = KdTree::build(&scene.positions, &scene.triangles);
+    let w = 96u32;
+    let frame = svazek::camera::CameraFrame::new(&scene.camera, w, w).unwrap();
+    let mut coherent_packets = 0;
+    for j in (0..w).step_by(2) {
+        for i in (0..w).step_by(2) {
+            let rays: [Ray; 4] = std::array::from_fn(|l| {
+                frame.primary_ray(
+                    (i + l as u32 % 2) as f64 + 0.5,
+                    (j + l as u32 / 2) as f64 + 0.5,
+                )
+            });
+            coherent_packets += coherent(&rays) as usize;
+            let hits = kd.intersect4(&rays, [0.0; 4], [f64::INFINITY; 4]);
+            for l in 0..4 {
+                assert_eq!(
+                    hits[l],
+                    kd.intersect(&rays[l], 0.0, f64::INFINITY),
+                    "pixel {i},{j}"
+                );
+            }
+            let h = hits[0].expect("primary rays hit");
+            let x = rays[0].origin + h.t * rays[0].dir;
+            let shadow: [Ray; 4] = std::array::from_fn(|l| {
+                let target = DVec3::new(
+                    213.0 + 40.0 * l as f64,
+                    548.6,
+                    227.0 + 30.0 * (l % 2) as f64,
+                );
+                Ray {
+                    origin: x,
+                    dir: target - x,
+                }
+            });
+            let occ = kd.occluded4(&shadow, [1e-6; 4], [1.0 - 1e-6; 4]);
+            for l in 0..4 {
+                assert_eq!(
+                    occ[l],
+                    kd.occluded(&shadow[l], 1e-6, 1.0 - 1e-6),
+                    "pixel {i},{j}"
+                );
+            }
+        }
+    }
+    assert!(coherent_packets > 2000, "{coherent_packets}");
+}

@@ -422,3 +422,39 @@ fn flat_shading_is_exact_inside_polygons() {
         "too few pixels tested: {tested:?}"
     );
 }
+
+/// The renderer traces a pixel's primary rays in packets of four before shading them; the
+/// pixel must be bit for bit the mean of its samples traced one by one (the same film points
+/// from the pixel's generator, each through `trace_film_point`). (The shadow-ray packets are
+/// checked against single rays in tests/kdtree.rs.)
+#[test]
+fn packet_traced_pixels_equal_sample_by_sample_tracing() {
+    use svazek::raytrace::{render_pixel_with_shadow, trace_film_point};
+    use svazek::sampling::stratified_2d;
+    let s = default_scene().unwrap();
+    for (spp, light_samples) in [(16, 1), (7, 6), (1, 4)] {
+        let opts = RenderOptions {
+            spp,
+            light_samples,
+            ..RenderOptions::default()
+        };
+        let ctx = RenderContext::new(&s, opts).unwrap();
+        let (w, h) = (ctx.frame.width, ctx.frame.height);
+        let mut scratch = Scratch::default();
+        let mut counts = RayCounts::default();
+        for (i, j) in [(w / 2, h / 2), (3, 5), (w / 3, 2 * h / 3), (w - 1, h - 1)] {
+            let (got, _) = render_pixel_with_shadow(&ctx, i, j, &mut scratch, &mut counts);
+            let mut rng = Rng::for_pixel(0, i, j, Purpose::Pixel);
+            let mut film = Vec::new();
+            stratified_2d(spp, &mut rng, &mut film);
+            let mut mean = DVec3::ZERO;
+            for (k, f) in film.iter().enumerate() {
+                let (x, y) = (f64::from(i) + f.x, f64::from(j) + f.y);
+                let l = trace_film_point(&ctx, x, y, &mut rng, &mut scratch, &mut counts);
+                mean += (l - mean) / (k + 1) as f64;
+            }
+            assert_eq!(got, mean, "pixel {i},{j}, spp {spp}");
+            assert!(got.max_element() > 0.0 || (i, j) == (w - 1, h - 1));
+        }
+    }
+}

@@ -8,6 +8,8 @@
 //! the roles swapped, so they get exactly negated values: a ray through the edge or a shared
 //! vertex is inside at least one of them (zero counts as inside).
 
+use super::PACKET;
+use super::lanes::V4;
 use beams::tol::KD_EDGE_ERRBOUND;
 use glam::DVec3;
 
@@ -123,6 +125,100 @@ impl RayShear {
         let inv = 1.0 / det;
         Some((t, v * inv, w * inv))
     }
+}
+
+/// The constants of four rays with the same dominant axis, lane by lane those of their
+/// [`RayShear`]s.
+#[derive(Clone, Copy)]
+pub(crate) struct Shear4 {
+    origin: [V4; 3],
+    sx: V4,
+    sy: V4,
+    sz: V4,
+}
+
+impl Shear4 {
+    /// From the lanes' origins (per axis) and shear constants, which the caller computes as
+    /// [`RayShear::new`] does (`sz = 1 / d[kz]`, `sx = d[kx] sz`, `sy = d[ky] sz`).
+    pub(crate) fn from_lanes(origin: [V4; 3], sx: V4, sy: V4, sz: V4) -> Shear4 {
+        Shear4 { origin, sx, sy, sz }
+    }
+
+    /// [`RayShear::hit`] of one triangle against four rays at once (all with dominant axis
+    /// `KZ`), lane by lane the same operations in the same order, so the same decisions and
+    /// bits; edge functions near zero get the same exact recomputation. Returns the lanes
+    /// (of `active`) that hit, and their `t`, `u`, `v` (`u`, `v` 0 for `ANY`).
+    #[inline(always)]
+    pub(crate) fn hit<const KZ: usize, const ANY: bool>(
+        &self,
+        tri: &[DVec3; 3],
+        t_min: V4,
+        t_max: V4,
+        active: u8,
+    ) -> (u8, V4, V4, V4) {
+        let (kx, ky) = ((KZ + 1) % 3, (KZ + 2) % 3);
+        let o = &self.origin;
+        // Step 1: vertices relative to the origins, sheared to ray space.
+        let rel = |p: &DVec3| {
+            let p = p.to_array();
+            let z = V4::splat(p[KZ]).sub(o[KZ]);
+            (
+                V4::splat(p[kx]).sub(o[kx]).sub(self.sx.mul(z)),
+                V4::splat(p[ky]).sub(o[ky]).sub(self.sy.mul(z)),
+                z,
+            )
+        };
+        let (ax, ay, az) = rel(&tri[0]);
+        let (bx, by, bz) = rel(&tri[1]);
+        let (cx, cy, cz) = rel(&tri[2]);
+        // Step 2: edge functions, exact sign (lanes near zero recomputed one by one).
+        let u = edge4(cx, by, cy, bx, active);
+        let v = edge4(ax, cy, ay, cx, active);
+        let w = edge4(bx, ay, by, ax, active);
+        let zero = V4::splat(0.0);
+        let neg = u.lt(zero) | v.lt(zero) | w.lt(zero);
+        let pos = u.gt(zero) | v.gt(zero) | w.gt(zero);
+        let det = u.add(v).add(w);
+        let mut m = active & !(neg & pos) & !det.eq(zero);
+        if m == 0 {
+            return (0, zero, zero, zero);
+        }
+        // Step 3: interpolated z gives t.
+        let sz = self.sz;
+        let tz = u
+            .mul(sz.mul(az))
+            .add(v.mul(sz.mul(bz)))
+            .add(w.mul(sz.mul(cz)));
+        let t = tz.div(det);
+        m &= t.gt(t_min) & t.lt(t_max);
+        if ANY || m == 0 {
+            return (m, t, zero, zero);
+        }
+        let inv = V4::splat(1.0).div(det);
+        (m, t, v.mul(inv), w.mul(inv))
+    }
+}
+
+/// [`edge`] lane by lane: the plain evaluation, and the exact one for the `active` lanes
+/// within the error bound.
+#[inline(always)]
+fn edge4(a: V4, d: V4, b: V4, c: V4, active: u8) -> V4 {
+    let p = a.mul(d);
+    let q = b.mul(c);
+    let r = p.sub(q);
+    let bound = V4::splat(KD_EDGE_ERRBOUND).mul(p.abs().add(q.abs()));
+    let near = !r.abs().gt(bound) & active;
+    if near == 0 {
+        return r;
+    }
+    let (a, d, b, c) = (a.to_array(), d.to_array(), b.to_array(), c.to_array());
+    let mut out = r.to_array();
+    for i in 0..PACKET {
+        if near & (1 << i) != 0 {
+            out[i] = edge_exact(a[i], d[i], b[i], c[i]);
+        }
+    }
+    V4::new(out)
 }
 
 /// `a*d - b*c`, with the sign exact: the plain evaluation when it is clear of its error bound,

@@ -1,0 +1,299 @@
+//! Four f64 lanes for the packet traversal: two SSE2 registers on x86_64 (SSE2 is part of
+//! the x86_64 baseline, so no runtime detection), plain arrays elsewhere. Every operation
+//! is the lane-wise IEEE operation, with the comparison semantics the single-ray walk uses
+//! (`max_sel`, `min_sel` and the negated comparisons keep its NaN behaviour), so a lane
+//! computes bit for bit what `walk` computes for that ray.
+
+#[cfg(target_arch = "x86_64")]
+use std::arch::x86_64::*;
+
+/// Four f64 lanes.
+#[derive(Clone, Copy)]
+pub(crate) struct V4 {
+    #[cfg(target_arch = "x86_64")]
+    a: __m128d,
+    #[cfg(target_arch = "x86_64")]
+    b: __m128d,
+    #[cfg(not(target_arch = "x86_64"))]
+    v: [f64; 4],
+}
+
+#[cfg(target_arch = "x86_64")]
+impl V4 {
+    #[inline(always)]
+    pub(crate) fn new(x: [f64; 4]) -> V4 {
+        // SAFETY: SSE2 is enabled on every x86_64 target; the loads read the 4 f64s of `x`.
+        unsafe {
+            V4 {
+                a: _mm_loadu_pd(x.as_ptr()),
+                b: _mm_loadu_pd(x.as_ptr().add(2)),
+            }
+        }
+    }
+    #[inline(always)]
+    pub(crate) fn splat(x: f64) -> V4 {
+        // SAFETY: SSE2 is enabled on every x86_64 target.
+        unsafe {
+            let s = _mm_set1_pd(x);
+            V4 { a: s, b: s }
+        }
+    }
+    #[inline(always)]
+    pub(crate) fn to_array(self) -> [f64; 4] {
+        let mut out = [0.0; 4];
+        // SAFETY: SSE2 is enabled; the stores write the 4 f64s of `out`.
+        unsafe {
+            _mm_storeu_pd(out.as_mut_ptr(), self.a);
+            _mm_storeu_pd(out.as_mut_ptr().add(2), self.b);
+        }
+        out
+    }
+    #[inline(always)]
+    fn zip(self, o: V4, f: impl Fn(__m128d, __m128d) -> __m128d) -> V4 {
+        V4 {
+            a: f(self.a, o.a),
+            b: f(self.b, o.b),
+        }
+    }
+    #[inline(always)]
+    pub(crate) fn sub(self, o: V4) -> V4 {
+        // SAFETY (this and the following): SSE2 is enabled on every x86_64 target.
+        self.zip(o, |x, y| unsafe { _mm_sub_pd(x, y) })
+    }
+    #[inline(always)]
+    pub(crate) fn add(self, o: V4) -> V4 {
+        self.zip(o, |x, y| unsafe { _mm_add_pd(x, y) })
+    }
+    #[inline(always)]
+    pub(crate) fn mul(self, o: V4) -> V4 {
+        self.zip(o, |x, y| unsafe { _mm_mul_pd(x, y) })
+    }
+    /// `|x|` (the sign bit cleared).
+    #[inline(always)]
+    pub(crate) fn abs(self) -> V4 {
+        let m = V4::splat(-0.0);
+        m.zip(self, |m, x| unsafe { _mm_andnot_pd(m, x) })
+    }
+    /// Per lane `if self > o { self } else { o }` (maxpd: `o` when either is NaN).
+    #[inline(always)]
+    pub(crate) fn max_sel(self, o: V4) -> V4 {
+        self.zip(o, |x, y| unsafe { _mm_max_pd(x, y) })
+    }
+    /// Per lane `if self < o { self } else { o }` (minpd: `o` when either is NaN).
+    #[inline(always)]
+    pub(crate) fn min_sel(self, o: V4) -> V4 {
+        self.zip(o, |x, y| unsafe { _mm_min_pd(x, y) })
+    }
+    #[inline(always)]
+    fn bits(self) -> u8 {
+        // SAFETY: SSE2 is enabled on every x86_64 target.
+        unsafe { (_mm_movemask_pd(self.a) | (_mm_movemask_pd(self.b) << 2)) as u8 }
+    }
+    #[inline(always)]
+    pub(crate) fn div(self, o: V4) -> V4 {
+        self.zip(o, |x, y| unsafe { _mm_div_pd(x, y) })
+    }
+    /// Lane bits of `self < o`.
+    #[inline(always)]
+    pub(crate) fn lt(self, o: V4) -> u8 {
+        self.zip(o, |x, y| unsafe { _mm_cmplt_pd(x, y) }).bits()
+    }
+    /// Lane bits of `self > o`.
+    #[inline(always)]
+    pub(crate) fn gt(self, o: V4) -> u8 {
+        self.zip(o, |x, y| unsafe { _mm_cmpgt_pd(x, y) }).bits()
+    }
+    /// Lane bits of `self == o`.
+    #[inline(always)]
+    pub(crate) fn eq(self, o: V4) -> u8 {
+        self.zip(o, |x, y| unsafe { _mm_cmpeq_pd(x, y) }).bits()
+    }
+    /// Lane bits of `self >= o`.
+    #[inline(always)]
+    pub(crate) fn ge(self, o: V4) -> u8 {
+        self.zip(o, |x, y| unsafe { _mm_cmpge_pd(x, y) }).bits()
+    }
+    /// `self > o` as a lane mask for [`V4::blend`].
+    #[inline(always)]
+    pub(crate) fn gt_mask(self, o: V4) -> V4 {
+        self.zip(o, |x, y| unsafe { _mm_cmpgt_pd(x, y) })
+    }
+    /// Per lane `a` where the mask `m` (of [`V4::gt_mask`]) is set, else `b`.
+    #[inline(always)]
+    pub(crate) fn blend(m: V4, a: V4, b: V4) -> V4 {
+        let x = m.zip(a, |m, a| unsafe { _mm_and_pd(m, a) });
+        let y = m.zip(b, |m, b| unsafe { _mm_andnot_pd(m, b) });
+        x.zip(y, |x, y| unsafe { _mm_or_pd(x, y) })
+    }
+    /// The lanes, with the non-finite ones set to +0.
+    #[inline(always)]
+    pub(crate) fn finite_or_zero(self) -> V4 {
+        let fin = self
+            .sub(self)
+            .zip(V4::splat(0.0), |x, y| unsafe { _mm_cmpeq_pd(x, y) });
+        fin.zip(self, |m, x| unsafe { _mm_and_pd(m, x) })
+    }
+    /// Lane bits of `!(self < o)` (set for NaN).
+    #[inline(always)]
+    pub(crate) fn not_lt(self, o: V4) -> u8 {
+        self.zip(o, |x, y| unsafe { _mm_cmpnlt_pd(x, y) }).bits()
+    }
+    /// Lane bits of `!(self > o)` (set for NaN).
+    #[inline(always)]
+    pub(crate) fn not_gt(self, o: V4) -> u8 {
+        self.zip(o, |x, y| unsafe { _mm_cmpngt_pd(x, y) }).bits()
+    }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+impl V4 {
+    #[inline(always)]
+    pub(crate) fn new(x: [f64; 4]) -> V4 {
+        V4 { v: x }
+    }
+    #[inline(always)]
+    pub(crate) fn splat(x: f64) -> V4 {
+        V4 { v: [x; 4] }
+    }
+    #[inline(always)]
+    pub(crate) fn to_array(self) -> [f64; 4] {
+        self.v
+    }
+    #[inline(always)]
+    fn zip(self, o: V4, f: impl Fn(f64, f64) -> f64) -> V4 {
+        V4 {
+            v: std::array::from_fn(|i| f(self.v[i], o.v[i])),
+        }
+    }
+    #[inline(always)]
+    pub(crate) fn sub(self, o: V4) -> V4 {
+        self.zip(o, |x, y| x - y)
+    }
+    #[inline(always)]
+    pub(crate) fn add(self, o: V4) -> V4 {
+        self.zip(o, |x, y| x + y)
+    }
+    #[inline(always)]
+    pub(crate) fn mul(self, o: V4) -> V4 {
+        self.zip(o, |x, y| x * y)
+    }
+    #[inline(always)]
+    pub(crate) fn abs(self) -> V4 {
+        self.zip(self, |x, _| x.abs())
+    }
+    #[inline(always)]
+    pub(crate) fn max_sel(self, o: V4) -> V4 {
+        self.zip(o, |x, y| if x > y { x } else { y })
+    }
+    #[inline(always)]
+    pub(crate) fn min_sel(self, o: V4) -> V4 {
+        self.zip(o, |x, y| if x < y { x } else { y })
+    }
+    #[inline(always)]
+    pub(crate) fn div(self, o: V4) -> V4 {
+        self.zip(o, |x, y| x / y)
+    }
+    #[inline(always)]
+    fn bits_of(self, o: V4, f: impl Fn(f64, f64) -> bool) -> u8 {
+        (0..4).fold(0, |m, i| m | ((f(self.v[i], o.v[i]) as u8) << i))
+    }
+    #[inline(always)]
+    pub(crate) fn lt(self, o: V4) -> u8 {
+        self.bits_of(o, |x, y| x < y)
+    }
+    #[inline(always)]
+    pub(crate) fn gt(self, o: V4) -> u8 {
+        self.bits_of(o, |x, y| x > y)
+    }
+    #[inline(always)]
+    pub(crate) fn eq(self, o: V4) -> u8 {
+        self.bits_of(o, |x, y| x == y)
+    }
+    #[inline(always)]
+    pub(crate) fn ge(self, o: V4) -> u8 {
+        self.bits_of(o, |x, y| x >= y)
+    }
+    /// `self > o` as a lane mask (1.0 set, 0.0 clear) for [`V4::blend`].
+    #[inline(always)]
+    pub(crate) fn gt_mask(self, o: V4) -> V4 {
+        self.zip(o, |x, y| if x > y { 1.0 } else { 0.0 })
+    }
+    #[inline(always)]
+    pub(crate) fn blend(m: V4, a: V4, b: V4) -> V4 {
+        V4 {
+            v: std::array::from_fn(|i| if m.v[i] != 0.0 { a.v[i] } else { b.v[i] }),
+        }
+    }
+    #[inline(always)]
+    pub(crate) fn finite_or_zero(self) -> V4 {
+        self.zip(self, |x, _| if x.is_finite() { x } else { 0.0 })
+    }
+    #[inline(always)]
+    pub(crate) fn not_lt(self, o: V4) -> u8 {
+        (0..4).fold(0, |m, i| m | ((!(self.v[i] < o.v[i]) as u8) << i))
+    }
+    #[inline(always)]
+    pub(crate) fn not_gt(self, o: V4) -> u8 {
+        (0..4).fold(0, |m, i| m | ((!(self.v[i] > o.v[i]) as u8) << i))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::cmp::Ordering::{Greater, Less};
+
+    /// Every operation against the scalar expression it stands for, on values including
+    /// NaN, infinities and signed zeros.
+    #[test]
+    fn lanes_match_the_scalar_expressions() {
+        let vals = [
+            0.0,
+            -0.0,
+            1.5,
+            -2.25,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            1e-310,
+            -7.0e300,
+        ];
+        let same = |a: f64, b: f64| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
+        for (n, &x0) in vals.iter().enumerate() {
+            let x = [x0, vals[(n + 1) % 9], vals[(n + 4) % 9], vals[(n + 7) % 9]];
+            for &y0 in &vals {
+                let y = [y0, vals[(n + 2) % 9], vals[(n + 5) % 9], x0];
+                let (vx, vy) = (V4::new(x), V4::new(y));
+                let s = vx.sub(vy).to_array();
+                let a = vx.add(vy).to_array();
+                let m = vx.mul(vy).to_array();
+                let ab = vx.abs().to_array();
+                let mx = vx.max_sel(vy).to_array();
+                let mn = vx.min_sel(vy).to_array();
+                let (nl, ng) = (vx.not_lt(vy), vx.not_gt(vy));
+                let (l, g, e) = (vx.lt(vy), vx.gt(vy), vx.eq(vy));
+                let ge = vx.ge(vy);
+                let fz = vx.finite_or_zero().to_array();
+                let bl = V4::blend(vx.gt_mask(vy), vx, vy).to_array();
+                let dv = vx.div(vy).to_array();
+                for i in 0..4 {
+                    let (p, q) = (x[i], y[i]);
+                    assert!(same(s[i], p - q) && same(a[i], p + q) && same(m[i], p * q));
+                    assert!(same(ab[i], p.abs()));
+                    assert!(same(mx[i], if p > q { p } else { q }), "max {p} {q}");
+                    assert!(same(mn[i], if p < q { p } else { q }), "min {p} {q}");
+                    assert_eq!(nl >> i & 1 == 1, p.partial_cmp(&q) != Some(Less));
+                    assert_eq!(l >> i & 1 == 1, p < q);
+                    assert_eq!(g >> i & 1 == 1, p > q);
+                    assert_eq!(e >> i & 1 == 1, p == q);
+                    assert_eq!(ge >> i & 1 == 1, p >= q);
+                    assert!(same(fz[i], if p.is_finite() { p } else { 0.0 }));
+                    assert!(same(bl[i], if p > q { p } else { q }));
+                    assert!(same(dv[i], p / q));
+                    assert_eq!(ng >> i & 1 == 1, p.partial_cmp(&q) != Some(Greater));
+                }
+                assert!(V4::splat(x0).to_array().iter().all(|&v| same(v, x0)));
+            }
+        }
+    }
+}
