@@ -1,8 +1,10 @@
-//! Four f64 lanes for the packet traversal: two SSE2 registers on x86_64 (SSE2 is part of
-//! the x86_64 baseline, so no runtime detection), plain arrays elsewhere. Every operation
-//! is the lane-wise IEEE operation, with the comparison semantics the single-ray walk uses
-//! (`max_sel`, `min_sel` and the negated comparisons keep its NaN behaviour), so a lane
-//! computes bit for bit what `walk` computes for that ray.
+//! Four f64 lanes for the packet traversal: one AVX register when the build targets AVX
+//! (`-C target-cpu=native` or `x86-64-v3`), else two SSE2 registers on x86_64 (SSE2 is part
+//! of the x86_64 baseline), plain arrays elsewhere; chosen at compile time, no runtime
+//! detection. Every operation is the lane-wise IEEE operation, with the comparison
+//! semantics the single-ray walk uses (`max_sel`, `min_sel` and the negated comparisons
+//! keep its NaN behaviour), so a lane computes bit for bit what `walk` computes for that ray,
+//! whichever of the three is compiled.
 
 #[cfg(target_arch = "x86_64")]
 use std::arch::x86_64::*;
@@ -10,15 +12,131 @@ use std::arch::x86_64::*;
 /// Four f64 lanes.
 #[derive(Clone, Copy)]
 pub(crate) struct V4 {
-    #[cfg(target_arch = "x86_64")]
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
     a: __m128d,
-    #[cfg(target_arch = "x86_64")]
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
     b: __m128d,
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
+    y: __m256d,
     #[cfg(not(target_arch = "x86_64"))]
     v: [f64; 4],
 }
 
-#[cfg(target_arch = "x86_64")]
+// SAFETY (every `unsafe` block of this impl): the build enables AVX (the `cfg`), so the AVX
+// intrinsics are available; the loads and stores read and write the 4 f64s of the array.
+#[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
+impl V4 {
+    #[inline(always)]
+    pub(crate) fn new(x: [f64; 4]) -> V4 {
+        unsafe {
+            V4 {
+                y: _mm256_loadu_pd(x.as_ptr()),
+            }
+        }
+    }
+    #[inline(always)]
+    pub(crate) fn splat(x: f64) -> V4 {
+        unsafe {
+            V4 {
+                y: _mm256_set1_pd(x),
+            }
+        }
+    }
+    #[inline(always)]
+    pub(crate) fn to_array(self) -> [f64; 4] {
+        let mut o = [0.0; 4];
+        unsafe { _mm256_storeu_pd(o.as_mut_ptr(), self.y) };
+        o
+    }
+    #[inline(always)]
+    fn zip(self, o: V4, f: impl Fn(__m256d, __m256d) -> __m256d) -> V4 {
+        V4 { y: f(self.y, o.y) }
+    }
+    #[inline(always)]
+    pub(crate) fn sub(self, o: V4) -> V4 {
+        self.zip(o, |x, y| unsafe { _mm256_sub_pd(x, y) })
+    }
+    #[inline(always)]
+    pub(crate) fn add(self, o: V4) -> V4 {
+        self.zip(o, |x, y| unsafe { _mm256_add_pd(x, y) })
+    }
+    #[inline(always)]
+    pub(crate) fn mul(self, o: V4) -> V4 {
+        self.zip(o, |x, y| unsafe { _mm256_mul_pd(x, y) })
+    }
+    #[inline(always)]
+    pub(crate) fn div(self, o: V4) -> V4 {
+        self.zip(o, |x, y| unsafe { _mm256_div_pd(x, y) })
+    }
+    #[inline(always)]
+    pub(crate) fn abs(self) -> V4 {
+        let m = V4::splat(-0.0);
+        m.zip(self, |m, x| unsafe { _mm256_andnot_pd(m, x) })
+    }
+    #[inline(always)]
+    pub(crate) fn max_sel(self, o: V4) -> V4 {
+        self.zip(o, |x, y| unsafe { _mm256_max_pd(x, y) })
+    }
+    #[inline(always)]
+    pub(crate) fn min_sel(self, o: V4) -> V4 {
+        self.zip(o, |x, y| unsafe { _mm256_min_pd(x, y) })
+    }
+    #[inline(always)]
+    fn bits(self) -> u8 {
+        unsafe { _mm256_movemask_pd(self.y) as u8 }
+    }
+    #[inline(always)]
+    pub(crate) fn lt(self, o: V4) -> u8 {
+        self.zip(o, |x, y| unsafe { _mm256_cmp_pd::<_CMP_LT_OQ>(x, y) })
+            .bits()
+    }
+    #[inline(always)]
+    pub(crate) fn gt(self, o: V4) -> u8 {
+        self.zip(o, |x, y| unsafe { _mm256_cmp_pd::<_CMP_GT_OQ>(x, y) })
+            .bits()
+    }
+    #[inline(always)]
+    pub(crate) fn eq(self, o: V4) -> u8 {
+        self.zip(o, |x, y| unsafe { _mm256_cmp_pd::<_CMP_EQ_OQ>(x, y) })
+            .bits()
+    }
+    #[inline(always)]
+    pub(crate) fn ge(self, o: V4) -> u8 {
+        self.zip(o, |x, y| unsafe { _mm256_cmp_pd::<_CMP_GE_OQ>(x, y) })
+            .bits()
+    }
+    #[inline(always)]
+    pub(crate) fn gt_mask(self, o: V4) -> V4 {
+        self.zip(o, |x, y| unsafe { _mm256_cmp_pd::<_CMP_GT_OQ>(x, y) })
+    }
+    #[inline(always)]
+    pub(crate) fn blend(m: V4, a: V4, b: V4) -> V4 {
+        unsafe {
+            V4 {
+                y: _mm256_blendv_pd(b.y, a.y, m.y),
+            }
+        }
+    }
+    #[inline(always)]
+    pub(crate) fn finite_or_zero(self) -> V4 {
+        let fin = self.sub(self).zip(V4::splat(0.0), |x, y| unsafe {
+            _mm256_cmp_pd::<_CMP_EQ_OQ>(x, y)
+        });
+        fin.zip(self, |m, x| unsafe { _mm256_and_pd(m, x) })
+    }
+    #[inline(always)]
+    pub(crate) fn not_lt(self, o: V4) -> u8 {
+        self.zip(o, |x, y| unsafe { _mm256_cmp_pd::<_CMP_NLT_UQ>(x, y) })
+            .bits()
+    }
+    #[inline(always)]
+    pub(crate) fn not_gt(self, o: V4) -> u8 {
+        self.zip(o, |x, y| unsafe { _mm256_cmp_pd::<_CMP_NGT_UQ>(x, y) })
+            .bits()
+    }
+}
+
+#[cfg(all(target_arch = "x86_64", not(target_feature = "avx")))]
 impl V4 {
     #[inline(always)]
     pub(crate) fn new(x: [f64; 4]) -> V4 {
