@@ -1,16 +1,19 @@
 //! SAH KD-tree construction in O(N log N) after Wald & Havran 2006.
 //!
-//! Each node carries, per axis, the sorted list of split events of its triangles' *clipped*
-//! bounds (the bounds of the triangle polygon clipped to the node box: "perfect splits"). A
-//! triangle flat in an axis gives one planar event there, else a start and an end event. One
-//! sweep per axis evaluates the SAH at every candidate plane in linear time; after the split,
-//! triangles wholly on one side keep their events (order is preserved by a stable filter), and
-//! only the straddling ones are clipped to both children, their new events sorted and merged.
+//! Every node carries its triangles with their bounds *clipped* to the node box (the bounds of
+//! the triangle polygon clipped to the box: "perfect splits"). A split sends each triangle to
+//! the side its clipped bounds lie on; only the straddling ones are clipped again, to each
+//! child.
 //!
-//! Nodes with more than `BIN_MIN_TRIS` triangles skip the event lists: a binned SAH (32 bins
-//! per axis over the triangles' clipped bounds) picks their plane in linear time, and the
-//! exact sweep starts from one sort of each small node's events. This is what makes the
-//! build O(N log N) with a small constant: the upper levels never sort or merge events.
+//! Nodes with more than `BIN_MIN_TRIS` triangles choose their plane with a binned SAH (32 bins
+//! per axis over the clipped bounds) in linear time. Smaller nodes run the exact SAH sweep of
+//! Wald & Havran: per axis the split events (a start and an end per triangle, or one planar
+//! event for a triangle flat in that axis) sorted by position, and one sweep evaluating the
+//! cost at every candidate plane, with Havran's rule for triangles lying in the plane. Their
+//! triangles live in one arena of the subtree being built (a node's refs are a range of it,
+//! its children's ranges are pushed behind and popped when done), and each node sorts its few
+//! events afresh (three small sorts of 64-bit keys per axis) instead of keeping and merging
+//! global sorted event lists: the same candidate planes and costs, a much smaller constant.
 
 use super::{KdParams, Node};
 use beams::Aabb;
@@ -21,31 +24,30 @@ const PAR_DEPTH: usize = 4;
 /// ...when the node holds at least this many triangles (smaller ones are not worth a task).
 const PAR_MIN_TRIS: usize = 20_000;
 
-/// Event kinds, in the order they sort at equal positions.
-const END: u8 = 0;
-const PLANAR: u8 = 1;
-const START: u8 = 2;
+/// Ends each sorted list of event positions in the sweep (positions are finite).
+const POS_SENTINEL: f64 = f64::INFINITY;
+/// Event lists up to this length are sorted by insertion (nearly all: the exact stage's nodes
+/// hold 3 triangles on average), longer ones by `sort_unstable_by`.
+const INSERTION_SORT_MAX: usize = 24;
 
-#[derive(Clone, Copy, Debug)]
-struct Event {
-    pos: f64,
-    tri: u32,
-    kind: u8,
-}
-
-/// The event order (position, then kind, then triangle) as one integer, so sorting compares
-/// without branches: the position's bits mapped to an unsigned key in `f64::total_cmp` order.
+/// Sorts finite positions ascending (no NaN: `<` is a total order on them): insertion up to
+/// [`INSERTION_SORT_MAX`] values, else `sort_unstable_by`.
 #[inline]
-fn ev_key(e: &Event) -> u128 {
-    let b = e.pos.to_bits();
-    let pos = if b >> 63 == 1 { !b } else { b | (1 << 63) };
-    ((pos as u128) << 64) | ((e.kind as u128) << 32) | e.tri as u128
+fn sort_positions(v: &mut [f64]) {
+    if v.len() > INSERTION_SORT_MAX {
+        v.sort_unstable_by(f64::total_cmp);
+        return;
+    }
+    for i in 1..v.len() {
+        let x = v[i];
+        let mut j = i;
+        while j > 0 && x < v[j - 1] {
+            v[j] = v[j - 1];
+            j -= 1;
+        }
+        v[j] = x;
+    }
 }
-
-/// Side of a triangle with respect to the chosen split.
-const BOTH: u8 = 0;
-const LEFT: u8 = 1;
-const RIGHT: u8 = 2;
 
 pub(crate) struct Built {
     pub nodes: Vec<Node>,
@@ -57,15 +59,19 @@ struct Builder<'a> {
     tris: &'a [[DVec3; 3]],
     params: &'a KdParams,
     max_depth: usize,
-    side: Vec<u8>,
     nodes: Vec<Node>,
     prims: Vec<u32>,
-    /// Event lists of finished subtrees, kept for reuse (no allocation per node).
-    pool: Vec<Vec<Event>>,
-    /// Per-split scratch: straddling triangles and their new events for each child.
-    straddlers: Vec<u32>,
-    new_left: [Vec<Event>; 3],
-    new_right: [Vec<Event>; 3],
+    /// Refs of the exact stage: the nodes on the current path and their children's ranges.
+    arena: Vec<TriRef>,
+    /// Per-split scratch: the right child's refs before they are appended to the arena.
+    right: Vec<TriRef>,
+    /// Per-axis sweep scratch: sorted positions of starts, ends and planar triangles.
+    keys: [Vec<f64>; 3],
+    /// Ref lists of the binned stage's finished nodes, kept for reuse (fewer fresh pages).
+    ref_pool: Vec<Vec<TriRef>>,
+    /// Nodes above [`PAR_DEPTH`] with at least this many triangles build their children in
+    /// parallel ([`PAR_MIN_TRIS`]; tests lower it).
+    par_min_tris: usize,
 }
 
 /// The depth limit for `n` triangles: `8 + 1.3 log2 n`, capped so the traversal stack fits.
@@ -80,22 +86,17 @@ pub(crate) fn depth_limit(n: usize, params: &KdParams) -> usize {
 /// Builds over `tris` (already resolved to corner positions) inside `bounds`; triangles with
 /// non-finite corners are left out.
 pub(crate) fn build(tris: &[[DVec3; 3]], bounds: Aabb, params: &KdParams) -> Built {
+    build_par(tris, bounds, params, PAR_MIN_TRIS)
+}
+
+/// [`build`] with the parallel threshold as a parameter.
+fn build_par(tris: &[[DVec3; 3]], bounds: Aabb, params: &KdParams, par_min_tris: usize) -> Built {
     let usable: Vec<u32> = (0..tris.len() as u32)
         .filter(|&i| tris[i as usize].iter().all(|p| p.is_finite()))
         .collect();
     let max_depth = depth_limit(usable.len(), params);
-    let mut b = Builder {
-        tris,
-        params,
-        max_depth,
-        side: vec![BOTH; tris.len()],
-        nodes: Vec::new(),
-        prims: Vec::new(),
-        pool: Vec::new(),
-        straddlers: Vec::new(),
-        new_left: Default::default(),
-        new_right: Default::default(),
-    };
+    let mut b = Builder::new(tris, params, max_depth);
+    b.par_min_tris = par_min_tris;
     if usable.is_empty() || bounds.is_empty() {
         b.nodes.push(Node::leaf(0, 0));
         return Built {
@@ -119,33 +120,7 @@ pub(crate) fn build(tris: &[[DVec3; 3]], bounds: Aabb, params: &KdParams) -> Bui
     }
 }
 
-fn push_events(events: &mut [Vec<Event>; 3], tri: u32, cb: &Aabb) {
-    for (k, ev) in events.iter_mut().enumerate() {
-        // `+ 0.0` turns -0.0 into +0.0 so equal positions sort together.
-        let lo = cb.min[k] + 0.0;
-        let hi = cb.max[k] + 0.0;
-        if lo == hi {
-            ev.push(Event {
-                pos: lo,
-                tri,
-                kind: PLANAR,
-            });
-        } else {
-            ev.push(Event {
-                pos: lo,
-                tri,
-                kind: START,
-            });
-            ev.push(Event {
-                pos: hi,
-                tri,
-                kind: END,
-            });
-        }
-    }
-}
-
-/// A triangle of a node in the binned upper levels, with its bounds clipped to the node box.
+/// A triangle of a node, with its bounds clipped to the node box.
 #[derive(Clone, Copy, Debug)]
 struct TriRef {
     tri: u32,
@@ -156,15 +131,15 @@ struct TriRef {
 /// few per cent of the exact sweep on SAH-built trees (Wald 2007, Shevtsov et al. 2007).
 const BINS: usize = 32;
 /// Nodes with more triangles than this choose their split from [`BINS`] bins per axis, in
-/// linear time without sorted event lists; smaller nodes get their events sorted once and
-/// continue with the exact sweep (perfect splits, planar triangles, tight empty cut-offs).
+/// linear time; smaller nodes continue with the exact sweep (perfect splits, planar triangles,
+/// tight empty cut-offs).
 /// (Round 3: 16 with one bin per triangle below 32 built the 10^5 soup with 5 % fewer
 /// instructions, but grew the 10^5 terrain's tree from 423 k to 571 k nodes and made its
 /// rays slower; kept at 32.)
 const BIN_MIN_TRIS: usize = 32;
 
 /// The best split of a node: axis, plane, whether planar triangles go below, and its cost.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 struct Split {
     axis: usize,
     pos: f64,
@@ -172,49 +147,120 @@ struct Split {
     cost: f64,
 }
 
+/// Which child a triangle goes to at the exact stage's split `s`, from its clipped bounds
+/// `(a, b)` on the split axis: `(below, above)`.
+#[inline]
+fn sides(a: f64, b: f64, s: &Split) -> (bool, bool) {
+    let p = s.pos;
+    if a == b {
+        // Lying in the plane: the side the SAH chose for planar triangles.
+        let left = a < p || (a == p && s.planar_left);
+        (left, !left)
+    } else if b <= p {
+        (true, false)
+    } else if a >= p {
+        (false, true)
+    } else {
+        (true, true)
+    }
+}
+
 impl<'a> Builder<'a> {
-    fn recurse(&mut self, bx: Aabb, events: [Vec<Event>; 3], n: usize, depth: usize) -> u32 {
+    fn new(tris: &'a [[DVec3; 3]], params: &'a KdParams, max_depth: usize) -> Builder<'a> {
+        Builder {
+            tris,
+            params,
+            max_depth,
+            nodes: Vec::new(),
+            prims: Vec::new(),
+            arena: Vec::new(),
+            right: Vec::new(),
+            keys: Default::default(),
+            ref_pool: Vec::new(),
+            par_min_tris: PAR_MIN_TRIS,
+        }
+    }
+
+    /// Exact stage: the node whose refs are `self.arena[start..start + n]`. Children's refs
+    /// are pushed behind `self.arena`'s current end; on return the arena has its entry length.
+    fn recurse_exact(&mut self, bx: Aabb, start: usize, n: usize, depth: usize) -> u32 {
         let id = self.nodes.len() as u32;
+        let entry_len = self.arena.len();
         let split = if depth >= self.max_depth || n == 0 {
             None
         } else {
-            self.find_split(&bx, &events, n)
+            find_split_exact(
+                self.params,
+                &bx,
+                &self.arena[start..start + n],
+                &mut self.keys,
+            )
         };
         let Some(s) = split.filter(|s| s.cost < self.params.intersection_cost * n as f64) else {
-            self.make_leaf(&events[0]);
-            self.recycle(events);
+            self.make_leaf(start, n);
             return id;
         };
         // Placeholder; the above child index is patched after the below subtree is built.
         self.nodes.push(Node::inner(s.axis, s.pos, 0));
         let (lb, rb) = bx.split(s.axis, s.pos);
-        let (lev, rev, nl, nr) = self.distribute(events, &s, &lb, &rb);
-        let above = if depth < PAR_DEPTH && nl + nr >= PAR_MIN_TRIS {
+        // Step 1: distribute; the left refs go behind the arena's end, the right ones to
+        // scratch and then behind the left ones. Straddlers are clipped to each child.
+        let k = s.axis;
+        let mut right = std::mem::take(&mut self.right);
+        right.clear();
+        for i in start..start + n {
+            let r = self.arena[i];
+            match sides(r.cb.min[k], r.cb.max[k], &s) {
+                (true, false) => self.arena.push(r),
+                (false, true) => right.push(r),
+                _ => {
+                    let tri = &self.tris[r.tri as usize];
+                    self.arena.push(TriRef {
+                        tri: r.tri,
+                        cb: clip_bounds(tri, &lb),
+                    });
+                    right.push(TriRef {
+                        tri: r.tri,
+                        cb: clip_bounds(tri, &rb),
+                    });
+                }
+            }
+        }
+        let nl = self.arena.len() - entry_len;
+        let nr = right.len();
+        self.arena.extend_from_slice(&right);
+        self.right = right;
+        // Step 2: the children, below first.
+        let (ls, rs) = (entry_len, entry_len + nl);
+        let above = if depth < PAR_DEPTH && nl + nr >= self.par_min_tris {
             // Upper levels: build both subtrees in parallel into their own arrays, then
             // append them in a fixed order (the result does not depend on the thread count).
             let mut lbuild = self.child();
             let mut rbuild = self.child();
+            lbuild.arena.extend_from_slice(&self.arena[ls..rs]);
+            rbuild.arena.extend_from_slice(&self.arena[rs..rs + nr]);
             rayon::join(
-                || lbuild.recurse(lb, lev, nl, depth + 1),
-                || rbuild.recurse(rb, rev, nr, depth + 1),
+                || lbuild.recurse_exact(lb, 0, nl, depth + 1),
+                || rbuild.recurse_exact(rb, 0, nr, depth + 1),
             );
             self.append(lbuild);
             let above = self.nodes.len() as u32;
             self.append(rbuild);
             above
         } else {
-            let below = self.recurse(lb, lev, nl, depth + 1);
+            let below = self.recurse_exact(lb, ls, nl, depth + 1);
             debug_assert_eq!(below, id + 1);
-            self.recurse(rb, rev, nr, depth + 1)
+            self.recurse_exact(rb, rs, nr, depth + 1)
         };
+        self.arena.truncate(entry_len);
         self.nodes[id as usize] = Node::inner(s.axis, s.pos, above);
         id
     }
 
-    /// Upper levels: binned SAH over the node's triangle refs; hands over to the exact event
-    /// sweep ([`Builder::recurse`]) when the node is small, at the depth limit, or when no
+    /// Upper levels: binned SAH over the node's triangle refs; hands over to the exact sweep
+    /// ([`Builder::recurse_exact`]) when the node is small, at the depth limit, or when no
     /// binned plane beats a leaf (the exact sweep then decides).
-    fn recurse_binned(&mut self, bx: Aabb, refs: Vec<TriRef>, depth: usize) -> u32 {
+    fn recurse_binned(&mut self, bx: Aabb, mut refs: Vec<TriRef>, depth: usize) -> u32 {
         let n = refs.len();
         let split = if n <= BIN_MIN_TRIS || depth >= self.max_depth {
             None
@@ -222,42 +268,47 @@ impl<'a> Builder<'a> {
             self.find_split_binned(&bx, &refs)
         };
         let Some(s) = split.filter(|s| s.cost < self.params.intersection_cost * n as f64) else {
-            // Step 1: the node's events, sorted once; the exact sweep takes over.
-            let mut events: [Vec<Event>; 3] =
-                [self.take_list(), self.take_list(), self.take_list()];
-            for r in &refs {
-                push_events(&mut events, r.tri, &r.cb);
-            }
-            for e in events.iter_mut() {
-                e.sort_unstable_by_key(ev_key);
-            }
-            return self.recurse(bx, events, n, depth);
+            // Step 1: the exact stage takes over, its refs at the start of the (empty) arena.
+            debug_assert!(self.arena.is_empty());
+            self.arena.extend_from_slice(&refs);
+            self.put_refs(refs);
+            let id = self.recurse_exact(bx, 0, n, depth);
+            self.arena.clear();
+            return id;
         };
         let id = self.nodes.len() as u32;
         self.nodes.push(Node::inner(s.axis, s.pos, 0));
         let (lb, rb) = bx.split(s.axis, s.pos);
         // Step 2: distribute; straddlers are clipped to each child (as in the exact path).
+        // The left refs go to a pooled list, the right ones are compacted in place (each ref
+        // gives at most one right ref, so the write index never passes the read index).
         let (k, p) = (s.axis, s.pos);
-        let mut lrefs = Vec::with_capacity(n / 2 + n / 8);
-        let mut rrefs = Vec::with_capacity(n / 2 + n / 8);
-        for r in refs {
+        let mut lrefs = self.take_refs();
+        lrefs.reserve(n / 2 + n / 8);
+        let mut w = 0;
+        for i in 0..n {
+            let r = refs[i];
             if r.cb.max[k] <= p {
                 lrefs.push(r); // includes a triangle lying in the plane: below
             } else if r.cb.min[k] >= p {
-                rrefs.push(r);
+                refs[w] = r;
+                w += 1;
             } else {
                 let tri = &self.tris[r.tri as usize];
                 lrefs.push(TriRef {
                     tri: r.tri,
                     cb: clip_bounds(tri, &lb),
                 });
-                rrefs.push(TriRef {
+                refs[w] = TriRef {
                     tri: r.tri,
                     cb: clip_bounds(tri, &rb),
-                });
+                };
+                w += 1;
             }
         }
-        let above = if depth < PAR_DEPTH && n >= PAR_MIN_TRIS {
+        refs.truncate(w);
+        let rrefs = refs;
+        let above = if depth < PAR_DEPTH && n >= self.par_min_tris {
             let mut lbuild = self.child();
             let mut rbuild = self.child();
             rayon::join(
@@ -289,26 +340,38 @@ impl<'a> Builder<'a> {
         let prm = self.params;
         let n = refs.len();
         let mut best: Option<Split> = None;
+        // Step 1: bin the starts and ends of all three axes in one pass over the refs. An axis
+        // the box is flat in (or of infinite extent) is binned with scale 0 and not swept.
+        let ok = |k: usize| bx.min[k] < bx.max[k] && (bx.max[k] - bx.min[k]).is_finite();
+        let lo = bx.min.to_array();
+        let scale: [f64; 3] = std::array::from_fn(|k| {
+            if ok(k) {
+                BINS as f64 / (bx.max[k] - lo[k])
+            } else {
+                0.0
+            }
+        });
+        // Clamped in floating point first (a NaN becomes 0), so the conversion is the plain
+        // truncation; same bins as `((x - lo) * scale) as usize).min(BINS - 1)`.
+        let bin = |x: f64, k: usize| {
+            let b = ((x - lo[k]) * scale[k]).max(0.0).min((BINS - 1) as f64);
+            // SAFETY: `b` is finite and in [0, BINS - 1].
+            unsafe { b.to_int_unchecked::<u32>() as usize }
+        };
+        let mut starts = [[0u32; BINS]; 3];
+        let mut ends = [[0u32; BINS]; 3];
+        for r in refs {
+            for k in 0..3 {
+                starts[k][bin(r.cb.min[k], k)] += 1;
+                ends[k][bin(r.cb.max[k], k)] += 1;
+            }
+        }
         for k in 0..3 {
-            let (lo, hi) = (bx.min[k], bx.max[k]);
-            if lo >= hi || !(hi - lo).is_finite() {
+            if !ok(k) {
                 continue;
             }
-            // Step 1: bin the starts and ends.
-            let scale = BINS as f64 / (hi - lo);
-            // Clamped in floating point first (a NaN becomes 0), so the conversion is the
-            // plain truncation; same bins as `((x - lo) * scale) as usize).min(BINS - 1)`.
-            let bin = |x: f64| {
-                let b = ((x - lo) * scale).max(0.0).min((BINS - 1) as f64);
-                // SAFETY: `b` is finite and in [0, BINS - 1].
-                unsafe { b.to_int_unchecked::<u32>() as usize }
-            };
-            let mut starts = [0u32; BINS];
-            let mut ends = [0u32; BINS];
-            for r in refs {
-                starts[bin(r.cb.min[k])] += 1;
-                ends[bin(r.cb.max[k])] += 1;
-            }
+            let (lo, hi) = (bx.min[k], bx.max[k]);
+            let (starts, ends) = (&starts[k], &ends[k]);
             // Step 2: sweep the inner bin boundaries.
             let (e1, e2) = (ext[(k + 1) % 3], ext[(k + 2) % 3]);
             let cap = 2.0 * e1 * e2;
@@ -344,19 +407,22 @@ impl<'a> Builder<'a> {
         best
     }
 
+    /// An empty ref list, reusing a pooled one's storage.
+    fn take_refs(&mut self) -> Vec<TriRef> {
+        self.ref_pool.pop().unwrap_or_default()
+    }
+
+    /// Keeps a finished node's ref list for reuse.
+    fn put_refs(&mut self, mut refs: Vec<TriRef>) {
+        refs.clear();
+        self.ref_pool.push(refs);
+    }
+
     /// An empty builder for a subtree (own node, prim and scratch arrays).
     fn child(&self) -> Builder<'a> {
         Builder {
-            tris: self.tris,
-            params: self.params,
-            max_depth: self.max_depth,
-            side: vec![BOTH; self.tris.len()],
-            nodes: Vec::new(),
-            prims: Vec::new(),
-            pool: Vec::new(),
-            straddlers: Vec::new(),
-            new_left: Default::default(),
-            new_right: Default::default(),
+            par_min_tris: self.par_min_tris,
+            ..Builder::new(self.tris, self.params, self.max_depth)
         }
     }
 
@@ -369,220 +435,332 @@ impl<'a> Builder<'a> {
         self.prims.extend_from_slice(&sub.prims);
     }
 
-    /// Keeps a finished node's event lists for reuse.
-    fn recycle(&mut self, events: [Vec<Event>; 3]) {
-        for mut e in events {
-            e.clear();
-            self.pool.push(e);
-        }
-    }
-
-    /// An empty event list, reused when one is pooled.
-    fn take_list(&mut self) -> Vec<Event> {
-        self.pool.pop().unwrap_or_default()
-    }
-
-    fn make_leaf(&mut self, ev0: &[Event]) {
-        let start = self.prims.len();
-        // Every triangle has exactly one START or PLANAR event per axis.
+    /// A leaf of the refs `self.arena[start..start + n]`, triangle indices ascending.
+    fn make_leaf(&mut self, start: usize, n: usize) {
+        let first = self.prims.len();
         self.prims
-            .extend(ev0.iter().filter(|e| e.kind != END).map(|e| e.tri));
-        self.prims[start..].sort_unstable();
-        let count = self.prims.len() - start;
-        self.nodes.push(Node::leaf(start as u32, count as u32));
-    }
-
-    /// SAH sweep over every axis's events (Wald & Havran's algorithm 4).
-    fn find_split(&self, bx: &Aabb, events: &[Vec<Event>; 3], n: usize) -> Option<Split> {
-        let sa = bx.surface_area();
-        if !(sa > 0.0 && sa.is_finite()) {
-            return None;
-        }
-        let inv_sa = 1.0 / sa;
-        let ext = bx.extent();
-        let prm = self.params;
-        let mut best: Option<Split> = None;
-        for (k, ev) in events.iter().enumerate() {
-            let (lo, hi) = (bx.min[k], bx.max[k]);
-            if lo >= hi {
-                continue; // flat in k: no plane can separate anything
-            }
-            // Child surface areas are affine in the plane position.
-            let (e1, e2) = (ext[(k + 1) % 3], ext[(k + 2) % 3]);
-            let cap = 2.0 * e1 * e2;
-            let perim = 2.0 * (e1 + e2);
-            let (mut nl, mut nr) = (0usize, n);
-            let mut i = 0;
-            while i < ev.len() {
-                // Step 1: count the events at this plane by kind.
-                let p = ev[i].pos;
-                // (Indexed by kind: END, PLANAR, START; no data-dependent branch.)
-                let mut cnt = [0usize; 3];
-                while i < ev.len() && ev[i].pos == p {
-                    cnt[ev[i].kind as usize] += 1;
-                    i += 1;
-                }
-                let [pe, pp, ps] = cnt;
-                // Step 2: triangles ending or lying here leave the right side.
-                nr -= pe + pp;
-                // Step 3: cost of the plane, planar triangles on either side. A plane on the
-                // box face only helps to cut planar triangles off into a flat cell.
-                let at_lo = p <= lo;
-                let at_hi = p >= hi;
-                if !((at_lo || at_hi) && pp == 0) {
-                    let pl = (cap + perim * (p - lo)) * inv_sa;
-                    let pr = (cap + perim * (hi - p)) * inv_sa;
-                    let cost = |nl: usize, nr: usize| {
-                        // Empty-space bonus only for an empty child of nonzero volume
-                        // (Havran: an empty flat cell cuts nothing off).
-                        let bonus = (nl == 0 && p > lo) || (nr == 0 && p < hi);
-                        let lambda = if bonus { prm.empty_bonus } else { 1.0 };
-                        lambda
-                            * (prm.traversal_cost
-                                + prm.intersection_cost * (pl * nl as f64 + pr * nr as f64))
-                    };
-                    let (planar_left, c) = if at_lo {
-                        (true, cost(nl + pp, nr))
-                    } else if at_hi {
-                        (false, cost(nl, nr + pp))
-                    } else if pp == 0 {
-                        (true, cost(nl, nr)) // the common case: nothing in the plane
-                    } else {
-                        let cl = cost(nl + pp, nr);
-                        let cr = cost(nl, nr + pp);
-                        if cl <= cr { (true, cl) } else { (false, cr) }
-                    };
-                    if best.is_none_or(|b| c < b.cost) {
-                        best = Some(Split {
-                            axis: k,
-                            pos: p,
-                            planar_left,
-                            cost: c,
-                        });
-                    }
-                }
-                // Step 4: triangles starting or lying here join the left side.
-                nl += ps + pp;
-            }
-        }
-        best
-    }
-
-    /// Splits the events among the children; straddling triangles are clipped to each child.
-    fn distribute(
-        &mut self,
-        events: [Vec<Event>; 3],
-        s: &Split,
-        lb: &Aabb,
-        rb: &Aabb,
-    ) -> ([Vec<Event>; 3], [Vec<Event>; 3], usize, usize) {
-        let k = s.axis;
-        let p = s.pos;
-        // Step 1: classify in one pass over axis k (every triangle of the node has a PLANAR
-        // event there, or a START before its END since the list is sorted).
-        for e in &events[k] {
-            let t = e.tri as usize;
-            match e.kind {
-                START => self.side[t] = if e.pos >= p { RIGHT } else { BOTH },
-                END => {
-                    if e.pos <= p {
-                        self.side[t] = LEFT;
-                    }
-                }
-                _ => {
-                    self.side[t] = if e.pos < p || (e.pos == p && s.planar_left) {
-                        LEFT
-                    } else {
-                        RIGHT
-                    }
-                }
-            }
-        }
-        // Step 2: count and collect straddlers (one START event each on axis k).
-        let mut straddlers = std::mem::take(&mut self.straddlers);
-        straddlers.clear();
-        let (mut nl, mut nr) = (0, 0);
-        for e in &events[k] {
-            if e.kind == END {
-                continue;
-            }
-            match self.side[e.tri as usize] {
-                LEFT => nl += 1,
-                RIGHT => nr += 1,
-                _ => {
-                    nl += 1;
-                    nr += 1;
-                    straddlers.push(e.tri);
-                }
-            }
-        }
-        // Step 3: stable filter of the one-sided triangles' events: the left ones compacted in
-        // place in the node's own list, the right ones copied out.
-        let mut lev = events;
-        let mut rev: [Vec<Event>; 3] = [self.take_list(), self.take_list(), self.take_list()];
-        for (l, r) in lev.iter_mut().zip(rev.iter_mut()) {
-            r.reserve(l.len() / 2 + 2 * straddlers.len());
-            let mut w = 0;
-            for i in 0..l.len() {
-                let e = l[i];
-                match self.side[e.tri as usize] {
-                    LEFT => {
-                        l[w] = e;
-                        w += 1;
-                    }
-                    RIGHT => r.push(e),
-                    _ => {}
-                }
-            }
-            l.truncate(w);
-        }
-        // Step 4: new events of the straddlers clipped to each child, sorted, merged in.
-        if !straddlers.is_empty() {
-            let mut nlev = std::mem::take(&mut self.new_left);
-            let mut nrev = std::mem::take(&mut self.new_right);
-            for e in nlev.iter_mut().chain(nrev.iter_mut()) {
-                e.clear();
-            }
-            for &t in &straddlers {
-                let tri = &self.tris[t as usize];
-                push_events(&mut nlev, t, &clip_bounds(tri, lb));
-                push_events(&mut nrev, t, &clip_bounds(tri, rb));
-            }
-            for j in 0..3 {
-                nlev[j].sort_unstable_by_key(ev_key);
-                nrev[j].sort_unstable_by_key(ev_key);
-                merge_into(&mut lev[j], &nlev[j]);
-                merge_into(&mut rev[j], &nrev[j]);
-            }
-            // Hand the scratch lists back for the next split.
-            self.new_left = nlev;
-            self.new_right = nrev;
-        }
-        self.straddlers = straddlers;
-        (lev, rev, nl, nr)
+            .extend(self.arena[start..start + n].iter().map(|r| r.tri));
+        self.prims[first..].sort_unstable();
+        self.nodes.push(Node::leaf(first as u32, n as u32));
     }
 }
 
-/// Merges the sorted `b` into the sorted `a` in place, from the back (no two events are equal:
-/// a triangle is in only one of the lists).
-fn merge_into(a: &mut Vec<Event>, b: &[Event]) {
-    let (n, m) = (a.len(), b.len());
-    if m == 0 {
+/// Exact SAH sweep over every axis (Wald & Havran's algorithm 4) for the refs of a node with
+/// box `bx`: every face of a clipped bound is a candidate plane. `keys` is scratch.
+#[inline(never)]
+fn find_split_exact(
+    prm: &KdParams,
+    bx: &Aabb,
+    refs: &[TriRef],
+    keys: &mut [Vec<f64>; 3],
+) -> Option<Split> {
+    let sa = bx.surface_area();
+    if !(sa > 0.0 && sa.is_finite()) {
+        return None;
+    }
+    let n = refs.len();
+    for v in keys.iter_mut() {
+        if v.len() < n + 1 {
+            v.resize(n + 1, 0.0);
+        }
+    }
+    let inv_sa = 1.0 / sa;
+    let ext = bx.extent();
+    let mut best = Split {
+        axis: 0,
+        pos: 0.0,
+        planar_left: true,
+        cost: f64::INFINITY,
+    };
+    for k in 0..3 {
+        let (lo, hi) = (bx.min[k], bx.max[k]);
+        if lo >= hi {
+            continue; // flat in k: no plane can separate anything
+        }
+        // Child surface areas are affine in the plane position.
+        let (e1, e2) = (ext[(k + 1) % 3], ext[(k + 2) % 3]);
+        let geo = SweepAxis {
+            axis: k,
+            lo,
+            hi,
+            cap: 2.0 * e1 * e2,
+            perim: 2.0 * (e1 + e2),
+            inv_sa,
+        };
+        sorted_axis(prm, &geo, refs, keys, &mut best);
+    }
+    (best.cost < f64::INFINITY).then_some(best)
+}
+
+/// The exact sweep of one axis over sorted events (any node): three sorted position lists
+/// (starts, ends, planar triangles), each closed by the sentinel, then the sweep. `keys`
+/// holds at least `refs.len() + 1` slots per list.
+fn sorted_axis(
+    prm: &KdParams,
+    g: &SweepAxis,
+    refs: &[TriRef],
+    keys: &mut [Vec<f64>; 3],
+    best: &mut Split,
+) {
+    let k = g.axis;
+    // Step 1: the lists. (`+ 0.0` turns -0.0 into +0.0 so that `total_cmp` sorts equal
+    // positions together.)
+    let [st, en, fl] = keys;
+    let (mut m, mut f) = (0, 0);
+    for r in refs {
+        let (a, b) = (r.cb.min[k] + 0.0, r.cb.max[k] + 0.0);
+        if a == b {
+            fl[f] = a;
+            f += 1;
+        } else {
+            st[m] = a;
+            en[m] = b;
+            m += 1;
+        }
+    }
+    // Step 2: tiny nodes without planar triangles: the branch-free sweep.
+    if f == 0 && m <= TINY_MAX && merged_sweep_ok(prm) {
+        match m {
+            0 => {}
+            1 => sweep_tiny::<1>(prm, g, st, en, best),
+            2 => sweep_tiny::<2>(prm, g, st, en, best),
+            3 => sweep_tiny::<3>(prm, g, st, en, best),
+            _ => sweep_tiny::<4>(prm, g, st, en, best),
+        }
         return;
     }
-    a.resize(n + m, b[0]);
-    let (mut i, mut j) = (n, m);
-    for k in (0..n + m).rev() {
-        if j == 0 {
-            break; // the rest of `a` is in place
+    sort_positions(&mut st[..m]);
+    sort_positions(&mut en[..m]);
+    sort_positions(&mut fl[..f]);
+    st[m] = POS_SENTINEL;
+    en[m] = POS_SENTINEL;
+    fl[f] = POS_SENTINEL;
+    // Step 3: the sweep (without planar triangles, the simpler loop).
+    if f == 0 {
+        sweep_plain(prm, g, &st[..=m], &en[..=m], best);
+    } else {
+        sweep_general(prm, g, refs.len(), &st[..=m], &en[..=m], &fl[..=f], best);
+    }
+}
+
+/// One axis of a node for the exact sweep: the box's extent on it and the terms of the child
+/// surface areas, which are affine in the plane position.
+struct SweepAxis {
+    axis: usize,
+    lo: f64,
+    hi: f64,
+    cap: f64,
+    perim: f64,
+    inv_sa: f64,
+}
+
+impl SweepAxis {
+    /// SAH cost of the plane at `p` with `nl` triangles below and `nr` above. (Counts are
+    /// `i64`: their conversion to `f64` is one instruction.)
+    #[inline(always)]
+    fn cost(&self, prm: &KdParams, p: f64, nl: i64, nr: i64) -> f64 {
+        let pl = (self.cap + self.perim * (p - self.lo)) * self.inv_sa;
+        let pr = (self.cap + self.perim * (self.hi - p)) * self.inv_sa;
+        let c = prm.traversal_cost + prm.intersection_cost * (pl * nl as f64 + pr * nr as f64);
+        if prm.empty_bonus == 1.0 {
+            return c; // no bonus: skip the test (1.0 * c is c)
         }
-        if i > 0 && ev_key(&a[i - 1]) > ev_key(&b[j - 1]) {
-            a[k] = a[i - 1];
-            i -= 1;
-        } else {
-            a[k] = b[j - 1];
-            j -= 1;
+        // Empty-space bonus only for an empty child of nonzero volume (Havran: an empty flat
+        // cell cuts nothing off).
+        let bonus = (nl == 0 && p > self.lo) || (nr == 0 && p < self.hi);
+        if bonus { prm.empty_bonus * c } else { c }
+    }
+}
+
+/// The sweep of one axis without planar triangles: `st` and `en` are the sorted starts and
+/// ends, each closed by [`POS_SENTINEL`]. Keeps the first cheapest plane in `best`.
+#[inline(always)]
+fn sweep_plain(prm: &KdParams, g: &SweepAxis, st: &[f64], en: &[f64], best: &mut Split) {
+    let m = st.len() - 1;
+    assert!(en.len() == m + 1 && st[m] == POS_SENTINEL && en[m] == POS_SENTINEL);
+    // Both lists are sorted and end in the sentinel, and every position below it is finite, so
+    // the index of an inner loop never passes the sentinel and `i, j <= m` throughout.
+    let at = |v: &[f64], i: usize| {
+        debug_assert!(i <= m);
+        // SAFETY: `i <= m < v.len()` (see above).
+        unsafe { *v.get_unchecked(i) }
+    };
+    let (mut nl, mut nr) = (0i64, m as i64);
+    let (mut i, mut j) = (0, 0);
+    loop {
+        // Step 1: the next plane, and the events on it (the sentinels stop every loop).
+        let (s, e) = (at(st, i), at(en, j));
+        let p = if e <= s { e } else { s };
+        if p == POS_SENTINEL {
+            break;
         }
+        let (i0, j0) = (i, j);
+        while at(en, j) == p {
+            j += 1;
+        }
+        while at(st, i) == p {
+            i += 1;
+        }
+        // Step 2: triangles ending here leave the right side; a plane inside the box (one on
+        // a box face cuts nothing off) is costed; triangles starting here join the left.
+        nr -= (j - j0) as i64;
+        if g.lo < p && p < g.hi {
+            let c = g.cost(prm, p, nl, nr);
+            if c < best.cost {
+                *best = Split {
+                    axis: g.axis,
+                    pos: p,
+                    planar_left: true,
+                    cost: c,
+                };
+            }
+        }
+        nl += (i - i0) as i64;
+    }
+}
+
+/// Longest event lists (triangles not flat in the axis) swept by [`sweep_tiny`]: four
+/// triangles or fewer are 80 % of the exact stage's nodes.
+const TINY_MAX: usize = 4;
+
+/// [`sweep_plain`] for exactly `M <= TINY_MAX` triangles (`st`, `en`: unsorted starts and ends,
+/// no sentinel), without data-dependent branches: a sorting network per list, then the events
+/// merged one at a time (an end before a start at the same position) with the cost evaluated
+/// after *every* event, unrolled. Ungrouped evaluation is exact: at a position `p` the
+/// evaluation after its last end and before its first start has the counts of the grouped
+/// sweep, and the others at `p` count more triangles on one side, so with nonnegative costs
+/// and a bonus factor at most 1 ([`merged_sweep_ok`]) they cost at least as much (rounding is
+/// monotone) at the same plane, and the same plane wins.
+#[inline(always)]
+fn sweep_tiny<const M: usize>(
+    prm: &KdParams,
+    g: &SweepAxis,
+    st: &[f64],
+    en: &[f64],
+    best: &mut Split,
+) {
+    const W: usize = 8; // slots (power of two: indices are masked, no bounds checks)
+    let mut s = [f64::INFINITY; W];
+    let mut e = [f64::INFINITY; W];
+    s[..M].copy_from_slice(&st[..M]);
+    e[..M].copy_from_slice(&en[..M]);
+    // Step 1: sorting networks (`min` / `max` compile without branches).
+    let pairs: &[(usize, usize)] = match M {
+        2 => &[(0, 1)],
+        3 => &[(0, 1), (1, 2), (0, 1)],
+        4 => &[(0, 1), (2, 3), (0, 2), (1, 3), (1, 2)],
+        _ => &[],
+    };
+    for &(a, b) in pairs {
+        let (x, y) = (s[a], s[b]);
+        s[a] = x.min(y);
+        s[b] = x.max(y);
+        let (x, y) = (e[a], e[b]);
+        e[a] = x.min(y);
+        e[b] = x.max(y);
+    }
+    // Step 2: the merged events. While events remain, `i, j <= M < W` (each triangle starts
+    // strictly before it ends), and slot `M` of `s` is the +inf that makes the ends go last.
+    let (mut nl, mut nr) = (0i64, M as i64);
+    let (mut i, mut j) = (0usize, 0usize);
+    let (mut bc, mut bp) = (best.cost, best.pos);
+    let mut won = false;
+    for _ in 0..2 * M {
+        let (a, b) = (s[i & (W - 1)], e[j & (W - 1)]);
+        let end = b <= a;
+        let p = a.min(b);
+        // An end leaves the right side before the plane is costed, a start joins the left
+        // after; only a plane inside the box counts (one on a box face cuts nothing off).
+        nr -= end as i64;
+        let c = g.cost(prm, p, nl, nr);
+        let better = (g.lo < p) & (p < g.hi) & (c < bc);
+        bc = if better { c } else { bc };
+        bp = if better { p } else { bp };
+        won |= better;
+        nl += !end as i64;
+        i += !end as usize;
+        j += end as usize;
+    }
+    if won {
+        *best = Split {
+            axis: g.axis,
+            pos: bp,
+            planar_left: true,
+            cost: bc,
+        };
+    }
+}
+
+/// Whether [`sweep_tiny`]'s ungrouped evaluation is exact for these costs: nonnegative
+/// costs and a bonus factor in [0, 1] (a count one too high on either side never lowers the
+/// cost). Otherwise every axis takes the grouped sweep ([`sweep_general`]).
+fn merged_sweep_ok(prm: &KdParams) -> bool {
+    prm.traversal_cost >= 0.0
+        && prm.intersection_cost >= 0.0
+        && (0.0..=1.0).contains(&prm.empty_bonus)
+}
+
+/// The sweep of one axis with planar triangles (Havran's rules): `st`, `en` and `fl` are the
+/// sorted starts, ends and planar positions, each closed by [`POS_SENTINEL`]; `n` triangles in
+/// all. Keeps the first cheapest plane in `best`.
+fn sweep_general(
+    prm: &KdParams,
+    g: &SweepAxis,
+    n: usize,
+    st: &[f64],
+    en: &[f64],
+    fl: &[f64],
+    best: &mut Split,
+) {
+    let (lo, hi) = (g.lo, g.hi);
+    let (mut nl, mut nr) = (0i64, n as i64);
+    let (mut i, mut j, mut q) = (0, 0, 0);
+    loop {
+        // Step 1: the next plane and how many events of each kind lie on it.
+        let p = st[i].min(en[j]).min(fl[q]);
+        if p == POS_SENTINEL {
+            break;
+        }
+        let (i0, j0, q0) = (i, j, q);
+        while en[j] == p {
+            j += 1;
+        }
+        while fl[q] == p {
+            q += 1;
+        }
+        while st[i] == p {
+            i += 1;
+        }
+        let (pe, pp, ps) = ((j - j0) as i64, (q - q0) as i64, (i - i0) as i64);
+        // Step 2: triangles ending or lying here leave the right side.
+        nr -= pe + pp;
+        // Step 3: cost of the plane, planar triangles on either side. A plane on the box face
+        // only helps to cut planar triangles off into a flat cell.
+        let at_lo = p <= lo;
+        let at_hi = p >= hi;
+        if !((at_lo || at_hi) && pp == 0) {
+            let (planar_left, c) = if at_lo {
+                (true, g.cost(prm, p, nl + pp, nr))
+            } else if at_hi {
+                (false, g.cost(prm, p, nl, nr + pp))
+            } else if pp == 0 {
+                (true, g.cost(prm, p, nl, nr)) // the common case: nothing in the plane
+            } else {
+                let cl = g.cost(prm, p, nl + pp, nr);
+                let cr = g.cost(prm, p, nl, nr + pp);
+                if cl <= cr { (true, cl) } else { (false, cr) }
+            };
+            if c < best.cost {
+                *best = Split {
+                    axis: g.axis,
+                    pos: p,
+                    planar_left,
+                    cost: c,
+                };
+            }
+        }
+        // Step 4: triangles starting or lying here join the left side.
+        nl += ps + pp;
     }
 }
 
@@ -653,6 +831,134 @@ pub(crate) fn clip_bounds(tri: &[DVec3; 3], bx: &Aabb) -> Aabb {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    // ---- Reference: the event sweep of round 4 (Wald & Havran's sorted event lists) ----
+
+    /// Event kinds, in the order they sort at equal positions.
+    const END: u8 = 0;
+    const PLANAR: u8 = 1;
+    const START: u8 = 2;
+
+    #[derive(Clone, Copy, Debug)]
+    struct Event {
+        pos: f64,
+        tri: u32,
+        kind: u8,
+    }
+
+    /// The event order (position, then kind, then triangle) as one integer: the position's
+    /// bits mapped to an unsigned key in `f64::total_cmp` order.
+    fn ev_key(e: &Event) -> u128 {
+        let b = e.pos.to_bits();
+        let pos = if b >> 63 == 1 { !b } else { b | (1 << 63) };
+        ((pos as u128) << 64) | ((e.kind as u128) << 32) | e.tri as u128
+    }
+
+    fn push_events(events: &mut [Vec<Event>; 3], tri: u32, cb: &Aabb) {
+        for (k, ev) in events.iter_mut().enumerate() {
+            // `+ 0.0` turns -0.0 into +0.0 so equal positions sort together.
+            let lo = cb.min[k] + 0.0;
+            let hi = cb.max[k] + 0.0;
+            if lo == hi {
+                ev.push(Event {
+                    pos: lo,
+                    tri,
+                    kind: PLANAR,
+                });
+            } else {
+                ev.push(Event {
+                    pos: lo,
+                    tri,
+                    kind: START,
+                });
+                ev.push(Event {
+                    pos: hi,
+                    tri,
+                    kind: END,
+                });
+            }
+        }
+    }
+
+    /// SAH sweep over every axis's events (Wald & Havran's algorithm 4).
+    fn find_split_reference(
+        prm: &KdParams,
+        bx: &Aabb,
+        events: &[Vec<Event>; 3],
+        n: usize,
+    ) -> Option<Split> {
+        let sa = bx.surface_area();
+        if !(sa > 0.0 && sa.is_finite()) {
+            return None;
+        }
+        let inv_sa = 1.0 / sa;
+        let ext = bx.extent();
+        let mut best: Option<Split> = None;
+        for (k, ev) in events.iter().enumerate() {
+            let (lo, hi) = (bx.min[k], bx.max[k]);
+            if lo >= hi {
+                continue; // flat in k: no plane can separate anything
+            }
+            // Child surface areas are affine in the plane position.
+            let (e1, e2) = (ext[(k + 1) % 3], ext[(k + 2) % 3]);
+            let cap = 2.0 * e1 * e2;
+            let perim = 2.0 * (e1 + e2);
+            let (mut nl, mut nr) = (0usize, n);
+            let mut i = 0;
+            while i < ev.len() {
+                // Step 1: count the events at this plane by kind.
+                let p = ev[i].pos;
+                // (Indexed by kind: END, PLANAR, START; no data-dependent branch.)
+                let mut cnt = [0usize; 3];
+                while i < ev.len() && ev[i].pos == p {
+                    cnt[ev[i].kind as usize] += 1;
+                    i += 1;
+                }
+                let [pe, pp, ps] = cnt;
+                // Step 2: triangles ending or lying here leave the right side.
+                nr -= pe + pp;
+                // Step 3: cost of the plane, planar triangles on either side. A plane on the
+                // box face only helps to cut planar triangles off into a flat cell.
+                let at_lo = p <= lo;
+                let at_hi = p >= hi;
+                if !((at_lo || at_hi) && pp == 0) {
+                    let pl = (cap + perim * (p - lo)) * inv_sa;
+                    let pr = (cap + perim * (hi - p)) * inv_sa;
+                    let cost = |nl: usize, nr: usize| {
+                        // Empty-space bonus only for an empty child of nonzero volume
+                        // (Havran: an empty flat cell cuts nothing off).
+                        let bonus = (nl == 0 && p > lo) || (nr == 0 && p < hi);
+                        let lambda = if bonus { prm.empty_bonus } else { 1.0 };
+                        lambda
+                            * (prm.traversal_cost
+                                + prm.intersection_cost * (pl * nl as f64 + pr * nr as f64))
+                    };
+                    let (planar_left, c) = if at_lo {
+                        (true, cost(nl + pp, nr))
+                    } else if at_hi {
+                        (false, cost(nl, nr + pp))
+                    } else if pp == 0 {
+                        (true, cost(nl, nr)) // the common case: nothing in the plane
+                    } else {
+                        let cl = cost(nl + pp, nr);
+                        let cr = cost(nl, nr + pp);
+                        if cl <= cr { (true, cl) } else { (false, cr) }
+                    };
+                    if best.is_none_or(|b| c < b.cost) {
+                        best = Some(Split {
+                            axis: k,
+                            pos: p,
+                            planar_left,
+                            cost: c,
+                        });
+                    }
+                }
+                // Step 4: triangles starting or lying here join the left side.
+                nl += ps + pp;
+            }
+        }
+        best
+    }
 
     #[test]
     fn clip_bounds_of_a_straddling_triangle() {
@@ -734,18 +1040,7 @@ mod tests {
             })
             .collect();
         let params = KdParams::default();
-        let b = Builder {
-            tris: &tris,
-            params: &params,
-            max_depth: 20,
-            side: Vec::new(),
-            nodes: Vec::new(),
-            prims: Vec::new(),
-            pool: Vec::new(),
-            straddlers: Vec::new(),
-            new_left: Default::default(),
-            new_right: Default::default(),
-        };
+        let b = Builder::new(&tris, &params, 20);
         let s = b.find_split_binned(&bx, &refs).expect("a split");
         assert_eq!(s.axis, 0);
         assert!(s.pos > 0.11 && s.pos < 0.9, "{s:?}");
@@ -754,29 +1049,6 @@ mod tests {
         assert_eq!((left, right), (200, 200));
         // And it beats a leaf by far.
         assert!(s.cost < 0.75 * params.intersection_cost * refs.len() as f64);
-    }
-
-    #[test]
-    fn merge_keeps_order() {
-        let e = |pos: f64, kind: u8, tri: u32| Event { pos, tri, kind };
-        let a = vec![e(0.0, START, 0), e(1.0, END, 0), e(3.0, PLANAR, 2)];
-        let b = vec![
-            e(-1.0, START, 1),
-            e(1.0, START, 1),
-            e(2.0, END, 1),
-            e(4.0, END, 3),
-        ];
-        let mut want: Vec<Event> = a.iter().chain(&b).copied().collect();
-        want.sort_unstable_by_key(ev_key);
-        let mut m = a.clone();
-        merge_into(&mut m, &b);
-        assert_eq!(m.len(), 7);
-        for (x, y) in m.iter().zip(&want) {
-            assert_eq!(ev_key(x), ev_key(y));
-        }
-        let mut only_b = Vec::new();
-        merge_into(&mut only_b, &b);
-        assert_eq!(only_b.len(), b.len());
     }
 
     /// The clipping of [`clip_bounds`] without its shortcuts (no fast path, every plane).
@@ -868,22 +1140,217 @@ mod tests {
             })
             .collect();
         let params = KdParams::default();
-        let b = Builder {
-            tris: &tris,
-            params: &params,
-            max_depth: 20,
-            side: Vec::new(),
-            nodes: Vec::new(),
-            prims: Vec::new(),
-            pool: Vec::new(),
-            straddlers: Vec::new(),
-            new_left: Default::default(),
-            new_right: Default::default(),
-        };
+        let b = Builder::new(&tris, &params, 20);
         let s = b.find_split_binned(&bx, &refs).expect("a split");
         assert_eq!(s.axis, 0, "{s:?}");
         let left = refs.iter().filter(|r| r.cb.max.x <= s.pos).count();
         let right = refs.iter().filter(|r| r.cb.min.x >= s.pos).count();
         assert_eq!((left, right), (6, 6), "{s:?}");
+    }
+
+    /// A deterministic generator of the test scenes.
+    struct Rng(u64);
+
+    impl Rng {
+        fn f(&mut self) -> f64 {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            (self.0 >> 11) as f64 / (1u64 << 53) as f64
+        }
+        /// On a coarse grid half of the time, so that positions coincide (ties).
+        fn coord(&mut self, grid: bool) -> f64 {
+            let x = self.f();
+            if grid { (x * 8.0).floor() / 8.0 } else { x }
+        }
+    }
+
+    /// A random node: box, triangles (some flat in an axis, some on a grid so that events
+    /// coincide, some crossing the box faces) and their refs clipped to the box.
+    fn random_node(rng: &mut Rng, n: usize) -> (Aabb, Vec<[DVec3; 3]>, Vec<TriRef>) {
+        let lo = DVec3::new(0.25 * rng.f(), 0.25 * rng.f(), 0.25 * rng.f());
+        let hi = DVec3::new(
+            0.75 + 0.25 * rng.f(),
+            0.75 + 0.25 * rng.f(),
+            0.75 + 0.25 * rng.f(),
+        );
+        let bx = Aabb::new(lo, hi);
+        let mut tris = Vec::new();
+        while tris.len() < n {
+            let grid = rng.f() < 0.5;
+            let mut t = [DVec3::ZERO; 3];
+            let c = DVec3::new(rng.coord(grid), rng.coord(grid), rng.coord(grid));
+            for v in t.iter_mut() {
+                let d = DVec3::new(rng.coord(grid), rng.coord(grid), rng.coord(grid));
+                *v = c + 0.4 * (d - DVec3::splat(0.5));
+            }
+            if rng.f() < 0.2 {
+                // Flat in one axis (a planar triangle there).
+                let k = (rng.f() * 3.0) as usize % 3;
+                let z = t[0][k];
+                for v in t.iter_mut() {
+                    v[k] = z;
+                }
+            }
+            let tb = Aabb::from_points(&t);
+            if tb.min.cmple(bx.max).all() && bx.min.cmple(tb.max).all() {
+                tris.push(t);
+            }
+        }
+        let refs = (0..n as u32)
+            .map(|t| TriRef {
+                tri: t,
+                cb: clip_bounds(&tris[t as usize], &bx),
+            })
+            .collect();
+        (bx, tris, refs)
+    }
+
+    #[test]
+    fn exact_split_matches_the_event_sweep() {
+        // The exact stage's split (sort-free tiny sweep, grouped sweep, planar rules) against
+        // the round 4 event sweep on the same refs: the same plane, side rule and cost bits.
+        let params = [
+            KdParams::default(),
+            KdParams {
+                empty_bonus: 0.8,
+                ..KdParams::default()
+            },
+            KdParams {
+                traversal_cost: 1.0,
+                intersection_cost: 80.0,
+                empty_bonus: 0.5,
+                max_depth: None,
+            },
+            // A bonus factor above 1 (a penalty): the tiny sweep is not exact, the grouped one
+            // runs instead.
+            KdParams {
+                empty_bonus: 1.3,
+                ..KdParams::default()
+            },
+        ];
+        let mut rng = Rng(0x2545_f491_4f6c_dd1d);
+        let mut keys: [Vec<f64>; 3] = Default::default();
+        let (mut splits, mut planar_splits, mut tiny) = (0, 0, 0);
+        for case in 0..6000 {
+            let n = match case % 4 {
+                0 => 1 + case % 4,
+                1 => 1 + case % 9,
+                2 => 5 + case % 24,
+                _ => 25 + case % 20,
+            };
+            let (bx, _tris, refs) = random_node(&mut rng, n);
+            let prm = &params[case % params.len()];
+            let mut events: [Vec<Event>; 3] = Default::default();
+            for r in &refs {
+                push_events(&mut events, r.tri, &r.cb);
+            }
+            for e in events.iter_mut() {
+                e.sort_unstable_by_key(ev_key);
+            }
+            let want = find_split_reference(prm, &bx, &events, n);
+            let got = find_split_exact(prm, &bx, &refs, &mut keys);
+            match (got, want) {
+                (Some(g), Some(w)) => {
+                    assert_eq!(
+                        (g.axis, g.pos.to_bits(), g.planar_left, g.cost.to_bits()),
+                        (w.axis, w.pos.to_bits(), w.planar_left, w.cost.to_bits()),
+                        "case {case}: {g:?} vs {w:?}"
+                    );
+                    splits += 1;
+                    planar_splits += (!w.planar_left) as usize;
+                    tiny += (n <= TINY_MAX) as usize;
+                }
+                (g, w) => assert_eq!(g.is_none(), w.is_none(), "case {case}: {g:?} vs {w:?}"),
+            }
+        }
+        // Every path was exercised.
+        assert!(
+            splits > 5000 && planar_splits > 20 && tiny > 1000,
+            "{splits} {planar_splits} {tiny}"
+        );
+    }
+
+    #[test]
+    fn exact_split_cost_is_the_sah_of_the_chosen_plane() {
+        // Independent check of the cost function: recount the chosen split's sides from the
+        // refs with the distribution rule and evaluate the SAH formula directly.
+        let prm = KdParams::default();
+        let mut rng = Rng(77);
+        let mut keys: [Vec<f64>; 3] = Default::default();
+        for case in 0..2000 {
+            let n = 1 + case % 30;
+            let (bx, _tris, refs) = random_node(&mut rng, n);
+            let Some(s) = find_split_exact(&prm, &bx, &refs, &mut keys) else {
+                continue;
+            };
+            let (mut nl, mut nr) = (0.0, 0.0);
+            for r in &refs {
+                let (l, rt) = sides(r.cb.min[s.axis] + 0.0, r.cb.max[s.axis] + 0.0, &s);
+                nl += l as u8 as f64;
+                nr += rt as u8 as f64;
+            }
+            let (lb, rb) = bx.split(s.axis, s.pos);
+            let sa = bx.surface_area();
+            let c = prm.traversal_cost
+                + prm.intersection_cost
+                    * (lb.surface_area() / sa * nl + rb.surface_area() / sa * nr);
+            assert!((c - s.cost).abs() <= 1e-9 * c, "case {case}: {c} vs {s:?}");
+            // And no candidate plane is cheaper (brute force over every clipped face).
+            for r in &refs {
+                for k in 0..3 {
+                    for p in [r.cb.min[k], r.cb.max[k]] {
+                        if !(bx.min[k] < p && p < bx.max[k]) {
+                            continue;
+                        }
+                        for planar_left in [true, false] {
+                            let t = Split {
+                                axis: k,
+                                pos: p,
+                                planar_left,
+                                cost: 0.0,
+                            };
+                            let (mut a, mut b) = (0.0, 0.0);
+                            for q in &refs {
+                                let (l, rt) = sides(q.cb.min[k], q.cb.max[k], &t);
+                                a += l as u8 as f64;
+                                b += rt as u8 as f64;
+                            }
+                            let (lb, rb) = bx.split(k, p);
+                            let ct = prm.traversal_cost
+                                + prm.intersection_cost
+                                    * (lb.surface_area() / sa * a + rb.surface_area() / sa * b);
+                            assert!(ct >= s.cost * (1.0 - 1e-9), "case {case}: {ct} < {s:?}");
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn parallel_build_gives_the_same_tree() {
+        // With the parallel threshold lowered, the upper levels of both stages run as rayon
+        // tasks; the tree must equal the one built on one thread.
+        let mut rng = Rng(99);
+        let (bx, tris, _) = random_node(&mut rng, 3000);
+        let bounds = tris
+            .iter()
+            .fold(Aabb::EMPTY, |b, t| b.grow(t[0]).grow(t[1]).grow(t[2]));
+        assert!(bounds.min.cmpge(bx.min - 1.0).all());
+        let params = KdParams::default();
+        let pool = |n| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()
+                .unwrap()
+        };
+        let one = pool(1).install(|| build_par(&tris, bounds, &params, usize::MAX));
+        for par_min in [2, 40, 500] {
+            let four = pool(4).install(|| build_par(&tris, bounds, &params, par_min));
+            assert_eq!(one.nodes, four.nodes, "par_min {par_min}");
+            assert_eq!(one.prims, four.prims, "par_min {par_min}");
+        }
+        assert!(one.nodes.len() > 1000);
     }
 }
