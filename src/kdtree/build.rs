@@ -775,9 +775,10 @@ pub(crate) fn clip_bounds(tri: &[DVec3; 3], bx: &Aabb) -> Aabb {
     if bx.min.cmple(tb.min).all() && tb.max.cmple(bx.max).all() {
         return tb;
     }
-    let mut poly = [DVec3::ZERO; 9];
-    let mut tmp = [DVec3::ZERO; 9];
-    poly[..3].copy_from_slice(tri);
+    // Two polygon buffers used in turn (no copying of the polygon between planes).
+    let mut bufs = [[DVec3::ZERO; 9]; 2];
+    bufs[0][..3].copy_from_slice(tri);
+    let mut cur = 0;
     let mut n = 3;
     for k in 0..3 {
         for (plane, keep_above) in [(bx.min[k], true), (bx.max[k], false)] {
@@ -793,6 +794,8 @@ pub(crate) fn clip_bounds(tri: &[DVec3; 3], bx: &Aabb) -> Aabb {
                     p[k] <= plane
                 }
             };
+            let [b0, b1] = &mut bufs;
+            let (poly, out) = if cur == 0 { (&*b0, b1) } else { (&*b1, b0) };
             let mut m = 0;
             let mut b = poly[0];
             for i in 0..n {
@@ -801,7 +804,7 @@ pub(crate) fn clip_bounds(tri: &[DVec3; 3], bx: &Aabb) -> Aabb {
                 b = if i + 1 < n { poly[i + 1] } else { poly[0] };
                 let (ia, ib) = (inside(&a), inside(&b));
                 if ia {
-                    tmp[m] = a;
+                    out[m] = a;
                     m += 1;
                 }
                 if ia != ib {
@@ -809,19 +812,19 @@ pub(crate) fn clip_bounds(tri: &[DVec3; 3], bx: &Aabb) -> Aabb {
                     let s = (plane - a[k]) / (b[k] - a[k]);
                     let mut q = a + s * (b - a);
                     q[k] = plane;
-                    tmp[m] = q;
+                    out[m] = q;
                     m += 1;
                 }
             }
             n = m;
-            std::mem::swap(&mut poly, &mut tmp);
+            cur ^= 1;
             if n == 0 {
                 return fallback;
             }
         }
     }
     let mut cb = Aabb::EMPTY;
-    for p in &poly[..n] {
+    for p in &bufs[cur][..n] {
         cb = cb.grow(*p);
     }
     // Rounding of the interpolation may leave a coordinate a hair outside: clamp.
