@@ -12,8 +12,10 @@
 //! cost at every candidate plane, with Havran's rule for triangles lying in the plane. Their
 //! triangles live in one arena of the subtree being built (a node's refs are a range of it,
 //! its children's ranges are pushed behind and popped when done), and each node sorts its few
-//! events afresh (three small sorts of 64-bit keys per axis) instead of keeping and merging
-//! global sorted event lists: the same candidate planes and costs, a much smaller constant.
+//! events afresh (the exact stage's nodes hold about 3 triangles) instead of keeping and
+//! merging sorted event lists through the levels: the same candidate planes, costs and
+//! choices, a smaller constant. Nodes of up to 4 triangles use a sorting network and a sweep
+//! without data-dependent branches.
 
 use super::{KdParams, Node};
 use beams::Aabb;
@@ -446,7 +448,8 @@ impl<'a> Builder<'a> {
 }
 
 /// Exact SAH sweep over every axis (Wald & Havran's algorithm 4) for the refs of a node with
-/// box `bx`: every face of a clipped bound is a candidate plane. `keys` is scratch.
+/// box `bx`: every face of a clipped bound is a candidate plane. `keys` is scratch. (Out of
+/// line: one call per node, and profiles show the split search on its own.)
 #[inline(never)]
 fn find_split_exact(
     prm: &KdParams,
@@ -487,6 +490,26 @@ fn find_split_exact(
             perim: 2.0 * (e1 + e2),
             inv_sa,
         };
+        // A single triangle not flat in the axis (29 % of the exact stage's nodes): its two
+        // events directly, as `sweep_tiny::<1>` would take them (the start with counts (0, 1),
+        // then the end with (1, 0)); no lists.
+        if n == 1 && merged_sweep_ok(prm) {
+            let (a, b) = (refs[0].cb.min[k] + 0.0, refs[0].cb.max[k] + 0.0);
+            if a < b {
+                for (p, nl, nr) in [(a, 0, 1), (b, 1, 0)] {
+                    let c = geo.cost(prm, p, nl, nr);
+                    if lo < p && p < hi && c < best.cost {
+                        best = Split {
+                            axis: k,
+                            pos: p,
+                            planar_left: true,
+                            cost: c,
+                        };
+                    }
+                }
+                continue;
+            }
+        }
         sorted_axis(prm, &geo, refs, keys, &mut best);
     }
     (best.cost < f64::INFINITY).then_some(best)
@@ -1237,7 +1260,7 @@ mod tests {
         let (mut splits, mut planar_splits, mut tiny) = (0, 0, 0);
         for case in 0..6000 {
             let n = match case % 4 {
-                0 => 1 + case % 4,
+                0 => 1 + (case / 4) % 4,
                 1 => 1 + case % 9,
                 2 => 5 + case % 24,
                 _ => 25 + case % 20,
