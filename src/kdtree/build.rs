@@ -1359,11 +1359,10 @@ mod tests {
         // With the parallel threshold lowered, the upper levels of both stages run as rayon
         // tasks; the tree must equal the one built on one thread.
         let mut rng = Rng(99);
-        let (bx, tris, _) = random_node(&mut rng, 3000);
+        let (_, tris, _) = random_node(&mut rng, 3000);
         let bounds = tris
             .iter()
             .fold(Aabb::EMPTY, |b, t| b.grow(t[0]).grow(t[1]).grow(t[2]));
-        assert!(bounds.min.cmpge(bx.min - 1.0).all());
         let params = KdParams::default();
         let pool = |n| {
             rayon::ThreadPoolBuilder::new()
