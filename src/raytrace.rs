@@ -183,16 +183,15 @@ pub fn render_pixel_filtered_with_shadow(
     let spp = ctx.opts.spp.max(1);
     let mut film = Vec::with_capacity(spp as usize);
     stratified_2d(spp, &mut rng, &mut film);
-    let points: Vec<(f64, f64)> = film
-        .iter()
-        .map(|s| match filter {
-            Filter::Box => (f64::from(i) + s.x, f64::from(j) + s.y),
-            Filter::Disk { radius } => {
-                let d = concentric_disk(*s) * radius;
-                (f64::from(i) + 0.5 + d.x, f64::from(j) + 0.5 + d.y)
-            }
-        })
-        .collect();
+    let mut points = std::mem::take(&mut scratch.film_points);
+    points.clear();
+    points.extend(film.iter().map(|s| match filter {
+        Filter::Box => (f64::from(i) + s.x, f64::from(j) + s.y),
+        Filter::Disk { radius } => {
+            let d = concentric_disk(*s) * radius;
+            (f64::from(i) + 0.5 + d.x, f64::from(j) + 0.5 + d.y)
+        }
+    }));
     // Step 1: all primary rays of the pixel (tracing draws no random numbers, so the
     // shading below sees the generator exactly as sample by sample).
     let mut traced = std::mem::take(&mut scratch.primary);
@@ -215,6 +214,7 @@ pub fn render_pixel_filtered_with_shadow(
         shadow += (f - shadow) / (k + 1) as f64;
     }
     scratch.primary = traced;
+    scratch.film_points = points;
     (sanitise(mean), fix(shadow, 1.0))
 }
 

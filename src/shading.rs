@@ -276,8 +276,13 @@ pub struct Scratch {
     /// The primary rays of one pixel and their hits (the point-ray renderer traces them as
     /// packets before shading).
     pub primary: Vec<(Ray, Option<Hit>)>,
-    /// Shadow rays of one area light awaiting their packet: (sample index, ray, t_max).
+    /// The samples of one area light facing the shaded point both ways: (geometry term
+    /// times weight, weight, blocked).
+    pub facing: Vec<(f64, f64, bool)>,
+    /// Their shadow rays awaiting a packet: (index into `facing`, ray, t_max).
     pub pending: Vec<(usize, Ray, f64)>,
+    /// The film points of one pixel (point-ray renderer).
+    pub film_points: Vec<(f64, f64)>,
 }
 
 /// Irradiance (per colour channel, W/m^2 times the lights' colours) at `point` on a surface
@@ -342,47 +347,13 @@ pub fn irradiance(
                 let n = ctx.opts.light_samples.max(1);
                 scratch.area.clear();
                 sampler.sample(n, rng, &mut scratch.square, &mut scratch.area);
-                // Step 1: the shadow rays of the samples facing both ways, traced in packets
-                // of four (one origin, one light: coherent).
+                // Step 1: the samples facing both ways, with their geometry term
+                // cos_s cos_l / r^2 (one-sided emission, front = ln) and shadow ray.
+                let mut facing = std::mem::take(&mut scratch.facing);
                 let mut pending = std::mem::take(&mut scratch.pending);
+                facing.clear();
                 pending.clear();
-                let mut blocked = [false; MAX_PACKED_SAMPLES];
-                let packed = scratch.area.len() <= MAX_PACKED_SAMPLES;
-                if packed {
-                    for (k, s) in scratch.area.iter().enumerate() {
-                        let d = s.point - point;
-                        if normal.dot(d) > 0.0
-                            && -ln.dot(d) > 0.0
-                            && d.length_squared() > 0.0
-                            && let Some((ray, t_max)) = shadow_ray(ctx, origin, s.point)
-                        {
-                            pending.push((k, ray, t_max));
-                        }
-                    }
-                    counts.shadow += pending.len() as u64;
-                    for c in pending.chunks(PACKET) {
-                        if c.len() < PACKET / 2 {
-                            // A lone ray costs less alone than in a packet.
-                            for &(k, ray, t_max) in c {
-                                blocked[k] = ctx.kd.occluded(&ray, 0.0, t_max);
-                            }
-                            continue;
-                        }
-                        // A short last packet: its empty lanes get an empty interval.
-                        let rays = std::array::from_fn(|l| c[l.min(c.len() - 1)].1);
-                        let t_max = std::array::from_fn(|l| c.get(l).map_or(0.0, |p| p.2));
-                        let occ = ctx.kd.occluded4(&rays, [0.0; PACKET], t_max);
-                        for (l, &(k, _, _)) in c.iter().enumerate() {
-                            blocked[k] = occ[l];
-                        }
-                    }
-                }
-                scratch.pending = pending;
-                // Step 2: sum in sample order (as ray by ray, so the same bits).
-                let mut sum = 0.0;
-                let mut lit = 0.0;
-                for (k, s) in scratch.area.iter().enumerate() {
-                    // Geometry term cos_s cos_l / r^2 with one-sided emission (front = ln).
+                for s in &scratch.area {
                     let d = s.point - point;
                     let r2 = d.length_squared();
                     let cos_s = normal.dot(d);
@@ -390,16 +361,40 @@ pub fn irradiance(
                     if !(cos_s > 0.0 && cos_l > 0.0 && r2 > 0.0) {
                         continue;
                     }
-                    let dark = if packed {
-                        blocked[k]
-                    } else {
-                        shadowed(ctx, origin, s.point, counts)
-                    };
-                    if !dark {
-                        sum += s.weight * cos_s * cos_l / (r2 * r2);
-                        lit += s.weight;
+                    if let Some((ray, t_max)) = shadow_ray(ctx, origin, s.point) {
+                        pending.push((facing.len(), ray, t_max));
+                    }
+                    let term = s.weight * cos_s * cos_l / (r2 * r2);
+                    facing.push((term, s.weight, false));
+                }
+                // Step 2: their shadow rays in packets of four (one origin, one light:
+                // coherent); a lone last ray alone, as it costs less than a packet.
+                counts.shadow += pending.len() as u64;
+                for c in pending.chunks(PACKET) {
+                    if c.len() == 1 {
+                        let (k, ray, t_max) = c[0];
+                        facing[k].2 = ctx.kd.occluded(&ray, 0.0, t_max);
+                        continue;
+                    }
+                    // A short last packet: its empty lanes get an empty interval.
+                    let rays = std::array::from_fn(|l| c[l.min(c.len() - 1)].1);
+                    let t_max = std::array::from_fn(|l| c.get(l).map_or(0.0, |p| p.2));
+                    let occ = ctx.kd.occluded4(&rays, [0.0; PACKET], t_max);
+                    for (l, &(k, _, _)) in c.iter().enumerate() {
+                        facing[k].2 = occ[l];
                     }
                 }
+                // Step 3: sum the unblocked ones in sample order (as ray by ray: same bits).
+                let mut sum = 0.0;
+                let mut lit = 0.0;
+                for &(term, weight, dark) in &facing {
+                    if !dark {
+                        sum += term;
+                        lit += weight;
+                    }
+                }
+                scratch.facing = facing;
+                scratch.pending = pending;
                 e += *radiance * sum;
                 scratch.lit_area += lit;
             }
@@ -460,10 +455,6 @@ fn shadow_ray(ctx: &RenderContext, origin: DVec3, target: DVec3) -> Option<(Ray,
     }
     Some((Ray { origin, dir }, 1.0 - ctx.offset / len))
 }
-
-/// Area-light samples per shaded point whose shadow rays are traced in packets (more are
-/// traced one by one; a fixed array keeps the answers).
-const MAX_PACKED_SAMPLES: usize = 256;
 
 /// Radiance leaving visible point `point` of triangle `tri` toward the viewer: `normal` is the
 /// triangle's geometric normal (any orientation), `wo` points from the surface toward the
