@@ -442,6 +442,8 @@ impl KdTree {
     /// its active lanes does, with the others masked off. (On a [`MIXED`] axis of an any-hit
     /// packet some lanes visit their two cells in the other order; without a hit a lane
     /// visits all its cells either way, so its answer is the same.)
+    // Not inlined: six instantiations of a large loop; callgrind counted the same
+    // instructions per ray inlined or not, and the callers stay small.
     #[inline(never)]
     fn walk4<const ANY: bool, const KZ: usize>(
         &self,
