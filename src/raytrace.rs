@@ -3,7 +3,9 @@
 //! Per pixel: `spp` stratified jittered film samples over the pixel square (box filter, the
 //! default) or over the disk about the pixel centre (`Filter::Disk`, the stratified square
 //! through the concentric map), each traced and shaded ([`shade_hit`]); the pixel is their
-//! plain average. Pixels are rendered in 16x16
+//! plain average. A pixel traces its primary rays in packets of four, then the shadow rays
+//! of all its samples together ([`Deferred`]), and shades in sample order, so the result is
+//! bit for bit that of tracing and shading one sample at a time. Pixels are rendered in 16x16
 //! tiles with rayon; each pixel has its own generator (seed, i, j), so images are bit-identical
 //! for any thread count. Depth Z is the distance along forward of the hit of the pixel-centre
 //! ray, 0 where that ray hits nothing (background).
@@ -17,7 +19,10 @@
 use crate::kdtree::{Hit, PACKET, Ray};
 use crate::output::Image;
 use crate::sampling::{Purpose, Rng, stratified_2d};
-use crate::shading::{Filter, RayCounts, RenderContext, Scratch, shade_hit};
+use crate::shading::{
+    Deferred, Filter, RayCounts, RenderContext, Scratch, Shaded, finish_shade, record_shade,
+    shade_hit,
+};
 use glam::{DVec2, DVec3};
 use rayon::prelude::*;
 
@@ -65,8 +70,11 @@ pub fn trace_film_point(
 ) -> DVec3 {
     let ray = ctx.frame.primary_ray(x, y);
     counts.primary += 1;
-    let hit = ctx.kd.intersect(&ray, 0.0, f64::INFINITY);
-    shade_traced(ctx, &ray, hit, rng, scratch, counts)
+    let Some(hit) = ctx.kd.intersect(&ray, 0.0, f64::INFINITY) else {
+        return DVec3::ZERO;
+    };
+    let (point, normal) = surface(ctx, &hit);
+    shade_hit(ctx, point, normal, hit.tri, -ray.dir, rng, scratch, counts)
 }
 
 /// The primary rays through film points `film` and their closest hits, traced in packets
@@ -93,22 +101,30 @@ fn trace_film_points(
     }
 }
 
-/// Radiance along primary ray `ray` with closest hit `hit` (0 for background).
-fn shade_traced(
+/// [`shade_hit`] along primary ray `ray` with closest hit `hit` up to its shadow rays,
+/// which wait in `d` (0 for background).
+fn record_traced(
     ctx: &RenderContext,
     ray: &Ray,
     hit: Option<Hit>,
     rng: &mut Rng,
     scratch: &mut Scratch,
+    d: &mut Deferred,
     counts: &mut RayCounts,
-) -> DVec3 {
+) -> Shaded {
     let Some(hit) = hit else {
-        return DVec3::ZERO;
+        return Shaded::Done(DVec3::ZERO);
     };
-    let point = hit_point(ctx, &hit);
+    let (point, normal) = surface(ctx, &hit);
+    record_shade(
+        ctx, point, normal, hit.tri, -ray.dir, rng, scratch, d, counts,
+    )
+}
+
+/// The hit point and the triangle's (unnormalised) geometric normal.
+fn surface(ctx: &RenderContext, hit: &Hit) -> (DVec3, DVec3) {
     let [a, b, c] = ctx.kd.triangle(hit.tri);
-    let normal = (b - a).cross(c - a);
-    shade_hit(ctx, point, normal, hit.tri, -ray.dir, rng, scratch, counts)
+    (hit_point(ctx, hit), (b - a).cross(c - a))
 }
 
 /// The hit point from the triangle's barycentrics (more accurate than origin + t dir).
@@ -196,14 +212,27 @@ pub fn render_pixel_filtered_with_shadow(
     // shading below sees the generator exactly as sample by sample).
     let mut traced = std::mem::take(&mut scratch.primary);
     trace_film_points(ctx, &points, &mut traced, counts);
-    // Step 2: shade in sample order. Running mean: exact when all samples are equal (flat
-    // shading inside one polygon).
+    // Step 2: shade in sample order up to the shadow rays, which wait in `d` (the same
+    // random numbers in the same order as sample by sample).
+    let mut d = std::mem::take(&mut scratch.deferred);
+    let mut shaded = std::mem::take(&mut scratch.shaded);
+    d.clear();
+    shaded.clear();
+    for (ray, hit) in &traced {
+        shaded.push(record_traced(
+            ctx, ray, *hit, &mut rng, scratch, &mut d, counts,
+        ));
+    }
+    // Step 3: the shadow rays of all samples together, in packets.
+    d.trace(&ctx.kd);
+    // Step 4: the radiance of each sample, in sample order. Running mean: exact when all
+    // samples are equal (flat shading inside one polygon).
     let mut mean = DVec3::ZERO;
     let mut shadow = 0.0;
-    for (k, (ray, hit)) in traced.iter().enumerate() {
+    for (k, &s) in shaded.iter().enumerate() {
         scratch.lit_area = 0.0;
         scratch.light_area = 0.0;
-        let l = shade_traced(ctx, ray, *hit, &mut rng, scratch, counts);
+        let l = finish_shade(s, &d, scratch);
         debug_assert!(l.is_finite(), "non-finite radiance at {:?}", points[k]);
         mean += (l - mean) / (k + 1) as f64;
         let f = if scratch.light_area > 0.0 {
@@ -215,6 +244,8 @@ pub fn render_pixel_filtered_with_shadow(
     }
     scratch.primary = traced;
     scratch.film_points = points;
+    scratch.deferred = d;
+    scratch.shaded = shaded;
     (sanitise(mean), fix(shadow, 1.0))
 }
 

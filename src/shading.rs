@@ -5,6 +5,10 @@
 //! `light_samples` stratified area samples (geometry term cos_s cos_l / r^2, one-sided emission
 //! from the light polygon's front), each with a shadow ray that stops short of the light.
 //! [`shade_hit`] is public: the beam renderer calls it for its quadrature points.
+//! [`record_shade`] / [`record_irradiance`], [`Deferred::trace`] and [`finish_shade`] split it
+//! in three so that the shadow rays of many points go through the KD-tree in packets (the
+//! point-ray renderer: all samples of a pixel); the sums run in the same order, so the
+//! results are the same bits as point by point.
 //!
 //! With [`Shadows::Exact`] area lights are not sampled: each shading point gets a shadow beam
 //! to each area light and the exact irradiance of the light's visible part
@@ -276,13 +280,156 @@ pub struct Scratch {
     /// The primary rays of one pixel and their hits (the point-ray renderer traces them as
     /// packets before shading).
     pub primary: Vec<(Ray, Option<Hit>)>,
-    /// The samples of one area light facing the shaded point both ways: (geometry term
-    /// times weight, weight, blocked).
-    pub facing: Vec<(f64, f64, bool)>,
-    /// Their shadow rays awaiting a packet: (index into `facing`, ray, t_max).
-    pub pending: Vec<(usize, Ray, f64)>,
+    /// Shaded points whose shadow rays wait to be traced together ([`record_irradiance`]).
+    pub deferred: Deferred,
+    /// The shaded samples of one pixel (point-ray renderer).
+    pub shaded: Vec<Shaded>,
     /// The film points of one pixel (point-ray renderer).
     pub film_points: Vec<(f64, f64)>,
+}
+
+/// No slot (a point light whose shadow ray does not fit between point and light).
+const NO_SLOT: u32 = u32::MAX;
+
+/// One light's part of a shaded point's irradiance, in light order ([`Deferred`]).
+#[derive(Clone, Copy, Debug)]
+enum Share {
+    /// A point light: its unshadowed irradiance and the slot of its shadow ray's answer
+    /// ([`NO_SLOT`]: never blocked).
+    Point { e: DVec3, slot: u32 },
+    /// Sampled area light of area `area`: its samples facing the point both ways are the
+    /// slots `from..to` (geometry term times weight, weight, blocked).
+    Area {
+        radiance: DVec3,
+        area: f64,
+        from: u32,
+        to: u32,
+    },
+    /// Known without shadow rays (exact shadows, round lights, the point's own light):
+    /// irradiance, when any, and the lit and total light area to add.
+    Known {
+        e: Option<DVec3>,
+        lit: f64,
+        area: f64,
+    },
+}
+
+/// The irradiance of shaded points in three steps, so that the shadow rays of many points
+/// (a pixel's samples) go through the KD-tree together in packets:
+/// [`record_irradiance`] samples the lights and queues the shadow rays,
+/// [`Deferred::trace`] answers them, [`Deferred::sum`] adds the unblocked parts up in the
+/// same order as one point at a time (so the same bits).
+#[derive(Default)]
+pub struct Deferred {
+    shares: Vec<Share>,
+    /// Per slot: (geometry term times weight, weight, blocked); point lights use only the
+    /// flag.
+    slots: Vec<(f64, f64, bool)>,
+    /// Queued shadow rays: (ray, t_max, slot of the answer).
+    rays: Vec<(Ray, f64, u32)>,
+    /// Rays before this index are answered.
+    traced: usize,
+}
+
+/// The shares `from..to` of one shaded point in a [`Deferred`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Shares {
+    from: u32,
+    to: u32,
+}
+
+/// A shaded point's radiance: known, or `albedo / pi` times an irradiance that waits for its
+/// shadow rays ([`finish_shade`]).
+#[derive(Clone, Copy, Debug)]
+pub enum Shaded {
+    Done(DVec3),
+    Lit { albedo: DVec3, shares: Shares },
+}
+
+impl Deferred {
+    /// Forgets everything recorded.
+    pub fn clear(&mut self) {
+        self.shares.clear();
+        self.slots.clear();
+        self.rays.clear();
+        self.traced = 0;
+    }
+
+    fn slot(&mut self, v: (f64, f64, bool)) -> u32 {
+        self.slots.push(v);
+        (self.slots.len() - 1) as u32
+    }
+
+    /// Answers every queued shadow ray not answered yet: in packets of four, a lone last
+    /// ray alone (it costs less than a packet). A packet's answers are those of its rays one
+    /// by one, so the grouping does not change any result.
+    pub fn trace(&mut self, kd: &KdTree) {
+        let Deferred {
+            slots,
+            rays,
+            traced,
+            ..
+        } = self;
+        for c in rays[*traced..].chunks(PACKET) {
+            if c.len() == 1 {
+                let (ray, t_max, k) = c[0];
+                slots[k as usize].2 = kd.occluded(&ray, 0.0, t_max);
+                continue;
+            }
+            // A short last packet: its empty lanes get an empty interval.
+            let r = std::array::from_fn(|l| c[l.min(c.len() - 1)].0);
+            let t_max = std::array::from_fn(|l| c.get(l).map_or(0.0, |p| p.1));
+            let occ = kd.occluded4(&r, [0.0; PACKET], t_max);
+            for (l, &(_, _, k)) in c.iter().enumerate() {
+                slots[k as usize].2 = occ[l];
+            }
+        }
+        *traced = rays.len();
+    }
+
+    /// The irradiance of the point whose shares are `sh` (after [`Deferred::trace`]), adding
+    /// its lit and total area-light area to `lit_area` and `light_area` (see [`Scratch`]).
+    /// The sums run in light order and, per area light, in sample order: the same
+    /// operations as shading the point on its own.
+    pub fn sum(&self, sh: Shares, lit_area: &mut f64, light_area: &mut f64) -> DVec3 {
+        debug_assert_eq!(self.traced, self.rays.len());
+        let mut e = DVec3::ZERO;
+        for share in &self.shares[sh.from as usize..sh.to as usize] {
+            match *share {
+                Share::Point { e: ep, slot } => {
+                    if slot == NO_SLOT || !self.slots[slot as usize].2 {
+                        e += ep;
+                    }
+                }
+                Share::Area {
+                    radiance,
+                    area,
+                    from,
+                    to,
+                } => {
+                    *light_area += area;
+                    let mut sum = 0.0;
+                    let mut lit = 0.0;
+                    for &(term, weight, dark) in &self.slots[from as usize..to as usize] {
+                        if !dark {
+                            sum += term;
+                            lit += weight;
+                        }
+                    }
+                    e += radiance * sum;
+                    *lit_area += lit;
+                }
+                Share::Known { e: ek, lit, area } => {
+                    *light_area += area;
+                    if let Some(ek) = ek {
+                        e += ek;
+                        *lit_area += lit;
+                    }
+                }
+            }
+        }
+        e
+    }
 }
 
 /// Irradiance (per colour channel, W/m^2 times the lights' colours) at `point` on a surface
@@ -300,8 +447,40 @@ pub fn irradiance(
     scratch: &mut Scratch,
     counts: &mut RayCounts,
 ) -> DVec3 {
+    let mut d = std::mem::take(&mut scratch.deferred);
+    d.clear();
+    let sh = record_irradiance(
+        ctx,
+        point,
+        normal,
+        skip_polygon,
+        rng,
+        scratch,
+        &mut d,
+        counts,
+    );
+    d.trace(&ctx.kd);
+    let e = d.sum(sh, &mut scratch.lit_area, &mut scratch.light_area);
+    scratch.deferred = d;
+    e
+}
+
+/// The first step of [`irradiance`]: samples the lights for `point` (drawing from `rng` as
+/// [`irradiance`] does) and queues its shadow rays in `d`. Exact shadows and round lights are
+/// computed here. The result is known once `d` is traced ([`Deferred::sum`]).
+#[allow(clippy::too_many_arguments)]
+pub fn record_irradiance(
+    ctx: &RenderContext,
+    point: DVec3,
+    normal: DVec3,
+    skip_polygon: Option<u32>,
+    rng: &mut Rng,
+    scratch: &mut Scratch,
+    d: &mut Deferred,
+    counts: &mut RayCounts,
+) -> Shares {
     let origin = point + normal * ctx.offset;
-    let mut e = DVec3::ZERO;
+    let from = d.shares.len() as u32;
     for (li, light) in ctx.lights.iter().enumerate() {
         match light {
             LightInfo::Point {
@@ -311,10 +490,18 @@ pub fn irradiance(
                 if scratch.skip_point_lights {
                     continue;
                 }
-                if let Some(ep) = point_light_irradiance(*position, *intensity, point, normal)
-                    && !shadowed(ctx, origin, *position, counts)
-                {
-                    e += ep;
+                if let Some(ep) = point_light_irradiance(*position, *intensity, point, normal) {
+                    // The shadow ray stops `ctx.offset` short of the light.
+                    let slot = match shadow_ray(ctx, origin, *position) {
+                        Some((ray, t_max)) => {
+                            counts.shadow += 1;
+                            let k = d.slot((0.0, 0.0, false));
+                            d.rays.push((ray, t_max, k));
+                            k
+                        }
+                        None => NO_SLOT,
+                    };
+                    d.shares.push(Share::Point { e: ep, slot });
                 }
             }
             LightInfo::Area {
@@ -323,8 +510,13 @@ pub fn irradiance(
                 radiance,
                 sampler,
             } => {
-                scratch.light_area += sampler.area;
+                let area = sampler.area;
                 if skip_polygon == Some(*polygon) {
+                    d.shares.push(Share::Known {
+                        e: None,
+                        lit: 0.0,
+                        area,
+                    });
                     continue;
                 }
                 // Exact shadows; when the partition fails (counted) this light is sampled.
@@ -340,66 +532,43 @@ pub fn irradiance(
                         counts,
                     )
                 {
-                    e += *radiance * x.cos_integral;
-                    scratch.lit_area += x.visible_area.min(sampler.area);
+                    d.shares.push(Share::Known {
+                        e: Some(*radiance * x.cos_integral),
+                        lit: x.visible_area.min(area),
+                        area,
+                    });
                     continue;
                 }
                 let n = ctx.opts.light_samples.max(1);
                 scratch.area.clear();
                 sampler.sample(n, rng, &mut scratch.square, &mut scratch.area);
-                // Step 1: the samples facing both ways, with their geometry term
-                // cos_s cos_l / r^2 (one-sided emission, front = ln) and shadow ray.
-                let mut facing = std::mem::take(&mut scratch.facing);
-                let mut pending = std::mem::take(&mut scratch.pending);
-                facing.clear();
-                pending.clear();
+                // The samples facing both ways, with their geometry term cos_s cos_l / r^2
+                // (one-sided emission, front = ln) and shadow ray.
+                let first = d.slots.len() as u32;
                 for s in &scratch.area {
-                    let d = s.point - point;
-                    let r2 = d.length_squared();
-                    let cos_s = normal.dot(d);
-                    let cos_l = -ln.dot(d);
+                    let v = s.point - point;
+                    let r2 = v.length_squared();
+                    let cos_s = normal.dot(v);
+                    let cos_l = -ln.dot(v);
                     if !(cos_s > 0.0 && cos_l > 0.0 && r2 > 0.0) {
                         continue;
                     }
-                    if let Some((ray, t_max)) = shadow_ray(ctx, origin, s.point) {
-                        pending.push((facing.len(), ray, t_max));
-                    }
                     let term = s.weight * cos_s * cos_l / (r2 * r2);
-                    facing.push((term, s.weight, false));
-                }
-                // Step 2: their shadow rays in packets of four (one origin, one light:
-                // coherent); a lone last ray alone, as it costs less than a packet.
-                counts.shadow += pending.len() as u64;
-                for c in pending.chunks(PACKET) {
-                    if c.len() == 1 {
-                        let (k, ray, t_max) = c[0];
-                        facing[k].2 = ctx.kd.occluded(&ray, 0.0, t_max);
-                        continue;
-                    }
-                    // A short last packet: its empty lanes get an empty interval.
-                    let rays = std::array::from_fn(|l| c[l.min(c.len() - 1)].1);
-                    let t_max = std::array::from_fn(|l| c.get(l).map_or(0.0, |p| p.2));
-                    let occ = ctx.kd.occluded4(&rays, [0.0; PACKET], t_max);
-                    for (l, &(k, _, _)) in c.iter().enumerate() {
-                        facing[k].2 = occ[l];
+                    let k = d.slot((term, s.weight, false));
+                    if let Some((ray, t_max)) = shadow_ray(ctx, origin, s.point) {
+                        counts.shadow += 1;
+                        d.rays.push((ray, t_max, k));
                     }
                 }
-                // Step 3: sum the unblocked ones in sample order (as ray by ray: same bits).
-                let mut sum = 0.0;
-                let mut lit = 0.0;
-                for &(term, weight, dark) in &facing {
-                    if !dark {
-                        sum += term;
-                        lit += weight;
-                    }
-                }
-                scratch.facing = facing;
-                scratch.pending = pending;
-                e += *radiance * sum;
-                scratch.lit_area += lit;
+                d.shares.push(Share::Area {
+                    radiance: *radiance,
+                    area,
+                    from: first,
+                    to: d.slots.len() as u32,
+                });
             }
             LightInfo::Round(l) => {
-                e += crate::roundlight::irradiance(
+                let e = crate::roundlight::irradiance(
                     ctx,
                     l,
                     origin,
@@ -410,10 +579,20 @@ pub fn irradiance(
                     &mut scratch.round,
                     counts,
                 );
+                // Round lights add nothing to the lit and total area (0.0 added to these
+                // nonnegative sums changes no bit).
+                d.shares.push(Share::Known {
+                    e: Some(e),
+                    lit: 0.0,
+                    area: 0.0,
+                });
             }
         }
     }
-    e
+    Shares {
+        from,
+        to: d.shares.len() as u32,
+    }
 }
 
 /// Unshadowed irradiance `I cos / r^2` of a point light at `position` on a surface point with
@@ -435,17 +614,8 @@ pub fn point_light_irradiance(
     Some(intensity * (cos / (r * r2)))
 }
 
-/// Whether the segment from `origin` to `target` is blocked, stopping `ctx.offset` short of
-/// the target (so the light polygon does not shadow its own samples).
-fn shadowed(ctx: &RenderContext, origin: DVec3, target: DVec3, counts: &mut RayCounts) -> bool {
-    let Some((ray, t_max)) = shadow_ray(ctx, origin, target) else {
-        return false;
-    };
-    counts.shadow += 1;
-    ctx.kd.occluded(&ray, 0.0, t_max)
-}
-
-/// The shadow ray of [`shadowed`] and its `t_max`; `None` when the target is closer than
+/// The shadow ray from `origin` to `target`, stopping `ctx.offset` short of the target (so
+/// the light polygon does not shadow its own samples), and its `t_max`; `None` when the target is closer than
 /// the offset (nothing can fit between).
 fn shadow_ray(ctx: &RenderContext, origin: DVec3, target: DVec3) -> Option<(Ray, f64)> {
     let dir = target - origin;
@@ -472,6 +642,29 @@ pub fn shade_hit(
     scratch: &mut Scratch,
     counts: &mut RayCounts,
 ) -> DVec3 {
+    let mut d = std::mem::take(&mut scratch.deferred);
+    d.clear();
+    let s = record_shade(ctx, point, normal, tri, wo, rng, scratch, &mut d, counts);
+    d.trace(&ctx.kd);
+    let l = finish_shade(s, &d, scratch);
+    scratch.deferred = d;
+    l
+}
+
+/// [`shade_hit`] up to its shadow rays, which wait in `d` ([`record_irradiance`]); the
+/// radiance is [`finish_shade`] once `d` is traced.
+#[allow(clippy::too_many_arguments)]
+pub fn record_shade(
+    ctx: &RenderContext,
+    point: DVec3,
+    normal: DVec3,
+    tri: u32,
+    wo: DVec3,
+    rng: &mut Rng,
+    scratch: &mut Scratch,
+    d: &mut Deferred,
+    counts: &mut RayCounts,
+) -> Shaded {
     let scene = ctx.scene;
     let polygon = scene.tri_polygon[tri as usize];
     let poly = &scene.polygons[polygon as usize];
@@ -479,23 +672,38 @@ pub fn shade_hit(
     // CONVENTIONS.md: an emitter is seen as its radiance from its front (the side its normal
     // points to) and black from its back, in both shading modes; it reflects nothing.
     if mat.is_emissive() {
-        return if poly.normal.dot(wo) > 0.0 {
+        return Shaded::Done(if poly.normal.dot(wo) > 0.0 {
             mat.emission
         } else {
             DVec3::ZERO
-        };
+        });
     }
     match ctx.opts.shading {
-        Shading::Flat => mat.albedo,
+        Shading::Flat => Shaded::Done(mat.albedo),
         Shading::Full => {
             // Two-sided Lambertian: use the normal on the viewer's side.
             let n = normal.normalize_or_zero();
             let n = if n.dot(wo) < 0.0 { -n } else { n };
             if n == DVec3::ZERO {
-                return DVec3::ZERO;
+                return Shaded::Done(DVec3::ZERO);
             }
-            let e = irradiance(ctx, point, n, Some(polygon), rng, scratch, counts);
-            mat.albedo * (1.0 / PI) * e
+            let shares = record_irradiance(ctx, point, n, Some(polygon), rng, scratch, d, counts);
+            Shaded::Lit {
+                albedo: mat.albedo,
+                shares,
+            }
+        }
+    }
+}
+
+/// The radiance of a [`record_shade`] result once `d` is traced; adds to `scratch.lit_area`
+/// and `scratch.light_area` as [`irradiance`] does.
+pub fn finish_shade(s: Shaded, d: &Deferred, scratch: &mut Scratch) -> DVec3 {
+    match s {
+        Shaded::Done(l) => l,
+        Shaded::Lit { albedo, shares } => {
+            let e = d.sum(shares, &mut scratch.lit_area, &mut scratch.light_area);
+            albedo * (1.0 / PI) * e
         }
     }
 }
@@ -591,6 +799,132 @@ mod tests {
             // light shining on it (CONVENTIONS.md).
             let want = DVec3::ZERO;
             assert_eq!(above, want);
+        }
+    }
+
+    /// The irradiance of the test below written out plainly: every light in order, each
+    /// area light's samples in order, every shadow ray traced alone. Returns (irradiance,
+    /// lit area, light area).
+    fn plain_irradiance(
+        ctx: &RenderContext,
+        point: DVec3,
+        normal: DVec3,
+        skip: Option<u32>,
+        rng: &mut Rng,
+    ) -> (DVec3, f64, f64) {
+        let origin = point + normal * ctx.offset;
+        let blocked = |target: DVec3| {
+            shadow_ray(ctx, origin, target).is_some_and(|(r, t)| ctx.kd.occluded(&r, 0.0, t))
+        };
+        let (mut e, mut lit_area, mut light_area) = (DVec3::ZERO, 0.0, 0.0);
+        let (mut square, mut samples) = (Vec::new(), Vec::new());
+        for light in &ctx.lights {
+            match light {
+                LightInfo::Point {
+                    position,
+                    intensity,
+                } => {
+                    if let Some(ep) = point_light_irradiance(*position, *intensity, point, normal)
+                        && !blocked(*position)
+                    {
+                        e += ep;
+                    }
+                }
+                LightInfo::Area {
+                    polygon,
+                    normal: ln,
+                    radiance,
+                    sampler,
+                } => {
+                    light_area += sampler.area;
+                    if skip == Some(*polygon) {
+                        continue;
+                    }
+                    samples.clear();
+                    sampler.sample(ctx.opts.light_samples, rng, &mut square, &mut samples);
+                    let (mut sum, mut lit) = (0.0, 0.0);
+                    for s in &samples {
+                        let v = s.point - point;
+                        let r2 = v.length_squared();
+                        let (cos_s, cos_l) = (normal.dot(v), -ln.dot(v));
+                        if cos_s > 0.0 && cos_l > 0.0 && r2 > 0.0 && !blocked(s.point) {
+                            sum += s.weight * cos_s * cos_l / (r2 * r2);
+                            lit += s.weight;
+                        }
+                    }
+                    e += *radiance * sum;
+                    lit_area += lit;
+                }
+                LightInfo::Round(_) => unreachable!("no round light in this test"),
+            }
+        }
+        (e, lit_area, light_area)
+    }
+
+    #[test]
+    fn deferred_irradiance_is_the_plain_sum_over_lights_and_samples() {
+        // The Cornell box with two point lights (one above the blocks, one low behind the
+        // tall block): points seen by the camera, shaded one by one (`irradiance`) and all
+        // together in one `Deferred` (packets across points), against `plain_irradiance`.
+        let mut s = crate::load::default_scene().unwrap();
+        s.add_point_light(DVec3::new(400.0, 500.0, 100.0), DVec3::splat(2.0e4));
+        s.add_point_light(DVec3::new(300.0, 40.0, 500.0), DVec3::splat(1.0e4));
+        for light_samples in [1, 3, 8] {
+            let opts = RenderOptions {
+                light_samples,
+                ..RenderOptions::default()
+            };
+            let ctx = RenderContext::new(&s, opts).unwrap();
+            let mut points = Vec::new();
+            for k in 0..61u32 {
+                let (x, y) = (f64::from(k * 37 % 97) / 97.0, f64::from(k * 53 % 89) / 89.0);
+                let ray = ctx.frame.primary_ray(x * 512.0, y * 512.0);
+                if let Some(h) = ctx.kd.intersect(&ray, 0.0, f64::INFINITY) {
+                    let [a, b, c] = ctx.kd.triangle(h.tri);
+                    let p = a * (1.0 - h.u - h.v) + b * h.u + c * h.v;
+                    let n = (b - a).cross(c - a).normalize();
+                    let n = if n.dot(ray.dir) > 0.0 { -n } else { n };
+                    points.push((p, n, Some(s.tri_polygon[h.tri as usize])));
+                }
+            }
+            assert!(points.len() > 50);
+            let (mut sc, mut c) = (Scratch::default(), RayCounts::default());
+            let mut d = Deferred::default();
+            let mut shares = Vec::new();
+            let mut want = Vec::new();
+            let mut rng_batch = Rng::new(7, light_samples.into());
+            for (k, &(p, n, skip)) in points.iter().enumerate() {
+                let mut rng = Rng::new(k as u64, 1);
+                let plain = plain_irradiance(&ctx, p, n, skip, &mut rng.clone());
+                sc.lit_area = 0.0;
+                sc.light_area = 0.0;
+                let e = irradiance(&ctx, p, n, skip, &mut rng, &mut sc, &mut c);
+                assert_eq!((e, sc.lit_area, sc.light_area), plain, "point {k}");
+                want.push(plain_irradiance(&ctx, p, n, skip, &mut rng_batch.clone()));
+                shares.push(record_irradiance(
+                    &ctx,
+                    p,
+                    n,
+                    skip,
+                    &mut rng_batch,
+                    &mut sc,
+                    &mut d,
+                    &mut c,
+                ));
+            }
+            d.trace(&ctx.kd);
+            let mut lit_points = 0;
+            for (k, (&sh, &w)) in shares.iter().zip(&want).enumerate() {
+                let (mut lit, mut total) = (0.0, 0.0);
+                let e = d.sum(sh, &mut lit, &mut total);
+                assert_eq!((e, lit, total), w, "batched point {k}");
+                lit_points += (e.max_element() > 0.0) as u32;
+            }
+            // Lit and shadowed points both occur.
+            assert!(
+                lit_points > 10 && lit_points < shares.len() as u32,
+                "{lit_points}"
+            );
         }
     }
 }

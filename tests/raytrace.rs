@@ -429,32 +429,65 @@ fn flat_shading_is_exact_inside_polygons() {
 /// checked against single rays in tests/kdtree.rs.)
 #[test]
 fn packet_traced_pixels_equal_sample_by_sample_tracing() {
+    // The pixel traces its primary rays in packets and the shadow rays of all its samples
+    // together; `trace_film_point` traces and shades one sample at a time. Radiance and
+    // shadow fraction must agree bit for bit, with area, point and sphere lights.
     use svazek::raytrace::{render_pixel_with_shadow, trace_film_point};
     use svazek::sampling::stratified_2d;
-    let s = default_scene().unwrap();
-    for (spp, light_samples) in [(16, 1), (7, 6), (1, 4)] {
+    use svazek::scene::Light;
+    let plain = default_scene().unwrap();
+    let mut mixed = plain.clone();
+    mixed.lights.push(Light::Point {
+        position: DVec3::new(400.0, 500.0, 100.0),
+        intensity: DVec3::splat(2.0e4),
+    });
+    mixed.lights.push(Light::Sphere {
+        center: DVec3::new(150.0, 450.0, 300.0),
+        radius: 20.0,
+        radiance: DVec3::splat(0.5),
+    });
+    for (s, spp, light_samples) in [
+        (&plain, 16, 1),
+        (&plain, 7, 6),
+        (&plain, 1, 4),
+        (&mixed, 16, 1),
+        (&mixed, 5, 3),
+    ] {
         let opts = RenderOptions {
             spp,
             light_samples,
             ..RenderOptions::default()
         };
-        let ctx = RenderContext::new(&s, opts).unwrap();
+        let ctx = RenderContext::new(s, opts).unwrap();
         let (w, h) = (ctx.frame.width, ctx.frame.height);
         let mut scratch = Scratch::default();
         let mut counts = RayCounts::default();
         for (i, j) in [(w / 2, h / 2), (3, 5), (w / 3, 2 * h / 3), (w - 1, h - 1)] {
-            let (got, _) = render_pixel_with_shadow(&ctx, i, j, &mut scratch, &mut counts);
+            let (got, got_shadow) = render_pixel_with_shadow(&ctx, i, j, &mut scratch, &mut counts);
             let mut rng = Rng::for_pixel(0, i, j, Purpose::Pixel);
             let mut film = Vec::new();
             stratified_2d(spp, &mut rng, &mut film);
-            let mut mean = DVec3::ZERO;
+            let (mut mean, mut shadow) = (DVec3::ZERO, 0.0);
             for (k, f) in film.iter().enumerate() {
                 let (x, y) = (f64::from(i) + f.x, f64::from(j) + f.y);
+                scratch.lit_area = 0.0;
+                scratch.light_area = 0.0;
                 let l = trace_film_point(&ctx, x, y, &mut rng, &mut scratch, &mut counts);
                 mean += (l - mean) / (k + 1) as f64;
+                let f = if scratch.light_area > 0.0 {
+                    (scratch.lit_area / scratch.light_area).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                shadow += (f - shadow) / (k + 1) as f64;
             }
-            assert_eq!(got, mean, "pixel {i},{j}, spp {spp}");
-            assert!(got.max_element() > 0.0 || (i, j) == (w - 1, h - 1));
+            let case = format!("pixel {i},{j}, spp {spp}, {} lights", s.lights.len());
+            assert_eq!(got, mean, "{case}");
+            assert_eq!(got_shadow, shadow, "{case}");
+            assert!(
+                got.max_element() > 0.0 || (i, j) == (w - 1, h - 1),
+                "{case}"
+            );
         }
     }
 }
