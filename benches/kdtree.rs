@@ -144,8 +144,8 @@ fn bench_build(c: &mut Criterion) {
     g.finish();
 }
 
-/// Closest-hit camera rays and any-hit shadow rays of a `w x w` grid, one by one and in 2 x 2
-/// packets ([`KdTree::intersect4`], [`KdTree::occluded4`]), the same rays both ways.
+/// Closest-hit and any-hit camera rays and any-hit shadow rays of a `w x w` grid, one by one
+/// and in 2 x 2 packets ([`KdTree::intersect4`], [`KdTree::occluded4`]), the same rays both ways.
 fn bench_scene(
     c: &mut Criterion,
     name: &str,
@@ -175,6 +175,27 @@ fn bench_scene(
             for (r, t_max) in &cam_packets {
                 let h = kd.intersect4(black_box(r), [0.0; 4], *t_max);
                 n += h.iter().filter(|h| h.is_some()).count() as u32;
+            }
+            n
+        })
+    });
+    // Any hit on the camera rays themselves (the issue's "any-hit rays on the primary
+    // rays"): a query that may stop at the first triangle it finds in front.
+    g.bench_function("any_hit_primary", |b| {
+        b.iter(|| {
+            let mut n = 0u32;
+            for r in cam {
+                n += kd.occluded(black_box(r), 0.0, f64::INFINITY) as u32;
+            }
+            n
+        })
+    });
+    g.bench_function("any_hit_primary_packet4", |b| {
+        b.iter(|| {
+            let mut n = 0u32;
+            for (r, t_max) in &cam_packets {
+                let o = kd.occluded4(black_box(r), [0.0; 4], *t_max);
+                n += o.iter().filter(|&&o| o).count() as u32;
             }
             n
         })
