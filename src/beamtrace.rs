@@ -15,7 +15,8 @@
 //! 5. each region is shaded: flat shading is exact (piecewise constant); full shading
 //!    integrates the region's radiance with deterministic quadrature points (midpoint rule on
 //!    a regular subdivision of the region's triangles, about `spp` points per pixel area),
-//!    each shaded like a point-ray hit ([`shade_hit`]: shadow rays, stratified light samples);
+//!    each shaded like a point-ray hit ([`crate::shading::shade_hit`]: shadow rays, stratified
+//!    light samples), the shadow rays of a region's points traced together in packets;
 //! 6. fallback: a pixel with more candidate facets than [`MAX_PIXEL_FACETS`], or whose
 //!    partition fails, is rendered with stratified point rays ([`crate::raytrace::render_pixel`]) and counted.
 
@@ -27,7 +28,8 @@ use crate::raytrace::{
 };
 use crate::sampling::{Purpose, Rng, grid_dims};
 use crate::shading::{
-    LightInfo, RayCounts, RenderContext, Scratch, Shading, point_light_irradiance, shade_hit,
+    Deferred, LightInfo, RayCounts, RenderContext, Scratch, Shaded, Shading, finish_shade,
+    point_light_irradiance, record_shade,
 };
 use beams::beam::{Beam, Frame};
 use beams::clip::project_polygon;
@@ -135,6 +137,10 @@ struct Work {
     lit: Vec<[DVec2; 3]>,
     hull_in: Vec<DVec2>,
     hull: Vec<DVec2>,
+    /// Quadrature points of one region or pixel (film point, weight) and their shading,
+    /// whose shadow rays are traced together ([`Square::shade_points`]).
+    quad: Vec<(DVec2, f64)>,
+    recs: Vec<Option<FilmRec>>,
 }
 
 impl Work {
@@ -151,6 +157,8 @@ impl Work {
             lit: Vec::new(),
             hull_in: Vec::new(),
             hull: Vec::new(),
+            quad: Vec::new(),
+            recs: Vec::new(),
         }
     }
 }
@@ -724,18 +732,18 @@ impl Square<'_, '_> {
         let mask = std::mem::take(&mut self.work.mask);
         let (nx, ny) = grid_dims(n);
         let mut rng = Rng::for_pixel(ctx.opts.seed, i, j, Purpose::Other);
-        let (mut sum, mut fsum) = (DVec3::ZERO, 0.0);
+        self.work.quad.clear();
         for cy in 0..ny {
             for cx in 0..nx {
                 let p = DVec2::new(
                     x + (f64::from(cx) + 0.5) / f64::from(nx),
                     y + (f64::from(cy) + 0.5) / f64::from(ny),
                 );
-                let (l, f) = self.shade_film_point(poly, p, &mut rng, exact.then_some(&mask[..]));
-                sum += l;
-                fsum += f;
+                // Weight 1: `1.0 * l` is `l`, so this is the plain sum.
+                self.work.quad.push((p, 1.0));
             }
         }
+        let (sum, fsum, _) = self.shade_points(poly, &mut rng, exact.then_some(&mask[..]));
         self.work.mask = mask;
         let n = f64::from(nx * ny);
         let mut l = sum / n;
@@ -847,15 +855,13 @@ impl Square<'_, '_> {
         } else {
             f64::from(ctx.opts.spp.max(1))
         };
-        let (mut sum, mut fsum, mut wsum) = (DVec3::ZERO, 0.0, 0.0);
+        let mut quad = std::mem::take(&mut self.work.quad);
+        quad.clear();
         for t in tris {
-            midpoints(t, density, |p, w| {
-                let (l, f) = self.shade_film_point(poly, p, rng, mask);
-                sum += w * l;
-                fsum += w * f;
-                wsum += w;
-            });
+            midpoints(t, density, |p, w| quad.push((p, w)));
         }
+        self.work.quad = quad;
+        let (sum, fsum, wsum) = self.shade_points(poly, rng, mask);
         self.work.mask = kept;
         let (mut l, mut f) = (DVec3::ZERO, 0.0);
         if wsum > 0.0 {
@@ -976,24 +982,49 @@ impl Square<'_, '_> {
         albedo * (1.0 / std::f64::consts::PI) * e
     }
 
-    fn shade_film_point(
+    /// The quadrature points `work.quad` (film point, weight) on polygon `poly`: the
+    /// weighted sums of their radiance and unoccluded fraction, and of the weights. Each
+    /// point is shaded as [`shade_film_point`] would (in order, the same random numbers), but
+    /// the shadow rays of all points are traced together in packets, so the sums are the
+    /// same bits as point by point.
+    fn shade_points(
         &mut self,
         poly: u32,
-        p: DVec2,
         rng: &mut Rng,
         lit: Option<&[bool]>,
-    ) -> (DVec3, f64) {
-        self.stats.quad_points += 1;
+    ) -> (DVec3, f64, f64) {
+        let ctx = self.ctx;
+        let w = &mut *self.work;
+        let mut d = std::mem::take(&mut w.scratch.deferred);
+        d.clear();
+        w.recs.clear();
+        // Step 1: shade each point up to its shadow rays.
+        for &(p, _) in &w.quad {
+            self.stats.quad_points += 1;
+            let rec = record_film_point(
+                ctx,
+                poly,
+                p,
+                rng,
+                lit.is_some(),
+                &mut w.scratch,
+                &mut d,
+                self.counts,
+            );
+            w.recs.push(rec);
+        }
+        // Step 2: all their shadow rays; step 3: the sums, in point order.
+        d.trace(&ctx.kd);
         let lights = lit.map(|m| (m, self.lights));
-        shade_film_point(
-            self.ctx,
-            poly,
-            p,
-            rng,
-            lights,
-            &mut self.work.scratch,
-            self.counts,
-        )
+        let (mut sum, mut fsum, mut wsum) = (DVec3::ZERO, 0.0, 0.0);
+        for (&(_, wt), rec) in w.quad.iter().zip(&w.recs) {
+            let (l, f) = finish_film_point(ctx, poly, rec.as_ref(), lights, &d, &mut w.scratch);
+            sum += wt * l;
+            fsum += wt * f;
+            wsum += wt;
+        }
+        w.scratch.deferred = d;
+        (sum, fsum, wsum)
     }
 }
 
@@ -1026,39 +1057,74 @@ fn midpoints(t: &[DVec2; 3], density: f64, mut f: impl FnMut(DVec2, f64)) {
 /// a cap on work, reached only with very large `spp`.
 const MAX_SUBDIVISION: f64 = 6.0;
 
-/// Radiance of polygon `poly` seen through film point `p`, and the point's unoccluded
-/// fraction of the area lights (`lit_area / light_area`, 0 without area lights; the `shadow`
-/// layer's definition in [`crate::raytrace`]).
-/// With `lit` (per point light: whether it sees this point's whole section, and the lights)
-/// the point lights are not traced: those marked lit add their unshadowed irradiance, the
-/// others nothing here (the caller integrates partly lit ones over their lit part).
-fn shade_film_point(
+/// A film point's shading up to its shadow rays ([`record_film_point`]): the shading, the
+/// surface point and its unit normal on the viewer's side.
+#[derive(Clone, Copy, Debug)]
+struct FilmRec {
+    shaded: Shaded,
+    point: DVec3,
+    normal: DVec3,
+}
+
+/// The first half of shading polygon `poly` seen through film point `p`: `None` when the ray
+/// misses the polygon; else its shading with the shadow rays queued in `d`. With
+/// `skip_point_lights` the point lights are left out (their exact path, see
+/// [`finish_film_point`]).
+#[allow(clippy::too_many_arguments)]
+fn record_film_point(
     ctx: &RenderContext,
     poly: u32,
     p: DVec2,
     rng: &mut Rng,
-    lit: Option<(&[bool], &PointLights)>,
+    skip_point_lights: bool,
     scratch: &mut Scratch,
+    d: &mut Deferred,
     counts: &mut RayCounts,
-) -> (DVec3, f64) {
+) -> Option<FilmRec> {
     let ray = ctx.frame.primary_ray(p.x, p.y);
-    let Some((point, normal, tri)) = hit_polygon(ctx, poly, &ray) else {
+    let (point, normal, tri) = hit_polygon(ctx, poly, &ray)?;
+    scratch.skip_point_lights = skip_point_lights;
+    let shaded = record_shade(ctx, point, normal, tri, -ray.dir, rng, scratch, d, counts);
+    scratch.skip_point_lights = false;
+    let n = normal.normalize_or_zero();
+    let n = if n.dot(ray.dir) > 0.0 { -n } else { n };
+    Some(FilmRec {
+        shaded,
+        point,
+        normal: n,
+    })
+}
+
+/// Radiance of polygon `poly` seen through a film point recorded as `rec` (`d` traced), and
+/// the point's unoccluded fraction of the area lights (`lit_area / light_area`, 0 without
+/// area lights; the `shadow` layer's definition in [`crate::raytrace`]).
+/// With `lit` (per point light: whether it sees this point's whole section, and the lights)
+/// the point lights were not traced: those marked lit add their unshadowed irradiance, the
+/// others nothing here (the caller integrates partly lit ones over their lit part).
+fn finish_film_point(
+    ctx: &RenderContext,
+    poly: u32,
+    rec: Option<&FilmRec>,
+    lit: Option<(&[bool], &PointLights)>,
+    d: &Deferred,
+    scratch: &mut Scratch,
+) -> (DVec3, f64) {
+    let Some(rec) = rec else {
         return (DVec3::ZERO, 0.0);
     };
     scratch.lit_area = 0.0;
     scratch.light_area = 0.0;
-    scratch.skip_point_lights = lit.is_some();
-    let mut l = shade_hit(ctx, point, normal, tri, -ray.dir, rng, scratch, counts);
-    scratch.skip_point_lights = false;
+    let mut l = finish_shade(rec.shaded, d, scratch);
     if let Some((mask, lights)) = lit {
         // The exact path is only taken for full shading of reflectors (Square::exact_points).
-        let n = normal.normalize_or_zero();
-        let n = if n.dot(ray.dir) > 0.0 { -n } else { n };
         let mut e = DVec3::ZERO;
         for (k, _) in mask.iter().enumerate().filter(|(_, m)| **m) {
-            if let Some(ep) =
-                point_light_irradiance(lights.position[k], lights.intensity[k], point, n)
-            {
+            if let Some(ep) = point_light_irradiance(
+                lights.position[k],
+                lights.intensity[k],
+                rec.point,
+                rec.normal,
+            ) {
                 e += ep;
             }
         }
