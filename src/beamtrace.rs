@@ -1142,7 +1142,11 @@ fn finish_film_point(
 /// Where `ray` meets polygon `poly`: the point, the geometric normal and the triangle.
 /// The region says the ray sees this polygon, so the triangle whose plane the ray meets
 /// inside (or, at a triangle border, nearest to inside) is taken.
-fn hit_polygon(ctx: &RenderContext, poly: u32, ray: &Ray) -> Option<(DVec3, DVec3, u32)> {
+pub(crate) fn hit_polygon(
+    ctx: &RenderContext,
+    poly: u32,
+    ray: &Ray,
+) -> Option<(DVec3, DVec3, u32)> {
     let pg = &ctx.scene.polygons[poly as usize];
     let mut best: Option<(f64, DVec3, DVec3, u32)> = None;
     for t in pg.first_tri..pg.first_tri + pg.tri_count {

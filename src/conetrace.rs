@@ -24,13 +24,15 @@
 //! Round lights are shaded with exact shadow cones ([`crate::roundlight`]) because the render
 //! context sets `round_shadows_exact` for every method but `ray`.
 
+use crate::beamtrace::hit_polygon;
 use crate::gather::Gather;
 use crate::raytrace::{
     Rendered, in_pool, pixel_depth, render_pixel_filtered, sanitise, scatter_tile,
 };
 use crate::sampling::{Purpose, Rng};
 use crate::shading::{
-    DEFAULT_FILTER_RADIUS, Filter, RayCounts, RenderContext, Scratch, Shading, shade_hit,
+    DEFAULT_FILTER_RADIUS, Filter, RayCounts, RenderContext, Scratch, Shaded, Shading,
+    finish_shade, record_shade, shade_hit,
 };
 use beams::Facet;
 use beams::area::polygon_ellipse_area;
@@ -158,6 +160,10 @@ struct Work {
     partitioner: Partitioner,
     scratch: Scratch,
     local: Vec<Facet>,
+    /// Quadrature points of one region (film point, weight) and their shading, whose shadow
+    /// rays are traced together.
+    quad: Vec<(DVec2, f64)>,
+    shaded: Vec<Shaded>,
 }
 
 struct TileOut {
@@ -197,6 +203,8 @@ pub fn render_with(
                 partitioner: Partitioner::new(),
                 scratch: Scratch::default(),
                 local: Vec::new(),
+                quad: Vec::new(),
+                shaded: Vec::new(),
             },
             |work, t| {
                 let (x0, y0) = ((t % tx) * tile, (t / tx) * tile);
@@ -419,6 +427,8 @@ fn shade_region(
         return sum;
     }
     let density = f64::from(ctx.opts.spp.max(1));
+    let mut quad = std::mem::take(&mut work.quad);
+    quad.clear();
     for t in &region.triangles {
         let ta = 0.5 * (t[1] - t[0]).perp_dot(t[2] - t[0]).abs();
         if ta.is_nan() || ta <= 0.0 || polygon_ellipse_area(t, ell) <= 0.0 {
@@ -435,27 +445,56 @@ fn shade_region(
                 let (fa, fb) = (f64::from(a), f64::from(b));
                 let p0 = t[0] + e1 * fa + e2 * fb;
                 let up = [p0, p0 + e1, p0 + e2];
-                let mut one = |tri: [DVec2; 3], work: &mut Work, rng: &mut Rng| {
+                let mut one = |tri: [DVec2; 3]| {
                     let w = polygon_ellipse_area(&tri, ell);
                     if w > 0.0 {
-                        stats.quad_points += 1;
-                        let c = (tri[0] + tri[1] + tri[2]) / 3.0;
-                        sum += w * shade_film_point(ctx, poly, c, rng, &mut work.scratch, counts);
+                        quad.push(((tri[0] + tri[1] + tri[2]) / 3.0, w));
                     }
                 };
-                one(up, work, &mut rng);
+                one(up);
                 if a + b + 1 < k {
-                    one([p0 + e1, p0 + e1 + e2, p0 + e2], work, &mut rng);
+                    one([p0 + e1, p0 + e1 + e2, p0 + e2]);
                 }
             }
         }
     }
+    // Shade the points in order up to their shadow rays, trace those together, then sum in
+    // order: the same bits as shading point by point.
+    let mut shaded = std::mem::take(&mut work.shaded);
+    let mut d = std::mem::take(&mut work.scratch.deferred);
+    shaded.clear();
+    d.clear();
+    for &(c, _) in &quad {
+        stats.quad_points += 1;
+        let ray = ctx.frame.primary_ray(c.x, c.y);
+        shaded.push(match hit_polygon(ctx, poly, &ray) {
+            Some((x, n, t)) => record_shade(
+                ctx,
+                x,
+                n,
+                t,
+                -ray.dir,
+                &mut rng,
+                &mut work.scratch,
+                &mut d,
+                counts,
+            ),
+            None => Shaded::Done(DVec3::ZERO),
+        });
+    }
+    d.trace(&ctx.kd);
+    for (&(_, w), &sh) in quad.iter().zip(&shaded) {
+        sum += w * finish_shade(sh, &d, &mut work.scratch);
+    }
+    work.scratch.deferred = d;
+    work.quad = quad;
+    work.shaded = shaded;
     sum
 }
 
 /// Radiance of polygon `poly` seen through film point `p` (the region says the ray sees
 /// this polygon; the triangle whose plane the ray meets inside, or nearest to inside, is
-/// shaded).
+/// shaded: [`hit_polygon`]).
 fn shade_film_point(
     ctx: &RenderContext,
     poly: u32,
@@ -465,31 +504,8 @@ fn shade_film_point(
     counts: &mut RayCounts,
 ) -> DVec3 {
     let ray = ctx.frame.primary_ray(p.x, p.y);
-    let pg = &ctx.scene.polygons[poly as usize];
-    let mut best: Option<(f64, DVec3, DVec3, u32)> = None;
-    for t in pg.first_tri..pg.first_tri + pg.tri_count {
-        let [a, b, c] = ctx.kd.triangle(t);
-        let n = (b - a).cross(c - a);
-        let denom = n.dot(ray.dir);
-        if denom == 0.0 || !denom.is_finite() {
-            continue;
-        }
-        let s = n.dot(a - ray.origin) / denom;
-        if !(s > 0.0 && s.is_finite()) {
-            continue;
-        }
-        let x = ray.origin + ray.dir * s;
-        // Smallest barycentric coordinate: >= 0 inside the triangle.
-        let n2 = n.length_squared();
-        let inside = ((c - b).cross(x - b).dot(n) / n2)
-            .min((a - c).cross(x - c).dot(n) / n2)
-            .min((b - a).cross(x - a).dot(n) / n2);
-        if best.is_none_or(|(bi, ..)| inside > bi) {
-            best = Some((inside, x, n, t));
-        }
-    }
-    match best {
-        Some((_, x, n, t)) => shade_hit(ctx, x, n, t, -ray.dir, rng, scratch, counts),
+    match hit_polygon(ctx, poly, &ray) {
+        Some((x, n, t)) => shade_hit(ctx, x, n, t, -ray.dir, rng, scratch, counts),
         None => DVec3::ZERO,
     }
 }
