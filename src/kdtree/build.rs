@@ -67,8 +67,8 @@ struct Builder<'a> {
     arena: Vec<TriRef>,
     /// Per-split scratch: the right child's refs before they are appended to the arena.
     right: Vec<TriRef>,
-    /// Per-axis sweep scratch: sorted positions of starts, ends and planar triangles.
-    keys: [Vec<f64>; 3],
+    /// Split-search scratch.
+    scratch: Scratch,
     /// Ref lists of the binned stage's finished nodes, kept for reuse (fewer fresh pages).
     ref_pool: Vec<Vec<TriRef>>,
     /// Nodes above [`PAR_DEPTH`] with at least this many triangles build their children in
@@ -177,7 +177,7 @@ impl<'a> Builder<'a> {
             prims: Vec::new(),
             arena: Vec::new(),
             right: Vec::new(),
-            keys: Default::default(),
+            scratch: Scratch::default(),
             ref_pool: Vec::new(),
             par_min_tris: PAR_MIN_TRIS,
         }
@@ -195,7 +195,7 @@ impl<'a> Builder<'a> {
                 self.params,
                 &bx,
                 &self.arena[start..start + n],
-                &mut self.keys,
+                &mut self.scratch,
             )
         };
         let Some(s) = split.filter(|s| s.cost < self.params.intersection_cost * n as f64) else {
@@ -447,26 +447,96 @@ impl<'a> Builder<'a> {
     }
 }
 
+/// Scratch of the exact split search.
+struct Scratch {
+    /// Per-axis sweep scratch: sorted positions of starts, ends and planar triangles.
+    keys: [Vec<f64>; 3],
+    /// The counted sweep's candidate planes, per axis (see [`fill_candidates`]).
+    cand: [f64; 3 * 2 * COUNT_MAX],
+}
+
+impl Default for Scratch {
+    fn default() -> Scratch {
+        Scratch {
+            keys: Default::default(),
+            cand: [0.0; 3 * 2 * COUNT_MAX],
+        }
+    }
+}
+
+/// Nodes of up to this many refs take the counted sweep ([`counted::axis_best`]) on the
+/// axes where none of their refs is flat, when the build targets AVX2.
+const COUNT_MAX: usize = 32;
+
+/// `split_search::<n>` for a runtime `n` among the listed counts.
+#[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+macro_rules! counted_dispatch {
+    ($n:expr, $prm:expr, $bx:expr, $refs:expr, $sc:expr; $($k:literal)+) => {
+        match $n {
+            $($k => split_search::<$k>($prm, $bx, $refs, $sc),)+
+            _ => unreachable!("counted sweep of more than COUNT_MAX refs"),
+        }
+    };
+}
+
+/// Writes the candidate planes of the counted sweep for the `N` refs: per axis `k` a block of
+/// `len` values at `cand[k * len..]`, the refs' clipped starts (`+ 0.0`, so -0.0 becomes
+/// +0.0) at `[0, N)`, their ends at `[N, 2N)`, `+inf` up to `len`, the smallest multiple of 4
+/// holding `2N`. Returns `len` and, per axis, whether some ref is flat in it.
+#[inline(always)]
+fn fill_candidates<const N: usize>(refs: &[TriRef], cand: &mut [f64]) -> (usize, [bool; 3]) {
+    let refs: &[TriRef; N] = refs.try_into().expect("N refs");
+    let len = (2 * N).div_ceil(4) * 4;
+    let cand = &mut cand[..3 * len];
+    let mut flat = [false; 3];
+    for k in 0..3 {
+        let c = &mut cand[k * len..(k + 1) * len];
+        for (i, r) in refs.iter().enumerate() {
+            let (a, b) = (r.cb.min[k] + 0.0, r.cb.max[k] + 0.0);
+            c[i] = a;
+            c[N + i] = b;
+            flat[k] |= a == b;
+        }
+        c[2 * N..].fill(f64::INFINITY);
+    }
+    (len, flat)
+}
+
 /// Exact SAH sweep over every axis (Wald & Havran's algorithm 4) for the refs of a node with
-/// box `bx`: every face of a clipped bound is a candidate plane. `keys` is scratch. (Out of
+/// box `bx`: every face of a clipped bound is a candidate plane. `sc` is scratch. (Out of
 /// line: one call per node, and profiles show the split search on its own.)
 #[inline(never)]
-fn find_split_exact(
+fn find_split_exact(prm: &KdParams, bx: &Aabb, refs: &[TriRef], sc: &mut Scratch) -> Option<Split> {
+    // Small nodes: one copy of the search per count (loops unrolled, no loop-exit
+    // mispredicts), with the counted sweep.
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    if (1..=COUNT_MAX).contains(&refs.len()) {
+        return counted_dispatch!(refs.len(), prm, bx, refs, sc;
+            1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32);
+    }
+    split_search::<0>(prm, bx, refs, sc)
+}
+
+/// [`find_split_exact`] for `N` refs taking the counted sweep on the axes without flat refs,
+/// or (`N == 0`) for any number of refs with the sorted sweeps only.
+#[inline(always)]
+fn split_search<const N: usize>(
     prm: &KdParams,
     bx: &Aabb,
     refs: &[TriRef],
-    keys: &mut [Vec<f64>; 3],
+    sc: &mut Scratch,
 ) -> Option<Split> {
     let sa = bx.surface_area();
     if !(sa > 0.0 && sa.is_finite()) {
         return None;
     }
-    let n = refs.len();
-    for v in keys.iter_mut() {
-        if v.len() < n + 1 {
-            v.resize(n + 1, 0.0);
-        }
-    }
+    let n = if N > 0 { N } else { refs.len() };
+    debug_assert_eq!(n, refs.len());
+    let (len, flat) = if N > 0 {
+        fill_candidates::<N>(refs, &mut sc.cand)
+    } else {
+        (0, [true; 3])
+    };
     let inv_sa = 1.0 / sa;
     let ext = bx.extent();
     let mut best = Split {
@@ -490,9 +560,23 @@ fn find_split_exact(
             perim: 2.0 * (e1 + e2),
             inv_sa,
         };
-        // A single triangle not flat in the axis (29 % of the exact stage's nodes): its two
-        // events directly, as `sweep_tiny::<1>` would take them (the start with counts (0, 1),
-        // then the end with (1, 0)); no lists.
+        #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+        if N > 0 && !flat[k] {
+            let (c, p) = counted::axis_best::<N>(prm, &geo, &sc.cand[k * len..(k + 1) * len]);
+            if c < best.cost {
+                best = Split {
+                    axis: k,
+                    pos: p,
+                    planar_left: true,
+                    cost: c,
+                };
+            }
+            continue;
+        }
+        let _ = (len, flat);
+        // A single triangle not flat in the axis: its two events directly, as
+        // `sweep_tiny::<1>` would take them (the start with counts (0, 1), then the end with
+        // (1, 0)); no lists.
         if n == 1 && merged_sweep_ok(prm) {
             let (a, b) = (refs[0].cb.min[k] + 0.0, refs[0].cb.max[k] + 0.0);
             if a < b {
@@ -510,9 +594,130 @@ fn find_split_exact(
                 continue;
             }
         }
-        sorted_axis(prm, &geo, refs, keys, &mut best);
+        for v in sc.keys.iter_mut() {
+            if v.len() < n + 1 {
+                v.resize(n + 1, 0.0);
+            }
+        }
+        sorted_axis(prm, &geo, refs, &mut sc.keys, &mut best);
     }
     (best.cost < f64::INFINITY).then_some(best)
+}
+
+/// The counted sweep (AVX2, four candidate planes per register): the exact sweep of one axis
+/// without sorting. At a candidate plane `p` the grouped sweep counts `#{starts < p}` below
+/// and `#{ends > p}` above (no flat refs); here every candidate counts them directly by
+/// comparing with all `n` starts and ends (`4 n^2` comparisons per axis, no data-dependent
+/// branch), evaluates the same cost expression (the same IEEE operations in the same order,
+/// so the same bits) and keeps the cheapest, lowest plane: the first cheapest plane in
+/// position order, as the sweep's strict `<` keeps.
+#[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+mod counted {
+    use super::{KdParams, SweepAxis};
+    use std::arch::x86_64::*;
+
+    /// The cheapest plane `(cost, position)` of axis `g` inside the box (lowest position
+    /// among equal costs; cost `+inf` if none). `cand`: the axis' block of
+    /// [`super::fill_candidates`] (starts at `[0, n)`, ends at `[n, 2n)`, `+inf` pad; its
+    /// length a multiple of 4, at least `2n`).
+    #[inline(always)]
+    pub(super) fn axis_best<const N: usize>(
+        prm: &KdParams,
+        g: &SweepAxis,
+        cand: &[f64],
+    ) -> (f64, f64) {
+        let n = N;
+        assert!(cand.len() == (2 * N).div_ceil(4) * 4);
+        // SAFETY: the build enables AVX2 (the `cfg`); every load reads inside `cand` (the
+        // assert: `v + 4 <= cand.len()`, `i < n`, `n + i < 2n <= cand.len()`).
+        unsafe {
+            let lo = _mm256_set1_pd(g.lo);
+            let hi = _mm256_set1_pd(g.hi);
+            let cap = _mm256_set1_pd(g.cap);
+            let perim = _mm256_set1_pd(g.perim);
+            let inv_sa = _mm256_set1_pd(g.inv_sa);
+            let tc = _mm256_set1_pd(prm.traversal_cost);
+            let ic = _mm256_set1_pd(prm.intersection_cost);
+            let inf = _mm256_set1_pd(f64::INFINITY);
+            let zero = _mm256_setzero_pd();
+            // 2^52 as bits and as a value: `(k | bits(2^52)) - 2^52` is `k as f64` for
+            // 0 <= k < 2^52.
+            let magic_i = _mm256_set1_epi64x(0x4330_0000_0000_0000);
+            let magic_f = _mm256_set1_pd(4_503_599_627_370_496.0);
+            let (mut bc, mut bp) = (inf, inf);
+            let base = cand.as_ptr();
+            for v in (0..(2 * N).div_ceil(4)).map(|v| 4 * v) {
+                let p = _mm256_loadu_pd(base.add(v));
+                // Step 1: the counts (a true comparison is all ones, -1 as an integer).
+                let (mut nl, mut nr) = (_mm256_setzero_si256(), _mm256_setzero_si256());
+                for i in 0..n {
+                    let s = _mm256_broadcast_sd(&*base.add(i));
+                    let e = _mm256_broadcast_sd(&*base.add(n + i));
+                    let below = _mm256_cmp_pd::<_CMP_LT_OQ>(s, p);
+                    let above = _mm256_cmp_pd::<_CMP_GT_OQ>(e, p);
+                    nl = _mm256_sub_epi64(nl, _mm256_castpd_si256(below));
+                    nr = _mm256_sub_epi64(nr, _mm256_castpd_si256(above));
+                }
+                let nl = _mm256_sub_pd(_mm256_castsi256_pd(_mm256_or_si256(nl, magic_i)), magic_f);
+                let nr = _mm256_sub_pd(_mm256_castsi256_pd(_mm256_or_si256(nr, magic_i)), magic_f);
+                // Step 2: the cost, as `SweepAxis::cost` computes it.
+                let pl = _mm256_mul_pd(
+                    _mm256_add_pd(cap, _mm256_mul_pd(perim, _mm256_sub_pd(p, lo))),
+                    inv_sa,
+                );
+                let pr = _mm256_mul_pd(
+                    _mm256_add_pd(cap, _mm256_mul_pd(perim, _mm256_sub_pd(hi, p))),
+                    inv_sa,
+                );
+                let mut c = _mm256_add_pd(
+                    tc,
+                    _mm256_mul_pd(
+                        ic,
+                        _mm256_add_pd(_mm256_mul_pd(pl, nl), _mm256_mul_pd(pr, nr)),
+                    ),
+                );
+                if prm.empty_bonus != 1.0 {
+                    // The plane is inside the box (else masked below): an empty side has
+                    // nonzero volume.
+                    let empty = _mm256_or_pd(
+                        _mm256_cmp_pd::<_CMP_EQ_OQ>(nl, zero),
+                        _mm256_cmp_pd::<_CMP_EQ_OQ>(nr, zero),
+                    );
+                    let bonus = _mm256_mul_pd(_mm256_set1_pd(prm.empty_bonus), c);
+                    c = _mm256_blendv_pd(c, bonus, empty);
+                }
+                // Step 3: only planes inside the box count; keep the cheaper, then the lower.
+                let inside = _mm256_and_pd(
+                    _mm256_cmp_pd::<_CMP_LT_OQ>(lo, p),
+                    _mm256_cmp_pd::<_CMP_LT_OQ>(p, hi),
+                );
+                let c = _mm256_blendv_pd(inf, c, inside);
+                let better = _mm256_or_pd(
+                    _mm256_cmp_pd::<_CMP_LT_OQ>(c, bc),
+                    _mm256_and_pd(
+                        _mm256_cmp_pd::<_CMP_EQ_OQ>(c, bc),
+                        _mm256_cmp_pd::<_CMP_LT_OQ>(p, bp),
+                    ),
+                );
+                bc = _mm256_blendv_pd(bc, c, better);
+                bp = _mm256_blendv_pd(bp, p, better);
+            }
+            // Step 4: across the lanes, the cheapest cost, then its lowest position.
+            let m = hmin(bc);
+            let bp = _mm256_blendv_pd(inf, bp, _mm256_cmp_pd::<_CMP_EQ_OQ>(bc, m));
+            (_mm256_cvtsd_f64(m), _mm256_cvtsd_f64(hmin(bp)))
+        }
+    }
+
+    /// The minimum of the four lanes, in every lane (no NaN here).
+    #[inline(always)]
+    fn hmin(x: __m256d) -> __m256d {
+        // SAFETY: the build enables AVX2 (the module's `cfg`).
+        unsafe {
+            let x = _mm256_min_pd(x, _mm256_permute4x64_pd::<0b01_00_11_10>(x));
+            _mm256_min_pd(x, _mm256_permute_pd::<0b0101>(x))
+        }
+    }
 }
 
 /// The exact sweep of one axis over sorted events (any node): three sorted position lists
@@ -1256,8 +1461,8 @@ mod tests {
             },
         ];
         let mut rng = Rng(0x2545_f491_4f6c_dd1d);
-        let mut keys: [Vec<f64>; 3] = Default::default();
-        let (mut splits, mut planar_splits, mut tiny) = (0, 0, 0);
+        let mut keys = Scratch::default();
+        let (mut splits, mut planar_splits, mut tiny, mut counted) = (0, 0, 0, 0);
         for case in 0..6000 {
             let n = match case % 4 {
                 0 => 1 + (case / 4) % 4,
@@ -1286,14 +1491,15 @@ mod tests {
                     splits += 1;
                     planar_splits += (!w.planar_left) as usize;
                     tiny += (n <= TINY_MAX) as usize;
+                    counted += (n <= COUNT_MAX) as usize;
                 }
                 (g, w) => assert_eq!(g.is_none(), w.is_none(), "case {case}: {g:?} vs {w:?}"),
             }
         }
         // Every path was exercised.
         assert!(
-            splits > 5000 && planar_splits > 20 && tiny > 1000,
-            "{splits} {planar_splits} {tiny}"
+            splits > 5000 && planar_splits > 20 && tiny > 1000 && counted > 4000,
+            "{splits} {planar_splits} {tiny} {counted}"
         );
     }
 
@@ -1303,7 +1509,7 @@ mod tests {
         // refs with the distribution rule and evaluate the SAH formula directly.
         let prm = KdParams::default();
         let mut rng = Rng(77);
-        let mut keys: [Vec<f64>; 3] = Default::default();
+        let mut keys = Scratch::default();
         for case in 0..2000 {
             let n = 1 + case % 30;
             let (bx, _tris, refs) = random_node(&mut rng, n);
