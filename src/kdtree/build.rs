@@ -20,6 +20,7 @@
 use super::{KdParams, Node};
 use beams::Aabb;
 use glam::DVec3;
+use std::hint::select_unpredictable;
 
 /// Subtrees above this depth are built in parallel (2^4 = 16 tasks at most)...
 const PAR_DEPTH: usize = 4;
@@ -286,28 +287,43 @@ impl<'a> Builder<'a> {
         // gives at most one right ref, so the write index never passes the read index).
         let (k, p) = (s.axis, s.pos);
         let mut lrefs = self.take_refs();
-        lrefs.reserve(n / 2 + n / 8);
-        let mut w = 0;
+        lrefs.reserve(n);
+        let lp = lrefs.as_mut_ptr();
+        let (mut nl, mut w) = (0, 0);
         for i in 0..n {
             let r = refs[i];
-            if r.cb.max[k] <= p {
-                lrefs.push(r); // includes a triangle lying in the plane: below
-            } else if r.cb.min[k] >= p {
-                refs[w] = r;
-                w += 1;
-            } else {
+            let (a, b) = (r.cb.min[k], r.cb.max[k]);
+            // Straddling: `a < p < b`, as one test (`x - y > 0` is `x > y` for finite
+            // values), so that the compiler emits one rarely taken branch, not a branch on
+            // `a < p`.
+            if (b - p).min(p - a) > 0.0 {
                 let tri = &self.tris[r.tri as usize];
-                lrefs.push(TriRef {
-                    tri: r.tri,
-                    cb: clip_bounds(tri, &lb),
-                });
+                // SAFETY: `nl <= i < n`, inside the reserved capacity.
+                unsafe {
+                    lp.add(nl).write(TriRef {
+                        tri: r.tri,
+                        cb: clip_bounds(tri, &lb),
+                    })
+                };
+                nl += 1;
                 refs[w] = TriRef {
                     tri: r.tri,
                     cb: clip_bounds(tri, &rb),
                 };
                 w += 1;
+                continue;
             }
+            // One side (a triangle lying in the plane: below): the ref written to both lists,
+            // only that side's length advances.
+            // SAFETY: as above.
+            unsafe { lp.add(nl).write(r) };
+            refs[w] = r;
+            let below = b <= p;
+            nl += below as usize;
+            w += !below as usize;
         }
+        // SAFETY: the first `nl` reserved slots are written.
+        unsafe { lrefs.set_len(nl) };
         refs.truncate(w);
         let rrefs = refs;
         let above = if depth < PAR_DEPTH && n >= self.par_min_tris {
@@ -432,8 +448,17 @@ impl<'a> Builder<'a> {
     fn append(&mut self, sub: Builder<'a>) {
         let node_base = self.nodes.len() as u32;
         let prim_base = self.prims.len() as u32;
-        self.nodes
-            .extend(sub.nodes.iter().map(|n| n.shifted(node_base, prim_base)));
+        // `Node::shifted` without its branch on the node kind (a leaf or an inner node, in
+        // no predictable order).
+        self.nodes.extend(sub.nodes.iter().map(|n| {
+            let base = select_unpredictable(n.bits & 3 == super::LEAF, prim_base, node_base);
+            let m = Node {
+                bits: n.bits + (base << 2),
+                ..*n
+            };
+            debug_assert_eq!(m, n.shifted(node_base, prim_base));
+            m
+        }));
         self.prims.extend_from_slice(&sub.prims);
     }
 
