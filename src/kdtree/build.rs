@@ -369,21 +369,12 @@ impl<'a> Builder<'a> {
                 0.0
             }
         });
-        // Clamped in floating point first (a NaN becomes 0), so the conversion is the plain
-        // truncation; same bins as `((x - lo) * scale) as usize).min(BINS - 1)`.
-        let bin = |x: f64, k: usize| {
-            let b = ((x - lo[k]) * scale[k]).max(0.0).min((BINS - 1) as f64);
-            // SAFETY: `b` is finite and in [0, BINS - 1].
-            unsafe { b.to_int_unchecked::<u32>() as usize }
-        };
         let mut starts = [[0u32; BINS]; 3];
         let mut ends = [[0u32; BINS]; 3];
-        for r in refs {
-            for k in 0..3 {
-                starts[k][bin(r.cb.min[k], k)] += 1;
-                ends[k][bin(r.cb.max[k], k)] += 1;
-            }
-        }
+        #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+        bin_refs_avx2(refs, lo, scale, &mut starts, &mut ends);
+        #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
+        bin_refs(refs, lo, scale, &mut starts, &mut ends);
         for k in 0..3 {
             if !ok(k) {
                 continue;
@@ -469,6 +460,89 @@ impl<'a> Builder<'a> {
             .extend(self.arena[start..start + n].iter().map(|r| r.tri));
         self.prims[first..].sort_unstable();
         self.nodes.push(Node::leaf(first as u32, n as u32));
+    }
+}
+
+/// Counts the refs' clipped starts and ends per axis `k` in [`BINS`] bins from `lo[k]`,
+/// `scale[k]` bins per unit (0 for an axis not swept). (The AVX2 build runs
+/// [`bin_refs_avx2`]; this is its reference in the tests.)
+#[cfg_attr(all(target_arch = "x86_64", target_feature = "avx2"), allow(dead_code))]
+fn bin_refs(
+    refs: &[TriRef],
+    lo: [f64; 3],
+    scale: [f64; 3],
+    starts: &mut [[u32; BINS]; 3],
+    ends: &mut [[u32; BINS]; 3],
+) {
+    // Clamped in floating point first (a NaN becomes 0), so the conversion is the plain
+    // truncation; same bins as `((x - lo) * scale) as usize).min(BINS - 1)`.
+    let bin = |x: f64, k: usize| {
+        let b = ((x - lo[k]) * scale[k]).max(0.0).min((BINS - 1) as f64);
+        // SAFETY: `b` is finite and in [0, BINS - 1].
+        unsafe { b.to_int_unchecked::<u32>() as usize }
+    };
+    for r in refs {
+        for k in 0..3 {
+            starts[k][bin(r.cb.min[k], k)] += 1;
+            ends[k][bin(r.cb.max[k], k)] += 1;
+        }
+    }
+}
+
+/// The clipped bounds' six coordinates are contiguous in a [`TriRef`]: `min` then `max`, each
+/// three `f64` (checked at compile time), so [`bin_refs_avx2`] loads them as two overlapping
+/// vectors.
+#[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+const _: () = {
+    use std::mem::offset_of;
+    assert!(offset_of!(Aabb, max) == offset_of!(Aabb, min) + 24);
+    assert!(offset_of!(DVec3, y) == 8 && offset_of!(DVec3, z) == 16);
+};
+
+/// [`bin_refs`] with AVX2, the same bins (the same IEEE
+/// operations: `((x - lo) * scale)` clamped by `max(0)` (a NaN becomes 0, as `f64::max`
+/// gives) and `min(BINS - 1)`, then truncated): the coordinates `(min.x, min.y, min.z,
+/// max.x)` and `(min.z, max.x, max.y, max.z)` of a ref in two registers.
+#[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+fn bin_refs_avx2(
+    refs: &[TriRef],
+    lo: [f64; 3],
+    scale: [f64; 3],
+    starts: &mut [[u32; BINS]; 3],
+    ends: &mut [[u32; BINS]; 3],
+) {
+    use std::arch::x86_64::*;
+    // SAFETY: the build enables AVX2 (the `cfg`); each ref's two loads read its six bound
+    // coordinates (contiguous: the layout assertion above); bin indices are in [0, BINS).
+    unsafe {
+        let lo_a = _mm256_setr_pd(lo[0], lo[1], lo[2], lo[0]);
+        let lo_b = _mm256_setr_pd(lo[2], lo[0], lo[1], lo[2]);
+        let sc_a = _mm256_setr_pd(scale[0], scale[1], scale[2], scale[0]);
+        let sc_b = _mm256_setr_pd(scale[2], scale[0], scale[1], scale[2]);
+        let zero = _mm256_setzero_pd();
+        let top = _mm256_set1_pd((BINS - 1) as f64);
+        let bins = |v: __m256d, lo: __m256d, sc: __m256d| {
+            let x = _mm256_mul_pd(_mm256_sub_pd(v, lo), sc);
+            // `max_pd(x, 0)` returns its second operand, 0, when `x` is NaN.
+            _mm256_cvttpd_epi32(_mm256_min_pd(_mm256_max_pd(x, zero), top))
+        };
+        for r in refs {
+            let c = std::ptr::from_ref(&r.cb.min).cast::<f64>();
+            let a = bins(_mm256_loadu_pd(c), lo_a, sc_a);
+            let b = bins(_mm256_loadu_pd(c.add(2)), lo_b, sc_b);
+            let at = |v: __m128i, i: usize| match i {
+                0 => _mm_extract_epi32::<0>(v) as usize,
+                1 => _mm_extract_epi32::<1>(v) as usize,
+                2 => _mm_extract_epi32::<2>(v) as usize,
+                _ => _mm_extract_epi32::<3>(v) as usize,
+            };
+            *starts[0].get_unchecked_mut(at(a, 0)) += 1;
+            *starts[1].get_unchecked_mut(at(a, 1)) += 1;
+            *starts[2].get_unchecked_mut(at(a, 2)) += 1;
+            *ends[0].get_unchecked_mut(at(b, 1)) += 1;
+            *ends[1].get_unchecked_mut(at(b, 2)) += 1;
+            *ends[2].get_unchecked_mut(at(b, 3)) += 1;
+        }
     }
 }
 
@@ -1582,6 +1656,46 @@ mod tests {
                     }
                 }
             }
+        }
+    }
+
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    #[test]
+    fn avx2_binning_matches_the_scalar_binning() {
+        // Random refs with coordinates inside, on and outside the binned range (and on bin
+        // boundaries), one axis with scale 0: the same counts in every bin.
+        let mut rng = Rng(5);
+        for case in 0..300 {
+            let lo = [rng.f() - 0.5, rng.f(), 2.0 * rng.f()];
+            let mut scale = [BINS as f64 / (0.1 + rng.f()); 3];
+            scale[case % 3] = if case % 2 == 0 { 0.0 } else { scale[case % 3] };
+            let n = 1 + case % 70;
+            let refs: Vec<TriRef> = (0..n)
+                .map(|t| {
+                    let mut v = [0.0; 6];
+                    for (i, x) in v.iter_mut().enumerate() {
+                        let k = i % 3;
+                        let u = 1.4 * rng.f() - 0.2; // a fifth below or above the range
+                        let u = if rng.f() < 0.3 {
+                            (u * BINS as f64).round() / BINS as f64
+                        } else {
+                            u
+                        };
+                        *x = lo[k] + u * BINS as f64 / scale[k].max(1.0);
+                    }
+                    TriRef {
+                        tri: t as u32,
+                        cb: Aabb::new(DVec3::new(v[0], v[1], v[2]), DVec3::new(v[3], v[4], v[5])),
+                    }
+                })
+                .collect();
+            let mut want = ([[0u32; BINS]; 3], [[0u32; BINS]; 3]);
+            let mut got = want;
+            bin_refs(&refs, lo, scale, &mut want.0, &mut want.1);
+            bin_refs_avx2(&refs, lo, scale, &mut got.0, &mut got.1);
+            assert_eq!(got, want, "case {case}");
+            // Every ref counted once per axis.
+            assert!(got.0.iter().all(|a| a.iter().sum::<u32>() == n as u32));
         }
     }
 
