@@ -1102,60 +1102,89 @@ pub(crate) fn clip_bounds(tri: &[DVec3; 3], bx: &Aabb) -> Aabb {
     if bx.min.cmple(tb.min).all() && tb.max.cmple(bx.max).all() {
         return tb;
     }
-    // Two polygon buffers used in turn (no copying of the polygon between planes).
-    let mut bufs = [[DVec3::ZERO; 9]; 2];
+    // Two polygon buffers used in turn (no copying of the polygon between planes); the six
+    // planes in a fixed order, each a copy of `clip_plane` for its axis and side.
+    let mut bufs = [[DVec3::ZERO; CLIP_SLOTS]; 2];
     bufs[0][..3].copy_from_slice(tri);
-    let mut cur = 0;
     let mut n = 3;
-    for k in 0..3 {
-        for (plane, keep_above) in [(bx.min[k], true), (bx.max[k], false)] {
-            // A plane the triangle lies wholly inside of keeps every vertex: skip it (the
-            // clipped polygon is inside the triangle's bounds).
-            if (keep_above && tb.min[k] >= plane) || (!keep_above && tb.max[k] <= plane) {
-                continue;
-            }
-            let inside = |p: &DVec3| {
-                if keep_above {
-                    p[k] >= plane
+    let mut cur = 0;
+    macro_rules! plane {
+        ($k:literal) => {
+            for above in [true, false] {
+                // A plane the triangle lies wholly inside of keeps every vertex: skip it (the
+                // clipped polygon is inside the triangle's bounds).
+                let skip = if above {
+                    tb.min[$k] >= bx.min[$k]
                 } else {
-                    p[k] <= plane
+                    tb.max[$k] <= bx.max[$k]
+                };
+                if skip {
+                    continue;
                 }
-            };
-            let [b0, b1] = &mut bufs;
-            let (poly, out) = if cur == 0 { (&*b0, b1) } else { (&*b1, b0) };
-            let mut m = 0;
-            let mut b = poly[0];
-            for i in 0..n {
-                // Edge a -> b, b the next vertex cyclically (no modulo).
-                let a = b;
-                b = if i + 1 < n { poly[i + 1] } else { poly[0] };
-                let (ia, ib) = (inside(&a), inside(&b));
-                if ia {
-                    out[m] = a;
-                    m += 1;
-                }
-                if ia != ib {
-                    // Edge crosses the plane: the crossing point, snapped onto the plane.
-                    let s = (plane - a[k]) / (b[k] - a[k]);
-                    let mut q = a + s * (b - a);
-                    q[k] = plane;
-                    out[m] = q;
-                    m += 1;
+                let [b0, b1] = &mut bufs;
+                let (poly, out) = if cur == 0 { (b0, b1) } else { (b1, b0) };
+                n = if above {
+                    clip_plane::<$k, true>(poly, n, out, bx.min[$k])
+                } else {
+                    clip_plane::<$k, false>(poly, n, out, bx.max[$k])
+                };
+                cur ^= 1;
+                if n == 0 {
+                    return fallback;
                 }
             }
-            n = m;
-            cur ^= 1;
-            if n == 0 {
-                return fallback;
-            }
-        }
+        };
     }
+    plane!(0);
+    plane!(1);
+    plane!(2);
     let mut cb = Aabb::EMPTY;
     for p in &bufs[cur][..n] {
         cb = cb.grow(*p);
     }
     // Rounding of the interpolation may leave a coordinate a hair outside: clamp.
     Aabb::new(cb.min.max(bx.min), cb.max.min(bx.max))
+}
+
+/// Polygon slots of [`clip_bounds`]: a triangle clipped by six planes has at most 9
+/// vertices, plus the wrap-around copy of the first one and the slot a dropped vertex is
+/// written to; a power of two, so indices are masked (no bounds checks).
+const CLIP_SLOTS: usize = 16;
+
+/// One Sutherland-Hodgman step of [`clip_bounds`]: `poly[..n]` clipped to the half-space
+/// `p[K] >= plane` (`ABOVE`) or `p[K] <= plane` into `out`; returns the new vertex count.
+/// Crossing points are set exactly onto the plane. The inside vertices are written without a
+/// branch (to the next slot, which only advances when the vertex is kept).
+#[inline(always)]
+fn clip_plane<const K: usize, const ABOVE: bool>(
+    poly: &mut [DVec3; CLIP_SLOTS],
+    n: usize,
+    out: &mut [DVec3; CLIP_SLOTS],
+    plane: f64,
+) -> usize {
+    const MASK: usize = CLIP_SLOTS - 1;
+    debug_assert!(n + 2 <= CLIP_SLOTS);
+    let inside = |p: &DVec3| if ABOVE { p[K] >= plane } else { p[K] <= plane };
+    // Edge i runs from vertex i to vertex i + 1, the last one back to the first.
+    poly[n & MASK] = poly[0];
+    let mut m = 0;
+    let mut ib = inside(&poly[0]);
+    for i in 0..n {
+        let (a, b) = (poly[i & MASK], poly[(i + 1) & MASK]);
+        let ia = ib;
+        ib = inside(&b);
+        out[m & MASK] = a;
+        m += ia as usize;
+        if ia != ib {
+            // Edge crosses the plane: the crossing point, snapped onto the plane.
+            let s = (plane - a[K]) / (b[K] - a[K]);
+            let mut q = a + s * (b - a);
+            q[K] = plane;
+            out[m & MASK] = q;
+            m += 1;
+        }
+    }
+    m
 }
 
 #[cfg(test)]
@@ -1444,6 +1473,110 @@ mod tests {
             assert!(d.max_element() <= 1e-15, "{tri:?}: {got:?} vs {want:?}");
         }
         assert!(cut > 5000 && empty > 1000, "{cut} {empty}");
+    }
+
+    /// [`clip_bounds`] as round 5 wrote it (branches on the plane side and on every vertex):
+    /// the reference of `clip_bounds_is_round_5_bit_for_bit`.
+    fn clip_bounds_round5(tri: &[DVec3; 3], bx: &Aabb) -> Aabb {
+        let tb = Aabb::from_points(tri);
+        let fallback = Aabb::new(tb.min.max(bx.min), tb.max.min(bx.max));
+        // Fast path: the triangle is inside the box.
+        if bx.min.cmple(tb.min).all() && tb.max.cmple(bx.max).all() {
+            return tb;
+        }
+        // Two polygon buffers used in turn (no copying of the polygon between planes).
+        let mut bufs = [[DVec3::ZERO; 9]; 2];
+        bufs[0][..3].copy_from_slice(tri);
+        let mut cur = 0;
+        let mut n = 3;
+        for k in 0..3 {
+            for (plane, keep_above) in [(bx.min[k], true), (bx.max[k], false)] {
+                // A plane the triangle lies wholly inside of keeps every vertex: skip it (the
+                // clipped polygon is inside the triangle's bounds).
+                if (keep_above && tb.min[k] >= plane) || (!keep_above && tb.max[k] <= plane) {
+                    continue;
+                }
+                let inside = |p: &DVec3| {
+                    if keep_above {
+                        p[k] >= plane
+                    } else {
+                        p[k] <= plane
+                    }
+                };
+                let [b0, b1] = &mut bufs;
+                let (poly, out) = if cur == 0 { (&*b0, b1) } else { (&*b1, b0) };
+                let mut m = 0;
+                let mut b = poly[0];
+                for i in 0..n {
+                    // Edge a -> b, b the next vertex cyclically (no modulo).
+                    let a = b;
+                    b = if i + 1 < n { poly[i + 1] } else { poly[0] };
+                    let (ia, ib) = (inside(&a), inside(&b));
+                    if ia {
+                        out[m] = a;
+                        m += 1;
+                    }
+                    if ia != ib {
+                        // Edge crosses the plane: the crossing point, snapped onto the plane.
+                        let s = (plane - a[k]) / (b[k] - a[k]);
+                        let mut q = a + s * (b - a);
+                        q[k] = plane;
+                        out[m] = q;
+                        m += 1;
+                    }
+                }
+                n = m;
+                cur ^= 1;
+                if n == 0 {
+                    return fallback;
+                }
+            }
+        }
+        let mut cb = Aabb::EMPTY;
+        for p in &bufs[cur][..n] {
+            cb = cb.grow(*p);
+        }
+        // Rounding of the interpolation may leave a coordinate a hair outside: clamp.
+        Aabb::new(cb.min.max(bx.min), cb.max.min(bx.max))
+    }
+
+    #[test]
+    fn clip_bounds_is_round_5_bit_for_bit() {
+        // Random boxes and triangles, half of the corners on a coarse grid that contains the
+        // box faces (vertices on a clipping plane, edges along it), some triangles flat:
+        // the same bounds bit for bit (the same vertices, the same arithmetic).
+        let mut rng = Rng(31);
+        let (mut clipped, mut fallback) = (0, 0);
+        for case in 0..40_000 {
+            let grid = case % 2 == 0;
+            let lo = DVec3::new(rng.coord(true), rng.coord(true), rng.coord(true)) * 0.5;
+            let hi = lo + DVec3::new(0.125, 0.25, 0.375) + 0.5 * DVec3::splat(rng.coord(true));
+            let bx = Aabb::new(lo, hi);
+            let mut tri = [DVec3::ZERO; 3];
+            for v in tri.iter_mut() {
+                *v = DVec3::new(rng.coord(grid), rng.coord(grid), rng.coord(grid)) * 1.25
+                    - DVec3::splat(0.125);
+            }
+            if case % 7 == 0 {
+                let k = case % 3;
+                let z = tri[0][k];
+                tri.iter_mut().for_each(|v| v[k] = z);
+            }
+            let (got, want) = (clip_bounds(&tri, &bx), clip_bounds_round5(&tri, &bx));
+            let bits = |b: &Aabb| {
+                (
+                    b.min.to_array().map(f64::to_bits),
+                    b.max.to_array().map(f64::to_bits),
+                )
+            };
+            assert_eq!(bits(&got), bits(&want), "case {case}: {tri:?} in {bx:?}");
+            let tb = Aabb::from_points(&tri);
+            let inside = bx.min.cmple(tb.min).all() && tb.max.cmple(bx.max).all();
+            clipped += (!inside) as usize;
+            fallback +=
+                (got == Aabb::new(tb.min.max(bx.min), tb.max.min(bx.max)) && !inside) as usize;
+        }
+        assert!(clipped > 20_000 && fallback > 1000, "{clipped} {fallback}");
     }
 
     #[test]
