@@ -20,7 +20,6 @@
 use super::{KdParams, Node};
 use beams::Aabb;
 use glam::DVec3;
-use std::hint::select_unpredictable;
 
 /// Subtrees above this depth are built in parallel (2^4 = 16 tasks at most)...
 const PAR_DEPTH: usize = 4;
@@ -213,7 +212,9 @@ impl<'a> Builder<'a> {
         right.clear();
         for i in start..start + n {
             let r = self.arena[i];
-            match sides(r.cb.min[k], r.cb.max[k], &s) {
+            // (Indexing the arrays: `DVec3`'s `Index` is a `match` on the axis.)
+            let (mn, mx): (&[f64; 3], &[f64; 3]) = (r.cb.min.as_ref(), r.cb.max.as_ref());
+            match sides(mn[k], mx[k], &s) {
                 (true, false) => self.arena.push(r),
                 (false, true) => right.push(r),
                 _ => {
@@ -439,17 +440,7 @@ impl<'a> Builder<'a> {
     fn append(&mut self, sub: Builder<'a>) {
         let node_base = self.nodes.len() as u32;
         let prim_base = self.prims.len() as u32;
-        // `Node::shifted` without its branch on the node kind (a leaf or an inner node, in
-        // no predictable order).
-        self.nodes.extend(sub.nodes.iter().map(|n| {
-            let base = select_unpredictable(n.bits & 3 == super::LEAF, prim_base, node_base);
-            let m = Node {
-                bits: n.bits + (base << 2),
-                ..*n
-            };
-            debug_assert_eq!(m, n.shifted(node_base, prim_base));
-            m
-        }));
+        shift_nodes(&mut self.nodes, &sub.nodes, node_base, prim_base);
         self.prims.extend_from_slice(&sub.prims);
     }
 
@@ -461,6 +452,51 @@ impl<'a> Builder<'a> {
         self.prims[first..].sort_unstable();
         self.nodes.push(Node::leaf(first as u32, n as u32));
     }
+}
+
+/// Appends `src` shifted by `node_base` / `prim_base` ([`Node::shifted`]) to `dst`, without a
+/// branch on the node kind (leaves and inner nodes alternate in no predictable order, and the
+/// compiler turns a select here into a branch): with AVX2 two nodes per register, the base
+/// chosen by a blend on the kind bits; else `Node::shifted`.
+fn shift_nodes(dst: &mut Vec<Node>, src: &[Node], node_base: u32, prim_base: u32) {
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    {
+        use std::arch::x86_64::*;
+        // `Node` is `repr(C)`: `split: f64` (32-bit lanes 0, 1), `bits: u32` (lane 2),
+        // `count: u32` (lane 3); 16 bytes.
+        const _: () = {
+            assert!(size_of::<Node>() == 16);
+            assert!(std::mem::offset_of!(Node, bits) == 8);
+        };
+        dst.reserve(src.len());
+        let old = dst.len();
+        let pairs = src.len() / 2;
+        // SAFETY: the build enables AVX2 (the `cfg`); pair `i` reads `src[2i..2i + 2]` and
+        // writes the reserved `dst[old + 2i..old + 2i + 2]` (unaligned accesses).
+        unsafe {
+            let kind = _mm256_setr_epi32(0, 0, 3, 0, 0, 0, 3, 0);
+            // The kind bits of a leaf, in the `bits` lanes only (other lanes: never equal).
+            let leaf = _mm256_setr_epi32(-1, -1, 3, -1, -1, -1, 3, -1);
+            let (nb, pb) = ((node_base << 2) as i32, (prim_base << 2) as i32);
+            let inner_add = _mm256_setr_epi32(0, 0, nb, 0, 0, 0, nb, 0);
+            let leaf_add = _mm256_setr_epi32(0, 0, pb, 0, 0, 0, pb, 0);
+            let (s, d) = (src.as_ptr(), dst.as_mut_ptr().add(old));
+            for i in 0..pairs {
+                let v = _mm256_loadu_si256(s.add(2 * i).cast());
+                let is_leaf = _mm256_cmpeq_epi32(_mm256_and_si256(v, kind), leaf);
+                let add = _mm256_blendv_epi8(inner_add, leaf_add, is_leaf);
+                _mm256_storeu_si256(d.add(2 * i).cast(), _mm256_add_epi32(v, add));
+            }
+            dst.set_len(old + 2 * pairs);
+        }
+        dst.extend(
+            src[2 * pairs..]
+                .iter()
+                .map(|n| n.shifted(node_base, prim_base)),
+        );
+    }
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
+    dst.extend(src.iter().map(|n| n.shifted(node_base, prim_base)));
 }
 
 /// Counts the refs' clipped starts and ends per axis `k` in [`BINS`] bins from `lo[k]`,
@@ -637,70 +673,94 @@ fn split_search<const N: usize>(
         (0, [true; 3])
     };
     let inv_sa = 1.0 / sa;
-    let ext = bx.extent();
     let mut best = Split {
         axis: 0,
         pos: 0.0,
         planar_left: true,
         cost: f64::INFINITY,
     };
-    for k in 0..3 {
-        let (lo, hi) = (bx.min[k], bx.max[k]);
-        if lo >= hi {
-            continue; // flat in k: no plane can separate anything
-        }
-        // Child surface areas are affine in the plane position.
-        let (e1, e2) = (ext[(k + 1) % 3], ext[(k + 2) % 3]);
-        let geo = SweepAxis {
-            axis: k,
-            lo,
-            hi,
-            cap: 2.0 * e1 * e2,
-            perim: 2.0 * (e1 + e2),
-            inv_sa,
-        };
-        #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
-        if N > 0 && !flat[k] {
-            let (c, p) = counted::axis_best::<N>(prm, &geo, &sc.cand[k * len..(k + 1) * len]);
-            if c < best.cost {
-                best = Split {
-                    axis: k,
-                    pos: p,
-                    planar_left: true,
-                    cost: c,
-                };
-            }
-            continue;
-        }
-        let _ = (len, flat);
-        // A single triangle not flat in the axis: its two events directly, as
-        // `sweep_tiny::<1>` would take them (the start with counts (0, 1), then the end with
-        // (1, 0)); no lists.
-        if n == 1 && merged_sweep_ok(prm) {
-            let (a, b) = (refs[0].cb.min[k] + 0.0, refs[0].cb.max[k] + 0.0);
-            if a < b {
-                for (p, nl, nr) in [(a, 0, 1), (b, 1, 0)] {
-                    let c = geo.cost(prm, p, nl, nr);
-                    if lo < p && p < hi && c < best.cost {
-                        best = Split {
-                            axis: k,
-                            pos: p,
-                            planar_left: true,
-                            cost: c,
-                        };
-                    }
-                }
-                continue;
-            }
-        }
-        for v in sc.keys.iter_mut() {
-            if v.len() < n + 1 {
-                v.resize(n + 1, 0.0);
-            }
-        }
-        sorted_axis(prm, &geo, refs, &mut sc.keys, &mut best);
-    }
+    // The axes one after the other (unrolled: `k` a constant in each copy; arrays, as
+    // `DVec3`'s `Index` is a `match` on the axis).
+    let g = AxisInput {
+        prm,
+        lo: bx.min.to_array(),
+        hi: bx.max.to_array(),
+        ext: bx.extent().to_array(),
+        inv_sa,
+        refs,
+        len,
+        flat,
+    };
+    axis_step::<N>(0, &g, sc, &mut best);
+    axis_step::<N>(1, &g, sc, &mut best);
+    axis_step::<N>(2, &g, sc, &mut best);
     (best.cost < f64::INFINITY).then_some(best)
+}
+
+/// The node-wide inputs of [`axis_step`].
+struct AxisInput<'r> {
+    prm: &'r KdParams,
+    lo: [f64; 3],
+    hi: [f64; 3],
+    ext: [f64; 3],
+    inv_sa: f64,
+    refs: &'r [TriRef],
+    /// The counted sweep's candidate block length and flat axes ([`fill_candidates`]).
+    len: usize,
+    flat: [bool; 3],
+}
+
+/// Axis `k` of [`split_search`]: its cheapest plane replaces `best` if cheaper.
+#[inline(always)]
+fn axis_step<const N: usize>(k: usize, g: &AxisInput, sc: &mut Scratch, best: &mut Split) {
+    let prm = g.prm;
+    let n = g.refs.len();
+    let (lo, hi) = (g.lo[k], g.hi[k]);
+    if lo >= hi {
+        return; // flat in k: no plane can separate anything
+    }
+    // Child surface areas are affine in the plane position.
+    let (e1, e2) = (g.ext[(k + 1) % 3], g.ext[(k + 2) % 3]);
+    let geo = SweepAxis {
+        axis: k,
+        lo,
+        hi,
+        cap: 2.0 * e1 * e2,
+        perim: 2.0 * (e1 + e2),
+        inv_sa: g.inv_sa,
+    };
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    if N > 0 && !g.flat[k] {
+        let (c, p) = counted::axis_best::<N>(prm, &geo, &sc.cand[k * g.len..(k + 1) * g.len]);
+        counted::keep_better(best, k, c, p);
+        return;
+    }
+    // A single triangle not flat in the axis: its two events directly, as
+    // `sweep_tiny::<1>` would take them (the start with counts (0, 1), then the end with
+    // (1, 0)); no lists.
+    if n == 1 && merged_sweep_ok(prm) {
+        let (a, b) = (g.refs[0].cb.min[k] + 0.0, g.refs[0].cb.max[k] + 0.0);
+        if a < b {
+            for (p, nl, nr) in [(a, 0, 1), (b, 1, 0)] {
+                let c = geo.cost(prm, p, nl, nr);
+                if lo < p && p < hi && c < best.cost {
+                    *best = Split {
+                        axis: k,
+                        pos: p,
+                        planar_left: true,
+                        cost: c,
+                    };
+                }
+            }
+            return;
+        }
+    }
+    for v in sc.keys.iter_mut() {
+        if v.len() < n + 1 {
+            v.resize(n + 1, 0.0);
+        }
+    }
+    sorted_axis(prm, &geo, g.refs, &mut sc.keys, best);
 }
 
 /// The counted sweep (AVX2, four candidate planes per register): the exact sweep of one axis
@@ -712,7 +772,7 @@ fn split_search<const N: usize>(
 /// position order, as the sweep's strict `<` keeps.
 #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
 mod counted {
-    use super::{KdParams, SweepAxis};
+    use super::{KdParams, Split, SweepAxis};
     use std::arch::x86_64::*;
 
     /// The cheapest plane `(cost, position)` of axis `g` inside the box (lowest position
@@ -805,6 +865,32 @@ mod counted {
             let m = hmin(bc);
             let bp = _mm256_blendv_pd(inf, bp, _mm256_cmp_pd::<_CMP_EQ_OQ>(bc, m));
             (_mm256_cvtsd_f64(m), _mm256_cvtsd_f64(hmin(bp)))
+        }
+    }
+
+    /// `best` becomes the plane `p` of axis `k` (planar triangles below) if its cost `c` is
+    /// lower, by a blend: which axis wins follows no pattern, and the compiler turns plain
+    /// selects here into branches.
+    #[inline(always)]
+    pub(super) fn keep_better(best: &mut Split, k: usize, c: f64, p: f64) {
+        // SAFETY: the build enables AVX2 (the module's `cfg`); the store writes the array.
+        unsafe {
+            let cur = _mm256_setr_pd(
+                best.cost,
+                best.pos,
+                best.axis as f64,
+                best.planar_left as u8 as f64,
+            );
+            let new = _mm256_setr_pd(c, p, k as f64, 1.0);
+            let m = _mm256_cmp_pd::<_CMP_LT_OQ>(_mm256_set1_pd(c), _mm256_set1_pd(best.cost));
+            let mut r = [0.0; 4];
+            _mm256_storeu_pd(r.as_mut_ptr(), _mm256_blendv_pd(cur, new, m));
+            *best = Split {
+                cost: r[0],
+                pos: r[1],
+                axis: r[2] as usize,
+                planar_left: r[3] != 0.0,
+            };
         }
     }
 
@@ -1829,6 +1915,30 @@ mod tests {
             assert_eq!(got, want, "case {case}");
             // Every ref counted once per axis.
             assert!(got.0.iter().all(|a| a.iter().sum::<u32>() == n as u32));
+        }
+    }
+
+    #[test]
+    fn shift_nodes_is_node_shifted() {
+        // Leaves and inner nodes in random order (odd and even counts), large indices: the
+        // same nodes as `Node::shifted` one by one.
+        let mut rng = Rng(11);
+        for len in [0usize, 1, 2, 3, 17, 1000] {
+            let src: Vec<Node> = (0..len)
+                .map(|i| {
+                    if rng.f() < 0.5 {
+                        Node::leaf((rng.f() * 1e8) as u32, (rng.f() * 40.0) as u32)
+                    } else {
+                        Node::inner(i % 3, rng.f() - 0.5, (rng.f() * 1e8) as u32)
+                    }
+                })
+                .collect();
+            let mut dst = vec![Node::leaf(7, 1)];
+            shift_nodes(&mut dst, &src, 123_456, 98_765);
+            let want: Vec<Node> = std::iter::once(Node::leaf(7, 1))
+                .chain(src.iter().map(|n| n.shifted(123_456, 98_765)))
+                .collect();
+            assert_eq!(dst, want, "len {len}");
         }
     }
 
