@@ -88,7 +88,15 @@ pub(crate) fn depth_limit(n: usize, params: &KdParams) -> usize {
 /// Builds over `tris` (already resolved to corner positions) inside `bounds`; triangles with
 /// non-finite corners are left out.
 pub(crate) fn build(tris: &[[DVec3; 3]], bounds: Aabb, params: &KdParams) -> Built {
-    build_par(tris, bounds, params, PAR_MIN_TRIS)
+    // On one thread the parallel tasks would only add work (each task's nodes built in its
+    // own arrays and copied into its parent's, one copy per parallel level): the plain
+    // recursion builds the same arrays.
+    let par_min_tris = if rayon::current_num_threads() > 1 {
+        PAR_MIN_TRIS
+    } else {
+        usize::MAX
+    };
+    build_par(tris, bounds, params, par_min_tris)
 }
 
 /// [`build`] with the parallel threshold as a parameter.
