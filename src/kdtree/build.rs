@@ -883,21 +883,22 @@ mod counted {
     pub(super) fn keep_better(best: &mut Split, k: usize, c: f64, p: f64) {
         // SAFETY: the build enables AVX2 (the module's `cfg`); the store writes the array.
         unsafe {
+            // The axis and the planar side travel as the bits of their lanes.
             let cur = _mm256_setr_pd(
                 best.cost,
                 best.pos,
-                best.axis as f64,
-                best.planar_left as u8 as f64,
+                f64::from_bits(best.axis as u64),
+                f64::from_bits(best.planar_left as u64),
             );
-            let new = _mm256_setr_pd(c, p, k as f64, 1.0);
+            let new = _mm256_setr_pd(c, p, f64::from_bits(k as u64), f64::from_bits(1));
             let m = _mm256_cmp_pd::<_CMP_LT_OQ>(_mm256_set1_pd(c), _mm256_set1_pd(best.cost));
             let mut r = [0.0; 4];
             _mm256_storeu_pd(r.as_mut_ptr(), _mm256_blendv_pd(cur, new, m));
             *best = Split {
                 cost: r[0],
                 pos: r[1],
-                axis: r[2] as usize,
-                planar_left: r[3] != 0.0,
+                axis: r[2].to_bits() as usize,
+                planar_left: r[3].to_bits() != 0,
             };
         }
     }
