@@ -20,6 +20,7 @@
 use super::{KdParams, Node};
 use beams::Aabb;
 use glam::DVec3;
+use std::mem::MaybeUninit;
 
 /// Subtrees above this depth are built in parallel (2^4 = 16 tasks at most)...
 const PAR_DEPTH: usize = 4;
@@ -1199,8 +1200,11 @@ pub(crate) fn clip_bounds(tri: &[DVec3; 3], bx: &Aabb) -> Aabb {
     }
     // Two polygon buffers used in turn (no copying of the polygon between planes); the six
     // planes in a fixed order, each a copy of `clip_plane` for its axis and side.
-    let mut bufs = [[DVec3::ZERO; CLIP_SLOTS]; 2];
-    bufs[0][..3].copy_from_slice(tri);
+    // (Not zeroed: 768 bytes per call. `clip_plane` reads only slots written before.)
+    let mut bufs = [[MaybeUninit::<DVec3>::uninit(); CLIP_SLOTS]; 2];
+    for (slot, v) in bufs[0].iter_mut().zip(tri) {
+        slot.write(*v);
+    }
     let mut n = 3;
     let mut cur = 0;
     macro_rules! plane {
@@ -1235,7 +1239,9 @@ pub(crate) fn clip_bounds(tri: &[DVec3; 3], bx: &Aabb) -> Aabb {
     plane!(2);
     let mut cb = Aabb::EMPTY;
     for p in &bufs[cur][..n] {
-        cb = cb.grow(*p);
+        // SAFETY: the last step wrote slots `0..n` of its output (or the triangle's three
+        // slots are written, no plane clipped).
+        cb = cb.grow(unsafe { p.assume_init() });
     }
     // Rounding of the interpolation may leave a coordinate a hair outside: clamp.
     Aabb::new(cb.min.max(bx.min), cb.max.min(bx.max))
@@ -1252,33 +1258,42 @@ const CLIP_SLOTS: usize = 16;
 /// branch (to the next slot, which only advances when the vertex is kept).
 #[inline(always)]
 fn clip_plane<const K: usize, const ABOVE: bool>(
-    poly: &mut [DVec3; CLIP_SLOTS],
+    poly: &mut [MaybeUninit<DVec3>; CLIP_SLOTS],
     n: usize,
-    out: &mut [DVec3; CLIP_SLOTS],
+    out: &mut [MaybeUninit<DVec3>; CLIP_SLOTS],
     plane: f64,
 ) -> usize {
     const MASK: usize = CLIP_SLOTS - 1;
+    // (At most 9 vertices: each plane adds at most one to a convex polygon. Were there more,
+    // the masked indices would wrap onto written slots: a wrong polygon, never a read of an
+    // unwritten slot.)
     debug_assert!(n + 2 <= CLIP_SLOTS);
     let inside = |p: &DVec3| if ABOVE { p[K] >= plane } else { p[K] <= plane };
+    // SAFETY (the reads): slots `0..n` of `poly` are written (the caller's invariant: the
+    // triangle, or the previous step's output; all of them if `n` wrapped), slot `n` just
+    // below; `i + 1 <= n`.
+    let at =
+        |poly: &[MaybeUninit<DVec3>; CLIP_SLOTS], i: usize| unsafe { poly[i & MASK].assume_init() };
     // Edge i runs from vertex i to vertex i + 1, the last one back to the first.
     poly[n & MASK] = poly[0];
     let mut m = 0;
-    let mut ib = inside(&poly[0]);
+    let mut ib = inside(&at(poly, 0));
     for i in 0..n {
-        let (a, b) = (poly[i & MASK], poly[(i + 1) & MASK]);
+        let (a, b) = (at(poly, i), at(poly, i + 1));
         let ia = ib;
         ib = inside(&b);
-        out[m & MASK] = a;
+        out[m & MASK].write(a);
         m += ia as usize;
         if ia != ib {
             // Edge crosses the plane: the crossing point, snapped onto the plane.
             let s = (plane - a[K]) / (b[K] - a[K]);
             let mut q = a + s * (b - a);
             q[K] = plane;
-            out[m & MASK] = q;
+            out[m & MASK].write(q);
             m += 1;
         }
     }
+    // Now slots `0..m` of `out` are written (each kept vertex and crossing point in order).
     m
 }
 
