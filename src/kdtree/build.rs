@@ -7,15 +7,20 @@
 //!
 //! Nodes with more than `BIN_MIN_TRIS` triangles choose their plane with a binned SAH (32 bins
 //! per axis over the clipped bounds) in linear time. Smaller nodes run the exact SAH sweep of
-//! Wald & Havran: per axis the split events (a start and an end per triangle, or one planar
-//! event for a triangle flat in that axis) sorted by position, and one sweep evaluating the
-//! cost at every candidate plane, with Havran's rule for triangles lying in the plane. Their
-//! triangles live in one arena of the subtree being built (a node's refs are a range of it,
-//! its children's ranges are pushed behind and popped when done), and each node sorts its few
-//! events afresh (the exact stage's nodes hold about 3 triangles) instead of keeping and
-//! merging sorted event lists through the levels: the same candidate planes, costs and
-//! choices, a smaller constant. Nodes of up to 4 triangles use a sorting network and a sweep
-//! without data-dependent branches.
+//! Wald & Havran: every face of a clipped bound is a candidate plane, the cost is evaluated
+//! at each with the counts of triangles below and above, with Havran's rule for triangles
+//! lying in the plane. Their triangles live in one arena of the subtree being built (a node's
+//! refs are a range of it, its children's ranges are pushed behind and popped when done).
+//!
+//! In the AVX2 build (the default x86-64-v3 one) a node of up to `COUNT_MAX` (32) triangles
+//! takes the *counted* sweep on every axis where none of its triangles is flat: no sorting,
+//! each candidate plane counts the starts below and the ends above it by comparing with all
+//! of them, four candidates per register, and the cheapest, lowest plane wins: the grouped
+//! sweep's counts, costs (the same operations, the same bits) and tie rule, without a
+//! data-dependent branch (one copy of the search per triangle count). Axes with flat
+//! triangles, larger nodes and other targets sort the node's events afresh and sweep them
+//! (a sorting network and a branch-free sweep for up to 4 triangles). Either way the same
+//! candidate planes, costs and choices as the event sweep of round 4 (unit-tested).
 
 use super::{KdParams, Node};
 use beams::Aabb;
@@ -654,6 +659,12 @@ fn find_split_exact(prm: &KdParams, bx: &Aabb, refs: &[TriRef], sc: &mut Scratch
     // Small nodes: one copy of the search per count (loops unrolled, no loop-exit
     // mispredicts), with the counted sweep.
     #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    if refs.len() == 1
+        && let Some(split) = counted::single(prm, bx, &refs[0])
+    {
+        return split;
+    }
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
     if (1..=COUNT_MAX).contains(&refs.len()) {
         return counted_dispatch!(refs.len(), prm, bx, refs, sc;
             1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32);
@@ -781,7 +792,8 @@ fn axis_step<const N: usize>(k: usize, g: &AxisInput, sc: &mut Scratch, best: &m
 /// position order, as the sweep's strict `<` keeps.
 #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
 mod counted {
-    use super::{KdParams, Split, SweepAxis};
+    use super::{KdParams, Split, SweepAxis, TriRef};
+    use beams::Aabb;
     use std::arch::x86_64::*;
 
     /// The cheapest plane `(cost, position)` of axis `g` inside the box (lowest position
@@ -901,6 +913,90 @@ mod counted {
                 axis: r[2].to_bits() as usize,
                 planar_left: r[3].to_bits() != 0,
             };
+        }
+    }
+
+    /// [`super::find_split_exact`] for a node of one triangle not flat in any axis (29 % of
+    /// the exact stage's nodes), the three axes in the lanes of one register: per axis the
+    /// start (counts 0 below, 1 above) and the end (1, 0) of its clipped bounds, the same cost
+    /// expression as [`axis_best`], the start on a tie (the lower plane), then the cheapest
+    /// axis, the first among equals. `None` if the triangle is flat in an axis (the general
+    /// search then runs).
+    #[inline(always)]
+    pub(super) fn single(prm: &KdParams, bx: &Aabb, r: &TriRef) -> Option<Option<Split>> {
+        let (a, b) = (r.cb.min.to_array(), r.cb.max.to_array());
+        if (a[0] == b[0]) | (a[1] == b[1]) | (a[2] == b[2]) {
+            return None;
+        }
+        let sa = bx.surface_area();
+        if !(sa > 0.0 && sa.is_finite()) {
+            return Some(None);
+        }
+        let (lo, hi, e) = (bx.min.to_array(), bx.max.to_array(), bx.extent().to_array());
+        // SAFETY: the build enables AVX2 (the module's `cfg`); the store writes the array.
+        unsafe {
+            let zero = _mm256_setzero_pd();
+            let one = _mm256_set1_pd(1.0);
+            let inf = _mm256_set1_pd(f64::INFINITY);
+            let lo = _mm256_setr_pd(lo[0], lo[1], lo[2], 0.0);
+            // Lane 3 (no axis): no plane is inside.
+            let hi = _mm256_setr_pd(hi[0], hi[1], hi[2], f64::NEG_INFINITY);
+            // Per axis k the extents of the two other axes, `(k + 1) % 3` and `(k + 2) % 3`.
+            let e1 = _mm256_setr_pd(e[1], e[2], e[0], 0.0);
+            let e2 = _mm256_setr_pd(e[2], e[0], e[1], 0.0);
+            let two = _mm256_set1_pd(2.0);
+            let cap = _mm256_mul_pd(_mm256_mul_pd(two, e1), e2);
+            let perim = _mm256_mul_pd(two, _mm256_add_pd(e1, e2));
+            let inv_sa = _mm256_set1_pd(1.0 / sa);
+            let tc = _mm256_set1_pd(prm.traversal_cost);
+            let ic = _mm256_set1_pd(prm.intersection_cost);
+            let cost = |p: __m256d, nl: __m256d, nr: __m256d| {
+                let pl = _mm256_mul_pd(
+                    _mm256_add_pd(cap, _mm256_mul_pd(perim, _mm256_sub_pd(p, lo))),
+                    inv_sa,
+                );
+                let pr = _mm256_mul_pd(
+                    _mm256_add_pd(cap, _mm256_mul_pd(perim, _mm256_sub_pd(hi, p))),
+                    inv_sa,
+                );
+                let mut c = _mm256_add_pd(
+                    tc,
+                    _mm256_mul_pd(
+                        ic,
+                        _mm256_add_pd(_mm256_mul_pd(pl, nl), _mm256_mul_pd(pr, nr)),
+                    ),
+                );
+                if prm.empty_bonus != 1.0 {
+                    // One side is always empty, of nonzero volume for a plane inside.
+                    c = _mm256_mul_pd(_mm256_set1_pd(prm.empty_bonus), c);
+                }
+                let inside = _mm256_and_pd(
+                    _mm256_cmp_pd::<_CMP_LT_OQ>(lo, p),
+                    _mm256_cmp_pd::<_CMP_LT_OQ>(p, hi),
+                );
+                _mm256_blendv_pd(inf, c, inside)
+            };
+            // (`+ 0.0`: -0.0 becomes +0.0, as in the sweeps.)
+            let ps = _mm256_add_pd(_mm256_setr_pd(a[0], a[1], a[2], 0.0), zero);
+            let pe = _mm256_add_pd(_mm256_setr_pd(b[0], b[1], b[2], 0.0), zero);
+            let (cs, ce) = (cost(ps, zero, one), cost(pe, one, zero));
+            let take_end = _mm256_cmp_pd::<_CMP_LT_OQ>(ce, cs);
+            let c = _mm256_blendv_pd(cs, ce, take_end);
+            let p = _mm256_blendv_pd(ps, pe, take_end);
+            let m = hmin(c);
+            let cost = _mm256_cvtsd_f64(m);
+            if cost == f64::INFINITY {
+                return Some(None);
+            }
+            let k = (_mm256_movemask_pd(_mm256_cmp_pd::<_CMP_EQ_OQ>(c, m)) as u32).trailing_zeros();
+            let mut pos = [0.0; 4];
+            _mm256_storeu_pd(pos.as_mut_ptr(), p);
+            Some(Some(Split {
+                axis: k as usize,
+                pos: pos[k as usize & 3],
+                planar_left: true,
+                cost,
+            }))
         }
     }
 
