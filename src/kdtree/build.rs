@@ -304,35 +304,41 @@ impl<'a> Builder<'a> {
         let mut lrefs = self.take_refs();
         lrefs.reserve(n);
         let lp = lrefs.as_mut_ptr();
+        let rp = refs.as_mut_ptr();
         let (mut nl, mut w) = (0, 0);
         for i in 0..n {
-            let r = refs[i];
-            let (a, b) = (r.cb.min[k], r.cb.max[k]);
+            // SAFETY: `i < n = refs.len()`; the right list is compacted in place, `w <= i`.
+            let r = unsafe { rp.add(i).read() };
+            // (Indexing the arrays: `DVec3`'s `Index` is a `match` on the axis.)
+            let (mn, mx): (&[f64; 3], &[f64; 3]) = (r.cb.min.as_ref(), r.cb.max.as_ref());
+            let (a, b) = (mn[k], mx[k]);
             // Straddling: `a < p < b`, as one test (`x - y > 0` is `x > y` for finite
             // values), so that the compiler emits one rarely taken branch, not a branch on
             // `a < p`.
             if (b - p).min(p - a) > 0.0 {
                 let tri = &self.tris[r.tri as usize];
-                // SAFETY: `nl <= i < n`, inside the reserved capacity.
+                // SAFETY: `nl <= i < n`, inside the reserved capacity; `w <= i`.
                 unsafe {
                     lp.add(nl).write(TriRef {
                         tri: r.tri,
                         cb: clip_bounds(tri, &lb),
-                    })
-                };
+                    });
+                    rp.add(w).write(TriRef {
+                        tri: r.tri,
+                        cb: clip_bounds(tri, &rb),
+                    });
+                }
                 nl += 1;
-                refs[w] = TriRef {
-                    tri: r.tri,
-                    cb: clip_bounds(tri, &rb),
-                };
                 w += 1;
                 continue;
             }
             // One side (a triangle lying in the plane: below): the ref written to both lists,
             // only that side's length advances.
             // SAFETY: as above.
-            unsafe { lp.add(nl).write(r) };
-            refs[w] = r;
+            unsafe {
+                lp.add(nl).write(r);
+                rp.add(w).write(r);
+            }
             let below = b <= p;
             nl += below as usize;
             w += !below as usize;
