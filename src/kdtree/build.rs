@@ -69,10 +69,12 @@ struct Builder<'a> {
     max_depth: usize,
     nodes: Vec<Node>,
     prims: Vec<u32>,
-    /// Refs of the exact stage: the nodes on the current path and their children's ranges.
+    /// Refs of the exact stage: the nodes on the current path and their children's ranges,
+    /// below `arena_top`. Every slot is initialised (the slots above `arena_top`, and the
+    /// unused ones of a left child's range, hold stale refs or [`NO_REF`]).
     arena: Vec<TriRef>,
-    /// Per-split scratch: the right child's refs before they are appended to the arena.
-    right: Vec<TriRef>,
+    /// The used part of `arena`.
+    arena_top: usize,
     /// Split-search scratch.
     scratch: Scratch,
     /// Ref lists of the binned stage's finished nodes, kept for reuse (fewer fresh pages).
@@ -143,6 +145,12 @@ struct TriRef {
     cb: Aabb,
 }
 
+/// Fills the exact stage's arena above its used part.
+const NO_REF: TriRef = TriRef {
+    tri: 0,
+    cb: Aabb::EMPTY,
+};
+
 /// Bins per axis of the binned SAH (upper levels): 32 candidate planes per axis cost within a
 /// few per cent of the exact sweep on SAH-built trees (Wald 2007, Shevtsov et al. 2007).
 const BINS: usize = 32;
@@ -190,7 +198,7 @@ impl<'a> Builder<'a> {
             nodes: Vec::new(),
             prims: Vec::new(),
             arena: Vec::new(),
-            right: Vec::new(),
+            arena_top: 0,
             scratch: Scratch::default(),
             ref_pool: Vec::new(),
             par_min_tris: PAR_MIN_TRIS,
@@ -198,10 +206,11 @@ impl<'a> Builder<'a> {
     }
 
     /// Exact stage: the node whose refs are `self.arena[start..start + n]`. Children's refs
-    /// are pushed behind `self.arena`'s current end; on return the arena has its entry length.
+    /// are placed above `self.arena_top`; on return it has its entry value.
     fn recurse_exact(&mut self, bx: Aabb, start: usize, n: usize, depth: usize) -> u32 {
         let id = self.nodes.len() as u32;
-        let entry_len = self.arena.len();
+        let entry = self.arena_top;
+        debug_assert!(start + n <= entry);
         let split = if depth >= self.max_depth || n == 0 {
             None
         } else {
@@ -219,44 +228,65 @@ impl<'a> Builder<'a> {
         // Placeholder; the above child index is patched after the below subtree is built.
         self.nodes.push(Node::inner(s.axis, s.pos, 0));
         let (lb, rb) = bx.split(s.axis, s.pos);
-        // Step 1: distribute; the left refs go behind the arena's end, the right ones to
-        // scratch and then behind the left ones. Straddlers are clipped to each child.
+        // Step 1: distribute; the left refs go to `[entry, entry + n)`, the right ones to
+        // `[entry + n, entry + 2n)` (each child gets at most `n`; no copy of either list).
+        // Straddlers are clipped to each child.
         let k = s.axis;
-        let mut right = std::mem::take(&mut self.right);
-        right.clear();
+        let rs = entry + n;
+        if self.arena.len() < rs + n {
+            self.arena.resize(rs + n, NO_REF);
+        }
+        let ap = self.arena.as_mut_ptr();
+        let (mut nl, mut nr) = (0, 0);
         for i in start..start + n {
-            let r = self.arena[i];
+            // SAFETY: `i < start + n <= entry`, and the writes go to `entry + nl` and
+            // `rs + nr` with `nl, nr <= i - start < n`: all below `rs + n <= arena.len()`,
+            // and the read slots are below the written ones.
+            let r = unsafe { ap.add(i).read() };
             // (Indexing the arrays: `DVec3`'s `Index` is a `match` on the axis.)
             let (mn, mx): (&[f64; 3], &[f64; 3]) = (r.cb.min.as_ref(), r.cb.max.as_ref());
             match sides(mn[k], mx[k], &s) {
-                (true, false) => self.arena.push(r),
-                (false, true) => right.push(r),
+                (true, false) => {
+                    unsafe { ap.add(entry + nl).write(r) };
+                    nl += 1;
+                }
+                (false, true) => {
+                    unsafe { ap.add(rs + nr).write(r) };
+                    nr += 1;
+                }
                 _ => {
                     let tri = &self.tris[r.tri as usize];
-                    self.arena.push(TriRef {
-                        tri: r.tri,
-                        cb: clip_bounds(tri, &lb),
-                    });
-                    right.push(TriRef {
-                        tri: r.tri,
-                        cb: clip_bounds(tri, &rb),
-                    });
+                    let (lr, rr) = (
+                        TriRef {
+                            tri: r.tri,
+                            cb: clip_bounds(tri, &lb),
+                        },
+                        TriRef {
+                            tri: r.tri,
+                            cb: clip_bounds(tri, &rb),
+                        },
+                    );
+                    unsafe {
+                        ap.add(entry + nl).write(lr);
+                        ap.add(rs + nr).write(rr);
+                    }
+                    nl += 1;
+                    nr += 1;
                 }
             }
         }
-        let nl = self.arena.len() - entry_len;
-        let nr = right.len();
-        self.arena.extend_from_slice(&right);
-        self.right = right;
+        self.arena_top = rs + nr;
         // Step 2: the children, below first.
-        let (ls, rs) = (entry_len, entry_len + nl);
+        let ls = entry;
         let above = if depth < PAR_DEPTH && nl + nr >= self.par_min_tris {
             // Upper levels: build both subtrees in parallel into their own arrays, then
             // append them in a fixed order (the result does not depend on the thread count).
             let mut lbuild = self.child();
             let mut rbuild = self.child();
-            lbuild.arena.extend_from_slice(&self.arena[ls..rs]);
+            lbuild.arena.extend_from_slice(&self.arena[ls..ls + nl]);
+            lbuild.arena_top = nl;
             rbuild.arena.extend_from_slice(&self.arena[rs..rs + nr]);
+            rbuild.arena_top = nr;
             rayon::join(
                 || lbuild.recurse_exact(lb, 0, nl, depth + 1),
                 || rbuild.recurse_exact(rb, 0, nr, depth + 1),
@@ -270,7 +300,7 @@ impl<'a> Builder<'a> {
             debug_assert_eq!(below, id + 1);
             self.recurse_exact(rb, rs, nr, depth + 1)
         };
-        self.arena.truncate(entry_len);
+        self.arena_top = entry;
         self.nodes[id as usize] = Node::inner(s.axis, s.pos, above);
         id
     }
@@ -287,11 +317,15 @@ impl<'a> Builder<'a> {
         };
         let Some(s) = split.filter(|s| s.cost < self.params.intersection_cost * n as f64) else {
             // Step 1: the exact stage takes over, its refs at the start of the (empty) arena.
-            debug_assert!(self.arena.is_empty());
-            self.arena.extend_from_slice(&refs);
+            debug_assert_eq!(self.arena_top, 0);
+            if self.arena.len() < n {
+                self.arena.resize(n, NO_REF);
+            }
+            self.arena[..n].copy_from_slice(&refs);
+            self.arena_top = n;
             self.put_refs(refs);
             let id = self.recurse_exact(bx, 0, n, depth);
-            self.arena.clear();
+            self.arena_top = 0;
             return id;
         };
         let id = self.nodes.len() as u32;
