@@ -7,19 +7,25 @@
 //!
 //! Nodes with more than `BIN_MIN_TRIS` triangles choose their plane with a binned SAH (32 bins
 //! per axis over the clipped bounds) in linear time. Smaller nodes run the exact SAH sweep of
-//! Wald & Havran: per axis the split events (a start and an end per triangle, or one planar
-//! event for a triangle flat in that axis) sorted by position, and one sweep evaluating the
-//! cost at every candidate plane, with Havran's rule for triangles lying in the plane. Their
-//! triangles live in one arena of the subtree being built (a node's refs are a range of it,
-//! its children's ranges are pushed behind and popped when done), and each node sorts its few
-//! events afresh (the exact stage's nodes hold about 3 triangles) instead of keeping and
-//! merging sorted event lists through the levels: the same candidate planes, costs and
-//! choices, a smaller constant. Nodes of up to 4 triangles use a sorting network and a sweep
-//! without data-dependent branches.
+//! Wald & Havran: every face of a clipped bound is a candidate plane, the cost is evaluated
+//! at each with the counts of triangles below and above, with Havran's rule for triangles
+//! lying in the plane. Their triangles live in one arena of the subtree being built (a node's
+//! refs are a range of it, its children's ranges are pushed behind and popped when done).
+//!
+//! In the AVX2 build (the default x86-64-v3 one) a node of up to `COUNT_MAX` (32) triangles
+//! takes the *counted* sweep on every axis where none of its triangles is flat: no sorting,
+//! each candidate plane counts the starts below and the ends above it by comparing with all
+//! of them, four candidates per register, and the cheapest, lowest plane wins: the grouped
+//! sweep's counts, costs (the same operations, the same bits) and tie rule, without a
+//! data-dependent branch (one copy of the search per triangle count). Axes with flat
+//! triangles, larger nodes and other targets sort the node's events afresh and sweep them
+//! (a sorting network and a branch-free sweep for up to 4 triangles). Either way the same
+//! candidate planes, costs and choices as the event sweep of round 4 (unit-tested).
 
 use super::{KdParams, Node};
 use beams::Aabb;
 use glam::DVec3;
+use std::mem::MaybeUninit;
 
 /// Subtrees above this depth are built in parallel (2^4 = 16 tasks at most)...
 const PAR_DEPTH: usize = 4;
@@ -63,12 +69,14 @@ struct Builder<'a> {
     max_depth: usize,
     nodes: Vec<Node>,
     prims: Vec<u32>,
-    /// Refs of the exact stage: the nodes on the current path and their children's ranges.
+    /// Refs of the exact stage: the nodes on the current path and their children's ranges,
+    /// below `arena_top`. Every slot is initialised (the slots above `arena_top`, and the
+    /// unused ones of a left child's range, hold stale refs or [`NO_REF`]).
     arena: Vec<TriRef>,
-    /// Per-split scratch: the right child's refs before they are appended to the arena.
-    right: Vec<TriRef>,
-    /// Per-axis sweep scratch: sorted positions of starts, ends and planar triangles.
-    keys: [Vec<f64>; 3],
+    /// The used part of `arena`.
+    arena_top: usize,
+    /// Split-search scratch.
+    scratch: Scratch,
     /// Ref lists of the binned stage's finished nodes, kept for reuse (fewer fresh pages).
     ref_pool: Vec<Vec<TriRef>>,
     /// Nodes above [`PAR_DEPTH`] with at least this many triangles build their children in
@@ -88,7 +96,15 @@ pub(crate) fn depth_limit(n: usize, params: &KdParams) -> usize {
 /// Builds over `tris` (already resolved to corner positions) inside `bounds`; triangles with
 /// non-finite corners are left out.
 pub(crate) fn build(tris: &[[DVec3; 3]], bounds: Aabb, params: &KdParams) -> Built {
-    build_par(tris, bounds, params, PAR_MIN_TRIS)
+    // On one thread the parallel tasks would only add work (each task's nodes built in its
+    // own arrays and copied into its parent's, one copy per parallel level): the plain
+    // recursion builds the same arrays.
+    let par_min_tris = if rayon::current_num_threads() > 1 {
+        PAR_MIN_TRIS
+    } else {
+        usize::MAX
+    };
+    build_par(tris, bounds, params, par_min_tris)
 }
 
 /// [`build`] with the parallel threshold as a parameter.
@@ -128,6 +144,12 @@ struct TriRef {
     tri: u32,
     cb: Aabb,
 }
+
+/// Fills the exact stage's arena above its used part.
+const NO_REF: TriRef = TriRef {
+    tri: 0,
+    cb: Aabb::EMPTY,
+};
 
 /// Bins per axis of the binned SAH (upper levels): 32 candidate planes per axis cost within a
 /// few per cent of the exact sweep on SAH-built trees (Wald 2007, Shevtsov et al. 2007).
@@ -176,18 +198,19 @@ impl<'a> Builder<'a> {
             nodes: Vec::new(),
             prims: Vec::new(),
             arena: Vec::new(),
-            right: Vec::new(),
-            keys: Default::default(),
+            arena_top: 0,
+            scratch: Scratch::default(),
             ref_pool: Vec::new(),
             par_min_tris: PAR_MIN_TRIS,
         }
     }
 
     /// Exact stage: the node whose refs are `self.arena[start..start + n]`. Children's refs
-    /// are pushed behind `self.arena`'s current end; on return the arena has its entry length.
+    /// are placed above `self.arena_top`; on return it has its entry value.
     fn recurse_exact(&mut self, bx: Aabb, start: usize, n: usize, depth: usize) -> u32 {
         let id = self.nodes.len() as u32;
-        let entry_len = self.arena.len();
+        let entry = self.arena_top;
+        debug_assert!(start + n <= entry);
         let split = if depth >= self.max_depth || n == 0 {
             None
         } else {
@@ -195,7 +218,7 @@ impl<'a> Builder<'a> {
                 self.params,
                 &bx,
                 &self.arena[start..start + n],
-                &mut self.keys,
+                &mut self.scratch,
             )
         };
         let Some(s) = split.filter(|s| s.cost < self.params.intersection_cost * n as f64) else {
@@ -205,42 +228,65 @@ impl<'a> Builder<'a> {
         // Placeholder; the above child index is patched after the below subtree is built.
         self.nodes.push(Node::inner(s.axis, s.pos, 0));
         let (lb, rb) = bx.split(s.axis, s.pos);
-        // Step 1: distribute; the left refs go behind the arena's end, the right ones to
-        // scratch and then behind the left ones. Straddlers are clipped to each child.
+        // Step 1: distribute; the left refs go to `[entry, entry + n)`, the right ones to
+        // `[entry + n, entry + 2n)` (each child gets at most `n`; no copy of either list).
+        // Straddlers are clipped to each child.
         let k = s.axis;
-        let mut right = std::mem::take(&mut self.right);
-        right.clear();
+        let rs = entry + n;
+        if self.arena.len() < rs + n {
+            self.arena.resize(rs + n, NO_REF);
+        }
+        let ap = self.arena.as_mut_ptr();
+        let (mut nl, mut nr) = (0, 0);
         for i in start..start + n {
-            let r = self.arena[i];
-            match sides(r.cb.min[k], r.cb.max[k], &s) {
-                (true, false) => self.arena.push(r),
-                (false, true) => right.push(r),
+            // SAFETY: `i < start + n <= entry`, and the writes go to `entry + nl` and
+            // `rs + nr` with `nl, nr <= i - start < n`: all below `rs + n <= arena.len()`,
+            // and the read slots are below the written ones.
+            let r = unsafe { ap.add(i).read() };
+            // (Indexing the arrays: `DVec3`'s `Index` is a `match` on the axis.)
+            let (mn, mx): (&[f64; 3], &[f64; 3]) = (r.cb.min.as_ref(), r.cb.max.as_ref());
+            match sides(mn[k], mx[k], &s) {
+                (true, false) => {
+                    unsafe { ap.add(entry + nl).write(r) };
+                    nl += 1;
+                }
+                (false, true) => {
+                    unsafe { ap.add(rs + nr).write(r) };
+                    nr += 1;
+                }
                 _ => {
                     let tri = &self.tris[r.tri as usize];
-                    self.arena.push(TriRef {
-                        tri: r.tri,
-                        cb: clip_bounds(tri, &lb),
-                    });
-                    right.push(TriRef {
-                        tri: r.tri,
-                        cb: clip_bounds(tri, &rb),
-                    });
+                    let (lr, rr) = (
+                        TriRef {
+                            tri: r.tri,
+                            cb: clip_bounds(tri, &lb),
+                        },
+                        TriRef {
+                            tri: r.tri,
+                            cb: clip_bounds(tri, &rb),
+                        },
+                    );
+                    unsafe {
+                        ap.add(entry + nl).write(lr);
+                        ap.add(rs + nr).write(rr);
+                    }
+                    nl += 1;
+                    nr += 1;
                 }
             }
         }
-        let nl = self.arena.len() - entry_len;
-        let nr = right.len();
-        self.arena.extend_from_slice(&right);
-        self.right = right;
+        self.arena_top = rs + nr;
         // Step 2: the children, below first.
-        let (ls, rs) = (entry_len, entry_len + nl);
+        let ls = entry;
         let above = if depth < PAR_DEPTH && nl + nr >= self.par_min_tris {
             // Upper levels: build both subtrees in parallel into their own arrays, then
             // append them in a fixed order (the result does not depend on the thread count).
             let mut lbuild = self.child();
             let mut rbuild = self.child();
-            lbuild.arena.extend_from_slice(&self.arena[ls..rs]);
+            lbuild.arena.extend_from_slice(&self.arena[ls..ls + nl]);
+            lbuild.arena_top = nl;
             rbuild.arena.extend_from_slice(&self.arena[rs..rs + nr]);
+            rbuild.arena_top = nr;
             rayon::join(
                 || lbuild.recurse_exact(lb, 0, nl, depth + 1),
                 || rbuild.recurse_exact(rb, 0, nr, depth + 1),
@@ -254,7 +300,7 @@ impl<'a> Builder<'a> {
             debug_assert_eq!(below, id + 1);
             self.recurse_exact(rb, rs, nr, depth + 1)
         };
-        self.arena.truncate(entry_len);
+        self.arena_top = entry;
         self.nodes[id as usize] = Node::inner(s.axis, s.pos, above);
         id
     }
@@ -271,11 +317,15 @@ impl<'a> Builder<'a> {
         };
         let Some(s) = split.filter(|s| s.cost < self.params.intersection_cost * n as f64) else {
             // Step 1: the exact stage takes over, its refs at the start of the (empty) arena.
-            debug_assert!(self.arena.is_empty());
-            self.arena.extend_from_slice(&refs);
+            debug_assert_eq!(self.arena_top, 0);
+            if self.arena.len() < n {
+                self.arena.resize(n, NO_REF);
+            }
+            self.arena[..n].copy_from_slice(&refs);
+            self.arena_top = n;
             self.put_refs(refs);
             let id = self.recurse_exact(bx, 0, n, depth);
-            self.arena.clear();
+            self.arena_top = 0;
             return id;
         };
         let id = self.nodes.len() as u32;
@@ -286,28 +336,49 @@ impl<'a> Builder<'a> {
         // gives at most one right ref, so the write index never passes the read index).
         let (k, p) = (s.axis, s.pos);
         let mut lrefs = self.take_refs();
-        lrefs.reserve(n / 2 + n / 8);
-        let mut w = 0;
+        lrefs.reserve(n);
+        let lp = lrefs.as_mut_ptr();
+        let rp = refs.as_mut_ptr();
+        let (mut nl, mut w) = (0, 0);
         for i in 0..n {
-            let r = refs[i];
-            if r.cb.max[k] <= p {
-                lrefs.push(r); // includes a triangle lying in the plane: below
-            } else if r.cb.min[k] >= p {
-                refs[w] = r;
-                w += 1;
-            } else {
+            // SAFETY: `i < n = refs.len()`; the right list is compacted in place, `w <= i`.
+            let r = unsafe { rp.add(i).read() };
+            // (Indexing the arrays: `DVec3`'s `Index` is a `match` on the axis.)
+            let (mn, mx): (&[f64; 3], &[f64; 3]) = (r.cb.min.as_ref(), r.cb.max.as_ref());
+            let (a, b) = (mn[k], mx[k]);
+            // Straddling: `a < p < b`, as one test (`x - y > 0` is `x > y` for finite
+            // values), so that the compiler emits one rarely taken branch, not a branch on
+            // `a < p`.
+            if (b - p).min(p - a) > 0.0 {
                 let tri = &self.tris[r.tri as usize];
-                lrefs.push(TriRef {
-                    tri: r.tri,
-                    cb: clip_bounds(tri, &lb),
-                });
-                refs[w] = TriRef {
-                    tri: r.tri,
-                    cb: clip_bounds(tri, &rb),
-                };
+                // SAFETY: `nl <= i < n`, inside the reserved capacity; `w <= i`.
+                unsafe {
+                    lp.add(nl).write(TriRef {
+                        tri: r.tri,
+                        cb: clip_bounds(tri, &lb),
+                    });
+                    rp.add(w).write(TriRef {
+                        tri: r.tri,
+                        cb: clip_bounds(tri, &rb),
+                    });
+                }
+                nl += 1;
                 w += 1;
+                continue;
             }
+            // One side (a triangle lying in the plane: below): the ref written to both lists,
+            // only that side's length advances.
+            // SAFETY: as above.
+            unsafe {
+                lp.add(nl).write(r);
+                rp.add(w).write(r);
+            }
+            let below = b <= p;
+            nl += below as usize;
+            w += !below as usize;
         }
+        // SAFETY: the first `nl` reserved slots are written.
+        unsafe { lrefs.set_len(nl) };
         refs.truncate(w);
         let rrefs = refs;
         let above = if depth < PAR_DEPTH && n >= self.par_min_tris {
@@ -353,21 +424,12 @@ impl<'a> Builder<'a> {
                 0.0
             }
         });
-        // Clamped in floating point first (a NaN becomes 0), so the conversion is the plain
-        // truncation; same bins as `((x - lo) * scale) as usize).min(BINS - 1)`.
-        let bin = |x: f64, k: usize| {
-            let b = ((x - lo[k]) * scale[k]).max(0.0).min((BINS - 1) as f64);
-            // SAFETY: `b` is finite and in [0, BINS - 1].
-            unsafe { b.to_int_unchecked::<u32>() as usize }
-        };
         let mut starts = [[0u32; BINS]; 3];
         let mut ends = [[0u32; BINS]; 3];
-        for r in refs {
-            for k in 0..3 {
-                starts[k][bin(r.cb.min[k], k)] += 1;
-                ends[k][bin(r.cb.max[k], k)] += 1;
-            }
-        }
+        #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+        bin_refs_avx2(refs, lo, scale, &mut starts, &mut ends);
+        #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
+        bin_refs(refs, lo, scale, &mut starts, &mut ends);
         for k in 0..3 {
             if !ok(k) {
                 continue;
@@ -432,8 +494,7 @@ impl<'a> Builder<'a> {
     fn append(&mut self, sub: Builder<'a>) {
         let node_base = self.nodes.len() as u32;
         let prim_base = self.prims.len() as u32;
-        self.nodes
-            .extend(sub.nodes.iter().map(|n| n.shifted(node_base, prim_base)));
+        shift_nodes(&mut self.nodes, &sub.nodes, node_base, prim_base);
         self.prims.extend_from_slice(&sub.prims);
     }
 
@@ -447,72 +508,547 @@ impl<'a> Builder<'a> {
     }
 }
 
+/// Appends `src` shifted by `node_base` / `prim_base` ([`Node::shifted`]) to `dst`, without a
+/// branch on the node kind (leaves and inner nodes alternate in no predictable order, and the
+/// compiler turns a select here into a branch): with AVX2 two nodes per register, the base
+/// chosen by a blend on the kind bits; else `Node::shifted`.
+fn shift_nodes(dst: &mut Vec<Node>, src: &[Node], node_base: u32, prim_base: u32) {
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    {
+        use std::arch::x86_64::*;
+        // `Node` is `repr(C)`: `split: f64` (32-bit lanes 0, 1), `bits: u32` (lane 2),
+        // `count: u32` (lane 3); 16 bytes.
+        const _: () = {
+            assert!(size_of::<Node>() == 16);
+            assert!(std::mem::offset_of!(Node, bits) == 8);
+        };
+        dst.reserve(src.len());
+        let old = dst.len();
+        let pairs = src.len() / 2;
+        // SAFETY: the build enables AVX2 (the `cfg`); pair `i` reads `src[2i..2i + 2]` and
+        // writes the reserved `dst[old + 2i..old + 2i + 2]` (unaligned accesses).
+        unsafe {
+            let kind = _mm256_setr_epi32(0, 0, 3, 0, 0, 0, 3, 0);
+            // The kind bits of a leaf, in the `bits` lanes only (other lanes: never equal).
+            let leaf = _mm256_setr_epi32(-1, -1, 3, -1, -1, -1, 3, -1);
+            let (nb, pb) = ((node_base << 2) as i32, (prim_base << 2) as i32);
+            let inner_add = _mm256_setr_epi32(0, 0, nb, 0, 0, 0, nb, 0);
+            let leaf_add = _mm256_setr_epi32(0, 0, pb, 0, 0, 0, pb, 0);
+            let (s, d) = (src.as_ptr(), dst.as_mut_ptr().add(old));
+            for i in 0..pairs {
+                let v = _mm256_loadu_si256(s.add(2 * i).cast());
+                let is_leaf = _mm256_cmpeq_epi32(_mm256_and_si256(v, kind), leaf);
+                let add = _mm256_blendv_epi8(inner_add, leaf_add, is_leaf);
+                _mm256_storeu_si256(d.add(2 * i).cast(), _mm256_add_epi32(v, add));
+            }
+            dst.set_len(old + 2 * pairs);
+        }
+        dst.extend(
+            src[2 * pairs..]
+                .iter()
+                .map(|n| n.shifted(node_base, prim_base)),
+        );
+    }
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
+    dst.extend(src.iter().map(|n| n.shifted(node_base, prim_base)));
+}
+
+/// Counts the refs' clipped starts and ends per axis `k` in [`BINS`] bins from `lo[k]`,
+/// `scale[k]` bins per unit (0 for an axis not swept). (The AVX2 build runs
+/// [`bin_refs_avx2`]; this is its reference in the tests.)
+#[cfg_attr(all(target_arch = "x86_64", target_feature = "avx2"), allow(dead_code))]
+fn bin_refs(
+    refs: &[TriRef],
+    lo: [f64; 3],
+    scale: [f64; 3],
+    starts: &mut [[u32; BINS]; 3],
+    ends: &mut [[u32; BINS]; 3],
+) {
+    // Clamped in floating point first (a NaN becomes 0), so the conversion is the plain
+    // truncation; same bins as `((x - lo) * scale) as usize).min(BINS - 1)`.
+    let bin = |x: f64, k: usize| {
+        let b = ((x - lo[k]) * scale[k]).max(0.0).min((BINS - 1) as f64);
+        // SAFETY: `b` is finite and in [0, BINS - 1].
+        unsafe { b.to_int_unchecked::<u32>() as usize }
+    };
+    for r in refs {
+        for k in 0..3 {
+            starts[k][bin(r.cb.min[k], k)] += 1;
+            ends[k][bin(r.cb.max[k], k)] += 1;
+        }
+    }
+}
+
+/// The clipped bounds' six coordinates are contiguous in a [`TriRef`]: `min` then `max`, each
+/// three `f64` (checked at compile time), so [`bin_refs_avx2`] loads them as two overlapping
+/// vectors.
+#[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+const _: () = {
+    use std::mem::offset_of;
+    assert!(offset_of!(Aabb, max) == offset_of!(Aabb, min) + 24);
+    assert!(offset_of!(DVec3, y) == 8 && offset_of!(DVec3, z) == 16);
+};
+
+/// [`bin_refs`] with AVX2, the same bins (the same IEEE
+/// operations: `((x - lo) * scale)` clamped by `max(0)` (a NaN becomes 0, as `f64::max`
+/// gives) and `min(BINS - 1)`, then truncated): the coordinates `(min.x, min.y, min.z,
+/// max.x)` and `(min.z, max.x, max.y, max.z)` of a ref in two registers.
+#[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+fn bin_refs_avx2(
+    refs: &[TriRef],
+    lo: [f64; 3],
+    scale: [f64; 3],
+    starts: &mut [[u32; BINS]; 3],
+    ends: &mut [[u32; BINS]; 3],
+) {
+    use std::arch::x86_64::*;
+    // SAFETY: the build enables AVX2 (the `cfg`); each ref's two loads read its six bound
+    // coordinates (contiguous: the layout assertion above); bin indices are in [0, BINS).
+    unsafe {
+        let lo_a = _mm256_setr_pd(lo[0], lo[1], lo[2], lo[0]);
+        let lo_b = _mm256_setr_pd(lo[2], lo[0], lo[1], lo[2]);
+        let sc_a = _mm256_setr_pd(scale[0], scale[1], scale[2], scale[0]);
+        let sc_b = _mm256_setr_pd(scale[2], scale[0], scale[1], scale[2]);
+        let zero = _mm256_setzero_pd();
+        let top = _mm256_set1_pd((BINS - 1) as f64);
+        let bins = |v: __m256d, lo: __m256d, sc: __m256d| {
+            let x = _mm256_mul_pd(_mm256_sub_pd(v, lo), sc);
+            // `max_pd(x, 0)` returns its second operand, 0, when `x` is NaN.
+            _mm256_cvttpd_epi32(_mm256_min_pd(_mm256_max_pd(x, zero), top))
+        };
+        for r in refs {
+            let c = std::ptr::from_ref(&r.cb.min).cast::<f64>();
+            let a = bins(_mm256_loadu_pd(c), lo_a, sc_a);
+            let b = bins(_mm256_loadu_pd(c.add(2)), lo_b, sc_b);
+            let at = |v: __m128i, i: usize| match i {
+                0 => _mm_extract_epi32::<0>(v) as usize,
+                1 => _mm_extract_epi32::<1>(v) as usize,
+                2 => _mm_extract_epi32::<2>(v) as usize,
+                _ => _mm_extract_epi32::<3>(v) as usize,
+            };
+            *starts[0].get_unchecked_mut(at(a, 0)) += 1;
+            *starts[1].get_unchecked_mut(at(a, 1)) += 1;
+            *starts[2].get_unchecked_mut(at(a, 2)) += 1;
+            *ends[0].get_unchecked_mut(at(b, 1)) += 1;
+            *ends[1].get_unchecked_mut(at(b, 2)) += 1;
+            *ends[2].get_unchecked_mut(at(b, 3)) += 1;
+        }
+    }
+}
+
+/// Scratch of the exact split search.
+struct Scratch {
+    /// Per-axis sweep scratch: sorted positions of starts, ends and planar triangles.
+    keys: [Vec<f64>; 3],
+    /// The counted sweep's candidate planes, per axis (see [`fill_candidates`]).
+    cand: [f64; 3 * 2 * COUNT_MAX],
+}
+
+impl Default for Scratch {
+    fn default() -> Scratch {
+        Scratch {
+            keys: Default::default(),
+            cand: [0.0; 3 * 2 * COUNT_MAX],
+        }
+    }
+}
+
+/// Nodes of up to this many refs take the counted sweep ([`counted::axis_best`]) on the
+/// axes where none of their refs is flat, when the build targets AVX2.
+const COUNT_MAX: usize = 32;
+
+/// `split_search::<n>` for a runtime `n` among the listed counts.
+#[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+macro_rules! counted_dispatch {
+    ($n:expr, $prm:expr, $bx:expr, $refs:expr, $sc:expr; $($k:literal)+) => {
+        match $n {
+            $($k => split_search::<$k>($prm, $bx, $refs, $sc),)+
+            _ => unreachable!("counted sweep of more than COUNT_MAX refs"),
+        }
+    };
+}
+
+/// Writes the candidate planes of the counted sweep for the `N` refs: per axis `k` a block of
+/// `len` values at `cand[k * len..]`, the refs' clipped starts (`+ 0.0`, so -0.0 becomes
+/// +0.0) at `[0, N)`, their ends at `[N, 2N)`, `+inf` up to `len`, the smallest multiple of 4
+/// holding `2N`. Returns `len` and, per axis, whether some ref is flat in it.
+#[inline(always)]
+fn fill_candidates<const N: usize>(refs: &[TriRef], cand: &mut [f64]) -> (usize, [bool; 3]) {
+    let refs: &[TriRef; N] = refs.try_into().expect("N refs");
+    let len = (2 * N).div_ceil(4) * 4;
+    let cand = &mut cand[..3 * len];
+    let mut flat = [false; 3];
+    for k in 0..3 {
+        let c = &mut cand[k * len..(k + 1) * len];
+        for (i, r) in refs.iter().enumerate() {
+            let (a, b) = (r.cb.min[k] + 0.0, r.cb.max[k] + 0.0);
+            c[i] = a;
+            c[N + i] = b;
+            flat[k] |= a == b;
+        }
+        c[2 * N..].fill(f64::INFINITY);
+    }
+    (len, flat)
+}
+
 /// Exact SAH sweep over every axis (Wald & Havran's algorithm 4) for the refs of a node with
-/// box `bx`: every face of a clipped bound is a candidate plane. `keys` is scratch. (Out of
+/// box `bx`: every face of a clipped bound is a candidate plane. `sc` is scratch. (Out of
 /// line: one call per node, and profiles show the split search on its own.)
 #[inline(never)]
-fn find_split_exact(
+fn find_split_exact(prm: &KdParams, bx: &Aabb, refs: &[TriRef], sc: &mut Scratch) -> Option<Split> {
+    // Small nodes: one copy of the search per count (loops unrolled, no loop-exit
+    // mispredicts), with the counted sweep.
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    if refs.len() == 1
+        && let Some(split) = counted::single(prm, bx, &refs[0])
+    {
+        return split;
+    }
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    if (1..=COUNT_MAX).contains(&refs.len()) {
+        return counted_dispatch!(refs.len(), prm, bx, refs, sc;
+            1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32);
+    }
+    split_search::<0>(prm, bx, refs, sc)
+}
+
+/// [`find_split_exact`] for `N` refs taking the counted sweep on the axes without flat refs,
+/// or (`N == 0`) for any number of refs with the sorted sweeps only.
+#[inline(always)]
+fn split_search<const N: usize>(
     prm: &KdParams,
     bx: &Aabb,
     refs: &[TriRef],
-    keys: &mut [Vec<f64>; 3],
+    sc: &mut Scratch,
 ) -> Option<Split> {
     let sa = bx.surface_area();
     if !(sa > 0.0 && sa.is_finite()) {
         return None;
     }
-    let n = refs.len();
-    for v in keys.iter_mut() {
-        if v.len() < n + 1 {
-            v.resize(n + 1, 0.0);
-        }
-    }
+    let n = if N > 0 { N } else { refs.len() };
+    debug_assert_eq!(n, refs.len());
+    let (len, flat) = if N > 0 {
+        fill_candidates::<N>(refs, &mut sc.cand)
+    } else {
+        (0, [true; 3])
+    };
     let inv_sa = 1.0 / sa;
-    let ext = bx.extent();
     let mut best = Split {
         axis: 0,
         pos: 0.0,
         planar_left: true,
         cost: f64::INFINITY,
     };
-    for k in 0..3 {
-        let (lo, hi) = (bx.min[k], bx.max[k]);
-        if lo >= hi {
-            continue; // flat in k: no plane can separate anything
-        }
-        // Child surface areas are affine in the plane position.
-        let (e1, e2) = (ext[(k + 1) % 3], ext[(k + 2) % 3]);
-        let geo = SweepAxis {
-            axis: k,
-            lo,
-            hi,
-            cap: 2.0 * e1 * e2,
-            perim: 2.0 * (e1 + e2),
-            inv_sa,
-        };
-        // A single triangle not flat in the axis (29 % of the exact stage's nodes): its two
-        // events directly, as `sweep_tiny::<1>` would take them (the start with counts (0, 1),
-        // then the end with (1, 0)); no lists.
-        if n == 1 && merged_sweep_ok(prm) {
-            let (a, b) = (refs[0].cb.min[k] + 0.0, refs[0].cb.max[k] + 0.0);
-            if a < b {
-                for (p, nl, nr) in [(a, 0, 1), (b, 1, 0)] {
-                    let c = geo.cost(prm, p, nl, nr);
-                    if lo < p && p < hi && c < best.cost {
-                        best = Split {
-                            axis: k,
-                            pos: p,
-                            planar_left: true,
-                            cost: c,
-                        };
-                    }
-                }
-                continue;
-            }
-        }
-        sorted_axis(prm, &geo, refs, keys, &mut best);
-    }
+    // The axes one after the other (unrolled: `k` a constant in each copy; arrays, as
+    // `DVec3`'s `Index` is a `match` on the axis).
+    let g = AxisInput {
+        prm,
+        lo: bx.min.to_array(),
+        hi: bx.max.to_array(),
+        ext: bx.extent().to_array(),
+        inv_sa,
+        refs,
+        len,
+        flat,
+    };
+    axis_step::<N>(0, &g, sc, &mut best);
+    axis_step::<N>(1, &g, sc, &mut best);
+    axis_step::<N>(2, &g, sc, &mut best);
     (best.cost < f64::INFINITY).then_some(best)
+}
+
+/// The node-wide inputs of [`axis_step`].
+struct AxisInput<'r> {
+    prm: &'r KdParams,
+    lo: [f64; 3],
+    hi: [f64; 3],
+    ext: [f64; 3],
+    inv_sa: f64,
+    refs: &'r [TriRef],
+    /// The counted sweep's candidate block length and flat axes ([`fill_candidates`]).
+    len: usize,
+    flat: [bool; 3],
+}
+
+/// Axis `k` of [`split_search`]: its cheapest plane replaces `best` if cheaper.
+#[inline(always)]
+fn axis_step<const N: usize>(k: usize, g: &AxisInput, sc: &mut Scratch, best: &mut Split) {
+    let prm = g.prm;
+    let n = g.refs.len();
+    let (lo, hi) = (g.lo[k], g.hi[k]);
+    if lo >= hi {
+        return; // flat in k: no plane can separate anything
+    }
+    // Child surface areas are affine in the plane position.
+    let (e1, e2) = (g.ext[(k + 1) % 3], g.ext[(k + 2) % 3]);
+    let geo = SweepAxis {
+        axis: k,
+        lo,
+        hi,
+        cap: 2.0 * e1 * e2,
+        perim: 2.0 * (e1 + e2),
+        inv_sa: g.inv_sa,
+    };
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    if N > 0 && !g.flat[k] {
+        let (c, p) = counted::axis_best::<N>(prm, &geo, &sc.cand[k * g.len..(k + 1) * g.len]);
+        counted::keep_better(best, k, c, p);
+        return;
+    }
+    // A single triangle not flat in the axis: its two events directly, as
+    // `sweep_tiny::<1>` would take them (the start with counts (0, 1), then the end with
+    // (1, 0)); no lists.
+    if n == 1 && merged_sweep_ok(prm) {
+        let (a, b) = (g.refs[0].cb.min[k] + 0.0, g.refs[0].cb.max[k] + 0.0);
+        if a < b {
+            for (p, nl, nr) in [(a, 0, 1), (b, 1, 0)] {
+                let c = geo.cost(prm, p, nl, nr);
+                if lo < p && p < hi && c < best.cost {
+                    *best = Split {
+                        axis: k,
+                        pos: p,
+                        planar_left: true,
+                        cost: c,
+                    };
+                }
+            }
+            return;
+        }
+    }
+    for v in sc.keys.iter_mut() {
+        if v.len() < n + 1 {
+            v.resize(n + 1, 0.0);
+        }
+    }
+    sorted_axis(prm, &geo, g.refs, &mut sc.keys, best);
+}
+
+/// The counted sweep (AVX2, four candidate planes per register): the exact sweep of one axis
+/// without sorting. At a candidate plane `p` the grouped sweep counts `#{starts < p}` below
+/// and `#{ends > p}` above (no flat refs); here every candidate counts them directly by
+/// comparing with all `n` starts and ends (`4 n^2` comparisons per axis, no data-dependent
+/// branch), evaluates the same cost expression (the same IEEE operations in the same order,
+/// so the same bits) and keeps the cheapest, lowest plane: the first cheapest plane in
+/// position order, as the sweep's strict `<` keeps.
+#[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+mod counted {
+    use super::{KdParams, Split, SweepAxis, TriRef};
+    use beams::Aabb;
+    use std::arch::x86_64::*;
+
+    /// The cheapest plane `(cost, position)` of axis `g` inside the box (lowest position
+    /// among equal costs; cost `+inf` if none). `cand`: the axis' block of
+    /// [`super::fill_candidates`] (starts at `[0, n)`, ends at `[n, 2n)`, `+inf` pad; its
+    /// length a multiple of 4, at least `2n`).
+    #[inline(always)]
+    pub(super) fn axis_best<const N: usize>(
+        prm: &KdParams,
+        g: &SweepAxis,
+        cand: &[f64],
+    ) -> (f64, f64) {
+        let n = N;
+        assert!(cand.len() == (2 * N).div_ceil(4) * 4);
+        // SAFETY: the build enables AVX2 (the `cfg`); every load reads inside `cand` (the
+        // assert: `v + 4 <= cand.len()`, `i < n`, `n + i < 2n <= cand.len()`).
+        unsafe {
+            let lo = _mm256_set1_pd(g.lo);
+            let hi = _mm256_set1_pd(g.hi);
+            let cap = _mm256_set1_pd(g.cap);
+            let perim = _mm256_set1_pd(g.perim);
+            let inv_sa = _mm256_set1_pd(g.inv_sa);
+            let tc = _mm256_set1_pd(prm.traversal_cost);
+            let ic = _mm256_set1_pd(prm.intersection_cost);
+            let inf = _mm256_set1_pd(f64::INFINITY);
+            let zero = _mm256_setzero_pd();
+            // 2^52 as bits and as a value: `(k | bits(2^52)) - 2^52` is `k as f64` for
+            // 0 <= k < 2^52.
+            let magic_i = _mm256_set1_epi64x(0x4330_0000_0000_0000);
+            let magic_f = _mm256_set1_pd(4_503_599_627_370_496.0);
+            let (mut bc, mut bp) = (inf, inf);
+            let base = cand.as_ptr();
+            for v in (0..(2 * N).div_ceil(4)).map(|v| 4 * v) {
+                let p = _mm256_loadu_pd(base.add(v));
+                // Step 1: the counts (a true comparison is all ones, -1 as an integer).
+                let (mut nl, mut nr) = (_mm256_setzero_si256(), _mm256_setzero_si256());
+                for i in 0..n {
+                    let s = _mm256_broadcast_sd(&*base.add(i));
+                    let e = _mm256_broadcast_sd(&*base.add(n + i));
+                    let below = _mm256_cmp_pd::<_CMP_LT_OQ>(s, p);
+                    let above = _mm256_cmp_pd::<_CMP_GT_OQ>(e, p);
+                    nl = _mm256_sub_epi64(nl, _mm256_castpd_si256(below));
+                    nr = _mm256_sub_epi64(nr, _mm256_castpd_si256(above));
+                }
+                let nl = _mm256_sub_pd(_mm256_castsi256_pd(_mm256_or_si256(nl, magic_i)), magic_f);
+                let nr = _mm256_sub_pd(_mm256_castsi256_pd(_mm256_or_si256(nr, magic_i)), magic_f);
+                // Step 2: the cost, as `SweepAxis::cost` computes it.
+                let pl = _mm256_mul_pd(
+                    _mm256_add_pd(cap, _mm256_mul_pd(perim, _mm256_sub_pd(p, lo))),
+                    inv_sa,
+                );
+                let pr = _mm256_mul_pd(
+                    _mm256_add_pd(cap, _mm256_mul_pd(perim, _mm256_sub_pd(hi, p))),
+                    inv_sa,
+                );
+                let mut c = _mm256_add_pd(
+                    tc,
+                    _mm256_mul_pd(
+                        ic,
+                        _mm256_add_pd(_mm256_mul_pd(pl, nl), _mm256_mul_pd(pr, nr)),
+                    ),
+                );
+                if prm.empty_bonus != 1.0 {
+                    // The plane is inside the box (else masked below): an empty side has
+                    // nonzero volume.
+                    let empty = _mm256_or_pd(
+                        _mm256_cmp_pd::<_CMP_EQ_OQ>(nl, zero),
+                        _mm256_cmp_pd::<_CMP_EQ_OQ>(nr, zero),
+                    );
+                    let bonus = _mm256_mul_pd(_mm256_set1_pd(prm.empty_bonus), c);
+                    c = _mm256_blendv_pd(c, bonus, empty);
+                }
+                // Step 3: only planes inside the box count; keep the cheaper, then the lower.
+                let inside = _mm256_and_pd(
+                    _mm256_cmp_pd::<_CMP_LT_OQ>(lo, p),
+                    _mm256_cmp_pd::<_CMP_LT_OQ>(p, hi),
+                );
+                let c = _mm256_blendv_pd(inf, c, inside);
+                let better = _mm256_or_pd(
+                    _mm256_cmp_pd::<_CMP_LT_OQ>(c, bc),
+                    _mm256_and_pd(
+                        _mm256_cmp_pd::<_CMP_EQ_OQ>(c, bc),
+                        _mm256_cmp_pd::<_CMP_LT_OQ>(p, bp),
+                    ),
+                );
+                bc = _mm256_blendv_pd(bc, c, better);
+                bp = _mm256_blendv_pd(bp, p, better);
+            }
+            // Step 4: across the lanes, the cheapest cost, then its lowest position.
+            let m = hmin(bc);
+            let bp = _mm256_blendv_pd(inf, bp, _mm256_cmp_pd::<_CMP_EQ_OQ>(bc, m));
+            (_mm256_cvtsd_f64(m), _mm256_cvtsd_f64(hmin(bp)))
+        }
+    }
+
+    /// `best` becomes the plane `p` of axis `k` (planar triangles below) if its cost `c` is
+    /// lower, by a blend: which axis wins follows no pattern, and the compiler turns plain
+    /// selects here into branches.
+    #[inline(always)]
+    pub(super) fn keep_better(best: &mut Split, k: usize, c: f64, p: f64) {
+        // SAFETY: the build enables AVX2 (the module's `cfg`); the store writes the array.
+        unsafe {
+            // The axis and the planar side travel as the bits of their lanes.
+            let cur = _mm256_setr_pd(
+                best.cost,
+                best.pos,
+                f64::from_bits(best.axis as u64),
+                f64::from_bits(best.planar_left as u64),
+            );
+            let new = _mm256_setr_pd(c, p, f64::from_bits(k as u64), f64::from_bits(1));
+            let m = _mm256_cmp_pd::<_CMP_LT_OQ>(_mm256_set1_pd(c), _mm256_set1_pd(best.cost));
+            let mut r = [0.0; 4];
+            _mm256_storeu_pd(r.as_mut_ptr(), _mm256_blendv_pd(cur, new, m));
+            *best = Split {
+                cost: r[0],
+                pos: r[1],
+                axis: r[2].to_bits() as usize,
+                planar_left: r[3].to_bits() != 0,
+            };
+        }
+    }
+
+    /// [`super::find_split_exact`] for a node of one triangle not flat in any axis (29 % of
+    /// the exact stage's nodes), the three axes in the lanes of one register: per axis the
+    /// start (counts 0 below, 1 above) and the end (1, 0) of its clipped bounds, the same cost
+    /// expression as [`axis_best`], the start on a tie (the lower plane), then the cheapest
+    /// axis, the first among equals. `None` if the triangle is flat in an axis (the general
+    /// search then runs).
+    #[inline(always)]
+    pub(super) fn single(prm: &KdParams, bx: &Aabb, r: &TriRef) -> Option<Option<Split>> {
+        let (a, b) = (r.cb.min.to_array(), r.cb.max.to_array());
+        if (a[0] == b[0]) | (a[1] == b[1]) | (a[2] == b[2]) {
+            return None;
+        }
+        let sa = bx.surface_area();
+        if !(sa > 0.0 && sa.is_finite()) {
+            return Some(None);
+        }
+        let (lo, hi, e) = (bx.min.to_array(), bx.max.to_array(), bx.extent().to_array());
+        // SAFETY: the build enables AVX2 (the module's `cfg`); the store writes the array.
+        unsafe {
+            let zero = _mm256_setzero_pd();
+            let one = _mm256_set1_pd(1.0);
+            let inf = _mm256_set1_pd(f64::INFINITY);
+            let lo = _mm256_setr_pd(lo[0], lo[1], lo[2], 0.0);
+            // Lane 3 (no axis): no plane is inside.
+            let hi = _mm256_setr_pd(hi[0], hi[1], hi[2], f64::NEG_INFINITY);
+            // Per axis k the extents of the two other axes, `(k + 1) % 3` and `(k + 2) % 3`.
+            let e1 = _mm256_setr_pd(e[1], e[2], e[0], 0.0);
+            let e2 = _mm256_setr_pd(e[2], e[0], e[1], 0.0);
+            let two = _mm256_set1_pd(2.0);
+            let cap = _mm256_mul_pd(_mm256_mul_pd(two, e1), e2);
+            let perim = _mm256_mul_pd(two, _mm256_add_pd(e1, e2));
+            let inv_sa = _mm256_set1_pd(1.0 / sa);
+            let tc = _mm256_set1_pd(prm.traversal_cost);
+            let ic = _mm256_set1_pd(prm.intersection_cost);
+            let cost = |p: __m256d, nl: __m256d, nr: __m256d| {
+                let pl = _mm256_mul_pd(
+                    _mm256_add_pd(cap, _mm256_mul_pd(perim, _mm256_sub_pd(p, lo))),
+                    inv_sa,
+                );
+                let pr = _mm256_mul_pd(
+                    _mm256_add_pd(cap, _mm256_mul_pd(perim, _mm256_sub_pd(hi, p))),
+                    inv_sa,
+                );
+                let mut c = _mm256_add_pd(
+                    tc,
+                    _mm256_mul_pd(
+                        ic,
+                        _mm256_add_pd(_mm256_mul_pd(pl, nl), _mm256_mul_pd(pr, nr)),
+                    ),
+                );
+                if prm.empty_bonus != 1.0 {
+                    // One side is always empty, of nonzero volume for a plane inside.
+                    c = _mm256_mul_pd(_mm256_set1_pd(prm.empty_bonus), c);
+                }
+                let inside = _mm256_and_pd(
+                    _mm256_cmp_pd::<_CMP_LT_OQ>(lo, p),
+                    _mm256_cmp_pd::<_CMP_LT_OQ>(p, hi),
+                );
+                _mm256_blendv_pd(inf, c, inside)
+            };
+            // (`+ 0.0`: -0.0 becomes +0.0, as in the sweeps.)
+            let ps = _mm256_add_pd(_mm256_setr_pd(a[0], a[1], a[2], 0.0), zero);
+            let pe = _mm256_add_pd(_mm256_setr_pd(b[0], b[1], b[2], 0.0), zero);
+            let (cs, ce) = (cost(ps, zero, one), cost(pe, one, zero));
+            let take_end = _mm256_cmp_pd::<_CMP_LT_OQ>(ce, cs);
+            let c = _mm256_blendv_pd(cs, ce, take_end);
+            let p = _mm256_blendv_pd(ps, pe, take_end);
+            let m = hmin(c);
+            let cost = _mm256_cvtsd_f64(m);
+            if cost == f64::INFINITY {
+                return Some(None);
+            }
+            let k = (_mm256_movemask_pd(_mm256_cmp_pd::<_CMP_EQ_OQ>(c, m)) as u32).trailing_zeros();
+            let mut pos = [0.0; 4];
+            _mm256_storeu_pd(pos.as_mut_ptr(), p);
+            Some(Some(Split {
+                axis: k as usize,
+                pos: pos[k as usize & 3],
+                planar_left: true,
+                cost,
+            }))
+        }
+    }
+
+    /// The minimum of the four lanes, in every lane (no NaN here).
+    #[inline(always)]
+    fn hmin(x: __m256d) -> __m256d {
+        // SAFETY: the build enables AVX2 (the module's `cfg`).
+        unsafe {
+            let x = _mm256_min_pd(x, _mm256_permute4x64_pd::<0b01_00_11_10>(x));
+            _mm256_min_pd(x, _mm256_permute_pd::<0b0101>(x))
+        }
+    }
 }
 
 /// The exact sweep of one axis over sorted events (any node): three sorted position lists
@@ -798,60 +1334,103 @@ pub(crate) fn clip_bounds(tri: &[DVec3; 3], bx: &Aabb) -> Aabb {
     if bx.min.cmple(tb.min).all() && tb.max.cmple(bx.max).all() {
         return tb;
     }
-    // Two polygon buffers used in turn (no copying of the polygon between planes).
-    let mut bufs = [[DVec3::ZERO; 9]; 2];
-    bufs[0][..3].copy_from_slice(tri);
-    let mut cur = 0;
-    let mut n = 3;
-    for k in 0..3 {
-        for (plane, keep_above) in [(bx.min[k], true), (bx.max[k], false)] {
-            // A plane the triangle lies wholly inside of keeps every vertex: skip it (the
-            // clipped polygon is inside the triangle's bounds).
-            if (keep_above && tb.min[k] >= plane) || (!keep_above && tb.max[k] <= plane) {
-                continue;
-            }
-            let inside = |p: &DVec3| {
-                if keep_above {
-                    p[k] >= plane
-                } else {
-                    p[k] <= plane
-                }
-            };
-            let [b0, b1] = &mut bufs;
-            let (poly, out) = if cur == 0 { (&*b0, b1) } else { (&*b1, b0) };
-            let mut m = 0;
-            let mut b = poly[0];
-            for i in 0..n {
-                // Edge a -> b, b the next vertex cyclically (no modulo).
-                let a = b;
-                b = if i + 1 < n { poly[i + 1] } else { poly[0] };
-                let (ia, ib) = (inside(&a), inside(&b));
-                if ia {
-                    out[m] = a;
-                    m += 1;
-                }
-                if ia != ib {
-                    // Edge crosses the plane: the crossing point, snapped onto the plane.
-                    let s = (plane - a[k]) / (b[k] - a[k]);
-                    let mut q = a + s * (b - a);
-                    q[k] = plane;
-                    out[m] = q;
-                    m += 1;
-                }
-            }
-            n = m;
-            cur ^= 1;
-            if n == 0 {
-                return fallback;
-            }
-        }
+    // Two polygon buffers used in turn (no copying of the polygon between planes); the six
+    // planes in a fixed order, each a copy of `clip_plane` for its axis and side.
+    // (Not zeroed: 768 bytes per call. `clip_plane` reads only slots written before.)
+    let mut bufs = [[MaybeUninit::<DVec3>::uninit(); CLIP_SLOTS]; 2];
+    for (slot, v) in bufs[0].iter_mut().zip(tri) {
+        slot.write(*v);
     }
+    let mut n = 3;
+    let mut cur = 0;
+    macro_rules! plane {
+        ($k:literal) => {
+            for above in [true, false] {
+                // A plane the triangle lies wholly inside of keeps every vertex: skip it (the
+                // clipped polygon is inside the triangle's bounds).
+                let skip = if above {
+                    tb.min[$k] >= bx.min[$k]
+                } else {
+                    tb.max[$k] <= bx.max[$k]
+                };
+                if skip {
+                    continue;
+                }
+                let [b0, b1] = &mut bufs;
+                let (poly, out) = if cur == 0 { (b0, b1) } else { (b1, b0) };
+                n = if above {
+                    clip_plane::<$k, true>(poly, n, out, bx.min[$k])
+                } else {
+                    clip_plane::<$k, false>(poly, n, out, bx.max[$k])
+                };
+                cur ^= 1;
+                if n == 0 {
+                    return fallback;
+                }
+            }
+        };
+    }
+    plane!(0);
+    plane!(1);
+    plane!(2);
     let mut cb = Aabb::EMPTY;
     for p in &bufs[cur][..n] {
-        cb = cb.grow(*p);
+        // SAFETY: the last step wrote slots `0..n` of its output (or the triangle's three
+        // slots are written, no plane clipped).
+        cb = cb.grow(unsafe { p.assume_init() });
     }
     // Rounding of the interpolation may leave a coordinate a hair outside: clamp.
     Aabb::new(cb.min.max(bx.min), cb.max.min(bx.max))
+}
+
+/// Polygon slots of [`clip_bounds`]: a triangle clipped by six planes has at most 9
+/// vertices, plus the wrap-around copy of the first one and the slot a dropped vertex is
+/// written to; a power of two, so indices are masked (no bounds checks).
+const CLIP_SLOTS: usize = 16;
+
+/// One Sutherland-Hodgman step of [`clip_bounds`]: `poly[..n]` clipped to the half-space
+/// `p[K] >= plane` (`ABOVE`) or `p[K] <= plane` into `out`; returns the new vertex count.
+/// Crossing points are set exactly onto the plane. The inside vertices are written without a
+/// branch (to the next slot, which only advances when the vertex is kept).
+#[inline(always)]
+fn clip_plane<const K: usize, const ABOVE: bool>(
+    poly: &mut [MaybeUninit<DVec3>; CLIP_SLOTS],
+    n: usize,
+    out: &mut [MaybeUninit<DVec3>; CLIP_SLOTS],
+    plane: f64,
+) -> usize {
+    const MASK: usize = CLIP_SLOTS - 1;
+    // (At most 9 vertices: each plane adds at most one to a convex polygon. Were there more,
+    // the masked indices would wrap onto written slots: a wrong polygon, never a read of an
+    // unwritten slot.)
+    debug_assert!(n + 2 <= CLIP_SLOTS);
+    let inside = |p: &DVec3| if ABOVE { p[K] >= plane } else { p[K] <= plane };
+    // SAFETY (the reads): slots `0..n` of `poly` are written (the caller's invariant: the
+    // triangle, or the previous step's output; all of them if `n` wrapped), slot `n` just
+    // below; `i + 1 <= n`.
+    let at =
+        |poly: &[MaybeUninit<DVec3>; CLIP_SLOTS], i: usize| unsafe { poly[i & MASK].assume_init() };
+    // Edge i runs from vertex i to vertex i + 1, the last one back to the first.
+    poly[n & MASK] = poly[0];
+    let mut m = 0;
+    let mut ib = inside(&at(poly, 0));
+    for i in 0..n {
+        let (a, b) = (at(poly, i), at(poly, i + 1));
+        let ia = ib;
+        ib = inside(&b);
+        out[m & MASK].write(a);
+        m += ia as usize;
+        if ia != ib {
+            // Edge crosses the plane: the crossing point, snapped onto the plane.
+            let s = (plane - a[K]) / (b[K] - a[K]);
+            let mut q = a + s * (b - a);
+            q[K] = plane;
+            out[m & MASK].write(q);
+            m += 1;
+        }
+    }
+    // Now slots `0..m` of `out` are written (each kept vertex and crossing point in order).
+    m
 }
 
 #[cfg(test)]
@@ -1142,6 +1721,110 @@ mod tests {
         assert!(cut > 5000 && empty > 1000, "{cut} {empty}");
     }
 
+    /// [`clip_bounds`] as round 5 wrote it (branches on the plane side and on every vertex):
+    /// the reference of `clip_bounds_is_round_5_bit_for_bit`.
+    fn clip_bounds_round5(tri: &[DVec3; 3], bx: &Aabb) -> Aabb {
+        let tb = Aabb::from_points(tri);
+        let fallback = Aabb::new(tb.min.max(bx.min), tb.max.min(bx.max));
+        // Fast path: the triangle is inside the box.
+        if bx.min.cmple(tb.min).all() && tb.max.cmple(bx.max).all() {
+            return tb;
+        }
+        // Two polygon buffers used in turn (no copying of the polygon between planes).
+        let mut bufs = [[DVec3::ZERO; 9]; 2];
+        bufs[0][..3].copy_from_slice(tri);
+        let mut cur = 0;
+        let mut n = 3;
+        for k in 0..3 {
+            for (plane, keep_above) in [(bx.min[k], true), (bx.max[k], false)] {
+                // A plane the triangle lies wholly inside of keeps every vertex: skip it (the
+                // clipped polygon is inside the triangle's bounds).
+                if (keep_above && tb.min[k] >= plane) || (!keep_above && tb.max[k] <= plane) {
+                    continue;
+                }
+                let inside = |p: &DVec3| {
+                    if keep_above {
+                        p[k] >= plane
+                    } else {
+                        p[k] <= plane
+                    }
+                };
+                let [b0, b1] = &mut bufs;
+                let (poly, out) = if cur == 0 { (&*b0, b1) } else { (&*b1, b0) };
+                let mut m = 0;
+                let mut b = poly[0];
+                for i in 0..n {
+                    // Edge a -> b, b the next vertex cyclically (no modulo).
+                    let a = b;
+                    b = if i + 1 < n { poly[i + 1] } else { poly[0] };
+                    let (ia, ib) = (inside(&a), inside(&b));
+                    if ia {
+                        out[m] = a;
+                        m += 1;
+                    }
+                    if ia != ib {
+                        // Edge crosses the plane: the crossing point, snapped onto the plane.
+                        let s = (plane - a[k]) / (b[k] - a[k]);
+                        let mut q = a + s * (b - a);
+                        q[k] = plane;
+                        out[m] = q;
+                        m += 1;
+                    }
+                }
+                n = m;
+                cur ^= 1;
+                if n == 0 {
+                    return fallback;
+                }
+            }
+        }
+        let mut cb = Aabb::EMPTY;
+        for p in &bufs[cur][..n] {
+            cb = cb.grow(*p);
+        }
+        // Rounding of the interpolation may leave a coordinate a hair outside: clamp.
+        Aabb::new(cb.min.max(bx.min), cb.max.min(bx.max))
+    }
+
+    #[test]
+    fn clip_bounds_is_round_5_bit_for_bit() {
+        // Random boxes and triangles, half of the corners on a coarse grid that contains the
+        // box faces (vertices on a clipping plane, edges along it), some triangles flat:
+        // the same bounds bit for bit (the same vertices, the same arithmetic).
+        let mut rng = Rng(31);
+        let (mut clipped, mut fallback) = (0, 0);
+        for case in 0..40_000 {
+            let grid = case % 2 == 0;
+            let lo = DVec3::new(rng.coord(true), rng.coord(true), rng.coord(true)) * 0.5;
+            let hi = lo + DVec3::new(0.125, 0.25, 0.375) + 0.5 * DVec3::splat(rng.coord(true));
+            let bx = Aabb::new(lo, hi);
+            let mut tri = [DVec3::ZERO; 3];
+            for v in tri.iter_mut() {
+                *v = DVec3::new(rng.coord(grid), rng.coord(grid), rng.coord(grid)) * 1.25
+                    - DVec3::splat(0.125);
+            }
+            if case % 7 == 0 {
+                let k = case % 3;
+                let z = tri[0][k];
+                tri.iter_mut().for_each(|v| v[k] = z);
+            }
+            let (got, want) = (clip_bounds(&tri, &bx), clip_bounds_round5(&tri, &bx));
+            let bits = |b: &Aabb| {
+                (
+                    b.min.to_array().map(f64::to_bits),
+                    b.max.to_array().map(f64::to_bits),
+                )
+            };
+            assert_eq!(bits(&got), bits(&want), "case {case}: {tri:?} in {bx:?}");
+            let tb = Aabb::from_points(&tri);
+            let inside = bx.min.cmple(tb.min).all() && tb.max.cmple(bx.max).all();
+            clipped += (!inside) as usize;
+            fallback +=
+                (got == Aabb::new(tb.min.max(bx.min), tb.max.min(bx.max)) && !inside) as usize;
+        }
+        assert!(clipped > 20_000 && fallback > 1000, "{clipped} {fallback}");
+    }
+
     #[test]
     fn binned_split_of_a_small_node_separates_clusters() {
         // 12 triangles: 6 near x = 0 and 6 near x = 2.
@@ -1256,8 +1939,8 @@ mod tests {
             },
         ];
         let mut rng = Rng(0x2545_f491_4f6c_dd1d);
-        let mut keys: [Vec<f64>; 3] = Default::default();
-        let (mut splits, mut planar_splits, mut tiny) = (0, 0, 0);
+        let mut keys = Scratch::default();
+        let (mut splits, mut planar_splits, mut tiny, mut counted) = (0, 0, 0, 0);
         for case in 0..6000 {
             let n = match case % 4 {
                 0 => 1 + (case / 4) % 4,
@@ -1286,14 +1969,15 @@ mod tests {
                     splits += 1;
                     planar_splits += (!w.planar_left) as usize;
                     tiny += (n <= TINY_MAX) as usize;
+                    counted += (n <= COUNT_MAX) as usize;
                 }
                 (g, w) => assert_eq!(g.is_none(), w.is_none(), "case {case}: {g:?} vs {w:?}"),
             }
         }
         // Every path was exercised.
         assert!(
-            splits > 5000 && planar_splits > 20 && tiny > 1000,
-            "{splits} {planar_splits} {tiny}"
+            splits > 5000 && planar_splits > 20 && tiny > 1000 && counted > 4000,
+            "{splits} {planar_splits} {tiny} {counted}"
         );
     }
 
@@ -1303,7 +1987,7 @@ mod tests {
         // refs with the distribution rule and evaluate the SAH formula directly.
         let prm = KdParams::default();
         let mut rng = Rng(77);
-        let mut keys: [Vec<f64>; 3] = Default::default();
+        let mut keys = Scratch::default();
         for case in 0..2000 {
             let n = 1 + case % 30;
             let (bx, _tris, refs) = random_node(&mut rng, n);
@@ -1351,6 +2035,70 @@ mod tests {
                     }
                 }
             }
+        }
+    }
+
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    #[test]
+    fn avx2_binning_matches_the_scalar_binning() {
+        // Random refs with coordinates inside, on and outside the binned range (and on bin
+        // boundaries), one axis with scale 0: the same counts in every bin.
+        let mut rng = Rng(5);
+        for case in 0..300 {
+            let lo = [rng.f() - 0.5, rng.f(), 2.0 * rng.f()];
+            let mut scale = [BINS as f64 / (0.1 + rng.f()); 3];
+            scale[case % 3] = if case % 2 == 0 { 0.0 } else { scale[case % 3] };
+            let n = 1 + case % 70;
+            let refs: Vec<TriRef> = (0..n)
+                .map(|t| {
+                    let mut v = [0.0; 6];
+                    for (i, x) in v.iter_mut().enumerate() {
+                        let k = i % 3;
+                        let u = 1.4 * rng.f() - 0.2; // a fifth below or above the range
+                        let u = if rng.f() < 0.3 {
+                            (u * BINS as f64).round() / BINS as f64
+                        } else {
+                            u
+                        };
+                        *x = lo[k] + u * BINS as f64 / scale[k].max(1.0);
+                    }
+                    TriRef {
+                        tri: t as u32,
+                        cb: Aabb::new(DVec3::new(v[0], v[1], v[2]), DVec3::new(v[3], v[4], v[5])),
+                    }
+                })
+                .collect();
+            let mut want = ([[0u32; BINS]; 3], [[0u32; BINS]; 3]);
+            let mut got = want;
+            bin_refs(&refs, lo, scale, &mut want.0, &mut want.1);
+            bin_refs_avx2(&refs, lo, scale, &mut got.0, &mut got.1);
+            assert_eq!(got, want, "case {case}");
+            // Every ref counted once per axis.
+            assert!(got.0.iter().all(|a| a.iter().sum::<u32>() == n as u32));
+        }
+    }
+
+    #[test]
+    fn shift_nodes_is_node_shifted() {
+        // Leaves and inner nodes in random order (odd and even counts), large indices: the
+        // same nodes as `Node::shifted` one by one.
+        let mut rng = Rng(11);
+        for len in [0usize, 1, 2, 3, 17, 1000] {
+            let src: Vec<Node> = (0..len)
+                .map(|i| {
+                    if rng.f() < 0.5 {
+                        Node::leaf((rng.f() * 1e8) as u32, (rng.f() * 40.0) as u32)
+                    } else {
+                        Node::inner(i % 3, rng.f() - 0.5, (rng.f() * 1e8) as u32)
+                    }
+                })
+                .collect();
+            let mut dst = vec![Node::leaf(7, 1)];
+            shift_nodes(&mut dst, &src, 123_456, 98_765);
+            let want: Vec<Node> = std::iter::once(Node::leaf(7, 1))
+                .chain(src.iter().map(|n| n.shifted(123_456, 98_765)))
+                .collect();
+            assert_eq!(dst, want, "len {len}");
         }
     }
 
