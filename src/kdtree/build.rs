@@ -836,6 +836,41 @@ mod counted {
     use beams::Aabb;
     use std::arch::x86_64::*;
 
+    /// The terms of [`SweepAxis::cost`] in four lanes (one axis or one per lane).
+    pub(super) struct Geo4 {
+        pub lo: __m256d,
+        pub hi: __m256d,
+        pub cap: __m256d,
+        pub perim: __m256d,
+        pub inv_sa: __m256d,
+        pub tc: __m256d,
+        pub ic: __m256d,
+    }
+
+    /// [`SweepAxis::cost`] without the empty bonus, lane by lane the same operations in the
+    /// same order (so the same bits), for planes `p` with `nl` triangles below and `nr` above.
+    #[inline(always)]
+    pub(super) fn sah4(g: &Geo4, p: __m256d, nl: __m256d, nr: __m256d) -> __m256d {
+        // SAFETY: the build enables AVX2 (the module's `cfg`).
+        unsafe {
+            let pl = _mm256_mul_pd(
+                _mm256_add_pd(g.cap, _mm256_mul_pd(g.perim, _mm256_sub_pd(p, g.lo))),
+                g.inv_sa,
+            );
+            let pr = _mm256_mul_pd(
+                _mm256_add_pd(g.cap, _mm256_mul_pd(g.perim, _mm256_sub_pd(g.hi, p))),
+                g.inv_sa,
+            );
+            _mm256_add_pd(
+                g.tc,
+                _mm256_mul_pd(
+                    g.ic,
+                    _mm256_add_pd(_mm256_mul_pd(pl, nl), _mm256_mul_pd(pr, nr)),
+                ),
+            )
+        }
+    }
+
     /// The cheapest plane `(cost, position)` of axis `g` inside the box (lowest position
     /// among equal costs; cost `+inf` if none). `cand`: the axis' block of
     /// [`super::fill_candidates`] (starts at `[0, n)`, ends at `[n, 2n)`, `+inf` pad; its
@@ -881,20 +916,19 @@ mod counted {
                 let nl = _mm256_sub_pd(_mm256_castsi256_pd(_mm256_or_si256(nl, magic_i)), magic_f);
                 let nr = _mm256_sub_pd(_mm256_castsi256_pd(_mm256_or_si256(nr, magic_i)), magic_f);
                 // Step 2: the cost, as `SweepAxis::cost` computes it.
-                let pl = _mm256_mul_pd(
-                    _mm256_add_pd(cap, _mm256_mul_pd(perim, _mm256_sub_pd(p, lo))),
-                    inv_sa,
-                );
-                let pr = _mm256_mul_pd(
-                    _mm256_add_pd(cap, _mm256_mul_pd(perim, _mm256_sub_pd(hi, p))),
-                    inv_sa,
-                );
-                let mut c = _mm256_add_pd(
-                    tc,
-                    _mm256_mul_pd(
+                let mut c = sah4(
+                    &Geo4 {
+                        lo,
+                        hi,
+                        cap,
+                        perim,
+                        inv_sa,
+                        tc,
                         ic,
-                        _mm256_add_pd(_mm256_mul_pd(pl, nl), _mm256_mul_pd(pr, nr)),
-                    ),
+                    },
+                    p,
+                    nl,
+                    nr,
                 );
                 if prm.empty_bonus != 1.0 {
                     // The plane is inside the box (else masked below): an empty side has
@@ -990,22 +1024,17 @@ mod counted {
             let inv_sa = _mm256_set1_pd(1.0 / sa);
             let tc = _mm256_set1_pd(prm.traversal_cost);
             let ic = _mm256_set1_pd(prm.intersection_cost);
+            let geo = Geo4 {
+                lo,
+                hi,
+                cap,
+                perim,
+                inv_sa,
+                tc,
+                ic,
+            };
             let cost = |p: __m256d, nl: __m256d, nr: __m256d| {
-                let pl = _mm256_mul_pd(
-                    _mm256_add_pd(cap, _mm256_mul_pd(perim, _mm256_sub_pd(p, lo))),
-                    inv_sa,
-                );
-                let pr = _mm256_mul_pd(
-                    _mm256_add_pd(cap, _mm256_mul_pd(perim, _mm256_sub_pd(hi, p))),
-                    inv_sa,
-                );
-                let mut c = _mm256_add_pd(
-                    tc,
-                    _mm256_mul_pd(
-                        ic,
-                        _mm256_add_pd(_mm256_mul_pd(pl, nl), _mm256_mul_pd(pr, nr)),
-                    ),
-                );
+                let mut c = sah4(&geo, p, nl, nr);
                 if prm.empty_bonus != 1.0 {
                     // One side is always empty, of nonzero volume for a plane inside.
                     c = _mm256_mul_pd(_mm256_set1_pd(prm.empty_bonus), c);
