@@ -765,8 +765,17 @@ struct AxisInput<'r> {
     ext: [f64; 3],
     inv_sa: f64,
     refs: &'r [TriRef],
-    /// The counted sweep's candidate block length and flat axes ([`fill_candidates`]).
+    /// The counted sweep's candidate block length and flat axes ([`fill_candidates`]; read
+    /// only by the AVX2 search).
+    #[cfg_attr(
+        not(all(target_arch = "x86_64", target_feature = "avx2")),
+        allow(dead_code)
+    )]
     len: usize,
+    #[cfg_attr(
+        not(all(target_arch = "x86_64", target_feature = "avx2")),
+        allow(dead_code)
+    )]
     flat: [bool; 3],
 }
 
