@@ -1063,7 +1063,10 @@ const MAX_SUBDIVISION: f64 = 6.0;
 struct FilmRec {
     shaded: Shaded,
     point: DVec3,
+    /// The triangle's geometric normal (any orientation) and the primary ray's direction:
+    /// the exact point-light path orients the normal toward the viewer.
     normal: DVec3,
+    dir: DVec3,
 }
 
 /// The first half of shading polygon `poly` seen through film point `p`: `None` when the ray
@@ -1086,12 +1089,11 @@ fn record_film_point(
     scratch.skip_point_lights = skip_point_lights;
     let shaded = record_shade(ctx, point, normal, tri, -ray.dir, rng, scratch, d, counts);
     scratch.skip_point_lights = false;
-    let n = normal.normalize_or_zero();
-    let n = if n.dot(ray.dir) > 0.0 { -n } else { n };
     Some(FilmRec {
         shaded,
         point,
-        normal: n,
+        normal,
+        dir: ray.dir,
     })
 }
 
@@ -1117,14 +1119,13 @@ fn finish_film_point(
     let mut l = finish_shade(rec.shaded, d, scratch);
     if let Some((mask, lights)) = lit {
         // The exact path is only taken for full shading of reflectors (Square::exact_points).
+        let n = rec.normal.normalize_or_zero();
+        let n = if n.dot(rec.dir) > 0.0 { -n } else { n };
         let mut e = DVec3::ZERO;
         for (k, _) in mask.iter().enumerate().filter(|(_, m)| **m) {
-            if let Some(ep) = point_light_irradiance(
-                lights.position[k],
-                lights.intensity[k],
-                rec.point,
-                rec.normal,
-            ) {
+            if let Some(ep) =
+                point_light_irradiance(lights.position[k], lights.intensity[k], rec.point, n)
+            {
                 e += ep;
             }
         }

@@ -121,16 +121,12 @@ fn record_traced(
     )
 }
 
-/// The hit point and the triangle's (unnormalised) geometric normal.
+/// The hit point, from the triangle's barycentrics (more accurate than origin + t dir), and
+/// the triangle's (unnormalised) geometric normal.
 fn surface(ctx: &RenderContext, hit: &Hit) -> (DVec3, DVec3) {
     let [a, b, c] = ctx.kd.triangle(hit.tri);
-    (hit_point(ctx, hit), (b - a).cross(c - a))
-}
-
-/// The hit point from the triangle's barycentrics (more accurate than origin + t dir).
-fn hit_point(ctx: &RenderContext, hit: &Hit) -> DVec3 {
-    let [a, b, c] = ctx.kd.triangle(hit.tri);
-    a * (1.0 - hit.u - hit.v) + b * hit.u + c * hit.v
+    let point = a * (1.0 - hit.u - hit.v) + b * hit.u + c * hit.v;
+    (point, (b - a).cross(c - a))
 }
 
 /// The filtered radiance of pixel (i, j) with `ctx.opts.filter`: the mean of `spp`
