@@ -2,10 +2,13 @@
 //! - `flat`: flat shading, 64x64: cone (disk r = 0.5, exact), beam (box, exact), rays 16 spp;
 //! - `sphere`: a sphere light (radius 40, radiance 20) replacing the ceiling light, full
 //!   shading, 32x32: cone (exact shadow cones, spp 4 quadrature) against rays with the same
-//!   disk filter (16 spp x 16 light samples).
+//!   disk filter (16 spp x 16 light samples);
+//! - `area`: the box's own polygonal ceiling light, full shading, 32x32: cone (spp 4
+//!   quadrature, 16 light samples per point, the shadow rays of a region's points traced
+//!   together in packets) against rays with the same disk filter (16 spp x 16 light samples).
 //!
 //! Before timing (bench mode only), the error of each against a point-ray reference with the
-//! same filter (1024 spp flat; 256 spp x 64 light samples sphere) is printed as the relative
+//! same filter (1024 spp flat; 256 spp x 64 light samples sphere and area) is printed as the relative
 //! RMS of the green channel. In criterion's test mode (`cargo bench -- --test`) images are
 //! 8x8 and no reference is computed.
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -108,6 +111,37 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("cones_sphere");
     g.sample_size(10);
     g.bench_function("cone_exact_shadows", |b| {
+        b.iter(|| black_box(svazek::conetrace::render(black_box(&cone_ctx), &quiet)))
+    });
+    g.bench_function("ray_16spp_16ls", |b| {
+        b.iter(|| black_box(render(black_box(&ray_ctx), &quiet)))
+    });
+    g.finish();
+
+    // The polygonal ceiling light: sampled shadows, cast by shadow rays.
+    let area = cornell_like(sphere_side, sphere_side);
+    let cone_ctx =
+        RenderContext::new(&area, opts(Method::Cone, Shading::Full, 4, 16, disk)).unwrap();
+    let ray_ctx =
+        RenderContext::new(&area, opts(Method::Ray, Shading::Full, 16, 16, disk)).unwrap();
+    if !test_mode() {
+        let rf =
+            RenderContext::new(&area, opts(Method::Ray, Shading::Full, 256, 64, disk)).unwrap();
+        let reference = render(&rf, &quiet);
+        let cone = svazek::conetrace::render(&cone_ctx, &quiet);
+        let ray = render(&ray_ctx, &quiet);
+        eprintln!(
+            "cones/area error vs 256x64 disk rays: cone {:.2e} ({} shadow rays), ray 16x16 \
+             {:.2e} ({} shadow rays)",
+            rel_rms(&cone.image, &reference),
+            cone.image.counts.shadow,
+            rel_rms(&ray, &reference),
+            ray.counts.shadow
+        );
+    }
+    let mut g = c.benchmark_group("cones_area");
+    g.sample_size(10);
+    g.bench_function("cone_16ls", |b| {
         b.iter(|| black_box(svazek::conetrace::render(black_box(&cone_ctx), &quiet)))
     });
     g.bench_function("ray_16spp_16ls", |b| {
