@@ -54,7 +54,12 @@ pub enum Command {
     /// Render a scene (the embedded default scene without SCENE).
     Render(RenderArgs),
     /// Print RMSE, relative MSE, PSNR and max abs error of image A against reference B.
-    Compare { a: PathBuf, b: PathBuf },
+    Compare {
+        /// The image to assess (.exr or .png; RGB compared, other layers ignored).
+        a: PathBuf,
+        /// The reference image, of the same size.
+        b: PathBuf,
+    },
     /// Speed against accuracy: point rays at 1, 4, 16, ... spp and beams, timed and compared
     /// with a reference; writes sweep.csv, sweep.svg and sweep.png.
     Sweep(SweepArgs),
