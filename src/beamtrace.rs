@@ -336,6 +336,9 @@ fn render_tile(
     };
     let mut counts = RayCounts::default();
     let mut stats = BeamStats::default();
+    // Exact shadows' cell lists start empty in every tile (the gather count then does not
+    // depend on the thread count).
+    work.scratch.shadow.forget_cells();
     let (fx0, fy0, fx1, fy1) = (f64::from(x0), f64::from(y0), f64::from(x1), f64::from(y1));
     // The beam reaches a little past the tile, so facets covering the tile are not clipped
     // to its border (tol::BEAM_TILE_MARGIN_PX).

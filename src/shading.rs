@@ -122,7 +122,7 @@ pub struct RayCounts {
     pub shadow: u64,
     /// Exact shadows: shadow beams built (one per shading point and area light in front).
     pub shadow_beams: u64,
-    /// Exact shadows: KD-tree gathers (one per coherence cell and light, per worker).
+    /// Exact shadows: KD-tree gathers (one per coherence cell and light, per image tile).
     pub shadow_gathers: u64,
     /// Exact shadows: beams that needed a partition (some occluder candidate overlapped).
     pub shadow_partitions: u64,

@@ -15,9 +15,10 @@
 //! against the fine cell's hull (or walks the KD-tree itself when the coarse list is longer
 //! than [`COARSE_MAX_TRIS`]) and turns it into [`Occluders`]: convex planar scene polygons
 //! whole, other polygons as triangles. Later points of the cell reuse that list from a small
-//! per-worker cache and only cull each listed polygon by its vertices against their own shadow
-//! pyramid ([`TriCuller`]). A point whose pyramid keeps no candidate skips the occlusion
-//! (Lambert of the clipped light). The cells of a point depend only on the point, so results
+//! cache (per worker, emptied at each image tile by [`ShadowScratch::forget_cells`]) and only
+//! cull each listed polygon by its vertices against their own shadow pyramid ([`TriCuller`]).
+//! A point whose pyramid keeps no candidate skips the occlusion (Lambert of the clipped
+//! light). The cells of a point depend only on the point, so results
 //! do not depend on the order of points or on the thread count. The shadow beam towards each
 //! light is built once per worker and light ([`Beam::set_apex`] moves its apex per point).
 //!
@@ -184,6 +185,21 @@ pub struct ShadowScratch {
     pts: Vec<DVec3>,
     coarse: Vec<CoarseSlot>,
     fine: Vec<u32>,
+}
+
+impl ShadowScratch {
+    /// Forgets the cached cell lists (their buffers are kept). Renderers call this at the
+    /// start of every tile, so what is gathered, and the `shadow gathers` count, depend on
+    /// the tile alone and not on which worker rendered which tiles before (the lists are
+    /// the same either way; only the count would vary with the thread count).
+    pub fn forget_cells(&mut self) {
+        for s in &mut self.slots {
+            s.key = None;
+        }
+        for c in &mut self.coarse {
+            c.key = None;
+        }
+    }
 }
 
 /// One cached coarse-cell list: the triangles (KD numbering) meeting the hull of a coarse

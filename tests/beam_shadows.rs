@@ -132,6 +132,27 @@ fn beam_shadow_layer_does_not_depend_on_thread_count() {
     assert_eq!(a.image.rgb, b.image.rgb);
 }
 
+/// The summary's counts too, over many tiles: exact shadows cache their candidate lists per
+/// tile, so how many KD gathers they make does not depend on which worker rendered which
+/// tiles.
+#[test]
+fn beam_counts_do_not_depend_on_thread_count() {
+    let mut scene = default_scene().unwrap();
+    scene.width = 96;
+    scene.height = 64;
+    let o = RenderOptions {
+        light_samples: 1,
+        ..opts(1, Shadows::Exact)
+    };
+    let ctx = RenderContext::new(&scene, o).unwrap();
+    let a = render_with_threads(&ctx, 1, &no_progress).unwrap();
+    let b = render_with_threads(&ctx, 2, &no_progress).unwrap();
+    assert!(a.image.counts.shadow_gathers > 0 && a.stats.tile_beams >= 24);
+    assert_eq!(a.image.counts, b.image.counts);
+    assert_eq!(a.stats, b.stats);
+    assert_eq!(a.image.rgb, b.image.rgb);
+}
+
 /// A quad (two triangles of one polygon) filling the whole view in flat shading: every
 /// pixel sees its albedo exactly, and since the triangles of one polygon together cover
 /// every square their diagonal crosses, no pixel needs a partition (before coplanar groups
