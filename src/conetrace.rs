@@ -18,8 +18,17 @@
 //!    pixel area) and weights every sub-triangle by its exact area inside the ellipse;
 //! 5. fallback: a pixel with more than [`ConeParams::max_pixel_facets`] candidates or a failed
 //!    partition is rendered with point rays under the same disk filter
-//!    ([`render_pixel_filtered`]; with `aspect != 1` the fallback uses the disk of the larger
+//!    ([`render_pixel_filtered_with_shadow`]; with `aspect != 1` the fallback uses the disk of the larger
 //!    semi-axis, since point rays have no elliptic filter).
+//!
+//! The `shadow` layer (the definition in [`crate::raytrace`], here with the disk filter): per
+//! pixel, the unoccluded fraction of the area lights' area (`Scratch::lit_area /
+//! Scratch::light_area`, reset before each shaded point) at every quadrature point, weighted
+//! by the same exact areas inside the ellipse as the radiance and divided by the same ellipse
+//! area. Background, points on an area light, flat shading and scenes without area lights
+//! count 0; round lights do not enter it; fallback pixels take the point rays' value under the
+//! same disk ([`render_pixel_filtered_with_shadow`]). Exact per point with `--shadows exact`,
+//! the light samples' estimate otherwise.
 //!
 //! Round lights are shaded with exact shadow cones ([`crate::roundlight`]) because the render
 //! context sets `round_shadows_exact` for every method but `ray`.
@@ -27,7 +36,7 @@
 use crate::beamtrace::hit_polygon;
 use crate::gather::Gather;
 use crate::raytrace::{
-    Rendered, in_pool, pixel_depth, render_pixel_filtered, sanitise, scatter_tile,
+    Rendered, in_pool, pixel_depth, render_pixel_filtered_with_shadow, sanitise, scatter_tile,
 };
 use crate::sampling::{Purpose, Rng};
 use crate::shading::{
@@ -144,7 +153,8 @@ impl ConeStats {
     }
 }
 
-/// A cone render: the image, per pixel the fallback flag (0/1) and the region count.
+/// A cone render: the image (with its `shadow` layer), per pixel the fallback flag (0/1) and
+/// the region count.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ConeRendered {
     pub image: Rendered,
@@ -169,6 +179,7 @@ struct Work {
 struct TileOut {
     rgb: Vec<[f32; 3]>,
     depth: Vec<f32>,
+    shadow: Vec<f32>,
     fallback: Vec<f32>,
     regions: Vec<f32>,
     counts: RayCounts,
@@ -232,8 +243,7 @@ pub fn render_with(
             height: h,
             rgb: vec![[0.0; 3]; n],
             depth: vec![0.0; n],
-            // The cone renderer does not produce the shadow layer yet.
-            shadow: Vec::new(),
+            shadow: vec![0.0; n],
             counts: RayCounts::default(),
         },
         fallback: vec![0.0; n],
@@ -246,6 +256,7 @@ pub fn render_with(
         let row = ((x0 + tile).min(w) - x0) as usize;
         scatter_tile(&mut out.image.rgb, w, x0, y0, row, &o.rgb);
         scatter_tile(&mut out.image.depth, w, x0, y0, row, &o.depth);
+        scatter_tile(&mut out.image.shadow, w, x0, y0, row, &o.shadow);
         scatter_tile(&mut out.fallback, w, x0, y0, row, &o.fallback);
         scatter_tile(&mut out.regions, w, x0, y0, row, &o.regions);
         out.image.counts.add(&o.counts);
@@ -284,6 +295,7 @@ fn render_tile(
     let n = ((x1 - x0) * (y1 - y0)) as usize;
     let mut rgb = Vec::with_capacity(n);
     let mut depth = Vec::with_capacity(n);
+    let mut shadow = Vec::with_capacity(n);
     let mut fallback = Vec::with_capacity(n);
     let mut regions = Vec::with_capacity(n);
     let mut counts = RayCounts::default();
@@ -340,34 +352,42 @@ fn render_tile(
                 // fall back below
             } else if work.local.is_empty() {
                 stats.empty += 1;
-                value = Some(DVec3::ZERO);
+                value = Some((DVec3::ZERO, 0.0));
             } else {
                 // Step 3: exact partition of the 16-gon; weights inside the ellipse.
                 stats.partitions += 1;
                 let local = std::mem::take(&mut work.local);
                 if let Ok(part) = work.partitioner.partition(&sec, &local) {
                     let inv_area = 1.0 / ell.area();
-                    let mut l = DVec3::ZERO;
+                    let (mut l, mut f) = (DVec3::ZERO, 0.0);
                     for r in &part.regions {
                         stats.regions += 1;
                         if let Some(id) = r.id {
-                            l +=
-                                shade_region(ctx, work, &mut stats, &mut counts, id, i, j, r, &ell)
-                                    * inv_area;
+                            let (rl, rf) =
+                                shade_region(ctx, work, &mut stats, &mut counts, id, i, j, r, &ell);
+                            l += rl * inv_area;
+                            f += rf * inv_area;
                         }
                     }
                     nreg = part.regions.len() as f32;
-                    value = Some(l);
+                    value = Some((l, f));
                 }
                 work.local = local;
             }
-            let l = match value {
-                Some(l) => l,
+            let (l, f) = match value {
+                Some(lf) => lf,
                 None => {
                     // Step 5: point rays with the same disk filter.
                     stats.fallbacks += 1;
                     fallback.push(1.0);
-                    render_pixel_filtered(ctx, i, j, disk, &mut work.scratch, &mut counts)
+                    render_pixel_filtered_with_shadow(
+                        ctx,
+                        i,
+                        j,
+                        disk,
+                        &mut work.scratch,
+                        &mut counts,
+                    )
                 }
             };
             if value.is_some() {
@@ -375,6 +395,7 @@ fn render_tile(
             }
             let l = sanitise(l);
             rgb.push([l.x as f32, l.y as f32, l.z as f32]);
+            shadow.push(unit_fraction(f) as f32);
             regions.push(nreg);
             depth.push(pixel_depth(ctx, i, j, &mut counts) as f32);
         }
@@ -384,6 +405,7 @@ fn render_tile(
     TileOut {
         rgb,
         depth,
+        shadow,
         fallback,
         regions,
         counts,
@@ -391,7 +413,29 @@ fn render_tile(
     }
 }
 
-/// The integral over (region ∩ ellipse) of the radiance of polygon `poly` (film area units).
+/// A fraction clamped to [0, 1], NaN as 0.
+fn unit_fraction(f: f64) -> f64 {
+    if f.is_nan() { 0.0 } else { f.clamp(0.0, 1.0) }
+}
+
+/// The unoccluded fraction of the area lights accumulated in `scratch` since its reset (0
+/// without area lights).
+fn lit_fraction(scratch: &Scratch) -> f64 {
+    if scratch.light_area > 0.0 {
+        unit_fraction(scratch.lit_area / scratch.light_area)
+    } else {
+        0.0
+    }
+}
+
+/// Resets the area accumulators of [`lit_fraction`].
+fn reset_lit(scratch: &mut Scratch) {
+    scratch.lit_area = 0.0;
+    scratch.light_area = 0.0;
+}
+
+/// The integrals over (region ∩ ellipse) of the radiance of polygon `poly` and of its points'
+/// unoccluded fraction of the area lights (film area units; the same weights).
 #[allow(clippy::too_many_arguments)]
 fn shade_region(
     ctx: &RenderContext,
@@ -403,10 +447,10 @@ fn shade_region(
     j: u32,
     region: &beams::Region,
     ell: &Ellipse,
-) -> DVec3 {
+) -> (DVec3, f64) {
     let flat = ctx.opts.shading == Shading::Flat;
     let mut rng = Rng::for_pixel(ctx.opts.seed, i, j, Purpose::Other);
-    let mut sum = DVec3::ZERO;
+    let (mut sum, mut fsum) = (DVec3::ZERO, 0.0);
     if flat {
         // Constant over the polygon: weight = exact area inside the ellipse, one point.
         let w: f64 = region
@@ -422,9 +466,11 @@ fn shade_region(
         {
             let c = (t[0] + t[1] + t[2]) / 3.0;
             stats.quad_points += 1;
+            reset_lit(&mut work.scratch);
             sum = w * shade_film_point(ctx, poly, c, &mut rng, &mut work.scratch, counts);
+            fsum = w * lit_fraction(&work.scratch);
         }
-        return sum;
+        return (sum, fsum);
     }
     let density = f64::from(ctx.opts.spp.max(1));
     let mut quad = std::mem::take(&mut work.quad);
@@ -484,12 +530,14 @@ fn shade_region(
     }
     d.trace(&ctx.kd);
     for (&(_, w), &sh) in quad.iter().zip(&shaded) {
+        reset_lit(&mut work.scratch);
         sum += w * finish_shade(sh, &d, &mut work.scratch);
+        fsum += w * lit_fraction(&work.scratch);
     }
     work.scratch.deferred = d;
     work.quad = quad;
     work.shaded = shaded;
-    sum
+    (sum, fsum)
 }
 
 /// Radiance of polygon `poly` seen through film point `p` (the region says the ray sees
