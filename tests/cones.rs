@@ -11,7 +11,7 @@ use svazek::raytrace::{self, test_scenes::cornell_like};
 use svazek::roundlight::{RoundLight, ShadowScratch, sampled_projected, shadow_cone_projected};
 use svazek::sampling::Rng;
 use svazek::scene::{Camera, Light, Material, Scene};
-use svazek::shading::{Filter, Method, RayCounts, RenderContext, RenderOptions, Shading};
+use svazek::shading::{Filter, Method, RayCounts, RenderContext, RenderOptions, Shading, Shadows};
 
 fn no_progress(_: u64) {}
 
@@ -562,4 +562,354 @@ fn cli_cone_render_states_the_filter_in_the_exr_header() {
     }
     assert_ne!(svazek::cli::run(args("beam", &["--filter", "disk"])), 0);
     std::fs::remove_dir_all(&dir).ok();
+}
+
+// ---- the `shadow` layer of cone renders ----
+//
+// The layer is the disk-filtered unoccluded fraction of the area lights' area (module doc of
+// src/conetrace.rs). References: the point rays with the same disk filter (Monte Carlo,
+// sampled shadows), and on the square light over the square receiver the closed form of the
+// fraction per receiver point integrated over each pixel's disk by polar quadrature.
+
+/// Side of the small shadow-layer renders.
+const SHADOW_SIDE: u32 = 24;
+
+/// A scene file resized to `SHADOW_SIDE` squared.
+fn small_scene(name: &str) -> Scene {
+    let mut s = svazek::load::load_scene(&scenes_dir().join(name)).unwrap();
+    s.width = SHADOW_SIDE;
+    s.height = SHADOW_SIDE;
+    s
+}
+
+fn cone_shadow(s: &Scene, opts: RenderOptions) -> svazek::conetrace::ConeRendered {
+    let ctx = RenderContext::new(s, opts).unwrap();
+    render_with(&ctx, &ConeParams::default(), &no_progress)
+}
+
+fn cone_opts(spp: u32, shadows: Shadows) -> RenderOptions {
+    RenderOptions {
+        method: Method::Cone,
+        spp,
+        shadows,
+        ..RenderOptions::default()
+    }
+}
+
+/// Mean of the squared differences of two layers.
+fn mean_sq(a: &[f32], b: &[f32]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .map(|(&p, &q)| (f64::from(p) - f64::from(q)).powi(2))
+        .sum::<f64>()
+        / a.len() as f64
+}
+
+fn layer_mean(a: &[f32]) -> f64 {
+    a.iter().map(|&v| f64::from(v)).sum::<f64>() / a.len() as f64
+}
+
+#[test]
+fn cone_shadow_layer_matches_disk_filtered_point_rays() {
+    let s = small_scene("square-occluder.toml");
+    // The cone with exact shadows: deterministic, its only error the film quadrature of a
+    // continuous penumbra (16 points per disk) and rounding.
+    let cone = cone_shadow(&s, cone_opts(16, Shadows::Exact)).image.shadow;
+    // The reference: point rays, the same disk, sampled shadows (independent of the exact
+    // occlusion code), two seeds.
+    const N: u32 = 256;
+    let ray = |seed: u64| {
+        let o = RenderOptions {
+            method: Method::Ray,
+            spp: N,
+            light_samples: 16,
+            filter: Filter::Disk { radius: 0.5 },
+            seed,
+            ..RenderOptions::default()
+        };
+        raytrace::render(&RenderContext::new(&s, o).unwrap(), &no_progress).shadow
+    };
+    let (r1, r2) = (ray(1), ray(2));
+    let p = cone.len() as f64;
+    // A real penumbra: many pixels strictly between umbra and full light.
+    let pen = cone.iter().filter(|&&v| v > 0.05 && v < 0.95).count();
+    assert!(pen > 20, "{pen} penumbra pixels");
+    // 1. The image means. A ray pixel is the mean of N stratified samples of a fraction in
+    // [0, 1]: its variance is at most that of N independent ones, 1 / (4 N) (Popoviciu), and
+    // pixels are independent, so the image mean of r has standard deviation at most
+    // 1 / (2 sqrt(N P)) (1.3e-3 here). Four of them bound the difference.
+    let sd_mean = 1.0 / (2.0 * (f64::from(N) * p).sqrt());
+    let dm = (layer_mean(&cone) - layer_mean(&r1)).abs();
+    eprintln!(
+        "shadow layer means: cone {} ray {dm} apart (4 sd {})",
+        layer_mean(&cone),
+        4.0 * sd_mean
+    );
+    assert!(dm < 4.0 * sd_mean, "means differ by {dm}");
+    // 2. Per pixel, self-calibrated by the second seed: E (r1 - r2)^2 = 2 var(r), while an
+    // unbiased cone gives E (c - r1)^2 = var(r) (expected ratio 1/2). A bias of the cone as
+    // large as the ray noise itself makes the ratio 1 or more.
+    let (cr, rr) = (mean_sq(&cone, &r1), mean_sq(&r1, &r2));
+    eprintln!(
+        "shadow layer: cone vs ray {cr}, ray vs ray {rr}, ratio {}",
+        cr / rr
+    );
+    assert!(rr > 0.0, "the reference has no noise");
+    assert!(cr < rr, "cone vs ray {cr} against ray vs ray {rr}");
+    // 3. No pixel further than 6 of the per-pixel bound sd 1 / (2 sqrt N) from the reference.
+    let worst = cone
+        .iter()
+        .zip(&r1)
+        .map(|(&c, &r)| (f64::from(c) - f64::from(r)).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        worst < 6.0 / (2.0 * f64::from(N).sqrt()),
+        "worst pixel {worst}"
+    );
+}
+
+/// The square light (y = 1, |x|, |z| <= 0.5) over the receiver (y = 0, |x|, |z| <= 2) with
+/// an optional parallel square occluder of half side `occ` at y = 0.5 (both centred on the y
+/// axis): the exact unoccluded fraction seen through film point `f`, by ray-plane
+/// intersection. From a receiver point (x, 0, z) the occluder covers, on the light's plane,
+/// the square of half side 2 occ centred at (-x, -z): the fraction is 1 minus its overlap
+/// with the light (whose area is 1). The occluder's top sees the whole light (1); the light
+/// itself and background count 0.
+fn square_fraction(ctx: &RenderContext, f: DVec2, occ: Option<f64>) -> f64 {
+    let ray = ctx.frame.primary_ray(f.x, f.y);
+    let at = |y: f64, half: f64| {
+        let t = (y - ray.origin.y) / ray.dir.y;
+        let p = ray.origin + ray.dir * t;
+        (t > 0.0 && p.x.abs() <= half && p.z.abs() <= half).then_some((t, p))
+    };
+    let mut hits = [
+        at(1.0, 0.5).map(|(t, _)| (t, 0.0)),
+        occ.and_then(|h| at(0.5, h)).map(|(t, _)| (t, 1.0)),
+        at(0.0, 2.0).map(|(t, p)| {
+            let overlap = |c: f64| {
+                let h = 2.0 * occ.unwrap_or(0.0);
+                ((c + h).min(0.5) - (c - h).max(-0.5)).max(0.0)
+            };
+            (t, 1.0 - overlap(-p.x) * overlap(-p.z))
+        }),
+    ];
+    hits.sort_by(|a, b| {
+        let key = |h: &Option<(f64, f64)>| h.map_or(f64::INFINITY, |h| h.0);
+        key(a).total_cmp(&key(b))
+    });
+    hits[0].map_or(0.0, |h| h.1)
+}
+
+/// Polar midpoint quadrature of [`square_fraction`] over the disk of pixel (i, j).
+fn square_reference(ctx: &RenderContext, i: u32, j: u32, occ: Option<f64>) -> f64 {
+    let m = ConeParams::default().ellipse(i, j).from_unit_disk();
+    let (nr, na) = (120, 480);
+    let (mut sum, mut wsum) = (0.0, 0.0);
+    for a in 0..nr {
+        let rho = (a as f64 + 0.5) / nr as f64;
+        for k in 0..na {
+            let th = TAU * (k as f64 + 0.5) / na as f64;
+            let x = m.transform_point2(DVec2::new(th.cos(), th.sin()) * rho);
+            sum += rho * square_fraction(ctx, x, occ);
+            wsum += rho;
+        }
+    }
+    sum / wsum
+}
+
+#[test]
+fn exact_cone_shadow_layer_matches_the_square_light_closed_form() {
+    let unlit = small_scene("square-light.toml");
+    let shipped = small_scene("square-occluder.toml");
+    // A wider occluder (half side 0.7): its shadow on the light's plane (half side 1.4)
+    // covers the whole light from receiver points with |x|, |z| <= 0.9, an umbra some
+    // pixels' disks lie in entirely (a pixel spans about 0.8 in z on the receiver).
+    let mut umbra = small_scene("square-light.toml");
+    let m = mat(&mut umbra, 0.8);
+    let q = |x: f64, z: f64| DVec3::new(x, 0.5, z);
+    umbra
+        .add_polygon(&[q(-0.7, -0.7), q(-0.7, 0.7), q(0.7, 0.7), q(0.7, -0.7)], m)
+        .unwrap();
+    for (name, s, occ) in [
+        ("no occluder", &unlit, None),
+        ("square-occluder", &shipped, Some(0.2)),
+        ("umbra", &umbra, Some(0.7)),
+    ] {
+        let ctx = RenderContext::new(s, cone_opts(16, Shadows::Exact)).unwrap();
+        let want: Vec<f64> = (0..SHADOW_SIDE * SHADOW_SIDE)
+            .map(|k| square_reference(&ctx, k % SHADOW_SIDE, k / SHADOW_SIDE, occ))
+            .collect();
+        let mut worst = [0.0f64; 2];
+        for (w, spp) in worst.iter_mut().zip([16, 256]) {
+            let ctx = RenderContext::new(s, cone_opts(spp, Shadows::Exact)).unwrap();
+            let out = render_with(&ctx, &ConeParams::default(), &no_progress);
+            assert_eq!(out.stats.fallbacks, 0);
+            let (mut ones, mut zeros, mut umbra_px) = (0, 0, 0);
+            for (k, (&got, &want)) in out.image.shadow.iter().zip(&want).enumerate() {
+                let got = f64::from(got);
+                *w = w.max((got - want).abs());
+                // Disks wholly lit or wholly unlit (background, the light, the umbra) are
+                // exact up to rounding.
+                if want == 1.0 {
+                    ones += 1;
+                    assert!((got - 1.0).abs() < 1e-6, "{name} pixel {k}: {got}");
+                }
+                if want == 0.0 {
+                    zeros += 1;
+                    assert!(got < 1e-6, "{name} pixel {k}: {got}");
+                    // In the umbra: the pixel centre's ray meets the receiver there.
+                    let (i, j) = (k as u32 % SHADOW_SIDE, k as u32 / SHADOW_SIDE);
+                    let c = ctx
+                        .frame
+                        .primary_ray(f64::from(i) + 0.5, f64::from(j) + 0.5);
+                    let p = c.origin + c.dir * (-c.origin.y / c.dir.y);
+                    umbra_px += usize::from(p.x.abs() < 0.9 && p.z.abs() < 0.9);
+                }
+            }
+            eprintln!(
+                "{name}, spp {spp}: worst {w}, {ones} lit, {zeros} unlit, {umbra_px} in the umbra"
+            );
+            assert!(zeros > 0, "{name}: no background or light pixel");
+            match occ {
+                // Without occluder every receiver point sees the whole light.
+                None => assert!(ones > 100, "{name}: {ones} fully lit pixels"),
+                Some(h) if h > 0.5 => assert!(umbra_px > 0, "no pixel in the umbra"),
+                _ => {}
+            }
+        }
+        // The polar quadrature (120 x 480 cells) of a fraction discontinuous at the
+        // silhouettes is good to about 1e-4; the cone's midpoint rule on the penumbra (the
+        // fraction is piecewise bilinear on the receiver: kinks) errs by O(h^2) = O(1 / spp)
+        // (measured 3.0e-3 at 16 spp, 1.0e-3 at 64, 2.4e-4 at 256). So at 256 spp the cone
+        // is within 1e-3, and on the penumbra scenes 16x the points must cut the error by
+        // at least 4x (a wrong weight or normalisation would not converge at all).
+        assert!(worst[1] < 1e-3, "{name}: worst {} at 256 spp", worst[1]);
+        if occ.is_some() {
+            assert!(
+                worst[1] < worst[0] / 4.0,
+                "{name}: {} -> {} from 16 to 256 spp",
+                worst[0],
+                worst[1]
+            );
+        }
+    }
+}
+
+#[test]
+fn cone_shadow_layer_is_in_range_and_zero_where_it_must_be() {
+    let s = cornell_like(20, 20);
+    let n = 400;
+    for shadows in [Shadows::Sampled, Shadows::Exact] {
+        let out = cone_shadow(&s, cone_opts(4, shadows));
+        let f = &out.image.shadow;
+        assert_eq!(f.len(), n);
+        assert!(f.iter().all(|v| v.is_finite() && (0.0..=1.0).contains(v)));
+        // Mostly lit walls, the boxes' shadows darker.
+        assert!(
+            f.iter().filter(|&&v| v > 0.5).count() > n / 4,
+            "{shadows:?}"
+        );
+        assert!(f.iter().any(|&v| v < 0.5), "{shadows:?}");
+        // The EXR image carries it as layer `shadow`.
+        let img = out.image.to_image();
+        assert!(img.layers.iter().any(|l| l.0 == "shadow" && &l.1 == f));
+    }
+    // Flat shading: 0 everywhere (the image itself is not black).
+    let flat = cone_shadow(
+        &s,
+        RenderOptions {
+            shading: Shading::Flat,
+            ..cone_opts(4, Shadows::Sampled)
+        },
+    );
+    assert!(flat.image.shadow.iter().all(|&v| v == 0.0));
+    assert!(flat.image.rgb.iter().any(|p| p[0] > 0.1));
+    // Round lights are not area lights: a sphere light only gives 0 everywhere.
+    let mut sphere = s.clone();
+    sphere.lights.clear();
+    sphere.add_sphere_light(DVec3::new(278.0, 450.0, 280.0), 40.0, DVec3::splat(20.0));
+    let round = cone_shadow(&sphere, cone_opts(2, Shadows::Sampled));
+    assert!(round.image.shadow.iter().all(|&v| v == 0.0));
+    assert!(round.image.rgb.iter().any(|p| p[1] > 0.0));
+    // Background (a disk that meets nothing) is 0: the parallel squares have no light at all,
+    // so add one beside the eye (z = 0.1, x >= 0.3: out of the 40-degree view), facing +z.
+    let bare = parallel_scene(12, 12, &SQUARES);
+    let mut sq = bare.clone();
+    let l = sq.add_material(Material {
+        name: "light".into(),
+        albedo: DVec3::ZERO,
+        emission: DVec3::ONE,
+    });
+    let p = |x: f64, y: f64| DVec3::new(x, y, 0.1);
+    sq.add_polygon(&[p(0.3, -1.0), p(3.0, -1.0), p(3.0, 1.0), p(0.3, 1.0)], l)
+        .unwrap();
+    let out = cone_shadow(&sq, cone_opts(4, Shadows::Exact));
+    assert!(out.stats.empty > 0, "no background pixel");
+    // The coverage reference on the scene without the (unseen) light.
+    let ctx = RenderContext::new(&bare, cone_opts(4, Shadows::Exact)).unwrap();
+    for j in 0..12 {
+        for i in 0..12 {
+            // Pixels whose whole disk misses every square: polar reference of coverage 0.
+            let cover = polar_reference(&ctx, &ConeParams::default().ellipse(i, j), 20, 80);
+            let v = out.image.shadow[(j * 12 + i) as usize];
+            if cover == 0.0 {
+                assert_eq!(v, 0.0, "background pixel ({i}, {j})");
+            }
+        }
+    }
+    assert!(
+        out.image.shadow.iter().any(|&v| v > 0.5),
+        "the squares are lit"
+    );
+}
+
+#[test]
+fn fallback_pixels_take_the_disk_filtered_point_ray_shadow() {
+    let s = cornell_like(12, 12);
+    let o = cone_opts(4, Shadows::Sampled);
+    let ctx = RenderContext::new(&s, o).unwrap();
+    // No facet allowed: every pixel that meets geometry falls back on point rays.
+    let params = ConeParams {
+        max_pixel_facets: 0,
+        ..ConeParams::default()
+    };
+    let out = render_with(&ctx, &params, &no_progress);
+    assert!(out.stats.fallbacks > 100);
+    let mut scratch = svazek::shading::Scratch::default();
+    let mut counts = RayCounts::default();
+    for j in 0..12 {
+        for i in 0..12 {
+            let at = (j * 12 + i) as usize;
+            if out.fallback[at] == 1.0 {
+                let (_, f) = raytrace::render_pixel_filtered_with_shadow(
+                    &ctx,
+                    i,
+                    j,
+                    Filter::Disk { radius: 0.5 },
+                    &mut scratch,
+                    &mut counts,
+                );
+                assert_eq!(out.image.shadow[at], f as f32, "pixel ({i}, {j})");
+            }
+        }
+    }
+    assert!(out.image.shadow.iter().any(|&v| v > 0.5));
+}
+
+#[test]
+fn cone_shadow_layer_does_not_depend_on_the_thread_count() {
+    let s = cornell_like(40, 40);
+    for shadows in [Shadows::Sampled, Shadows::Exact] {
+        let ctx = RenderContext::new(&s, cone_opts(2, shadows)).unwrap();
+        let one = svazek::conetrace::render_with_threads(&ctx, 1, &no_progress).unwrap();
+        let two = svazek::conetrace::render_with_threads(&ctx, 2, &no_progress).unwrap();
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(
+            bits(&one.image.shadow),
+            bits(&two.image.shadow),
+            "{shadows:?}"
+        );
+        assert!(one.image.shadow.iter().any(|&v| v > 0.0));
+    }
 }
