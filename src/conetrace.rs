@@ -418,14 +418,11 @@ fn unit_fraction(f: f64) -> f64 {
     if f.is_nan() { 0.0 } else { f.clamp(0.0, 1.0) }
 }
 
-/// The unoccluded fraction of the area lights accumulated in `scratch` since its reset (0
-/// without area lights).
+/// The unoccluded fraction of the area lights accumulated in `scratch` since its reset,
+/// clamped to [0, 1]; 0 without area lights (0 / 0 is NaN, which fails the test).
 fn lit_fraction(scratch: &Scratch) -> f64 {
-    if scratch.light_area > 0.0 {
-        unit_fraction(scratch.lit_area / scratch.light_area)
-    } else {
-        0.0
-    }
+    let f = scratch.lit_area / scratch.light_area;
+    if f >= 0.0 { f.min(1.0) } else { 0.0 }
 }
 
 /// Resets the area accumulators of [`lit_fraction`].
@@ -579,6 +576,23 @@ mod tests {
             2.0
         );
         assert_eq!(ConeParams::for_filter(Filter::Box), p);
+    }
+
+    #[test]
+    fn lit_fraction_is_the_ratio_clamped_and_zero_without_area_lights() {
+        let mut s = Scratch::default();
+        assert_eq!(lit_fraction(&s), 0.0, "no area lights: 0 / 0");
+        (s.lit_area, s.light_area) = (0.5, 2.0);
+        assert_eq!(lit_fraction(&s), 0.25);
+        (s.lit_area, s.light_area) = (2.0 + 1e-12, 2.0);
+        assert_eq!(lit_fraction(&s), 1.0);
+        (s.lit_area, s.light_area) = (f64::NAN, 2.0);
+        assert_eq!(lit_fraction(&s), 0.0);
+        reset_lit(&mut s);
+        assert_eq!((s.lit_area, s.light_area), (0.0, 0.0));
+        for (x, want) in [(f64::NAN, 0.0), (-0.5, 0.0), (0.3, 0.3), (1.5, 1.0)] {
+            assert_eq!(unit_fraction(x), want);
+        }
     }
 
     #[test]

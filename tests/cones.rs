@@ -550,6 +550,14 @@ fn cli_cone_render_states_the_filter_in_the_exr_header() {
         img.rgb.iter().any(|p| p[1] > 0.1),
         "the sun lights the receiver"
     );
+    // The cone EXR's layers; the sun is a round light, not an area light: shadow 0.
+    let names: Vec<&str> = img.layers.iter().map(|l| l.0.as_str()).collect();
+    for want in ["Z", "shadow", "fallback", "regions"] {
+        assert!(names.contains(&want), "{want} missing from {names:?}");
+    }
+    let shadow = &img.layers.iter().find(|l| l.0 == "shadow").unwrap().1;
+    assert_eq!(shadow.len(), 144);
+    assert!(shadow.iter().all(|&v| v == 0.0));
     assert_eq!(svazek::cli::run(args("ray", &["--filter", "disk"])), 0);
     assert!(filter_attr(&out).unwrap().contains("disk r=0.5"));
     // Refused combinations: a box for cones, a disk for beams, a bad radius.
