@@ -18,8 +18,8 @@
 //!    pixel area) and weights every sub-triangle by its exact area inside the ellipse;
 //! 5. fallback: a pixel with more than [`ConeParams::max_pixel_facets`] candidates or a failed
 //!    partition is rendered with point rays under the same disk filter
-//!    ([`render_pixel_filtered_with_shadow`]; with `aspect != 1` the fallback uses the disk of the larger
-//!    semi-axis, since point rays have no elliptic filter).
+//!    ([`render_pixel_filtered_with_shadow`]; with `aspect != 1` the fallback uses the disk of
+//!    the larger semi-axis, since point rays have no elliptic filter).
 //!
 //! The `shadow` layer (the definition in [`crate::raytrace`], here with the disk filter): per
 //! pixel, the unoccluded fraction of the area lights' area (`Scratch::lit_area /
