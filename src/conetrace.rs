@@ -297,6 +297,9 @@ fn render_tile(
     let mut depth = Vec::with_capacity(n);
     let mut shadow = Vec::with_capacity(n);
     let mut fallback = Vec::with_capacity(n);
+    // Exact shadows' cell lists start empty in every tile (the gather count then does not
+    // depend on the thread count).
+    work.scratch.shadow.forget_cells();
     let mut regions = Vec::with_capacity(n);
     let mut counts = RayCounts::default();
     let mut stats = ConeStats::default();

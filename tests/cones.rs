@@ -919,5 +919,13 @@ fn cone_shadow_layer_does_not_depend_on_the_thread_count() {
             "{shadows:?}"
         );
         assert!(one.image.shadow.iter().any(|&v| v > 0.0));
+        // The counters too (exact shadows' candidate lists are cached per tile, not per
+        // worker), over several tiles.
+        assert!(one.stats.tile_beams > 1, "{:?}", one.stats);
+        if shadows == Shadows::Exact {
+            assert!(one.image.counts.shadow_gathers > 0);
+        }
+        assert_eq!(one.image.counts, two.image.counts, "{shadows:?}");
+        assert_eq!(one.stats, two.stats, "{shadows:?}");
     }
 }
