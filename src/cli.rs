@@ -12,6 +12,23 @@
 //!
 //! Every failure is one line `svazek: error: ...` on stderr and a non-zero exit code.
 
+/// `println!` that ignores write errors: a closed stdout (`svazek render | head -1`) or
+/// stderr is not a failure of the render, and `println!` would panic on it.
+macro_rules! say {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout().lock(), $($t)*);
+    }};
+}
+
+/// `eprintln!` that ignores write errors (see [`say!`]).
+macro_rules! tell {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr().lock(), $($t)*);
+    }};
+}
+
 use crate::compare::compare;
 use crate::error::{Error, Result};
 use crate::load::{default_scene, load_scene};
@@ -298,10 +315,11 @@ where
         Err(e) => {
             use clap::error::ErrorKind;
             if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) {
-                print!("{e}");
+                use std::io::Write as _;
+                let _ = write!(std::io::stdout().lock(), "{e}");
                 return 0;
             }
-            eprintln!("svazek: error: {}", one_line_clap(&e));
+            tell!("svazek: error: {}", one_line_clap(&e));
             return 2;
         }
     };
@@ -314,7 +332,7 @@ where
     match result {
         Ok(()) => 0,
         Err(e) => {
-            eprintln!("svazek: error: {}", one_line(&e.to_string()));
+            tell!("svazek: error: {}", one_line(&e.to_string()));
             1
         }
     }
@@ -360,7 +378,7 @@ fn compare_command(a: &Path, b: &Path) -> Result<()> {
     let ia = Image::read(a)?;
     let ib = Image::read(b)?;
     let m = compare(&ia, &ib)?;
-    println!("{m}");
+    say!("{m}");
     Ok(())
 }
 
@@ -413,7 +431,7 @@ fn render_command(args: &RenderArgs, bare: bool) -> Result<()> {
         if opts.shadows == Shadows::Exact {
             extra.extend(c_extra(&out.image.counts));
         }
-        println!("{}", summary_line(&out.image, "beam", secs, &extra));
+        say!("{}", summary_line(&out.image, "beam", secs, &extra));
     } else if opts.method == Method::Cone {
         let out = crate::conetrace::render_with_threads(&ctx, opts.threads, &|n| bar.inc(n))
             .map_err(Error::Usage)?;
@@ -424,7 +442,7 @@ fn render_command(args: &RenderArgs, bare: bool) -> Result<()> {
         img.layers.push(("regions".into(), out.regions.clone()));
         write_with_filter(&img, &args.output, &out.filter)?;
         let st = &out.stats;
-        let extra = [
+        let mut extra = vec![
             ("tile beams", st.tile_beams),
             ("pixel partitions", st.partitions),
             ("regions", st.regions),
@@ -432,7 +450,14 @@ fn render_command(args: &RenderArgs, bare: bool) -> Result<()> {
             ("shadow cones", st.shadow_cones),
             ("shadow fallbacks", st.shadow_fallbacks),
         ];
-        println!("{}", summary_line(&out.image, "cone", secs, &extra));
+        if opts.shadows == Shadows::Exact {
+            // The area lights' exact shadows (the last two above are the round lights').
+            extra.extend(c_extra(&out.image.counts).map(|(k, v)| match k {
+                "shadow fallbacks" => ("area-shadow fallbacks", v),
+                _ => (k, v),
+            }));
+        }
+        say!("{}", summary_line(&out.image, "cone", secs, &extra));
     } else {
         let out = render_with_threads(&ctx, opts.threads, &|n| bar.inc(n)).map_err(Error::Usage)?;
         let secs = start.elapsed().as_secs_f64();
@@ -448,15 +473,15 @@ fn render_command(args: &RenderArgs, bare: bool) -> Result<()> {
         } else {
             &[]
         };
-        println!("{}", summary_line(&out, "ray", secs, extra));
+        say!("{}", summary_line(&out, "ray", secs, extra));
     }
     if bare {
-        println!(
+        say!(
             "svazek: rendered the default scene to {} (see `svazek --help`)",
             args.output.display()
         );
     } else {
-        println!("svazek: wrote {}", args.output.display());
+        say!("svazek: wrote {}", args.output.display());
     }
     Ok(())
 }
@@ -477,8 +502,8 @@ fn sweep_command(args: &SweepArgs) -> Result<()> {
         cones: args.cones,
     };
     let start = Instant::now();
-    crate::sweep::run(&cfg, &scene, &mut |line| eprintln!("svazek: sweep: {line}"))?;
-    println!(
+    crate::sweep::run(&cfg, &scene, &mut |line| tell!("svazek: sweep: {line}"))?;
+    say!(
         "svazek: sweep of {} at {}x{} in {:.1} s: wrote {}",
         cfg.scene_name,
         scene.width,
@@ -492,16 +517,16 @@ fn sweep_command(args: &SweepArgs) -> Result<()> {
 fn report_warnings(scene: &Scene) {
     let st = &scene.stats;
     for w in &st.warnings {
-        eprintln!("svazek: warning: {}", one_line(w));
+        tell!("svazek: warning: {}", one_line(w));
     }
     if st.degenerate_faces > 0 {
-        eprintln!(
+        tell!(
             "svazek: warning: skipped {} degenerate faces",
             st.degenerate_faces
         );
     }
     if st.degenerate_triangles > 0 {
-        eprintln!(
+        tell!(
             "svazek: warning: dropped {} zero-area triangles",
             st.degenerate_triangles
         );

@@ -455,6 +455,38 @@ fn default_scene_renders_without_a_scene_argument() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// `svazek render ... | head -1`: stdout closed before the summary is written. The render
+/// still succeeds and writes its image; nothing panics.
+#[test]
+fn a_closed_stdout_is_not_a_panic() {
+    let dir = tmp_dir("closed-stdout");
+    for args in [
+        &[
+            "render", "--width", "16", "--height", "16", "--spp", "1", "-o", "a.png",
+        ][..],
+        &[
+            "render", "--method", "beam", "--width", "16", "--height", "16", "-o", "b.exr",
+        ],
+        &["--help"],
+    ] {
+        let mut child = bin()
+            .args(args)
+            .current_dir(&dir)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        // Close the read end at once: every write to stdout then fails (EPIPE).
+        drop(child.stdout.take());
+        let o = child.wait_with_output().unwrap();
+        let e = stderr(&o);
+        assert!(!e.contains("panicked"), "{args:?}: {e}");
+        assert!(o.status.success(), "{args:?}: {:?} {e}", o.status);
+    }
+    assert!(dir.join("a.png").is_file() && dir.join("b.exr").is_file());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn bare_svazek_renders_the_default_scene_to_render_png() {
     // The full default: 512 x 512, 16 spp (a few seconds on two cores; no flag shrinks it).
