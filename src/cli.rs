@@ -6,7 +6,7 @@
 //!               [--threads T] [--seed S] [--shadows sampled|exact]
 //!               [--filter box|disk] [--filter-radius R]
 //! svazek sweep [SCENE] [--out-dir DIR] [--reference REF.exr] ...
-//! svazek compare A B
+//! svazek compare A B [--layer NAME]
 //! svazek                      (renders the embedded default scene to render.png)
 //! ```
 //!
@@ -76,6 +76,9 @@ pub enum Command {
         a: PathBuf,
         /// The reference image, of the same size.
         b: PathBuf,
+        /// Compare this EXR layer of both instead of RGB (Z, shadow, fallback, regions).
+        #[arg(long)]
+        layer: Option<String>,
     },
     /// Speed against accuracy: point rays at 1, 4, 16, ... spp and beams, timed and compared
     /// with a reference; writes sweep.csv, sweep.svg and sweep.png.
@@ -326,7 +329,7 @@ where
     let result = match cli.command {
         None => RenderArgs::defaults().and_then(|a| render_command(&a, true)),
         Some(Command::Render(a)) => render_command(&a, false),
-        Some(Command::Compare { a, b }) => compare_command(&a, &b),
+        Some(Command::Compare { a, b, layer }) => compare_command(&a, &b, layer.as_deref()),
         Some(Command::Sweep(a)) => sweep_command(&a),
     };
     match result {
@@ -374,10 +377,18 @@ fn one_line(s: &str) -> String {
     s.split_whitespace().collect::<Vec<_>>().join(" ")
 }
 
-fn compare_command(a: &Path, b: &Path) -> Result<()> {
+fn compare_command(a: &Path, b: &Path, layer: Option<&str>) -> Result<()> {
     let ia = Image::read(a)?;
     let ib = Image::read(b)?;
-    let m = compare(&ia, &ib)?;
+    let m = match layer {
+        None => compare(&ia, &ib)?,
+        Some(name) => {
+            // Missing layers named by their file.
+            crate::compare::layer(&ia, name, &a.display().to_string())?;
+            crate::compare::layer(&ib, name, &b.display().to_string())?;
+            crate::compare::compare_layer(&ia, &ib, name)?
+        }
+    };
     say!("{m}");
     Ok(())
 }

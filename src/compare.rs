@@ -1,4 +1,5 @@
-//! Error metrics of an image A against a reference B, over every R, G, B value.
+//! Error metrics of an image A against a reference B, over every R, G, B value (or, with
+//! [`compare_layer`], over one named EXR layer such as `shadow` or `Z`).
 //!
 //! - RMSE = sqrt(mean (a - b)^2)
 //! - relative MSE = mean (a - b)^2 / (b^2 + `REL_MSE_EPS`)
@@ -24,38 +25,81 @@ pub struct Metrics {
     pub max_at: (u32, u32),
 }
 
-/// Metrics of `a` against reference `b`. Sizes must match; non-finite values are an error.
+/// Metrics of `a` against reference `b` over every R, G, B value. Sizes must match;
+/// non-finite values are an error.
 pub fn compare(a: &Image, b: &Image) -> Result<Metrics> {
+    same_size(a, b)?;
+    if a.rgb.is_empty() || a.rgb.len() != b.rgb.len() {
+        return Err(Error::Usage("images are empty or inconsistent".into()));
+    }
+    metrics(a.rgb.as_flattened(), b.rgb.as_flattened(), 3, a.width)
+}
+
+/// Metrics of layer `name` of `a` (`Z`, `shadow`, `fallback`, `regions`, ...) against the
+/// same layer of reference `b`, one value per pixel. An error names the image without it.
+pub fn compare_layer(a: &Image, b: &Image, name: &str) -> Result<Metrics> {
+    same_size(a, b)?;
+    let (la, lb) = (layer(a, name, "image A")?, layer(b, name, "reference B")?);
+    let n = (a.width as usize) * (a.height as usize);
+    if n == 0 || la.len() != n || lb.len() != n {
+        return Err(Error::Usage(format!(
+            "layer `{name}` is empty or inconsistent"
+        )));
+    }
+    metrics(la, lb, 1, a.width)
+}
+
+/// Layer `name` of `img`; the error names the image as `which` (a path, or "image A") and
+/// lists the layers it has.
+pub fn layer<'a>(img: &'a Image, name: &str, which: &str) -> Result<&'a [f32]> {
+    img.layers
+        .iter()
+        .find(|(n, _)| n == name)
+        .map(|(_, v)| v.as_slice())
+        .ok_or_else(|| {
+            let have: Vec<&str> = img.layers.iter().map(|(n, _)| n.as_str()).collect();
+            let have = if have.is_empty() {
+                "none".to_string()
+            } else {
+                have.join(", ")
+            };
+            Error::Usage(format!(
+                "{which} has no layer `{name}` (its layers: {have})"
+            ))
+        })
+}
+
+fn same_size(a: &Image, b: &Image) -> Result<()> {
     if (a.width, a.height) != (b.width, b.height) {
         return Err(Error::Usage(format!(
             "image sizes differ: {}x{} against {}x{}",
             a.width, a.height, b.width, b.height
         )));
     }
-    let n = a.rgb.len();
-    if n == 0 || n != b.rgb.len() {
-        return Err(Error::Usage("images are empty or inconsistent".into()));
-    }
+    Ok(())
+}
+
+/// The metrics over `a` against `b`, `channels` values per pixel, rows of `width` pixels.
+fn metrics(a: &[f32], b: &[f32], channels: usize, width: u32) -> Result<Metrics> {
+    debug_assert!(a.len() == b.len() && !a.is_empty() && width > 0);
     let (mut se, mut rel, mut max_abs) = (0.0f64, 0.0f64, 0.0f64);
     let mut max_idx = 0usize;
-    for (idx, (pa, pb)) in a.rgb.iter().zip(&b.rgb).enumerate() {
-        for k in 0..3 {
-            let (x, y) = (f64::from(pa[k]), f64::from(pb[k]));
-            if !(x.is_finite() && y.is_finite()) {
-                return Err(Error::Usage(
-                    "an image contains NaN or infinite values".into(),
-                ));
-            }
-            let d = x - y;
-            se += d * d;
-            rel += d * d / (y * y + REL_MSE_EPS);
-            if d.abs() > max_abs {
-                max_abs = d.abs();
-                max_idx = idx;
-            }
+    for (idx, (&x, &y)) in a.iter().zip(b).enumerate() {
+        let (x, y) = (f64::from(x), f64::from(y));
+        if !(x.is_finite() && y.is_finite()) {
+            return Err(Error::Usage(
+                "an image contains NaN or infinite values".into(),
+            ));
+        }
+        let d = x - y;
+        se += d * d;
+        rel += d * d / (y * y + REL_MSE_EPS);
+        if d.abs() > max_abs {
+            max_abs = d.abs();
+            max_idx = idx / channels;
         }
     }
-    let count = (3 * n) as f64;
+    let count = a.len() as f64;
     let mse = se / count;
     let psnr = if mse > 0.0 {
         10.0 * (PSNR_PEAK * PSNR_PEAK / mse).log10()
@@ -68,8 +112,8 @@ pub fn compare(a: &Image, b: &Image) -> Result<Metrics> {
         psnr,
         max_abs,
         max_at: (
-            (max_idx % a.width as usize) as u32,
-            (max_idx / a.width as usize) as u32,
+            (max_idx % width as usize) as u32,
+            (max_idx / width as usize) as u32,
         ),
     })
 }
@@ -121,6 +165,28 @@ mod tests {
         assert_eq!((same.rmse, same.max_abs), (0.0, 0.0));
         assert!(same.psnr.is_infinite());
         assert!(same.to_string().contains("psnr: inf"));
+    }
+
+    #[test]
+    fn layer_metrics_by_hand() {
+        let mut a = img(&[[9.0; 3]; 4], 2);
+        let mut b = img(&[[0.0; 3]; 4], 2);
+        a.layers.push(("shadow".into(), vec![1.0, 0.5, 0.0, 0.25]));
+        b.layers.push(("Z".into(), vec![7.0; 4]));
+        b.layers.push(("shadow".into(), vec![1.0, 0.0, 0.0, 0.25]));
+        let m = compare_layer(&a, &b, "shadow").unwrap();
+        // One squared error 0.25 over 4 values, at pixel 1 = (1, 0); RGB plays no part.
+        assert!((m.rmse - (0.25f64 / 4.0).sqrt()).abs() < 1e-15);
+        assert!((m.rel_mse - 0.25 / (0.0 + REL_MSE_EPS) / 4.0).abs() < 1e-9);
+        assert_eq!((m.max_abs, m.max_at), (0.5, (1, 0)));
+        // A layer only B has: the error names A and lists A's layers.
+        let e = compare_layer(&a, &b, "Z").unwrap_err().to_string();
+        assert!(e.contains("image A") && e.contains("shadow"), "{e}");
+        let e = compare_layer(&b, &a, "Z").unwrap_err().to_string();
+        assert!(e.contains("reference B"), "{e}");
+        // Where the max is, over RGB: the pixel, not the value index.
+        let c = img(&[[0.0; 3], [0.0; 3], [0.0, 0.0, 2.0], [0.0; 3]], 2);
+        assert_eq!(compare(&c, &b).unwrap().max_at, (0, 1));
     }
 
     #[test]

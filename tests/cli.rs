@@ -177,6 +177,58 @@ fn compare_prints_the_four_metrics() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// `compare --layer NAME`: the metrics of one EXR layer (here `shadow`, 0.25 off at one of
+/// six pixels, while RGB are equal), and a clean error naming the file without the layer.
+#[test]
+fn compare_one_layer() {
+    let dir = tmp_dir("compare-layer");
+    let mut a = Image {
+        width: 3,
+        height: 2,
+        rgb: vec![[0.5; 3]; 6],
+        layers: vec![("shadow".into(), vec![0.0, 0.25, 0.5, 0.75, 1.0, 1.0])],
+    };
+    let b = a.clone();
+    a.layers[0].1[2] = 0.75;
+    let (pa, pb, pn) = (dir.join("a.exr"), dir.join("b.exr"), dir.join("n.exr"));
+    a.write(&pa).unwrap();
+    b.write(&pb).unwrap();
+    Image {
+        layers: Vec::new(),
+        ..a.clone()
+    }
+    .write(&pn)
+    .unwrap();
+    let args = |x: &Path, y: &Path| {
+        run(&[
+            "compare",
+            x.to_str().unwrap(),
+            y.to_str().unwrap(),
+            "--layer",
+            "shadow",
+        ])
+    };
+    let o = args(&pa, &pb);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout).into_owned();
+    let want = (0.25f64 * 0.25 / 6.0).sqrt();
+    let rmse: f64 = text.lines().next().unwrap()["rmse: ".len()..]
+        .parse()
+        .unwrap();
+    assert!((rmse - want).abs() <= 1e-6 * want, "{text}");
+    assert!(
+        text.contains("max_abs: 2.500000e-1 at pixel (2, 0)"),
+        "{text}"
+    );
+    // Without --layer the same files compare equal (RGB).
+    let o = run(&["compare", pa.to_str().unwrap(), pb.to_str().unwrap()]);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("rmse: 0.000000e0"));
+    // A file without the layer: one clean error naming it.
+    let e = assert_clean_error(&args(&pa, &pn), "missing layer");
+    assert!(e.contains("n.exr") && e.contains("shadow"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn bad_usage_is_one_clean_error_line() {
     let dir = tmp_dir("bad");
