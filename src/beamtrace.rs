@@ -71,44 +71,30 @@ impl Default for BeamParams {
     }
 }
 
-/// What the beam renderer did, for the summary and the EXR layers.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct BeamStats {
-    /// Tile beams traced through the KD-tree.
-    pub tile_beams: u64,
-    /// Squares (tiles or quadtree children) filled by one facet or background.
-    pub filled_squares: u64,
-    /// Quadtree splits of a square into four.
-    pub splits: u64,
-    /// Pixel beams partitioned exactly.
-    pub partitions: u64,
-    /// Visible regions shaded (over all pixels).
-    pub regions: u64,
-    /// Pixels rendered with point rays instead.
-    pub fallbacks: u64,
-    /// Quadrature points shaded.
-    pub quad_points: u64,
-    /// Light beams from point lights gathered through the KD-tree (exact hard shadows).
-    pub light_beams: u64,
-    /// Pixels or region triangles cut by a point light's shadow edge (partitioned).
-    pub shadow_splits: u64,
-    /// Squares or regions whose point lights fell back on shadow rays (non-planar polygon,
-    /// failed partition, too many shadow facets).
-    pub shadow_fallbacks: u64,
-}
-
-impl BeamStats {
-    fn add(&mut self, o: &BeamStats) {
-        self.tile_beams += o.tile_beams;
-        self.filled_squares += o.filled_squares;
-        self.splits += o.splits;
-        self.partitions += o.partitions;
-        self.regions += o.regions;
-        self.fallbacks += o.fallbacks;
-        self.quad_points += o.quad_points;
-        self.light_beams += o.light_beams;
-        self.shadow_splits += o.shadow_splits;
-        self.shadow_fallbacks += o.shadow_fallbacks;
+counters! {
+    /// What the beam renderer did, for the summary and the EXR layers.
+    pub struct BeamStats {
+        /// Tile beams traced through the KD-tree.
+        pub tile_beams: u64,
+        /// Squares (tiles or quadtree children) filled by one facet or background.
+        pub filled_squares: u64,
+        /// Quadtree splits of a square into four.
+        pub splits: u64,
+        /// Pixel beams partitioned exactly.
+        pub partitions: u64,
+        /// Visible regions shaded (over all pixels).
+        pub regions: u64,
+        /// Pixels rendered with point rays instead.
+        pub fallbacks: u64,
+        /// Quadrature points shaded.
+        pub quad_points: u64,
+        /// Light beams from point lights gathered through the KD-tree (exact hard shadows).
+        pub light_beams: u64,
+        /// Pixels or region triangles cut by a point light's shadow edge (partitioned).
+        pub shadow_splits: u64,
+        /// Squares or regions whose point lights fell back on shadow rays (non-planar polygon,
+        /// failed partition, too many shadow facets).
+        pub shadow_fallbacks: u64,
     }
 }
 

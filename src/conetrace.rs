@@ -123,33 +123,21 @@ impl ConeParams {
     }
 }
 
-/// What the cone renderer did.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct ConeStats {
-    pub tile_beams: u64,
-    /// Pixel cones partitioned exactly.
-    pub partitions: u64,
-    /// Pixel cones that met no facet (background).
-    pub empty: u64,
-    pub regions: u64,
-    /// Pixels rendered with point rays instead.
-    pub fallbacks: u64,
-    pub quad_points: u64,
-    /// Shadow cones of round lights computed, and shaded points that fell back on sampling.
-    pub shadow_cones: u64,
-    pub shadow_fallbacks: u64,
-}
-
-impl ConeStats {
-    fn add(&mut self, o: &ConeStats) {
-        self.tile_beams += o.tile_beams;
-        self.partitions += o.partitions;
-        self.empty += o.empty;
-        self.regions += o.regions;
-        self.fallbacks += o.fallbacks;
-        self.quad_points += o.quad_points;
-        self.shadow_cones += o.shadow_cones;
-        self.shadow_fallbacks += o.shadow_fallbacks;
+counters! {
+    /// What the cone renderer did.
+    pub struct ConeStats {
+        pub tile_beams: u64,
+        /// Pixel cones partitioned exactly.
+        pub partitions: u64,
+        /// Pixel cones that met no facet (background).
+        pub empty: u64,
+        pub regions: u64,
+        /// Pixels rendered with point rays instead.
+        pub fallbacks: u64,
+        pub quad_points: u64,
+        /// Shadow cones of round lights computed, and shaded points that fell back on sampling.
+        pub shadow_cones: u64,
+        pub shadow_fallbacks: u64,
     }
 }
 

@@ -2,6 +2,26 @@
 //!
 //! See ARCHITECTURE.md for the modules and their dependency direction.
 
+/// A struct of `u64` counters (a render's statistics) with `add`, which sums another one
+/// field by field. The fields are listed once, so none can be left out of the sum when one
+/// is added. Defined before the modules, so every module below can use it.
+macro_rules! counters {
+    ($(#[$m:meta])* pub struct $name:ident { $($(#[$fm:meta])* pub $f:ident: u64,)* }) => {
+        $(#[$m])*
+        #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+        pub struct $name {
+            $($(#[$fm])* pub $f: u64,)*
+        }
+
+        impl $name {
+            /// Adds `o` to `self`, field by field.
+            pub fn add(&mut self, o: &$name) {
+                $(self.$f += o.$f;)*
+            }
+        }
+    };
+}
+
 pub mod beamtrace;
 pub mod camera;
 pub mod chart;

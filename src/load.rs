@@ -2,7 +2,7 @@
 //!
 //! The scene file is read with serde + toml (`deny_unknown_fields`: an unknown key is an error
 //! naming it); every error is an [`Error::Input`] with the file and, where known, the 1-based
-//! line. Meshes go through [`obj`] (tobj with a pre-scan that finds error lines). Area lights
+//! line. Meshes go through `load::obj` (tobj with a pre-scan that finds error lines). Area lights
 //! of the scene file become emissive polygons (albedo 0, emission = radiance) and
 //! [`Light::Area`](crate::scene::Light); point lights [`Light::Point`](crate::scene::Light);
 //! `type = "sphere"` (center, radius, radiance) [`Light::Sphere`](crate::scene::Light) and

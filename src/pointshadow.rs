@@ -18,7 +18,7 @@
 //!    the renderer's ray offset `ctx.offset` (the same offset the shadow rays of the point-ray
 //!    renderer use, so surfaces touching or lying in the plane do not shadow it), projected
 //!    from the light onto the plane, and projected from the eye into the film, clipped to the
-//!    patch's bounding rectangle ([`project_polygon`]).
+//!    patch's bounding rectangle ([`beams::clip::project_polygon`]).
 //!
 //! [`PointShadows::lit_part`] then classifies a convex section (a pixel or a region
 //! triangle): wholly lit (no shadow facet meets it), wholly dark (one facet contains it), or

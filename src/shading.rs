@@ -113,35 +113,27 @@ impl Default for RenderOptions {
     }
 }
 
-/// Rays traced, for the render summary.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct RayCounts {
-    /// Camera rays (film samples and the depth ray of each pixel centre).
-    pub primary: u64,
-    /// Shadow rays toward point lights and area-light samples.
-    pub shadow: u64,
-    /// Exact shadows: shadow beams built (one per shading point and area light in front).
-    pub shadow_beams: u64,
-    /// Exact shadows: KD-tree gathers (one per coherence cell and light, per image tile).
-    pub shadow_gathers: u64,
-    /// Exact shadows: beams that needed a partition (some occluder candidate overlapped).
-    pub shadow_partitions: u64,
-    /// Exact shadows: failed partitions that fell back on sampled shadow rays.
-    pub shadow_fallbacks: u64,
+counters! {
+    /// Rays traced, for the render summary.
+    pub struct RayCounts {
+        /// Camera rays (film samples and the depth ray of each pixel centre).
+        pub primary: u64,
+        /// Shadow rays toward point lights and area-light samples.
+        pub shadow: u64,
+        /// Exact shadows: shadow beams built (one per shading point and area light in front).
+        pub shadow_beams: u64,
+        /// Exact shadows: KD-tree gathers (one per coherence cell and light, per image tile).
+        pub shadow_gathers: u64,
+        /// Exact shadows: beams that needed a partition (some occluder candidate overlapped).
+        pub shadow_partitions: u64,
+        /// Exact shadows: failed partitions that fell back on sampled shadow rays.
+        pub shadow_fallbacks: u64,
+    }
 }
 
 impl RayCounts {
     pub fn total(&self) -> u64 {
         self.primary + self.shadow
-    }
-
-    pub fn add(&mut self, o: &RayCounts) {
-        self.primary += o.primary;
-        self.shadow += o.shadow;
-        self.shadow_beams += o.shadow_beams;
-        self.shadow_gathers += o.shadow_gathers;
-        self.shadow_partitions += o.shadow_partitions;
-        self.shadow_fallbacks += o.shadow_fallbacks;
     }
 }
 

@@ -12,7 +12,7 @@
 //! 2. the light is clipped in its frame by `p`'s tangent plane (the half-plane where
 //!    `n . (x - p) >= 0`): the part below the horizon contributes nothing to the irradiance;
 //!    it is not "seen" either;
-//! 3. each occluder is projected into the frame with [`project_polygon_with`], clipped by the
+//! 3. each occluder is projected into the frame with [`crate::clip::project_polygon_with`], clipped by the
 //!    tangent plane (occluders below the horizon cannot block a ray to the part above it) and
 //!    by the far plane (only what lies between `p` and the light counts), and to the clipped
 //!    light;
