@@ -24,7 +24,7 @@ use crate::gather::Gather;
 use crate::kdtree::Ray;
 use crate::pointshadow::{Lit, PointShadows, Surface, convex_hull};
 use crate::raytrace::{
-    Rendered, in_pool, pixel_depth, render_pixel_with_shadow, sanitise, scatter_tile,
+    Rendered, in_pool, pixel_depth, render_pixel_with_shadow, render_tiles, sanitise,
 };
 use crate::sampling::{Purpose, Rng, grid_dims};
 use crate::shading::{
@@ -37,7 +37,6 @@ use beams::cull::BeamCuller;
 use beams::partition::Partitioner;
 use beams::{Facet, Partition, tol};
 use glam::{DVec2, DVec3};
-use rayon::prelude::*;
 
 /// Side of the square tile beams, in pixels (default of [`BeamParams::tile`]).
 pub const TILE: u32 = 16;
@@ -192,24 +191,17 @@ pub fn render_with(
     params: &BeamParams,
     progress: &(dyn Fn(u64) + Sync),
 ) -> BeamRendered {
-    let tile = params.tile.max(1);
     let (w, h) = (ctx.frame.width, ctx.frame.height);
-    let (tx, ty) = (w.div_ceil(tile), h.div_ceil(tile));
     let ntris = ctx.kd.triangle_count();
     let lights = PointLights::of(ctx);
-    let tiles: Vec<(u32, TileOut)> = (0..tx * ty)
-        .into_par_iter()
-        .map_init(
-            || Work::new(ntris),
-            |work, t| {
-                let (x0, y0) = ((t % tx) * tile, (t / tx) * tile);
-                let (x1, y1) = ((x0 + tile).min(w), (y0 + tile).min(h));
-                let out = render_tile(ctx, params, &lights, work, x0, y0, x1, y1);
-                progress(u64::from((x1 - x0) * (y1 - y0)));
-                (t, out)
-            },
-        )
-        .collect();
+    let tiles = render_tiles(
+        w,
+        h,
+        params.tile,
+        || Work::new(ntris),
+        |work, t| render_tile(ctx, params, &lights, work, t.x0, t.y0, t.x1, t.y1),
+        progress,
+    );
     let n = (w as usize) * (h as usize);
     let mut out = BeamRendered {
         image: Rendered {
@@ -224,16 +216,14 @@ pub fn render_with(
         regions: vec![0.0; n],
         stats: BeamStats::default(),
     };
-    for (t, out_tile) in tiles {
-        let (x0, y0) = ((t % tx) * tile, (t / tx) * tile);
-        let row = ((x0 + tile).min(w) - x0) as usize;
-        scatter_tile(&mut out.image.rgb, w, x0, y0, row, &out_tile.rgb);
-        scatter_tile(&mut out.image.depth, w, x0, y0, row, &out_tile.depth);
-        scatter_tile(&mut out.image.shadow, w, x0, y0, row, &out_tile.shadow);
-        scatter_tile(&mut out.fallback, w, x0, y0, row, &out_tile.fallback);
-        scatter_tile(&mut out.regions, w, x0, y0, row, &out_tile.regions);
-        out.image.counts.add(&out_tile.counts);
-        out.stats.add(&out_tile.stats);
+    for (t, o) in tiles {
+        t.scatter(&mut out.image.rgb, w, &o.rgb);
+        t.scatter(&mut out.image.depth, w, &o.depth);
+        t.scatter(&mut out.image.shadow, w, &o.shadow);
+        t.scatter(&mut out.fallback, w, &o.fallback);
+        t.scatter(&mut out.regions, w, &o.regions);
+        out.image.counts.add(&o.counts);
+        out.stats.add(&o.stats);
     }
     out
 }

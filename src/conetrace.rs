@@ -36,7 +36,7 @@
 use crate::beamtrace::hit_polygon;
 use crate::gather::Gather;
 use crate::raytrace::{
-    Rendered, in_pool, pixel_depth, render_pixel_filtered_with_shadow, sanitise, scatter_tile,
+    Rendered, in_pool, pixel_depth, render_pixel_filtered_with_shadow, render_tiles, sanitise,
 };
 use crate::sampling::{Purpose, Rng};
 use crate::shading::{
@@ -51,7 +51,6 @@ use beams::cone::Ellipse;
 use beams::cull::BeamCuller;
 use beams::partition::Partitioner;
 use glam::{DVec2, DVec3};
-use rayon::prelude::*;
 
 /// Side of the square tiles, in pixels.
 pub const TILE: u32 = 16;
@@ -190,30 +189,23 @@ pub fn render_with(
     } else {
         ConeParams::default()
     };
-    let tile = params.tile.max(1);
     let (w, h) = (ctx.frame.width, ctx.frame.height);
-    let (tx, ty) = (w.div_ceil(tile), h.div_ceil(tile));
     let ntris = ctx.kd.triangle_count();
-    let tiles: Vec<(u32, TileOut)> = (0..tx * ty)
-        .into_par_iter()
-        .map_init(
-            || Work {
-                gather: Gather::new(ntris),
-                partitioner: Partitioner::new(),
-                scratch: Scratch::default(),
-                local: Vec::new(),
-                quad: Vec::new(),
-                shaded: Vec::new(),
-            },
-            |work, t| {
-                let (x0, y0) = ((t % tx) * tile, (t / tx) * tile);
-                let (x1, y1) = ((x0 + tile).min(w), (y0 + tile).min(h));
-                let out = render_tile(ctx, &params, work, x0, y0, x1, y1);
-                progress(u64::from((x1 - x0) * (y1 - y0)));
-                (t, out)
-            },
-        )
-        .collect();
+    let tiles = render_tiles(
+        w,
+        h,
+        params.tile,
+        || Work {
+            gather: Gather::new(ntris),
+            partitioner: Partitioner::new(),
+            scratch: Scratch::default(),
+            local: Vec::new(),
+            quad: Vec::new(),
+            shaded: Vec::new(),
+        },
+        |work, t| render_tile(ctx, &params, work, t.x0, t.y0, t.x1, t.y1),
+        progress,
+    );
     let n = (w as usize) * (h as usize);
     let filter = if params.aspect == 1.0 {
         format!("disk r={}", params.radius)
@@ -240,13 +232,11 @@ pub fn render_with(
         filter,
     };
     for (t, o) in tiles {
-        let (x0, y0) = ((t % tx) * tile, (t / tx) * tile);
-        let row = ((x0 + tile).min(w) - x0) as usize;
-        scatter_tile(&mut out.image.rgb, w, x0, y0, row, &o.rgb);
-        scatter_tile(&mut out.image.depth, w, x0, y0, row, &o.depth);
-        scatter_tile(&mut out.image.shadow, w, x0, y0, row, &o.shadow);
-        scatter_tile(&mut out.fallback, w, x0, y0, row, &o.fallback);
-        scatter_tile(&mut out.regions, w, x0, y0, row, &o.regions);
+        t.scatter(&mut out.image.rgb, w, &o.rgb);
+        t.scatter(&mut out.image.depth, w, &o.depth);
+        t.scatter(&mut out.image.shadow, w, &o.shadow);
+        t.scatter(&mut out.fallback, w, &o.fallback);
+        t.scatter(&mut out.regions, w, &o.regions);
         out.image.counts.add(&o.counts);
         out.stats.add(&o.stats);
     }

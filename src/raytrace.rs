@@ -268,27 +268,24 @@ fn fix(x: f64, m: f64) -> f64 {
     if x.is_nan() { 0.0 } else { x.clamp(-m, m) }
 }
 
-/// One finished tile: its index, row-major RGB and depth, and its ray counts.
-type TileOut = (u32, Vec<[f32; 3]>, Vec<f32>, Vec<f32>, RayCounts);
-
 /// Renders the whole image with point rays on the current rayon pool. `progress` is called
 /// with the number of pixels of each finished tile.
 pub fn render(ctx: &RenderContext, progress: &(dyn Fn(u64) + Sync)) -> Rendered {
     let (w, h) = (ctx.frame.width, ctx.frame.height);
-    let (tx, ty) = (w.div_ceil(TILE), h.div_ceil(TILE));
-    // Each tile renders into its own buffer; they are scattered afterwards in tile order.
-    let tiles: Vec<TileOut> = (0..tx * ty)
-        .into_par_iter()
-        .map(|t| {
-            let (x0, y0) = ((t % tx) * TILE, (t / tx) * TILE);
-            let (x1, y1) = ((x0 + TILE).min(w), (y0 + TILE).min(h));
+    // Each tile renders into its own buffers (with a fresh scratch), put back in tile order.
+    let tiles = render_tiles(
+        w,
+        h,
+        TILE,
+        || (),
+        |_, t| {
             let mut scratch = Scratch::default();
             let mut counts = RayCounts::default();
-            let n = ((x1 - x0) * (y1 - y0)) as usize;
+            let n = t.len();
             let (mut rgb, mut depth) = (Vec::with_capacity(n), Vec::with_capacity(n));
             let mut shadow = Vec::with_capacity(n);
-            for j in y0..y1 {
-                for i in x0..x1 {
+            for j in t.y0..t.y1 {
+                for i in t.x0..t.x1 {
                     let (l, f) = render_pixel_with_shadow(ctx, i, j, &mut scratch, &mut counts);
                     rgb.push([l.x as f32, l.y as f32, l.z as f32]);
                     shadow.push(f as f32);
@@ -296,28 +293,84 @@ pub fn render(ctx: &RenderContext, progress: &(dyn Fn(u64) + Sync)) -> Rendered 
                     depth.push(fix(z, f64::from(f32::MAX)) as f32);
                 }
             }
-            progress(n as u64);
-            (t, rgb, depth, shadow, counts)
-        })
-        .collect();
+            (rgb, depth, shadow, counts)
+        },
+        progress,
+    );
+    let n = (w as usize) * (h as usize);
     let mut out = Rendered {
         width: w,
         height: h,
-        rgb: vec![[0.0; 3]; (w as usize) * (h as usize)],
-        depth: vec![0.0; (w as usize) * (h as usize)],
-        shadow: vec![0.0; (w as usize) * (h as usize)],
+        rgb: vec![[0.0; 3]; n],
+        depth: vec![0.0; n],
+        shadow: vec![0.0; n],
         counts: RayCounts::default(),
     };
-    for (t, rgb, depth, shadow, counts) in tiles {
-        let (x0, y0) = ((t % tx) * TILE, (t / tx) * TILE);
-        let x1 = (x0 + TILE).min(w);
-        let row = (x1 - x0) as usize;
-        scatter_tile(&mut out.rgb, w, x0, y0, row, &rgb);
-        scatter_tile(&mut out.depth, w, x0, y0, row, &depth);
-        scatter_tile(&mut out.shadow, w, x0, y0, row, &shadow);
+    for (t, (rgb, depth, shadow, counts)) in tiles {
+        t.scatter(&mut out.rgb, w, &rgb);
+        t.scatter(&mut out.depth, w, &depth);
+        t.scatter(&mut out.shadow, w, &shadow);
         out.counts.add(&counts);
     }
     out
+}
+
+/// One tile of a render: the pixels `[x0, x1) x [y0, y1)`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Tile {
+    pub x0: u32,
+    pub y0: u32,
+    pub x1: u32,
+    pub y1: u32,
+}
+
+impl Tile {
+    /// Number of pixels.
+    pub fn len(&self) -> usize {
+        ((self.x1 - self.x0) as usize) * ((self.y1 - self.y0) as usize)
+    }
+
+    /// True for a tile without pixels (never made by [`render_tiles`]).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Copies the tile's row-major values `src` into the row-major image `dst` of width `w`.
+    pub fn scatter<T: Copy>(&self, dst: &mut [T], w: u32, src: &[T]) {
+        scatter_tile(dst, w, self.x0, self.y0, (self.x1 - self.x0) as usize, src);
+    }
+}
+
+/// Renders the tiles of a `w` x `h` image (squares of `size` pixels in row-major order, the
+/// last column and row cut to the image) on the current rayon pool. `f` renders one tile
+/// with a per-worker state made by `init`; `progress` gets each finished tile's pixel count.
+/// The results come back in tile order, whatever the thread count. Every renderer's tile
+/// loop is this one.
+pub fn render_tiles<S, O: Send>(
+    w: u32,
+    h: u32,
+    size: u32,
+    init: impl Fn() -> S + Sync + Send,
+    f: impl Fn(&mut S, Tile) -> O + Sync + Send,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Vec<(Tile, O)> {
+    let size = size.max(1);
+    let (tx, ty) = (w.div_ceil(size), h.div_ceil(size));
+    (0..tx * ty)
+        .into_par_iter()
+        .map_init(init, |state, t| {
+            let (x0, y0) = ((t % tx) * size, (t / tx) * size);
+            let tile = Tile {
+                x0,
+                y0,
+                x1: (x0 + size).min(w),
+                y1: (y0 + size).min(h),
+            };
+            let out = f(state, tile);
+            progress(tile.len() as u64);
+            (tile, out)
+        })
+        .collect()
 }
 
 /// [`render`] on a rayon pool of `threads` workers (0: the global pool, all cores).
