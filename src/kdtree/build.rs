@@ -138,6 +138,35 @@ fn build_par(tris: &[[DVec3; 3]], bounds: Aabb, params: &KdParams, par_min_tris:
     }
 }
 
+/// `Aabb::from_points(tri)` inline (the same operations in the same order: the same bits; the
+/// out-of-line call showed in profiles).
+#[inline(always)]
+fn tri_bounds(tri: &[DVec3; 3]) -> Aabb {
+    let (lo, hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+    Aabb {
+        min: lo.min(tri[0]).min(tri[1]).min(tri[2]),
+        max: hi.max(tri[0]).max(tri[1]).max(tri[2]),
+    }
+}
+
+/// Asks the CPU to fetch the cache lines of the 72 bytes at `p` (a hint only: any address is
+/// allowed).
+#[inline(always)]
+fn prefetch(p: *const u8) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch does not access memory architecturally (any address is allowed).
+    unsafe {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        _mm_prefetch::<_MM_HINT_T0>(p as *const i8);
+        _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(71) as *const i8);
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = p;
+}
+
+/// How many refs ahead the binned partition prefetches a straddler's corners.
+const PREFETCH_AHEAD: usize = 12;
+
 /// A triangle of a node, with its bounds clipped to the node box.
 #[derive(Clone, Copy, Debug)]
 struct TriRef {
@@ -340,25 +369,45 @@ impl<'a> Builder<'a> {
         let lp = lrefs.as_mut_ptr();
         let rp = refs.as_mut_ptr();
         let (mut nl, mut w) = (0, 0);
+        let tp = self.tris.as_ptr();
         for i in 0..n {
+            // Step 2a: the corners of a straddler `PREFETCH_AHEAD` refs on are fetched now
+            // (the refs are in triangle order, the corners far apart in memory); a ref that
+            // does not straddle prefetches itself instead (no branch).
+            if i + PREFETCH_AHEAD < n {
+                // SAFETY: `i + PREFETCH_AHEAD < n`, a slot not yet written (`w <= i`).
+                let q = unsafe { &*rp.add(i + PREFETCH_AHEAD) };
+                let (mn, mx): (&[f64; 3], &[f64; 3]) = (q.cb.min.as_ref(), q.cb.max.as_ref());
+                let straddles = (mx[k] - p).min(p - mn[k]) > 0.0;
+                let m = (straddles as usize).wrapping_neg();
+                let at =
+                    (tp.wrapping_add(q.tri as usize) as usize & m) | (q as *const _ as usize & !m);
+                prefetch(at as *const u8);
+            }
             // SAFETY: `i < n = refs.len()`; the right list is compacted in place, `w <= i`.
-            let r = unsafe { rp.add(i).read() };
+            // (The ref is read in place and copied memory to memory: a copy through a local
+            // went through the stack, and its reload stalled.)
+            let src = unsafe { rp.add(i) };
             // (Indexing the arrays: `DVec3`'s `Index` is a `match` on the axis.)
-            let (mn, mx): (&[f64; 3], &[f64; 3]) = (r.cb.min.as_ref(), r.cb.max.as_ref());
-            let (a, b) = (mn[k], mx[k]);
+            let (a, b) = unsafe {
+                let (mn, mx): (&[f64; 3], &[f64; 3]) =
+                    ((*src).cb.min.as_ref(), (*src).cb.max.as_ref());
+                (mn[k], mx[k])
+            };
             // Straddling: `a < p < b`, as one test (`x - y > 0` is `x > y` for finite
             // values), so that the compiler emits one rarely taken branch, not a branch on
             // `a < p`.
             if (b - p).min(p - a) > 0.0 {
-                let tri = &self.tris[r.tri as usize];
+                let t = unsafe { (*src).tri };
+                let tri = &self.tris[t as usize];
                 // SAFETY: `nl <= i < n`, inside the reserved capacity; `w <= i`.
                 unsafe {
                     lp.add(nl).write(TriRef {
-                        tri: r.tri,
+                        tri: t,
                         cb: clip_bounds(tri, &lb),
                     });
                     rp.add(w).write(TriRef {
-                        tri: r.tri,
+                        tri: t,
                         cb: clip_bounds(tri, &rb),
                     });
                 }
@@ -368,10 +417,10 @@ impl<'a> Builder<'a> {
             }
             // One side (a triangle lying in the plane: below): the ref written to both lists,
             // only that side's length advances.
-            // SAFETY: as above.
+            // SAFETY: as above (`lp` and `rp` are different lists; `rp.add(w)` may be `src`).
             unsafe {
-                lp.add(nl).write(r);
-                rp.add(w).write(r);
+                std::ptr::copy_nonoverlapping(src, lp.add(nl), 1);
+                std::ptr::copy(src, rp.add(w), 1);
             }
             let below = b <= p;
             nl += below as usize;
@@ -1366,7 +1415,7 @@ fn sweep_general(
 /// the polygon, falls back on the triangle's box intersected with `bx`, so a triangle that
 /// straddles a plane is never lost.
 pub(crate) fn clip_bounds(tri: &[DVec3; 3], bx: &Aabb) -> Aabb {
-    let tb = Aabb::from_points(tri);
+    let tb = tri_bounds(tri);
     let fallback = Aabb::new(tb.min.max(bx.min), tb.max.min(bx.max));
     // Fast path: the triangle is inside the box.
     if bx.min.cmple(tb.min).all() && tb.max.cmple(bx.max).all() {
