@@ -165,7 +165,7 @@ fn prefetch(p: *const u8) {
 }
 
 /// How many refs ahead the binned partition prefetches a straddler's corners.
-const PREFETCH_AHEAD: usize = 12;
+const PREFETCH_AHEAD: usize = 32;
 
 /// A triangle of a node, with its bounds clipped to the node box.
 #[derive(Clone, Copy, Debug)]
@@ -271,27 +271,33 @@ impl<'a> Builder<'a> {
             // SAFETY: `i < start + n <= entry`, and the writes go to `entry + nl` and
             // `rs + nr` with `nl, nr <= i - start < n`: all below `rs + n <= arena.len()`,
             // and the read slots are below the written ones.
-            let r = unsafe { ap.add(i).read() };
+            // (Read in place and copied memory to memory, as in the binned partition.)
+            let src = unsafe { ap.add(i) };
             // (Indexing the arrays: `DVec3`'s `Index` is a `match` on the axis.)
-            let (mn, mx): (&[f64; 3], &[f64; 3]) = (r.cb.min.as_ref(), r.cb.max.as_ref());
-            match sides(mn[k], mx[k], &s) {
+            let (a, b) = unsafe {
+                let (mn, mx): (&[f64; 3], &[f64; 3]) =
+                    ((*src).cb.min.as_ref(), (*src).cb.max.as_ref());
+                (mn[k], mx[k])
+            };
+            match sides(a, b, &s) {
                 (true, false) => {
-                    unsafe { ap.add(entry + nl).write(r) };
+                    unsafe { std::ptr::copy_nonoverlapping(src, ap.add(entry + nl), 1) };
                     nl += 1;
                 }
                 (false, true) => {
-                    unsafe { ap.add(rs + nr).write(r) };
+                    unsafe { std::ptr::copy_nonoverlapping(src, ap.add(rs + nr), 1) };
                     nr += 1;
                 }
                 _ => {
-                    let tri = &self.tris[r.tri as usize];
+                    let t = unsafe { (*src).tri };
+                    let tri = &self.tris[t as usize];
                     let (lr, rr) = (
                         TriRef {
-                            tri: r.tri,
+                            tri: t,
                             cb: clip_bounds(tri, &lb),
                         },
                         TriRef {
-                            tri: r.tri,
+                            tri: t,
                             cb: clip_bounds(tri, &rb),
                         },
                     );
@@ -351,6 +357,11 @@ impl<'a> Builder<'a> {
                 self.arena.resize(n, NO_REF);
             }
             self.arena[..n].copy_from_slice(&refs);
+            // The subtree's straddlers read their corners: fetched now, during the first
+            // split search.
+            for r in &refs {
+                prefetch(self.tris.as_ptr().wrapping_add(r.tri as usize) as *const u8);
+            }
             self.arena_top = n;
             self.put_refs(refs);
             let id = self.recurse_exact(bx, 0, n, depth);
