@@ -149,6 +149,35 @@ fn tri_bounds(tri: &[DVec3; 3]) -> Aabb {
     }
 }
 
+/// `bx.split(k, p)` inline (the out-of-line call returned the boxes through memory, and
+/// their reload stalled).
+#[inline(always)]
+fn split_box(bx: &Aabb, k: usize, p: f64) -> (Aabb, Aabb) {
+    let (mut hi, mut lo) = (bx.max.to_array(), bx.min.to_array());
+    hi[k] = p;
+    lo[k] = p;
+    (
+        Aabb {
+            min: bx.min,
+            max: DVec3::from_array(hi),
+        },
+        Aabb {
+            min: DVec3::from_array(lo),
+            max: bx.max,
+        },
+    )
+}
+
+/// `bx.surface_area()` inline (the same operations: the same bits).
+#[inline(always)]
+fn box_area(bx: &Aabb) -> f64 {
+    if bx.is_empty() {
+        return 0.0;
+    }
+    let e = bx.max - bx.min;
+    2.0 * (e.x * e.y + e.y * e.z + e.z * e.x)
+}
+
 /// Asks the CPU to fetch the cache lines of the 72 bytes at `p` (a hint only: any address is
 /// allowed).
 #[inline(always)]
@@ -256,7 +285,7 @@ impl<'a> Builder<'a> {
         };
         // Placeholder; the above child index is patched after the below subtree is built.
         self.nodes.push(Node::inner(s.axis, s.pos, 0));
-        let (lb, rb) = bx.split(s.axis, s.pos);
+        let (lb, rb) = split_box(&bx, s.axis, s.pos);
         // Step 1: distribute; the left refs go to `[entry, entry + n)`, the right ones to
         // `[entry + n, entry + 2n)` (each child gets at most `n`; no copy of either list).
         // Straddlers are clipped to each child.
@@ -370,7 +399,7 @@ impl<'a> Builder<'a> {
         };
         let id = self.nodes.len() as u32;
         self.nodes.push(Node::inner(s.axis, s.pos, 0));
-        let (lb, rb) = bx.split(s.axis, s.pos);
+        let (lb, rb) = split_box(&bx, s.axis, s.pos);
         // Step 2: distribute; straddlers are clipped to each child (as in the exact path).
         // The left refs go to a pooled list, the right ones are compacted in place (each ref
         // gives at most one right ref, so the write index never passes the read index).
@@ -464,7 +493,7 @@ impl<'a> Builder<'a> {
     /// Binned SAH: per axis, counts of clipped-bound starts and ends in [`BINS`] equal bins,
     /// costs at the `BINS - 1` inner bin boundaries (same cost model as the exact sweep).
     fn find_split_binned(&self, bx: &Aabb, refs: &[TriRef]) -> Option<Split> {
-        let sa = bx.surface_area();
+        let sa = box_area(bx);
         if !(sa > 0.0 && sa.is_finite()) {
             return None;
         }
@@ -781,7 +810,7 @@ fn split_search<const N: usize>(
     refs: &[TriRef],
     sc: &mut Scratch,
 ) -> Option<Split> {
-    let sa = bx.surface_area();
+    let sa = box_area(bx);
     if !(sa > 0.0 && sa.is_finite()) {
         return None;
     }
@@ -1071,7 +1100,7 @@ mod counted {
         if (a[0] == b[0]) | (a[1] == b[1]) | (a[2] == b[2]) {
             return None;
         }
-        let sa = bx.surface_area();
+        let sa = super::box_area(bx);
         if !(sa > 0.0 && sa.is_finite()) {
             return Some(None);
         }
