@@ -1914,6 +1914,56 @@ mod tests {
     }
 
     #[test]
+    fn inline_box_helpers_are_the_aabb_methods() {
+        // `tri_bounds`, `split_box` and `box_area` against `Aabb::from_points`, `Aabb::split`
+        // and `Aabb::surface_area`, bit for bit: grid coordinates (ties), signed zeros,
+        // flat and empty boxes.
+        let mut rng = Rng(47);
+        let bits = |b: &Aabb| {
+            (
+                b.min.to_array().map(f64::to_bits),
+                b.max.to_array().map(f64::to_bits),
+            )
+        };
+        let mut c = |rng: &mut Rng| {
+            let x = rng.coord(true) - 0.5;
+            match (rng.f() * 8.0) as u32 {
+                0 => 0.0,
+                1 => -0.0,
+                _ => x * 3.0,
+            }
+        };
+        for case in 0..20_000 {
+            let mut v = || DVec3::new(c(&mut rng), c(&mut rng), c(&mut rng));
+            let tri = [v(), v(), v()];
+            let tb = tri_bounds(&tri);
+            assert_eq!(
+                bits(&tb),
+                bits(&Aabb::from_points(&tri)),
+                "case {case}: {tri:?}"
+            );
+            // A box from two corners, not sorted: empty a quarter of the time or so.
+            let (a, b) = (v(), v());
+            let bx = if case % 4 == 0 {
+                Aabb::new(a, b)
+            } else {
+                Aabb::new(a.min(b), a.max(b))
+            };
+            assert_eq!(
+                box_area(&bx).to_bits(),
+                bx.surface_area().to_bits(),
+                "case {case}: {bx:?}"
+            );
+            for k in 0..3 {
+                let p = c(&mut rng);
+                let (l, r) = split_box(&bx, k, p);
+                let (wl, wr) = bx.split(k, p);
+                assert_eq!((bits(&l), bits(&r)), (bits(&wl), bits(&wr)), "case {case}");
+            }
+        }
+    }
+
+    #[test]
     fn clip_bounds_is_round_5_bit_for_bit() {
         // Random boxes and triangles, half of the corners on a coarse grid that contains the
         // box faces (vertices on a clipping plane, edges along it), some triangles flat:
