@@ -1925,7 +1925,7 @@ mod tests {
                 b.max.to_array().map(f64::to_bits),
             )
         };
-        let mut c = |rng: &mut Rng| {
+        let c = |rng: &mut Rng| {
             let x = rng.coord(true) - 0.5;
             match (rng.f() * 8.0) as u32 {
                 0 => 0.0,
