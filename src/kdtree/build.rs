@@ -138,6 +138,64 @@ fn build_par(tris: &[[DVec3; 3]], bounds: Aabb, params: &KdParams, par_min_tris:
     }
 }
 
+/// `Aabb::from_points(tri)` inline (the same operations in the same order: the same bits; the
+/// out-of-line call showed in profiles).
+#[inline(always)]
+fn tri_bounds(tri: &[DVec3; 3]) -> Aabb {
+    let (lo, hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+    Aabb {
+        min: lo.min(tri[0]).min(tri[1]).min(tri[2]),
+        max: hi.max(tri[0]).max(tri[1]).max(tri[2]),
+    }
+}
+
+/// `bx.split(k, p)` inline (the out-of-line call returned the boxes through memory, and
+/// their reload stalled).
+#[inline(always)]
+fn split_box(bx: &Aabb, k: usize, p: f64) -> (Aabb, Aabb) {
+    let (mut hi, mut lo) = (bx.max.to_array(), bx.min.to_array());
+    hi[k] = p;
+    lo[k] = p;
+    (
+        Aabb {
+            min: bx.min,
+            max: DVec3::from_array(hi),
+        },
+        Aabb {
+            min: DVec3::from_array(lo),
+            max: bx.max,
+        },
+    )
+}
+
+/// `bx.surface_area()` inline (the same operations: the same bits).
+#[inline(always)]
+fn box_area(bx: &Aabb) -> f64 {
+    if bx.is_empty() {
+        return 0.0;
+    }
+    let e = bx.max - bx.min;
+    2.0 * (e.x * e.y + e.y * e.z + e.z * e.x)
+}
+
+/// Asks the CPU to fetch the cache lines of the 72 bytes at `p` (a hint only: any address is
+/// allowed).
+#[inline(always)]
+fn prefetch(p: *const u8) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch does not access memory architecturally (any address is allowed).
+    unsafe {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        _mm_prefetch::<_MM_HINT_T0>(p as *const i8);
+        _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(71) as *const i8);
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = p;
+}
+
+/// How many refs ahead the binned partition prefetches a straddler's corners.
+const PREFETCH_AHEAD: usize = 32;
+
 /// A triangle of a node, with its bounds clipped to the node box.
 #[derive(Clone, Copy, Debug)]
 struct TriRef {
@@ -227,7 +285,7 @@ impl<'a> Builder<'a> {
         };
         // Placeholder; the above child index is patched after the below subtree is built.
         self.nodes.push(Node::inner(s.axis, s.pos, 0));
-        let (lb, rb) = bx.split(s.axis, s.pos);
+        let (lb, rb) = split_box(&bx, s.axis, s.pos);
         // Step 1: distribute; the left refs go to `[entry, entry + n)`, the right ones to
         // `[entry + n, entry + 2n)` (each child gets at most `n`; no copy of either list).
         // Straddlers are clipped to each child.
@@ -242,27 +300,33 @@ impl<'a> Builder<'a> {
             // SAFETY: `i < start + n <= entry`, and the writes go to `entry + nl` and
             // `rs + nr` with `nl, nr <= i - start < n`: all below `rs + n <= arena.len()`,
             // and the read slots are below the written ones.
-            let r = unsafe { ap.add(i).read() };
+            // (Read in place and copied memory to memory, as in the binned partition.)
+            let src = unsafe { ap.add(i) };
             // (Indexing the arrays: `DVec3`'s `Index` is a `match` on the axis.)
-            let (mn, mx): (&[f64; 3], &[f64; 3]) = (r.cb.min.as_ref(), r.cb.max.as_ref());
-            match sides(mn[k], mx[k], &s) {
+            let (a, b) = unsafe {
+                let (mn, mx): (&[f64; 3], &[f64; 3]) =
+                    ((*src).cb.min.as_ref(), (*src).cb.max.as_ref());
+                (mn[k], mx[k])
+            };
+            match sides(a, b, &s) {
                 (true, false) => {
-                    unsafe { ap.add(entry + nl).write(r) };
+                    unsafe { std::ptr::copy_nonoverlapping(src, ap.add(entry + nl), 1) };
                     nl += 1;
                 }
                 (false, true) => {
-                    unsafe { ap.add(rs + nr).write(r) };
+                    unsafe { std::ptr::copy_nonoverlapping(src, ap.add(rs + nr), 1) };
                     nr += 1;
                 }
                 _ => {
-                    let tri = &self.tris[r.tri as usize];
+                    let t = unsafe { (*src).tri };
+                    let tri = &self.tris[t as usize];
                     let (lr, rr) = (
                         TriRef {
-                            tri: r.tri,
+                            tri: t,
                             cb: clip_bounds(tri, &lb),
                         },
                         TriRef {
-                            tri: r.tri,
+                            tri: t,
                             cb: clip_bounds(tri, &rb),
                         },
                     );
@@ -322,6 +386,11 @@ impl<'a> Builder<'a> {
                 self.arena.resize(n, NO_REF);
             }
             self.arena[..n].copy_from_slice(&refs);
+            // The subtree's straddlers read their corners: fetched now, during the first
+            // split search.
+            for r in &refs {
+                prefetch(self.tris.as_ptr().wrapping_add(r.tri as usize) as *const u8);
+            }
             self.arena_top = n;
             self.put_refs(refs);
             let id = self.recurse_exact(bx, 0, n, depth);
@@ -330,7 +399,7 @@ impl<'a> Builder<'a> {
         };
         let id = self.nodes.len() as u32;
         self.nodes.push(Node::inner(s.axis, s.pos, 0));
-        let (lb, rb) = bx.split(s.axis, s.pos);
+        let (lb, rb) = split_box(&bx, s.axis, s.pos);
         // Step 2: distribute; straddlers are clipped to each child (as in the exact path).
         // The left refs go to a pooled list, the right ones are compacted in place (each ref
         // gives at most one right ref, so the write index never passes the read index).
@@ -340,25 +409,45 @@ impl<'a> Builder<'a> {
         let lp = lrefs.as_mut_ptr();
         let rp = refs.as_mut_ptr();
         let (mut nl, mut w) = (0, 0);
+        let tp = self.tris.as_ptr();
         for i in 0..n {
+            // Step 2a: the corners of a straddler `PREFETCH_AHEAD` refs on are fetched now
+            // (the refs are in triangle order, the corners far apart in memory); a ref that
+            // does not straddle prefetches itself instead (no branch).
+            if i + PREFETCH_AHEAD < n {
+                // SAFETY: `i + PREFETCH_AHEAD < n`, a slot not yet written (`w <= i`).
+                let q = unsafe { &*rp.add(i + PREFETCH_AHEAD) };
+                let (mn, mx): (&[f64; 3], &[f64; 3]) = (q.cb.min.as_ref(), q.cb.max.as_ref());
+                let straddles = (mx[k] - p).min(p - mn[k]) > 0.0;
+                let m = (straddles as usize).wrapping_neg();
+                let at =
+                    (tp.wrapping_add(q.tri as usize) as usize & m) | (q as *const _ as usize & !m);
+                prefetch(at as *const u8);
+            }
             // SAFETY: `i < n = refs.len()`; the right list is compacted in place, `w <= i`.
-            let r = unsafe { rp.add(i).read() };
+            // (The ref is read in place and copied memory to memory: a copy through a local
+            // went through the stack, and its reload stalled.)
+            let src = unsafe { rp.add(i) };
             // (Indexing the arrays: `DVec3`'s `Index` is a `match` on the axis.)
-            let (mn, mx): (&[f64; 3], &[f64; 3]) = (r.cb.min.as_ref(), r.cb.max.as_ref());
-            let (a, b) = (mn[k], mx[k]);
+            let (a, b) = unsafe {
+                let (mn, mx): (&[f64; 3], &[f64; 3]) =
+                    ((*src).cb.min.as_ref(), (*src).cb.max.as_ref());
+                (mn[k], mx[k])
+            };
             // Straddling: `a < p < b`, as one test (`x - y > 0` is `x > y` for finite
             // values), so that the compiler emits one rarely taken branch, not a branch on
             // `a < p`.
             if (b - p).min(p - a) > 0.0 {
-                let tri = &self.tris[r.tri as usize];
+                let t = unsafe { (*src).tri };
+                let tri = &self.tris[t as usize];
                 // SAFETY: `nl <= i < n`, inside the reserved capacity; `w <= i`.
                 unsafe {
                     lp.add(nl).write(TriRef {
-                        tri: r.tri,
+                        tri: t,
                         cb: clip_bounds(tri, &lb),
                     });
                     rp.add(w).write(TriRef {
-                        tri: r.tri,
+                        tri: t,
                         cb: clip_bounds(tri, &rb),
                     });
                 }
@@ -368,10 +457,10 @@ impl<'a> Builder<'a> {
             }
             // One side (a triangle lying in the plane: below): the ref written to both lists,
             // only that side's length advances.
-            // SAFETY: as above.
+            // SAFETY: as above (`lp` and `rp` are different lists; `rp.add(w)` may be `src`).
             unsafe {
-                lp.add(nl).write(r);
-                rp.add(w).write(r);
+                std::ptr::copy_nonoverlapping(src, lp.add(nl), 1);
+                std::ptr::copy(src, rp.add(w), 1);
             }
             let below = b <= p;
             nl += below as usize;
@@ -404,7 +493,7 @@ impl<'a> Builder<'a> {
     /// Binned SAH: per axis, counts of clipped-bound starts and ends in [`BINS`] equal bins,
     /// costs at the `BINS - 1` inner bin boundaries (same cost model as the exact sweep).
     fn find_split_binned(&self, bx: &Aabb, refs: &[TriRef]) -> Option<Split> {
-        let sa = bx.surface_area();
+        let sa = box_area(bx);
         if !(sa > 0.0 && sa.is_finite()) {
             return None;
         }
@@ -721,7 +810,7 @@ fn split_search<const N: usize>(
     refs: &[TriRef],
     sc: &mut Scratch,
 ) -> Option<Split> {
-    let sa = bx.surface_area();
+    let sa = box_area(bx);
     if !(sa > 0.0 && sa.is_finite()) {
         return None;
     }
@@ -1011,7 +1100,7 @@ mod counted {
         if (a[0] == b[0]) | (a[1] == b[1]) | (a[2] == b[2]) {
             return None;
         }
-        let sa = bx.surface_area();
+        let sa = super::box_area(bx);
         if !(sa > 0.0 && sa.is_finite()) {
             return Some(None);
         }
@@ -1366,7 +1455,7 @@ fn sweep_general(
 /// the polygon, falls back on the triangle's box intersected with `bx`, so a triangle that
 /// straddles a plane is never lost.
 pub(crate) fn clip_bounds(tri: &[DVec3; 3], bx: &Aabb) -> Aabb {
-    let tb = Aabb::from_points(tri);
+    let tb = tri_bounds(tri);
     let fallback = Aabb::new(tb.min.max(bx.min), tb.max.min(bx.max));
     // Fast path: the triangle is inside the box.
     if bx.min.cmple(tb.min).all() && tb.max.cmple(bx.max).all() {
@@ -1822,6 +1911,56 @@ mod tests {
         }
         // Rounding of the interpolation may leave a coordinate a hair outside: clamp.
         Aabb::new(cb.min.max(bx.min), cb.max.min(bx.max))
+    }
+
+    #[test]
+    fn inline_box_helpers_are_the_aabb_methods() {
+        // `tri_bounds`, `split_box` and `box_area` against `Aabb::from_points`, `Aabb::split`
+        // and `Aabb::surface_area`, bit for bit: grid coordinates (ties), signed zeros,
+        // flat and empty boxes.
+        let mut rng = Rng(47);
+        let bits = |b: &Aabb| {
+            (
+                b.min.to_array().map(f64::to_bits),
+                b.max.to_array().map(f64::to_bits),
+            )
+        };
+        let c = |rng: &mut Rng| {
+            let x = rng.coord(true) - 0.5;
+            match (rng.f() * 8.0) as u32 {
+                0 => 0.0,
+                1 => -0.0,
+                _ => x * 3.0,
+            }
+        };
+        for case in 0..20_000 {
+            let mut v = || DVec3::new(c(&mut rng), c(&mut rng), c(&mut rng));
+            let tri = [v(), v(), v()];
+            let tb = tri_bounds(&tri);
+            assert_eq!(
+                bits(&tb),
+                bits(&Aabb::from_points(&tri)),
+                "case {case}: {tri:?}"
+            );
+            // A box from two corners, not sorted: empty a quarter of the time or so.
+            let (a, b) = (v(), v());
+            let bx = if case % 4 == 0 {
+                Aabb::new(a, b)
+            } else {
+                Aabb::new(a.min(b), a.max(b))
+            };
+            assert_eq!(
+                box_area(&bx).to_bits(),
+                bx.surface_area().to_bits(),
+                "case {case}: {bx:?}"
+            );
+            for k in 0..3 {
+                let p = c(&mut rng);
+                let (l, r) = split_box(&bx, k, p);
+                let (wl, wr) = bx.split(k, p);
+                assert_eq!((bits(&l), bits(&r)), (bits(&wl), bits(&wr)), "case {case}");
+            }
+        }
     }
 
     #[test]
