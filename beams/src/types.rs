@@ -29,14 +29,17 @@ impl Aabb {
         max: DVec3::splat(f64::NEG_INFINITY),
     };
 
+    #[inline]
     pub fn new(min: DVec3, max: DVec3) -> Aabb {
         Aabb { min, max }
     }
 
+    #[inline]
     pub fn from_points(points: &[DVec3]) -> Aabb {
         points.iter().fold(Aabb::EMPTY, |b, &p| b.grow(p))
     }
 
+    #[inline]
     pub fn grow(self, p: DVec3) -> Aabb {
         Aabb {
             min: self.min.min(p),
@@ -44,6 +47,7 @@ impl Aabb {
         }
     }
 
+    #[inline]
     pub fn union(self, o: Aabb) -> Aabb {
         Aabb {
             min: self.min.min(o.min),
@@ -51,19 +55,23 @@ impl Aabb {
         }
     }
 
+    #[inline]
     pub fn is_empty(&self) -> bool {
         !(self.min.x <= self.max.x && self.min.y <= self.max.y && self.min.z <= self.max.z)
     }
 
+    #[inline]
     pub fn extent(&self) -> DVec3 {
         self.max - self.min
     }
 
+    #[inline]
     pub fn center(&self) -> DVec3 {
         0.5 * (self.min + self.max)
     }
 
     /// Surface area (0 for an empty or flat-in-two-axes box).
+    #[inline]
     pub fn surface_area(&self) -> f64 {
         if self.is_empty() {
             return 0.0;
@@ -86,12 +94,24 @@ impl Aabb {
     }
 
     /// The two halves of the box split by the plane `axis = split` (below, above).
+    /// (`#[inline]`, and arrays rather than `DVec3`'s indexing, a `match` on the axis: the
+    /// KD-tree build calls it once per node, and an out-of-line call returned the boxes
+    /// through memory, whose reload stalled.)
+    #[inline]
     pub fn split(&self, axis: usize, split: f64) -> (Aabb, Aabb) {
-        let mut below = *self;
-        let mut above = *self;
-        below.max[axis] = split;
-        above.min[axis] = split;
-        (below, above)
+        let (mut hi, mut lo) = (self.max.to_array(), self.min.to_array());
+        hi[axis] = split;
+        lo[axis] = split;
+        (
+            Aabb {
+                min: self.min,
+                max: DVec3::from_array(hi),
+            },
+            Aabb {
+                min: DVec3::from_array(lo),
+                max: self.max,
+            },
+        )
     }
 }
 
@@ -150,3 +170,43 @@ impl std::fmt::Display for PartitionError {
 }
 
 impl std::error::Error for PartitionError {}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn aabb_split_area_and_bounds_by_hand() {
+        let b = Aabb::from_points(&[
+            DVec3::new(1.0, -2.0, 0.5),
+            DVec3::new(-1.0, 3.0, 0.0),
+            DVec3::new(0.0, 0.0, 2.0),
+        ]);
+        assert_eq!(b.min, DVec3::new(-1.0, -2.0, 0.0));
+        assert_eq!(b.max, DVec3::new(1.0, 3.0, 2.0));
+        // Extents 2, 5, 2: 2 (10 + 10 + 4).
+        assert_eq!(b.surface_area(), 48.0);
+        for (axis, p) in [(0, 0.25), (1, -2.0), (2, 1.5)] {
+            let (lo, hi) = b.split(axis, p);
+            for k in 0..3 {
+                let want_lo_max = if k == axis { p } else { b.max[k] };
+                let want_hi_min = if k == axis { p } else { b.min[k] };
+                assert_eq!(
+                    (lo.min[k], lo.max[k]),
+                    (b.min[k], want_lo_max),
+                    "axis {axis}"
+                );
+                assert_eq!(
+                    (hi.min[k], hi.max[k]),
+                    (want_hi_min, b.max[k]),
+                    "axis {axis}"
+                );
+            }
+        }
+        assert_eq!(Aabb::EMPTY.surface_area(), 0.0);
+        assert!(Aabb::from_points(&[]).is_empty());
+        // Flat in one axis: the area of its two faces.
+        let flat = Aabb::new(DVec3::ZERO, DVec3::new(2.0, 3.0, 0.0));
+        assert_eq!(flat.surface_area(), 12.0);
+    }
+}

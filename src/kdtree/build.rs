@@ -138,46 +138,6 @@ fn build_par(tris: &[[DVec3; 3]], bounds: Aabb, params: &KdParams, par_min_tris:
     }
 }
 
-/// `Aabb::from_points(tri)` inline (the same operations in the same order: the same bits; the
-/// out-of-line call showed in profiles).
-#[inline(always)]
-fn tri_bounds(tri: &[DVec3; 3]) -> Aabb {
-    let (lo, hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
-    Aabb {
-        min: lo.min(tri[0]).min(tri[1]).min(tri[2]),
-        max: hi.max(tri[0]).max(tri[1]).max(tri[2]),
-    }
-}
-
-/// `bx.split(k, p)` inline (the out-of-line call returned the boxes through memory, and
-/// their reload stalled).
-#[inline(always)]
-fn split_box(bx: &Aabb, k: usize, p: f64) -> (Aabb, Aabb) {
-    let (mut hi, mut lo) = (bx.max.to_array(), bx.min.to_array());
-    hi[k] = p;
-    lo[k] = p;
-    (
-        Aabb {
-            min: bx.min,
-            max: DVec3::from_array(hi),
-        },
-        Aabb {
-            min: DVec3::from_array(lo),
-            max: bx.max,
-        },
-    )
-}
-
-/// `bx.surface_area()` inline (the same operations: the same bits).
-#[inline(always)]
-fn box_area(bx: &Aabb) -> f64 {
-    if bx.is_empty() {
-        return 0.0;
-    }
-    let e = bx.max - bx.min;
-    2.0 * (e.x * e.y + e.y * e.z + e.z * e.x)
-}
-
 /// Asks the CPU to fetch the cache lines of the 72 bytes at `p` (a hint only: any address is
 /// allowed).
 #[inline(always)]
@@ -285,7 +245,7 @@ impl<'a> Builder<'a> {
         };
         // Placeholder; the above child index is patched after the below subtree is built.
         self.nodes.push(Node::inner(s.axis, s.pos, 0));
-        let (lb, rb) = split_box(&bx, s.axis, s.pos);
+        let (lb, rb) = bx.split(s.axis, s.pos);
         // Step 1: distribute; the left refs go to `[entry, entry + n)`, the right ones to
         // `[entry + n, entry + 2n)` (each child gets at most `n`; no copy of either list).
         // Straddlers are clipped to each child.
@@ -399,7 +359,7 @@ impl<'a> Builder<'a> {
         };
         let id = self.nodes.len() as u32;
         self.nodes.push(Node::inner(s.axis, s.pos, 0));
-        let (lb, rb) = split_box(&bx, s.axis, s.pos);
+        let (lb, rb) = bx.split(s.axis, s.pos);
         // Step 2: distribute; straddlers are clipped to each child (as in the exact path).
         // The left refs go to a pooled list, the right ones are compacted in place (each ref
         // gives at most one right ref, so the write index never passes the read index).
@@ -493,7 +453,7 @@ impl<'a> Builder<'a> {
     /// Binned SAH: per axis, counts of clipped-bound starts and ends in [`BINS`] equal bins,
     /// costs at the `BINS - 1` inner bin boundaries (same cost model as the exact sweep).
     fn find_split_binned(&self, bx: &Aabb, refs: &[TriRef]) -> Option<Split> {
-        let sa = box_area(bx);
+        let sa = bx.surface_area();
         if !(sa > 0.0 && sa.is_finite()) {
             return None;
         }
@@ -810,7 +770,7 @@ fn split_search<const N: usize>(
     refs: &[TriRef],
     sc: &mut Scratch,
 ) -> Option<Split> {
-    let sa = box_area(bx);
+    let sa = bx.surface_area();
     if !(sa > 0.0 && sa.is_finite()) {
         return None;
     }
@@ -1100,7 +1060,7 @@ mod counted {
         if (a[0] == b[0]) | (a[1] == b[1]) | (a[2] == b[2]) {
             return None;
         }
-        let sa = super::box_area(bx);
+        let sa = bx.surface_area();
         if !(sa > 0.0 && sa.is_finite()) {
             return Some(None);
         }
@@ -1455,7 +1415,7 @@ fn sweep_general(
 /// the polygon, falls back on the triangle's box intersected with `bx`, so a triangle that
 /// straddles a plane is never lost.
 pub(crate) fn clip_bounds(tri: &[DVec3; 3], bx: &Aabb) -> Aabb {
-    let tb = tri_bounds(tri);
+    let tb = Aabb::from_points(tri);
     let fallback = Aabb::new(tb.min.max(bx.min), tb.max.min(bx.max));
     // Fast path: the triangle is inside the box.
     if bx.min.cmple(tb.min).all() && tb.max.cmple(bx.max).all() {
@@ -1911,56 +1871,6 @@ mod tests {
         }
         // Rounding of the interpolation may leave a coordinate a hair outside: clamp.
         Aabb::new(cb.min.max(bx.min), cb.max.min(bx.max))
-    }
-
-    #[test]
-    fn inline_box_helpers_are_the_aabb_methods() {
-        // `tri_bounds`, `split_box` and `box_area` against `Aabb::from_points`, `Aabb::split`
-        // and `Aabb::surface_area`, bit for bit: grid coordinates (ties), signed zeros,
-        // flat and empty boxes.
-        let mut rng = Rng(47);
-        let bits = |b: &Aabb| {
-            (
-                b.min.to_array().map(f64::to_bits),
-                b.max.to_array().map(f64::to_bits),
-            )
-        };
-        let c = |rng: &mut Rng| {
-            let x = rng.coord(true) - 0.5;
-            match (rng.f() * 8.0) as u32 {
-                0 => 0.0,
-                1 => -0.0,
-                _ => x * 3.0,
-            }
-        };
-        for case in 0..20_000 {
-            let mut v = || DVec3::new(c(&mut rng), c(&mut rng), c(&mut rng));
-            let tri = [v(), v(), v()];
-            let tb = tri_bounds(&tri);
-            assert_eq!(
-                bits(&tb),
-                bits(&Aabb::from_points(&tri)),
-                "case {case}: {tri:?}"
-            );
-            // A box from two corners, not sorted: empty a quarter of the time or so.
-            let (a, b) = (v(), v());
-            let bx = if case % 4 == 0 {
-                Aabb::new(a, b)
-            } else {
-                Aabb::new(a.min(b), a.max(b))
-            };
-            assert_eq!(
-                box_area(&bx).to_bits(),
-                bx.surface_area().to_bits(),
-                "case {case}: {bx:?}"
-            );
-            for k in 0..3 {
-                let p = c(&mut rng);
-                let (l, r) = split_box(&bx, k, p);
-                let (wl, wr) = bx.split(k, p);
-                assert_eq!((bits(&l), bits(&r)), (bits(&wl), bits(&wr)), "case {case}");
-            }
-        }
     }
 
     #[test]
