@@ -1093,8 +1093,7 @@ fn finish_film_point(
     let Some(rec) = rec else {
         return (DVec3::ZERO, 0.0);
     };
-    scratch.lit_area = 0.0;
-    scratch.light_area = 0.0;
+    scratch.reset_lit();
     let mut l = finish_shade(rec.shaded, d, scratch);
     if let Some((mask, lights)) = lit {
         // The exact path is only taken for full shading of reflectors (Square::exact_points).
@@ -1111,12 +1110,7 @@ fn finish_film_point(
         let mat = ctx.scene.polygons[poly as usize].material;
         l += ctx.scene.materials[mat as usize].albedo * (1.0 / std::f64::consts::PI) * e;
     }
-    let f = if scratch.light_area > 0.0 {
-        (scratch.lit_area / scratch.light_area).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (l, f)
+    (l, scratch.lit_fraction())
 }
 
 /// Where `ray` meets polygon `poly`: the point, the geometric normal and the triangle.

@@ -72,7 +72,7 @@ pub enum Command {
     Render(RenderArgs),
     /// Print RMSE, relative MSE, PSNR and max abs error of image A against reference B.
     Compare {
-        /// The image to assess (.exr or .png; RGB compared, other layers ignored).
+        /// The image to assess (.exr or .png; RGB compared unless --layer names a layer).
         a: PathBuf,
         /// The reference image, of the same size.
         b: PathBuf,
@@ -380,13 +380,22 @@ fn one_line(s: &str) -> String {
 fn compare_command(a: &Path, b: &Path, layer: Option<&str>) -> Result<()> {
     let ia = Image::read(a)?;
     let ib = Image::read(b)?;
+    // Errors name both files (and the layer).
+    let which = |e: Error| {
+        Error::Usage(format!(
+            "{} against {}{}: {e}",
+            a.display(),
+            b.display(),
+            layer.map(|l| format!(", layer `{l}`")).unwrap_or_default()
+        ))
+    };
     let m = match layer {
-        None => compare(&ia, &ib)?,
+        None => compare(&ia, &ib).map_err(which)?,
         Some(name) => {
-            // Missing layers named by their file.
+            // A missing layer is named by its file alone.
             crate::compare::layer(&ia, name, &a.display().to_string())?;
             crate::compare::layer(&ib, name, &b.display().to_string())?;
-            crate::compare::compare_layer(&ia, &ib, name)?
+            crate::compare::compare_layer(&ia, &ib, name).map_err(which)?
         }
     };
     say!("{m}");
@@ -458,15 +467,12 @@ fn render_command(args: &RenderArgs, bare: bool) -> Result<()> {
             ("pixel partitions", st.partitions),
             ("regions", st.regions),
             ("fallbacks", st.fallbacks),
-            ("shadow cones", st.shadow_cones),
-            ("shadow fallbacks", st.shadow_fallbacks),
+            ("round-light shadow cones", st.shadow_cones),
+            ("round-light shadow fallbacks", st.shadow_fallbacks),
         ];
         if opts.shadows == Shadows::Exact {
-            // The area lights' exact shadows (the last two above are the round lights').
-            extra.extend(c_extra(&out.image.counts).map(|(k, v)| match k {
-                "shadow fallbacks" => ("area-shadow fallbacks", v),
-                _ => (k, v),
-            }));
+            // The area lights' exact shadows, named as in the ray and beam summaries.
+            extra.extend(c_extra(&out.image.counts));
         }
         say!("{}", summary_line(&out.image, "cone", secs, &extra));
     } else {

@@ -275,10 +275,10 @@ fn render_tile(
     let mut depth = Vec::with_capacity(n);
     let mut shadow = Vec::with_capacity(n);
     let mut fallback = Vec::with_capacity(n);
+    let mut regions = Vec::with_capacity(n);
     // Exact shadows' cell lists start empty in every tile (the gather count then does not
     // depend on the thread count).
     work.scratch.shadow.forget_cells();
-    let mut regions = Vec::with_capacity(n);
     let mut counts = RayCounts::default();
     let mut stats = ConeStats::default();
     let (sc0, sf0) = (work.scratch.round.cones, work.scratch.round.fallbacks);
@@ -399,19 +399,6 @@ fn unit_fraction(f: f64) -> f64 {
     if f.is_nan() { 0.0 } else { f.clamp(0.0, 1.0) }
 }
 
-/// The unoccluded fraction of the area lights accumulated in `scratch` since its reset,
-/// clamped to [0, 1]; 0 without area lights (0 / 0 is NaN, which fails the test).
-fn lit_fraction(scratch: &Scratch) -> f64 {
-    let f = scratch.lit_area / scratch.light_area;
-    if f >= 0.0 { f.min(1.0) } else { 0.0 }
-}
-
-/// Resets the area accumulators of [`lit_fraction`].
-fn reset_lit(scratch: &mut Scratch) {
-    scratch.lit_area = 0.0;
-    scratch.light_area = 0.0;
-}
-
 /// The integrals over (region ∩ ellipse) of the radiance of polygon `poly` and of its points'
 /// unoccluded fraction of the area lights (film area units; the same weights).
 #[allow(clippy::too_many_arguments)]
@@ -444,9 +431,9 @@ fn shade_region(
         {
             let c = (t[0] + t[1] + t[2]) / 3.0;
             stats.quad_points += 1;
-            reset_lit(&mut work.scratch);
+            work.scratch.reset_lit();
             sum = w * shade_film_point(ctx, poly, c, &mut rng, &mut work.scratch, counts);
-            fsum = w * lit_fraction(&work.scratch);
+            fsum = w * work.scratch.lit_fraction();
         }
         return (sum, fsum);
     }
@@ -508,9 +495,9 @@ fn shade_region(
     }
     d.trace(&ctx.kd);
     for (&(_, w), &sh) in quad.iter().zip(&shaded) {
-        reset_lit(&mut work.scratch);
+        work.scratch.reset_lit();
         sum += w * finish_shade(sh, &d, &mut work.scratch);
-        fsum += w * lit_fraction(&work.scratch);
+        fsum += w * work.scratch.lit_fraction();
     }
     work.scratch.deferred = d;
     work.quad = quad;
@@ -560,17 +547,7 @@ mod tests {
     }
 
     #[test]
-    fn lit_fraction_is_the_ratio_clamped_and_zero_without_area_lights() {
-        let mut s = Scratch::default();
-        assert_eq!(lit_fraction(&s), 0.0, "no area lights: 0 / 0");
-        (s.lit_area, s.light_area) = (0.5, 2.0);
-        assert_eq!(lit_fraction(&s), 0.25);
-        (s.lit_area, s.light_area) = (2.0 + 1e-12, 2.0);
-        assert_eq!(lit_fraction(&s), 1.0);
-        (s.lit_area, s.light_area) = (f64::NAN, 2.0);
-        assert_eq!(lit_fraction(&s), 0.0);
-        reset_lit(&mut s);
-        assert_eq!((s.lit_area, s.light_area), (0.0, 0.0));
+    fn unit_fraction_clamps_and_drops_nan() {
         for (x, want) in [(f64::NAN, 0.0), (-0.5, 0.0), (0.3, 0.3), (1.5, 1.0)] {
             assert_eq!(unit_fraction(x), want);
         }

@@ -226,16 +226,11 @@ pub fn render_pixel_filtered_with_shadow(
     let mut mean = DVec3::ZERO;
     let mut shadow = 0.0;
     for (k, &s) in shaded.iter().enumerate() {
-        scratch.lit_area = 0.0;
-        scratch.light_area = 0.0;
+        scratch.reset_lit();
         let l = finish_shade(s, &d, scratch);
         debug_assert!(l.is_finite(), "non-finite radiance at {:?}", points[k]);
         mean += (l - mean) / (k + 1) as f64;
-        let f = if scratch.light_area > 0.0 {
-            (scratch.lit_area / scratch.light_area).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
+        let f = scratch.lit_fraction();
         shadow += (f - shadow) / (k + 1) as f64;
     }
     scratch.primary = traced;
@@ -337,6 +332,7 @@ impl Tile {
 
     /// Copies the tile's row-major values `src` into the row-major image `dst` of width `w`.
     pub fn scatter<T: Copy>(&self, dst: &mut [T], w: u32, src: &[T]) {
+        debug_assert_eq!(src.len(), self.len());
         scatter_tile(dst, w, self.x0, self.y0, (self.x1 - self.x0) as usize, src);
     }
 }
@@ -397,7 +393,7 @@ pub fn in_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> Result<
 
 /// Copies a tile's values `src` (row-major, rows of `row` values) into the row-major image
 /// `dst` of width `w`, with the tile's top-left pixel at (x0, y0).
-pub fn scatter_tile<T: Copy>(dst: &mut [T], w: u32, x0: u32, y0: u32, row: usize, src: &[T]) {
+fn scatter_tile<T: Copy>(dst: &mut [T], w: u32, x0: u32, y0: u32, row: usize, src: &[T]) {
     for (r, line) in src.chunks(row).enumerate() {
         let at = (y0 as usize + r) * w as usize + x0 as usize;
         dst[at..at + row].copy_from_slice(line);

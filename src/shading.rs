@@ -122,7 +122,9 @@ counters! {
         pub shadow: u64,
         /// Exact shadows: shadow beams built (one per shading point and area light in front).
         pub shadow_beams: u64,
-        /// Exact shadows: KD-tree gathers (one per coherence cell and light, per image tile).
+        /// Exact shadows: KD-tree gathers (per image tile: one per coarse coherence cell and
+        /// light, plus fine-cell walks where a coarse list is long, plus re-gathers after
+        /// cache evictions).
         pub shadow_gathers: u64,
         /// Exact shadows: beams that needed a partition (some occluder candidate overlapped).
         pub shadow_partitions: u64,
@@ -278,6 +280,26 @@ pub struct Scratch {
     pub shaded: Vec<Shaded>,
     /// The film points of one pixel (point-ray renderer).
     pub film_points: Vec<(f64, f64)>,
+}
+
+impl Scratch {
+    /// Starts a new shaded point's `shadow` fraction ([`Scratch::lit_fraction`]).
+    pub fn reset_lit(&mut self) {
+        self.lit_area = 0.0;
+        self.light_area = 0.0;
+    }
+
+    /// The unoccluded fraction of the area lights accumulated since [`Scratch::reset_lit`]
+    /// (`lit_area / light_area`), clamped to [0, 1]; 0 without area lights (and for NaN).
+    /// Every renderer's `shadow` layer is made of these.
+    pub fn lit_fraction(&self) -> f64 {
+        let f = self.lit_area / self.light_area;
+        if self.light_area > 0.0 && f >= 0.0 {
+            f.min(1.0)
+        } else {
+            0.0
+        }
+    }
 }
 
 /// No slot (a point light whose shadow ray does not fit between point and light).
@@ -703,6 +725,22 @@ pub fn finish_shade(s: Shaded, d: &Deferred, scratch: &mut Scratch) -> DVec3 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn lit_fraction_is_the_ratio_clamped_and_zero_without_area_lights() {
+        let mut s = Scratch::default();
+        assert_eq!(s.lit_fraction(), 0.0, "no area lights: 0 / 0");
+        (s.lit_area, s.light_area) = (0.5, 2.0);
+        assert_eq!(s.lit_fraction(), 0.25);
+        (s.lit_area, s.light_area) = (2.0 + 1e-12, 2.0);
+        assert_eq!(s.lit_fraction(), 1.0);
+        (s.lit_area, s.light_area) = (f64::NAN, 2.0);
+        assert_eq!(s.lit_fraction(), 0.0);
+        (s.lit_area, s.light_area) = (0.5, 0.0);
+        assert_eq!(s.lit_fraction(), 0.0, "no light area");
+        s.reset_lit();
+        assert_eq!((s.lit_area, s.light_area), (0.0, 0.0));
+    }
     use crate::scene::{Camera, Material};
 
     fn scene() -> Scene {

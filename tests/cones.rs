@@ -789,7 +789,8 @@ fn exact_cone_shadow_layer_matches_the_square_light_closed_form() {
         // The polar quadrature (120 x 480 cells) of a fraction discontinuous at the
         // silhouettes is good to about 1e-4; the cone's midpoint rule on the penumbra (the
         // fraction is piecewise bilinear on the receiver: kinks) errs by O(h^2) = O(1 / spp)
-        // (measured 3.0e-3 at 16 spp, 1.0e-3 at 64, 2.4e-4 at 256). So at 256 spp the cone
+        // (measured 3.0e-3 - 6.1e-3 at 16 spp and 1.6e-4 - 1.9e-4 at 256 on the two penumbra
+        // scenes). So at 256 spp the cone
         // is within 1e-3, and on the penumbra scenes 16x the points must cut the error by
         // at least 4x (a wrong weight or normalisation would not converge at all).
         assert!(worst[1] < 1e-3, "{name}: worst {} at 256 spp", worst[1]);
