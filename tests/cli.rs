@@ -173,7 +173,8 @@ fn compare_prints_the_four_metrics() {
     let ps = dir.join("s.png");
     small.write(&ps).unwrap();
     let o = run(&["compare", ps.to_str().unwrap(), pb.to_str().unwrap()]);
-    assert_clean_error(&o, "size mismatch");
+    let e = assert_clean_error(&o, "size mismatch");
+    assert!(e.contains("s.png") && e.contains("b.exr"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
