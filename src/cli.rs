@@ -391,12 +391,7 @@ fn compare_command(a: &Path, b: &Path, layer: Option<&str>) -> Result<()> {
     };
     let m = match layer {
         None => compare(&ia, &ib).map_err(which)?,
-        Some(name) => {
-            // A missing layer is named by its file alone.
-            crate::compare::layer(&ia, name, &a.display().to_string())?;
-            crate::compare::layer(&ib, name, &b.display().to_string())?;
-            crate::compare::compare_layer(&ia, &ib, name).map_err(which)?
-        }
+        Some(name) => crate::compare::compare_layer(&ia, &ib, name).map_err(which)?,
     };
     say!("{m}");
     Ok(())

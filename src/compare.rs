@@ -49,9 +49,9 @@ pub fn compare_layer(a: &Image, b: &Image, name: &str) -> Result<Metrics> {
     metrics(la, lb, 1, a.width)
 }
 
-/// Layer `name` of `img`; the error names the image as `which` (a path, or "image A") and
-/// lists the layers it has.
-pub fn layer<'a>(img: &'a Image, name: &str, which: &str) -> Result<&'a [f32]> {
+/// Layer `name` of `img`; the error names the image as `which` ("image A" or "reference B")
+/// and lists the layers it has.
+fn layer<'a>(img: &'a Image, name: &str, which: &str) -> Result<&'a [f32]> {
     img.layers
         .iter()
         .find(|(n, _)| n == name)

@@ -226,7 +226,10 @@ fn compare_one_layer() {
     assert!(String::from_utf8_lossy(&o.stdout).contains("rmse: 0.000000e0"));
     // A file without the layer: one clean error naming it.
     let e = assert_clean_error(&args(&pa, &pn), "missing layer");
-    assert!(e.contains("n.exr") && e.contains("shadow"), "{e}");
+    assert!(
+        e.contains("n.exr") && e.contains("reference B has no layer `shadow`"),
+        "{e}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
