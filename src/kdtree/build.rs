@@ -944,13 +944,16 @@ mod counted {
         // SAFETY: the build enables AVX2 (the `cfg`); every load reads inside `cand` (the
         // assert: `v + 4 <= cand.len()`, `i < n`, `n + i < 2n <= cand.len()`).
         unsafe {
-            let lo = _mm256_set1_pd(g.lo);
-            let hi = _mm256_set1_pd(g.hi);
-            let cap = _mm256_set1_pd(g.cap);
-            let perim = _mm256_set1_pd(g.perim);
-            let inv_sa = _mm256_set1_pd(g.inv_sa);
-            let tc = _mm256_set1_pd(prm.traversal_cost);
-            let ic = _mm256_set1_pd(prm.intersection_cost);
+            let geo = Geo4 {
+                lo: _mm256_set1_pd(g.lo),
+                hi: _mm256_set1_pd(g.hi),
+                cap: _mm256_set1_pd(g.cap),
+                perim: _mm256_set1_pd(g.perim),
+                inv_sa: _mm256_set1_pd(g.inv_sa),
+                tc: _mm256_set1_pd(prm.traversal_cost),
+                ic: _mm256_set1_pd(prm.intersection_cost),
+            };
+            let (lo, hi) = (geo.lo, geo.hi);
             let inf = _mm256_set1_pd(f64::INFINITY);
             let zero = _mm256_setzero_pd();
             // 2^52 as bits and as a value: `(k | bits(2^52)) - 2^52` is `k as f64` for
@@ -974,20 +977,7 @@ mod counted {
                 let nl = _mm256_sub_pd(_mm256_castsi256_pd(_mm256_or_si256(nl, magic_i)), magic_f);
                 let nr = _mm256_sub_pd(_mm256_castsi256_pd(_mm256_or_si256(nr, magic_i)), magic_f);
                 // Step 2: the cost, as `SweepAxis::cost` computes it.
-                let mut c = sah4(
-                    &Geo4 {
-                        lo,
-                        hi,
-                        cap,
-                        perim,
-                        inv_sa,
-                        tc,
-                        ic,
-                    },
-                    p,
-                    nl,
-                    nr,
-                );
+                let mut c = sah4(&geo, p, nl, nr);
                 if prm.empty_bonus != 1.0 {
                     // The plane is inside the box (else masked below): an empty side has
                     // nonzero volume.
