@@ -70,6 +70,17 @@ fn polar_reference(ctx: &RenderContext, ell: &Ellipse, nr: usize, na: usize) -> 
         })
         .collect();
     outl.sort_by(|a, b| a.0.total_cmp(&b.0));
+    polar_mean(ell, nr, na, |x| {
+        outl.iter()
+            .find(|o| point_in_polygon(x, &o.1))
+            .map_or(0.0, |o| o.2)
+    })
+}
+
+/// The mean of `f` over the footprint `ell`: polar midpoint quadrature (`nr` radii x `na`
+/// angles) of the unit disk mapped onto the ellipse (area-preserving up to the constant a b),
+/// each point weighted by its radius.
+fn polar_mean(ell: &Ellipse, nr: usize, na: usize, mut f: impl FnMut(DVec2) -> f64) -> f64 {
     let m = ell.from_unit_disk();
     let (mut sum, mut wsum) = (0.0, 0.0);
     for i in 0..nr {
@@ -77,11 +88,8 @@ fn polar_reference(ctx: &RenderContext, ell: &Ellipse, nr: usize, na: usize) -> 
         for k in 0..na {
             let th = TAU * (k as f64 + 0.5) / na as f64;
             let x = m.transform_point2(DVec2::new(th.cos(), th.sin()) * rho);
-            let w = rho;
-            wsum += w;
-            if let Some(o) = outl.iter().find(|o| point_in_polygon(x, &o.1)) {
-                sum += w * o.2;
-            }
+            sum += rho * f(x);
+            wsum += rho;
         }
     }
     sum / wsum
@@ -711,19 +719,9 @@ fn square_fraction(ctx: &RenderContext, f: DVec2, occ: Option<f64>) -> f64 {
 
 /// Polar midpoint quadrature of [`square_fraction`] over the disk of pixel (i, j).
 fn square_reference(ctx: &RenderContext, i: u32, j: u32, occ: Option<f64>) -> f64 {
-    let m = ConeParams::default().ellipse(i, j).from_unit_disk();
-    let (nr, na) = (120, 480);
-    let (mut sum, mut wsum) = (0.0, 0.0);
-    for a in 0..nr {
-        let rho = (a as f64 + 0.5) / nr as f64;
-        for k in 0..na {
-            let th = TAU * (k as f64 + 0.5) / na as f64;
-            let x = m.transform_point2(DVec2::new(th.cos(), th.sin()) * rho);
-            sum += rho * square_fraction(ctx, x, occ);
-            wsum += rho;
-        }
-    }
-    sum / wsum
+    polar_mean(&ConeParams::default().ellipse(i, j), 120, 480, |x| {
+        square_fraction(ctx, x, occ)
+    })
 }
 
 #[test]
