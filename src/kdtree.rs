@@ -454,6 +454,9 @@ impl KdTree {
         let (t_min, t_max) = (lanes.t_min, lanes.t_max);
         let (ov, iv) = (&lanes.o, &lanes.inv);
         let pad_rel = V4::splat(KD_TRAVERSAL_PAD_REL);
+        // The pad, at most f64::MAX: for an infinite parameter (a subnormal direction
+        // component) the padded bounds stay infinite instead of inf - inf = NaN.
+        let pad = |t: V4| t.abs().mul(pad_rel).min_sel(V4::splat(f64::MAX));
         // Step 1: clip the lanes to the root box, as `walk` does: a parallel axis tests the
         // origins; else the entry and exit parameters (ordered by the axis's sign), padded.
         // (`max_sel` / `min_sel` with the new value first keep the old one for a NaN, as
@@ -475,8 +478,8 @@ impl KdTree {
                     }
                     _ => (b, a),
                 };
-                tn = a.sub(a.abs().mul(pad_rel)).max_sel(tn);
-                tf = b.add(b.abs().mul(pad_rel)).min_sel(tf);
+                tn = a.sub(pad(a)).max_sel(tn);
+                tf = b.add(pad(b)).min_sel(tf);
             }
         }
         mask &= tn.not_gt(tf);
@@ -528,7 +531,7 @@ impl KdTree {
                     continue;
                 }
                 let tp = split.sub(ov[k]).mul(iv[k]);
-                let pd = tp.abs().mul(pad_rel);
+                let pd = pad(tp);
                 let (lo, hi) = (tp.sub(pd), tp.add(pd));
                 // `walk`: lo > tf near only, hi < tn far only, else both.
                 let gn = hi.not_lt(tn) & mask;
@@ -691,7 +694,11 @@ impl KdTree {
                 inv[k] = 0.0;
             }
         }
-        let pad = |t: f64| t.abs() * KD_TRAVERSAL_PAD_REL;
+        // At most f64::MAX, so the padded bounds of an infinite parameter (a subnormal
+        // direction component: finite reciprocal, overflowing product) stay infinite on the
+        // right side instead of becoming inf - inf = NaN, which the comparisons read as
+        // "both cells, whole interval" and the early exit then trusted.
+        let pad = |t: f64| lesser(t.abs() * KD_TRAVERSAL_PAD_REL, f64::MAX);
         // Step 1: clip the ray to the root box (slabs; parallel axes test the origin).
         let (mut tn, mut tf) = (t_min, t_max);
         for k in 0..3 {
@@ -730,9 +737,9 @@ impl KdTree {
                 // The plane lies beyond [tn, tf]: near child only; before it: far child only;
                 // else both, the far cell pushed and the near one ending at the plane. One
                 // copy per direction sign: as branches (well predicted along a ray) they keep
-                // the next node's address off the split computation's latency. `tn`, `tf` are
-                // never NaN; `lo` or `hi` is NaN for an infinite `tp`, and the comparisons
-                // then keep `tn`, `tf`, as `f64::max` / `min` would (one maxsd / minsd each).
+                // the next node's address off the split computation's latency. `tn`, `tf`, `tp`
+                // and its padded bounds are never NaN (`tp` may be infinite, its pad is at
+                // most f64::MAX), so the selections below are one maxsd / minsd each.
                 let dk = d[k];
                 if dk > 0.0 {
                     let tp = (n.split - o[k]) * inv[k];
@@ -962,6 +969,12 @@ impl KdTree {
             }
         }
     }
+}
+
+/// The smaller of two numbers that are not NaN (one `minsd`; `f64::min` adds a NaN check).
+#[inline(always)]
+fn lesser(a: f64, b: f64) -> f64 {
+    if a < b { a } else { b }
 }
 
 #[cfg(test)]

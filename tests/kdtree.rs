@@ -217,6 +217,109 @@ pub fn check_against_brute_force(
     hits
 }
 
+/// Rays with one or two direction components tiny (subnormal, or normal but small enough
+/// that a split plane's ray parameter overflows to infinity), each aimed through a random
+/// point of a random triangle, checked against brute force (closest hit, any hit). Returns
+/// the number of hits.
+fn check_nearly_parallel(
+    positions: &[DVec3],
+    tris: &[[u32; 3]],
+    n_rays: usize,
+    seed: u64,
+) -> usize {
+    let kd = KdTree::build(positions, tris);
+    let corners: Vec<[DVec3; 3]> = tris
+        .iter()
+        .map(|t| t.map(|i| positions[i as usize]))
+        .collect();
+    let mut rng = Rng(seed);
+    let tiny = [1e-308, 5e-324, 1e-310, 1e-300, 1e-200];
+    let mut hits = 0;
+    for i in 0..n_rays {
+        let t = &corners[rng.below(corners.len())];
+        let (a, b) = (rng.f(), rng.f());
+        let (a, b) = if a + b > 1.0 {
+            (1.0 - a, 1.0 - b)
+        } else {
+            (a, b)
+        };
+        let target = t[0] + a * (t[1] - t[0]) + b * (t[2] - t[0]);
+        // Tiny components only on axes the triangle's plane is not normal to: a ray aimed at
+        // an axis-aligned triangle with a tiny component along its normal would run inside
+        // its plane, where hits are ambiguous (brute force and the tree may both be right).
+        let n = (t[1] - t[0]).cross(t[2] - t[0]);
+        let axes: Vec<usize> = (0..3).filter(|&k| n[k].abs() < 0.9 * n.length()).collect();
+        let mut dir = rng.unit();
+        let sign = if rng.f() < 0.5 { 1.0 } else { -1.0 };
+        let first = rng.below(axes.len());
+        dir[axes[first]] = sign * tiny[rng.below(tiny.len())];
+        if i % 3 == 0 && axes.len() > 1 {
+            dir[axes[(first + 1) % axes.len()]] = -sign * tiny[rng.below(tiny.len())];
+        }
+        if dir.abs().max_element() < 1e-3 {
+            continue;
+        }
+        let ray = Ray {
+            origin: target - rng.range(0.5, 1.5) * dir,
+            dir,
+        };
+        let t_max = if i % 2 == 0 {
+            f64::INFINITY
+        } else {
+            rng.range(0.5, 2.0)
+        };
+        let got = kd.intersect(&ray, 0.0, t_max);
+        let want = brute_closest(&corners, &ray, 0.0, t_max);
+        match (&got, &want) {
+            (Some(g), Some(w)) => {
+                hits += 1;
+                assert!(
+                    close(g.t, w.t) || w.min_bary < EDGE_AMBIGUITY,
+                    "ray {i} {ray:?} t_max {t_max}: t {} (tri {}) vs brute {} (tri {})",
+                    g.t,
+                    g.tri,
+                    w.t,
+                    w.tri
+                );
+            }
+            (None, Some(w)) => assert!(
+                w.min_bary < EDGE_AMBIGUITY,
+                "ray {i} {ray:?} t_max {t_max}: tree missed tri {} at t {}",
+                w.tri,
+                w.t
+            ),
+            _ => {}
+        }
+        if let Some(w) = &want
+            && w.min_bary >= EDGE_AMBIGUITY
+        {
+            assert!(
+                kd.occluded(&ray, 0.0, t_max),
+                "ray {i} {ray:?}: occluded misses a hit"
+            );
+        }
+    }
+    hits
+}
+
+#[test]
+fn nearly_axis_parallel_rays_match_brute_force() {
+    // A direction component of 1e-308 has a finite reciprocal, but (split - o) / d overflows
+    // to infinity: the traversal must still take the side the ray is on (it once took both
+    // with the whole interval, and a hit in the wrong cell ended the walk early).
+    let mut rng = Rng(31337);
+    let scenes = [
+        soup(&mut rng, 2000, 0.05),
+        axis_aligned(&mut rng, 1000),
+        cornell_like(),
+        tessellated_cube(7),
+    ];
+    for (s, (p, t)) in scenes.iter().enumerate() {
+        let hits = check_nearly_parallel(p, t, 5000, 60 + s as u64);
+        assert!(hits > 1000, "scene {s}: only {hits} hits");
+    }
+}
+
 fn soup(rng: &mut Rng, n: usize, size: f64) -> (Vec<DVec3>, Vec<[u32; 3]>) {
     let mut p = Vec::with_capacity(3 * n);
     let mut t = Vec::with_capacity(n);
