@@ -1,6 +1,7 @@
 //! The KD-tree against an independent brute-force ray caster, watertightness on closed meshes,
 //! and determinism of the build.
 
+use beams::Aabb;
 use glam::DVec3;
 use svazek::kdtree::{KdParams, KdTree, NodeId, NodeRef, Ray};
 
@@ -100,6 +101,17 @@ fn close(a: f64, b: f64) -> bool {
     (a - b).abs() <= T_REL * a.abs().max(b.abs()).max(1e-300)
 }
 
+/// A uniformly random point of triangle `t`.
+fn point_on(rng: &mut Rng, t: &[DVec3; 3]) -> DVec3 {
+    let (a, b) = (rng.f(), rng.f());
+    let (a, b) = if a + b > 1.0 {
+        (1.0 - a, 1.0 - b)
+    } else {
+        (a, b)
+    };
+    t[0] + a * (t[1] - t[0]) + b * (t[2] - t[0])
+}
+
 /// Checks a tree over `(positions, tris)` against brute force on `n_rays` rays: random rays
 /// through the scene box and rays aimed at random points of random triangles, with random
 /// segment ends for the any-hit query. Also runs `validate()`. Returns the number of rays
@@ -110,22 +122,13 @@ pub fn check_against_brute_force(
     n_rays: usize,
     seed: u64,
 ) -> usize {
-    let kd = KdTree::build(positions, tris);
-    kd.validate().unwrap();
-    let corners: Vec<[DVec3; 3]> = tris
-        .iter()
-        .map(|t| t.map(|i| positions[i as usize]))
-        .collect();
-    let mut rng = Rng(seed);
-    let bb = kd.bounds();
-    let (lo, hi) = if bb.is_empty() {
-        (DVec3::splat(-1.0), DVec3::splat(1.0))
-    } else {
-        let pad = 0.25 * bb.extent().max_element().max(1e-3);
-        (bb.min - DVec3::splat(pad), bb.max + DVec3::splat(pad))
-    };
-    let mut hits = 0;
-    for i in 0..n_rays {
+    check_rays(positions, tris, n_rays, seed, |rng, i, bb, corners| {
+        let (lo, hi) = if bb.is_empty() {
+            (DVec3::splat(-1.0), DVec3::splat(1.0))
+        } else {
+            let pad = 0.25 * bb.extent().max_element().max(1e-3);
+            (bb.min - DVec3::splat(pad), bb.max + DVec3::splat(pad))
+        };
         let origin = DVec3::new(
             rng.range(lo.x, hi.x),
             rng.range(lo.y, hi.y),
@@ -134,25 +137,74 @@ pub fn check_against_brute_force(
         let dir = if i % 2 == 0 || corners.is_empty() {
             rng.unit() * rng.range(0.5, 2.0)
         } else {
-            // Aim at a random point of a random triangle.
             let t = &corners[rng.below(corners.len())];
-            let (a, b) = (rng.f(), rng.f());
-            let (a, b) = if a + b > 1.0 {
-                (1.0 - a, 1.0 - b)
-            } else {
-                (a, b)
-            };
-            let target = t[0] + a * (t[1] - t[0]) + b * (t[2] - t[0]);
-            target - origin
+            point_on(rng, t) - origin
         };
-        if dir == DVec3::ZERO {
-            continue;
-        }
-        let ray = Ray { origin, dir };
         let t_max = if i % 3 == 0 {
             f64::INFINITY
         } else {
             rng.range(0.0, 2.0)
+        };
+        (dir != DVec3::ZERO).then_some((Ray { origin, dir }, t_max))
+    })
+}
+
+/// Rays with one or two direction components tiny (subnormal, or normal but small enough
+/// that a split plane's ray parameter overflows to infinity), each aimed through a random
+/// point of a random triangle, checked as in [`check_against_brute_force`].
+fn check_nearly_parallel(
+    positions: &[DVec3],
+    tris: &[[u32; 3]],
+    n_rays: usize,
+    seed: u64,
+) -> usize {
+    let tiny = [1e-308, 5e-324, 1e-310, 1e-300, 1e-200];
+    check_rays(positions, tris, n_rays, seed, |rng, i, _, corners| {
+        let t = &corners[rng.below(corners.len())];
+        let target = point_on(rng, t);
+        // Tiny components only on axes the triangle's plane is not normal to: a ray aimed at
+        // an axis-aligned triangle with a tiny component along its normal would run inside
+        // its plane, where hits are ambiguous (brute force and the tree may both be right).
+        let n = (t[1] - t[0]).cross(t[2] - t[0]);
+        let axes: Vec<usize> = (0..3).filter(|&k| n[k].abs() < 0.9 * n.length()).collect();
+        let mut dir = rng.unit();
+        let sign = if rng.f() < 0.5 { 1.0 } else { -1.0 };
+        let first = rng.below(axes.len());
+        dir[axes[first]] = sign * tiny[rng.below(tiny.len())];
+        if i % 3 == 0 && axes.len() > 1 {
+            dir[axes[(first + 1) % axes.len()]] = -sign * tiny[rng.below(tiny.len())];
+        }
+        let t_max = if i % 2 == 0 {
+            f64::INFINITY
+        } else {
+            rng.range(0.5, 2.0)
+        };
+        let origin = target - rng.range(0.5, 1.5) * dir;
+        (dir.abs().max_element() >= 1e-3).then_some((Ray { origin, dir }, t_max))
+    })
+}
+
+/// The checks of [`check_against_brute_force`] on the rays `make_ray(rng, i, scene box, corners)`
+/// makes (`None`: skip), `i` in `0..n_rays`: closest hit (t, triangle, barycentrics, hit
+/// point) and any hit against brute force, ambiguous edge hits aside. Returns the hits.
+fn check_rays(
+    positions: &[DVec3],
+    tris: &[[u32; 3]],
+    n_rays: usize,
+    seed: u64,
+    mut make_ray: impl FnMut(&mut Rng, usize, Aabb, &[[DVec3; 3]]) -> Option<(Ray, f64)>,
+) -> usize {
+    let kd = KdTree::build(positions, tris);
+    kd.validate().unwrap();
+    let corners: Vec<[DVec3; 3]> = tris
+        .iter()
+        .map(|t| t.map(|i| positions[i as usize]))
+        .collect();
+    let mut rng = Rng(seed);
+    let mut hits = 0;
+    for i in 0..n_rays {
+        let Some((ray, t_max)) = make_ray(&mut rng, i, kd.bounds(), &corners) else {
+            continue;
         };
         let got = kd.intersect(&ray, 0.0, t_max);
         let want = brute_closest(&corners, &ray, 0.0, t_max);
@@ -215,109 +267,6 @@ pub fn check_against_brute_force(
         }
     }
     hits
-}
-
-/// Rays with one or two direction components tiny (subnormal, or normal but small enough
-/// that a split plane's ray parameter overflows to infinity), each aimed through a random
-/// point of a random triangle, checked against brute force (closest hit, any hit). Returns
-/// the number of hits.
-fn check_nearly_parallel(
-    positions: &[DVec3],
-    tris: &[[u32; 3]],
-    n_rays: usize,
-    seed: u64,
-) -> usize {
-    let kd = KdTree::build(positions, tris);
-    let corners: Vec<[DVec3; 3]> = tris
-        .iter()
-        .map(|t| t.map(|i| positions[i as usize]))
-        .collect();
-    let mut rng = Rng(seed);
-    let tiny = [1e-308, 5e-324, 1e-310, 1e-300, 1e-200];
-    let mut hits = 0;
-    for i in 0..n_rays {
-        let t = &corners[rng.below(corners.len())];
-        let (a, b) = (rng.f(), rng.f());
-        let (a, b) = if a + b > 1.0 {
-            (1.0 - a, 1.0 - b)
-        } else {
-            (a, b)
-        };
-        let target = t[0] + a * (t[1] - t[0]) + b * (t[2] - t[0]);
-        // Tiny components only on axes the triangle's plane is not normal to: a ray aimed at
-        // an axis-aligned triangle with a tiny component along its normal would run inside
-        // its plane, where hits are ambiguous (brute force and the tree may both be right).
-        let n = (t[1] - t[0]).cross(t[2] - t[0]);
-        let axes: Vec<usize> = (0..3).filter(|&k| n[k].abs() < 0.9 * n.length()).collect();
-        let mut dir = rng.unit();
-        let sign = if rng.f() < 0.5 { 1.0 } else { -1.0 };
-        let first = rng.below(axes.len());
-        dir[axes[first]] = sign * tiny[rng.below(tiny.len())];
-        if i % 3 == 0 && axes.len() > 1 {
-            dir[axes[(first + 1) % axes.len()]] = -sign * tiny[rng.below(tiny.len())];
-        }
-        if dir.abs().max_element() < 1e-3 {
-            continue;
-        }
-        let ray = Ray {
-            origin: target - rng.range(0.5, 1.5) * dir,
-            dir,
-        };
-        let t_max = if i % 2 == 0 {
-            f64::INFINITY
-        } else {
-            rng.range(0.5, 2.0)
-        };
-        let got = kd.intersect(&ray, 0.0, t_max);
-        let want = brute_closest(&corners, &ray, 0.0, t_max);
-        match (&got, &want) {
-            (Some(g), Some(w)) => {
-                hits += 1;
-                assert!(
-                    close(g.t, w.t) || w.min_bary < EDGE_AMBIGUITY,
-                    "ray {i} {ray:?} t_max {t_max}: t {} (tri {}) vs brute {} (tri {})",
-                    g.t,
-                    g.tri,
-                    w.t,
-                    w.tri
-                );
-            }
-            (None, Some(w)) => assert!(
-                w.min_bary < EDGE_AMBIGUITY,
-                "ray {i} {ray:?} t_max {t_max}: tree missed tri {} at t {}",
-                w.tri,
-                w.t
-            ),
-            _ => {}
-        }
-        if let Some(w) = &want
-            && w.min_bary >= EDGE_AMBIGUITY
-        {
-            assert!(
-                kd.occluded(&ray, 0.0, t_max),
-                "ray {i} {ray:?}: occluded misses a hit"
-            );
-        }
-    }
-    hits
-}
-
-#[test]
-fn nearly_axis_parallel_rays_match_brute_force() {
-    // A direction component of 1e-308 has a finite reciprocal, but (split - o) / d overflows
-    // to infinity: the traversal must still take the side the ray is on (it once took both
-    // with the whole interval, and a hit in the wrong cell ended the walk early).
-    let mut rng = Rng(31337);
-    let scenes = [
-        soup(&mut rng, 2000, 0.05),
-        axis_aligned(&mut rng, 1000),
-        cornell_like(),
-        tessellated_cube(7),
-    ];
-    for (s, (p, t)) in scenes.iter().enumerate() {
-        let hits = check_nearly_parallel(p, t, 5000, 60 + s as u64);
-        assert!(hits > 1000, "scene {s}: only {hits} hits");
-    }
 }
 
 fn soup(rng: &mut Rng, n: usize, size: f64) -> (Vec<DVec3>, Vec<[u32; 3]>) {
@@ -595,6 +544,24 @@ fn random_soups_match_brute_force() {
             let hits = check_against_brute_force(&p, &t, rays, 77 + s);
             assert!(hits > rays / 10, "n {n} seed {s}: only {hits} hits");
         }
+    }
+}
+
+#[test]
+fn nearly_axis_parallel_rays_match_brute_force() {
+    // A direction component of 1e-308 has a finite reciprocal, but (split - o) / d overflows
+    // to infinity: the traversal must still take the side the ray is on (it once took both
+    // with the whole interval, and a hit in the wrong cell ended the walk early).
+    let mut rng = Rng(31337);
+    let scenes = [
+        soup(&mut rng, 2000, 0.05),
+        axis_aligned(&mut rng, 1000),
+        cornell_like(),
+        tessellated_cube(7),
+    ];
+    for (s, (p, t)) in scenes.iter().enumerate() {
+        let hits = check_nearly_parallel(p, t, 5000, 60 + s as u64);
+        assert!(hits > 1000, "scene {s}: only {hits} hits");
     }
 }
 
