@@ -16,7 +16,7 @@ mod lanes;
 mod tri;
 
 use beams::Aabb;
-use beams::tol::KD_TRAVERSAL_PAD_REL;
+use beams::tol::{KD_TRAVERSAL_COORD_PAD_REL, KD_TRAVERSAL_PAD_REL};
 use glam::DVec3;
 use lanes::V4;
 use std::mem::MaybeUninit;
@@ -88,6 +88,18 @@ pub const KD_INTERSECTION_COST: f64 = 20.0;
 /// 1.0 costs fewer of both on the Cornell box (1113 M / 8.6 M against 1160 M / 9.8 M), the
 /// terrain and the soup, and the 2 * 10^4 soup build takes 0.79 x the instructions.
 pub const KD_EMPTY_BONUS: f64 = 1.0;
+/// Single rays of a tree with at least this many nodes test each split plane in space first
+/// (against the padded box of the ray's segment in the cell, see
+/// [`beams::tol::KD_TRAVERSAL_COORD_PAD_REL`]), and compute the plane's ray parameter only
+/// when the plane cuts that box. That takes most node choices off the parameter's dependency
+/// chain (fewer, cheaper mispredicted branches) for some 6 % more instructions and a box
+/// update per cell. Measured (round 8 in README, criterion, one thread, four alternating
+/// pairs): the 10^5-triangle terrain (423 k nodes) gains about 10-15 % on closest and any hit
+/// (0-33 % per pair); the Cornell box (121 nodes, short walks that the branch predictor
+/// already gets right) lost 4-18 % in every comparison; 10^3- and 10^4-triangle terrains
+/// (2.8 k, 35 k nodes) were within the noise. Trees below the threshold keep the plain walk;
+/// the answers are the same either way (both are conservative; the tests run both).
+pub const KD_SPACE_TEST_MIN_NODES: usize = 1024;
 /// Hard depth cap: the traversal stack holds one entry per level.
 pub const MAX_DEPTH_CAP: usize = 60;
 const STACK_SIZE: usize = MAX_DEPTH_CAP + 4;
@@ -667,15 +679,19 @@ impl KdTree {
         if t_min.is_nan() || t_max.is_nan() || t_min >= t_max {
             return None;
         }
-        match shear.kz {
-            0 => self.walk::<ANY, 0>(&shear, ray, t_min, t_max),
-            1 => self.walk::<ANY, 1>(&shear, ray, t_min, t_max),
-            _ => self.walk::<ANY, 2>(&shear, ray, t_min, t_max),
+        match (shear.kz, self.nodes.len() >= KD_SPACE_TEST_MIN_NODES) {
+            (0, false) => self.walk::<ANY, 0, false>(&shear, ray, t_min, t_max),
+            (1, false) => self.walk::<ANY, 1, false>(&shear, ray, t_min, t_max),
+            (_, false) => self.walk::<ANY, 2, false>(&shear, ray, t_min, t_max),
+            (0, true) => self.walk::<ANY, 0, true>(&shear, ray, t_min, t_max),
+            (1, true) => self.walk::<ANY, 1, true>(&shear, ray, t_min, t_max),
+            (_, true) => self.walk::<ANY, 2, true>(&shear, ray, t_min, t_max),
         }
     }
 
-    /// The traversal of [`KdTree::traverse`] for a ray with dominant axis `KZ`.
-    fn walk<const ANY: bool, const KZ: usize>(
+    /// The traversal of [`KdTree::traverse`] for a ray with dominant axis `KZ`; `SPACE`: with
+    /// the test in space first (see [`KD_SPACE_TEST_MIN_NODES`]).
+    fn walk<const ANY: bool, const KZ: usize, const SPACE: bool>(
         &self,
         shear: &tri::RayShear,
         ray: &Ray,
@@ -717,6 +733,8 @@ impl KdTree {
         if tn > tf {
             return None;
         }
+        // `SPACE`: the segment [tn, tf] as a padded box in space (unused otherwise).
+        let mut seg = SegmentBox::new::<SPACE>(o, d, tn, tf);
         // Far cells still to visit: (node, t_near, t_far). Left uninitialised: zeroing 1.5 KB
         // per ray costs as much as a small scene's whole traversal.
         let mut stack = [const { MaybeUninit::<(u32, f64, f64)>::uninit() }; STACK_SIZE];
@@ -734,6 +752,18 @@ impl KdTree {
                 let k = kind as usize;
                 let below = node + 1;
                 let above = n.bits >> 2;
+                // First in space: a plane beyond the segment's padded box on either side
+                // leaves one child, decided straight from the node's split (no ray parameter
+                // on the branch's dependency chain). Only a plane inside the box takes the
+                // parameter tests below.
+                if SPACE && n.split > seg.hi[k] {
+                    node = below;
+                    continue;
+                }
+                if SPACE && n.split < seg.lo[k] {
+                    node = above;
+                    continue;
+                }
                 // The plane lies beyond [tn, tf]: near child only; before it: far child only;
                 // else both, the far cell pushed and the near one ending at the plane. One
                 // copy per direction sign: as branches (well predicted along a ray) they keep
@@ -754,6 +784,9 @@ impl KdTree {
                         sp += 1;
                         node = below;
                         tf = if hi < tf { hi } else { tf };
+                        if SPACE {
+                            seg.end_at(tf);
+                        }
                     }
                 } else if dk < 0.0 {
                     let tp = (n.split - o[k]) * inv[k];
@@ -768,6 +801,9 @@ impl KdTree {
                         sp += 1;
                         node = above;
                         tf = if hi < tf { hi } else { tf };
+                        if SPACE {
+                            seg.end_at(tf);
+                        }
                     }
                 } else if o[k] < n.split {
                     // Parallel: one side, or both when the ray lies in the plane.
@@ -809,6 +845,9 @@ impl KdTree {
             node = nd;
             tn = a;
             tf = b;
+            if SPACE {
+                seg.set(tn, tf);
+            }
         }
     }
 
@@ -971,10 +1010,77 @@ impl KdTree {
     }
 }
 
+/// The test in space of the single-ray walk ([`KD_SPACE_TEST_MIN_NODES`]): the ray's segment
+/// [tn, tf] in the current cell as a box, `lo[k]..hi[k]` per axis, that contains the exact
+/// segment. Its end points `o + t d` take one rounding each (`mul_add`), and each side is
+/// widened by `m[k]`: `KD_TRAVERSAL_COORD_PAD_REL` times the largest |o + t d| on the root
+/// segment, plus the smallest normal number. Every later cell's [tn, tf] lies inside the
+/// root's and |o + t d| is convex in t, so that bound holds for every cell. Arrays of four
+/// (the fourth lane zero) so that an update is one vector operation per step.
+struct SegmentBox {
+    o: [f64; 4],
+    d: [f64; 4],
+    m: [f64; 4],
+    /// The segment's point at tn (kept while the cell's far end moves).
+    near: [f64; 4],
+    lo: [f64; 4],
+    hi: [f64; 4],
+}
+
+impl SegmentBox {
+    /// The box of the root segment; all zeros (never read) when `!SPACE`.
+    #[inline(always)]
+    fn new<const SPACE: bool>(o: [f64; 3], d: [f64; 3], tn: f64, tf: f64) -> SegmentBox {
+        let mut b = SegmentBox {
+            o: [o[0], o[1], o[2], 0.0],
+            d: [d[0], d[1], d[2], 0.0],
+            m: [0.0; 4],
+            near: [0.0; 4],
+            lo: [0.0; 4],
+            hi: [0.0; 4],
+        };
+        if SPACE {
+            b.set(tn, tf);
+            for k in 0..4 {
+                let far = tf.mul_add(b.d[k], b.o[k]);
+                b.m[k] = greater(b.near[k].abs(), far.abs()) * KD_TRAVERSAL_COORD_PAD_REL
+                    + f64::MIN_POSITIVE;
+            }
+            b.end_at(tf);
+        }
+        b
+    }
+
+    /// The box of [tn, tf] (after a pop).
+    #[inline(always)]
+    fn set(&mut self, tn: f64, tf: f64) {
+        for k in 0..4 {
+            self.near[k] = tn.mul_add(self.d[k], self.o[k]);
+        }
+        self.end_at(tf);
+    }
+
+    /// The box of [tn, tf] with the far end moved to `tf` (the near cell of a split plane).
+    #[inline(always)]
+    fn end_at(&mut self, tf: f64) {
+        for k in 0..4 {
+            let far = tf.mul_add(self.d[k], self.o[k]);
+            self.lo[k] = lesser(self.near[k], far) - self.m[k];
+            self.hi[k] = greater(self.near[k], far) + self.m[k];
+        }
+    }
+}
+
 /// The smaller of two numbers that are not NaN (one `minsd`; `f64::min` adds a NaN check).
 #[inline(always)]
 fn lesser(a: f64, b: f64) -> f64 {
     if a < b { a } else { b }
+}
+
+/// The larger of two numbers that are not NaN (one `maxsd`).
+#[inline(always)]
+fn greater(a: f64, b: f64) -> f64 {
+    if a > b { a } else { b }
 }
 
 #[cfg(test)]
@@ -1000,6 +1106,81 @@ mod tests {
             t.push([q[0], q[2], q[3]]);
         }
         (p, t)
+    }
+
+    /// The single-ray walk with and without the test in space give the same hits, bit for
+    /// bit, on a tree large enough for either: a grid of tilted quads (planes of many nodes
+    /// shared by many rays), rays from all directions, some nearly parallel to an axis.
+    #[test]
+    fn the_walk_in_space_gives_the_plain_walks_answers() {
+        let n = 24;
+        let mut p = Vec::new();
+        let mut t = Vec::new();
+        for i in 0..n {
+            for j in 0..n {
+                let (x, y) = (i as f64, j as f64);
+                let z = |a: f64, b: f64| 0.3 * (a * 0.7).sin() * (b * 0.4).cos();
+                let base = p.len() as u32;
+                for (a, b) in [(x, y), (x + 1.0, y), (x + 1.0, y + 1.0), (x, y + 1.0)] {
+                    p.push(DVec3::new(a, b, z(a, b) + 0.1 * ((i + j) % 3) as f64));
+                }
+                t.push([base, base + 1, base + 2]);
+                t.push([base, base + 2, base + 3]);
+            }
+        }
+        let kd = KdTree::build(&p, &t);
+        assert!(
+            kd.nodes.len() >= KD_SPACE_TEST_MIN_NODES,
+            "{} nodes",
+            kd.nodes.len()
+        );
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        let mut f = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut hits, mut differ) = (0, 0);
+        for r in 0..20_000 {
+            let origin = DVec3::new(f() * 30.0 - 3.0, f() * 30.0 - 3.0, f() * 4.0 - 2.0);
+            let mut dir = DVec3::new(f() - 0.5, f() - 0.5, f() - 0.5);
+            if r % 5 == 0 {
+                dir[r % 3] = [0.0, 1e-308, -1e-20][r % 3];
+            }
+            let Some(shear) = tri::RayShear::new(origin, dir) else {
+                continue;
+            };
+            let ray = Ray { origin, dir };
+            let t_max = if r % 2 == 0 {
+                f64::INFINITY
+            } else {
+                f() * 20.0
+            };
+            macro_rules! both {
+                ($any:literal, $kz:literal) => {
+                    (
+                        kd.walk::<$any, $kz, false>(&shear, &ray, 0.0, t_max),
+                        kd.walk::<$any, $kz, true>(&shear, &ray, 0.0, t_max),
+                    )
+                };
+            }
+            let (plain, space) = match shear.kz {
+                0 => both!(false, 0),
+                1 => both!(false, 1),
+                _ => both!(false, 2),
+            };
+            let (plain_any, space_any) = match shear.kz {
+                0 => both!(true, 0),
+                1 => both!(true, 1),
+                _ => both!(true, 2),
+            };
+            hits += plain.is_some() as usize;
+            differ += (plain != space) as usize + (plain_any != space_any) as usize;
+            assert_eq!(plain.is_some(), plain_any.is_some(), "ray {r}");
+        }
+        assert!(hits > 3000, "only {hits} hits");
+        assert_eq!(differ, 0, "answers differ on {differ} queries");
     }
 
     #[test]

@@ -3,7 +3,7 @@
 
 use beams::Aabb;
 use glam::DVec3;
-use svazek::kdtree::{KdParams, KdTree, NodeId, NodeRef, Ray};
+use svazek::kdtree::{KD_SPACE_TEST_MIN_NODES, KdParams, KdTree, NodeId, NodeRef, Ray};
 
 // ---- helpers -------------------------------------------------------------------------------
 
@@ -559,10 +559,14 @@ fn nearly_axis_parallel_rays_match_brute_force() {
         cornell_like(),
         tessellated_cube(7),
     ];
+    let mut walks = [false; 2];
     for (s, (p, t)) in scenes.iter().enumerate() {
         let hits = check_nearly_parallel(p, t, 5000, 60 + s as u64);
         assert!(hits > 1000, "scene {s}: only {hits} hits");
+        walks[(KdTree::build(p, t).stats().nodes >= KD_SPACE_TEST_MIN_NODES) as usize] = true;
     }
+    // Both single-ray walks ran: the plain one and the one that tests planes in space first.
+    assert_eq!(walks, [true; 2]);
 }
 
 #[test]

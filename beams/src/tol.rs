@@ -105,6 +105,16 @@ pub const DEGENERATE_AREA_REL: f64 = 1e-14;
 /// with an interval a few ulps long.
 pub const KD_TRAVERSAL_PAD_REL: f64 = 4.0 * f64::EPSILON;
 
+/// Relative slack of the KD-tree traversal's test in space: the ray's segment [tn, tf] in a
+/// cell, as a box with corners `o + t d` (each coordinate one rounding, `mul_add`), widened on
+/// each axis by this times the largest |o + t d| on the root segment (which bounds every
+/// later cell's, |o + t d| being convex in t) plus the smallest normal number. A split plane
+/// outside that box leaves one child without computing its ray parameter. The corner's
+/// rounding (at most u |x|, u = 2^-53) and the widening subtraction's (u |x - m|) need under
+/// 3u; 4 * f64::EPSILON = 8u covers them, so a plane the exact segment touches is never
+/// taken for one side.
+pub const KD_TRAVERSAL_COORD_PAD_REL: f64 = 4.0 * f64::EPSILON;
+
 /// Forward error bound coefficient of the 2x2 edge function `a*d - b*c` in the watertight
 /// ray/triangle test: |fl(ad - bc) - (ad - bc)| <= (3u + 16u^2) (|ad| + |bc|) (Shewchuk's
 /// `ccwerrboundA`, u = 2^-53). We use 2 * f64::EPSILON = 4u, above that bound. When the
