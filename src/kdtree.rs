@@ -1012,11 +1012,11 @@ impl KdTree {
 
 /// The test in space of the single-ray walk ([`KD_SPACE_TEST_MIN_NODES`]): the ray's segment
 /// [tn, tf] in the current cell as a box, `lo[k]..hi[k]` per axis, that contains the exact
-/// segment. Its end points `o + t d` take one rounding each (`mul_add`), and each side is
-/// widened by `m[k]`: `KD_TRAVERSAL_COORD_PAD_REL` times the largest |o + t d| on the root
-/// segment, plus the smallest normal number. Every later cell's [tn, tf] lies inside the
-/// root's and |o + t d| is convex in t, so that bound holds for every cell. Arrays of four
-/// (the fourth lane zero) so that an update is one vector operation per step.
+/// segment. Its end points `o + t d` ([`along`]) are widened on each side by `m[k]`:
+/// `KD_TRAVERSAL_COORD_PAD_REL` times the largest |o_k| + |t d_k| on the root segment, plus
+/// the smallest normal number. Every later cell's [tn, tf] lies inside the root's and |t d_k|
+/// is convex in t, so that bound holds for every cell. Arrays of four (the fourth lane zero)
+/// so that an update is one vector operation per step.
 struct SegmentBox {
     o: [f64; 4],
     d: [f64; 4],
@@ -1040,13 +1040,11 @@ impl SegmentBox {
             hi: [0.0; 4],
         };
         if SPACE {
-            b.set(tn, tf);
             for k in 0..4 {
-                let far = tf.mul_add(b.d[k], b.o[k]);
-                b.m[k] = greater(b.near[k].abs(), far.abs()) * KD_TRAVERSAL_COORD_PAD_REL
-                    + f64::MIN_POSITIVE;
+                let td = greater((tn * b.d[k]).abs(), (tf * b.d[k]).abs());
+                b.m[k] = (b.o[k].abs() + td) * KD_TRAVERSAL_COORD_PAD_REL + f64::MIN_POSITIVE;
             }
-            b.end_at(tf);
+            b.set(tn, tf);
         }
         b
     }
@@ -1055,7 +1053,7 @@ impl SegmentBox {
     #[inline(always)]
     fn set(&mut self, tn: f64, tf: f64) {
         for k in 0..4 {
-            self.near[k] = tn.mul_add(self.d[k], self.o[k]);
+            self.near[k] = along(self.o[k], tn, self.d[k]);
         }
         self.end_at(tf);
     }
@@ -1064,10 +1062,22 @@ impl SegmentBox {
     #[inline(always)]
     fn end_at(&mut self, tf: f64) {
         for k in 0..4 {
-            let far = tf.mul_add(self.d[k], self.o[k]);
+            let far = along(self.o[k], tf, self.d[k]);
             self.lo[k] = lesser(self.near[k], far) - self.m[k];
             self.hi[k] = greater(self.near[k], far) + self.m[k];
         }
+    }
+}
+
+/// `o + t d`, fused where the CPU has FMA (one rounding), else a product and a sum (two); the
+/// test in space's slack covers either (see `KD_TRAVERSAL_COORD_PAD_REL`). Without FMA,
+/// `f64::mul_add` would be a library call.
+#[inline(always)]
+fn along(o: f64, t: f64, d: f64) -> f64 {
+    if cfg!(target_feature = "fma") {
+        t.mul_add(d, o)
+    } else {
+        t * d + o
     }
 }
 

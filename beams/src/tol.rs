@@ -106,13 +106,14 @@ pub const DEGENERATE_AREA_REL: f64 = 1e-14;
 pub const KD_TRAVERSAL_PAD_REL: f64 = 4.0 * f64::EPSILON;
 
 /// Relative slack of the KD-tree traversal's test in space: the ray's segment [tn, tf] in a
-/// cell, as a box with corners `o + t d` (each coordinate one rounding, `mul_add`), widened on
-/// each axis by this times the largest |o + t d| on the root segment (which bounds every
-/// later cell's, |o + t d| being convex in t) plus the smallest normal number. A split plane
-/// outside that box leaves one child without computing its ray parameter. The corner's
-/// rounding (at most u |x|, u = 2^-53) and the widening subtraction's (u |x - m|) need under
-/// 3u; 4 * f64::EPSILON = 8u covers them, so a plane the exact segment touches is never
-/// taken for one side.
+/// cell, as a box with corners `o + t d`, widened on each axis k by this times the largest
+/// |o_k| + |t d_k| on the root segment (which bounds every later cell's, |t d_k| being convex
+/// in t) plus the smallest normal number (for products that underflow). A split plane
+/// outside that box leaves one child without computing its ray parameter. A corner computed
+/// as a product and a sum is off by at most 2u (|o_k| + |t d_k|) (u = 2^-53; one rounding,
+/// u |o_k + t d_k|, with FMA), the widening's subtraction adds u (|corner| + slack): under 4u
+/// in all, and 4 * f64::EPSILON = 8u covers it, so a plane the exact segment touches is
+/// never taken for one side.
 pub const KD_TRAVERSAL_COORD_PAD_REL: f64 = 4.0 * f64::EPSILON;
 
 /// Forward error bound coefficient of the 2x2 edge function `a*d - b*c` in the watertight
