@@ -97,9 +97,15 @@ pub const KD_EMPTY_BONUS: f64 = 1.0;
 /// pairs): the 10^5-triangle terrain (423 k nodes) gains about 10-15 % on closest and any hit
 /// (0-33 % per pair); the Cornell box (121 nodes, short walks that the branch predictor
 /// already gets right) lost 4-18 % in every comparison; 10^3- and 10^4-triangle terrains
-/// (2.8 k, 35 k nodes) were within the noise. Trees below the threshold keep the plain walk;
-/// the answers are the same either way (both are conservative; the tests run both).
+/// (2.8 k, 35 k nodes) were within the noise. Trees below the threshold keep the plain walk.
+/// The answers are the same either way: the box's slack is at least the plain walk's
+/// parameter pad, so the test in space takes one side only where the plain test would
+/// (apart from the two tests' own rounding); unit tests compare both walks on 20 000 rays
+/// and at segment ends a few ulps around the hits.
 pub const KD_SPACE_TEST_MIN_NODES: usize = 1024;
+// The test in space keeps every cell the plain walk's parameter pad keeps (see the slack's
+// comment in beams::tol).
+const _: () = assert!(KD_TRAVERSAL_COORD_PAD_REL >= KD_TRAVERSAL_PAD_REL);
 /// Hard depth cap: the traversal stack holds one entry per level.
 pub const MAX_DEPTH_CAP: usize = 60;
 const STACK_SIZE: usize = MAX_DEPTH_CAP + 4;
@@ -1015,8 +1021,9 @@ impl KdTree {
 /// segment. Its end points `o + t d` ([`along`]) are widened on each side by `m[k]`:
 /// `KD_TRAVERSAL_COORD_PAD_REL` times the largest |o_k| + |t d_k| on the root segment, plus
 /// the smallest normal number. Every later cell's [tn, tf] lies inside the root's and |t d_k|
-/// is convex in t, so that bound holds for every cell. Arrays of four (the fourth lane zero)
-/// so that an update is one vector operation per step.
+/// is convex in t, so that bound holds for every cell. Arrays of four so that an update is
+/// one vector operation per step; the fourth lane (o = d = 0, slack the smallest normal
+/// number) is never read.
 struct SegmentBox {
     o: [f64; 4],
     d: [f64; 4],
@@ -1118,6 +1125,39 @@ mod tests {
         (p, t)
     }
 
+    /// Xorshift uniforms in [0, 1) for the tests below.
+    fn uniforms(seed: u64) -> impl FnMut() -> f64 {
+        let mut state = seed;
+        move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    /// Closest and any hit of the plain walk and of the walk with the test in space:
+    /// `[plain closest, space closest, plain any, space any]`; `None` for a ray
+    /// `RayShear::new` refuses.
+    fn both_walks(kd: &KdTree, ray: &Ray, t_min: f64, t_max: f64) -> Option<[Option<Hit>; 4]> {
+        let shear = tri::RayShear::new(ray.origin, ray.dir)?;
+        macro_rules! walks {
+            ($kz:literal) => {
+                [
+                    kd.walk::<false, $kz, false>(&shear, ray, t_min, t_max),
+                    kd.walk::<false, $kz, true>(&shear, ray, t_min, t_max),
+                    kd.walk::<true, $kz, false>(&shear, ray, t_min, t_max),
+                    kd.walk::<true, $kz, true>(&shear, ray, t_min, t_max),
+                ]
+            };
+        }
+        Some(match shear.kz {
+            0 => walks!(0),
+            1 => walks!(1),
+            _ => walks!(2),
+        })
+    }
+
     /// The single-ray walk with and without the test in space give the same hits, bit for
     /// bit, on a tree large enough for either: a grid of tilted quads (planes of many nodes
     /// shared by many rays), rays from all directions, some nearly parallel to an axis.
@@ -1144,13 +1184,7 @@ mod tests {
             "{} nodes",
             kd.nodes.len()
         );
-        let mut state = 0x2545_f491_4f6c_dd1d_u64;
-        let mut f = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut f = uniforms(0x2545_f491_4f6c_dd1d);
         let (mut hits, mut differ) = (0, 0);
         for r in 0..20_000 {
             let origin = DVec3::new(f() * 30.0 - 3.0, f() * 30.0 - 3.0, f() * 4.0 - 2.0);
@@ -1158,32 +1192,15 @@ mod tests {
             if r % 5 == 0 {
                 dir[r % 3] = [0.0, 1e-308, -1e-20][r % 3];
             }
-            let Some(shear) = tri::RayShear::new(origin, dir) else {
-                continue;
-            };
             let ray = Ray { origin, dir };
             let t_max = if r % 2 == 0 {
                 f64::INFINITY
             } else {
                 f() * 20.0
             };
-            macro_rules! both {
-                ($any:literal, $kz:literal) => {
-                    (
-                        kd.walk::<$any, $kz, false>(&shear, &ray, 0.0, t_max),
-                        kd.walk::<$any, $kz, true>(&shear, &ray, 0.0, t_max),
-                    )
-                };
-            }
-            let (plain, space) = match shear.kz {
-                0 => both!(false, 0),
-                1 => both!(false, 1),
-                _ => both!(false, 2),
-            };
-            let (plain_any, space_any) = match shear.kz {
-                0 => both!(true, 0),
-                1 => both!(true, 1),
-                _ => both!(true, 2),
+            let Some([plain, space, plain_any, space_any]) = both_walks(&kd, &ray, 0.0, t_max)
+            else {
+                continue;
             };
             hits += plain.is_some() as usize;
             differ += (plain != space) as usize + (plain_any != space_any) as usize;
@@ -1191,6 +1208,85 @@ mod tests {
         }
         assert!(hits > 3000, "only {hits} hits");
         assert_eq!(differ, 0, "answers differ on {differ} queries");
+    }
+
+    /// The same where the two walks are most likely to part: segment ends a few ulps around
+    /// the hit (t_max just short of it or just past it, t_min just before it), from origins
+    /// 1 to 10^6 away, on axis-aligned boxes whose faces lie in the split planes. The slack
+    /// of the test in space must cover the triangle test's rounding, which grows with the
+    /// distance from the origin (a slack scaled by the coordinates alone missed hits here).
+    #[test]
+    fn the_walk_in_space_agrees_at_the_segment_ends() {
+        let mut p = Vec::new();
+        let mut t = Vec::new();
+        for i in 0..8 {
+            for j in 0..8 {
+                for l in 0..3 {
+                    let lo = DVec3::new(i as f64, j as f64, 1.5 * l as f64);
+                    let hi = lo + DVec3::new(0.5, 0.625, 0.75);
+                    let b = p.len() as u32;
+                    p.extend((0..8).map(|c| {
+                        DVec3::new(
+                            if c & 1 != 0 { hi.x } else { lo.x },
+                            if c & 2 != 0 { hi.y } else { lo.y },
+                            if c & 4 != 0 { hi.z } else { lo.z },
+                        )
+                    }));
+                    for q in [
+                        [0, 2, 3, 1],
+                        [4, 5, 7, 6],
+                        [0, 1, 5, 4],
+                        [2, 6, 7, 3],
+                        [0, 4, 6, 2],
+                        [1, 3, 7, 5],
+                    ] {
+                        t.push([b + q[0], b + q[1], b + q[2]]);
+                        t.push([b + q[0], b + q[2], b + q[3]]);
+                    }
+                }
+            }
+        }
+        let kd = KdTree::build(&p, &t);
+        assert!(kd.nodes.len() >= KD_SPACE_TEST_MIN_NODES);
+        let ulps = |x: f64, k: i64| f64::from_bits((x.to_bits() as i64 + k) as u64);
+        let mut f = uniforms(0x9e37_79b9_7f4a_7c15);
+        let (mut queries, mut differ) = (0, 0);
+        for r in 0..6000 {
+            // A random point of a random triangle, seen from a random direction.
+            let c = t[(f() * t.len() as f64) as usize].map(|i| p[i as usize]);
+            let (a, b) = (f(), f());
+            let (a, b) = if a + b > 1.0 {
+                (1.0 - a, 1.0 - b)
+            } else {
+                (a, b)
+            };
+            let target = c[0] + a * (c[1] - c[0]) + b * (c[2] - c[0]);
+            let dir = DVec3::new(f() - 0.5, f() - 0.5, f() - 0.5).normalize_or_zero();
+            let dist = 10f64.powi(r % 7);
+            let ray = Ray {
+                origin: target - dist * dir,
+                dir,
+            };
+            let Some([Some(h), ..]) = both_walks(&kd, &ray, 0.0, f64::INFINITY) else {
+                continue;
+            };
+            for k in -3..=3 {
+                for (t_min, t_max) in [(0.0, ulps(h.t, k)), (ulps(h.t, k), f64::INFINITY)] {
+                    if t_min >= t_max || t_min < 0.0 {
+                        continue;
+                    }
+                    let Some([plain, space, plain_any, space_any]) =
+                        both_walks(&kd, &ray, t_min, t_max)
+                    else {
+                        continue;
+                    };
+                    queries += 1;
+                    differ += (plain != space) as usize + (plain_any != space_any) as usize;
+                }
+            }
+        }
+        assert!(queries > 40_000, "only {queries} queries");
+        assert_eq!(differ, 0, "answers differ on {differ} of {queries} queries");
     }
 
     #[test]

@@ -109,11 +109,17 @@ pub const KD_TRAVERSAL_PAD_REL: f64 = 4.0 * f64::EPSILON;
 /// cell, as a box with corners `o + t d`, widened on each axis k by this times the largest
 /// |o_k| + |t d_k| on the root segment (which bounds every later cell's, |t d_k| being convex
 /// in t) plus the smallest normal number (for products that underflow). A split plane
-/// outside that box leaves one child without computing its ray parameter. A corner computed
-/// as a product and a sum is off by at most 2u (|o_k| + |t d_k|) (u = 2^-53; one rounding,
-/// u |o_k + t d_k|, with FMA), the widening's subtraction adds u (|corner| + slack): under 4u
-/// in all, and 4 * f64::EPSILON = 8u covers it, so a plane the exact segment touches is
-/// never taken for one side.
+/// outside that box leaves one child without computing its ray parameter. Two things need
+/// covering. (1) The box must hold the exact segment: a corner computed as a product and a
+/// sum is off by at most 2u (|o_k| + |t d_k|) (u = 2^-53; with FMA one rounding), and the
+/// widening adds u (|corner| + slack), under 4u in all. (2) So that the walk gives the plain
+/// walk's answers, the box must never rule out a cell that the plain walk's padded parameter
+/// test keeps: that pad is `KD_TRAVERSAL_PAD_REL` |t| in t, i.e. 8u |t d_k| in space, and the
+/// triangle test's rounding grows with the distance from the origin in the same way (a
+/// slack scaled by the coordinates alone, 8u |o + t d|, missed hits at segment ends set a
+/// few ulps around them; so did this slack at a quarter of its value). 4 * f64::EPSILON =
+/// 8u, the same as `KD_TRAVERSAL_PAD_REL` (src/kdtree.rs asserts it is not smaller), covers
+/// both; tests/kdtree.rs and the unit tests of src/kdtree.rs compare the two walks.
 pub const KD_TRAVERSAL_COORD_PAD_REL: f64 = 4.0 * f64::EPSILON;
 
 /// Forward error bound coefficient of the 2x2 edge function `a*d - b*c` in the watertight
