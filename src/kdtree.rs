@@ -1104,24 +1104,33 @@ fn greater(a: f64, b: f64) -> f64 {
 mod tests {
     use super::*;
 
-    fn quad_box() -> (Vec<DVec3>, Vec<[u32; 3]>) {
-        // Unit cube, 12 triangles.
-        let p: Vec<DVec3> = (0..8)
-            .map(|i| DVec3::new((i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64))
-            .collect();
-        let quads = [
+    /// Appends the 12 triangles of the axis-aligned box `lo..hi` to `(p, t)`.
+    fn add_box(p: &mut Vec<DVec3>, t: &mut Vec<[u32; 3]>, lo: DVec3, hi: DVec3) {
+        let b = p.len() as u32;
+        p.extend((0..8).map(|c| {
+            DVec3::new(
+                if c & 1 != 0 { hi.x } else { lo.x },
+                if c & 2 != 0 { hi.y } else { lo.y },
+                if c & 4 != 0 { hi.z } else { lo.z },
+            )
+        }));
+        for q in [
             [0, 2, 3, 1],
             [4, 5, 7, 6],
             [0, 1, 5, 4],
             [2, 6, 7, 3],
             [0, 4, 6, 2],
             [1, 3, 7, 5],
-        ];
-        let mut t = Vec::new();
-        for q in quads {
-            t.push([q[0], q[1], q[2]]);
-            t.push([q[0], q[2], q[3]]);
+        ] {
+            t.push([b + q[0], b + q[1], b + q[2]]);
+            t.push([b + q[0], b + q[2], b + q[3]]);
         }
+    }
+
+    fn quad_box() -> (Vec<DVec3>, Vec<[u32; 3]>) {
+        // Unit cube, 12 triangles.
+        let (mut p, mut t) = (Vec::new(), Vec::new());
+        add_box(&mut p, &mut t, DVec3::ZERO, DVec3::ONE);
         (p, t)
     }
 
@@ -1223,26 +1232,7 @@ mod tests {
             for j in 0..8 {
                 for l in 0..3 {
                     let lo = DVec3::new(i as f64, j as f64, 1.5 * l as f64);
-                    let hi = lo + DVec3::new(0.5, 0.625, 0.75);
-                    let b = p.len() as u32;
-                    p.extend((0..8).map(|c| {
-                        DVec3::new(
-                            if c & 1 != 0 { hi.x } else { lo.x },
-                            if c & 2 != 0 { hi.y } else { lo.y },
-                            if c & 4 != 0 { hi.z } else { lo.z },
-                        )
-                    }));
-                    for q in [
-                        [0, 2, 3, 1],
-                        [4, 5, 7, 6],
-                        [0, 1, 5, 4],
-                        [2, 6, 7, 3],
-                        [0, 4, 6, 2],
-                        [1, 3, 7, 5],
-                    ] {
-                        t.push([b + q[0], b + q[1], b + q[2]]);
-                        t.push([b + q[0], b + q[2], b + q[3]]);
-                    }
+                    add_box(&mut p, &mut t, lo, lo + DVec3::new(0.5, 0.625, 0.75));
                 }
             }
         }
