@@ -453,10 +453,12 @@ impl KdTree {
         }
     }
 
-    /// The packet form of [`KdTree::walk`]. Per lane it makes exactly the single ray's
-    /// decisions (the same interval arithmetic and comparisons), so each lane visits the
-    /// same cells in the same order with the same intervals, tests the same triangles in the
-    /// same order and stops at the same point; the packet descends into a child when any of
+    /// The packet form of [`KdTree::walk`]. Per lane it makes exactly the plain single-ray
+    /// walk's decisions (the same interval arithmetic and comparisons), so each lane visits
+    /// the same cells in the same order with the same intervals, tests the same triangles in
+    /// the same order and stops at the same point (on trees where single rays test planes in
+    /// space first, [`KD_SPACE_TEST_MIN_NODES`], the single ray's cells are those of the plain
+    /// walk up to rounding, and its answers the same); the packet descends into a child when any of
     /// its active lanes does, with the others masked off. (On a [`MIXED`] axis of an any-hit
     /// packet some lanes visit their two cells in the other order; without a hit a lane
     /// visits all its cells either way, so its answer is the same.)
