@@ -679,21 +679,35 @@ impl KdTree {
         }
     }
 
-    /// Ordered front-to-back traversal; `ANY`: return the first hit found. Dispatches once per
-    /// ray on the dominant axis, so the triangle test has its axes as constants.
+    /// Ordered front-to-back traversal; `ANY`: return the first hit found. Chooses the walk
+    /// once per ray: with the test in space or not (the tree's size), then the dominant axis.
     #[inline]
     fn traverse<const ANY: bool>(&self, ray: &Ray, t_min: f64, t_max: f64) -> Option<Hit> {
         let shear = tri::RayShear::new(ray.origin, ray.dir)?;
         if t_min.is_nan() || t_max.is_nan() || t_min >= t_max {
             return None;
         }
-        match (shear.kz, self.nodes.len() >= KD_SPACE_TEST_MIN_NODES) {
-            (0, false) => self.walk::<ANY, 0, false>(&shear, ray, t_min, t_max),
-            (1, false) => self.walk::<ANY, 1, false>(&shear, ray, t_min, t_max),
-            (_, false) => self.walk::<ANY, 2, false>(&shear, ray, t_min, t_max),
-            (0, true) => self.walk::<ANY, 0, true>(&shear, ray, t_min, t_max),
-            (1, true) => self.walk::<ANY, 1, true>(&shear, ray, t_min, t_max),
-            (_, true) => self.walk::<ANY, 2, true>(&shear, ray, t_min, t_max),
+        if self.nodes.len() >= KD_SPACE_TEST_MIN_NODES {
+            self.walk_on::<ANY, true>(&shear, ray, t_min, t_max)
+        } else {
+            self.walk_on::<ANY, false>(&shear, ray, t_min, t_max)
+        }
+    }
+
+    /// [`KdTree::walk`] for the ray's dominant axis (`shear.kz`), so the triangle test has its
+    /// axes as constants.
+    #[inline(always)]
+    fn walk_on<const ANY: bool, const SPACE: bool>(
+        &self,
+        shear: &tri::RayShear,
+        ray: &Ray,
+        t_min: f64,
+        t_max: f64,
+    ) -> Option<Hit> {
+        match shear.kz {
+            0 => self.walk::<ANY, 0, SPACE>(shear, ray, t_min, t_max),
+            1 => self.walk::<ANY, 1, SPACE>(shear, ray, t_min, t_max),
+            _ => self.walk::<ANY, 2, SPACE>(shear, ray, t_min, t_max),
         }
     }
 
@@ -1152,21 +1166,12 @@ mod tests {
     /// `RayShear::new` refuses.
     fn both_walks(kd: &KdTree, ray: &Ray, t_min: f64, t_max: f64) -> Option<[Option<Hit>; 4]> {
         let shear = tri::RayShear::new(ray.origin, ray.dir)?;
-        macro_rules! walks {
-            ($kz:literal) => {
-                [
-                    kd.walk::<false, $kz, false>(&shear, ray, t_min, t_max),
-                    kd.walk::<false, $kz, true>(&shear, ray, t_min, t_max),
-                    kd.walk::<true, $kz, false>(&shear, ray, t_min, t_max),
-                    kd.walk::<true, $kz, true>(&shear, ray, t_min, t_max),
-                ]
-            };
-        }
-        Some(match shear.kz {
-            0 => walks!(0),
-            1 => walks!(1),
-            _ => walks!(2),
-        })
+        Some([
+            kd.walk_on::<false, false>(&shear, ray, t_min, t_max),
+            kd.walk_on::<false, true>(&shear, ray, t_min, t_max),
+            kd.walk_on::<true, false>(&shear, ray, t_min, t_max),
+            kd.walk_on::<true, true>(&shear, ray, t_min, t_max),
+        ])
     }
 
     /// The single-ray walk with and without the test in space give the same hits, bit for
