@@ -24,7 +24,8 @@ use crate::gather::Gather;
 use crate::kdtree::Ray;
 use crate::pointshadow::{Lit, PointShadows, Surface, convex_hull};
 use crate::raytrace::{
-    Rendered, in_pool, pixel_depth, render_pixel_with_shadow, render_tiles, sanitise,
+    Rendered, TileLayers, assemble_layers, in_pool, pixel_depth, render_pixel_with_shadow,
+    render_tiles, sanitise,
 };
 use crate::sampling::{Purpose, Rng, grid_dims};
 use crate::shading::{
@@ -149,16 +150,6 @@ impl Work {
 }
 
 /// One finished tile: pixel values (row-major within the tile) and its counters.
-struct TileOut {
-    rgb: Vec<[f32; 3]>,
-    depth: Vec<f32>,
-    shadow: Vec<f32>,
-    fallback: Vec<f32>,
-    regions: Vec<f32>,
-    counts: RayCounts,
-    stats: BeamStats,
-}
-
 /// The film frame of the camera as a beams frame (pixel units, j down).
 pub fn film_frame(ctx: &RenderContext) -> Frame {
     Frame {
@@ -202,30 +193,13 @@ pub fn render_with(
         |work, t| render_tile(ctx, params, &lights, work, t.x0, t.y0, t.x1, t.y1),
         progress,
     );
-    let n = (w as usize) * (h as usize);
-    let mut out = BeamRendered {
-        image: Rendered {
-            width: w,
-            height: h,
-            rgb: vec![[0.0; 3]; n],
-            depth: vec![0.0; n],
-            shadow: vec![0.0; n],
-            counts: RayCounts::default(),
-        },
-        fallback: vec![0.0; n],
-        regions: vec![0.0; n],
-        stats: BeamStats::default(),
-    };
-    for (t, o) in tiles {
-        t.scatter(&mut out.image.rgb, w, &o.rgb);
-        t.scatter(&mut out.image.depth, w, &o.depth);
-        t.scatter(&mut out.image.shadow, w, &o.shadow);
-        t.scatter(&mut out.fallback, w, &o.fallback);
-        t.scatter(&mut out.regions, w, &o.regions);
-        out.image.counts.add(&o.counts);
-        out.stats.add(&o.stats);
+    let (image, fallback, regions, stats) = assemble_layers(w, h, tiles, BeamStats::add);
+    BeamRendered {
+        image,
+        fallback,
+        regions,
+        stats,
     }
-    out
 }
 
 /// [`render`] on a rayon pool of `threads` workers (0: the global pool).
@@ -299,7 +273,7 @@ fn render_tile(
     y0: u32,
     x1: u32,
     y1: u32,
-) -> TileOut {
+) -> TileLayers<BeamStats> {
     let n = ((x1 - x0) * (y1 - y0)) as usize;
     let mut buf = TileBuf {
         x0,
@@ -369,7 +343,7 @@ fn render_tile(
             depth.push(pixel_depth(ctx, i, j, &mut counts) as f32);
         }
     }
-    TileOut {
+    TileLayers {
         rgb: buf
             .rgb
             .iter()

@@ -36,7 +36,8 @@
 use crate::beamtrace::hit_polygon;
 use crate::gather::Gather;
 use crate::raytrace::{
-    Rendered, in_pool, pixel_depth, render_pixel_filtered_with_shadow, render_tiles, sanitise,
+    Rendered, TileLayers, assemble_layers, in_pool, pixel_depth, render_pixel_filtered_with_shadow,
+    render_tiles, sanitise,
 };
 use crate::sampling::{Purpose, Rng};
 use crate::shading::{
@@ -163,16 +164,6 @@ struct Work {
     shaded: Vec<Shaded>,
 }
 
-struct TileOut {
-    rgb: Vec<[f32; 3]>,
-    depth: Vec<f32>,
-    shadow: Vec<f32>,
-    fallback: Vec<f32>,
-    regions: Vec<f32>,
-    counts: RayCounts,
-    stats: ConeStats,
-}
-
 /// Renders with cones and the disk filter of `ctx.opts.filter` (default radius for a box).
 pub fn render(ctx: &RenderContext, progress: &(dyn Fn(u64) + Sync)) -> ConeRendered {
     render_with(ctx, &ConeParams::for_filter(ctx.opts.filter), progress)
@@ -206,7 +197,6 @@ pub fn render_with(
         |work, t| render_tile(ctx, &params, work, t.x0, t.y0, t.x1, t.y1),
         progress,
     );
-    let n = (w as usize) * (h as usize);
     let filter = if params.aspect == 1.0 {
         format!("disk r={}", params.radius)
     } else {
@@ -217,30 +207,14 @@ pub fn render_with(
             params.angle
         )
     };
-    let mut out = ConeRendered {
-        image: Rendered {
-            width: w,
-            height: h,
-            rgb: vec![[0.0; 3]; n],
-            depth: vec![0.0; n],
-            shadow: vec![0.0; n],
-            counts: RayCounts::default(),
-        },
-        fallback: vec![0.0; n],
-        regions: vec![0.0; n],
-        stats: ConeStats::default(),
+    let (image, fallback, regions, stats) = assemble_layers(w, h, tiles, ConeStats::add);
+    ConeRendered {
+        image,
+        fallback,
+        regions,
+        stats,
         filter,
-    };
-    for (t, o) in tiles {
-        t.scatter(&mut out.image.rgb, w, &o.rgb);
-        t.scatter(&mut out.image.depth, w, &o.depth);
-        t.scatter(&mut out.image.shadow, w, &o.shadow);
-        t.scatter(&mut out.fallback, w, &o.fallback);
-        t.scatter(&mut out.regions, w, &o.regions);
-        out.image.counts.add(&o.counts);
-        out.stats.add(&o.stats);
     }
-    out
 }
 
 /// [`render`] on a rayon pool of `threads` workers (0: the global pool). This is the entry
@@ -269,7 +243,7 @@ fn render_tile(
     y0: u32,
     x1: u32,
     y1: u32,
-) -> TileOut {
+) -> TileLayers<ConeStats> {
     let n = ((x1 - x0) * (y1 - y0)) as usize;
     let mut rgb = Vec::with_capacity(n);
     let mut depth = Vec::with_capacity(n);
@@ -383,7 +357,7 @@ fn render_tile(
     }
     stats.shadow_cones = work.scratch.round.cones - sc0;
     stats.shadow_fallbacks = work.scratch.round.fallbacks - sf0;
-    TileOut {
+    TileLayers {
         rgb,
         depth,
         shadow,

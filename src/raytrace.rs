@@ -43,6 +43,34 @@ pub struct Rendered {
 }
 
 impl Rendered {
+    /// A black `w` x `h` image with all three layers and no rays counted.
+    fn blank(w: u32, h: u32) -> Self {
+        let n = (w as usize) * (h as usize);
+        Rendered {
+            width: w,
+            height: h,
+            rgb: vec![[0.0; 3]; n],
+            depth: vec![0.0; n],
+            shadow: vec![0.0; n],
+            counts: RayCounts::default(),
+        }
+    }
+
+    /// Writes tile `t`'s row-major layers into the image and adds its ray counts.
+    fn put(
+        &mut self,
+        t: &Tile,
+        rgb: &[[f32; 3]],
+        depth: &[f32],
+        shadow: &[f32],
+        counts: &RayCounts,
+    ) {
+        t.scatter(&mut self.rgb, self.width, rgb);
+        t.scatter(&mut self.depth, self.width, depth);
+        t.scatter(&mut self.shadow, self.width, shadow);
+        self.counts.add(counts);
+    }
+
     /// The image to write: RGB plus the depth as layer `Z` and, when present, the unoccluded
     /// fraction as layer `shadow` (EXR only).
     pub fn to_image(&self) -> Image {
@@ -292,22 +320,45 @@ pub fn render(ctx: &RenderContext, progress: &(dyn Fn(u64) + Sync)) -> Rendered 
         },
         progress,
     );
-    let n = (w as usize) * (h as usize);
-    let mut out = Rendered {
-        width: w,
-        height: h,
-        rgb: vec![[0.0; 3]; n],
-        depth: vec![0.0; n],
-        shadow: vec![0.0; n],
-        counts: RayCounts::default(),
-    };
+    let mut out = Rendered::blank(w, h);
     for (t, (rgb, depth, shadow, counts)) in tiles {
-        t.scatter(&mut out.rgb, w, &rgb);
-        t.scatter(&mut out.depth, w, &depth);
-        t.scatter(&mut out.shadow, w, &shadow);
-        out.counts.add(&counts);
+        out.put(&t, &rgb, &depth, &shadow, &counts);
     }
     out
+}
+
+/// One tile's layers as the beam and cone renderers make them (row-major within the tile),
+/// with the renderer's own statistics `S`.
+pub(crate) struct TileLayers<S> {
+    pub rgb: Vec<[f32; 3]>,
+    pub depth: Vec<f32>,
+    pub shadow: Vec<f32>,
+    pub fallback: Vec<f32>,
+    pub regions: Vec<f32>,
+    pub counts: RayCounts,
+    pub stats: S,
+}
+
+/// The tiles of a `w` x `h` render put together in image order: the image, its `fallback`
+/// and `regions` layers, and the tiles' statistics summed with `add` (in tile order, so the
+/// sums do not depend on the thread count).
+pub(crate) fn assemble_layers<S: Default>(
+    w: u32,
+    h: u32,
+    tiles: Vec<(Tile, TileLayers<S>)>,
+    add: impl Fn(&mut S, &S),
+) -> (Rendered, Vec<f32>, Vec<f32>, S) {
+    let n = (w as usize) * (h as usize);
+    let mut image = Rendered::blank(w, h);
+    let (mut fallback, mut regions) = (vec![0.0; n], vec![0.0; n]);
+    let mut stats = S::default();
+    for (t, o) in tiles {
+        image.put(&t, &o.rgb, &o.depth, &o.shadow, &o.counts);
+        t.scatter(&mut fallback, w, &o.fallback);
+        t.scatter(&mut regions, w, &o.regions);
+        add(&mut stats, &o.stats);
+    }
+    (image, fallback, regions, stats)
 }
 
 /// One tile of a render: the pixels `[x0, x1) x [y0, y1)`.
