@@ -16,7 +16,7 @@ mod lanes;
 mod tri;
 
 use beams::Aabb;
-use beams::tol::{KD_TRAVERSAL_COORD_PAD_REL, KD_TRAVERSAL_PAD_REL};
+use beams::tol::{KD_TRAVERSAL_COORD_PAD_REL, KD_TRAVERSAL_PAD_REL, KD_TRAVERSAL_REACH_REL};
 use glam::DVec3;
 use lanes::V4;
 use std::mem::MaybeUninit;
@@ -226,6 +226,8 @@ pub struct KdTree {
     /// leaf order, so the traversal reads them without an indirection.
     leaf_tris: Vec<[DVec3; 3]>,
     bounds: Aabb,
+    /// The largest |coordinate| of the root box (0 without triangles), for `t_reach`.
+    extent: f64,
     depth_limit: usize,
 }
 
@@ -254,6 +256,11 @@ impl KdTree {
             .iter()
             .filter(|t| t.iter().all(|p| p.is_finite()))
             .fold(Aabb::EMPTY, |b, t| b.grow(t[0]).grow(t[1]).grow(t[2]));
+        let extent = if bounds.is_empty() {
+            0.0
+        } else {
+            bounds.min.abs().max(bounds.max.abs()).max_element()
+        };
         let built = build::build(&tris, bounds, params);
         let leaf_tris = built.prims.iter().map(|&p| tris[p as usize]).collect();
         KdTree {
@@ -262,6 +269,7 @@ impl KdTree {
             prims: built.prims,
             leaf_tris,
             bounds,
+            extent,
             depth_limit: built.max_depth,
         }
     }
@@ -481,7 +489,17 @@ impl KdTree {
         // origins; else the entry and exit parameters (ordered by the axis's sign), padded.
         // (`max_sel` / `min_sel` with the new value first keep the old one for a NaN, as
         // `f64::max` / `min` do.)
-        let (mut tn, mut tf) = (V4::new(t_min), V4::new(t_max));
+        // Lane by lane `t_reach`, the same operations in the same order.
+        let l = ov[0]
+            .abs()
+            .max_sel(ov[1].abs())
+            .max_sel(ov[2].abs())
+            .add(V4::splat(self.extent));
+        let reach = l
+            .mul(iv[KZ].abs())
+            .mul(V4::splat(KD_TRAVERSAL_REACH_REL))
+            .min_sel(V4::splat(f64::MAX));
+        let (mut tn, mut tf) = (V4::new(t_min).sub(reach), V4::new(t_max).add(reach));
         let mut mask = lanes.live;
         for k in 0..3 {
             let (lo, hi) = (V4::splat(self.bounds.min[k]), V4::splat(self.bounds.max[k]));
@@ -737,8 +755,13 @@ impl KdTree {
         // right side instead of becoming inf - inf = NaN, which the comparisons read as
         // "both cells, whole interval" and the early exit then trusted.
         let pad = |t: f64| lesser(t.abs() * KD_TRAVERSAL_PAD_REL, f64::MAX);
-        // Step 1: clip the ray to the root box (slabs; parallel axes test the origin).
-        let (mut tn, mut tf) = (t_min, t_max);
+        // Step 1: clip the ray to the root box (slabs; parallel axes test the origin). The
+        // walk's segment starts `reach` before t_min and ends `reach` after t_max: a
+        // triangle's `t` can be off by more than the relative pad when the triangle is far
+        // from the origin compared with t (an origin close to a large face), and the cell
+        // holding such a hit must not be dropped. The leaf tests keep the exact bounds.
+        let reach = self.t_reach(o, inv[KZ]);
+        let (mut tn, mut tf) = (t_min - reach, t_max + reach);
         for k in 0..3 {
             let (lo, hi) = (self.bounds.min[k], self.bounds.max[k]);
             if d[k] == 0.0 {
@@ -871,6 +894,17 @@ impl KdTree {
                 seg.set(tn, tf);
             }
         }
+    }
+
+    /// How far a walk's segment reaches beyond [t_min, t_max] (see `walk`): a bound on the
+    /// triangle test's absolute rounding in t for a ray from `o` with `inv_kz` = 1 / (its
+    /// dominant direction component), `KD_TRAVERSAL_REACH_REL` times a bound on every
+    /// |p_k - o_k| of a corner p (the largest |o_k| plus the root box's largest |coordinate|)
+    /// over |d_kz|. At most f64::MAX, so `t_min - reach` is never inf - inf.
+    #[inline(always)]
+    fn t_reach(&self, o: [f64; 3], inv_kz: f64) -> f64 {
+        let l = greater(greater(o[0].abs(), o[1].abs()), o[2].abs()) + self.extent;
+        lesser(l * inv_kz.abs() * KD_TRAVERSAL_REACH_REL, f64::MAX)
     }
 
     /// Node `node` of a traversal (the root or a child index read from the tree), without a
@@ -1143,6 +1177,20 @@ mod tests {
         }
     }
 
+    /// 192 axis-aligned boxes (8 x 8 x 3) with faces in many shared planes.
+    fn box_grid() -> (Vec<DVec3>, Vec<[u32; 3]>) {
+        let (mut p, mut t) = (Vec::new(), Vec::new());
+        for i in 0..8 {
+            for j in 0..8 {
+                for l in 0..3 {
+                    let lo = DVec3::new(i as f64, j as f64, 1.5 * l as f64);
+                    add_box(&mut p, &mut t, lo, lo + DVec3::new(0.5, 0.625, 0.75));
+                }
+            }
+        }
+        (p, t)
+    }
+
     fn quad_box() -> (Vec<DVec3>, Vec<[u32; 3]>) {
         // Unit cube, 12 triangles.
         let (mut p, mut t) = (Vec::new(), Vec::new());
@@ -1159,6 +1207,17 @@ mod tests {
             state ^= state << 17;
             (state >> 11) as f64 / (1u64 << 53) as f64
         }
+    }
+
+    /// A uniformly random point of triangle `c`, from the uniforms `f`.
+    fn point_in(c: &[DVec3; 3], f: &mut impl FnMut() -> f64) -> DVec3 {
+        let (a, b) = (f(), f());
+        let (a, b) = if a + b > 1.0 {
+            (1.0 - a, 1.0 - b)
+        } else {
+            (a, b)
+        };
+        c[0] + a * (c[1] - c[0]) + b * (c[2] - c[0])
     }
 
     /// Closest and any hit of the plain walk and of the walk with the test in space:
@@ -1233,16 +1292,7 @@ mod tests {
     /// distance from the origin (a slack scaled by the coordinates alone missed hits here).
     #[test]
     fn the_walk_in_space_agrees_at_the_segment_ends() {
-        let mut p = Vec::new();
-        let mut t = Vec::new();
-        for i in 0..8 {
-            for j in 0..8 {
-                for l in 0..3 {
-                    let lo = DVec3::new(i as f64, j as f64, 1.5 * l as f64);
-                    add_box(&mut p, &mut t, lo, lo + DVec3::new(0.5, 0.625, 0.75));
-                }
-            }
-        }
+        let (p, t) = box_grid();
         let kd = KdTree::build(&p, &t);
         assert!(kd.nodes.len() >= KD_SPACE_TEST_MIN_NODES);
         let ulps = |x: f64, k: i64| f64::from_bits((x.to_bits() as i64 + k) as u64);
@@ -1251,13 +1301,7 @@ mod tests {
         for r in 0..6000 {
             // A random point of a random triangle, seen from a random direction.
             let c = t[(f() * t.len() as f64) as usize].map(|i| p[i as usize]);
-            let (a, b) = (f(), f());
-            let (a, b) = if a + b > 1.0 {
-                (1.0 - a, 1.0 - b)
-            } else {
-                (a, b)
-            };
-            let target = c[0] + a * (c[1] - c[0]) + b * (c[2] - c[0]);
+            let target = point_in(&c, &mut f);
             let dir = DVec3::new(f() - 0.5, f() - 0.5, f() - 0.5).normalize_or_zero();
             let dist = 10f64.powi(r % 7);
             let ray = Ray {
@@ -1284,6 +1328,82 @@ mod tests {
         }
         assert!(queries > 40_000, "only {queries} queries");
         assert_eq!(differ, 0, "answers differ on {differ} of {queries} queries");
+    }
+
+    /// Every walk (plain, in space, packets; closest and any hit) against brute force with
+    /// the same triangle test, where rounding parts them: `t_min` or `t_max` a few ulps
+    /// around the hit, origins 1 to 10^-8 from a face (boxes up to 630 wide), half the rays
+    /// grazing the face. The triangle's `t` is then off by far more than the traversal's
+    /// relative pad (the triangle is far from the origin compared with t); before the walks'
+    /// segments reached `t_reach` beyond [t_min, t_max], 15 590 of 360 000 such queries
+    /// missed the hit (the cell holding it, padded, ended before t_min or began after t_max).
+    #[test]
+    fn walks_match_brute_force_at_ulps_from_the_segment_ends() {
+        let (mut p, mut t) = box_grid();
+        add_box(
+            &mut p,
+            &mut t,
+            DVec3::splat(-300.0),
+            DVec3::new(310.0, 320.0, 330.0),
+        );
+        let kd = KdTree::build(&p, &t);
+        assert!(kd.nodes.len() >= KD_SPACE_TEST_MIN_NODES);
+        let corners: Vec<[DVec3; 3]> = t.iter().map(|c| c.map(|i| p[i as usize])).collect();
+        // The closest hit of all triangles with t_min < t < t_max, by `RayShear::intersect`.
+        let brute = |ray: &Ray, t_min: f64, t_max: f64| -> Option<f64> {
+            let shear = tri::RayShear::new(ray.origin, ray.dir)?;
+            let mut best = None;
+            for c in &corners {
+                if let Some((th, _, _)) = shear.intersect(c, t_min, best.unwrap_or(t_max)) {
+                    best = Some(th);
+                }
+            }
+            best
+        };
+        let ulps = |x: f64, k: i64| f64::from_bits((x.to_bits() as i64 + k) as u64);
+        let mut f = uniforms(0x1234_5678_9abc_def1);
+        let (mut queries, mut differ) = (0, 0);
+        for r in 0..6000 {
+            let c = corners[(f() * corners.len() as f64) as usize];
+            let on = point_in(&c, &mut f);
+            let off = DVec3::new(f() - 0.5, f() - 0.5, f() - 0.5) * 10f64.powi(-(r % 9));
+            let mut dir = DVec3::new(f() - 0.5, f() - 0.5, f() - 0.5).normalize_or_zero();
+            if r % 2 == 0 {
+                let nrm = (c[1] - c[0]).cross(c[2] - c[0]).normalize();
+                let g = 10f64.powi(-((r / 2) % 8));
+                dir = ((dir - dir.dot(nrm) * nrm).normalize() + g * (f() - 0.5) * nrm).normalize();
+            }
+            let ray = Ray {
+                origin: on + off,
+                dir,
+            };
+            let Some(h) = brute(&ray, 0.0, f64::INFINITY) else {
+                continue;
+            };
+            let segments: Vec<(f64, f64)> = (-4..=4)
+                .flat_map(|k| [(ulps(h, k), f64::INFINITY), (0.0, ulps(h, k))])
+                .collect();
+            for quad in segments.chunks(PACKET) {
+                let mut lanes = [(0.0, -1.0); PACKET];
+                lanes[..quad.len()].copy_from_slice(quad);
+                let rays = [ray; PACKET];
+                let packet = kd.intersect4(&rays, lanes.map(|l| l.0), lanes.map(|l| l.1));
+                let packet_any = kd.occluded4(&rays, lanes.map(|l| l.0), lanes.map(|l| l.1));
+                for (l, &(t_min, t_max)) in quad.iter().enumerate() {
+                    let want = brute(&ray, t_min, t_max);
+                    let Some(walks) = both_walks(&kd, &ray, t_min, t_max) else {
+                        continue;
+                    };
+                    queries += 1;
+                    let closest = [walks[0], walks[1], packet[l]];
+                    differ += closest.iter().filter(|g| g.map(|g| g.t) != want).count();
+                    let any = [walks[2].is_some(), walks[3].is_some(), packet_any[l]];
+                    differ += any.iter().filter(|&&g| g != want.is_some()).count();
+                }
+            }
+        }
+        assert!(queries > 80_000, "only {queries} queries");
+        assert_eq!(differ, 0, "{differ} answers of {queries} queries differ");
     }
 
     #[test]

@@ -105,6 +105,19 @@ pub const DEGENERATE_AREA_REL: f64 = 1e-14;
 /// with an interval a few ulps long.
 pub const KD_TRAVERSAL_PAD_REL: f64 = 4.0 * f64::EPSILON;
 
+/// How far the KD-tree walks' segments reach beyond a query's [t_min, t_max], relative to a
+/// bound on the triangles' distance from the origin: the reach is this times
+/// (max |o_k| + the root box's largest |coordinate|) / |d_kz| (d_kz the dominant direction
+/// component). The watertight test's `t` is a weighted mean of the corners' sheared depths
+/// `(p_kz - o_kz) / d_kz`, each with a few roundings, so its absolute error scales with how
+/// far the triangle is from the origin, not with t; near a large face (t small, corners far)
+/// it exceeds the relative pad `KD_TRAVERSAL_PAD_REL |t|`, and a cell holding a hit just past
+/// t_min (or just before t_max) could be dropped. The leaf tests keep the exact bounds, so the
+/// reach only adds cells, never hits. In the unit test that checks it (360 000 queries at
+/// ulps from hits, origins 1e-8..1 from faces up to 630 wide, half of them grazing), u
+/// (= f64::EPSILON / 2) already removes every miss; 8 * f64::EPSILON leaves a factor 16.
+pub const KD_TRAVERSAL_REACH_REL: f64 = 8.0 * f64::EPSILON;
+
 /// Relative slack of the KD-tree traversal's test in space: the ray's segment [tn, tf] in a
 /// cell, as a box with corners `o + t d`, widened on each axis k by this times the largest
 /// |o_k| + |t d_k| on the root segment (which bounds every later cell's, |t d_k| being convex
