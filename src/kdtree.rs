@@ -69,6 +69,9 @@ pub struct KdParams {
     pub empty_bonus: f64,
     /// Depth limit; `None`: `8 + 1.3 log2 N` (at most [`MAX_DEPTH_CAP`]).
     pub max_depth: Option<usize>,
+    /// Reference budget: the tree holds at most this many triangle references per usable
+    /// triangle (see [`KD_MAX_REFS_PER_TRI`]).
+    pub max_refs_per_tri: f64,
 }
 
 /// SAH traversal cost. Wald & Havran's values (traversal 15, intersection 20, empty factor
@@ -106,6 +109,21 @@ pub const KD_SPACE_TEST_MIN_NODES: usize = 1024;
 // The test in space keeps every cell the plain walk's parameter pad keeps (see the slack's
 // comment in beams::tol).
 const _: () = assert!(KD_TRAVERSAL_COORD_PAD_REL >= KD_TRAVERSAL_PAD_REL);
+/// The build's reference budget per triangle. The SAH alone does not bound the tree's size:
+/// long thin triangles crossing each other or sharing a vertex (a disk as a fan of slivers
+/// around its centre) make it split until the depth limit, each cell keeping most of them;
+/// a fan of 4000 slivers gave 4.4 M nodes and 5.9 M references (1480 per triangle), one of
+/// 20 000 (a 1 MB OBJ) took 44 s and 6.3 GB. Each node gets a share of the budget (the
+/// root `max_refs_per_tri` N, children in proportion to their triangle counts) and becomes
+/// a leaf when its best split would hold more references than its share, so the whole tree
+/// holds at most that many. 16 leaves every tree of the benches and shipped scenes as it
+/// was (1.4-2.5 references per triangle; a path's product of duplication factors stays far
+/// below 16), checked node for node.
+pub const KD_MAX_REFS_PER_TRI: f64 = 16.0;
+/// References every tree may hold beyond [`KD_MAX_REFS_PER_TRI`] per triangle: small scenes
+/// of a few long triangles duplicate them heavily and harmlessly (the 5 concave polygons of
+/// `scenes/concave.toml`: 700 references, 17 per triangle), and 2^16 references are 5 MB.
+pub const KD_MIN_REF_BUDGET: u64 = 1 << 16;
 /// Hard depth cap: the traversal stack holds one entry per level.
 pub const MAX_DEPTH_CAP: usize = 60;
 const STACK_SIZE: usize = MAX_DEPTH_CAP + 4;
@@ -122,6 +140,7 @@ impl Default for KdParams {
             intersection_cost: KD_INTERSECTION_COST,
             empty_bonus: KD_EMPTY_BONUS,
             max_depth: None,
+            max_refs_per_tri: KD_MAX_REFS_PER_TRI,
         }
     }
 }

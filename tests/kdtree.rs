@@ -3,7 +3,10 @@
 
 use beams::Aabb;
 use glam::DVec3;
-use svazek::kdtree::{KD_SPACE_TEST_MIN_NODES, KdParams, KdTree, NodeId, NodeRef, Ray};
+use svazek::kdtree::{
+    KD_MAX_REFS_PER_TRI, KD_MIN_REF_BUDGET, KD_SPACE_TEST_MIN_NODES, KdParams, KdTree, NodeId,
+    NodeRef, Ray,
+};
 
 // ---- helpers -------------------------------------------------------------------------------
 
@@ -577,6 +580,60 @@ fn large_soup_matches_brute_force() {
     assert!(hits > 3000, "only {hits} hits");
 }
 
+/// A disk of radius 2 in the plane y = 0 as a fan of `n` slivers around one shared centre
+/// vertex (the review's 20 000-vertex convex OBJ face).
+fn fan(n: usize) -> (Vec<DVec3>, Vec<[u32; 3]>) {
+    let mut p = vec![DVec3::ZERO];
+    for k in 0..n {
+        let a = std::f64::consts::TAU * k as f64 / n as f64;
+        p.push(DVec3::new(2.0 * a.cos(), 0.0, 2.0 * a.sin()));
+    }
+    let n = n as u32;
+    let t = (0..n).map(|k| [0, 1 + k, 1 + (k + 1) % n]).collect();
+    (p, t)
+}
+
+/// The SAH alone let a fan of slivers split to the depth limit with most slivers in every
+/// cell near the centre: 4000 slivers gave 4.4 M nodes and 5.9 M references, 20 000 took 44 s
+/// and 6.3 GB. The reference budget bounds the tree; the answers stay brute force's.
+#[test]
+fn a_fan_of_slivers_builds_a_bounded_tree_that_matches_brute_force() {
+    let budget =
+        |per_tri: f64, n: usize| (per_tri * n as f64) as usize + KD_MIN_REF_BUDGET as usize;
+    for n in [4000, 20_000] {
+        let (p, t) = fan(n);
+        let kd = KdTree::build(&p, &t);
+        kd.validate().unwrap();
+        let st = kd.stats();
+        // The default budget, written out (the constants checked below): 16 per triangle
+        // plus 2^16.
+        assert!(st.prim_refs <= 16 * n + 65_536, "{n} slivers: {st:?}");
+    }
+    let (p, t) = fan(4000);
+    assert_eq!((KD_MAX_REFS_PER_TRI, KD_MIN_REF_BUDGET), (16.0, 1 << 16));
+    let hits = check_against_brute_force(&p, &t, 4000, 77);
+    assert!(hits > 1000, "only {hits} hits");
+    // The budget is the parameter's: each tree within its own, a larger one used.
+    let refs: Vec<usize> = [1.0, 4.0, 64.0]
+        .iter()
+        .map(|&per_tri| {
+            let params = KdParams {
+                max_refs_per_tri: per_tri,
+                ..KdParams::default()
+            };
+            let kd = KdTree::build_with(&p, &t, &params);
+            kd.validate().unwrap();
+            let r = kd.stats().prim_refs;
+            assert!(
+                r <= budget(per_tri, 4000),
+                "{per_tri} per triangle: {r} refs"
+            );
+            r
+        })
+        .collect();
+    assert!(refs[0] < refs[1] && refs[1] < refs[2], "{refs:?}");
+}
+
 #[test]
 fn slivers_match_brute_force() {
     for s in 0..2 {
@@ -746,7 +803,7 @@ fn cost_constants_change_the_tree_not_the_answers() {
         traversal_cost: 1.0,
         intersection_cost: 80.0,
         empty_bonus: 0.5,
-        max_depth: None,
+        ..KdParams::default()
     };
     let a = KdTree::build(&p, &t);
     let b = KdTree::build_with(&p, &t, &pbrt);

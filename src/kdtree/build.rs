@@ -22,7 +22,7 @@
 //! (a sorting network and a branch-free sweep for up to 4 triangles). Either way the same
 //! candidate planes, costs and choices as the event sweep of round 4 (unit-tested).
 
-use super::{KdParams, Node};
+use super::{KD_MIN_REF_BUDGET, KdParams, Node};
 use beams::Aabb;
 use glam::DVec3;
 use std::mem::MaybeUninit;
@@ -130,7 +130,13 @@ fn build_par(tris: &[[DVec3; 3]], bounds: Aabb, params: &KdParams, par_min_tris:
             cb: clip_bounds(&tris[t as usize], &bounds),
         })
         .collect();
-    b.recurse_binned(bounds, refs, 0);
+    // The reference budget (`KD_MAX_REFS_PER_TRI` per triangle plus `KD_MIN_REF_BUDGET`);
+    // at least one per triangle, so the root can always be a leaf.
+    let n = usable.len() as u64;
+    let budget = ((params.max_refs_per_tri * n as f64) as u64)
+        .saturating_add(KD_MIN_REF_BUDGET)
+        .max(n);
+    b.recurse_binned(bounds, refs, 0, budget);
     Built {
         nodes: b.nodes,
         prims: b.prims,
@@ -189,6 +195,27 @@ struct Split {
     cost: f64,
 }
 
+/// The children's shares of a node's reference budget `b` (>= nl + nr), in proportion to
+/// their counts: each at least its count, together `b`.
+fn share(b: u64, nl: usize, nr: usize) -> (u64, u64) {
+    let bl = (b as u128 * nl as u128)
+        .checked_div((nl + nr) as u128)
+        .unwrap_or(0) as u64;
+    (bl, b - bl)
+}
+
+/// How many of `refs` straddle the binned stage's split `s` (go to both children), by the
+/// distribution's own test.
+fn straddlers(refs: &[TriRef], s: &Split) -> usize {
+    let (k, p) = (s.axis, s.pos);
+    refs.iter()
+        .filter(|r| {
+            let (a, b) = (r.cb.min[k], r.cb.max[k]);
+            (b - p).min(p - a) > 0.0
+        })
+        .count()
+}
+
 /// Which child a triangle goes to at the exact stage's split `s`, from its clipped bounds
 /// `(a, b)` on the split axis: `(below, above)`.
 #[inline]
@@ -223,9 +250,17 @@ impl<'a> Builder<'a> {
         }
     }
 
-    /// Exact stage: the node whose refs are `self.arena[start..start + n]`. Children's refs
-    /// are placed above `self.arena_top`; on return it has its entry value.
-    fn recurse_exact(&mut self, bx: Aabb, start: usize, n: usize, depth: usize) -> u32 {
+    /// Exact stage: the node whose refs are `self.arena[start..start + n]`, its subtree
+    /// holding at most `budget >= n` refs. Children's refs are placed above
+    /// `self.arena_top`; on return it has its entry value.
+    fn recurse_exact(
+        &mut self,
+        bx: Aabb,
+        start: usize,
+        n: usize,
+        depth: usize,
+        budget: u64,
+    ) -> u32 {
         let id = self.nodes.len() as u32;
         let entry = self.arena_top;
         debug_assert!(start + n <= entry);
@@ -299,6 +334,13 @@ impl<'a> Builder<'a> {
                 }
             }
         }
+        // Over the node's share of the reference budget: a leaf after all.
+        if (nl + nr) as u64 > budget {
+            self.nodes.truncate(id as usize);
+            self.make_leaf(start, n);
+            return id;
+        }
+        let (bl, br) = share(budget, nl, nr);
         self.arena_top = rs + nr;
         // Step 2: the children, below first.
         let ls = entry;
@@ -312,17 +354,17 @@ impl<'a> Builder<'a> {
             rbuild.arena.extend_from_slice(&self.arena[rs..rs + nr]);
             rbuild.arena_top = nr;
             rayon::join(
-                || lbuild.recurse_exact(lb, 0, nl, depth + 1),
-                || rbuild.recurse_exact(rb, 0, nr, depth + 1),
+                || lbuild.recurse_exact(lb, 0, nl, depth + 1, bl),
+                || rbuild.recurse_exact(rb, 0, nr, depth + 1, br),
             );
             self.append(lbuild);
             let above = self.nodes.len() as u32;
             self.append(rbuild);
             above
         } else {
-            let below = self.recurse_exact(lb, ls, nl, depth + 1);
+            let below = self.recurse_exact(lb, ls, nl, depth + 1, bl);
             debug_assert_eq!(below, id + 1);
-            self.recurse_exact(rb, rs, nr, depth + 1)
+            self.recurse_exact(rb, rs, nr, depth + 1, br)
         };
         self.arena_top = entry;
         self.nodes[id as usize] = Node::inner(s.axis, s.pos, above);
@@ -331,15 +373,25 @@ impl<'a> Builder<'a> {
 
     /// Upper levels: binned SAH over the node's triangle refs; hands over to the exact sweep
     /// ([`Builder::recurse_exact`]) when the node is small, at the depth limit, or when no
-    /// binned plane beats a leaf (the exact sweep then decides).
-    fn recurse_binned(&mut self, bx: Aabb, mut refs: Vec<TriRef>, depth: usize) -> u32 {
+    /// binned plane beats a leaf or fits the node's share `budget` (>= n) of the reference
+    /// budget (the exact sweep then decides).
+    fn recurse_binned(
+        &mut self,
+        bx: Aabb,
+        mut refs: Vec<TriRef>,
+        depth: usize,
+        budget: u64,
+    ) -> u32 {
         let n = refs.len();
         let split = if n <= BIN_MIN_TRIS || depth >= self.max_depth {
             None
         } else {
             self.find_split_binned(&bx, &refs)
         };
-        let Some(s) = split.filter(|s| s.cost < self.params.intersection_cost * n as f64) else {
+        let fits =
+            |s: &Split| 2 * n as u64 <= budget || (n + straddlers(&refs, s)) as u64 <= budget;
+        let split = split.filter(|s| s.cost < self.params.intersection_cost * n as f64 && fits(s));
+        let Some(s) = split else {
             // Step 1: the exact stage takes over, its refs at the start of the (empty) arena.
             debug_assert_eq!(self.arena_top, 0);
             if self.arena.len() < n {
@@ -353,7 +405,7 @@ impl<'a> Builder<'a> {
             }
             self.arena_top = n;
             self.put_refs(refs);
-            let id = self.recurse_exact(bx, 0, n, depth);
+            let id = self.recurse_exact(bx, 0, n, depth, budget);
             self.arena_top = 0;
             return id;
         };
@@ -430,21 +482,22 @@ impl<'a> Builder<'a> {
         unsafe { lrefs.set_len(nl) };
         refs.truncate(w);
         let rrefs = refs;
+        let (bl, br) = share(budget, nl, w);
         let above = if depth < PAR_DEPTH && n >= self.par_min_tris {
             let mut lbuild = self.child();
             let mut rbuild = self.child();
             rayon::join(
-                || lbuild.recurse_binned(lb, lrefs, depth + 1),
-                || rbuild.recurse_binned(rb, rrefs, depth + 1),
+                || lbuild.recurse_binned(lb, lrefs, depth + 1, bl),
+                || rbuild.recurse_binned(rb, rrefs, depth + 1, br),
             );
             self.append(lbuild);
             let above = self.nodes.len() as u32;
             self.append(rbuild);
             above
         } else {
-            let below = self.recurse_binned(lb, lrefs, depth + 1);
+            let below = self.recurse_binned(lb, lrefs, depth + 1, bl);
             debug_assert_eq!(below, id + 1);
-            self.recurse_binned(rb, rrefs, depth + 1)
+            self.recurse_binned(rb, rrefs, depth + 1, br)
         };
         self.nodes[id as usize] = Node::inner(s.axis, s.pos, above);
         id
@@ -2007,6 +2060,7 @@ mod tests {
                 intersection_cost: 80.0,
                 empty_bonus: 0.5,
                 max_depth: None,
+                ..KdParams::default()
             },
             // A bonus factor above 1 (a penalty): the tiny sweep is not exact, the grouped one
             // runs instead.
@@ -2202,5 +2256,34 @@ mod tests {
             assert_eq!(one.prims, four.prims, "par_min {par_min}");
         }
         assert!(one.nodes.len() > 1000);
+        // The same where the reference budget decides (a fan of 3000 slivers around one
+        // vertex holds millions of references without it): the children's shares are the
+        // same in both builds.
+        let mut p = vec![DVec3::ZERO];
+        for k in 0..3000 {
+            let a = std::f64::consts::TAU * k as f64 / 3000.0;
+            p.push(DVec3::new(2.0 * a.cos(), 0.0, 2.0 * a.sin()));
+        }
+        let tris: Vec<[DVec3; 3]> = (0..3000)
+            .map(|k| [p[0], p[1 + k], p[1 + (k + 1) % 3000]])
+            .collect();
+        let bounds = tris
+            .iter()
+            .fold(Aabb::EMPTY, |b, t| b.grow(t[0]).grow(t[1]).grow(t[2]));
+        let params = KdParams {
+            max_refs_per_tri: 2.0,
+            ..KdParams::default()
+        };
+        let one = pool(1).install(|| build_par(&tris, bounds, &params, usize::MAX));
+        let refs = one.prims.len() as u64;
+        assert!(
+            refs <= 6000 + KD_MIN_REF_BUDGET && refs > KD_MIN_REF_BUDGET / 2,
+            "{refs} refs"
+        );
+        for par_min in [2, 40, 500] {
+            let four = pool(4).install(|| build_par(&tris, bounds, &params, par_min));
+            assert_eq!(one.nodes, four.nodes, "fan, par_min {par_min}");
+            assert_eq!(one.prims, four.prims, "fan, par_min {par_min}");
+        }
     }
 }
