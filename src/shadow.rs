@@ -451,6 +451,12 @@ pub fn exact_area_light(
         },
     };
     debug_assert!(emitter_faces(light, point));
+    // Only what lies between the point and the light, short of the light by the ray offset,
+    // occludes (the beam's far plane; t = 1 on the light): the sampled path's shadow rays
+    // stop `ctx.offset` before the light, so a surface in the light's plane (a ceiling
+    // around a light set into it) or touching it shadows neither way.
+    let dist = light_n.dot(point - light_c) / light_n.length();
+    beam.far = (1.0 - ctx.offset / dist).max(0.0);
     counts.shadow_beams += 1;
     // Step 2: the cell's candidate list (cached), or a direct gather when no cell applies.
     let root = ctx.kd.bounds();

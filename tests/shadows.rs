@@ -388,3 +388,74 @@ fn cli_exact_shadows_write_the_shadow_layer() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A floor under a 2 x 2 light at height 2 facing down, with a 6 x 6 grey ceiling quad at
+/// height `ceiling` around it (`None`: no ceiling).
+fn light_in_ceiling(ceiling: Option<f64>) -> Scene {
+    use svazek::scene::{Camera, Material};
+    let cam = Camera {
+        eye: DVec3::new(0.0, 1.0, -6.0),
+        target: DVec3::new(0.0, 0.5, 0.0),
+        up: DVec3::Y,
+        fov_y_deg: 60.0,
+    };
+    let mut s = Scene::new(cam, 8, 8);
+    let mut material = |emission| {
+        s.add_material(Material {
+            name: "m".into(),
+            albedo: DVec3::splat(0.5),
+            emission,
+        })
+    };
+    let (grey, light) = (material(DVec3::ZERO), material(DVec3::ONE));
+    let p = DVec3::new;
+    let square = |r: f64, y: f64| [p(-r, y, -r), p(r, y, -r), p(r, y, r), p(-r, y, r)];
+    s.add_polygon(&square(5.0, 0.0), grey).unwrap();
+    s.add_polygon(&square(1.0, 2.0), light).unwrap();
+    if let Some(y) = ceiling {
+        s.add_polygon(&square(3.0, y), grey).unwrap();
+    }
+    s
+}
+
+/// A surface in the light's own plane (a ceiling around a light set into it) does not shadow
+/// it, with exact shadows as with shadow rays (which stop the ray offset short of the light);
+/// exact shadows once made the whole floor black under such a ceiling. A ceiling a little
+/// below the light does shadow it, both ways.
+#[test]
+fn a_surface_in_the_lights_plane_does_not_shadow_it() {
+    let open = light_in_ceiling(None);
+    let (flush, below) = (light_in_ceiling(Some(2.0)), light_in_ceiling(Some(1.999)));
+    let mut c = RayCounts::default();
+    for k in 0..20 {
+        let q = DVec3::new(-2.0 + 0.2 * k as f64, 0.0, 0.3 - 0.05 * k as f64);
+        // Irradiance and lit fraction at q on the floor (polygon 0), a fresh scratch each
+        // time (its caches hold one scene's occluder lists).
+        let mut at = |scene: &Scene, shadows| {
+            let ctx = ctx_for(scene, shadows, 16);
+            let mut s = Scratch::default();
+            eval(&ctx, (q, DVec3::Y, 0), &mut Rng::new(k, 7), &mut s, &mut c)
+        };
+        let (e_open, f_open) = at(&open, Shadows::Exact);
+        assert!(
+            e_open.x > 0.0 && (f_open - 1.0).abs() <= 1e-12,
+            "point {k}: {f_open}"
+        );
+        for shadows in [Shadows::Exact, Shadows::Sampled] {
+            let (e, f) = at(&flush, shadows);
+            assert!(
+                (f - 1.0).abs() <= 1e-12,
+                "point {k}, {shadows:?}: lit {f} (flush)"
+            );
+            if shadows == Shadows::Exact {
+                let d = (e - e_open).abs().max_element();
+                assert!(d <= 1e-12 * e_open.x, "point {k}: {e} vs {e_open}");
+            }
+            let (e, f) = at(&below, shadows);
+            assert!(
+                f == 0.0 && e == DVec3::ZERO,
+                "point {k}, {shadows:?}: {e} {f} (below)"
+            );
+        }
+    }
+}
