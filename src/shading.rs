@@ -21,7 +21,7 @@ use crate::roundlight::{RoundLight, ShadowScratch as RoundScratch};
 use crate::sampling::{AreaSample, AreaSampler, Rng};
 use crate::scene::{Light, Scene};
 use crate::shadow::{ShadowScratch, exact_area_light};
-use beams::tol::{RAY_OFFSET_MIN_SCALE, RAY_OFFSET_REL};
+use beams::tol::{RAY_OFFSET_COORD_REL, RAY_OFFSET_MIN_SCALE, RAY_OFFSET_REL};
 use glam::{DVec2, DVec3};
 use std::f64::consts::PI;
 
@@ -166,7 +166,8 @@ pub struct RenderContext<'a> {
     pub opts: RenderOptions,
     pub lights: Vec<LightInfo>,
     /// Offset of secondary-ray origins off their surface (world units):
-    /// `RAY_OFFSET_REL` times the scene's bounding-box diagonal.
+    /// `RAY_OFFSET_REL` times the scene's bounding-box diagonal, or `RAY_OFFSET_COORD_REL`
+    /// times its largest |coordinate| (and the eye's) when that is larger.
     pub offset: f64,
     /// Round lights (sphere, distant) by exact shadow cones instead of sampling; set for
     /// every method but `Ray` (which stays the Monte Carlo reference).
@@ -247,9 +248,26 @@ impl<'a> RenderContext<'a> {
             frame,
             opts,
             lights,
-            offset: RAY_OFFSET_REL * scale,
+            offset: ray_offset(scale, scene),
             round_shadows_exact: opts.method != crate::shading::Method::Ray,
         })
+    }
+}
+
+/// The ray offset: `RAY_OFFSET_REL` of the scene's diagonal `scale`, or more far from the
+/// origin, where rounding of the coordinates outgrows it (`RAY_OFFSET_COORD_REL`).
+fn ray_offset(scale: f64, scene: &Scene) -> f64 {
+    let b = scene.bounds();
+    let mut m = scene.camera.eye.abs().max_element();
+    if !b.is_empty() {
+        m = m.max(b.min.abs().max(b.max.abs()).max_element());
+    }
+    let coord = RAY_OFFSET_COORD_REL * m;
+    let rel = RAY_OFFSET_REL * scale;
+    if coord.is_finite() && coord > rel {
+        coord
+    } else {
+        rel
     }
 }
 
