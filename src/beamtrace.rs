@@ -149,14 +149,11 @@ impl Work {
     }
 }
 
-/// One finished tile: pixel values (row-major within the tile) and its counters.
-/// The film frame of the camera as a beams frame (pixel units, j down).
+/// The film frame of the camera as a beams frame (pixel units, j down), on the plane of
+/// [`crate::camera::CameraFrame::beam_film`].
 pub fn film_frame(ctx: &RenderContext) -> Frame {
-    Frame {
-        origin: ctx.frame.origin,
-        u: ctx.frame.u,
-        v: ctx.frame.v,
-    }
+    let (origin, u, v) = ctx.frame.beam_film();
+    Frame { origin, u, v }
 }
 
 /// The beam from the eye through the film rectangle `[x0, x1] x [y0, y1]` (pixel units).

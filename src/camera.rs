@@ -7,7 +7,15 @@
 //! The film is the plane at distance 1 along forward. Its frame in pixel units: `origin` is
 //! the film point (0, 0) (the top-left image corner), `u` one pixel to the right, `v` one pixel
 //! down. A primary ray through film point (x, y) is `eye + t * (origin + x u + y v - eye)`, so
-//! its parameter `t` is the depth along forward of the point it reaches.
+//! its parameter `t` is the depth along forward of the point it reaches. Its direction is
+//! computed relative to the eye (`film0 + x u + y v`), so it keeps its precision however far
+//! the eye is from the world origin (the absolute film point `eye + forward` does not: at
+//! 10^15 one unit is a few ulps of the coordinates).
+//!
+//! Beams and cones see the film through [`CameraFrame::beam_film`]: the same frame scaled
+//! to the plane at `film_distance` (the eye-to-target distance), so that their ray
+//! parameter (1 on that plane) is of order 1 on the scene at any scale; at distance 1 a
+//! scene of size 10^-15 lay below the clipping's smallest parameter and rendered black.
 
 use crate::error::{Error, Result};
 use crate::kdtree::Ray;
@@ -30,6 +38,12 @@ pub struct CameraFrame {
     pub u: DVec3,
     /// World step of one pixel down on the film.
     pub v: DVec3,
+    /// Film point (0, 0) relative to the eye: `origin - eye`, without the rounding of
+    /// `origin`.
+    pub film0: DVec3,
+    /// Distance of the beams' film plane ([`CameraFrame::beam_film`]): |target - eye|, or
+    /// 1 when that is not a positive finite number.
+    pub film_distance: f64,
     pub width: u32,
     pub height: u32,
 }
@@ -68,14 +82,21 @@ impl CameraFrame {
         let pixel = 2.0 * (0.5 * cam.fov_y_deg.to_radians()).tan() / f64::from(height);
         let u = right * pixel;
         let v = -up * pixel;
-        let origin =
-            cam.eye + forward - u * (0.5 * f64::from(width)) - v * (0.5 * f64::from(height));
+        let film0 = forward - u * (0.5 * f64::from(width)) - v * (0.5 * f64::from(height));
+        let dist = (cam.target - cam.eye).length();
+        let film_distance = if dist > 0.0 && dist.is_finite() {
+            dist
+        } else {
+            1.0
+        };
         Ok(CameraFrame {
+            origin: cam.eye + film0,
+            film0,
+            film_distance,
             eye: cam.eye,
             forward,
             right,
             up,
-            origin,
             u,
             v,
             width,
@@ -98,8 +119,16 @@ impl CameraFrame {
     pub fn primary_ray(&self, x: f64, y: f64) -> Ray {
         Ray {
             origin: self.eye,
-            dir: self.film_point(x, y) - self.eye,
+            dir: self.film0 + self.u * x + self.v * y,
         }
+    }
+
+    /// The film frame of beams and cones, `(origin, u, v)` in pixel units as `origin`, `u`,
+    /// `v`, on the plane at `film_distance` along forward (the same rays through each film
+    /// point).
+    pub fn beam_film(&self) -> (DVec3, DVec3, DVec3) {
+        let d = self.film_distance;
+        (self.eye + self.film0 * d, self.u * d, self.v * d)
     }
 
     /// Film point (pixel units) of world point `p`, or `None` when `p` is not in front of the

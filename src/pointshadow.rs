@@ -31,7 +31,7 @@
 
 use crate::gather::Gather;
 use crate::shading::RenderContext;
-use beams::beam::{Beam, Frame};
+use beams::beam::Beam;
 use beams::clip::{ClipScratch, project_polygon_with};
 use beams::cull::BeamCuller;
 use beams::partition::Partitioner;
@@ -175,11 +175,7 @@ impl PointShadows {
             DVec2::new(hi.x, hi.y),
             DVec2::new(lo.x, hi.y),
         ];
-        let film = Frame {
-            origin: ctx.frame.origin,
-            u: ctx.frame.u,
-            v: ctx.frame.v,
-        };
+        let film = crate::beamtrace::film_frame(ctx);
         let Some(eye_beam) = Beam::new(eye, film, rect, 0.0, f64::INFINITY) else {
             return Err(NotExact::Footprint);
         };

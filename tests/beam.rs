@@ -307,7 +307,9 @@ fn extreme_inputs_do_not_panic() {
     let mut s = Scene::new(camera(), 8, 8);
     let m = material(&mut s, DVec3::splat(0.5));
     let p = DVec3::new;
-    s.add_polygon(
+    // Beyond the range of f64 areas (the cross product's length overflows or underflows)
+    // a polygon is dropped as degenerate and counted; tests/scale.rs covers 1e-60..1e60.
+    let huge = s.add_polygon(
         &[
             p(-1e150, -1e150, 1e150),
             p(1e150, -1e150, 1e150),
@@ -315,7 +317,7 @@ fn extreme_inputs_do_not_panic() {
         ],
         m,
     );
-    s.add_polygon(
+    let tiny = s.add_polygon(
         &[
             p(0.0, 0.0, 1e-150),
             p(1e-150, 0.0, 1e-150),
@@ -323,10 +325,13 @@ fn extreme_inputs_do_not_panic() {
         ],
         m,
     );
-    s.add_polygon(
+    assert!(huge.is_none() && tiny.is_none() && s.stats.degenerate_faces == 2);
+    // A triangle of 1e-12 x 1e-12 at depth 3 (far below a pixel) is kept.
+    let speck = s.add_polygon(
         &[p(0.0, 0.0, 3.0), p(1e-12, 0.0, 3.0), p(0.0, 1e-12, 3.0)],
         m,
     );
+    assert!(speck.is_some());
     for shading in [Shading::Flat, Shading::Full] {
         let o = RenderOptions {
             shading,

@@ -1,0 +1,147 @@
+//! Scale and translation invariance: the same small scene (a floor, an occluder, an area
+//! light, camera included) scaled by 10^-60 .. 10^60 or moved far from the origin renders like
+//! the unit scene with every method. Floating point is scale-invariant; what is not is any
+//! absolute length, and two were found this way: the film plane at distance 1 from the eye
+//! (10^15: one unit is a few ulps of the coordinates, primary rays came out wrong and the
+//! image mostly black; 10^-15: the scene lay below the beams' smallest clipping parameter, a
+//! black image without a single fallback), and the ray offset (the last test).
+
+use glam::DVec3;
+use svazek::scene::{Camera, Material, Scene};
+use svazek::shading::{Method, RenderContext, RenderOptions, Shadows};
+
+fn no_progress(_: u64) {}
+
+/// The scene scaled by `s` about the origin, then moved by `t`.
+fn scene(t: DVec3, s: f64) -> Scene {
+    let m = |x: f64, y: f64, z: f64| t + DVec3::new(x, y, z) * s;
+    let cam = Camera {
+        eye: m(0.0, 3.0, -4.0),
+        target: m(0.0, 0.0, 0.0),
+        up: DVec3::Y,
+        fov_y_deg: 45.0,
+    };
+    let mut sc = Scene::new(cam, 32, 32);
+    let mut material = |albedo, emission| {
+        sc.add_material(Material {
+            name: "m".into(),
+            albedo,
+            emission,
+        })
+    };
+    let grey = material(DVec3::splat(0.5), DVec3::ZERO);
+    let light = material(DVec3::ZERO, DVec3::splat(3.0));
+    let square = |r: f64, y: f64| [m(-r, y, -r), m(-r, y, r), m(r, y, r), m(r, y, -r)];
+    let [a, b, c, d] = square(0.5, 2.0);
+    for (verts, mat) in [
+        (square(2.0, 0.0), grey),
+        (square(0.3, 0.8), grey),
+        ([a, d, c, b], light),
+    ] {
+        assert!(
+            sc.add_polygon(&verts, mat).is_some(),
+            "scale {s:e}: a polygon was dropped"
+        );
+    }
+    sc
+}
+
+/// Red channel and shadow layer of a render.
+fn render(sc: &Scene, method: Method, shadows: Shadows) -> (Vec<f32>, Vec<f32>) {
+    let opts = RenderOptions {
+        method,
+        shadows,
+        spp: 4,
+        light_samples: 4,
+        ..RenderOptions::default()
+    };
+    let ctx = RenderContext::new(sc, opts).unwrap();
+    let image = match method {
+        Method::Ray => svazek::raytrace::render(&ctx, &no_progress),
+        Method::Beam => svazek::beamtrace::render(&ctx, &no_progress).image,
+        Method::Cone => svazek::conetrace::render(&ctx, &no_progress).image,
+    };
+    (image.rgb.iter().map(|p| p[0]).collect(), image.shadow)
+}
+
+fn max_diff(a: &[f32], b: &[f32]) -> f32 {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f32::max)
+}
+
+#[test]
+fn scaled_and_moved_scenes_render_like_the_unit_scene() {
+    let methods = [
+        (Method::Ray, Shadows::Sampled),
+        (Method::Ray, Shadows::Exact),
+        (Method::Beam, Shadows::Sampled),
+        (Method::Beam, Shadows::Exact),
+        (Method::Cone, Shadows::Exact),
+    ];
+    for (method, shadows) in methods {
+        let (rgb0, shadow0) = render(&scene(DVec3::ZERO, 1.0), method, shadows);
+        let mean = rgb0.iter().sum::<f32>() / rgb0.len() as f32;
+        assert!(mean > 0.02, "{method:?}: the unit scene is dark ({mean})");
+        for (t, s) in [
+            (0.0, 1e-60),
+            (0.0, 1e-30),
+            (0.0, 1e-15),
+            (0.0, 1e-3),
+            (0.0, 1e3),
+            (0.0, 1e15),
+            (0.0, 1e30),
+            (0.0, 1e60),
+            (1e6, 1.0),
+            (1e9, 1e3),
+        ] {
+            let (rgb, shadow) = render(
+                &scene(DVec3::new(t, -0.5 * t, 0.25 * t), s),
+                method,
+                shadows,
+            );
+            // Same film samples and light samples; what differs is rounding, which can flip
+            // a sample grazing the occluder's edge (1/16 of a pixel's shadow) and moves the
+            // beams' and cones' quadrature by ulps.
+            let (d_rgb, d_shadow) = (max_diff(&rgb, &rgb0), max_diff(&shadow, &shadow0));
+            assert!(
+                d_rgb <= 5e-3 && d_shadow <= 0.07,
+                "{method:?}/{shadows:?}, scale {s:e}, moved {t:e}: max differences {d_rgb} \
+                 (radiance), {d_shadow} (shadow)"
+            );
+        }
+    }
+}
+
+/// Far from the origin the rounding of hit points outgrows `RAY_OFFSET_REL` of the diagonal,
+/// and shadow rays then hit the surface they leave: with the offset at that alone, the
+/// scene moved 10^8 away (2 * 10^7 diagonals) rendered a shadow layer off by 1.4e-3 on
+/// average, up to 0.125 ("acne", growing with the distance). The offset now grows with the
+/// coordinates (`RAY_OFFSET_COORD_REL`); the moved scenes' shadow layers are the scene's at
+/// the origin but for a sample (of 16 per pixel) that grazes the occluder's edge.
+#[test]
+fn shadow_rays_far_from_the_origin_do_not_shadow_their_own_surface() {
+    let render_shadow = |t: DVec3| {
+        let scene = scene(t, 1.0);
+        let opts = RenderOptions {
+            spp: 4,
+            light_samples: 4,
+            ..RenderOptions::default()
+        };
+        let ctx = RenderContext::new(&scene, opts).unwrap();
+        svazek::raytrace::render(&ctx, &no_progress).shadow
+    };
+    let base = render_shadow(DVec3::ZERO);
+    for off in [1e6, 1e8, 1e9, 1e10] {
+        let got = render_shadow(DVec3::new(off, -0.5 * off, 0.25 * off));
+        let diff: Vec<f32> = got.iter().zip(&base).map(|(a, b)| (a - b).abs()).collect();
+        let mean = diff.iter().sum::<f32>() / diff.len() as f32;
+        let max = diff.iter().fold(0.0f32, |a, &b| a.max(b));
+        assert!(
+            mean <= 5e-4 && max <= 0.07,
+            "offset {off:e}: mean {mean} max {max}"
+        );
+    }
+}
