@@ -34,7 +34,7 @@ pub struct SweepPoint {
 /// The points of one method, in sweep order (the chart's line joins them in this order).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Series {
-    /// Method name shown in the legend, e.g. "ray", "beam", "beam+exact shadows".
+    /// Method name shown in the legend, e.g. "ray", "beam", "beam + exact shadows".
     pub method: String,
     pub points: Vec<SweepPoint>,
 }

@@ -59,7 +59,9 @@ pub const DEFAULT_OUTPUT: &str = "render.png";
 #[command(
     name = "svazek",
     version,
-    about = "Generalized-ray (beam and cone) tracer"
+    about = "Generalized-ray (beam and cone) tracer",
+    after_help = "Without a subcommand, `svazek` renders the embedded default scene (the Cornell \
+                  box) to render.png, as `svazek render` does."
 )]
 pub struct Cli {
     #[command(subcommand)]
@@ -81,7 +83,8 @@ pub enum Command {
         layer: Option<String>,
     },
     /// Speed against accuracy: point rays at 1, 4, 16, ... spp and beams, timed and compared
-    /// with a reference; writes sweep.csv, sweep.svg and sweep.png.
+    /// with a reference; writes sweep.{csv,svg,png}, and sweep-shadows.* (soft shadows) and
+    /// sweep-cones.* (--cones).
     Sweep(SweepArgs),
 }
 
@@ -91,22 +94,24 @@ pub struct SceneArgs {
     /// Scene file (TOML); without it the embedded default scene (the Cornell box).
     pub scene: Option<PathBuf>,
     /// Area-light samples per shaded point and per area light.
-    #[arg(long = "light-samples", default_value_t = 1,
+    #[arg(allow_negative_numbers = true, long = "light-samples", default_value_t = 1,
           value_parser = clap::value_parser!(u32).range(1..=i64::from(MAX_SAMPLES)))]
     pub light_samples: u32,
+    /// Shading: full (direct illumination from every light) or flat (the unlit colour:
+    /// albedo, emitters' radiance).
     #[arg(long, value_enum, default_value = "full")]
     pub shading: ShadingArg,
     /// Image width (overrides the scene's [image]).
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=i64::from(MAX_SIDE)))]
+    #[arg(allow_negative_numbers = true, long, value_parser = clap::value_parser!(u32).range(1..=i64::from(MAX_SIDE)))]
     pub width: Option<u32>,
     /// Image height (overrides the scene's [image]).
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=i64::from(MAX_SIDE)))]
+    #[arg(allow_negative_numbers = true, long, value_parser = clap::value_parser!(u32).range(1..=i64::from(MAX_SIDE)))]
     pub height: Option<u32>,
     /// Worker threads (default: all cores).
-    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=MAX_THREADS as u64))]
+    #[arg(allow_negative_numbers = true, long, value_parser = clap::value_parser!(u64).range(1..=MAX_THREADS as u64))]
     pub threads: Option<u64>,
     /// Seed of every random sample.
-    #[arg(long, default_value_t = 0)]
+    #[arg(allow_negative_numbers = true, long, default_value_t = 0)]
     pub seed: u64,
 }
 
@@ -156,15 +161,16 @@ pub struct SweepArgs {
     /// Folder for sweep.csv, sweep.svg, sweep.png and the cached reference.
     #[arg(long = "out-dir", default_value = "sweep")]
     pub out_dir: PathBuf,
-    /// Reference image (EXR); default: a point-ray render with --reference-spp, cached.
+    /// Reference image (.exr or .png); default: a point-ray render with --reference-spp,
+    /// cached.
     #[arg(long)]
     pub reference: Option<PathBuf>,
     /// Samples per pixel of the rendered reference.
-    #[arg(long = "reference-spp", default_value_t = 4096,
+    #[arg(allow_negative_numbers = true, long = "reference-spp", default_value_t = 4096,
           value_parser = clap::value_parser!(u32).range(1..=i64::from(MAX_SAMPLES)))]
     pub reference_spp: u32,
     /// Largest point-ray spp of the sweep (1, 4, 16, ... up to it).
-    #[arg(long = "max-spp", default_value_t = 256,
+    #[arg(allow_negative_numbers = true, long = "max-spp", default_value_t = 256,
           value_parser = clap::value_parser!(u32).range(1..=i64::from(MAX_SAMPLES)))]
     pub max_spp: u32,
     /// Quadrature points per pixel of the beam renders (full shading), comma-separated.
@@ -173,10 +179,11 @@ pub struct SweepArgs {
     pub beam_spp: Vec<u32>,
     /// Soft shadows: point rays with 1, 4, 16, ... light samples up to this (0: leave the
     /// comparison out), against exact shadow beams, all at --shadow-spp.
-    #[arg(long = "max-light-samples", default_value_t = 256,
+    #[arg(allow_negative_numbers = true, long = "max-light-samples", default_value_t = 256,
           value_parser = clap::value_parser!(u32).range(0..=i64::from(MAX_SAMPLES)))]
     pub max_light_samples: u32,
-    #[arg(long = "shadow-spp", default_value_t = 4,
+    /// Film samples per pixel of the soft-shadow comparison's renders.
+    #[arg(allow_negative_numbers = true, long = "shadow-spp", default_value_t = 4,
           value_parser = clap::value_parser!(u32).range(1..=i64::from(MAX_SAMPLES)))]
     pub shadow_spp: u32,
     /// Also compare cones with disk-filtered point rays (sweep-cones.*).
@@ -219,10 +226,12 @@ pub struct RenderArgs {
     /// Output image, .exr (linear f32 R, G, B, Z, shadow) or .png (8-bit sRGB).
     #[arg(short = 'o', long = "output", default_value = DEFAULT_OUTPUT)]
     pub output: PathBuf,
+    /// Renderer: ray (stratified point rays, the Monte Carlo reference), beam (exact box-filter
+    /// coverage by pyramid beams) or cone (exact disk-filter coverage by cones).
     #[arg(long, value_enum, default_value = "ray")]
     pub method: MethodArg,
     /// Film samples per pixel.
-    #[arg(long, default_value_t = 16,
+    #[arg(allow_negative_numbers = true, long, default_value_t = 16,
           value_parser = clap::value_parser!(u32).range(1..=i64::from(MAX_SAMPLES)))]
     pub spp: u32,
     /// Area-light shadows: sampled shadow rays, or exact shadow beams.
@@ -233,7 +242,7 @@ pub struct RenderArgs {
     #[arg(long, value_enum)]
     pub filter: Option<FilterArg>,
     /// Radius of the disk filter in pixels (default 0.5).
-    #[arg(long = "filter-radius")]
+    #[arg(allow_negative_numbers = true, long = "filter-radius")]
     pub filter_radius: Option<f64>,
 }
 
@@ -398,8 +407,9 @@ fn compare_command(a: &Path, b: &Path, layer: Option<&str>) -> Result<()> {
 }
 
 fn render_command(args: &RenderArgs, bare: bool) -> Result<()> {
-    // Cheap checks first: output format and method, before any loading.
+    // Cheap checks first: output format, folder and method, before any loading.
     format_of(&args.output)?;
+    crate::output::check_writable(&args.output)?;
     args.pixel_filter()?;
     let opts = args.options();
     let (scene, _) = args.common.load()?;
@@ -515,13 +525,29 @@ fn sweep_command(args: &SweepArgs) -> Result<()> {
     };
     let start = Instant::now();
     crate::sweep::run(&cfg, &scene, &mut |line| tell!("svazek: sweep: {line}"))?;
+    let mut stems = vec!["sweep"];
+    if crate::sweep::compares_shadows(&cfg, &scene) {
+        stems.push("sweep-shadows");
+    }
+    if cfg.cones {
+        stems.push("sweep-cones");
+    }
+    let written: Vec<String> = stems
+        .iter()
+        .map(|s| {
+            args.out_dir
+                .join(format!("{s}.{{csv,svg,png}}"))
+                .display()
+                .to_string()
+        })
+        .collect();
     say!(
         "svazek: sweep of {} at {}x{} in {:.1} s: wrote {}",
         cfg.scene_name,
         scene.width,
         scene.height,
         start.elapsed().as_secs_f64(),
-        args.out_dir.join("sweep.{csv,svg,png}").display()
+        written.join(", ")
     );
     Ok(())
 }
@@ -531,17 +557,18 @@ fn report_warnings(scene: &Scene) {
     for w in &st.warnings {
         tell!("svazek: warning: {}", one_line(w));
     }
+    let plural = |n: usize, one: &'static str, many: &'static str| if n == 1 { one } else { many };
     if st.degenerate_faces > 0 {
+        let n = st.degenerate_faces;
+        let faces = plural(n, "face", "faces");
         tell!(
-            "svazek: warning: skipped {} degenerate faces",
-            st.degenerate_faces
+            "svazek: warning: skipped {n} degenerate {faces} (fewer than 3 distinct vertices or zero area)"
         );
     }
     if st.degenerate_triangles > 0 {
-        tell!(
-            "svazek: warning: dropped {} zero-area triangles",
-            st.degenerate_triangles
-        );
+        let n = st.degenerate_triangles;
+        let tris = plural(n, "triangle", "triangles");
+        tell!("svazek: warning: dropped {n} zero-area {tris}");
     }
 }
 

@@ -40,6 +40,28 @@ pub fn format_of(path: &Path) -> Result<Format> {
     }
 }
 
+/// Checks before a render that `path` can be written to: its folder exists and is a folder,
+/// and `path` is not itself a folder. (Permissions are only known when writing.)
+pub fn check_writable(path: &Path) -> Result<()> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    if !dir.is_dir() {
+        return Err(img_err(
+            path,
+            format!(
+                "cannot write here: the folder {} does not exist",
+                dir.display()
+            ),
+        ));
+    }
+    if path.is_dir() {
+        return Err(img_err(path, "cannot write here: it is a folder"));
+    }
+    Ok(())
+}
+
 fn img_err(path: &Path, msg: impl std::fmt::Display) -> Error {
     Error::Image {
         path: path.into(),

@@ -199,9 +199,14 @@ fn measure(
 ) -> Result<SweepPoint> {
     let m = render_once(scene, opts)?;
     let e = compare(&m.image, reference)?;
+    let exact = if opts.shadows == Shadows::Exact {
+        "+exact"
+    } else {
+        ""
+    };
     log(&format!(
-        "{:>5} {:>14}: {:9.3} s, rmse {:.4e}, max abs {:.4e}",
-        format!("{:?}", opts.method).to_lowercase(),
+        "{:>11} {:>14}: {:9.3} s, rmse {:.4e}, max abs {:.4e}",
+        format!("{:?}{exact}", opts.method).to_lowercase(),
         label,
         m.seconds,
         e.rmse,
@@ -246,6 +251,16 @@ fn write_outputs(
 
 /// Runs the sweep and writes its CSV and charts; returns the measured series (those of
 /// `sweep.*`, then those of `sweep-cones.*` when asked for).
+/// Whether [`run`] makes the soft-shadow comparison (and writes `sweep-shadows.*`): light
+/// samples asked for, an area light, full shading.
+pub fn compares_shadows(cfg: &SweepConfig, scene: &Scene) -> bool {
+    let has_area = scene
+        .lights
+        .iter()
+        .any(|l| matches!(l, crate::scene::Light::Area { .. }));
+    cfg.max_light_samples > 0 && has_area && cfg.base.shading == Shading::Full
+}
+
 pub fn run(cfg: &SweepConfig, scene: &Scene, log: &mut dyn FnMut(&str)) -> Result<Vec<Series>> {
     std::fs::create_dir_all(&cfg.out_dir).map_err(|e| Error::Image {
         path: cfg.out_dir.clone(),
@@ -314,11 +329,7 @@ pub fn run(cfg: &SweepConfig, scene: &Scene, log: &mut dyn FnMut(&str)) -> Resul
     // their film samples (same seed: the pixel's generator draws the film positions first),
     // so their reference is a render with the same film samples and max(`reference_spp /
     // spp`, 4 x `max_light_samples`) light samples: only the shadow error is left.
-    let has_area = scene
-        .lights
-        .iter()
-        .any(|l| matches!(l, crate::scene::Light::Area { .. }));
-    let shadows = cfg.max_light_samples > 0 && has_area && base.shading == Shading::Full;
+    let shadows = compares_shadows(cfg, scene);
     let exact = |method, spp| RenderOptions {
         shadows: Shadows::Exact,
         ..with(method, spp)

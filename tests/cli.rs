@@ -240,10 +240,14 @@ fn bad_usage_is_one_clean_error_line() {
     let missing = missing.to_str().unwrap();
     let jpg = dir.join("out.jpg");
     let exr = dir.join("out.exr");
+    let no_folder = dir.join("no-such-folder").join("out.png");
+    let folder = dir.join("folder.png");
+    std::fs::create_dir_all(&folder).unwrap();
     let cases: Vec<(&str, Vec<&str>)> = vec![
         ("unknown flag", vec!["render", "--frobnicate"]),
         ("spp 0", vec!["render", "--spp", "0"]),
         ("width 0", vec!["render", "--width", "0"]),
+        ("negative width", vec!["render", "--width", "-5"]),
         ("bad spp", vec!["render", "--spp", "lots"]),
         ("unknown method", vec!["render", "--method", "photon"]),
         (
@@ -251,6 +255,14 @@ fn bad_usage_is_one_clean_error_line() {
             vec!["render", missing, "-o", exr.to_str().unwrap()],
         ),
         ("bad extension", vec!["render", "-o", jpg.to_str().unwrap()]),
+        (
+            "missing output folder",
+            vec!["render", "-o", no_folder.to_str().unwrap()],
+        ),
+        (
+            "output is a folder",
+            vec!["render", "-o", folder.to_str().unwrap()],
+        ),
         (
             "cone with box filter",
             vec![
@@ -273,6 +285,16 @@ fn bad_usage_is_one_clean_error_line() {
             "missing scene" => assert!(line.contains("no-such-scene.toml"), "{line}"),
             "bad extension" => assert!(line.contains(".exr or .png"), "{line}"),
             "cone with box filter" => assert!(line.contains("filter"), "{line}"),
+            // Refused before rendering (a render's write error would be the OS's message).
+            "missing output folder" => {
+                assert!(
+                    line.contains("no-such-folder") && line.contains("does not exist"),
+                    "{line}"
+                )
+            }
+            "output is a folder" => assert!(line.contains("it is a folder"), "{line}"),
+            // A value out of range, not an unknown flag `-5`.
+            "negative width" => assert!(line.contains("-5 is not in"), "{line}"),
             _ => {}
         }
     }
@@ -280,7 +302,11 @@ fn bad_usage_is_one_clean_error_line() {
     // Help is not an error.
     let o = run(&["--help"]);
     assert!(o.status.success());
-    assert!(String::from_utf8_lossy(&o.stdout).contains("render"));
+    let help = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        help.contains("render") && help.contains("default scene"),
+        "{help}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
