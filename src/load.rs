@@ -224,7 +224,18 @@ impl Ctx<'_> {
 fn load_with(text: &str, path: &Path, base_dir: &Path, files: &Files) -> Result<Scene> {
     let file: SceneFile = toml::from_str(text).map_err(|e| {
         let line = e.span().map(|s| line_of(text, s.start));
-        Error::input(path, line, e.message().trim().to_owned())
+        let mut msg = e.message().trim().to_owned();
+        // Name what the error points at when the message does not (toml's "duplicate key"
+        // names no key): the spanned text, if it is short and on one line.
+        if let Some(at) = e.span().and_then(|s| text.get(s)).map(str::trim)
+            && !at.is_empty()
+            && at.len() <= 40
+            && !at.contains('\n')
+            && !msg.contains(at.trim_matches('"'))
+        {
+            msg = format!("{msg} `{at}`");
+        }
+        Error::input(path, line, msg)
     })?;
     let cx = Ctx { text, path };
 

@@ -74,6 +74,13 @@ fn cases() -> Vec<Case> {
             vec!["m.obj:1", "absent.mtl"],
         ),
         toml_case(
+            "duplicate key",
+            &light(
+                "type = \"point\"\nposition = [0.0, 1.0, 0.0]\nposition = [0.0, 1.0, 0.0]\nintensity = [1.0, 1.0, 1.0]\n",
+            ),
+            vec!["scene.toml:10", "duplicate key `position`"],
+        ),
+        toml_case(
             "toml syntax error",
             "[camera\neye = 1\n",
             vec!["scene.toml:1"],
