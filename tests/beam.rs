@@ -194,6 +194,25 @@ fn reference_pixel(tris: &[([DVec2; 3], DVec3)], i: u32, j: u32) -> DVec3 {
     sum
 }
 
+/// The largest channel error of a beam image against `reference_pixel`, and its pixel.
+fn worst_pixel(b: &BeamRendered, tris: &[([DVec2; 3], DVec3)]) -> (f64, (u32, u32)) {
+    let (w, h) = (b.image.width, b.image.height);
+    let mut worst = (0.0, (0, 0));
+    for j in 0..h {
+        for i in 0..w {
+            let want = reference_pixel(tris, i, j);
+            let got = b.image.rgb[(j * w + i) as usize];
+            for k in 0..3 {
+                let d = (f64::from(got[k]) - want[k]).abs();
+                if d > worst.0 {
+                    worst = (d, (i, j));
+                }
+            }
+        }
+    }
+    worst
+}
+
 /// Screen-parallel triangles at distinct depths: returns the scene and, front to back, the
 /// film triangles with their albedos. A third of the triangles are right triangles with
 /// integer corners (edges on pixel borders, vertices on pixel corners), a third have
@@ -248,19 +267,7 @@ fn flat_parallel_triangles_match_exact_clipping() {
             "seed {seed}: too many degenerate triangles"
         );
         let b = beam(&scene, flat(1, 0), 16);
-        let mut worst = (0.0, (0, 0));
-        for j in 0..h {
-            for i in 0..w {
-                let want = reference_pixel(&tris, i, j);
-                let got = b.image.rgb[(j * w + i) as usize];
-                for k in 0..3 {
-                    let d = (f64::from(got[k]) - want[k]).abs();
-                    if d > worst.0 {
-                        worst = (d, (i, j));
-                    }
-                }
-            }
-        }
+        let worst = worst_pixel(&b, &tris);
         assert!(
             worst.0 <= 1e-6,
             "seed {seed}: max abs error {} at pixel {:?}",
@@ -272,6 +279,57 @@ fn flat_parallel_triangles_match_exact_clipping() {
             "seed {seed}: nothing was partitioned"
         );
     }
+}
+
+/// Slivers: screen-parallel triangles 6-14 pixels long and 1e-3, 1e-7 or 1e-12 pixels wide
+/// (at their widest), at all angles, in front of a wall; against the clipping reference, and
+/// no pixel falls back.
+#[test]
+fn flat_slivers_match_exact_clipping() {
+    let (w, h) = (16, 16);
+    let mut s = Scene::new(camera(), w, h);
+    let frame = CameraFrame::new(&s.camera, w, h).unwrap();
+    let mut rng = Rng::new(5, 23);
+    let mut tris = Vec::new();
+    for k in 0..30 {
+        let width = [1e-3, 1e-7, 1e-12][k % 3];
+        let mut r = |lo: f64, hi: f64| lo + (hi - lo) * rng.next_f64();
+        let a = DVec2::new(r(0.0, 16.0), r(0.0, 16.0));
+        let ang = r(0.0, std::f64::consts::PI);
+        let dir = DVec2::new(ang.cos(), ang.sin());
+        let b = a + dir * r(6.0, 14.0);
+        let c = 0.5 * (a + b) + dir.perp() * width;
+        let albedo = DVec3::new(r(0.1, 0.9), r(0.1, 0.9), r(0.1, 0.9));
+        let m = material(&mut s, albedo);
+        let world: Vec<DVec3> = [a, b, c]
+            .iter()
+            .map(|&f| at_depth(&frame, f, 2.0 + 0.1 * k as f64))
+            .collect();
+        if s.add_polygon(&world, m).is_some() {
+            tris.push(([a, b, c], albedo));
+        }
+    }
+    assert!(tris.len() >= 25, "only {} slivers kept", tris.len());
+    // The wall behind, two triangles over the whole film.
+    let wall = material(&mut s, DVec3::splat(0.3));
+    let corner = |x: f64, y: f64| DVec2::new(x, y);
+    for t in [
+        [corner(-1.0, -1.0), corner(17.0, -1.0), corner(17.0, 17.0)],
+        [corner(-1.0, -1.0), corner(17.0, 17.0), corner(-1.0, 17.0)],
+    ] {
+        let world: Vec<DVec3> = t.iter().map(|&f| at_depth(&frame, f, 9.0)).collect();
+        s.add_polygon(&world, wall).unwrap();
+        tris.push((t, DVec3::splat(0.3)));
+    }
+    let b = beam(&s, flat(1, 0), 16);
+    assert_eq!(b.stats.fallbacks, 0, "{:?}", b.stats);
+    let worst = worst_pixel(&b, &tris);
+    assert!(
+        worst.0 <= 1e-6,
+        "max abs error {} at pixel {:?}",
+        worst.0,
+        worst.1
+    );
 }
 
 /// A non-square image whose sides are not multiples of the tile.
