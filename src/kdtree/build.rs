@@ -198,9 +198,11 @@ struct Split {
 /// The children's shares of a node's reference budget `b` (>= nl + nr), in proportion to
 /// their counts: each at least its count, together `b`.
 fn share(b: u64, nl: usize, nr: usize) -> (u64, u64) {
-    let bl = (b as u128 * nl as u128)
-        .checked_div((nl + nr) as u128)
-        .unwrap_or(0) as u64;
+    debug_assert!(nl + nr > 0 && (nl + nr) as u64 <= b);
+    // In f64 (an integer division per node would cost a few percent of the build), then
+    // clamped so that each child keeps at least its count whatever the rounding.
+    let bl = (b as f64 * (nl as f64 / (nl + nr) as f64)) as u64;
+    let bl = bl.clamp(nl as u64, b - nr as u64);
     (bl, b - bl)
 }
 
