@@ -95,6 +95,116 @@ fn polar_mean(ell: &Ellipse, nr: usize, na: usize, mut f: impl FnMut(DVec2) -> f
     sum / wsum
 }
 
+/// Flat-shaded disk-filter reference with the visible polygon found per quadrature point by
+/// brute force: the ray through the film point against every polygon's plane, inside its
+/// projected outline; the nearest wins, and of two at the same depth (coplanar, 1e-12
+/// relative) the lower polygon index, as in the partition.
+fn polar_reference_by_planes(ctx: &RenderContext, ell: &Ellipse, nr: usize, na: usize) -> f64 {
+    let s = ctx.scene;
+    let polys: Vec<(DVec3, DVec3, Vec<DVec2>, f64)> = (0..s.polygons.len() as u32)
+        .map(|p| {
+            let pts: Vec<DVec3> = s.polygon_positions(p).collect();
+            let film = pts.iter().map(|&x| ctx.frame.project(x).unwrap()).collect();
+            let poly = &s.polygons[p as usize];
+            (
+                pts[0],
+                poly.normal,
+                film,
+                s.materials[poly.material as usize].albedo.x,
+            )
+        })
+        .collect();
+    polar_mean(ell, nr, na, |x| {
+        let ray = ctx.frame.primary_ray(x.x, x.y);
+        let mut best: Option<(f64, f64)> = None;
+        for (p0, n, film, albedo) in &polys {
+            let t = (*p0 - ray.origin).dot(*n) / ray.dir.dot(*n);
+            if !(t > 0.0) || !point_in_polygon(x, film) {
+                continue;
+            }
+            if best.is_none_or(|(bt, _)| t < bt * (1.0 - 1e-12)) {
+                best = Some((t, *albedo));
+            }
+        }
+        best.map_or(0.0, |b| b.1)
+    })
+}
+
+/// The disk filter where visibility is hardest: two squares crossing each other (their
+/// intersection line across several pixels), two coplanar overlapping squares of different
+/// albedo (the lower index must win), and a square whose edge runs through a column of
+/// pixel centres and another tangent to their disks.
+#[test]
+fn disk_filter_flat_interpenetration_coplanar_and_centre_edges() {
+    let cam = Camera {
+        eye: DVec3::ZERO,
+        target: DVec3::Z,
+        up: DVec3::Y,
+        fov_y_deg: 40.0,
+    };
+    let (w, h) = (12, 12);
+    let mut s = Scene::new(cam, w, h);
+    let frame = svazek::camera::CameraFrame::new(&cam, w, h).unwrap();
+    let p = DVec3::new;
+    let mut quad = |q: [DVec3; 4], a: f64| {
+        let m = mat(&mut s, a);
+        s.add_polygon(&q, m).unwrap();
+    };
+    // Crossing squares, tilted about the y axis in opposite senses: x from -0.5 to 0.1, y
+    // from y0 to y1, depth zl on the left and zr on the right.
+    let tilted = |y0: f64, y1: f64, zl: f64, zr: f64| {
+        [
+            p(-0.5, y0, zl),
+            p(0.1, y0, zr),
+            p(0.1, y1, zr),
+            p(-0.5, y1, zl),
+        ]
+    };
+    quad(tilted(-0.4, 0.1, 2.6, 2.0), 0.8);
+    quad(tilted(-0.3, 0.2, 2.0, 2.6), 0.4);
+    // Coplanar overlap at depth 3: index 2 (albedo 0.7) over index 3 (albedo 0.2).
+    let rect = |x0: f64, y0: f64, x1: f64, y1: f64| {
+        [
+            p(x0, y0, 3.0),
+            p(x1, y0, 3.0),
+            p(x1, y1, 3.0),
+            p(x0, y1, 3.0),
+        ]
+    };
+    quad(rect(0.05, 0.0, 0.6, 0.6), 0.7);
+    quad(rect(0.3, 0.25, 0.9, 0.9), 0.2);
+    // Edges through the pixel centres of column 3 (x = 3.5) and tangent to the disks of
+    // column 8 (x = 8.5 - 0.5), at depth 4.
+    let at = |x: f64, y: f64| frame.eye + (frame.film_point(x, y) - frame.eye) * 4.0;
+    quad(
+        [at(3.5, 7.2), at(8.0, 7.2), at(8.0, 11.5), at(3.5, 11.5)],
+        0.5,
+    );
+    let ctx = RenderContext::new(&s, flat_opts()).unwrap();
+    let params = ConeParams::default();
+    let out = render_with(&ctx, &params, &no_progress);
+    assert_eq!(out.stats.fallbacks, 0, "{:?}", out.stats);
+    let mut worst: (f64, u32, u32) = (0.0, 0, 0);
+    for j in 0..h {
+        for i in 0..w {
+            let want = polar_reference_by_planes(&ctx, &params.ellipse(i, j), 120, 480);
+            let got = f64::from(out.image.rgb[(j * w + i) as usize][0]);
+            if (got - want).abs() > worst.0 {
+                worst = ((got - want).abs(), i, j);
+            }
+        }
+    }
+    // As in `disk_filter_flat_matches_polar_quadrature`: the quadrature's own error is about
+    // a cell row per crossing edge.
+    assert!(
+        worst.0 < 1e-3,
+        "worst {} at pixel ({}, {})",
+        worst.0,
+        worst.1,
+        worst.2
+    );
+}
+
 const SQUARES: [(f64, f64, f64, f64, f64); 3] = [
     (0.0, 0.0, 0.5, 3.0, 0.3),
     (0.3, 0.2, 0.35, 2.0, 0.9),
