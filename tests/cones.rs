@@ -119,7 +119,7 @@ fn polar_reference_by_planes(ctx: &RenderContext, ell: &Ellipse, nr: usize, na: 
         let mut best: Option<(f64, f64)> = None;
         for (p0, n, film, albedo) in &polys {
             let t = (*p0 - ray.origin).dot(*n) / ray.dir.dot(*n);
-            if !(t > 0.0) || !point_in_polygon(x, film) {
+            if t.is_nan() || t <= 0.0 || !point_in_polygon(x, film) {
                 continue;
             }
             if best.is_none_or(|(bt, _)| t < bt * (1.0 - 1e-12)) {
@@ -359,14 +359,18 @@ fn tiny_cones_agree_with_centre_rays_and_edge_on_polygons_are_harmless() {
 }
 
 /// A floor y = 0 (normal +y), an occluding slab y = h over x < 0, and a light above.
-fn shadow_scene(h: f64) -> Scene {
-    let cam = Camera {
+/// The camera of the shadow scenes below, looking down at the floor from the front.
+fn shadow_camera() -> Camera {
+    Camera {
         eye: DVec3::new(0.0, 5.0, -10.0),
         target: DVec3::ZERO,
         up: DVec3::Y,
         fov_y_deg: 40.0,
-    };
-    let mut s = Scene::new(cam, 8, 8);
+    }
+}
+
+fn shadow_scene(h: f64) -> Scene {
+    let mut s = Scene::new(shadow_camera(), 8, 8);
     let m = mat(&mut s, 0.5);
     let l = 50.0;
     s.add_polygon(
@@ -460,6 +464,95 @@ fn sphere_light_behind_half_plane_closed_form_and_monte_carlo() {
         }
     }
     assert!(partial >= 5, "the sweep should cross the penumbra");
+}
+
+/// A sphere light over a floor with two occluders that cut through each other (tilted
+/// quads crossing along a line above the floor), and, for the fallback, a grid of 100 small
+/// quads under the light: exact shadow cones against dense stratified Monte Carlo, and the
+/// cone refused (the caller samples) when more than `MAX_SHADOW_FACETS` facets meet it.
+#[test]
+fn sphere_light_interpenetrating_occluders_and_the_facet_fallback() {
+    let mut s = Scene::new(shadow_camera(), 8, 8);
+    let m = mat(&mut s, 0.5);
+    let p = DVec3::new;
+    let quads = [
+        [
+            p(-50.0, 0.0, -50.0),
+            p(-50.0, 0.0, 50.0),
+            p(50.0, 0.0, 50.0),
+            p(50.0, 0.0, -50.0),
+        ],
+        // Crossing along x = 0.1 at height 1.5 (tilted in opposite senses about the z axis).
+        [
+            p(-0.4, 1.2, -2.0),
+            p(-0.4, 1.2, 2.0),
+            p(0.6, 1.8, 2.0),
+            p(0.6, 1.8, -2.0),
+        ],
+        [
+            p(-0.4, 1.8, -2.0),
+            p(-0.4, 1.8, 2.0),
+            p(0.6, 1.2, 2.0),
+            p(0.6, 1.2, -2.0),
+        ],
+    ];
+    for q in &quads {
+        s.add_polygon(q, m).unwrap();
+    }
+    s.add_sphere_light(p(0.0, 6.0, 0.0), 0.6, DVec3::ONE);
+    let opts = RenderOptions {
+        light_samples: 1 << 16,
+        ..RenderOptions::default()
+    };
+    let ctx = RenderContext::new(&s, opts).unwrap();
+    let light = RoundLight::sphere(p(0.0, 6.0, 0.0), 0.6, DVec3::ONE).unwrap();
+    let mut scratch = ShadowScratch::default();
+    let n = DVec3::Y;
+    let (mut partial, mut dark) = (0, 0);
+    for k in 0..=24 {
+        let q = p(-1.5 + 0.125 * f64::from(k), 1e-7, 0.2);
+        let cap = light.cap(q).unwrap();
+        let exact = shadow_cone_projected(&ctx, &cap, q, n, Some(0), &mut scratch).unwrap();
+        let mut rng = Rng::new(11, k as u64);
+        let (mut sq, mut cnt) = (Vec::new(), RayCounts::default());
+        let mc = sampled_projected(&ctx, &cap, q, n, &mut rng, &mut sq, &mut cnt);
+        let full = cap.projected_unoccluded(n).unwrap();
+        // As in `sphere_light_behind_half_plane_closed_form_and_monte_carlo`: the cap's
+        // gnomonic approximation within tan^2(alpha) of the unoccluded value, MC far below.
+        let bound = cap.tan_half * cap.tan_half * full + 2e-3 * full;
+        assert!(
+            (exact - mc).abs() < bound,
+            "point {k}: exact {exact} mc {mc}"
+        );
+        partial += (exact > 0.05 * full && exact < 0.95 * full) as u32;
+        dark += (exact == 0.0) as u32;
+    }
+    assert!(
+        partial >= 4 && dark >= 2,
+        "penumbra {partial}, umbra {dark}"
+    );
+    // 100 small quads under the light: more facets than a shadow cone takes.
+    let mut s2 = s.clone();
+    for i in 0..10 {
+        for j in 0..10 {
+            let (x, z) = (-0.5 + 0.1 * f64::from(i), -0.5 + 0.1 * f64::from(j));
+            let y = 3.0;
+            s2.add_polygon(
+                &[
+                    p(x, y, z),
+                    p(x, y, z + 0.05),
+                    p(x + 0.05, y, z + 0.05),
+                    p(x + 0.05, y, z),
+                ],
+                m,
+            )
+            .unwrap();
+        }
+    }
+    let ctx2 = RenderContext::new(&s2, opts).unwrap();
+    let q = p(0.0, 1e-7, 0.0);
+    let cap = light.cap(q).unwrap();
+    assert!(shadow_cone_projected(&ctx2, &cap, q, n, Some(0), &mut scratch).is_none());
 }
 
 #[test]
