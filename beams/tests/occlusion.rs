@@ -595,3 +595,47 @@ fn boundary_far_from_origin_and_tiny_agrees_with_partition() {
     grid_check(1e-6, 0.0, 500);
     grid_check(1e-6, 3.0, 500);
 }
+
+/// Sliver occluders: a rectangle at height HO, 1.5 long (across the whole light's shadow) and
+/// `w` wide, for w = 1e-3 .. 1e-9, at several offsets: its shadow on the light's plane is
+/// again a rectangle, so the closed forms give the answer. The sliver's own share of the
+/// light is about w relative; the answer must be right to 1e-12 of the light's, so the
+/// sliver is not lost (nor thickened) at any width.
+#[test]
+fn sliver_occluders_match_the_closed_form() {
+    let light = square(0.0, 0.0, H, A);
+    let s = H / HO;
+    for (k, w) in [1e-3, 1e-5, 1e-7, 1e-9].into_iter().enumerate() {
+        for (px, pz, cx) in [(0.0, 0.0, 0.0), (0.2, -0.1, 0.1), (-0.3, 0.25, -0.05)] {
+            let (bx, bz) = (0.5 * w, 0.75);
+            let occ = vec![
+                DVec3::new(cx - bx, HO, -bz),
+                DVec3::new(cx - bx, HO, bz),
+                DVec3::new(cx + bx, HO, bz),
+                DVec3::new(cx + bx, HO, -bz),
+            ];
+            let p = DVec3::new(px, 0.0, pz);
+            let v = visible_light(p, DVec3::Y, &light, [&occ]).unwrap();
+            // o -> p + (o - p) H / HO.
+            let shadow = Rect {
+                x0: px + (cx - bx - px) * s,
+                x1: px + (cx + bx - px) * s,
+                z0: pz + (-bz - pz) * s,
+                z1: pz + (bz - pz) * s,
+            };
+            let lit = light_rect();
+            let hidden = lit.intersect(&shadow);
+            let full = rect_integral(&lit, px, pz, 0.0, 1.0);
+            let want = full - rect_integral(&hidden, px, pz, 0.0, 1.0);
+            assert!(
+                full - want > 0.1 * w * full,
+                "width {w}: the sliver should hide about w of the light"
+            );
+            assert!(
+                (v.cos_integral - want).abs() <= 1e-12 * full,
+                "width {w} ({k}), p ({px}, {pz}): {} vs {want} (full {full})",
+                v.cos_integral
+            );
+        }
+    }
+}
