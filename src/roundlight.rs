@@ -275,13 +275,25 @@ pub fn shadow_cone_projected(
     scratch: &mut ShadowScratch,
 ) -> Option<f64> {
     let (e1, e2) = cap.axis.any_orthonormal_pair();
+    // The frame's plane at distance `d` (the scene's diagonal) along the axis, its unit
+    // steps `d` long: frame coordinates are the same directions (tangents of the angle from
+    // the axis) at any scale, and the cone's parameter (1 on the plane) stays of order 1. At
+    // distance 1, a scene of size 10^-15 lay below the clipping's smallest parameter (shadows
+    // lost) and one of 10^15 lost the unit step to rounding.
+    let d = ctx.scale;
     let frame = Frame {
-        origin: origin + cap.axis,
-        u: e1,
-        v: e2,
+        origin: origin + cap.axis * d,
+        u: e1 * d,
+        v: e2 * d,
     };
     let r = cap.tan_half;
-    let cone = Cone::new(origin, frame, Ellipse::circle(DVec2::ZERO, r), 0.0, cap.far)?;
+    let cone = Cone::new(
+        origin,
+        frame,
+        Ellipse::circle(DVec2::ZERO, r),
+        0.0,
+        cap.far / d,
+    )?;
     // Step 1: gather the occluders the cone may meet and project them (clipped to the 16-gon).
     let culler = ConeCuller::new(&cone);
     scratch.gather.collect(&ctx.kd, |b| culler.classify(b));

@@ -169,6 +169,9 @@ pub struct RenderContext<'a> {
     /// `RAY_OFFSET_REL` times the scene's bounding-box diagonal, or `RAY_OFFSET_COORD_REL`
     /// times its largest |coordinate| (and the eye's) when that is larger.
     pub offset: f64,
+    /// The scene's size: its bounding-box diagonal (`RAY_OFFSET_MIN_SCALE` when it has no
+    /// extent), for lengths that must follow the scene's scale.
+    pub scale: f64,
     /// Round lights (sphere, distant) by exact shadow cones instead of sampling; set for
     /// every method but `Ray` (which stays the Monte Carlo reference).
     pub round_shadows_exact: bool,
@@ -249,6 +252,7 @@ impl<'a> RenderContext<'a> {
             opts,
             lights,
             offset: ray_offset(scale, scene),
+            scale,
             round_shadows_exact: opts.method != crate::shading::Method::Ray,
         })
     }

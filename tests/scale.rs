@@ -12,8 +12,10 @@ use svazek::shading::{Method, RenderContext, RenderOptions, Shadows};
 
 fn no_progress(_: u64) {}
 
-/// The scene scaled by `s` about the origin, then moved by `t`.
-fn scene(t: DVec3, s: f64) -> Scene {
+/// The scene scaled by `s` about the origin, then moved by `t`; its light is a square area
+/// light, or with `sphere` a sphere light (round lights: exact shadow cones for beams and
+/// cones, sampled for point rays).
+fn scene_with(t: DVec3, s: f64, sphere: bool) -> Scene {
     let m = |x: f64, y: f64, z: f64| t + DVec3::new(x, y, z) * s;
     let cam = Camera {
         eye: m(0.0, 3.0, -4.0),
@@ -33,11 +35,13 @@ fn scene(t: DVec3, s: f64) -> Scene {
     let light = material(DVec3::ZERO, DVec3::splat(3.0));
     let square = |r: f64, y: f64| [m(-r, y, -r), m(-r, y, r), m(r, y, r), m(r, y, -r)];
     let [a, b, c, d] = square(0.5, 2.0);
-    for (verts, mat) in [
-        (square(2.0, 0.0), grey),
-        (square(0.3, 0.8), grey),
-        ([a, d, c, b], light),
-    ] {
+    let mut polys = vec![(square(2.0, 0.0), grey), (square(0.3, 0.8), grey)];
+    if sphere {
+        sc.add_sphere_light(m(0.2, 2.2, 0.1), 0.4 * s, DVec3::splat(8.0));
+    } else {
+        polys.push(([a, d, c, b], light));
+    }
+    for (verts, mat) in polys {
         assert!(
             sc.add_polygon(&verts, mat).is_some(),
             "scale {s:e}: a polygon was dropped"
@@ -47,6 +51,11 @@ fn scene(t: DVec3, s: f64) -> Scene {
 }
 
 /// Red channel and shadow layer of a render.
+/// The scene with the area light.
+fn scene(t: DVec3, s: f64) -> Scene {
+    scene_with(t, s, false)
+}
+
 fn render(sc: &Scene, method: Method, shadows: Shadows) -> (Vec<f32>, Vec<f32>) {
     let opts = RenderOptions {
         method,
@@ -81,10 +90,13 @@ fn scaled_and_moved_scenes_render_like_the_unit_scene() {
         (Method::Beam, Shadows::Exact),
         (Method::Cone, Shadows::Exact),
     ];
-    for (method, shadows) in methods {
-        let (rgb0, shadow0) = render(&scene(DVec3::ZERO, 1.0), method, shadows);
+    for ((method, shadows), sphere) in methods.into_iter().flat_map(|m| [(m, false), (m, true)]) {
+        let (rgb0, shadow0) = render(&scene_with(DVec3::ZERO, 1.0, sphere), method, shadows);
         let mean = rgb0.iter().sum::<f32>() / rgb0.len() as f32;
-        assert!(mean > 0.02, "{method:?}: the unit scene is dark ({mean})");
+        assert!(
+            mean > 0.02,
+            "{method:?}, sphere {sphere}: the unit scene is dark ({mean})"
+        );
         for (t, s) in [
             (0.0, 1e-60),
             (0.0, 1e-30),
@@ -97,18 +109,15 @@ fn scaled_and_moved_scenes_render_like_the_unit_scene() {
             (1e6, 1.0),
             (1e9, 1e3),
         ] {
-            let (rgb, shadow) = render(
-                &scene(DVec3::new(t, -0.5 * t, 0.25 * t), s),
-                method,
-                shadows,
-            );
+            let moved = scene_with(DVec3::new(t, -0.5 * t, 0.25 * t), s, sphere);
+            let (rgb, shadow) = render(&moved, method, shadows);
             // Same film samples and light samples; what differs is rounding, which can flip
             // a sample grazing the occluder's edge (1/16 of a pixel's shadow) and moves the
             // beams' and cones' quadrature by ulps.
             let (d_rgb, d_shadow) = (max_diff(&rgb, &rgb0), max_diff(&shadow, &shadow0));
             assert!(
                 d_rgb <= 5e-3 && d_shadow <= 0.07,
-                "{method:?}/{shadows:?}, scale {s:e}, moved {t:e}: max differences {d_rgb} \
+                "{method:?}/{shadows:?}, sphere {sphere}, scale {s:e}, moved {t:e}: max differences {d_rgb} \
                  (radiance), {d_shadow} (shadow)"
             );
         }
