@@ -36,7 +36,7 @@ use beams::beam::{Beam, Frame};
 use beams::clip::project_polygon;
 use beams::cull::BeamCuller;
 use beams::partition::Partitioner;
-use beams::{Facet, Partition, tol};
+use beams::{Facet, Partition, poly, tol};
 use glam::{DVec2, DVec3};
 
 /// Side of the square tile beams, in pixels (default of [`BeamParams::tile`]).
@@ -397,6 +397,20 @@ fn convex_contains(f: &Facet, p: DVec2) -> bool {
     !(pos && neg)
 }
 
+/// Whether the convex facet `f` contains `p` or comes within distance `e` of it (film
+/// pixels): every edge's signed distance, on the inside's sign, is at least `-e`.
+fn convex_contains_within(f: &Facet, p: DVec2, e: f64) -> bool {
+    let n = f.verts.len();
+    let side = poly::signed_area(&f.verts).signum();
+    if n < 3 || side == 0.0 || side.is_nan() {
+        return false;
+    }
+    (0..n).all(|k| {
+        let (a, b) = (f.verts[k], f.verts[(k + 1) % n]);
+        side * (b - a).perp_dot(p - a) >= -e * (b - a).length()
+    })
+}
+
 /// The facet that covers the whole rectangle in front of every other facet meeting it, if
 /// one does (decided conservatively at the rectangle's corners: inverse depth is affine, so
 /// a plane in front at the four corners is in front over the whole rectangle). The covering
@@ -406,8 +420,12 @@ fn covering_facet(facets: &[Facet], live: &[u32], corners: &[DVec2; 4]) -> Optio
     'cand: for &c in live {
         let f = &facets[c as usize];
         if !corners.iter().all(|&p| convex_contains(f, p)) {
-            // A group is tried once, by its members containing the first corner.
-            if !(convex_contains(f, corners[0]) && group_covers(facets, live, c, corners)) {
+            // A group is tried once, by its members containing the first corner (within the
+            // group's edge tolerance: the corner may lie on a shared edge, in the rounding
+            // gap between the two members' copies of it).
+            let e = tol::BEAM_GROUP_EDGE_PX;
+            if !(convex_contains_within(f, corners[0], e) && group_covers(facets, live, c, corners))
+            {
                 continue;
             }
         }
@@ -447,15 +465,17 @@ fn group_covers(facets: &[Facet], live: &[u32], c: u32, corners: &[DVec2; 4]) ->
         let g = &facets[*k as usize];
         g.id == f.id && g.inv_depth == f.inv_depth
     };
-    // Step 1: every corner inside some member.
+    // Step 1: every corner inside some member, or within `e` of one: then it is within `e` of
+    // a member's edge, which step 2 requires to be shared, so it lies in a gap no wider than
+    // the shared edges' rounding, which the group treats as closed.
+    let e = tol::BEAM_GROUP_EDGE_PX;
     if !corners.iter().all(|&p| {
         live.iter()
             .filter(|k| group(k))
-            .any(|&k| convex_contains(&facets[k as usize], p))
+            .any(|&k| convex_contains_within(&facets[k as usize], p, e))
     }) {
         return false;
     }
-    let e = tol::BEAM_GROUP_EDGE_PX;
     let near = |a: DVec2, b: DVec2| (a - b).abs().max_element() <= e;
     let (lo, hi) = (
         corners[0].min(corners[2]) - e,
@@ -1172,6 +1192,17 @@ mod tests {
             facet(3, &[[0.0, 0.0], [4.0, 4.0], [0.0, 4.0]], Q),
         ];
         assert!(covering_facet(&fs2, &[0, 1], &c).is_some());
+        // A square whose first corner lies on the diagonal, in the rounding gap between the
+        // two copies of it (each triangle's diagonal 1e-15 off the true one, on its own
+        // side): neither triangle contains that corner, yet the group covers the square (a
+        // full-view quad was partitioned for nothing at one tile corner).
+        let fs3 = vec![
+            facet(3, &[[4.0, 1e-15], [4.0, 4.0], [0.0, 4.0 + 1e-15]], Q),
+            facet(3, &[[0.0, 0.0], [4.0, -1e-15], [0.0, 4.0 - 1e-15]], Q),
+        ];
+        let c3 = rect(2.0, 2.0, 3.0, 3.0);
+        assert!(!fs3.iter().any(|f| convex_contains(f, c3[0])));
+        assert!(covering_facet(&fs3, &[0, 1], &c3).is_some());
     }
 
     #[test]

@@ -13,7 +13,7 @@
 //! 10^15 one unit is a few ulps of the coordinates).
 //!
 //! Beams and cones see the film through [`CameraFrame::beam_film`]: the same frame scaled
-//! to the plane at `film_distance` (the eye-to-target distance), so that their ray
+//! to the plane at `film_distance` (the scene's diagonal in a render), so that their ray
 //! parameter (1 on that plane) is of order 1 on the scene at any scale; at distance 1 a
 //! scene of size 10^-15 lay below the clipping's smallest parameter and rendered black.
 
@@ -42,7 +42,8 @@ pub struct CameraFrame {
     /// `origin`.
     pub film0: DVec3,
     /// Distance of the beams' film plane ([`CameraFrame::beam_film`]): |target - eye|, or
-    /// 1 when that is not a positive finite number.
+    /// 1 when that is not a positive finite number; a render sets it to the scene's size
+    /// (`RenderContext::new`), so that a far look-at point does not matter.
     pub film_distance: f64,
     pub width: u32,
     pub height: u32,
@@ -140,7 +141,7 @@ impl CameraFrame {
             return None;
         }
         // On the film plane: eye + d / depth = origin + x u + y v.
-        let q = d / depth + self.eye - self.origin;
+        let q = d / depth - self.film0;
         let s2 = self.u.length_squared();
         Some(DVec2::new(q.dot(self.u) / s2, q.dot(self.v) / s2))
     }
@@ -192,6 +193,19 @@ mod tests {
             assert!((p - DVec2::new(x, y)).length() < 1e-9, "{p:?}");
         }
         assert!(f.project(f.eye - f.forward).is_none());
+        // Far from the origin too: project inverts the primary rays, both relative to the
+        // eye (the absolute film point, 1 from an eye at 10^12, is off by 10^-4).
+        let far = Camera {
+            eye: DVec3::new(1e12, -2e12, 3e12),
+            target: DVec3::new(1e12 + 4.0, -2e12 + 1.0, 3e12 + 7.0),
+            ..cam()
+        };
+        let f = CameraFrame::new(&far, 40, 30).unwrap();
+        for &(x, y) in &[(0.0, 0.0), (3.25, 17.5), (40.0, 30.0)] {
+            let r = f.primary_ray(x, y);
+            let p = f.project(r.origin + 1e6 * r.dir).unwrap();
+            assert!((p - DVec2::new(x, y)).length() < 1e-6, "{p:?}");
+        }
     }
 
     #[test]

@@ -117,12 +117,12 @@ const _: () = assert!(KD_TRAVERSAL_COORD_PAD_REL >= KD_TRAVERSAL_PAD_REL);
 /// root `max_refs_per_tri` N, children in proportion to their triangle counts) and becomes
 /// a leaf when its best split would hold more references than its share, so the whole tree
 /// holds at most that many. 16 leaves every tree of the benches and shipped scenes as it
-/// was (1.4-2.5 references per triangle; a path's product of duplication factors stays far
+/// was (1.0-5.1 references per triangle; a path's product of duplication factors stays far
 /// below 16), checked node for node.
 pub const KD_MAX_REFS_PER_TRI: f64 = 16.0;
 /// References every tree may hold beyond [`KD_MAX_REFS_PER_TRI`] per triangle: small scenes
 /// of a few long triangles duplicate them heavily and harmlessly (the 5 concave polygons of
-/// `scenes/concave.toml`: 700 references, 17 per triangle), and 2^16 references are 5 MB.
+/// `scenes/concave.toml`: 700 references for 138 triangles), and 2^16 references are 5 MB.
 pub const KD_MIN_REF_BUDGET: u64 = 1 << 16;
 /// Hard depth cap: the traversal stack holds one entry per level.
 pub const MAX_DEPTH_CAP: usize = 60;
@@ -1354,7 +1354,7 @@ mod tests {
     /// around the hit, origins 1 to 10^-8 from a face (boxes up to 630 wide), half the rays
     /// grazing the face. The triangle's `t` is then off by far more than the traversal's
     /// relative pad (the triangle is far from the origin compared with t); before the walks'
-    /// segments reached `t_reach` beyond [t_min, t_max], 15 590 of 360 000 such queries
+    /// segments reached `t_reach` beyond [t_min, t_max], 17 499 answers of 108 000 such queries
     /// missed the hit (the cell holding it, padded, ended before t_min or began after t_max).
     #[test]
     fn walks_match_brute_force_at_ulps_from_the_segment_ends() {

@@ -48,12 +48,14 @@ pub fn check_writable(path: &Path) -> Result<()> {
         _ => Path::new("."),
     };
     if !dir.is_dir() {
+        let why = if dir.exists() {
+            "is not a folder"
+        } else {
+            "does not exist"
+        };
         return Err(img_err(
             path,
-            format!(
-                "cannot write here: the folder {} does not exist",
-                dir.display()
-            ),
+            format!("cannot write here: {} {why}", dir.display()),
         ));
     }
     if path.is_dir() {

@@ -191,7 +191,7 @@ impl<'a> RenderContext<'a> {
         opts: RenderOptions,
     ) -> Result<RenderContext<'a>> {
         debug_assert_eq!(kd.triangle_count(), scene.triangles.len());
-        let frame = CameraFrame::new(&scene.camera, scene.width, scene.height)?;
+        let mut frame = CameraFrame::new(&scene.camera, scene.width, scene.height)?;
         let b = kd.bounds();
         let diag = if b.is_empty() {
             0.0
@@ -203,6 +203,9 @@ impl<'a> RenderContext<'a> {
         } else {
             RAY_OFFSET_MIN_SCALE
         };
+        // The beams' film plane at the scene's size, not at the look-at point: a target far
+        // beyond the scene would put it below the clipping's smallest parameter.
+        frame.film_distance = scale;
         let mut lights = Vec::with_capacity(scene.lights.len());
         for l in &scene.lights {
             match *l {

@@ -249,8 +249,6 @@ fn write_outputs(
     Ok(())
 }
 
-/// Runs the sweep and writes its CSV and charts; returns the measured series (those of
-/// `sweep.*`, then those of `sweep-cones.*` when asked for).
 /// Whether [`run`] makes the soft-shadow comparison (and writes `sweep-shadows.*`): light
 /// samples asked for, an area light, full shading.
 pub fn compares_shadows(cfg: &SweepConfig, scene: &Scene) -> bool {
@@ -261,6 +259,8 @@ pub fn compares_shadows(cfg: &SweepConfig, scene: &Scene) -> bool {
     cfg.max_light_samples > 0 && has_area && cfg.base.shading == Shading::Full
 }
 
+/// Runs the sweep and writes its CSV and charts; returns the measured series (those of
+/// `sweep.*`, then those of `sweep-cones.*` when asked for).
 pub fn run(cfg: &SweepConfig, scene: &Scene, log: &mut dyn FnMut(&str)) -> Result<Vec<Series>> {
     std::fs::create_dir_all(&cfg.out_dir).map_err(|e| Error::Image {
         path: cfg.out_dir.clone(),

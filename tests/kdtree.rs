@@ -634,6 +634,73 @@ fn a_fan_of_slivers_builds_a_bounded_tree_that_matches_brute_force() {
     assert!(refs[0] < refs[1] && refs[1] < refs[2], "{refs:?}");
 }
 
+/// Whether the trees `a` and `b` have the same nodes: the same planes and the same leaves,
+/// node for node from the root.
+fn same_tree(a: &KdTree, b: &KdTree) -> bool {
+    fn walk(a: &KdTree, na: NodeId, b: &KdTree, nb: NodeId) -> bool {
+        match (a.node(na), b.node(nb)) {
+            (NodeRef::Leaf { prims: p }, NodeRef::Leaf { prims: q }) => p == q,
+            (
+                NodeRef::Inner {
+                    axis: ka,
+                    split: sa,
+                    below: ba,
+                    above: aa,
+                },
+                NodeRef::Inner {
+                    axis: kb,
+                    split: sb,
+                    below: bb,
+                    above: ab,
+                },
+            ) => {
+                ka == kb && sa.to_bits() == sb.to_bits() && walk(a, ba, b, bb) && walk(a, aa, b, ab)
+            }
+            _ => false,
+        }
+    }
+    a.stats() == b.stats() && walk(a, a.root(), b, b.root())
+}
+
+/// The budget only binds on pathological input: every shipped scene, a soup and a height
+/// field build the same tree with it as without it (an infinite budget).
+#[test]
+fn the_reference_budget_leaves_ordinary_trees_alone() {
+    let mut meshes = vec![soup(&mut Rng(17), 5000, 0.05), height_field(40)];
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    files.sort();
+    assert!(files.len() >= 8, "{files:?}");
+    for f in &files {
+        let s = svazek::load::load_scene(f).unwrap();
+        meshes.push((s.positions.clone(), s.triangles.clone()));
+    }
+    let unbounded = KdParams {
+        max_refs_per_tri: f64::INFINITY,
+        ..KdParams::default()
+    };
+    for (k, (p, t)) in meshes.iter().enumerate() {
+        let a = KdTree::build(p, t);
+        let b = KdTree::build_with(p, t, &unbounded);
+        assert!(
+            same_tree(&a, &b),
+            "mesh {k}: {:?} vs {:?}",
+            a.stats(),
+            b.stats()
+        );
+    }
+    // And the comparison can tell trees apart: the fan's differ.
+    let (p, t) = fan(2000);
+    assert!(!same_tree(
+        &KdTree::build(&p, &t),
+        &KdTree::build_with(&p, &t, &unbounded)
+    ));
+}
+
 #[test]
 fn slivers_match_brute_force() {
     for s in 0..2 {

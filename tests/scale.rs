@@ -16,10 +16,16 @@ fn no_progress(_: u64) {}
 /// light, or with `sphere` a sphere light (round lights: exact shadow cones for beams and
 /// cones, sampled for point rays).
 fn scene_with(t: DVec3, s: f64, sphere: bool) -> Scene {
+    scene_looking(t, s, sphere, 1.0)
+}
+
+/// [`scene_with`] with the camera's look-at point `far` times as far from the eye (the same
+/// view direction).
+fn scene_looking(t: DVec3, s: f64, sphere: bool, far: f64) -> Scene {
     let m = |x: f64, y: f64, z: f64| t + DVec3::new(x, y, z) * s;
     let cam = Camera {
         eye: m(0.0, 3.0, -4.0),
-        target: m(0.0, 0.0, 0.0),
+        target: m(0.0, 3.0 - 3.0 * far, -4.0 + 4.0 * far),
         up: DVec3::Y,
         fov_y_deg: 45.0,
     };
@@ -113,12 +119,45 @@ fn scaled_and_moved_scenes_render_like_the_unit_scene() {
             let (rgb, shadow) = render(&moved, method, shadows);
             // Same film samples and light samples; what differs is rounding, which can flip
             // a sample grazing the occluder's edge (1/16 of a pixel's shadow) and moves the
-            // beams' and cones' quadrature by ulps.
+            // beams' and cones' quadrature by ulps: a few pixels up to 1e-2, 1e-5 on average
+            // (a lost shadow or a black image is 0.03 on average).
             let (d_rgb, d_shadow) = (max_diff(&rgb, &rgb0), max_diff(&shadow, &shadow0));
+            let mean = rgb
+                .iter()
+                .zip(&rgb0)
+                .map(|(a, b)| (a - b).abs())
+                .sum::<f32>()
+                / rgb.len() as f32;
             assert!(
-                d_rgb <= 5e-3 && d_shadow <= 0.07,
-                "{method:?}/{shadows:?}, sphere {sphere}, scale {s:e}, moved {t:e}: max differences {d_rgb} \
-                 (radiance), {d_shadow} (shadow)"
+                d_rgb <= 1e-2 && mean <= 5e-5 && d_shadow <= 0.07,
+                "{method:?}/{shadows:?}, sphere {sphere}, scale {s:e}, moved {t:e}: radiance \
+                 {d_rgb} max, {mean} mean; shadow {d_shadow} max"
+            );
+        }
+    }
+}
+
+/// The look-at point only gives the view direction: 10^6 .. 10^20 times farther than the
+/// scene, the same image (beams once put their film plane there, and a target 10^12 times
+/// beyond the scene blacked their image out).
+#[test]
+fn a_far_look_at_point_does_not_change_the_image() {
+    for (method, shadows) in [
+        (Method::Ray, Shadows::Sampled),
+        (Method::Beam, Shadows::Exact),
+        (Method::Cone, Shadows::Exact),
+    ] {
+        let (rgb0, _) = render(&scene(DVec3::ZERO, 1.0), method, shadows);
+        for far in [1e-3, 1e6, 1e12, 1e20] {
+            let (rgb, _) = render(
+                &scene_looking(DVec3::ZERO, 1.0, false, far),
+                method,
+                shadows,
+            );
+            let d = max_diff(&rgb, &rgb0);
+            assert!(
+                d <= 5e-3,
+                "{method:?}, target {far:e} x farther: max difference {d}"
             );
         }
     }

@@ -427,30 +427,50 @@ fn a_surface_in_the_lights_plane_does_not_shadow_it() {
     let open = light_in_ceiling(None);
     let (flush, below) = (light_in_ceiling(Some(2.0)), light_in_ceiling(Some(1.999)));
     let mut c = RayCounts::default();
-    for k in 0..20 {
-        let q = DVec3::new(-2.0 + 0.2 * k as f64, 0.0, 0.3 - 0.05 * k as f64);
-        // Irradiance and lit fraction at q on the floor (polygon 0), a fresh scratch each
-        // time (its caches hold one scene's occluder lists).
+    for k in 0..30 {
+        // Points on the floor facing up, and (k >= 20) points above it whose tilted normal
+        // puts part of the light below their horizon (the light clipped by it: a second
+        // code path, which once dropped the beam's far plane).
+        let (q, n) = if k < 20 {
+            (
+                DVec3::new(-2.0 + 0.2 * k as f64, 0.0, 0.3 - 0.05 * k as f64),
+                DVec3::Y,
+            )
+        } else {
+            let a = 0.15 * (k - 20) as f64;
+            let n = DVec3::new(a.cos(), 0.3, a.sin() - 0.5).normalize();
+            (
+                DVec3::new(
+                    0.3 - 0.05 * (k - 20) as f64,
+                    0.5 + 0.05 * (k - 20) as f64,
+                    0.2,
+                ),
+                n,
+            )
+        };
+        // Irradiance and lit fraction at q (receiver polygon 0, the floor), a fresh scratch
+        // each time (its caches hold one scene's occluder lists).
         let mut at = |scene: &Scene, shadows| {
             let ctx = ctx_for(scene, shadows, 16);
             let mut s = Scratch::default();
-            eval(&ctx, (q, DVec3::Y, 0), &mut Rng::new(k, 7), &mut s, &mut c)
+            eval(&ctx, (q, n, 0), &mut Rng::new(k, 7), &mut s, &mut c)
         };
-        let (e_open, f_open) = at(&open, Shadows::Exact);
-        assert!(
-            e_open.x > 0.0 && (f_open - 1.0).abs() <= 1e-12,
-            "point {k}: {f_open}"
-        );
         for shadows in [Shadows::Exact, Shadows::Sampled] {
-            let (e, f) = at(&flush, shadows);
+            let (e_open, f_open) = at(&open, shadows);
             assert!(
-                (f - 1.0).abs() <= 1e-12,
-                "point {k}, {shadows:?}: lit {f} (flush)"
+                e_open.x > 0.0 && f_open > 0.05,
+                "point {k}, {shadows:?}: {f_open}"
             );
-            if shadows == Shadows::Exact {
-                let d = (e - e_open).abs().max_element();
-                assert!(d <= 1e-12 * e_open.x, "point {k}: {e} vs {e_open}");
+            if k < 20 {
+                assert!((f_open - 1.0).abs() <= 1e-12, "point {k}: {f_open}");
             }
+            // Under the flush ceiling: the same as without it (sampled: the same samples).
+            let (e, f) = at(&flush, shadows);
+            let d = (e - e_open).abs().max_element();
+            assert!(
+                d <= 1e-12 * e_open.x && (f - f_open).abs() <= 1e-12,
+                "point {k}, {shadows:?}: {e} {f} vs {e_open} {f_open} (flush)"
+            );
             let (e, f) = at(&below, shadows);
             assert!(
                 f == 0.0 && e == DVec3::ZERO,

@@ -212,13 +212,22 @@ impl Occlusion {
             return Ok(&self.out);
         }
         let whole = clipped_area >= light_area;
+        // Only what lies between the beam's near and far planes occludes (a caller may end
+        // the beam short of the light); an empty slab lets nothing occlude.
+        let slab = beam.far > beam.near;
+        let (near, far) = if slab {
+            (beam.near, beam.far)
+        } else {
+            (0.0, 1.0)
+        };
         let clipped;
         let beam = if whole {
             beam
         } else {
             // The clipped light is convex (a convex polygon cut by a line); rounding that
-            // Beam::new's convexity test refuses is a failure the caller falls back on.
-            clipped = Beam::new(p, beam.frame, self.section.clone(), 0.0, 1.0)
+            // Beam::new's convexity test refuses is a failure the caller falls back on. It
+            // keeps the beam's near and far planes.
+            clipped = Beam::new(p, beam.frame, self.section.clone(), near, far)
                 .ok_or_else(|| PartitionError::Failed("light clipped by the horizon".into()))?;
             &clipped
         };
@@ -228,7 +237,7 @@ impl Occlusion {
         self.fverts.clear();
         self.franges.clear();
         self.finv.clear();
-        for poly3 in occluders {
+        for poly3 in occluders.into_iter().filter(|_| slab) {
             let start = self.fverts.len() as u32;
             if let Some(q) = project_polygon_into(
                 &mut self.clip,

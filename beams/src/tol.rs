@@ -122,9 +122,11 @@ pub const KD_TRAVERSAL_PAD_REL: f64 = 4.0 * f64::EPSILON;
 /// far the triangle is from the origin, not with t; near a large face (t small, corners far)
 /// it exceeds the relative pad `KD_TRAVERSAL_PAD_REL |t|`, and a cell holding a hit just past
 /// t_min (or just before t_max) could be dropped. The leaf tests keep the exact bounds, so the
-/// reach only adds cells, never hits. In the unit test that checks it (360 000 queries at
-/// ulps from hits, origins 1e-8..1 from faces up to 630 wide, half of them grazing), u
-/// (= f64::EPSILON / 2) already removes every miss; 8 * f64::EPSILON leaves a factor 16.
+/// reach only adds cells, never hits. In a probe of 360 000 queries at ulps from hits
+/// (origins 1e-8..1 from faces up to 630 wide, half of them grazing), u (= f64::EPSILON / 2)
+/// already removed every miss; 8 * f64::EPSILON leaves a factor 16. The unit test
+/// `walks_match_brute_force_at_ulps_from_the_segment_ends` runs 108 000 of them (17 499
+/// answers differ without the reach).
 pub const KD_TRAVERSAL_REACH_REL: f64 = 8.0 * f64::EPSILON;
 
 /// Relative slack of the KD-tree traversal's test in space: the ray's segment [tn, tf] in a
