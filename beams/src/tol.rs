@@ -230,8 +230,10 @@ pub const BEAM_TILE_MARGIN_PX: f64 = 0.5;
 // ---- beam renderer: coplanar facet groups (src/beamtrace.rs) ----
 
 /// Two facet edges of one polygon's triangles count as the same (shared, internal) edge when
-/// their endpoints agree to this many pixels, and an outline edge counts as crossing a square
-/// when it comes this close to it. Shared diagonals are projected from the same 3D vertices,
+/// their endpoints agree to this many pixels, an outline edge counts as crossing a square
+/// when it comes this close to it, and a square's corner this close to a member counts as
+/// inside the group (it may lie in the gap between two copies of a shared edge). Shared
+/// diagonals are projected from the same 3D vertices,
 /// but where the tile clip cuts them each triangle computes the cut point itself, so they can
 /// differ by rounding (~1e-12 px at film coordinates of 1e4 px). 1e-9 px is far above that;
 /// treating a gap that thin as closed changes a pixel's coverage by under 1e-9 of its area.
