@@ -254,7 +254,7 @@ impl<'a> RenderContext<'a> {
             frame,
             opts,
             lights,
-            offset: ray_offset(scale, scene),
+            offset: ray_offset(scale, &b, scene.camera.eye),
             scale,
             round_shadows_exact: opts.method != crate::shading::Method::Ray,
         })
@@ -262,10 +262,10 @@ impl<'a> RenderContext<'a> {
 }
 
 /// The ray offset: `RAY_OFFSET_REL` of the scene's diagonal `scale`, or more far from the
-/// origin, where rounding of the coordinates outgrows it (`RAY_OFFSET_COORD_REL`).
-fn ray_offset(scale: f64, scene: &Scene) -> f64 {
-    let b = scene.bounds();
-    let mut m = scene.camera.eye.abs().max_element();
+/// origin, where rounding of the coordinates outgrows it (`RAY_OFFSET_COORD_REL` of the
+/// largest coordinate of the triangles' box `b` and the eye).
+fn ray_offset(scale: f64, b: &beams::Aabb, eye: DVec3) -> f64 {
+    let mut m = eye.abs().max_element();
     if !b.is_empty() {
         m = m.max(b.min.abs().max(b.max.abs()).max_element());
     }
