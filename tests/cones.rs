@@ -1131,3 +1131,318 @@ fn cone_shadow_layer_does_not_depend_on_the_thread_count() {
         assert_eq!(one.stats, two.stats, "{shadows:?}");
     }
 }
+
+// ---- slivers under the disk filter ------------------------------------------------------
+
+/// Area of `poly ∩ disk(c, r)` for a simple polygon of either orientation (absolute value),
+/// written independently of `beams::area`: per edge, the signed piece (triangle centre-p-q) ∩
+/// disk, the edge cut at its crossings with the circle; a sub-edge inside the circle adds its
+/// triangle `cross / 2`, one outside its circular sector `r^2 angle / 2`.
+fn polygon_disk_area(poly: &[DVec2], c: DVec2, r: f64) -> f64 {
+    let mut sum = 0.0;
+    for k in 0..poly.len() {
+        let (a, b) = (poly[k] - c, poly[(k + 1) % poly.len()] - c);
+        // |a + t (b - a)|^2 = r^2: t^2 dd + 2 t ad + aa - r^2 = 0.
+        let d = b - a;
+        let (dd, ad, aa) = (d.dot(d), a.dot(d), a.dot(a) - r * r);
+        let mut ts = vec![0.0];
+        let disc = ad * ad - dd * aa;
+        if dd > 0.0 && disc > 0.0 {
+            let s = disc.sqrt();
+            for t in [(-ad - s) / dd, (-ad + s) / dd] {
+                if t > 0.0 && t < 1.0 {
+                    ts.push(t);
+                }
+            }
+        }
+        ts.push(1.0);
+        for w in ts.windows(2) {
+            let (p, q) = (a + d * w[0], a + d * w[1]);
+            let m = a + d * (0.5 * (w[0] + w[1]));
+            if m.length_squared() <= r * r {
+                sum += 0.5 * p.perp_dot(q);
+            } else {
+                sum += 0.5 * r * r * p.perp_dot(q).atan2(p.dot(q));
+            }
+        }
+    }
+    sum.abs()
+}
+
+/// Below this, a `polygon_disk_area` is rounding noise of a polygon that misses the disk
+/// (sector terms of order r^2 that cancel): an ulp of r^2 for r <= 1 is 2e-16.
+const DISK_AREA_NOISE: f64 = 1e-15;
+
+/// The camera of the sliver scenes (as `parallel_scene`'s) and the world point at `depth`
+/// seen through film point `f`.
+fn sliver_camera() -> Camera {
+    Camera {
+        eye: DVec3::ZERO,
+        target: DVec3::Z,
+        up: DVec3::Y,
+        fov_y_deg: 40.0,
+    }
+}
+
+fn at_depth(frame: &svazek::camera::CameraFrame, f: DVec2, depth: f64) -> DVec3 {
+    frame.eye + (frame.film_point(f.x, f.y) - frame.eye) * depth
+}
+
+/// Widths of the slivers in pixels, cycled.
+const SLIVER_WIDTHS: [f64; 5] = [1e-3, 1e-5, 1e-7, 1e-9, 1e-12];
+
+/// Slivers that tile a quadrilateral exactly: starting from its two triangles, the largest
+/// triangle (P, Q, R) is split `splits` times at its longest edge P-Q by a point M at distance
+/// `w` (cycling through [`SLIVER_WIDTHS`]) from P-Q inside it, into the sliver (P, Q, M) and
+/// (Q, R, M), (R, P, M). Every new edge is shared by two of the new triangles and P-Q by the
+/// sliver and the old neighbour, so the triangles still cover the quad exactly once with
+/// shared vertices (the same film points, hence the same world points). Returns the film
+/// triangles, their sliver widths (0: not a sliver) and the quad.
+fn sliver_tiling(splits: usize) -> (Vec<[DVec2; 3]>, Vec<f64>, [DVec2; 4]) {
+    let v = DVec2::new;
+    let quad = [v(2.3, 1.7), v(13.6, 3.1), v(14.2, 12.8), v(1.6, 14.4)];
+    let mut tris = vec![[quad[0], quad[1], quad[2]], [quad[0], quad[2], quad[3]]];
+    let mut sliver = vec![0.0, 0.0];
+    let area = |t: &[DVec2; 3]| 0.5 * (t[1] - t[0]).perp_dot(t[2] - t[0]).abs();
+    for k in 0..splits {
+        let (big, _) = tris
+            .iter()
+            .enumerate()
+            .map(|(i, t)| (i, area(t)))
+            .fold((0, 0.0), |b, x| if x.1 > b.1 { x } else { b });
+        let t = tris[big];
+        // Longest edge P-Q, R opposite.
+        let e = (0..3)
+            .max_by(|&a, &b| {
+                let l = |i: usize| (t[(i + 1) % 3] - t[i]).length();
+                l(a).total_cmp(&l(b))
+            })
+            .unwrap();
+        let (p, q, r) = (t[e], t[(e + 1) % 3], t[(e + 2) % 3]);
+        let w = SLIVER_WIDTHS[k % SLIVER_WIDTHS.len()];
+        let along = [0.5, 0.31, 0.77][k % 3];
+        let mut nrm = (q - p).perp().normalize();
+        if nrm.dot(r - p) < 0.0 {
+            nrm = -nrm;
+        }
+        let m = p + (q - p) * along + nrm * w;
+        tris[big] = [p, q, m];
+        sliver[big] = w;
+        tris.push([q, r, m]);
+        tris.push([r, p, m]);
+        sliver.push(0.0);
+        sliver.push(0.0);
+    }
+    (tris, sliver, quad)
+}
+
+/// Cones over slivers 1e-3 .. 1e-12 pixels wide, at the orientations of a quad's edges and
+/// diagonals: (1) a tiling of a quad by slivers and their neighbours in front of a wall: all
+/// of one albedo, every pixel must be the quad's disk-filtered value (closed form of the quad
+/// ∩ disk area), and with an albedo per triangle each triangle's own disk area; (2) isolated
+/// slivers, alone in their disks (background 0): the value is the sliver's area in the disk,
+/// O(w), never NaN. Flat shading (exact); no pixel may fall back.
+#[test]
+fn disk_filter_slivers_tile_exactly_and_isolated_ones_count_their_area() {
+    let (w, h) = (16, 16);
+    let frame = svazek::camera::CameraFrame::new(&sliver_camera(), w, h).unwrap();
+    let (tris, sliver, quad) = sliver_tiling(12);
+    let nsliver = sliver.iter().filter(|&&s| s > 0.0).count();
+    assert!(nsliver >= 10, "{nsliver} slivers");
+    let wall_albedo = 0.25;
+    let mut rng = Rng::new(17, 5);
+    let albedos: Vec<f64> = tris.iter().map(|_| 0.2 + 0.7 * rng.next_f64()).collect();
+    for (what, uniform) in [("one albedo", true), ("albedo per triangle", false)] {
+        let mut s = Scene::new(sliver_camera(), w, h);
+        let mut film = Vec::new(); // projected outlines and albedos, as the reference sees them
+        for (k, t) in tris.iter().enumerate() {
+            let a = if uniform { 0.6 } else { albedos[k] };
+            let m = mat(&mut s, a);
+            let world: Vec<DVec3> = t.iter().map(|&f| at_depth(&frame, f, 4.0)).collect();
+            s.add_polygon(&world, m)
+                .unwrap_or_else(|| panic!("triangle {k} {t:?} dropped"));
+            film.push((world, a));
+        }
+        let wall = mat(&mut s, wall_albedo);
+        let c = |x: f64, y: f64| at_depth(&frame, DVec2::new(x, y), 8.0);
+        for t in [
+            [c(-1.0, -1.0), c(17.0, -1.0), c(17.0, 17.0)],
+            [c(-1.0, -1.0), c(17.0, 17.0), c(-1.0, 17.0)],
+        ] {
+            s.add_polygon(&t, wall).unwrap();
+        }
+        let ctx = RenderContext::new(&s, flat_opts()).unwrap();
+        let proj: Vec<(Vec<DVec2>, f64)> = film
+            .iter()
+            .map(|(world, a)| {
+                let f = world
+                    .iter()
+                    .map(|&x| ctx.frame.project(x).unwrap())
+                    .collect();
+                (f, *a)
+            })
+            .collect();
+        let quad_world: Vec<DVec2> = quad
+            .iter()
+            .map(|&f| ctx.frame.project(at_depth(&frame, f, 4.0)).unwrap())
+            .collect();
+        for radius in [0.5, 0.9] {
+            let params = ConeParams {
+                radius,
+                ..ConeParams::default()
+            };
+            let out = render_with(&ctx, &params, &no_progress);
+            assert_eq!(
+                out.stats.fallbacks, 0,
+                "{what}, r {radius}: {:?}",
+                out.stats
+            );
+            let disk = PI_ * radius * radius;
+            let (mut worst, mut crossed, mut stake) = ((0.0f64, 0, 0), 0, 0.0f64);
+            for j in 0..h {
+                for i in 0..w {
+                    let centre = DVec2::new(f64::from(i) + 0.5, f64::from(j) + 0.5);
+                    let fq = polygon_disk_area(&quad_world, centre, radius) / disk;
+                    let shares: Vec<f64> = proj
+                        .iter()
+                        .map(|(f, _)| polygon_disk_area(f, centre, radius) / disk)
+                        .collect();
+                    // The reference's own check of the tiling: the triangles' shares add up
+                    // to the quad's.
+                    let sum: f64 = shares.iter().sum();
+                    assert!((sum - fq).abs() < 1e-12, "tiling: {sum} vs {fq}");
+                    let want = if uniform {
+                        0.6 * fq + wall_albedo * (1.0 - fq)
+                    } else {
+                        shares.iter().zip(&proj).map(|(s, p)| s * p.1).sum::<f64>()
+                            + wall_albedo * (1.0 - fq)
+                    };
+                    let got = f64::from(out.image.rgb[(j * w + i) as usize][0]);
+                    assert!(got.is_finite());
+                    crossed += usize::from(
+                        shares
+                            .iter()
+                            .zip(&sliver)
+                            .any(|(&s, &wd)| wd > 0.0 && s * disk > DISK_AREA_NOISE),
+                    );
+                    if (got - want).abs() > worst.0 {
+                        worst = ((got - want).abs(), i, j);
+                    }
+                    // What losing one 1e-3 sliver (the wall seen through) would change.
+                    for ((&s, &wd), p) in shares.iter().zip(&sliver).zip(&proj) {
+                        if wd == 1e-3 {
+                            stake = stake.max(s * (p.1 - wall_albedo).abs());
+                        }
+                    }
+                }
+            }
+            eprintln!(
+                "sliver tiling, {what}, r {radius}: worst {:e} at {:?}, {crossed} pixels crossed by slivers",
+                worst.0,
+                (worst.1, worst.2)
+            );
+            assert!(crossed > 20, "{crossed} pixels crossed by slivers");
+            // f32 output (values ~0.5: ulp 6e-8); 1e-6 is the beams' figure. Losing a 1e-3 px
+            // sliver would move some pixel by `stake`, far more.
+            eprintln!("  a lost 1e-3 sliver would cost up to {stake:e}");
+            assert!(stake > 1e-4, "{stake}");
+            assert!(
+                worst.0 <= 1e-6,
+                "{what}, r {radius}: worst {} at ({}, {})",
+                worst.0,
+                worst.1,
+                worst.2
+            );
+        }
+    }
+
+    // (2) Isolated slivers: one per 4 x 4 cell, 2.2 px long, at 16 orientations (0 and 90
+    // degrees among them), through a pixel centre (even cells) or not (odd), width cycling
+    // through SLIVER_WIDTHS; nothing behind. Each lies within its cell's disks only.
+    let mut s = Scene::new(sliver_camera(), w, h);
+    let mut isolated = Vec::new();
+    for k in 0..16u32 {
+        let (cx, cy) = (f64::from(4 * (k % 4)), f64::from(4 * (k / 4)));
+        let off = if k % 2 == 0 {
+            DVec2::new(2.5, 2.5)
+        } else {
+            DVec2::new(2.17, 2.31)
+        };
+        let centre = DVec2::new(cx, cy) + off;
+        let ang = PI_ * f64::from(k) / 16.0 + if k % 8 == 0 { 0.0 } else { 0.013 };
+        let dir = DVec2::new(ang.cos(), ang.sin());
+        let (p, q) = (centre - dir * 1.1, centre + dir * 1.1);
+        let width = SLIVER_WIDTHS[k as usize % SLIVER_WIDTHS.len()];
+        let m = p + (q - p) * [0.5, 0.3, 0.8][k as usize % 3] + dir.perp() * width;
+        let albedo = 0.8;
+        let mt = mat(&mut s, albedo);
+        let world: Vec<DVec3> = [p, q, m]
+            .iter()
+            .map(|&f| at_depth(&frame, f, 3.0))
+            .collect();
+        s.add_polygon(&world, mt)
+            .unwrap_or_else(|| panic!("sliver {k} dropped"));
+        isolated.push((world, albedo, width));
+    }
+    let ctx = RenderContext::new(&s, flat_opts()).unwrap();
+    let out = render_with(&ctx, &ConeParams::default(), &no_progress);
+    assert_eq!(out.stats.fallbacks, 0, "isolated: {:?}", out.stats);
+    let disk = PI_ * 0.25;
+    // The absolute floor of the documented tolerances: the partition merges points closer
+    // than PARTITION_MERGE_REL of the section's radius (the 16-gon's circumradius, 0.51 px),
+    // which can move a sliver's apex by that much over a chord of at most its diameter, and
+    // the projection drops facets of area under DEGENERATE_AREA_REL times the square of the
+    // tile section's extent (a 16-pixel tile plus the disks' reach: under 18 px).
+    let r_sec = 0.5 / (PI_ / 16.0).cos();
+    let floor = 0.8 / disk
+        * (2.0 * r_sec * r_sec * beams::tol::PARTITION_MERGE_REL
+            + beams::tol::DEGENERATE_AREA_REL * 18.0 * 18.0);
+    let mut worst_rel = [0.0f64; 5];
+    let mut lost = 0;
+    for j in 0..h {
+        for i in 0..w {
+            let centre = DVec2::new(f64::from(i) + 0.5, f64::from(j) + 0.5);
+            let (mut want, mut width) = (0.0, 0.0);
+            for (world, a, wd) in &isolated {
+                let f: Vec<DVec2> = world
+                    .iter()
+                    .map(|&x| ctx.frame.project(x).unwrap())
+                    .collect();
+                let ar = polygon_disk_area(&f, centre, 0.5);
+                if ar > DISK_AREA_NOISE {
+                    assert_eq!(width, 0.0, "two slivers in the disk of ({i}, {j})");
+                    want = a * ar / disk;
+                    width = *wd;
+                }
+            }
+            let got = f64::from(out.image.rgb[(j * w + i) as usize][0]);
+            assert!(got.is_finite() && got >= 0.0, "pixel ({i}, {j}): {got}");
+            if want == 0.0 {
+                assert_eq!(got, 0.0, "pixel ({i}, {j}) is empty");
+                continue;
+            }
+            lost += usize::from(got == 0.0);
+            let k = SLIVER_WIDTHS.iter().position(|&x| x == width).unwrap();
+            let rel = (got - want).abs() / want;
+            worst_rel[k] = worst_rel[k].max(rel);
+            assert!(
+                (got - want).abs() <= 1e-6 * want + floor,
+                "isolated sliver {width:e} px, pixel ({i}, {j}): {got:e} vs {want:e}"
+            );
+            // Wide enough that no merge can reach beyond its tips: relative 1e-6.
+            if width >= 1e-7 {
+                assert!(
+                    rel <= 1e-6,
+                    "sliver {width:e}, pixel ({i}, {j}): {got:e} vs {want:e}"
+                );
+            }
+        }
+    }
+    eprintln!(
+        "isolated slivers: worst relative error per width {SLIVER_WIDTHS:?}: {worst_rel:?}; {lost} pixels lost their sliver (absolute floor {floor:e})"
+    );
+    // What happens at 1e-12 px: the facets' area is under DEGENERATE_AREA_REL of the tile
+    // section's, so the projection drops them (no fallback, the pixel is empty): all of
+    // their pixels read 0, within the floor.
+    assert!(worst_rel[4] == 1.0 && lost > 0, "{worst_rel:?}, {lost}");
+}
