@@ -405,6 +405,20 @@ fn segment(r: f64, c: f64) -> (f64, f64) {
     (area, moment)
 }
 
+/// The shadow cones' value `cos^2(alpha) (n_w A + n_xy . M)` over the part of the cap on the
+/// side `m . d >= 0` of a plane through the receiver point (unit normal `m`), in closed form:
+/// in the cap's gnomonic frame the plane is the chord `m_w + m_xy . x = 0`, at signed distance
+/// `c = -m_w / |m_xy|` from the centre along `m_xy / |m_xy|`: a circle segment (`segment`).
+fn cap_beyond_plane(cap: &svazek::roundlight::Cap, n: DVec3, m: DVec3) -> f64 {
+    let (e1, e2) = cap.axis.any_orthonormal_pair();
+    let mxy = DVec2::new(m.dot(e1), m.dot(e2));
+    let c = -m.dot(cap.axis) / mxy.length();
+    let (a, mom) = segment(cap.tan_half, c);
+    let dir = mxy / mxy.length();
+    let nxy = DVec2::new(n.dot(e1), n.dot(e2));
+    cap.cos_half * cap.cos_half * (n.dot(cap.axis) * a + nxy.dot(dir) * mom)
+}
+
 #[test]
 fn sphere_light_behind_half_plane_closed_form_and_monte_carlo() {
     let h = 1.0;
@@ -439,14 +453,7 @@ fn sphere_light_behind_half_plane_closed_form_and_monte_carlo() {
         // cap's gnomonic frame it is the chord at distance tan(delta) from the centre.
         let m = (DVec3::new(0.0, h, 0.0) - p).cross(DVec3::Z).normalize(); // toward +x side
         let m = if m.x < 0.0 { -m } else { m };
-        let (e1, e2) = cap.axis.any_orthonormal_pair();
-        let mxy = DVec2::new(m.dot(e1), m.dot(e2));
-        // Visible: m . d >= 0 (toward the lit side); the chord is m_w + m_xy . x = 0.
-        let c = -m.dot(cap.axis) / mxy.length();
-        let (a, mom) = segment(cap.tan_half, c);
-        let dir = mxy / mxy.length();
-        let nxy = DVec2::new(n.dot(e1), n.dot(e2));
-        let closed = cap.cos_half * cap.cos_half * (n.dot(cap.axis) * a + nxy.dot(dir) * mom);
+        let closed = cap_beyond_plane(&cap, n, m);
         assert!(
             (exact - closed).abs() < 1e-9 * cap.solid_angle(),
             "x {x}: {exact} vs {closed}"
@@ -1445,4 +1452,212 @@ fn disk_filter_slivers_tile_exactly_and_isolated_ones_count_their_area() {
     // section's, so the projection drops them (no fallback, the pixel is empty): all of
     // their pixels read 0, within the floor.
     assert!(worst_rel[4] == 1.0 && lost > 0, "{worst_rel:?}, {lost}");
+}
+
+// ---- round lights: coplanar and sliver occluders ----------------------------------------
+
+/// The sphere light (centre (0, 6, 0), radius 0.6) over the floor (polygon 0, y = 0) of
+/// `shadow_camera`, with extra quads (albedo 0.5).
+fn sphere_over_floor(quads: &[[DVec3; 4]]) -> Scene {
+    let mut s = Scene::new(shadow_camera(), 8, 8);
+    let m = mat(&mut s, 0.5);
+    let p = DVec3::new;
+    let l = 50.0;
+    s.add_polygon(
+        &[p(-l, 0.0, -l), p(-l, 0.0, l), p(l, 0.0, l), p(l, 0.0, -l)],
+        m,
+    )
+    .unwrap();
+    for q in quads {
+        s.add_polygon(q, m).unwrap();
+    }
+    s.add_sphere_light(p(0.0, 6.0, 0.0), 0.6, DVec3::ONE);
+    s
+}
+
+/// A quad in the plane y = `y` over [x0, x1] x [z0, z1].
+fn flat_quad(x0: f64, x1: f64, z0: f64, z1: f64, y: f64) -> [DVec3; 4] {
+    let p = DVec3::new;
+    [p(x0, y, z0), p(x0, y, z1), p(x1, y, z1), p(x1, y, z0)]
+}
+
+/// Round lights with coplanar occluders: (1) three coplanar occluders at height 1, two
+/// overlapping ([-50, 0] and [-0.3, 0.2] in x) and one sharing the second's edge x = 0.2
+/// exactly ([0.2, 0.35]): the shadow is their union's, the half-plane x < 0.35 (closed form of
+/// a circle segment, 1e-9 of the cap's solid angle, and 65 536 Monte Carlo samples), not a sum;
+/// (2) occluders whose plane contains the shading point (a quad in the receiver's plane, not
+/// skipped, under and around the point; vertical quads through the point, touching it or
+/// above it: seen edge-on) hide nothing: exactly the unoccluded value.
+#[test]
+fn sphere_light_coplanar_occluders_union_and_edge_on_planes() {
+    let s = sphere_over_floor(&[
+        flat_quad(-50.0, 0.0, -50.0, 50.0, 1.0),
+        flat_quad(-0.3, 0.2, -50.0, 50.0, 1.0),
+        flat_quad(0.2, 0.35, -50.0, 50.0, 1.0),
+    ]);
+    let opts = RenderOptions {
+        light_samples: 1 << 16,
+        ..RenderOptions::default()
+    };
+    let ctx = RenderContext::new(&s, opts).unwrap();
+    let light = RoundLight::sphere(DVec3::new(0.0, 6.0, 0.0), 0.6, DVec3::ONE).unwrap();
+    let mut scratch = ShadowScratch::default();
+    let n = DVec3::Y;
+    let (mut partial, mut dark, mut worst, mut worst_mc) = (0, 0, 0.0f64, 0.0f64);
+    for k in 0..=30 {
+        let x = -0.6 + 0.05 * f64::from(k);
+        let p = DVec3::new(x, 1e-7, 0.1);
+        let cap = light.cap(p).unwrap();
+        let exact = shadow_cone_projected(&ctx, &cap, p, n, Some(0), &mut scratch).unwrap();
+        // The union's edge x = 0.35 at height 1; visible toward +x.
+        let m = (DVec3::new(0.35, 1.0, 0.0) - p).cross(DVec3::Z).normalize();
+        let m = if m.x < 0.0 { -m } else { m };
+        let closed = cap_beyond_plane(&cap, n, m);
+        let err = (exact - closed).abs() / cap.solid_angle();
+        worst = worst.max(err);
+        assert!(err < 1e-9, "x {x}: {exact} vs closed form {closed}");
+        let mut rng = Rng::new(23, k as u64);
+        let (mut sq, mut cnt) = (Vec::new(), RayCounts::default());
+        let mc = sampled_projected(&ctx, &cap, p, n, &mut rng, &mut sq, &mut cnt);
+        let full = cap.projected_unoccluded(n).unwrap();
+        // The gnomonic approximation is within tan^2(alpha) of the unoccluded value (as in
+        // `sphere_light_behind_half_plane_closed_form_and_monte_carlo`); the estimator's
+        // samples lie in [0, Omega], so its standard deviation is below Omega / (2 sqrt N)
+        // (Popoviciu; stratification only lowers it): four of them.
+        let sd = cap.solid_angle() / (2.0 * f64::from(1u32 << 16).sqrt());
+        let bound = cap.tan_half * cap.tan_half * full + 4.0 * sd;
+        worst_mc = worst_mc.max((exact - mc).abs() / full);
+        assert!((exact - mc).abs() < bound, "x {x}: exact {exact} mc {mc}");
+        partial += u32::from(exact > 0.05 * full && exact < 0.95 * full);
+        dark += u32::from(exact == 0.0);
+    }
+    eprintln!(
+        "coplanar union: worst {worst:e} of the solid angle, {worst_mc:e} of full vs MC; {partial} penumbra, {dark} umbra points"
+    );
+    assert!(
+        partial >= 4 && dark >= 5,
+        "penumbra {partial}, umbra {dark}"
+    );
+
+    // (2) Planes through the shading point.
+    let p = DVec3::new;
+    let vertical =
+        |z: f64, y0: f64, y1: f64| [p(-2.0, y0, z), p(-2.0, y1, z), p(2.0, y1, z), p(2.0, y0, z)];
+    let s = sphere_over_floor(&[
+        flat_quad(-1.0, 1.0, -1.0, 1.0, 0.0), // polygon 1: in the receiver's plane
+        vertical(0.1, 0.0, 3.0),              // polygon 2: through the points, from the floor
+        vertical(0.1, 1.0, 3.0),              // polygon 3: in the points' plane z = 0.1, above
+    ]);
+    let ctx = RenderContext::new(&s, RenderOptions::default()).unwrap();
+    let mut worst = 0.0f64;
+    for k in 0..=10 {
+        for (y, skip) in [(0.0, 0), (0.0, 1), (1e-7, 0)] {
+            let q = p(-0.5 + 0.1 * f64::from(k), y, 0.1);
+            let cap = light.cap(q).unwrap();
+            let full = cap.projected_unoccluded(n).unwrap();
+            let exact = shadow_cone_projected(&ctx, &cap, q, n, Some(skip), &mut scratch)
+                .unwrap_or_else(|| panic!("point {q}: refused"));
+            worst = worst.max((exact - full).abs() / full);
+            assert!(
+                (exact - full).abs() <= 1e-12 * full,
+                "point {q}, receiver {skip}: {exact} vs unoccluded {full}"
+            );
+        }
+    }
+    eprintln!("edge-on occluders: worst relative error {worst:e}");
+}
+
+/// Round lights with sliver occluders: strips at height 3 over the point under the light,
+/// 10 long (beyond the cap), of width f times the light's apparent diameter as seen from the
+/// point (f = 1e-3 .. 1e-9), through the cap's centre and off it, at three orientations, and
+/// from points off the axis. Closed form: the strip between its two edge planes, a difference
+/// of two circle segments (`cap_beyond_plane`), within 1e-3 of the hidden part plus 1e-12 of
+/// the unoccluded value. Thin triangles (the same widths) must hide between 0.8 and 1 times
+/// their gnomonic area.
+#[test]
+fn sphere_light_sliver_occluders_hide_their_width() {
+    let light = RoundLight::sphere(DVec3::new(0.0, 6.0, 0.0), 0.6, DVec3::ONE).unwrap();
+    let n = DVec3::Y;
+    let hgt = 3.0;
+    let mut scratch = ShadowScratch::default();
+    let mut worst = [0.0f64; 4];
+    for (k, f) in [1e-3, 1e-5, 1e-7, 1e-9].into_iter().enumerate() {
+        for (phi, off, px) in [
+            (0.0f64, 0.0, 0.0),
+            (0.7, 0.12, 0.0),
+            (2.1, -0.2, 0.0),
+            (0.0, 0.05, 0.4),
+            (1.3, 0.0, -0.3),
+        ] {
+            let q = DVec3::new(px, 0.0, 0.1 * px);
+            let cap = light.cap(q).unwrap();
+            let full = cap.projected_unoccluded(n).unwrap();
+            // Width: f of the light's apparent diameter 2 tan(alpha), at distance hgt.
+            let w = f * 2.0 * cap.tan_half * hgt;
+            let along = DVec3::new(phi.cos(), 0.0, phi.sin());
+            let across = DVec3::new(-phi.sin(), 0.0, phi.cos());
+            // The strip's centre line passes over (q.x, hgt, q.z) + across * off.
+            let o = DVec3::new(q.x, hgt, q.z) + across * off;
+            let (a, b) = (o - across * (0.5 * w), o + across * (0.5 * w));
+            let quad = [
+                a - along * 5.0,
+                a + along * 5.0,
+                b + along * 5.0,
+                b - along * 5.0,
+            ];
+            let s = sphere_over_floor(&[quad]);
+            let ctx = RenderContext::new(&s, RenderOptions::default()).unwrap();
+            let got = shadow_cone_projected(&ctx, &cap, q, n, Some(0), &mut scratch)
+                .unwrap_or_else(|| panic!("f {f}: refused"));
+            assert!(got.is_finite());
+            // Edge planes through q, oriented toward the strip's centre line.
+            let side = |e: DVec3| {
+                let m = (e - q).cross(along).normalize();
+                if m.dot(o - q) < 0.0 { -m } else { m }
+            };
+            let (m1, m2) = (side(a), side(b));
+            let hidden = cap_beyond_plane(&cap, n, m1) - cap_beyond_plane(&cap, n, -m2);
+            let want = full - hidden;
+            let err = (got - want).abs();
+            worst[k] = worst[k].max(err / hidden.max(1e-300));
+            eprintln!(
+                "sliver f {f:e} phi {phi} off {off} px {px}: hidden {:e} of full, got {got} want {want} err {:e} of hidden",
+                hidden / full,
+                err / hidden
+            );
+            assert!(
+                hidden > 0.0 && err <= 1e-3 * hidden + 1e-12 * full,
+                "f {f}, phi {phi}, offset {off}, point {q}: {got} vs {want} (hidden {hidden})"
+            );
+        }
+        // A thin triangle over the axis: base 1 long, apex w off it.
+        let q = DVec3::new(0.0, 0.0, 0.0);
+        let cap = light.cap(q).unwrap();
+        let full = cap.projected_unoccluded(n).unwrap();
+        let w = f * 2.0 * cap.tan_half * hgt;
+        let p = DVec3::new;
+        let tri = [p(-0.5, hgt, 0.01), p(0.5, hgt, 0.01), p(0.1, hgt, 0.01 + w)];
+        let mut s = sphere_over_floor(&[]);
+        let m = mat(&mut s, 0.5);
+        s.add_polygon(&tri, m).unwrap();
+        let ctx = RenderContext::new(&s, RenderOptions::default()).unwrap();
+        let got = shadow_cone_projected(&ctx, &cap, q, n, Some(0), &mut scratch).unwrap();
+        // Seen from q straight below (axis = y, the frame's plane parallel to the
+        // triangle's) the triangle's gnomonic image is itself scaled by 1 / hgt: area
+        // 0.5 w / hgt^2; the weight cos^2(alpha) n_w is below 1.
+        let bound = 0.5 * w / (hgt * hgt);
+        // And at least 0.8 of it: the cap's disk (radius tan(alpha) = 0.1005 in the frame)
+        // holds the triangle's image for |x| <= 0.3 / hgt, 5/6 of its area (its apex at 0.1),
+        // with the weight cos^2(alpha) n_w = 0.99.
+        let lower = 0.8 * bound;
+        eprintln!(
+            "triangle sliver f {f:e}: hidden {:e}, bound {bound:e}",
+            full - got
+        );
+        assert!(
+            got.is_finite() && full - got <= bound * (1.0 + 1e-9) && full - got >= lower,
+            "triangle f {f}: {got} vs {full}, bound {bound}"
+        );
+    }
+    eprintln!("sliver occluders: worst error relative to the hidden part per width {worst:?}");
 }
