@@ -479,3 +479,233 @@ fn a_surface_in_the_lights_plane_does_not_shadow_it() {
         }
     }
 }
+
+/// A floor (polygon 0, y = 0) under a 1 x 1 light at height 2 facing down (polygon 1), with
+/// occluders at height 1 from `occluders` (each a polygon), seen from above and in front:
+/// 16 x 16 pixels, a pixel about 0.3 units wide at the occluders.
+fn light_over_floor(occluders: &[Vec<DVec3>]) -> Scene {
+    use svazek::scene::{Camera, Material};
+    let cam = Camera {
+        eye: DVec3::new(0.0, 3.0, -4.0),
+        target: DVec3::new(0.0, 0.3, 0.0),
+        up: DVec3::Y,
+        fov_y_deg: 60.0,
+    };
+    let mut s = Scene::new(cam, 16, 16);
+    let mut material = |emission| {
+        s.add_material(Material {
+            name: "m".into(),
+            albedo: DVec3::splat(0.5),
+            emission,
+        })
+    };
+    let (grey, light) = (material(DVec3::ZERO), material(DVec3::ONE));
+    let p = DVec3::new;
+    let square = |r: f64, y: f64| [p(-r, y, -r), p(r, y, -r), p(r, y, r), p(-r, y, r)];
+    s.add_polygon(&square(5.0, 0.0), grey).unwrap();
+    s.add_polygon(&square(0.5, 2.0), light).unwrap();
+    for o in occluders {
+        s.add_polygon(o, grey).unwrap();
+    }
+    s
+}
+
+/// Length of [c - h, c + h] ∩ [-0.5, 0.5] (the light's extent along x or z).
+fn overlap(c: f64, h: f64) -> f64 {
+    ((c + h).min(0.5) - (c - h).max(-0.5)).max(0.0)
+}
+
+/// Sub-pixel occluders under exact soft shadows: (1) a square of half side 0.3 at height 1
+/// tessellated into 70 x 70 cells of two triangles each (9800 triangle polygons, cells 0.0086
+/// wide, 1/35 of a pixel; an umbra where |x|, |z| <= 0.1); (2) grids of 40 x 40 separate
+/// squares of side 1e-3 and 1e-6, 0.015 apart (1600 convex polygons each). Closed form of the unoccluded fraction at floor points q:
+/// an occluder point o at height 1 shades the light's point 2 o - q, so every square's
+/// shadow on the light is a square and the fraction is 1 minus their overlaps with the light
+/// (disjoint: the occluders are disjoint and coplanar). Within 1e-9 (1e-12 relative to a
+/// square's share for the 1e-6 grid: each of its squares hides 4e-12 of the light). The
+/// irradiance agrees with 64 independent stratified runs of 64 sampled shadow rays (4
+/// standard errors). Then every pixel centre of the camera's view, shaded as the point-ray
+/// renderer does: on the floor the same closed form (1e-9), on an occluder's top the whole
+/// light (its coplanar neighbours are edge-on). No fallback, nothing NaN.
+#[test]
+fn subpixel_occluders_match_the_rectangle_closed_form() {
+    let p = DVec3::new;
+    let sq = |x0: f64, z0: f64, x1: f64, z1: f64| {
+        vec![
+            p(x0, 1.0, z0),
+            p(x1, 1.0, z0),
+            p(x1, 1.0, z1),
+            p(x0, 1.0, z1),
+        ]
+    };
+    let (n, nt) = (40, 70);
+    let half = 0.3;
+    let step = 2.0 * half / f64::from(n);
+    let at = |i: u32| -half + step * f64::from(i);
+    let tstep = 2.0 * half / f64::from(nt);
+    let tat = |i: u32| -half + tstep * f64::from(i);
+    let mut tess = Vec::new();
+    for i in 0..nt {
+        for j in 0..nt {
+            let (x0, x1, z0, z1) = (tat(i), tat(i + 1), tat(j), tat(j + 1));
+            // Alternate diagonals: both orientations of shared internal edges.
+            if (i + j) % 2 == 0 {
+                tess.push(vec![p(x0, 1.0, z0), p(x1, 1.0, z0), p(x1, 1.0, z1)]);
+                tess.push(vec![p(x0, 1.0, z0), p(x1, 1.0, z1), p(x0, 1.0, z1)]);
+            } else {
+                tess.push(vec![p(x0, 1.0, z0), p(x1, 1.0, z0), p(x0, 1.0, z1)]);
+                tess.push(vec![p(x1, 1.0, z0), p(x1, 1.0, z1), p(x0, 1.0, z1)]);
+            }
+        }
+    }
+    let grid = |side: f64| -> Vec<Vec<DVec3>> {
+        (0..n * n)
+            .map(|k| {
+                let (x, z) = (at(k % n) + 0.5 * step, at(k / n) + 0.5 * step);
+                sq(
+                    x - 0.5 * side,
+                    z - 0.5 * side,
+                    x + 0.5 * side,
+                    z + 0.5 * side,
+                )
+            })
+            .collect()
+    };
+    // (name, occluders, the squares' (centre x, centre z, half side) for the closed form)
+    type Case = (String, Vec<Vec<DVec3>>, Vec<(f64, f64, f64)>);
+    let mut cases: Vec<Case> = vec![("tessellated".into(), tess, vec![(0.0, 0.0, half)])];
+    for side in [1e-3, 1e-6] {
+        let squares = (0..n * n)
+            .map(|k| (at(k % n) + 0.5 * step, at(k / n) + 0.5 * step, 0.5 * side))
+            .collect();
+        cases.push((format!("grid of {side:e} squares"), grid(side), squares));
+    }
+    for (name, occ, squares) in &cases {
+        let scene = light_over_floor(occ);
+        assert_eq!(scene.stats.degenerate_faces, 0, "{name}");
+        let exact = ctx_for(&scene, Shadows::Exact, 1);
+        let sampled = ctx_for(&scene, Shadows::Sampled, 64);
+        let (mut sx, mut ss) = (Scratch::default(), Scratch::default());
+        let (mut cx, mut cs) = (RayCounts::default(), RayCounts::default());
+        let mut rng = Rng::new(5, 5);
+        let (mut worst, mut kinds) = (0.0f64, [0usize; 3]);
+        let t0 = std::time::Instant::now();
+        for k in 0..16 {
+            let x = -0.75 + 0.1 * f64::from(k);
+            let q = p(x, 0.0, 0.6 * x + 0.03);
+            let (e, fr) = eval(&exact, (q, DVec3::Y, 0), &mut rng, &mut sx, &mut cx);
+            assert!(e.is_finite() && fr.is_finite(), "{name}, {q}: {e} {fr}");
+            // Shadow of the square (cx, cz, h) on the light: centre 2 (cx, cz) - q, half 2 h.
+            let hidden: f64 = squares
+                .iter()
+                .map(|&(sx, sz, h)| {
+                    overlap(2.0 * sx - q.x, 2.0 * h) * overlap(2.0 * sz - q.z, 2.0 * h)
+                })
+                .sum();
+            let want = 1.0 - hidden;
+            worst = worst.max((fr - want).abs());
+            assert!(
+                (fr - want).abs() <= 1e-9,
+                "{name}, point {q}: fraction {fr} vs closed form {want}"
+            );
+            if name.contains("e-6") {
+                // Each square's share is 4e-12: they are all counted.
+                assert!(
+                    (fr - want).abs() <= 1e-3 * hidden,
+                    "{name}, {q}: {fr} vs {want}"
+                );
+            }
+            let runs: Vec<f64> = (0..64)
+                .map(|r| {
+                    let mut rr = Rng::new(mix64(k as u64 * 1000 + r), 9);
+                    eval(&sampled, (q, DVec3::Y, 0), &mut rr, &mut ss, &mut cs)
+                        .0
+                        .x
+                })
+                .collect();
+            let (m, se) = mean_se(&runs);
+            assert!(
+                (e.x - m).abs() <= 4.0 * se + 1e-6 * m.abs().max(e.x.abs()) + 1e-12,
+                "{name}, point {q}: exact {} vs sampled {m} +- {se}",
+                e.x
+            );
+            kinds[if fr < 1e-9 {
+                0
+            } else if fr < 1.0 - 1e-9 {
+                1
+            } else {
+                2
+            }] += 1;
+        }
+        eprintln!(
+            "{name}: worst fraction error {worst:e}, points umbra/penumbra/lit {kinds:?}, {:?}, counts {cx:?}",
+            t0.elapsed()
+        );
+        assert!(kinds[1] >= 4, "{name}: {kinds:?}");
+        assert_eq!(cx.shadow_fallbacks, 0, "{name}: {cx:?}");
+        assert!(cx.shadow_partitions >= 8, "{name}: {cx:?}");
+
+        // The pixel centres, as the point-ray renderer with exact shadows shades them.
+        let hidden_at = |q: DVec3| -> f64 {
+            squares
+                .iter()
+                .map(|&(sx, sz, h)| {
+                    overlap(2.0 * sx - q.x, 2.0 * h) * overlap(2.0 * sz - q.z, 2.0 * h)
+                })
+                .sum()
+        };
+        let on_occluder = |q: DVec3| {
+            squares
+                .iter()
+                .any(|&(sx, sz, h)| (q.x - sx).abs() < h && (q.z - sz).abs() < h)
+        };
+        let (mut counts, mut px, mut worst) = (RayCounts::default(), [0usize; 3], 0.0f64);
+        let t0 = std::time::Instant::now();
+        for j in 0..scene.height {
+            for i in 0..scene.width {
+                let (x, y) = (f64::from(i) + 0.5, f64::from(j) + 0.5);
+                let ray = exact.frame.primary_ray(x, y);
+                let plane = |h: f64| ray.origin + ray.dir * ((h - ray.origin.y) / ray.dir.y);
+                let (q2, q1, q0) = (plane(2.0), plane(1.0), plane(0.0));
+                let want = if q2.x.abs() <= 0.5 && q2.z.abs() <= 0.5 {
+                    continue; // the light's back
+                } else if on_occluder(q1) {
+                    px[2] += 1;
+                    1.0
+                } else if q0.x.abs() < 5.0 && q0.z.abs() < 5.0 {
+                    1.0 - hidden_at(q0)
+                } else {
+                    continue;
+                };
+                sx.lit_area = 0.0;
+                sx.light_area = 0.0;
+                let l = trace_film_point(&exact, x, y, &mut rng, &mut sx, &mut counts);
+                assert!(
+                    l.is_finite() && sx.light_area > 0.0,
+                    "{name}, pixel ({i}, {j})"
+                );
+                let fr = sx.lit_area / sx.light_area;
+                worst = worst.max((fr - want).abs());
+                assert!(
+                    (fr - want).abs() <= 1e-9,
+                    "{name}, pixel ({i}, {j}): fraction {fr} vs closed form {want}"
+                );
+                if !on_occluder(q1) {
+                    px[usize::from(want > 0.0 && want < 1.0)] += 1;
+                }
+            }
+        }
+        eprintln!(
+            "{name}: pixel centres: worst {worst:e}, floor {} (penumbra {}), occluder {}, {:?}, counts {counts:?}",
+            px[0] + px[1],
+            px[1],
+            px[2],
+            t0.elapsed()
+        );
+        assert!(px[1] >= 10, "{name}: {px:?}");
+        if name == "tessellated" {
+            assert!(px[2] >= 1, "{name}: {px:?}");
+        }
+        assert_eq!(counts.shadow_fallbacks, 0, "{name}: {counts:?}");
+    }
+}

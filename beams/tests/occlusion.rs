@@ -639,3 +639,114 @@ fn sliver_occluders_match_the_closed_form() {
         }
     }
 }
+
+/// Many tiny occluders (sub-pixel as a camera would see them): (1) the occluder square of
+/// half side B = 0.25 tessellated into 40 x 40 cells of two triangles (3200 triangles,
+/// alternating diagonals); (2) 40 x 40 separate squares of side 1e-3, 1e-4 and 1e-6 on the
+/// same grid (1600 squares). Closed forms: (1) the one square's (`reference`); (2) the light
+/// minus the squares' shadows on it, which are disjoint rectangles (the rectangle integrals
+/// below). Fraction and cosine integral within 1e-12 of the light's (and for the 1e-6 squares,
+/// whose shadows are each 4e-12 of the light, within 1e-3 of what they hide); always on the
+/// boundary path, never NaN.
+#[test]
+fn many_tiny_occluders_match_the_closed_form() {
+    let light = square(0.0, 0.0, H, A);
+    let n = 40u32;
+    let step = 2.0 * B / f64::from(n);
+    let at = |i: u32| -B + step * f64::from(i);
+    let p3 = |x: f64, z: f64| DVec3::new(x, HO, z);
+    let mut tess: Vec<[DVec3; 3]> = Vec::new();
+    for i in 0..n {
+        for j in 0..n {
+            let (x0, x1, z0, z1) = (at(i), at(i + 1), at(j), at(j + 1));
+            if (i + j) % 2 == 0 {
+                tess.push([p3(x0, z0), p3(x1, z0), p3(x1, z1)]);
+                tess.push([p3(x0, z0), p3(x1, z1), p3(x0, z1)]);
+            } else {
+                tess.push([p3(x0, z0), p3(x1, z0), p3(x0, z1)]);
+                tess.push([p3(x1, z0), p3(x1, z1), p3(x0, z1)]);
+            }
+        }
+    }
+    let points = [
+        (0.0, 0.0),
+        (0.1, 0.05),
+        (0.3, -0.2),
+        (-0.45, 0.4),
+        (0.7, 0.1),
+        (-1.0, -0.9),
+    ];
+    let full_at = |px: f64, pz: f64| rect_integral(&light_rect(), px, pz, 0.0, 1.0);
+    let mut occ = Occlusion::default();
+    let mut worst = 0.0f64;
+    for &(px, pz) in &points {
+        let p = DVec3::new(px, 0.0, pz);
+        let v = occ.visible_light(p, DVec3::Y, &light, &tess).unwrap();
+        let (fr, cos) = reference(px, pz, 0.0, 1.0, B);
+        let full = full_at(px, pz);
+        worst = worst.max((v.cos_integral - cos).abs() / full);
+        assert!(
+            v.fraction.is_finite()
+                && (v.fraction - fr).abs() <= 1e-12
+                && (v.cos_integral - cos).abs() <= 1e-12 * full,
+            "tessellated, p ({px}, {pz}): {} {} vs {fr} {cos}, path {:?}",
+            v.fraction,
+            v.cos_integral,
+            v.path
+        );
+        assert!(
+            matches!(v.path, OcclusionPath::Boundary | OcclusionPath::Unoccluded),
+            "tessellated, p ({px}, {pz}): {:?}",
+            v.path
+        );
+    }
+    eprintln!("tessellated occluder: worst {worst:e} of the light's cosine integral");
+    let s = H / HO;
+    for side in [1e-3, 1e-4, 1e-6] {
+        let h = 0.5 * side;
+        let centres: Vec<(f64, f64)> = (0..n * n)
+            .map(|k| (at(k % n) + 0.5 * step, at(k / n) + 0.5 * step))
+            .collect();
+        let squares: Vec<Vec<DVec3>> = centres.iter().map(|&(x, z)| square(x, z, HO, h)).collect();
+        let mut worst = 0.0f64;
+        for &(px, pz) in &points {
+            let p = DVec3::new(px, 0.0, pz);
+            let v = occ.visible_light(p, DVec3::Y, &light, &squares).unwrap();
+            let lit = light_rect();
+            let (mut hid_area, mut hid_cos) = (0.0, 0.0);
+            for &(x, z) in &centres {
+                let (cx, cz) = (px + (x - px) * s, pz + (z - pz) * s);
+                let r = lit.intersect(&Rect {
+                    x0: cx - h * s,
+                    x1: cx + h * s,
+                    z0: cz - h * s,
+                    z1: cz + h * s,
+                });
+                if !r.empty() {
+                    hid_area += r.area();
+                    hid_cos += rect_integral(&r, px, pz, 0.0, 1.0);
+                }
+            }
+            let full = full_at(px, pz);
+            let (fr, cos) = (1.0 - hid_area / lit.area(), full - hid_cos);
+            let err = (v.cos_integral - cos).abs();
+            worst = worst.max(err / full);
+            assert!(
+                v.fraction.is_finite()
+                    && (v.fraction - fr).abs() <= 1e-12
+                    && err <= 1e-12 * full
+                    && err <= 1e-3 * hid_cos + 1e-15 * full,
+                "squares {side}, p ({px}, {pz}): {} {} vs {fr} {cos} (hidden {hid_cos}), path {:?}",
+                v.fraction,
+                v.cos_integral,
+                v.path
+            );
+            assert!(
+                matches!(v.path, OcclusionPath::Boundary | OcclusionPath::Unoccluded),
+                "squares {side}, p ({px}, {pz}): {:?}",
+                v.path
+            );
+        }
+        eprintln!("{side:e} squares: worst {worst:e} of the light's cosine integral");
+    }
+}
