@@ -1482,18 +1482,19 @@ fn flat_quad(x0: f64, x1: f64, z0: f64, z1: f64, y: f64) -> [DVec3; 4] {
 }
 
 /// Round lights with coplanar occluders: (1) three coplanar occluders at height 1, two
-/// overlapping ([-50, 0] and [-0.3, 0.2] in x) and one sharing the second's edge x = 0.2
-/// exactly ([0.2, 0.35]): the shadow is their union's, the half-plane x < 0.35 (closed form of
-/// a circle segment, 1e-9 of the cap's solid angle, and 65 536 Monte Carlo samples), not a sum;
+/// overlapping ([-50, 0.3] and [0.1, 0.33] in x) and one sharing the second's edge x = 0.33
+/// exactly ([0.33, 0.35]): the shadow is their union's, the half-plane x < 0.35 (closed form of
+/// a circle segment, 1e-9 of the cap's solid angle, and 65 536 Monte Carlo samples), not a sum
+/// (which would hide the overlap twice: penumbra points see it);
 /// (2) occluders whose plane contains the shading point (a quad in the receiver's plane, not
 /// skipped, under and around the point; vertical quads through the point, touching it or
 /// above it: seen edge-on) hide nothing: exactly the unoccluded value.
 #[test]
 fn sphere_light_coplanar_occluders_union_and_edge_on_planes() {
     let s = sphere_over_floor(&[
-        flat_quad(-50.0, 0.0, -50.0, 50.0, 1.0),
-        flat_quad(-0.3, 0.2, -50.0, 50.0, 1.0),
-        flat_quad(0.2, 0.35, -50.0, 50.0, 1.0),
+        flat_quad(-50.0, 0.3, -50.0, 50.0, 1.0),
+        flat_quad(0.1, 0.33, -50.0, 50.0, 1.0),
+        flat_quad(0.33, 0.35, -50.0, 50.0, 1.0),
     ]);
     let opts = RenderOptions {
         light_samples: 1 << 16,
@@ -1504,15 +1505,21 @@ fn sphere_light_coplanar_occluders_union_and_edge_on_planes() {
     let mut scratch = ShadowScratch::default();
     let n = DVec3::Y;
     let (mut partial, mut dark, mut worst, mut worst_mc) = (0, 0, 0.0f64, 0.0f64);
-    for k in 0..=30 {
-        let x = -0.6 + 0.05 * f64::from(k);
+    let mut sum_differs = 0;
+    for k in 0..=60 {
+        let x = -0.6 + 0.025 * f64::from(k);
         let p = DVec3::new(x, 1e-7, 0.1);
         let cap = light.cap(p).unwrap();
         let exact = shadow_cone_projected(&ctx, &cap, p, n, Some(0), &mut scratch).unwrap();
-        // The union's edge x = 0.35 at height 1; visible toward +x.
-        let m = (DVec3::new(0.35, 1.0, 0.0) - p).cross(DVec3::Z).normalize();
-        let m = if m.x < 0.0 { -m } else { m };
-        let closed = cap_beyond_plane(&cap, n, m);
+        // The part beyond (toward +x of) the plane through p and the line x = e at height 1.
+        let beyond = |e: f64| {
+            let m = (DVec3::new(e, 1.0, 0.0) - p).cross(DVec3::Z).normalize();
+            cap_beyond_plane(&cap, n, if m.x < 0.0 { -m } else { m })
+        };
+        // The union's edge x = 0.35.
+        let closed = beyond(0.35);
+        // Summing the three shadows would hide the overlap [0.1, 0.3] twice.
+        let summed = beyond(0.35) - (beyond(0.1) - beyond(0.3));
         let err = (exact - closed).abs() / cap.solid_angle();
         worst = worst.max(err);
         assert!(err < 1e-9, "x {x}: {exact} vs closed form {closed}");
@@ -1530,13 +1537,14 @@ fn sphere_light_coplanar_occluders_union_and_edge_on_planes() {
         assert!((exact - mc).abs() < bound, "x {x}: exact {exact} mc {mc}");
         partial += u32::from(exact > 0.05 * full && exact < 0.95 * full);
         dark += u32::from(exact == 0.0);
+        sum_differs += u32::from((summed.max(0.0) - closed).abs() > 1e-2 * full);
     }
     eprintln!(
-        "coplanar union: worst {worst:e} of the solid angle, {worst_mc:e} of full vs MC; {partial} penumbra, {dark} umbra points"
+        "coplanar union: worst {worst:e} of the solid angle, {worst_mc:e} of full vs MC; {partial} penumbra, {dark} umbra points, {sum_differs} where a sum would differ by 1 %"
     );
     assert!(
-        partial >= 4 && dark >= 5,
-        "penumbra {partial}, umbra {dark}"
+        partial >= 8 && dark >= 10 && sum_differs >= 5,
+        "penumbra {partial}, umbra {dark}, points where a sum would differ {sum_differs}"
     );
 
     // (2) Planes through the shading point.
