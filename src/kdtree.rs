@@ -96,7 +96,7 @@ pub const KD_EMPTY_BONUS: f64 = 1.0;
 /// [`beams::tol::KD_TRAVERSAL_COORD_PAD_REL`]), and compute the plane's ray parameter only
 /// when the plane cuts that box. That takes most node choices off the parameter's dependency
 /// chain (fewer, cheaper mispredicted branches) for some 6 % more instructions and a box
-/// update per cell. Measured (round 8 in README, criterion, one thread, four alternating
+/// update per cell. Measured (round 8 in benches/README.md, criterion, one thread, four alternating
 /// pairs): the 10^5-triangle terrain (423 k nodes) gains about 10-15 % on closest and any hit
 /// (0-33 % per pair); the Cornell box (121 nodes, short walks that the branch predictor
 /// already gets right) lost 4-18 % in every comparison; 10^3- and 10^4-triangle terrains
