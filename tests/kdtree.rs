@@ -1256,3 +1256,107 @@ fn camera_packets_of_the_cornell_box_match_single_rays() {
     }
     assert!(coherent_packets > 2000, "{coherent_packets}");
 }
+
+/// A closest hit as bits (t, triangle, u, v) and the any-hit answer.
+type Answer = (Option<(u64, u32, u64, u64)>, bool);
+
+/// `v` times 2^k, exactly (two steps, so 2^k itself need not be a normal number).
+fn pow2(v: DVec3, k: i32) -> DVec3 {
+    let half = 2f64.powi(k / 2);
+    v * half * 2f64.powi(k - k / 2)
+}
+
+/// Scaling a scene and its rays (origins and directions) by a power of two changes no
+/// rounding anywhere: the build compares ratios of areas and the ray test forms differences,
+/// products and quotients of coordinates, all of which scale exactly while they stay normal
+/// numbers. So every answer must be bit for bit that of the unit scene, across 1000 binary
+/// orders of magnitude (2^±500, about 10^±150: products of two coordinates, such as areas
+/// and edge functions, must stay finite and normal; at 2^-520 the areas become subnormal and
+/// the tree differs). The tree's shape is also the same. This checks the tree far beyond
+/// `hostile_coordinates_never_panic_or_give_nan`, which only asks for finite answers, and
+/// without a tolerance: the unit scene's answers are themselves checked against brute force
+/// in `random_soups_match_brute_force` and `height_field_matches_brute_force_...`.
+#[test]
+fn answers_do_not_change_when_the_scene_is_scaled_by_powers_of_two() {
+    let mut rng = Rng(4242);
+    let (mut p, mut t) = soup(&mut rng, 400, 0.08);
+    let (hp, ht) = height_field(12);
+    let base = p.len() as u32;
+    p.extend(hp.iter().map(|&q| q + DVec3::new(-0.5, -0.3, 0.2)));
+    t.extend(ht.iter().map(|tri| tri.map(|i| i + base)));
+    let rays: Vec<(Ray, f64, f64)> = (0..3000)
+        .map(|i| {
+            let origin = rng.v3(-0.6, 1.6);
+            let dir = if i % 2 == 0 {
+                rng.unit() * rng.range(0.1, 3.0)
+            } else {
+                let tri = t[rng.below(t.len())].map(|k| p[k as usize]);
+                point_on(&mut rng, &tri) - origin
+            };
+            let (t_min, t_max) = match i % 3 {
+                0 => (0.0, f64::INFINITY),
+                1 => (rng.range(0.0, 0.5), rng.range(0.5, 2.0)),
+                _ => (1e-9, 1.0),
+            };
+            (Ray { origin, dir }, t_min, t_max)
+        })
+        .collect();
+    let unit = KdTree::build(&p, &t);
+    let answers = |kd: &KdTree, k: i32| -> Vec<Answer> {
+        rays.iter()
+            .map(|(r, t0, t1)| {
+                let r = Ray {
+                    origin: pow2(r.origin, k),
+                    dir: pow2(r.dir, k),
+                };
+                let h = kd
+                    .intersect(&r, *t0, *t1)
+                    .map(|h| (h.t.to_bits(), h.tri, h.u.to_bits(), h.v.to_bits()));
+                (h, kd.occluded(&r, *t0, *t1))
+            })
+            .collect()
+    };
+    let want = answers(&unit, 0);
+    let hits = want.iter().filter(|a| a.0.is_some()).count();
+    assert!(hits > 800, "only {hits} hits");
+    let su = unit.stats();
+    for k in [-500, -300, -160, -53, -1, 1, 7, 64, 200, 330, 500] {
+        let q: Vec<DVec3> = p.iter().map(|&v| pow2(v, k)).collect();
+        let kd = KdTree::build(&q, &t);
+        kd.validate().unwrap();
+        let s = kd.stats();
+        assert_eq!(
+            (s.nodes, s.leaves, s.prim_refs, s.depth),
+            (su.nodes, su.leaves, su.prim_refs, su.depth),
+            "2^{k}: a different tree"
+        );
+        let got = answers(&kd, k);
+        // Packets give the single rays' answers at every scale too.
+        for (c, chunk) in rays.chunks_exact(4).enumerate() {
+            let r: [Ray; 4] = std::array::from_fn(|l| Ray {
+                origin: pow2(chunk[l].0.origin, k),
+                dir: pow2(chunk[l].0.dir, k),
+            });
+            let (t0, t1) = (
+                std::array::from_fn(|l| chunk[l].1),
+                std::array::from_fn(|l| chunk[l].2),
+            );
+            let h4 = kd.intersect4(&r, t0, t1);
+            let o4 = kd.occluded4(&r, t0, t1);
+            for l in 0..4 {
+                let h = h4[l].map(|h| (h.t.to_bits(), h.tri, h.u.to_bits(), h.v.to_bits()));
+                assert_eq!((h, o4[l]), got[4 * c + l], "2^{k}: packet {c} lane {l}");
+            }
+        }
+        let differ: Vec<usize> = (0..rays.len()).filter(|&i| got[i] != want[i]).collect();
+        assert!(
+            differ.is_empty(),
+            "2^{k}: {} of {} answers differ, first ray {}: {:?} vs {:?}",
+            differ.len(),
+            rays.len(),
+            differ[0],
+            got[differ[0]],
+            want[differ[0]]
+        );
+    }
+}
