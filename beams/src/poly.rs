@@ -54,6 +54,24 @@ pub fn orient2d(a: DVec2, b: DVec2, c: DVec2) -> f64 {
     cross2(b - a, c - a)
 }
 
+/// True only when `p` lies strictly behind the plane of triangle `a b c` (on the side
+/// opposite its normal `(b - a) x (c - a)`), decided with a certified error bound: a `false`
+/// may also mean "in front", "in the plane" or "too close to tell" (or a non-finite value).
+/// The determinant `[a - p, b - p, c - p]` equals `-((b - a) x (c - a)) . (p - a)`, so `p` is
+/// behind when it is positive beyond its rounding bound ([`tol::ORIENT3D_ERRBOUND`] times
+/// the permanent).
+pub fn certainly_behind(a: DVec3, b: DVec3, c: DVec3, p: DVec3) -> bool {
+    let (ad, bd, cd) = (a - p, b - p, c - p);
+    let (bc_yz, cb_yz) = (bd.y * cd.z, bd.z * cd.y);
+    let (ca_yz, ac_yz) = (cd.y * ad.z, cd.z * ad.y);
+    let (ab_yz, ba_yz) = (ad.y * bd.z, ad.z * bd.y);
+    let det = ad.x * (bc_yz - cb_yz) + bd.x * (ca_yz - ac_yz) + cd.x * (ab_yz - ba_yz);
+    let permanent = (bc_yz.abs() + cb_yz.abs()) * ad.x.abs()
+        + (ca_yz.abs() + ac_yz.abs()) * bd.x.abs()
+        + (ab_yz.abs() + ba_yz.abs()) * cd.x.abs();
+    det > tol::ORIENT3D_ERRBOUND * permanent
+}
+
 /// True when every coordinate is finite.
 pub fn all_finite2(poly: &[DVec2]) -> bool {
     poly.iter().all(|p| p.is_finite())
@@ -289,6 +307,67 @@ pub fn clip_plane_3d(poly: &[DVec3], plane: &Plane, out: &mut Vec<DVec3>) {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn certainly_behind_is_sure_or_silent() {
+        let (a, b, c) = (DVec3::ZERO, DVec3::X, DVec3::Y); // normal +z
+        assert!(certainly_behind(a, b, c, DVec3::new(0.3, 0.3, -1.0)));
+        assert!(!certainly_behind(a, b, c, DVec3::new(0.3, 0.3, 1.0)));
+        assert!(!certainly_behind(a, b, c, DVec3::new(5.0, -7.0, 0.0)));
+        assert!(!certainly_behind(a, b, c, DVec3::new(f64::NAN, 0.0, -1.0)));
+        // Against the exact sign: coordinates k / 1024 with |k| < 2^30, so every difference
+        // times 1024 is an integer below 2^31 and the determinant times 2^30 is exact in
+        // i128. Points close to the plane (offsets of a few units of 1/1024 on coordinates
+        // near 2^20) make the floating-point determinant round.
+        let mut x = 0x2545_f491_4f6c_dd1du64;
+        let mut next = |m: i64| {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x % (2 * m as u64 + 1)) as i64 - m
+        };
+        let (mut sure, mut behind) = (0, 0);
+        for _ in 0..20_000 {
+            let base = [next(1 << 29), next(1 << 29), next(1 << 29)];
+            let pt = |d: [i64; 3]| [base[0] + d[0], base[1] + d[1], base[2] + d[2]];
+            let (ia, ib, ic) = (
+                pt([0, 0, 0]),
+                pt([next(4096), next(4096), next(4096)]),
+                pt([next(4096), next(4096), next(4096)]),
+            );
+            // p: a + u (b - a) + v (c - a), rounded to the grid, plus a small offset
+            let (u, v) = (next(8), next(8));
+            let mut ip = [0i64; 3];
+            for k in 0..3 {
+                ip[k] = ia[k] + u * (ib[k] - ia[k]) + v * (ic[k] - ia[k]) + next(3);
+            }
+            let f = |q: [i64; 3]| DVec3::new(q[0] as f64, q[1] as f64, q[2] as f64) / 1024.0;
+            let d = |q: [i64; 3]| {
+                [
+                    i128::from(q[0] - ip[0]),
+                    i128::from(q[1] - ip[1]),
+                    i128::from(q[2] - ip[2]),
+                ]
+            };
+            let (ad, bd, cd) = (d(ia), d(ib), d(ic));
+            let exact = ad[0] * (bd[1] * cd[2] - bd[2] * cd[1])
+                + bd[0] * (cd[1] * ad[2] - cd[2] * ad[1])
+                + cd[0] * (ad[1] * bd[2] - ad[2] * bd[1]);
+            if certainly_behind(f(ia), f(ib), f(ic), f(ip)) {
+                assert!(exact > 0, "claimed behind, exact {exact}");
+                sure += 1;
+            }
+            if exact > 0 {
+                behind += 1;
+            }
+        }
+        // The filter decides most of the truly-behind cases (it may leave close ones).
+        assert!(
+            behind > 1000 && sure * 10 >= behind * 5,
+            "{sure} of {behind}"
+        );
+    }
+
     use super::*;
 
     fn sq() -> Vec<DVec2> {

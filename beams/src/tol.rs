@@ -311,6 +311,21 @@ pub const SHADOW_TRI_SLACK_SCENE_REL: f64 = 1e-9;
 /// visible light's area by less than 1e-12 of it. Exactly planar faces (quads of boxes) pass
 /// at rounding level (~1e-16).
 pub const SHADOW_MERGE_PLANAR_REL: f64 = 1e-12;
+/// Forward error bound coefficient of the 3x3 orientation determinant `[a-p, b-p, c-p]`
+/// computed from raw coordinates: |fl(det) - det| <= (7u + 56u^2) * permanent (Shewchuk's
+/// `o3derrboundA`, u = 2^-53; the permanent is the determinant's expansion with every
+/// product in absolute value). [`crate::poly::certainly_behind`] uses 8u, above that bound:
+/// it says "behind" only when the computed value is below minus this times the permanent,
+/// so the sign it reports is the exact one. The exact shadows drop a closed mesh's facet
+/// only on that answer (svazek::shadow, `Solids`).
+pub const ORIENT3D_ERRBOUND: f64 = 4.0 * f64::EPSILON;
+/// A closed mesh counts as a solid (svazek::shadow, `Solids`) only when its signed volume
+/// (a sum of triple products about its box's centre) exceeds this fraction of the same sum
+/// taken in absolute values: the volume's sign then tells its winding (outward or inward)
+/// beyond any rounding (the sum's error is below (3n + 16) u times that sum, u = 2^-53, far
+/// below 1e-6 for any n below 10^9 triangles). A convex solid has ratio 1; a two-sided
+/// sheet (two coincident faces of opposite winding) has a volume of zero and is no solid.
+pub const SOLID_VOLUME_REL: f64 = 1e-6;
 
 // ---- partition round 3 ----
 
