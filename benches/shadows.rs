@@ -122,5 +122,42 @@ fn renders(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, shadows, renders);
+/// A tessellated closed occluder: `scenes/icosphere.toml` (a 320-triangle sphere over a floor
+/// under a square light), 96 x 96 (24 x 24 in test mode), 1 spp: exact shadows with the
+/// closed-mesh culling (`solids`, the default), without it (`no_solids`, every facet of the
+/// sphere projected) and sampled shadows with 16 light samples, in one run.
+fn closed_mesh(c: &mut Criterion) {
+    let test = std::env::args().any(|a| a == "--test") || !std::env::args().any(|a| a == "--bench");
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/icosphere.toml");
+    let mut scene = svazek::load::load_scene(&path).unwrap();
+    let size = if test { 24 } else { 96 };
+    scene.width = size;
+    scene.height = size;
+    let mut g = c.benchmark_group("shadows_icosphere");
+    g.sample_size(10);
+    g.warm_up_time(std::time::Duration::from_millis(500));
+    g.measurement_time(std::time::Duration::from_secs(3));
+    for (name, shadows, light_samples, cull) in [
+        ("exact_solids", Shadows::Exact, 1, true),
+        ("exact_no_solids", Shadows::Exact, 1, false),
+        ("sampled_16", Shadows::Sampled, 16, true),
+    ] {
+        let opts = RenderOptions {
+            spp: 1,
+            shadows,
+            light_samples,
+            ..RenderOptions::default()
+        };
+        let mut ctx = RenderContext::new(&scene, opts).unwrap();
+        if !cull {
+            ctx.solids = svazek::shadow::Solids::none();
+        }
+        g.bench_function(name, |b| {
+            b.iter(|| black_box(svazek::raytrace::render(black_box(&ctx), &|_| {})))
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, shadows, renders, closed_mesh);
 criterion_main!(benches);

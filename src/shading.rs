@@ -175,6 +175,8 @@ pub struct RenderContext<'a> {
     /// Round lights (sphere, distant) by exact shadow cones instead of sampling; set for
     /// every method but `Ray` (which stays the Monte Carlo reference).
     pub round_shadows_exact: bool,
+    /// The scene's closed meshes, for the exact shadows (empty unless `--shadows exact`).
+    pub solids: crate::shadow::Solids,
 }
 
 impl<'a> RenderContext<'a> {
@@ -257,6 +259,11 @@ impl<'a> RenderContext<'a> {
             offset: ray_offset(scale, &b, scene.camera.eye),
             scale,
             round_shadows_exact: opts.method != crate::shading::Method::Ray,
+            solids: if opts.shadows == Shadows::Exact {
+                crate::shadow::Solids::of(scene)
+            } else {
+                crate::shadow::Solids::none()
+            },
         })
     }
 }

@@ -23,8 +23,23 @@
 //! light is built once per worker and light ([`Beam::set_apex`] moves its apex per point).
 //!
 //! The light polygon itself and the receiver's own polygon are never occluders.
+//!
+//! # Closed meshes
+//! A ray from a point outside a closed mesh (a solid) that meets the mesh meets it first where
+//! it enters, through a facet facing the point; so the facets facing away from the point
+//! block nothing that the facing ones do not, and the union of the occluders' projections is
+//! the same without them. [`Solids`] finds the closed meshes of a scene (every edge shared
+//! by exactly two triangles in opposite directions, a non-zero signed volume that tells
+//! outward from inward winding); for a point strictly outside a solid's bounding box, step 3
+//! drops that solid's facets that certainly face away ([`beams::poly::certainly_behind`]).
+//! Half the facets of a tessellated solid go, and with them the overlaps of its front and back
+//! halves in projection, which dominated the occlusion's cost (see README, "Exact soft
+//! shadows"). A point in a solid's box keeps every facet. The argument needs the mesh not
+//! to pass through itself (then a ray's first crossing may leave a region that the mesh
+//! winds around twice); separate meshes may interpenetrate freely.
 
 use crate::gather::Gather;
+use crate::scene::Scene;
 use crate::shading::{RayCounts, RenderContext};
 use beams::beam::Beam;
 use beams::cull::{BeamCuller, Cull};
@@ -65,6 +80,153 @@ pub struct ExactLight {
     /// Area of the light that the point sees: above its horizon, on the light's emitting side,
     /// unblocked (0 when the point is behind the light).
     pub visible_area: f64,
+}
+
+/// The closed meshes (solids) of a scene, for dropping the facets that face away from a
+/// shading point (module doc, "Closed meshes").
+#[derive(Clone, Debug, Default)]
+pub struct Solids {
+    /// Per scene polygon, its solid (`u32::MAX`: none).
+    of_polygon: Vec<u32>,
+    /// Per solid, its bounding box and whether its winding faces out (positive volume).
+    solids: Vec<(Aabb, bool)>,
+}
+
+impl Solids {
+    /// No solids (every facet is kept).
+    pub fn none() -> Solids {
+        Solids::default()
+    }
+
+    /// The scene's solids: the connected sets of triangles (joined by shared edges, by vertex
+    /// index) in which every directed edge `a -> b` has exactly one partner `b -> a` and no
+    /// twin, with a signed volume clearly away from zero ([`tol::SOLID_VOLUME_REL`]; a
+    /// two-sided sheet, a closed mesh of no volume, is not a solid). Whole polygons only: a polygon whose
+    /// triangles are not all in one solid belongs to none.
+    pub fn of(scene: &Scene) -> Solids {
+        let tris = &scene.triangles;
+        let nt = tris.len();
+        // Directed edges (min, max, forward?, triangle), sorted to find each edge's users.
+        let mut e: Vec<(u32, u32, bool, u32)> = Vec::with_capacity(3 * nt);
+        for (t, tri) in tris.iter().enumerate() {
+            for k in 0..3 {
+                let (a, b) = (tri[k], tri[(k + 1) % 3]);
+                e.push((a.min(b), a.max(b), a < b, t as u32));
+            }
+        }
+        e.sort_unstable();
+        // Union-find over triangles; a triangle with an unmatched edge spoils its set.
+        let mut parent: Vec<u32> = (0..nt as u32).collect();
+        fn find(parent: &mut [u32], mut x: u32) -> u32 {
+            while parent[x as usize] != x {
+                parent[x as usize] = parent[parent[x as usize] as usize];
+                x = parent[x as usize];
+            }
+            x
+        }
+        let mut open = vec![false; nt];
+        let mut i = 0;
+        while i < e.len() {
+            let mut j = i + 1;
+            while j < e.len() && (e[j].0, e[j].1) == (e[i].0, e[i].1) {
+                j += 1;
+            }
+            let matched = j - i == 2 && e[i].2 != e[i + 1].2 && e[i].0 != e[i].1;
+            if matched {
+                let (x, y) = (find(&mut parent, e[i].3), find(&mut parent, e[i + 1].3));
+                parent[x as usize] = y;
+            } else {
+                for k in &e[i..j] {
+                    open[k.3 as usize] = true;
+                }
+            }
+            i = j;
+        }
+        // Per root: open?, box, signed volume (six times; about the box's centre, so that a
+        // mesh far from the origin does not cancel it away).
+        let mut spoiled = vec![false; nt];
+        let mut volume = vec![0.0f64; nt];
+        let mut boxes = vec![Aabb::EMPTY; nt];
+        for (t, &o) in open.iter().enumerate() {
+            let r = find(&mut parent, t as u32) as usize;
+            spoiled[r] |= o;
+            boxes[r] = boxes[r].union(Aabb::from_points(&scene.triangle_positions(t as u32)));
+        }
+        // The same sum with every product in absolute value, to tell a volume from rounding.
+        let mut permanent = vec![0.0f64; nt];
+        for t in 0..nt {
+            let r = find(&mut parent, t as u32) as usize;
+            let o = boxes[r].center();
+            let [a, b, c] = scene.triangle_positions(t as u32).map(|v| v - o);
+            volume[r] += a.dot(b.cross(c));
+            let (a, b, c) = (a.abs(), b.abs(), c.abs());
+            permanent[r] += a.x * (b.y * c.z + b.z * c.y)
+                + a.y * (b.z * c.x + b.x * c.z)
+                + a.z * (b.x * c.y + b.y * c.x);
+        }
+        let mut id_of_root = vec![u32::MAX; nt];
+        let mut solids = Vec::new();
+        for r in 0..nt {
+            if find(&mut parent, r as u32) as usize == r
+                && !spoiled[r]
+                && volume[r].is_finite()
+                && volume[r].abs() > tol::SOLID_VOLUME_REL * permanent[r]
+            {
+                id_of_root[r] = solids.len() as u32;
+                solids.push((boxes[r], volume[r] > 0.0));
+            }
+        }
+        let mut of_polygon = vec![u32::MAX; scene.polygons.len()];
+        for (k, poly) in scene.polygons.iter().enumerate() {
+            let ts = poly.first_tri..poly.first_tri + poly.tri_count;
+            let mut id = None;
+            for t in ts {
+                let s = id_of_root[find(&mut parent, t) as usize];
+                if s == u32::MAX || id.is_some_and(|i| i != s) {
+                    id = Some(u32::MAX);
+                    break;
+                }
+                id = Some(s);
+            }
+            of_polygon[k] = id.unwrap_or(u32::MAX);
+        }
+        Solids { of_polygon, solids }
+    }
+
+    /// The number of solids found.
+    pub fn len(&self) -> usize {
+        self.solids.len()
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.solids.is_empty()
+    }
+
+    /// Whether facet `verts` (a triangle, or a convex planar polygon, of scene polygon
+    /// `poly`) surely blocks nothing from `p` that the rest of its solid does not: its solid's
+    /// box does not hold `p` and `p` lies certainly behind every fan triangle of the facet
+    /// (behind for the solid's winding).
+    pub fn faces_away(&self, poly: u32, verts: &[DVec3], p: DVec3) -> bool {
+        let Some(&id) = self.of_polygon.get(poly as usize) else {
+            return false;
+        };
+        let Some(&(b, outward)) = self.solids.get(id as usize) else {
+            return false;
+        };
+        let inside = (0..3).all(|k| p[k] >= b.min[k] && p[k] <= b.max[k]);
+        if inside || verts.len() < 3 {
+            return false;
+        }
+        (1..verts.len() - 1).all(|k| {
+            let (a, u, v) = (verts[0], verts[k], verts[k + 1]);
+            if outward {
+                beams::poly::certainly_behind(a, u, v, p)
+            } else {
+                beams::poly::certainly_behind(a, v, u, p)
+            }
+        })
+    }
 }
 
 /// One cached candidate list: the occluders meeting the hull of a cell and a light, as
@@ -556,7 +718,8 @@ pub fn exact_area_light(
         if poly == light_polygon || Some(poly) == skip_polygon {
             continue;
         }
-        if tri_culler.rejects_polygon(&list.verts[a as usize..b as usize]) {
+        let verts = &list.verts[a as usize..b as usize];
+        if tri_culler.rejects_polygon(verts) || ctx.solids.faces_away(poly, verts, point) {
             continue;
         }
         cand.push((a, b));
@@ -759,5 +922,100 @@ mod tests {
             let bx = Aabb::new(c - DVec3::splat(0.1), c + DVec3::splat(0.1));
             assert_eq!(hull.classify(&bx), Cull::Outside, "{c}");
         }
+    }
+}
+
+#[cfg(test)]
+mod solid_tests {
+    use super::*;
+    use crate::scene::{Camera, Material};
+
+    fn scene() -> Scene {
+        let cam = Camera {
+            eye: DVec3::new(0.0, 0.0, -5.0),
+            target: DVec3::ZERO,
+            up: DVec3::Y,
+            fov_y_deg: 40.0,
+        };
+        let mut s = Scene::new(cam, 8, 8);
+        s.add_material(Material::default_grey());
+        s
+    }
+
+    /// A unit cube at `o` from 8 shared corners, as 6 quads (outward unless `flip`); `drop`
+    /// leaves one face out, `twice` adds one face a second time.
+    fn cube(s: &mut Scene, o: DVec3, flip: bool, drop: bool, twice: bool) {
+        let base = s.positions.len() as u32;
+        for k in 0..8 {
+            let c = |b: u32| f64::from((k >> b) & 1);
+            s.positions.push(o + DVec3::new(c(0), c(1), c(2)));
+        }
+        // corner index bits: x = 1, y = 2, z = 4; loops wound outward
+        let faces: [[u32; 4]; 6] = [
+            [0, 4, 6, 2], // x = 0
+            [1, 3, 7, 5], // x = 1
+            [0, 1, 5, 4], // y = 0
+            [2, 6, 7, 3], // y = 1
+            [0, 2, 3, 1], // z = 0
+            [4, 5, 7, 6], // z = 1
+        ];
+        for (i, f) in faces.iter().enumerate() {
+            if drop && i == 3 {
+                continue;
+            }
+            let mut l = f.map(|v| v + base);
+            if flip {
+                l.reverse();
+            }
+            s.add_polygon_indexed(&l, 0).unwrap();
+            if twice && i == 0 {
+                s.add_polygon_indexed(&l, 0).unwrap();
+            }
+        }
+    }
+
+    #[test]
+    fn closed_meshes_are_found_and_their_far_facets_face_away() {
+        let mut s = scene();
+        cube(&mut s, DVec3::ZERO, false, false, false);
+        cube(&mut s, DVec3::new(3.0, 0.0, 0.0), true, false, false);
+        cube(&mut s, DVec3::new(6.0, 0.0, 0.0), false, true, false);
+        cube(&mut s, DVec3::new(9.0, 0.0, 0.0), false, false, true);
+        let sol = Solids::of(&s);
+        // the outward and the inward cube; the open one and the one with a doubled face
+        // (an edge used three times) are not closed
+        assert_eq!(sol.len(), 2);
+        assert!(sol.solids[0].1);
+        assert!(!sol.solids[1].1);
+        assert!(sol.of_polygon[..6].iter().all(|&i| i == 0));
+        assert!(sol.of_polygon[6..12].iter().all(|&i| i == 1));
+        assert!(sol.of_polygon[12..].iter().all(|&i| i == u32::MAX));
+        let verts = |poly: u32| s.polygon_positions(poly).collect::<Vec<_>>();
+        // From below the first cube: its bottom (y = 0, polygon 2) faces the point, its top
+        // (polygon 3) faces away.
+        let below = DVec3::new(0.5, -1.0, 0.5);
+        assert!(!sol.faces_away(2, &verts(2), below));
+        assert!(sol.faces_away(3, &verts(3), below));
+        // Inside the cube's box nothing faces away.
+        let inside = DVec3::new(0.5, 0.5, 0.5);
+        assert!((0..6).all(|f| !sol.faces_away(f, &verts(f), inside)));
+        // The inward cube: from below, its bottom's loop faces up (into the cube), so the
+        // bottom is the one that faces the point and the top the one that faces away.
+        let below2 = DVec3::new(3.5, -1.0, 0.5);
+        assert!(!sol.faces_away(8, &verts(8), below2));
+        assert!(sol.faces_away(9, &verts(9), below2));
+        // A two-sided sheet (a quad and its reverse on the same vertices) is closed but has
+        // no volume: no solid.
+        let mut t = scene();
+        for k in 0..4 {
+            t.positions
+                .push(DVec3::new(f64::from(k & 1), f64::from(k >> 1), 0.3));
+        }
+        t.add_polygon_indexed(&[0, 1, 3, 2], 0).unwrap();
+        t.add_polygon_indexed(&[2, 3, 1, 0], 0).unwrap();
+        assert_eq!(Solids::of(&t).len(), 0);
+        // Open and broken cubes keep everything.
+        let below3 = DVec3::new(6.5, -1.0, 0.5);
+        assert!((12..s.polygons.len() as u32).all(|f| !sol.faces_away(f, &verts(f), below3)));
     }
 }

@@ -709,3 +709,212 @@ fn subpixel_occluders_match_the_rectangle_closed_form() {
         assert_eq!(counts.shadow_fallbacks, 0, "{name}: {counts:?}");
     }
 }
+
+/// The six faces of the box `[lo, hi]` as vertex loops over 8 shared vertices (indices into
+/// `corners(lo, hi)`), wound outward; `n` cuts each face into n x n quads (shared vertices,
+/// so the mesh stays closed).
+fn box_faces(
+    s: &mut Scene,
+    lo: DVec3,
+    hi: DVec3,
+    n: usize,
+    mat: u32,
+    inward: bool,
+    skip_top: bool,
+) {
+    use std::collections::HashMap;
+    let mut ids: HashMap<[i64; 3], u32> = HashMap::new();
+    let mut vid = |s: &mut Scene, g: [i64; 3]| -> u32 {
+        *ids.entry(g).or_insert_with(|| {
+            let f = |k: usize| lo[k] + (hi[k] - lo[k]) * g[k] as f64 / n as f64;
+            s.positions.push(DVec3::new(f(0), f(1), f(2)));
+            (s.positions.len() - 1) as u32
+        })
+    };
+    let n = n as i64;
+    // (fixed axis, its grid value, the two running axes in the order that winds outward)
+    let faces = [
+        (0, 0, 2, 1),
+        (0, n, 1, 2),
+        (1, 0, 0, 2),
+        (1, n, 2, 0),
+        (2, 0, 1, 0),
+        (2, n, 0, 1),
+    ];
+    for &(k, v, a, b) in &faces {
+        if skip_top && k == 1 && v == n {
+            continue;
+        }
+        for i in 0..n {
+            for j in 0..n {
+                let g = |di: i64, dj: i64| {
+                    let mut q = [0i64; 3];
+                    q[k] = v;
+                    q[a] = i + di;
+                    q[b] = j + dj;
+                    q
+                };
+                let mut loop_ = [g(0, 0), g(1, 0), g(1, 1), g(0, 1)].map(|q| vid(s, q));
+                if inward {
+                    loop_.reverse();
+                }
+                s.add_polygon_indexed(&loop_, mat).unwrap();
+            }
+        }
+    }
+}
+
+/// The unoccluded fraction of the light (y = 2, |x|, |z| <= 0.5) from floor point `q` past
+/// the box `[lo, hi]` (a solid box: its faces block whichever way they are wound), by
+/// stratified sampling of the light with a slab test per sample, independent of the
+/// occlusion code: (fraction, its standard deviation bound 1 / (2 sqrt N)).
+fn box_fraction_sampled(q: DVec3, lo: DVec3, hi: DVec3, side: u32) -> (f64, f64) {
+    let mut rng = Rng::new(77, 7);
+    let mut lit = 0u32;
+    for i in 0..side {
+        for j in 0..side {
+            let (u, v) = (rng.next_f64(), rng.next_f64());
+            let x = DVec3::new(
+                -0.5 + (f64::from(i) + u) / f64::from(side),
+                2.0,
+                -0.5 + (f64::from(j) + v) / f64::from(side),
+            );
+            let d = x - q;
+            let (mut t0, mut t1) = (0.0f64, 1.0f64);
+            for k in 0..3 {
+                if d[k] == 0.0 {
+                    if q[k] < lo[k] || q[k] > hi[k] {
+                        t1 = -1.0;
+                    }
+                    continue;
+                }
+                let (a, b) = ((lo[k] - q[k]) / d[k], (hi[k] - q[k]) / d[k]);
+                t0 = t0.max(a.min(b));
+                t1 = t1.min(a.max(b));
+            }
+            if t0 > t1 {
+                lit += 1;
+            }
+        }
+    }
+    let n = f64::from(side * side);
+    (f64::from(lit) / n, 0.5 / n.sqrt())
+}
+
+/// Closed meshes (`svazek::shadow::Solids`): a floor point outside a closed mesh's box drops
+/// the mesh's facets facing away from it. The answer must not change: boxes tessellated into
+/// 1..4 x 4 quads per face, wound outward and inward, a box without its top (not closed, so
+/// nothing is dropped), a box the floor passes through (points inside it keep every facet
+/// and see nothing of the light through its top) and one around the light's middle (its far
+/// half lies beyond the light: the half that faces the point is the one that blocks). Against the same computation with
+/// no solids (1e-12) and against sampled slab tests (4 standard deviations).
+#[test]
+fn closed_meshes_drop_their_far_facets_and_keep_the_answer() {
+    use svazek::shadow::Solids;
+    let p = DVec3::new;
+    for (name, lo, hi, n, inward, open, solids) in [
+        (
+            "closed",
+            p(-0.25, 0.8, -0.2),
+            p(0.25, 1.2, 0.3),
+            1,
+            false,
+            false,
+            1,
+        ),
+        (
+            "tessellated",
+            p(-0.25, 0.8, -0.2),
+            p(0.25, 1.2, 0.3),
+            4,
+            false,
+            false,
+            1,
+        ),
+        (
+            "inward",
+            p(-0.25, 0.8, -0.2),
+            p(0.25, 1.2, 0.3),
+            3,
+            true,
+            false,
+            1,
+        ),
+        (
+            "open top",
+            p(-0.25, 0.8, -0.2),
+            p(0.25, 1.2, 0.3),
+            2,
+            false,
+            true,
+            0,
+        ),
+        (
+            "through the floor",
+            p(-0.3, -0.2, -0.3),
+            p(0.3, 0.4, 0.3),
+            2,
+            false,
+            false,
+            1,
+        ),
+        // the light's middle inside the box: the box's far half lies beyond the light, so
+        // only its near half blocks (dropping the wrong half would show here)
+        (
+            "around the light",
+            p(-0.2, 1.6, -0.15),
+            p(0.25, 2.4, 0.2),
+            2,
+            false,
+            false,
+            1,
+        ),
+    ] {
+        let mut scene = light_over_floor(&[]);
+        let grey = 0;
+        box_faces(&mut scene, lo, hi, n, grey, inward, open);
+        let with = ctx_for(&scene, Shadows::Exact, 1);
+        assert_eq!(with.solids.len(), solids, "{name}");
+        let mut without = ctx_for(&scene, Shadows::Exact, 1);
+        without.solids = Solids::none();
+        let (mut s1, mut s2) = (Scratch::default(), Scratch::default());
+        let (mut c1, mut c2) = (RayCounts::default(), RayCounts::default());
+        let mut rng = Rng::new(3, 3);
+        for k in 0..24 {
+            // (off the boxes' faces: a point on a face is not shadowed by it, as shadow rays
+            // start the ray offset away, which the slab test would not know)
+            let x = -1.17 + 0.1 * f64::from(k);
+            let q = p(x, 0.0, 0.35 * x - 0.05);
+            let (e1, f1) = eval(&with, (q, DVec3::Y, 0), &mut rng, &mut s1, &mut c1);
+            let (e2, f2) = eval(&without, (q, DVec3::Y, 0), &mut rng, &mut s2, &mut c2);
+            assert!(
+                (f1 - f2).abs() <= 1e-12
+                    && (e1 - e2).abs().max_element() <= 1e-12 * e2.max_element().max(1e-300),
+                "{name}, {q}: {f1} vs {f2} without solids"
+            );
+            let (want, sd) = box_fraction_sampled(q, lo, hi, 128);
+            assert!(
+                (f1 - want).abs() <= 4.0 * sd,
+                "{name}, {q}: exact {f1}, sampled {want} (sd {sd})"
+            );
+            // The culling is at work: from a point outside a closed box some facets face
+            // away (about half of them), from inside or for the open box none.
+            let away = (2..scene.polygons.len() as u32)
+                .filter(|&f| {
+                    let v: Vec<DVec3> = scene.polygon_positions(f).collect();
+                    with.solids.faces_away(f, &v, q)
+                })
+                .count();
+            let outside = (0..3).any(|k| q[k] < lo[k] || q[k] > hi[k]);
+            assert_eq!(
+                away > 0,
+                outside && solids == 1,
+                "{name}, {q}: {away} facets face away"
+            );
+            if name == "through the floor" && q.x.abs() < 0.3 && q.z.abs() < 0.3 {
+                assert_eq!(f1, 0.0, "{name}, {q}: inside the box");
+            }
+        }
+        assert_eq!(c1.shadow_fallbacks + c2.shadow_fallbacks, 0, "{name}");
+    }
+}
