@@ -387,8 +387,23 @@ fn load_with(text: &str, path: &Path, base_dir: &Path, files: &Files) -> Result<
                     ));
                 };
                 let direction = cx.vec3(d, "distant light direction")?;
-                if direction.length() == 0.0 || !direction.length().is_finite() {
+                if direction == DVec3::ZERO {
                     return Err(cx.err(d.span(), "distant light direction must not be zero"));
+                }
+                let len = direction.length();
+                if !(len.is_finite() && len >= f64::MIN_POSITIVE) {
+                    return Err(cx.err(
+                        d.span(),
+                        format!(
+                            "distant light direction {direction} is out of range: its length \
+                             {} the f64 range (give a direction of moderate length)",
+                            if len.is_finite() {
+                                "underflows"
+                            } else {
+                                "overflows"
+                            }
+                        ),
+                    ));
                 }
                 let deg = *a.get_ref();
                 if !(deg > 0.0 && deg < 180.0) {

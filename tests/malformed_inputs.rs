@@ -162,6 +162,27 @@ fn cases() -> Vec<Case> {
             vec!["scene.toml:9", "planar"],
         ),
         toml_case(
+            "distant light direction whose length overflows",
+            &light(
+                "type = \"distant\"\ndirection = [1e308, 1e308, 0.0]\nangular_diameter = 0.5\nradiance = [1.0, 1.0, 1.0]\n",
+            ),
+            vec!["scene.toml:9", "out of range", "overflows"],
+        ),
+        toml_case(
+            "distant light direction whose length underflows",
+            &light(
+                "type = \"distant\"\ndirection = [1e-200, 0.0, 0.0]\nangular_diameter = 0.5\nradiance = [1.0, 1.0, 1.0]\n",
+            ),
+            vec!["scene.toml:9", "out of range", "underflows"],
+        ),
+        toml_case(
+            "zero distant light direction",
+            &light(
+                "type = \"distant\"\ndirection = [0.0, -0.0, 0.0]\nangular_diameter = 0.5\nradiance = [1.0, 1.0, 1.0]\n",
+            ),
+            vec!["scene.toml:9", "must not be zero"],
+        ),
+        toml_case(
             "degenerate area light",
             &light(
                 "type = \"area\"\nvertices = [[0.0, 1.0, 0.0], [1.0, 1.0, 0.0], [2.0, 1.0, 0.0]]\nradiance = [1.0, 1.0, 1.0]\n",
