@@ -31,7 +31,7 @@ macro_rules! tell {
 
 use crate::compare::compare;
 use crate::error::{Error, Result};
-use crate::load::{default_scene, load_scene};
+use crate::load::{SizeOverride, default_scene, load_scene_sized};
 use crate::output::{Image, format_of};
 use crate::raytrace::{Rendered, render_with_threads};
 use crate::scene::Scene;
@@ -121,7 +121,13 @@ impl SceneArgs {
     fn load(&self) -> Result<(Scene, String)> {
         let (mut scene, name) = match &self.scene {
             Some(p) => (
-                load_scene(p)?,
+                load_scene_sized(
+                    p,
+                    SizeOverride {
+                        width: self.width,
+                        height: self.height,
+                    },
+                )?,
                 p.file_stem()
                     .map(|s| s.to_string_lossy().into_owned())
                     .unwrap_or_else(|| p.display().to_string()),

@@ -26,19 +26,39 @@ pub const DEFAULT_HEIGHT: u32 = 512;
 /// Largest accepted image side, to refuse absurd allocations early.
 pub const MAX_IMAGE_SIDE: u32 = 1 << 15;
 
+/// Image sides that override the scene file's `[image]` (the command line's `--width` and
+/// `--height`): an overridden side of the file is not used, so it is not checked either.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SizeOverride {
+    pub width: Option<u32>,
+    pub height: Option<u32>,
+}
+
 /// Loads a TOML scene file (CONVENTIONS.md) and the meshes it names (paths relative to the
 /// scene file).
 pub fn load_scene(path: &Path) -> Result<Scene> {
+    load_scene_sized(path, SizeOverride::default())
+}
+
+/// [`load_scene`] with the image size overridden where `size` says (CONVENTIONS.md:
+/// command-line flags override `[image]`).
+pub fn load_scene_sized(path: &Path, size: SizeOverride) -> Result<Scene> {
     let files = Files::Disk;
     let text = files.read(path)?;
     let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
-    load_with(&text, path, &base, &files)
+    load_with(&text, path, &base, &files, size)
 }
 
 /// Loads a scene from TOML text; `name` stands for the file in error messages and mesh paths
 /// are relative to `base_dir`.
 pub fn load_scene_str(text: &str, base_dir: &Path, name: &str) -> Result<Scene> {
-    load_with(text, Path::new(name), base_dir, &Files::Disk)
+    load_with(
+        text,
+        Path::new(name),
+        base_dir,
+        &Files::Disk,
+        SizeOverride::default(),
+    )
 }
 
 const CORNELL_TOML: &str = include_str!("../scenes/cornell-box.toml");
@@ -57,6 +77,7 @@ pub fn default_scene() -> Result<Scene> {
         Path::new("<embedded>/cornell-box.toml"),
         Path::new("<embedded>"),
         &files,
+        SizeOverride::default(),
     )
 }
 
@@ -123,8 +144,9 @@ struct CameraToml {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct ImageToml {
-    width: Option<Spanned<u32>>,
-    height: Option<Spanned<u32>>,
+    /// Signed, so that a negative side overridden on the command line is not an error.
+    width: Option<Spanned<i64>>,
+    height: Option<Spanned<i64>>,
 }
 
 #[derive(Deserialize)]
@@ -221,7 +243,13 @@ impl Ctx<'_> {
     }
 }
 
-fn load_with(text: &str, path: &Path, base_dir: &Path, files: &Files) -> Result<Scene> {
+fn load_with(
+    text: &str,
+    path: &Path,
+    base_dir: &Path,
+    files: &Files,
+    over: SizeOverride,
+) -> Result<Scene> {
     let file: SceneFile = toml::from_str(text).map_err(|e| {
         let line = e.span().map(|s| line_of(text, s.start));
         let mut msg = e.message().trim().to_owned();
@@ -276,27 +304,42 @@ fn load_with(text: &str, path: &Path, base_dir: &Path, files: &Files) -> Result<
         fov_y_deg: fov,
     };
 
-    // Image size: [image] and each side are optional (512 x 512).
-    let size = |s: &Option<Spanned<u32>>, default: u32, what: &str| -> Result<u32> {
-        match s {
-            None => Ok(default),
-            Some(v) if (1..=MAX_IMAGE_SIDE).contains(v.get_ref()) => Ok(*v.get_ref()),
-            Some(v) => Err(cx.err(
-                v.span(),
-                format!(
-                    "image {what} must be 1..={MAX_IMAGE_SIDE}, got {}",
-                    v.get_ref()
-                ),
-            )),
+    // Image size: [image] and each side are optional (512 x 512); an overridden side is
+    // checked as given, the file's value is then not used.
+    let size = |s: &Option<Spanned<i64>>, default: u32, what: &str| -> Result<u32> {
+        let over = if what == "width" {
+            over.width
+        } else {
+            over.height
+        };
+        match (over, s) {
+            (Some(v), _) if (1..=MAX_IMAGE_SIDE).contains(&v) => Ok(v),
+            (Some(v), _) => Err(Error::Usage(format!(
+                "image {what} must be 1..={MAX_IMAGE_SIDE}, got {v}"
+            ))),
+            (None, s) => match s {
+                None => Ok(default),
+                Some(v) if (1..=i64::from(MAX_IMAGE_SIDE)).contains(v.get_ref()) => {
+                    Ok(*v.get_ref() as u32)
+                }
+                Some(v) => Err(cx.err(
+                    v.span(),
+                    format!(
+                        "image {what} must be 1..={MAX_IMAGE_SIDE}, got {}",
+                        v.get_ref()
+                    ),
+                )),
+            },
         }
     };
-    let (width, height) = match &file.image {
-        Some(im) => (
-            size(&im.width, DEFAULT_WIDTH, "width")?,
-            size(&im.height, DEFAULT_HEIGHT, "height")?,
-        ),
-        None => (DEFAULT_WIDTH, DEFAULT_HEIGHT),
+    let (iw, ih) = match &file.image {
+        Some(im) => (&im.width, &im.height),
+        None => (&None, &None),
     };
+    let (width, height) = (
+        size(iw, DEFAULT_WIDTH, "width")?,
+        size(ih, DEFAULT_HEIGHT, "height")?,
+    );
     let mut scene = Scene::new(camera, width, height);
 
     // Meshes, relative to the scene file.

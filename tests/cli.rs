@@ -632,3 +632,28 @@ fn beam_render_to_exr_has_all_layers_and_matches_point_rays() {
     assert!(m.rmse < 0.03, "beam vs ray RMSE {}", m.rmse);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// CONVENTIONS.md: command-line flags override `[image]`, so a 0 there that `--width`
+/// replaces is not an error; without the flag it is, naming the key's line.
+#[test]
+fn size_flags_override_an_invalid_image_table() {
+    let dir = tmp_dir("override");
+    let scene = write_scene(&dir);
+    let text = std::fs::read_to_string(&scene)
+        .unwrap()
+        .replace("width = 64", "width = 0");
+    std::fs::write(&scene, text).unwrap();
+    let out = dir.join("out.png");
+    let (s, o) = (scene.to_str().unwrap(), out.to_str().unwrap());
+    let ok = run(&["render", s, "-o", o, "--width", "6", "--spp", "1"]);
+    assert!(ok.status.success(), "{}", stderr(&ok));
+    let img = Image::read(&out).unwrap();
+    assert_eq!((img.width, img.height), (6, 64));
+    let bad = run(&["render", s, "-o", o, "--height", "6", "--spp", "1"]);
+    let line = assert_clean_error(&bad, "width = 0 without --width");
+    assert!(
+        line.contains("room.toml:6") && line.contains("width"),
+        "{line}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

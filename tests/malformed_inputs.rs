@@ -3,7 +3,8 @@
 
 use std::path::PathBuf;
 use svazek::error::Error;
-use svazek::load::load_scene;
+use svazek::load::{SizeOverride, load_scene, load_scene_sized};
+use svazek::scene::Scene;
 
 /// Camera lines 1-4 of every scene below.
 const CAM: &str = "[camera]\neye = [0.0, 0.0, -5.0]\ntarget = [0.0, 0.0, 0.0]\nfov_y = 40.0\n";
@@ -149,19 +150,6 @@ fn cases() -> Vec<Case> {
             vec!["scene.toml:8", "width"],
         ),
         toml_case(
-            "negative height",
-            &format!("{CAM}{MESH}[image]\nheight = -3\n"),
-            vec!["scene.toml:8"],
-        ),
-        toml_case("scene with no meshes", CAM, vec!["scene.toml", "mesh"]),
-        toml_case(
-            "non-planar area light",
-            &light(
-                "type = \"area\"\nvertices = [[0.0, 1.0, 0.0], [1.0, 1.0, 0.0], [1.0, 1.5, 1.0], [0.0, 1.0, 1.0]]\nradiance = [1.0, 1.0, 1.0]\n",
-            ),
-            vec!["scene.toml:9", "planar"],
-        ),
-        toml_case(
             "distant light direction whose length overflows",
             &light(
                 "type = \"distant\"\ndirection = [1e308, 1e308, 0.0]\nangular_diameter = 0.5\nradiance = [1.0, 1.0, 1.0]\n",
@@ -188,6 +176,19 @@ fn cases() -> Vec<Case> {
                 "type = \"area\"\nvertices = [[0.0, 1.0, 0.0], [1.0, 1.0, 0.0], [2.0, 1.0, 0.0]]\nradiance = [1.0, 1.0, 1.0]\n",
             ),
             vec!["scene.toml:9", "degenerate"],
+        ),
+        toml_case(
+            "negative height",
+            &format!("{CAM}{MESH}[image]\nheight = -3\n"),
+            vec!["scene.toml:8"],
+        ),
+        toml_case("scene with no meshes", CAM, vec!["scene.toml", "mesh"]),
+        toml_case(
+            "non-planar area light",
+            &light(
+                "type = \"area\"\nvertices = [[0.0, 1.0, 0.0], [1.0, 1.0, 0.0], [1.0, 1.5, 1.0], [0.0, 1.0, 1.0]]\nradiance = [1.0, 1.0, 1.0]\n",
+            ),
+            vec!["scene.toml:9", "planar"],
         ),
         toml_case(
             "area light with two vertices",
@@ -451,6 +452,69 @@ fn well_formed_variants_load() {
             .any(|w| w.contains("m.obj:6") && w.contains("nosuch"))
     );
     assert!(s.stats.warnings.iter().any(|w| w.contains("no lights")));
+}
+
+/// Writes `files` to a fresh directory and loads `scene.toml` from it with `size`.
+fn load_files(
+    tag: usize,
+    files: &[(&str, &str)],
+    size: SizeOverride,
+) -> svazek::error::Result<Scene> {
+    let dir = case_dir(20_000 + tag);
+    std::fs::create_dir_all(&dir).unwrap();
+    for (name, text) in files {
+        std::fs::write(dir.join(name), text).unwrap();
+    }
+    let r = load_scene_sized(&dir.join("scene.toml"), size);
+    let _ = std::fs::remove_dir_all(&dir);
+    r
+}
+
+/// `--width` / `--height` override `[image]` (CONVENTIONS.md): an overridden 0 or negative
+/// side is not an error; one that is not overridden is, naming the key and its line.
+#[test]
+fn size_overrides_win_over_the_image_table() {
+    let text = format!("{CAM}{MESH}[image]\nwidth = 0\nheight = -4\n");
+    let files = [("scene.toml", text.as_str()), ("m.obj", TRI)];
+    let both = SizeOverride {
+        width: Some(32),
+        height: Some(16),
+    };
+    let s = load_files(10, &files, both).unwrap();
+    assert_eq!((s.width, s.height), (32, 16));
+    let e = load_files(
+        11,
+        &files,
+        SizeOverride {
+            width: Some(32),
+            height: None,
+        },
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("scene.toml:9") && e.contains("height"), "{e}");
+    let e = load_files(
+        12,
+        &files,
+        SizeOverride {
+            width: None,
+            height: Some(8),
+        },
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("scene.toml:8") && e.contains("width"), "{e}");
+    let e = load_files(
+        13,
+        &files,
+        SizeOverride {
+            width: Some(0),
+            height: Some(8),
+        },
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("width") && e.contains("got 0"), "{e}");
 }
 
 mod fuzz {
