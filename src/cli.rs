@@ -576,6 +576,13 @@ fn report_warnings(scene: &Scene) {
         let tris = plural(n, "triangle", "triangles");
         tell!("svazek: warning: dropped {n} zero-area {tris}");
     }
+    if st.out_of_range_faces > 0 {
+        let n = st.out_of_range_faces;
+        let faces = plural(n, "face", "faces");
+        tell!(
+            "svazek: warning: skipped {n} {faces} out of range (area beyond the f64 range: sides beyond about 1e+-154)"
+        );
+    }
 }
 
 fn check_size(scene: &Scene) -> Result<()> {

@@ -90,6 +90,9 @@ pub struct LoadStats {
     /// Faces whose vertex loop is not a simple polygon (self-intersecting or folded); they
     /// are kept, triangulated as well as possible.
     pub non_simple_faces: usize,
+    /// Faces skipped because their area is out of the f64 range (overflows, or is below the
+    /// smallest normal double): sides beyond about 1e+-154.
+    pub out_of_range_faces: usize,
     pub warnings: Vec<String>,
 }
 
@@ -164,7 +167,8 @@ impl Scene {
 
     /// Adds a polygon over existing vertices (`idx` into `positions`). Returns `None` (and
     /// counts it in `stats.degenerate_faces`) when it is degenerate or an index is out of
-    /// range. Its triangles come from [`crate::triangulate::triangulate`], correct for concave
+    /// range, or (counted in `stats.out_of_range_faces`) when its area is out of the f64
+    /// range. Degeneracy is scale-free: the same polygon at any scale is kept or not alike. Its triangles come from [`crate::triangulate::triangulate`], correct for concave
     /// and slightly non-planar polygons; zero-area triangles are dropped and counted in
     /// `stats.degenerate_triangles`.
     pub fn add_polygon_indexed(&mut self, idx: &[u32], material: u32) -> Option<u32> {
@@ -179,12 +183,18 @@ impl Scene {
             self.stats.degenerate_faces += 1;
             return None;
         };
+        // Areas and the normal on the loop scaled by a power of two (exact), so that they do
+        // not overflow or vanish at any scale; the area is scaled back at the end.
+        let Some((spts, k)) = triangulate::normalize_scale(&pts) else {
+            self.stats.degenerate_faces += 1;
+            return None;
+        };
         // Keep the triangles with nonzero 3D area (a projected-positive ear always has one,
         // but a relaxed ear of a non-simple loop may not).
         let mut kept: Vec<[u32; 3]> = Vec::with_capacity(tri.tris.len());
         let mut area = 0.0;
         for t in &tri.tris {
-            let [a, b, c] = t.map(|k| pts[k]);
+            let [a, b, c] = t.map(|k| spts[k]);
             let ta = 0.5 * (b - a).cross(c - a).length();
             if ta > 0.0 && ta.is_finite() {
                 kept.push(t.map(|k| idx[k]));
@@ -193,10 +203,17 @@ impl Scene {
                 self.stats.degenerate_triangles += 1;
             }
         }
-        let n = triangulate::newell(&pts);
+        let n = triangulate::newell(&spts);
         let nlen = n.length();
         if kept.is_empty() || nlen == 0.0 || !nlen.is_finite() {
             self.stats.degenerate_faces += 1;
+            return None;
+        }
+        // The true area is area * 4^k: beyond the f64 range (sides beyond about 1e+-154) the
+        // polygon cannot be rendered (light sampling and shading divide by its area).
+        let area = triangulate::scale_pow2(DVec3::splat(area), 2 * k).x;
+        if !(area.is_finite() && area >= f64::MIN_POSITIVE) {
+            self.stats.out_of_range_faces += 1;
             return None;
         }
         if !tri.simple {
@@ -315,6 +332,38 @@ mod tests {
         assert_eq!(s.stats.degenerate_faces, 4);
         assert!(s.positions.is_empty() && s.polygons.is_empty());
         assert!(s.bounds().is_empty());
+    }
+
+    /// Polygons of any size whose area the doubles can hold load with the unit polygon's
+    /// normal and triangles (areas of 1e+-75 once left the f64 range while squared and the
+    /// faces were dropped as degenerate); beyond, they are counted as out of range, not as
+    /// degenerate.
+    #[test]
+    fn polygons_load_at_every_representable_scale() {
+        let u = [(0.0, 0.0), (3.0, 0.0), (3.0, 2.0), (1.0, 1.0), (0.0, 2.0)]
+            .map(|(x, y)| DVec3::new(x, 0.5 * x, y));
+        let mut s0 = scene();
+        let p0 = s0.add_polygon(&u, 0).unwrap();
+        let want = s0.polygons[p0 as usize];
+        for e in [-150, -100, -80, -75, -60, 60, 75, 80, 100, 150] {
+            let f = 10f64.powi(e);
+            let mut s = scene();
+            let p = s.add_polygon(&u.map(|v| v * f), 0);
+            let p = p.unwrap_or_else(|| panic!("scale {f:e} dropped: {:?}", s.stats));
+            let got = s.polygons[p as usize];
+            // Rounding of the scaled coordinates moves the normal by ulps.
+            assert!((got.normal - want.normal).length() <= 1e-12, "scale {f:e}");
+            assert_eq!(got.tri_count, want.tri_count);
+            assert!((got.area / (f * f) - want.area).abs() <= 1e-12 * want.area);
+        }
+        for f in [1e-160, 1e160, 1e300] {
+            let mut s = scene();
+            assert!(s.add_polygon(&u.map(|v| v * f), 0).is_none());
+            assert_eq!(
+                (s.stats.out_of_range_faces, s.stats.degenerate_faces),
+                (1, 0)
+            );
+        }
     }
 
     #[test]

@@ -29,8 +29,12 @@ pub fn newell(pts: &[DVec3]) -> DVec3 {
 
 /// How far the loop is from planar: the largest distance of a vertex from the plane through
 /// the vertices' centroid normal to the Newell normal, divided by the loop's bounding-box
-/// diagonal. `None` for a degenerate (zero or non-finite Newell normal) loop.
+/// diagonal. `None` for a degenerate (zero or non-finite Newell normal) loop. Scale-free: it is
+/// computed on the loop scaled by a power of two ([`normalize_scale`]), so it is the same at
+/// any scale the doubles can hold.
 pub fn planarity_defect(pts: &[DVec3]) -> Option<f64> {
+    let (pts, _) = normalize_scale(pts)?;
+    let pts = &pts[..];
     let n = newell(pts);
     let nl = n.length();
     if pts.len() < 3 || nl == 0.0 || !nl.is_finite() {
@@ -51,6 +55,53 @@ pub fn planarity_defect(pts: &[DVec3]) -> Option<f64> {
     d.is_finite().then_some(d)
 }
 
+/// `x * 2^k`, exact whenever the result is a normal double (applied in steps, so that `2^k`
+/// itself need not be representable).
+pub fn scale_pow2(x: DVec3, mut k: i32) -> DVec3 {
+    let mut x = x;
+    while k != 0 {
+        let step = k.clamp(-1000, 1000);
+        x *= 2f64.powi(step);
+        k -= step;
+    }
+    x
+}
+
+/// The loop scaled by the power of two `2^-k` that brings its largest bounding-box side into
+/// [1, 2), and `k`. Scaling by a power of two is exact (unless a coordinate far below the
+/// loop's size becomes subnormal), so orientation signs and the Newell normal's direction are
+/// those of the input, while products of coordinate differences (areas, squared lengths) stay
+/// far from the f64 range's ends for any loop the doubles can hold: without it, areas of
+/// loops beyond about 1e+-75 (squared areas beyond 1e+-308) overflowed or vanished and the
+/// loops were dropped as degenerate. `None` when a vertex is not finite or all coincide.
+pub fn normalize_scale(pts: &[DVec3]) -> Option<(Vec<DVec3>, i32)> {
+    if pts.is_empty() || pts.iter().any(|p| !p.is_finite()) {
+        return None;
+    }
+    let (lo, hi) = pts.iter().fold(
+        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+        |(lo, hi), &p| (lo.min(p), hi.max(p)),
+    );
+    // Halved so that the difference cannot overflow; the exponent is corrected below.
+    let side = (0.5 * hi - 0.5 * lo).max_element();
+    if side <= 0.0 || !side.is_finite() {
+        return None;
+    }
+    // side = m * 2^e with m in [1, 2) (also for subnormal sides, via the bits of side * 2^64).
+    let e = if side < f64::MIN_POSITIVE {
+        exponent(side * 2f64.powi(64)) - 64
+    } else {
+        exponent(side)
+    };
+    let k = e + 1;
+    Some((pts.iter().map(|&p| scale_pow2(p, -k)).collect(), k))
+}
+
+/// The binary exponent of a positive normal double.
+fn exponent(x: f64) -> i32 {
+    ((x.to_bits() >> 52) & 0x7ff) as i32 - 1023
+}
+
 /// The result of [`triangulate`].
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Triangulation {
@@ -64,11 +115,14 @@ pub struct Triangulation {
 
 /// Triangulates the vertex loop `pts`. Returns `None` when the loop is degenerate: fewer than
 /// three distinct vertices after dropping duplicates and collinear vertices, or a zero or
-/// non-finite Newell normal.
+/// non-finite Newell normal. Scale-free: the loop is first scaled by a power of two
+/// ([`normalize_scale`]), which changes no orientation sign.
 pub fn triangulate(pts: &[DVec3]) -> Option<Triangulation> {
-    if pts.len() < 3 || pts.iter().any(|p| !p.is_finite()) {
+    if pts.len() < 3 {
         return None;
     }
+    let (pts, _) = normalize_scale(pts)?;
+    let pts = &pts[..];
     let n = newell(pts);
     if !n.is_finite() || n == DVec3::ZERO {
         return None;
@@ -547,6 +601,54 @@ mod tests {
         assert!(triangulate(&[z, x, DVec3::new(f64::NAN, 0.0, 0.0)]).is_none());
         // A zero-area "bow" back and forth is degenerate too.
         assert!(triangulate(&[z, x, DVec3::Y, x]).is_none());
+    }
+
+    /// A comb (concave, collinear runs) scaled from 1e-300 to 1e300: the same triangles at
+    /// every scale (areas of 1e+-75 once overflowed or vanished and the loop was dropped),
+    /// and the same planarity defect.
+    #[test]
+    fn triangulation_is_scale_free() {
+        let comb = lift(&v(&[
+            (0.0, 0.0),
+            (3.0, 0.0),
+            (3.0, 2.0),
+            (2.5, 2.0),
+            (2.5, 0.5),
+            (2.0, 0.5),
+            (2.0, 2.0),
+            (1.0, 2.0),
+            (1.0, 1.0),
+            (1.0, 0.5),
+            (0.5, 0.5),
+            (0.5, 2.0),
+            (0.0, 2.0),
+        ]));
+        let tilted: Vec<DVec3> = comb
+            .iter()
+            .map(|p| DVec3::new(p.x, p.y + 0.25 * p.x, 0.5 * p.y + 1e-9 * p.x * p.y))
+            .collect();
+        let base = triangulate(&comb).unwrap();
+        let base_tilted = triangulate(&tilted).unwrap();
+        let defect = planarity_defect(&tilted).unwrap();
+        for e in (-300..=300).step_by(15) {
+            let s = 10f64.powi(e);
+            for (loop_, want) in [(&comb, &base), (&tilted, &base_tilted)] {
+                let scaled: Vec<DVec3> = loop_.iter().map(|&p| p * s).collect();
+                assert_eq!(triangulate(&scaled).as_ref(), Some(want), "scale {s:e}");
+            }
+            let scaled: Vec<DVec3> = tilted.iter().map(|&p| p * s).collect();
+            let d = planarity_defect(&scaled).unwrap();
+            assert!(
+                (d - defect).abs() <= 1e-6 * defect,
+                "scale {s:e}: {d} vs {defect}"
+            );
+        }
+        // Powers of two, down to subnormal sizes: exactly the same triangles.
+        for k in [-1070, -1060, -1022, -600, 600, 1000, 1015] {
+            let scaled: Vec<DVec3> = comb.iter().map(|&p| scale_pow2(p, k)).collect();
+            assert!(scaled.iter().all(|p| p.is_finite()));
+            assert_eq!(triangulate(&scaled).as_ref(), Some(&base), "2^{k}");
+        }
     }
 
     #[test]

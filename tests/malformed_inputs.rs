@@ -517,6 +517,73 @@ fn size_overrides_win_over_the_image_table() {
     assert!(e.contains("width") && e.contains("got 0"), "{e}");
 }
 
+/// Meshes far beyond 1e+-75 load (their areas once left the f64 range while squared and the
+/// faces were dropped as "degenerate"); beyond 1e+-154, where their areas do, the error says
+/// "out of range"; a scene larger than the renderers handle (1e75) is an "out of range"
+/// warning.
+#[test]
+fn huge_and_tiny_meshes_load_or_are_out_of_range() {
+    for (e, ok) in [
+        (-150, true),
+        (-100, true),
+        (-80, true),
+        (-70, true),
+        (0, true),
+        (70, true),
+        (80, true),
+        (100, true),
+        (150, true),
+        (-170, false),
+        (200, false),
+    ] {
+        let obj = format!("v 0 0 0\nv 1e{e} 0 0\nv 0 1e{e} 0\nv 1e{e} 1e{e} 0\nf 1 2 4 3\n");
+        let r = load_files(
+            30,
+            &[("scene.toml", &format!("{CAM}{MESH}")), ("m.obj", &obj)],
+            SizeOverride::default(),
+        );
+        match (r, ok) {
+            (Ok(s), true) => {
+                assert_eq!(s.polygons.len(), 1, "1e{e}");
+                let want = 10f64.powi(2 * e);
+                assert!(
+                    (s.polygons[0].area - want).abs() <= 1e-12 * want,
+                    "1e{e}: {}",
+                    s.polygons[0].area
+                );
+                assert_eq!(s.polygons[0].normal, glam::DVec3::Z);
+                // Beyond 1e75 the renderers cannot follow: a warning (a tiny mesh seen from
+                // the camera 5 units away is a small scene of size 5).
+                let warned = s.stats.warnings.iter().any(|w| w.contains("out of range"));
+                assert_eq!(warned, e > 75, "1e{e}: {:?}", s.stats.warnings);
+            }
+            (Err(err), false) => {
+                let m = err.to_string();
+                assert!(
+                    m.contains("m.obj") && m.contains("out of range"),
+                    "1e{e}: {m}"
+                );
+            }
+            (r, _) => panic!("1e{e}: {:?}", r.map(|s| s.polygons.len())),
+        }
+    }
+    // A whole scene, camera included, of size 1e-80: loads, with the warning.
+    let cam = "[camera]\neye = [0.0, 0.0, -5e-80]\ntarget = [0.0, 0.0, 0.0]\nfov_y = 40.0\n";
+    let obj = "v 0 0 0\nv 1e-80 0 0\nv 0 1e-80 0\nf 1 2 3\n";
+    let s = load_files(
+        31,
+        &[("scene.toml", &format!("{cam}{MESH}")), ("m.obj", obj)],
+        SizeOverride::default(),
+    )
+    .unwrap();
+    assert!(
+        s.stats
+            .warnings
+            .iter()
+            .any(|w| w.contains("scene.toml") && w.contains("out of range"))
+    );
+}
+
 mod fuzz {
     use super::*;
     use proptest::prelude::*;

@@ -30,6 +30,16 @@ pub const RAY_OFFSET_COORD_REL: f64 = 256.0 * f64::EPSILON;
 /// below it.
 pub const AREA_LIGHT_PLANARITY_REL: f64 = 1e-6;
 
+/// Scenes (the vertices' bounding box with the camera's eye) whose diagonal or largest
+/// |coordinate| is above this, or whose diagonal is below `SCENE_SIZE_MIN`, are a warning
+/// ("out of range"): the loader holds polygons up to sides of about 1e+-154 (their areas
+/// stay in the f64 range), but the renderers square areas and lengths once more, and render
+/// black beyond about 1e76 and below about 1e-80 (measured with the scene of tests/scale.rs;
+/// 1e+-75 leaves a margin). Within these bounds tests/scale.rs renders alike.
+pub const SCENE_SIZE_MAX: f64 = 1e75;
+/// See `SCENE_SIZE_MAX`.
+pub const SCENE_SIZE_MIN: f64 = 1e-75;
+
 // ---- Point-ray renderer, output, compare ----------------------------------------------------
 
 /// Added to the reference value squared in the relative MSE, mean of (a-b)^2 / (b^2 + this):

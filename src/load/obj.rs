@@ -321,6 +321,7 @@ pub(super) fn load_obj(
     // Polygons: tobj's per-model positions are appended; face_arities is empty when all
     // faces are triangles.
     let mut added = 0usize;
+    let out_of_range_before = scene.stats.out_of_range_faces;
     let mut emitters: Vec<u32> = Vec::new();
     for model in &models {
         let mesh = &model.mesh;
@@ -385,10 +386,19 @@ pub(super) fn load_obj(
         ));
     }
     if added == 0 {
+        let far = scene.stats.out_of_range_faces - out_of_range_before;
+        let why = if far == 0 {
+            "all are degenerate".to_owned()
+        } else {
+            format!(
+                "{far} out of range: their areas are beyond the f64 range (sides beyond about \
+                 1e+-154); the others degenerate"
+            )
+        };
         return Err(Error::input(
             obj_path,
             None,
-            "the mesh has no usable faces (all are degenerate)",
+            format!("the mesh has no usable faces ({why})"),
         ));
     }
     Ok(())
