@@ -309,6 +309,21 @@ fn cases() -> Vec<Case> {
             vec!["m.obj:5", "malformed"],
         ),
         obj_case(
+            "empty texture index after a slash",
+            &format!("{TRI}f 1/ 2 3\n"),
+            vec!["m.obj:5", "malformed face vertex `1/`"],
+        ),
+        obj_case(
+            "empty normal index after two slashes",
+            &format!("{TRI}f 1 2// 3\n"),
+            vec!["m.obj:5", "malformed face vertex `2//`"],
+        ),
+        obj_case(
+            "empty normal index after v/vt/",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/1/ 2/1 3/1\n",
+            vec!["m.obj:5", "malformed face vertex `1/1/`"],
+        ),
+        obj_case(
             "malformed vertex",
             "v 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
             vec!["m.obj:1", "malformed"],

@@ -113,8 +113,22 @@ fn prescan_obj(text: &str, path: &Path) -> Result<ObjScan> {
                 }
                 for tok in &rest {
                     let parts: Vec<&str> = tok.split('/').collect();
-                    if parts.len() > 3 || parts[0].is_empty() {
-                        return Err(err(ln, format!("malformed face vertex `{tok}`")));
+                    // The OBJ forms are v, v/vt, v/vt/vn and v//vn: only the texture index
+                    // of a three-part vertex may be empty (tobj also takes `1/`, `1//` and
+                    // `1/2/`, reading the empty index as absent).
+                    let empty_ok = |k: usize| k == 1 && parts.len() == 3;
+                    if parts.len() > 3
+                        || parts
+                            .iter()
+                            .enumerate()
+                            .any(|(k, p)| p.is_empty() && !empty_ok(k))
+                    {
+                        return Err(err(
+                            ln,
+                            format!(
+                                "malformed face vertex `{tok}` (expected v, v/vt, v/vt/vn or v//vn)"
+                            ),
+                        ));
                     }
                     for (k, part) in parts.iter().enumerate() {
                         if part.is_empty() {
@@ -428,6 +442,18 @@ mod tests {
         assert!(scan_err("v 0 0 0 0\n").contains("weight"));
         assert!(scan_err("v 0 0\n").contains("malformed vertex"));
         assert!(scan_err(&format!("{base}f 1 x 3\n")).contains("malformed face index"));
+        // Only the texture index of v//vn may be empty.
+        for bad in [
+            "f 1/ 2 3",
+            "f 1 2// 3",
+            "f 1 2 3//",
+            "f 1/1/ 2 3",
+            "f 1//1/ 2 3",
+        ] {
+            assert!(scan_err(&format!("{base}vt 0 0\n{bad}\n")).starts_with("m.obj:5:"));
+        }
+        let ok = format!("{base}vt 0 0\nvn 0 0 1\nf 1//1 2/1/1 3/1\nf 1 2 3\n");
+        assert!(prescan_obj(&ok, Path::new("m.obj")).is_ok());
         // Relative indices within range are fine.
         assert!(prescan_obj(&format!("{base}f -3 -2 -1\n"), Path::new("m.obj")).is_ok());
     }
