@@ -93,6 +93,24 @@ impl Files {
         dir.join(rel)
     }
 
+    /// Reads a file a scene file names (a mesh or a material library): only a regular file,
+    /// since a device or a pipe there is a mistake that would never end (`/dev/zero`, a
+    /// FIFO). The scene file itself may be a pipe (`svazek render <(...)`).
+    fn read_named(&self, path: &Path) -> Result<String> {
+        if let Files::Disk = self
+            && let Ok(m) = std::fs::metadata(path)
+            && !m.is_file()
+            && !m.is_dir()
+        {
+            return Err(Error::input(
+                path,
+                None,
+                "cannot read: not a regular file (a device or a pipe)",
+            ));
+        }
+        self.read(path)
+    }
+
     fn read(&self, path: &Path) -> Result<String> {
         match self {
             Files::Disk => {

@@ -69,6 +69,16 @@ fn cases() -> Vec<Case> {
             &format!("{CAM}[[mesh]]\npath = \".\"\n"),
             vec!["scene.toml:6", "cannot read"],
         ),
+        toml_case(
+            "mesh path is a device",
+            &format!("{CAM}[[mesh]]\npath = \"/dev/zero\"\n"),
+            vec!["scene.toml:6", "not a regular file"],
+        ),
+        obj_case(
+            "material library is a device",
+            &format!("mtllib /dev/zero\n{TRI}"),
+            vec!["m.obj:1", "not a regular file"],
+        ),
         obj_case(
             "missing mtl",
             &format!("mtllib absent.mtl\n{TRI}"),

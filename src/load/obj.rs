@@ -260,7 +260,7 @@ pub(super) fn load_obj(
     files: &Files,
     obj_path: &Path,
 ) -> Result<()> {
-    let text = files.read(obj_path)?;
+    let text = files.read_named(obj_path)?;
     let scan = prescan_obj(&text, obj_path)?;
     if scan.faces == 0 {
         return Err(Error::input(
@@ -276,7 +276,7 @@ pub(super) fn load_obj(
     let mut mtl_texts: HashMap<PathBuf, String> = HashMap::new();
     for (key, file, ln) in &scan.mtllibs {
         let mtl_path = files.resolve(&dir, file);
-        let mtl = files.read(&mtl_path).map_err(|e| match e {
+        let mtl = files.read_named(&mtl_path).map_err(|e| match e {
             Error::Input { msg, .. } => Error::input(
                 obj_path,
                 Some(*ln),
