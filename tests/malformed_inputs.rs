@@ -181,13 +181,6 @@ fn cases() -> Vec<Case> {
             vec!["scene.toml:9", "must not be zero"],
         ),
         toml_case(
-            "degenerate area light",
-            &light(
-                "type = \"area\"\nvertices = [[0.0, 1.0, 0.0], [1.0, 1.0, 0.0], [2.0, 1.0, 0.0]]\nradiance = [1.0, 1.0, 1.0]\n",
-            ),
-            vec!["scene.toml:9", "degenerate"],
-        ),
-        toml_case(
             "negative height",
             &format!("{CAM}{MESH}[image]\nheight = -3\n"),
             vec!["scene.toml:8"],
@@ -199,6 +192,13 @@ fn cases() -> Vec<Case> {
                 "type = \"area\"\nvertices = [[0.0, 1.0, 0.0], [1.0, 1.0, 0.0], [1.0, 1.5, 1.0], [0.0, 1.0, 1.0]]\nradiance = [1.0, 1.0, 1.0]\n",
             ),
             vec!["scene.toml:9", "planar"],
+        ),
+        toml_case(
+            "degenerate area light",
+            &light(
+                "type = \"area\"\nvertices = [[0.0, 1.0, 0.0], [1.0, 1.0, 0.0], [2.0, 1.0, 0.0]]\nradiance = [1.0, 1.0, 1.0]\n",
+            ),
+            vec!["scene.toml:9", "degenerate"],
         ),
         toml_case(
             "area light with two vertices",
@@ -334,6 +334,21 @@ fn cases() -> Vec<Case> {
             vec!["m.obj:5", "malformed face vertex `1/1/`"],
         ),
         obj_case(
+            "vertex colour that is not a number",
+            "v 0 0 0 1 0 0\nv 1 0 0 0 x 0\nv 0 1 0 0 0 1\nf 1 2 3\n",
+            vec!["m.obj:2", "colour"],
+        ),
+        obj_case(
+            "vertex colours on some vertices only",
+            "v 0 0 0\nv 1 0 0 1 0 0\nv 0 1 0\nf 1 2 3\n",
+            vec!["m.obj:2", "every vertex or none"],
+        ),
+        obj_case(
+            "vertex colours missing after coloured vertices",
+            "v 0 0 0 1 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+            vec!["m.obj:2", "every vertex or none"],
+        ),
+        obj_case(
             "malformed vertex",
             "v 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
             vec!["m.obj:1", "malformed"],
@@ -385,6 +400,26 @@ fn cases() -> Vec<Case> {
             ],
             load: "scene.toml",
             want: vec!["m.mtl:2", "three numbers"],
+        },
+        Case {
+            name: "albedo with four numbers",
+            files: vec![
+                ("scene.toml", scene("")),
+                ("m.obj", s(&format!("mtllib m.mtl\nusemtl a\n{TRI}"))),
+                ("m.mtl", s("newmtl a\nKd 0.5 0. 5 0.5\n")),
+            ],
+            load: "scene.toml",
+            want: vec!["m.mtl:2", "three numbers", "4 values"],
+        },
+        Case {
+            name: "emission before the first newmtl",
+            files: vec![
+                ("scene.toml", scene("")),
+                ("m.obj", s(&format!("mtllib m.mtl\nusemtl a\n{TRI}"))),
+                ("m.mtl", s("Ke 5 5 5\nnewmtl a\nKd 0.5 0.5 0.5\n")),
+            ],
+            load: "scene.toml",
+            want: vec!["m.mtl:1", "before the first `newmtl`"],
         },
         Case {
             name: "nan emission",
@@ -493,6 +528,76 @@ fn load_files(
     let r = load_scene_sized(&dir.join("scene.toml"), size);
     let _ = std::fs::remove_dir_all(&dir);
     r
+}
+
+/// Inputs that load but that tobj read wrongly or silently (found by fuzzing the loader).
+#[test]
+fn quietly_misread_inputs_load_right_or_warn() {
+    let scene = format!("{CAM}{MESH}");
+    // A polyline of three vertices is not a face (tobj 4.0.5 made it a triangle).
+    let s = load_files(
+        0,
+        &[
+            ("scene.toml", &scene),
+            (
+                "m.obj",
+                "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nl 2 3 4\nl 1 4\n",
+            ),
+        ],
+        SizeOverride::default(),
+    )
+    .unwrap();
+    assert_eq!(s.polygons.len(), 1);
+    assert_eq!(s.stats.degenerate_faces, 0);
+    // A material used before the library that defines it: tobj leaves it grey; say so.
+    let s = load_files(
+        1,
+        &[
+            ("scene.toml", &scene),
+            ("m.obj", &format!("usemtl a\nmtllib m.mtl\n{TRI}")),
+            ("m.mtl", "newmtl a\nKd 0.25 0.5 0.75\n"),
+        ],
+        SizeOverride::default(),
+    )
+    .unwrap();
+    assert_eq!(
+        s.materials[s.polygons[0].material as usize].albedo,
+        glam::DVec3::splat(0.8)
+    );
+    assert!(
+        s.stats
+            .warnings
+            .iter()
+            .any(|w| w.contains("m.obj:1") && w.contains("before the `mtllib`")),
+        "{:?}",
+        s.stats.warnings
+    );
+    // A material defined twice: the later definition wins; say so.
+    let s = load_files(
+        2,
+        &[
+            ("scene.toml", &scene),
+            ("m.obj", &format!("mtllib m.mtl\nusemtl a\n{TRI}")),
+            (
+                "m.mtl",
+                "newmtl a\nKd 0.25 0.5 0.75\nnewmtl a\nKd 0.5 0.5 0.5\n",
+            ),
+        ],
+        SizeOverride::default(),
+    )
+    .unwrap();
+    assert_eq!(
+        s.materials[s.polygons[0].material as usize].albedo,
+        glam::DVec3::splat(0.5)
+    );
+    assert!(
+        s.stats
+            .warnings
+            .iter()
+            .any(|w| w.contains("m.mtl:3") && w.contains("defined again")),
+        "{:?}",
+        s.stats.warnings
+    );
 }
 
 /// `--width` / `--height` override `[image]` (CONVENTIONS.md): an overridden 0 or negative

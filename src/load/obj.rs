@@ -15,8 +15,12 @@ use std::path::{Path, PathBuf};
 struct ObjScan {
     /// (key tobj passes to the material loader, file name as written, 1-based line).
     mtllibs: Vec<(String, String, usize)>,
-    /// (material name as tobj looks it up, 1-based line).
-    usemtl: Vec<(String, usize)>,
+    /// (material name as tobj looks it up, 1-based line, number of `mtllib` lines before it:
+    /// tobj looks the name up in the libraries loaded so far).
+    usemtl: Vec<(String, usize, usize)>,
+    /// Whether there are `l` (polyline) lines: tobj 4.0.5 turns those of three or more
+    /// vertices into faces despite `ignore_lines`, so they are blanked in the text it reads.
+    has_lines: bool,
     /// `f` lines with at least three vertices.
     faces: usize,
     /// `f` lines with one or two vertices (tobj drops them; they count as degenerate).
@@ -53,8 +57,12 @@ fn prescan_obj(text: &str, path: &Path) -> Result<ObjScan> {
         usemtl: Vec::new(),
         faces: 0,
         short_faces: 0,
+        has_lines: false,
     };
     let (mut nv, mut nvt, mut nvn) = (0usize, 0usize, 0usize);
+    // Line of the first vertex and whether it has a colour (r g b): tobj keeps colours in one
+    // list indexed like the vertices, so either every vertex has one or none.
+    let mut first_colour: Option<(usize, bool)> = None;
     for (i, line) in text.lines().enumerate() {
         let ln = i + 1;
         let mut words = line.split_whitespace();
@@ -73,6 +81,27 @@ fn prescan_obj(text: &str, path: &Path) -> Result<ObjScan> {
                 for (k, tok) in rest.iter().take(3).enumerate() {
                     xyz[k] = parse_f64(tok)
                         .ok_or_else(|| err(ln, format!("malformed vertex coordinate `{tok}`")))?;
+                }
+                let coloured = rest.len() == 6;
+                if coloured && rest[3..].iter().any(|t| parse_f64(t).is_none()) {
+                    return Err(err(
+                        ln,
+                        format!("malformed vertex colour (r g b) in `{}`", line.trim()),
+                    ));
+                }
+                match first_colour {
+                    None => first_colour = Some((ln, coloured)),
+                    Some((fl, fc)) if fc != coloured => {
+                        let (has, hasnt) = if coloured { (ln, fl) } else { (fl, ln) };
+                        return Err(err(
+                            ln,
+                            format!(
+                                "vertex colours must be given for every vertex or none: the \
+                                 vertex of line {has} has one, the vertex of line {hasnt} not"
+                            ),
+                        ));
+                    }
+                    Some(_) => {}
                 }
                 if rest.len() == 4 {
                     let w = parse_f64(rest[3])
@@ -110,6 +139,9 @@ fn prescan_obj(text: &str, path: &Path) -> Result<ObjScan> {
             "f" | "l" => {
                 if rest.is_empty() {
                     return Err(err(ln, format!("malformed `{key}` line: no vertices")));
+                }
+                if key == "l" {
+                    scan.has_lines = true;
                 }
                 for tok in &rest {
                     let parts: Vec<&str> = tok.split('/').collect();
@@ -181,7 +213,7 @@ fn prescan_obj(text: &str, path: &Path) -> Result<ObjScan> {
                 if name.is_empty() {
                     return Err(err(ln, "`usemtl` without a material name".into()));
                 }
-                scan.usemtl.push((name, ln));
+                scan.usemtl.push((name, ln, scan.mtllibs.len()));
             }
             _ => {}
         }
@@ -189,11 +221,24 @@ fn prescan_obj(text: &str, path: &Path) -> Result<ObjScan> {
     Ok(scan)
 }
 
+/// What the pre-scan of an MTL found.
+#[derive(Debug)]
+struct MtlScan {
+    warnings: Vec<String>,
+    /// Material names as tobj takes them, in order.
+    names: Vec<String>,
+}
+
 /// Checks every MTL line tobj interprets (tobj panics on a colour with fewer than three
-/// numbers) and our own rules: `Kd` and `Ke` finite and non-negative.
-fn prescan_mtl(text: &str, path: &Path) -> Result<Vec<String>> {
+/// numbers) and our own rules: `Kd` and `Ke` exactly three finite, non-negative numbers,
+/// inside a material.
+fn prescan_mtl(text: &str, path: &Path) -> Result<MtlScan> {
     let err = |ln: usize, msg: String| Error::input(path, Some(ln), msg);
-    let mut warnings = Vec::new();
+    let mut scan = MtlScan {
+        warnings: Vec::new(),
+        names: Vec::new(),
+    };
+    let mut defined: HashMap<String, usize> = HashMap::new();
     for (i, raw) in text.lines().enumerate() {
         let ln = i + 1;
         let line = raw.trim();
@@ -201,8 +246,19 @@ fn prescan_mtl(text: &str, path: &Path) -> Result<Vec<String>> {
         let Some(key) = words.next() else { continue };
         let rest: Vec<&str> = words.collect();
         match key {
-            "newmtl" if line[6..].trim().is_empty() => {
-                return Err(err(ln, "`newmtl` without a name".into()));
+            "newmtl" => {
+                let name = line[6..].trim();
+                if name.is_empty() {
+                    return Err(err(ln, "`newmtl` without a name".into()));
+                }
+                if let Some(first) = defined.insert(name.to_owned(), ln) {
+                    scan.warnings.push(format!(
+                        "{}:{ln}: material `{name}` is defined again (first at line {first}); \
+                         this later definition is used",
+                        path.display()
+                    ));
+                }
+                scan.names.push(name.to_owned());
             }
             "Ka" | "Kd" | "Ks" | "Ke" => {
                 let vals: Vec<f64> = rest.iter().take(3).filter_map(|t| parse_f64(t)).collect();
@@ -213,6 +269,22 @@ fn prescan_mtl(text: &str, path: &Path) -> Result<Vec<String>> {
                     ));
                 }
                 if key == "Kd" || key == "Ke" {
+                    if rest.len() > 3 {
+                        return Err(err(
+                            ln,
+                            format!(
+                                "`{key}` takes three numbers (r g b), got {} values in `{line}`",
+                                rest.len()
+                            ),
+                        ));
+                    }
+                    if scan.names.is_empty() {
+                        // tobj drops it silently: it belongs to no material.
+                        return Err(err(
+                            ln,
+                            format!("`{key}` before the first `newmtl` belongs to no material"),
+                        ));
+                    }
                     if vals.iter().any(|v| !v.is_finite()) {
                         return Err(err(ln, format!("`{key}` has a non-finite value")));
                     }
@@ -221,7 +293,7 @@ fn prescan_mtl(text: &str, path: &Path) -> Result<Vec<String>> {
                         return Err(err(ln, format!("negative {what} in `{line}`")));
                     }
                     if key == "Kd" && vals.iter().any(|&v| v > 1.0) {
-                        warnings.push(format!(
+                        scan.warnings.push(format!(
                             "{}:{ln}: albedo above 1 reflects more light than it receives",
                             path.display()
                         ));
@@ -243,7 +315,7 @@ fn prescan_mtl(text: &str, path: &Path) -> Result<Vec<String>> {
             _ => {}
         }
     }
-    Ok(warnings)
+    Ok(scan)
 }
 
 /// Per-scene state shared by the meshes of one load.
@@ -274,6 +346,8 @@ pub(super) fn load_obj(
     // Material libraries, relative to the OBJ's directory; a missing one is an error.
     let dir = obj_path.parent().map(Path::to_path_buf).unwrap_or_default();
     let mut mtl_texts: HashMap<PathBuf, String> = HashMap::new();
+    // The material names of each `mtllib` line's library, in order.
+    let mut lib_names: Vec<Vec<String>> = Vec::new();
     for (key, file, ln) in &scan.mtllibs {
         let mtl_path = files.resolve(&dir, file);
         let mtl = files.read_named(&mtl_path).map_err(|e| match e {
@@ -284,8 +358,9 @@ pub(super) fn load_obj(
             ),
             other => other,
         })?;
-        let w = prescan_mtl(&mtl, &mtl_path)?;
-        scene.stats.warnings.extend(w);
+        let m = prescan_mtl(&mtl, &mtl_path)?;
+        scene.stats.warnings.extend(m.warnings);
+        lib_names.push(m.names);
         mtl_texts.insert(PathBuf::from(key), mtl);
     }
 
@@ -295,9 +370,26 @@ pub(super) fn load_obj(
         ignore_points: true,
         ignore_lines: true,
     };
+    // tobj reads `l` lines of three or more vertices as faces (ignore_lines notwithstanding):
+    // hand it the text with them blanked, line for line.
+    let tobj_text: std::borrow::Cow<str> = if scan.has_lines {
+        text.lines()
+            .map(|l| {
+                if l.split_whitespace().next() == Some("l") {
+                    ""
+                } else {
+                    l
+                }
+            })
+            .collect::<Vec<_>>()
+            .join("\n")
+            .into()
+    } else {
+        text.as_str().into()
+    };
     let (models, mats) =
         tobj::load_obj_buf(
-            &mut Cursor::new(text.as_bytes()),
+            &mut Cursor::new(tobj_text.as_bytes()),
             &opts,
             |p| match mtl_texts.get(p) {
                 Some(t) => tobj::load_mtl_buf(&mut Cursor::new(t.as_bytes())),
@@ -313,10 +405,20 @@ pub(super) fn load_obj(
         .enumerate()
         .map(|(i, m)| (m.name.as_str(), i))
         .collect();
-    for (name, ln) in &scan.usemtl {
+    for (name, ln, libs_before) in &scan.usemtl {
         if !names.contains_key(name.as_str()) {
             scene.stats.warnings.push(format!(
                 "{}:{ln}: material `{name}` is not defined; its faces are 0.8 grey",
+                obj_path.display()
+            ));
+        } else if !lib_names[..*libs_before]
+            .iter()
+            .any(|l| l.iter().any(|n| n == name))
+        {
+            // tobj looks the name up among the libraries loaded so far.
+            scene.stats.warnings.push(format!(
+                "{}:{ln}: material `{name}` is used before the `mtllib` that defines it; its \
+                 faces are 0.8 grey",
                 obj_path.display()
             ));
         }
@@ -469,6 +571,8 @@ mod tests {
             "newmtl a\nKd 0.5 x 0.5\n",
             "newmtl\n",
             "newmtl a\nNs\n",
+            "newmtl a\nKd 0.5 0.5 0.5 0.5\n",
+            "Kd 0.5 0.5 0.5\nnewmtl a\n",
         ] {
             let e = prescan_mtl(bad, p).expect_err(bad).to_string();
             assert!(e.starts_with("m.mtl:"), "{e}");
