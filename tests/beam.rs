@@ -365,25 +365,20 @@ fn extreme_inputs_do_not_panic() {
     let mut s = Scene::new(camera(), 8, 8);
     let m = material(&mut s, DVec3::splat(0.5));
     let p = DVec3::new;
-    // Beyond the range of f64 areas (the cross product's length overflows or underflows)
-    // a polygon is dropped as degenerate and counted; tests/scale.rs covers 1e-60..1e60.
-    let huge = s.add_polygon(
-        &[
-            p(-1e150, -1e150, 1e150),
-            p(1e150, -1e150, 1e150),
-            p(0.0, 1e150, 1e150),
-        ],
-        m,
+    // Degeneracy is scale-free: sides of 1e+-150 load (areas 1e+-300 are doubles); beyond
+    // the range of f64 areas a polygon is dropped, counted as out of range (not as
+    // degenerate). tests/scale.rs covers the renders at 1e-60..1e60.
+    let tri = |z: f64, r: f64| [p(-r, -r, z), p(r, -r, z), p(0.0, r, z)];
+    let huge = s.add_polygon(&tri(1e150, 1e150), m);
+    let tiny = s.add_polygon(&tri(1e-150, 1e-150), m);
+    assert!(huge.is_some() && tiny.is_some());
+    let beyond = s.add_polygon(&tri(1e200, 1e200), m);
+    let below = s.add_polygon(&tri(1e-170, 1e-170), m);
+    assert!(beyond.is_none() && below.is_none());
+    assert_eq!(
+        (s.stats.out_of_range_faces, s.stats.degenerate_faces),
+        (2, 0)
     );
-    let tiny = s.add_polygon(
-        &[
-            p(0.0, 0.0, 1e-150),
-            p(1e-150, 0.0, 1e-150),
-            p(0.0, 1e-150, 1e-150),
-        ],
-        m,
-    );
-    assert!(huge.is_none() && tiny.is_none() && s.stats.degenerate_faces == 2);
     // A triangle of 1e-12 x 1e-12 at depth 3 (far below a pixel) is kept.
     let speck = s.add_polygon(
         &[p(0.0, 0.0, 3.0), p(1e-12, 0.0, 3.0), p(0.0, 1e-12, 3.0)],
