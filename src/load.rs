@@ -500,9 +500,16 @@ fn load_with(
                     emission: radiance,
                 });
                 let before = scene.lights.len();
+                let far_before = scene.stats.out_of_range_faces;
                 if scene.add_polygon(&verts, mat).is_none() {
-                    // Counted as degenerate by add_polygon; for a light it is an error.
-                    return Err(cx.err(vs.span(), "area light polygon is degenerate"));
+                    // Counted by add_polygon; for a light it is an error.
+                    let msg = if scene.stats.out_of_range_faces > far_before {
+                        "area light polygon is out of range: its area is beyond the f64 range \
+                         (sides beyond about 1e+-154)"
+                    } else {
+                        "area light polygon is degenerate"
+                    };
+                    return Err(cx.err(vs.span(), msg));
                 }
                 if scene.lights.len() == before {
                     // Zero radiance: a black polygon, no light.

@@ -201,6 +201,13 @@ fn cases() -> Vec<Case> {
             vec!["scene.toml:9", "degenerate"],
         ),
         toml_case(
+            "area light beyond the f64 range of areas",
+            &light(
+                "type = \"area\"\nvertices = [[0.0, 1e200, 0.0], [1e200, 1e200, 0.0], [1e200, 1e200, 1e200]]\nradiance = [1.0, 1.0, 1.0]\n",
+            ),
+            vec!["scene.toml:9", "out of range"],
+        ),
+        toml_case(
             "area light with two vertices",
             &light(
                 "type = \"area\"\nvertices = [[0.0, 1.0, 0.0], [1.0, 1.0, 0.0]]\nradiance = [1.0, 1.0, 1.0]\n",
