@@ -16,6 +16,8 @@
 //!
 //! Sphere and distant lights are not exported (an error): svazek's are invisible to the
 //! camera and cast no shadow of themselves, which no Mitsuba emitter reproduces exactly.
+//! Mitsuba's stratified sampler rounds `--spp` up to a square number; give a square (the
+//! default 1024 is one) so that both renderers use the same count.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -92,13 +94,20 @@ fn v3(v: glam::DVec3) -> String {
 /// The XML, writing each material's triangles to `dir/mesh_K.obj` on the way.
 fn scene_xml(s: &Scene, dir: &Path, w: u32, h: u32, spp: u32, seed: u64) -> Result<String, String> {
     let c = &s.camera;
+    // Mitsuba clips at 0.01 and 1e4 by default, absolute lengths: take them from the scene
+    // (everything from a millionth of its size to beyond its farthest point from the eye).
+    let b = s.bounds();
+    let reach = (b.min - c.eye).abs().max((b.max - c.eye).abs()).length();
+    let (near, far) = (1e-6 * reach, 2.0 * reach);
     let mut x = String::new();
     let _ = writeln!(x, "<scene version=\"3.0.0\">");
     let _ = writeln!(x, "  <integrator type=\"direct\"/>");
     let _ = writeln!(
         x,
         "  <sensor type=\"perspective\">\n    <float name=\"fov\" value=\"{:?}\"/>\n    \
-         <string name=\"fov_axis\" value=\"y\"/>\n    <transform name=\"to_world\">\n      \
+         <string name=\"fov_axis\" value=\"y\"/>\n    \
+         <float name=\"near_clip\" value=\"{near:?}\"/>\n    \
+         <float name=\"far_clip\" value=\"{far:?}\"/>\n    <transform name=\"to_world\">\n      \
          <lookat origin=\"{}\" target=\"{}\" up=\"{}\"/>\n    \
          </transform>\n    <sampler type=\"stratified\">\n      \
          <integer name=\"sample_count\" value=\"{spp}\"/>\n      \
@@ -149,7 +158,12 @@ fn scene_xml(s: &Scene, dir: &Path, w: u32, h: u32, spp: u32, seed: u64) -> Resu
              <boolean name=\"face_normals\" value=\"true\"/>\n    <bsdf type=\"twosided\">\n      \
              <bsdf type=\"diffuse\">\n        <rgb name=\"reflectance\" value=\"{}\"/>\n      \
              </bsdf>\n    </bsdf>{emitter}\n  </shape>",
-            v3(m.albedo),
+            // svazek's emitters reflect nothing (CONVENTIONS: "it reflects nothing")
+            v3(if m.is_emissive() {
+                glam::DVec3::ZERO
+            } else {
+                m.albedo
+            }),
             name = m.name.replace("--", "- -"),
         );
     }

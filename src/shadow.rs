@@ -30,13 +30,14 @@
 //! block nothing that the facing ones do not, and the union of the occluders' projections is
 //! the same without them. [`Solids`] finds the closed meshes of a scene (every edge shared
 //! by exactly two triangles in opposite directions, a non-zero signed volume that tells
-//! outward from inward winding); for a point strictly outside a solid's bounding box, step 3
-//! drops that solid's facets that certainly face away ([`beams::poly::certainly_behind`]).
+//! outward from inward winding); for a point outside a solid's bounding box by more than the
+//! ray offset, and not on the solid itself, step 3 drops that solid's facets that certainly
+//! face away ([`beams::poly::certainly_behind`], [`Solids::faces_away`]).
 //! Half the facets of a tessellated solid go, and with them the overlaps of its front and back
 //! halves in projection, which dominated the occlusion's cost (see README, "Exact soft
 //! shadows"). A point in a solid's box keeps every facet. The argument needs the mesh not
-//! to pass through itself (then a ray's first crossing may leave a region that the mesh
-//! winds around twice); separate meshes may interpenetrate freely.
+//! to pass through itself in a way that makes it wind negatively around the light's end of a
+//! segment; separate meshes may interpenetrate freely.
 
 use crate::gather::Gather;
 use crate::scene::Scene;
@@ -204,18 +205,36 @@ impl Solids {
     }
 
     /// Whether facet `verts` (a triangle, or a convex planar polygon, of scene polygon
-    /// `poly`) surely blocks nothing from `p` that the rest of its solid does not: its solid's
-    /// box does not hold `p` and `p` lies certainly behind every fan triangle of the facet
-    /// (behind for the solid's winding).
-    pub fn faces_away(&self, poly: u32, verts: &[DVec3], p: DVec3) -> bool {
+    /// `poly`) surely blocks nothing from `p` that the rest of its solid does not: `p` lies
+    /// outside its solid's box by more than `margin` on some axis, the receiver's own polygon
+    /// `skip` is not in that solid, and `p` lies certainly behind every fan triangle of the
+    /// facet (behind for the solid's winding).
+    ///
+    /// The argument (module doc) needs every crossing of the solid by a shadow segment to be
+    /// counted. Two kinds are not: the receiver's own polygon, which never occludes (a point
+    /// on a closed room's floor, rounded a few ulps out of the room's box, saw a light outside
+    /// through the ceiling once the ceiling faced away: an independent review's find), and
+    /// facets within the ray offset of the point (clipped or edge-on). Hence the two
+    /// conditions: the caller passes its ray offset as `margin`.
+    pub fn faces_away(
+        &self,
+        poly: u32,
+        verts: &[DVec3],
+        p: DVec3,
+        skip: Option<u32>,
+        margin: f64,
+    ) -> bool {
         let Some(&id) = self.of_polygon.get(poly as usize) else {
             return false;
         };
         let Some(&(b, outward)) = self.solids.get(id as usize) else {
             return false;
         };
-        let inside = (0..3).all(|k| p[k] >= b.min[k] && p[k] <= b.max[k]);
-        if inside || verts.len() < 3 {
+        if skip.is_some_and(|q| self.of_polygon.get(q as usize) == Some(&id)) {
+            return false;
+        }
+        let outside = (0..3).any(|k| p[k] < b.min[k] - margin || p[k] > b.max[k] + margin);
+        if !outside || verts.len() < 3 {
             return false;
         }
         (1..verts.len() - 1).all(|k| {
@@ -719,7 +738,11 @@ pub fn exact_area_light(
             continue;
         }
         let verts = &list.verts[a as usize..b as usize];
-        if tri_culler.rejects_polygon(verts) || ctx.solids.faces_away(poly, verts, point) {
+        if tri_culler.rejects_polygon(verts)
+            || ctx
+                .solids
+                .faces_away(poly, verts, point, skip_polygon, ctx.offset)
+        {
             continue;
         }
         cand.push((a, b));
@@ -994,16 +1017,20 @@ mod solid_tests {
         // From below the first cube: its bottom (y = 0, polygon 2) faces the point, its top
         // (polygon 3) faces away.
         let below = DVec3::new(0.5, -1.0, 0.5);
-        assert!(!sol.faces_away(2, &verts(2), below));
-        assert!(sol.faces_away(3, &verts(3), below));
+        assert!(!sol.faces_away(2, &verts(2), below, None, 0.0));
+        assert!(sol.faces_away(3, &verts(3), below, None, 0.0));
         // Inside the cube's box nothing faces away.
         let inside = DVec3::new(0.5, 0.5, 0.5);
-        assert!((0..6).all(|f| !sol.faces_away(f, &verts(f), inside)));
+        assert!((0..6).all(|f| !sol.faces_away(f, &verts(f), inside, None, 0.0)));
         // The inward cube: from below, its bottom's loop faces up (into the cube), so the
         // bottom is the one that faces the point and the top the one that faces away.
         let below2 = DVec3::new(3.5, -1.0, 0.5);
-        assert!(!sol.faces_away(8, &verts(8), below2));
-        assert!(sol.faces_away(9, &verts(9), below2));
+        assert!(!sol.faces_away(8, &verts(8), below2, None, 0.0));
+        assert!(sol.faces_away(9, &verts(9), below2, None, 0.0));
+        // A point on the cube (its receiver polygon in the solid) or within the margin of its
+        // box culls nothing.
+        assert!(!sol.faces_away(3, &verts(3), below, Some(2), 0.0));
+        assert!(!sol.faces_away(3, &verts(3), below, None, 1.5));
         // A two-sided sheet (a quad and its reverse on the same vertices) is closed but has
         // no volume: no solid.
         let mut t = scene();
@@ -1016,6 +1043,12 @@ mod solid_tests {
         assert_eq!(Solids::of(&t).len(), 0);
         // Open and broken cubes keep everything.
         let below3 = DVec3::new(6.5, -1.0, 0.5);
-        assert!((12..s.polygons.len() as u32).all(|f| !sol.faces_away(f, &verts(f), below3)));
+        assert!((12..s.polygons.len() as u32).all(|f| !sol.faces_away(
+            f,
+            &verts(f),
+            below3,
+            None,
+            0.0
+        )));
     }
 }

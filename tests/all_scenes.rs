@@ -14,7 +14,9 @@
 //!   E (m - r)^2 = (vm + vr) / K + b^2, and the seeds' sample variances estimate vm and vr
 //!   without bias. Averaged over the image (hundreds of pixels, three channels), the squared
 //!   difference must stay within `NOISE_RATIO` of the noise term, so an aggregate bias of
-//!   more than 1.2 times the noise fails.
+//!   more than about 2.2 times the noise fails. The ratio is far from normal (a few noisy
+//!   pixels dominate both sums and 4 seeds estimate their variance roughly), so its limit is
+//!   set from a calibration rather than a formula (below).
 //! - **Image means**, per channel: within `MEAN_SIGMAS` standard errors, the standard error
 //!   of each render's mean estimated from its seeds.
 //!
@@ -22,9 +24,14 @@
 //! not exactness: beams and cones shade by deterministic quadrature, whose error shows once
 //! the reference is good enough (with 16 seeds the ratio reaches 1.9 for beams on
 //! `cornell-point.toml`, the ceiling's hot spot above the point light, as documented in
-//! README). Measured with 4 seeds (2026-12-12): ratios 0.57-1.80 over the 40 comparisons,
-//! mean z-scores at most 2.2; the method's image scaled by 1.03 made most mean tests fail
-//! (z 3.9 and up) and by 1.1 every one (z 12.6 and up, ratios 3.4 and up).
+//! README). Calibration (2026-12-12): the seeds used here give ratios 0.57-1.80 over the 40
+//! comparisons and mean z-scores at most 2.2; an independent review re-ran the statistic
+//! with 60 disjoint seed sets (2400 comparisons): ratios up to 4.29 (cornell-point beams,
+//! which carry the quadrature bias; 3.93 for unbiased against unbiased), z at most 3.46. A
+//! limit of 2.5 would have failed 10 of the 60 sets, so any change that draws random numbers
+//! differently could have failed it; `NOISE_RATIO` = 6 and `MEAN_SIGMAS` = 5 failed none.
+//! The method's image scaled by 1.03 made most mean tests fail (z 3.9 and up) and by 1.1
+//! every one (z 12.6 and up).
 //!
 //! Pixels that see an emitter are tens of times brighter than the rest and, where an
 //! emitter's edge crosses them, far noisier (the reference samples the coverage), so a
@@ -50,7 +57,7 @@ const SIDE: u32 = 24;
 /// Seeds per render.
 const SEEDS: usize = 4;
 /// Allowed ratio of E (m - r)^2 to the noise term (1 without bias).
-const NOISE_RATIO: f64 = 2.5;
+const NOISE_RATIO: f64 = 6.0;
 /// Standard errors allowed between image means.
 const MEAN_SIGMAS: f64 = 5.0;
 
@@ -250,8 +257,13 @@ fn every_scene_flat_beam_is_within_hoeffdings_bound_of_point_rays() {
         let again = render(&s, flat(Method::Beam, 7));
         assert_eq!(beam.rgb, again.rgb, "{name}: flat beams depend on the seed");
         let ray = render(&s, flat(Method::Ray, 1));
-        // a: the largest flat colour of the scene (albedo or emitted radiance).
-        let a = channels(&beam).chain(channels(&ray)).fold(0.0, f64::max);
+        // a: the largest value a flat sample can take, the scene's largest albedo or emitted
+        // radiance (a pixel's average can be smaller than a sample).
+        let a = s
+            .materials
+            .iter()
+            .map(|m| m.albedo.max_element().max(m.emission.max_element()))
+            .fold(0.0, f64::max);
         assert!(a > 0.0, "{name}: black flat image");
         let worst = channels(&beam)
             .zip(channels(&ray))

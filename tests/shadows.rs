@@ -902,7 +902,7 @@ fn closed_meshes_drop_their_far_facets_and_keep_the_answer() {
             let away = (2..scene.polygons.len() as u32)
                 .filter(|&f| {
                     let v: Vec<DVec3> = scene.polygon_positions(f).collect();
-                    with.solids.faces_away(f, &v, q)
+                    with.solids.faces_away(f, &v, q, Some(0), with.offset)
                 })
                 .count();
             let outside = (0..3).any(|k| q[k] < lo[k] || q[k] > hi[k]);
@@ -916,5 +916,72 @@ fn closed_meshes_drop_their_far_facets_and_keep_the_answer() {
             }
         }
         assert_eq!(c1.shadow_fallbacks + c2.shadow_fallbacks, 0, "{name}");
+    }
+}
+
+/// A closed room (a box of 6 quads, either winding) under a light outside it, seen from
+/// inside: everything is black. Found by an independent review of the closed-mesh culling:
+/// a point on the room's floor rounded a few ulps out of the room's box culled the ceiling
+/// (facing away from it) while the floor itself, the receiver, never occludes, so the light
+/// shone in (561 of 1024 pixels of a point-ray render lit, every pixel of a beam render).
+/// Checked at such a point (exactly 0 lit) and on whole renders (every pixel 0) with every
+/// method.
+#[test]
+fn a_closed_room_keeps_a_light_outside_dark() {
+    use svazek::scene::Camera;
+    use svazek::shading::Method;
+    use svazek::shadow::Solids;
+    let p = DVec3::new;
+    let (lo, hi) = (p(-1.1, 0.1, -1.3), p(1.3, 1.7, 1.1));
+    for inward in [false, true] {
+        let mut scene = light_over_floor(&[]);
+        scene.camera = Camera {
+            eye: p(0.1, 1.0, -0.3),
+            target: p(0.05, 0.1, 0.2),
+            up: DVec3::Y,
+            fov_y_deg: 90.0,
+        };
+        box_faces(&mut scene, lo, hi, 1, 0, inward, false);
+        let ctx = ctx_for(&scene, Shadows::Exact, 1);
+        assert_eq!(ctx.solids.len(), 1);
+        // The room's floor: the polygon in the plane y = lo.y.
+        let floor = (0..scene.polygons.len() as u32)
+            .find(|&f| scene.polygon_positions(f).all(|v| v.y == lo.y))
+            .unwrap();
+        let q = p(0.2, lo.y.next_down(), 0.1);
+        let (mut s, mut c, mut rng) = (Scratch::default(), RayCounts::default(), Rng::new(1, 1));
+        let (e, f) = eval(&ctx, (q, DVec3::Y, floor), &mut rng, &mut s, &mut c);
+        assert_eq!(
+            (e, f),
+            (DVec3::ZERO, 0.0),
+            "inward {inward}: the room's floor is lit"
+        );
+        for method in [Method::Ray, Method::Beam, Method::Cone] {
+            let opts = RenderOptions {
+                method,
+                shadows: Shadows::Exact,
+                spp: 4,
+                ..RenderOptions::default()
+            };
+            let mut ctx = RenderContext::new(&scene, opts).unwrap();
+            let lit = |ctx: &RenderContext| {
+                let img = match method {
+                    Method::Ray => render(ctx, &no_progress),
+                    Method::Beam => svazek::beamtrace::render(ctx, &no_progress).image,
+                    Method::Cone => svazek::conetrace::render(ctx, &no_progress).image,
+                };
+                img.rgb
+                    .iter()
+                    .filter(|px| px.iter().any(|&v| v != 0.0))
+                    .count()
+            };
+            assert_eq!(lit(&ctx), 0, "inward {inward}, {method:?}: lit pixels");
+            ctx.solids = Solids::none();
+            assert_eq!(
+                lit(&ctx),
+                0,
+                "inward {inward}, {method:?}: lit without solids"
+            );
+        }
     }
 }

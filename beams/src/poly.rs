@@ -59,9 +59,26 @@ pub fn orient2d(a: DVec2, b: DVec2, c: DVec2) -> f64 {
 /// may also mean "in front", "in the plane" or "too close to tell" (or a non-finite value).
 /// The determinant `[a - p, b - p, c - p]` equals `-((b - a) x (c - a)) . (p - a)`, so `p` is
 /// behind when it is positive beyond its rounding bound ([`tol::ORIENT3D_ERRBOUND`] times
-/// the permanent).
+/// the permanent). Shewchuk's bound assumes no product underflows, so the differences are
+/// first scaled by a power of two (exact) to a largest magnitude in [1, 2), and a permanent
+/// below [`tol::ORIENT3D_MIN_PERMANENT`] (where underflowed products could matter) answers
+/// `false`. (Without the scaling, coordinates about 1e-110 gave wrong answers: an
+/// independent review's find.)
 pub fn certainly_behind(a: DVec3, b: DVec3, c: DVec3, p: DVec3) -> bool {
     let (ad, bd, cd) = (a - p, b - p, c - p);
+    let m = ad.abs().max(bd.abs()).max(cd.abs()).max_element();
+    if !(m > 0.0 && m.is_finite()) {
+        return false;
+    }
+    // 2^-e with m = 1.x * 2^e (subnormal m via its bits times 2^64), in two exact steps.
+    let bits_exp = |x: f64| ((x.to_bits() >> 52) & 0x7ff) as i32 - 1023;
+    let e = if m < f64::MIN_POSITIVE {
+        bits_exp(m * 2f64.powi(64)) - 64
+    } else {
+        bits_exp(m)
+    };
+    let (h1, h2) = (2f64.powi(-e / 2), 2f64.powi(-e - (-e / 2)));
+    let (ad, bd, cd) = (ad * h1 * h2, bd * h1 * h2, cd * h1 * h2);
     let (bc_yz, cb_yz) = (bd.y * cd.z, bd.z * cd.y);
     let (ca_yz, ac_yz) = (cd.y * ad.z, cd.z * ad.y);
     let (ab_yz, ba_yz) = (ad.y * bd.z, ad.z * bd.y);
@@ -69,7 +86,7 @@ pub fn certainly_behind(a: DVec3, b: DVec3, c: DVec3, p: DVec3) -> bool {
     let permanent = (bc_yz.abs() + cb_yz.abs()) * ad.x.abs()
         + (ca_yz.abs() + ac_yz.abs()) * bd.x.abs()
         + (ab_yz.abs() + ba_yz.abs()) * cd.x.abs();
-    det > tol::ORIENT3D_ERRBOUND * permanent
+    permanent >= tol::ORIENT3D_MIN_PERMANENT && det > tol::ORIENT3D_ERRBOUND * permanent
 }
 
 /// True when every coordinate is finite.
@@ -356,6 +373,18 @@ mod tests {
             if certainly_behind(f(ia), f(ib), f(ic), f(ip)) {
                 assert!(exact > 0, "claimed behind, exact {exact}");
                 sure += 1;
+            }
+            // The same points scaled by powers of two (exact) down to where products of
+            // coordinates underflow: the answer must stay right (it once went wrong from
+            // about 2^-362 on).
+            for k in (-400..=-330).step_by(2).chain([-480, -700, -900, 200, 600]) {
+                let g = |q: [i64; 3]| {
+                    let h = 2f64.powi(k / 2) * 2f64.powi(k - k / 2);
+                    f(q) * h
+                };
+                if certainly_behind(g(ia), g(ib), g(ic), g(ip)) {
+                    assert!(exact > 0, "2^{k}: claimed behind, exact {exact}");
+                }
             }
             if exact > 0 {
                 behind += 1;

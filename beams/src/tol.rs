@@ -325,10 +325,16 @@ pub const SHADOW_MERGE_PLANAR_REL: f64 = 1e-12;
 /// computed from raw coordinates: |fl(det) - det| <= (7u + 56u^2) * permanent (Shewchuk's
 /// `o3derrboundA`, u = 2^-53; the permanent is the determinant's expansion with every
 /// product in absolute value). [`crate::poly::certainly_behind`] uses 8u, above that bound:
-/// it says "behind" only when the computed value is below minus this times the permanent,
-/// so the sign it reports is the exact one. The exact shadows drop a closed mesh's facet
-/// only on that answer (svazek::shadow, `Solids`).
+/// it says "behind" only when the computed value exceeds this times the permanent, so the
+/// sign it reports is the exact one. The exact shadows drop a closed mesh's facet only on
+/// that answer (svazek::shadow, `Solids`).
 pub const ORIENT3D_ERRBOUND: f64 = 4.0 * f64::EPSILON;
+/// Smallest permanent (of the differences scaled to a largest magnitude in [1, 2)) for
+/// which [`crate::poly::certainly_behind`] trusts [`ORIENT3D_ERRBOUND`]: products that
+/// underflow err by up to 2^-1074 each, which Shewchuk's relative bound does not cover; above
+/// 2^-900 the few of them are far below one ulp of the permanent. Below, the configuration is
+/// degenerate (the point nearly on an edge line) and the answer is "cannot tell".
+pub const ORIENT3D_MIN_PERMANENT: f64 = 1.1830521861667747e-271;
 /// A closed mesh counts as a solid (svazek::shadow, `Solids`) only when its signed volume
 /// (a sum of triple products about its box's centre) exceeds this fraction of the same sum
 /// taken in absolute values: the volume's sign then tells its winding (outward or inward)
