@@ -275,10 +275,12 @@ impl Scene {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    fn scene() -> Scene {
+    /// An empty 8 x 8 scene seen from (0, 0, -5) with the default grey as material 0 (also
+    /// used by other modules' unit tests).
+    pub(crate) fn scene() -> Scene {
         let cam = Camera {
             eye: DVec3::new(0.0, 0.0, -5.0),
             target: DVec3::ZERO,

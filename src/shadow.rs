@@ -951,19 +951,7 @@ mod tests {
 #[cfg(test)]
 mod solid_tests {
     use super::*;
-    use crate::scene::{Camera, Material};
-
-    fn scene() -> Scene {
-        let cam = Camera {
-            eye: DVec3::new(0.0, 0.0, -5.0),
-            target: DVec3::ZERO,
-            up: DVec3::Y,
-            fov_y_deg: 40.0,
-        };
-        let mut s = Scene::new(cam, 8, 8);
-        s.add_material(Material::default_grey());
-        s
-    }
+    use crate::scene::tests::scene;
 
     /// A unit cube at `o` from 8 shared corners, as 6 quads (outward unless `flip`); `drop`
     /// leaves one face out, `twice` adds one face a second time.

@@ -392,14 +392,32 @@ fn cli_exact_shadows_write_the_shadow_layer() {
 /// A floor under a 2 x 2 light at height 2 facing down, with a 6 x 6 grey ceiling quad at
 /// height `ceiling` around it (`None`: no ceiling).
 fn light_in_ceiling(ceiling: Option<f64>) -> Scene {
+    let eye = (DVec3::new(0.0, 1.0, -6.0), DVec3::new(0.0, 0.5, 0.0));
+    let mut s = floor_and_light(eye, 8, 1.0);
+    if let Some(y) = ceiling {
+        s.add_polygon(&square_at(3.0, y), 0).unwrap();
+    }
+    s
+}
+
+/// The square of half side `r` in the plane at height `y`, centred on the y axis, normal +y.
+fn square_at(r: f64, y: f64) -> [DVec3; 4] {
+    let p = DVec3::new;
+    [p(-r, y, -r), p(r, y, -r), p(r, y, r), p(-r, y, r)]
+}
+
+/// A 10 x 10 grey floor (polygon 0, y = 0, material 0, albedo 0.5) under a square light of
+/// half side `half` at height 2 facing down (polygon 1, material 1), seen from `eye.0`
+/// towards `eye.1` on `side` x `side` pixels.
+fn floor_and_light(eye: (DVec3, DVec3), side: u32, half: f64) -> Scene {
     use svazek::scene::{Camera, Material};
     let cam = Camera {
-        eye: DVec3::new(0.0, 1.0, -6.0),
-        target: DVec3::new(0.0, 0.5, 0.0),
+        eye: eye.0,
+        target: eye.1,
         up: DVec3::Y,
         fov_y_deg: 60.0,
     };
-    let mut s = Scene::new(cam, 8, 8);
+    let mut s = Scene::new(cam, side, side);
     let mut material = |emission| {
         s.add_material(Material {
             name: "m".into(),
@@ -408,13 +426,8 @@ fn light_in_ceiling(ceiling: Option<f64>) -> Scene {
         })
     };
     let (grey, light) = (material(DVec3::ZERO), material(DVec3::ONE));
-    let p = DVec3::new;
-    let square = |r: f64, y: f64| [p(-r, y, -r), p(r, y, -r), p(r, y, r), p(-r, y, r)];
-    s.add_polygon(&square(5.0, 0.0), grey).unwrap();
-    s.add_polygon(&square(1.0, 2.0), light).unwrap();
-    if let Some(y) = ceiling {
-        s.add_polygon(&square(3.0, y), grey).unwrap();
-    }
+    s.add_polygon(&square_at(5.0, 0.0), grey).unwrap();
+    s.add_polygon(&square_at(half, 2.0), light).unwrap();
     s
 }
 
@@ -484,28 +497,10 @@ fn a_surface_in_the_lights_plane_does_not_shadow_it() {
 /// occluders at height 1 from `occluders` (each a polygon), seen from above and in front:
 /// 16 x 16 pixels, a pixel about 0.3 units wide at the occluders.
 fn light_over_floor(occluders: &[Vec<DVec3>]) -> Scene {
-    use svazek::scene::{Camera, Material};
-    let cam = Camera {
-        eye: DVec3::new(0.0, 3.0, -4.0),
-        target: DVec3::new(0.0, 0.3, 0.0),
-        up: DVec3::Y,
-        fov_y_deg: 60.0,
-    };
-    let mut s = Scene::new(cam, 16, 16);
-    let mut material = |emission| {
-        s.add_material(Material {
-            name: "m".into(),
-            albedo: DVec3::splat(0.5),
-            emission,
-        })
-    };
-    let (grey, light) = (material(DVec3::ZERO), material(DVec3::ONE));
-    let p = DVec3::new;
-    let square = |r: f64, y: f64| [p(-r, y, -r), p(r, y, -r), p(r, y, r), p(-r, y, r)];
-    s.add_polygon(&square(5.0, 0.0), grey).unwrap();
-    s.add_polygon(&square(0.5, 2.0), light).unwrap();
+    let eye = (DVec3::new(0.0, 3.0, -4.0), DVec3::new(0.0, 0.3, 0.0));
+    let mut s = floor_and_light(eye, 16, 0.5);
     for o in occluders {
-        s.add_polygon(o, grey).unwrap();
+        s.add_polygon(o, 0).unwrap();
     }
     s
 }
