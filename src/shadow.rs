@@ -102,8 +102,8 @@ impl Solids {
     /// The scene's solids: the connected sets of triangles (joined by shared edges, by vertex
     /// index) in which every directed edge `a -> b` has exactly one partner `b -> a` and no
     /// twin, with a signed volume clearly away from zero ([`tol::SOLID_VOLUME_REL`]; a
-    /// two-sided sheet, a closed mesh of no volume, is not a solid). Whole polygons only: a polygon whose
-    /// triangles are not all in one solid belongs to none.
+    /// two-sided sheet, a closed mesh of no volume, is not a solid). Whole polygons only: a
+    /// polygon whose triangles are not all in one solid belongs to none.
     pub fn of(scene: &Scene) -> Solids {
         let tris = &scene.triangles;
         let nt = tris.len();

@@ -513,7 +513,8 @@ fn overlap(c: f64, h: f64) -> f64 {
 /// Sub-pixel occluders under exact soft shadows: (1) a square of half side 0.3 at height 1
 /// tessellated into 70 x 70 cells of two triangles each (9800 triangle polygons, cells 0.0086
 /// wide, 1/35 of a pixel; an umbra where |x|, |z| <= 0.1); (2) grids of 40 x 40 separate
-/// squares of side 1e-3 and 1e-6, 0.015 apart (1600 convex polygons each). Closed form of the unoccluded fraction at floor points q:
+/// squares of side 1e-3 and 1e-6, 0.015 apart (1600 convex polygons each). Closed form of
+/// the unoccluded fraction at floor points q:
 /// an occluder point o at height 1 shades the light's point 2 o - q, so every square's
 /// shadow on the light is a square and the fraction is 1 minus their overlaps with the light
 /// (disjoint: the occluders are disjoint and coplanar). Within 1e-9 (1e-12 relative to a
@@ -796,12 +797,12 @@ fn box_fraction_sampled(q: DVec3, lo: DVec3, hi: DVec3, side: u32) -> (f64, f64)
     (f64::from(lit) / n, 0.5 / n.sqrt())
 }
 
-/// Closed meshes (`svazek::shadow::Solids`): a floor point outside a closed mesh's box drops
-/// the mesh's facets facing away from it. The answer must not change: boxes tessellated into
-/// 1..4 x 4 quads per face, wound outward and inward, a box without its top (not closed, so
-/// nothing is dropped), a box the floor passes through (points inside it keep every facet
-/// and see nothing of the light through its top) and one around the light's middle (its far
-/// half lies beyond the light: the half that faces the point is the one that blocks). Against the same computation with
+/// Closed meshes (`svazek::shadow::Solids`): a floor point outside a closed mesh's box drops the
+/// mesh's facets facing away from it. The answer must not change: boxes tessellated into 1..4 x 4
+/// quads per face, wound outward and inward, a box without its top (not closed, so nothing is
+/// dropped), a box the floor passes through (points inside it keep every facet and see nothing of
+/// the light through its top) and one around the light's middle (its far half lies beyond the
+/// light: the half that faces the point is the one that blocks). Against the same computation with
 /// no solids (1e-12) and against sampled slab tests (4 standard deviations).
 #[test]
 fn closed_meshes_drop_their_far_facets_and_keep_the_answer() {
