@@ -44,3 +44,24 @@ pub mod sweep;
 pub mod triangulate;
 
 pub use beams::tol;
+
+/// Renders `ctx` with the method of its options (`ctx.opts.method`): the radiance, depth and
+/// `shadow` layers and the ray counts (the beam and cone renderers' `fallback` and `regions`
+/// layers and their statistics are left out; call [`beamtrace::render`] or
+/// [`conetrace::render`] for those).
+pub fn render(ctx: &shading::RenderContext, progress: &(dyn Fn(u64) + Sync)) -> raytrace::Rendered {
+    match ctx.opts.method {
+        shading::Method::Ray => raytrace::render(ctx, progress),
+        shading::Method::Beam => beamtrace::render(ctx, progress).image,
+        shading::Method::Cone => conetrace::render(ctx, progress).image,
+    }
+}
+
+/// [`render`] on a rayon pool of `threads` workers (0: the global pool).
+pub fn render_with_threads(
+    ctx: &shading::RenderContext,
+    threads: usize,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<raytrace::Rendered, String> {
+    raytrace::in_pool(threads, || render(ctx, progress))
+}

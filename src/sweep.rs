@@ -19,7 +19,6 @@ use crate::scene::Scene;
 use crate::shading::{
     DEFAULT_FILTER_RADIUS, Filter, Method, RenderContext, RenderOptions, Shading, Shadows,
 };
-use crate::{beamtrace, raytrace};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -108,23 +107,8 @@ fn render_once(scene: &Scene, opts: RenderOptions) -> Result<Measured> {
     let ctx = RenderContext::new(scene, opts)?;
     let quiet = |_n: u64| {};
     let start = Instant::now();
-    let (image, rays) = match opts.method {
-        Method::Ray => {
-            let r =
-                raytrace::render_with_threads(&ctx, opts.threads, &quiet).map_err(Error::Usage)?;
-            (r.to_image(), r.counts.total())
-        }
-        Method::Beam => {
-            let r =
-                beamtrace::render_with_threads(&ctx, opts.threads, &quiet).map_err(Error::Usage)?;
-            (r.image.to_image(), r.image.counts.total())
-        }
-        Method::Cone => {
-            let r = crate::conetrace::render_with_threads(&ctx, opts.threads, &quiet)
-                .map_err(Error::Usage)?;
-            (r.image.to_image(), r.image.counts.total())
-        }
-    };
+    let r = crate::render_with_threads(&ctx, opts.threads, &quiet).map_err(Error::Usage)?;
+    let (image, rays) = (r.to_image(), r.counts.total());
     Ok(Measured {
         seconds: start.elapsed().as_secs_f64(),
         image,

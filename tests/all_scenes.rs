@@ -48,7 +48,6 @@ use std::path::{Path, PathBuf};
 use svazek::raytrace::Rendered;
 use svazek::scene::Scene;
 use svazek::shading::{Filter, Method, RenderContext, RenderOptions, Shading, Shadows};
-use svazek::{beamtrace, conetrace, raytrace};
 
 fn no_progress(_: u64) {}
 
@@ -83,12 +82,7 @@ fn scenes() -> Vec<(String, Scene)> {
 
 /// Renders with any method (radiance and shadow layer).
 fn render(s: &Scene, opts: RenderOptions) -> Rendered {
-    let ctx = RenderContext::new(s, opts).unwrap();
-    let r = match opts.method {
-        Method::Ray => raytrace::render(&ctx, &no_progress),
-        Method::Beam => beamtrace::render(&ctx, &no_progress).image,
-        Method::Cone => conetrace::render(&ctx, &no_progress).image,
-    };
+    let r = svazek::render(&RenderContext::new(s, opts).unwrap(), &no_progress);
     for (k, p) in r.rgb.iter().enumerate() {
         assert!(
             p.iter().all(|c| c.is_finite() && *c >= 0.0),

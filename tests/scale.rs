@@ -70,12 +70,7 @@ fn render(sc: &Scene, method: Method, shadows: Shadows) -> (Vec<f32>, Vec<f32>) 
         light_samples: 4,
         ..RenderOptions::default()
     };
-    let ctx = RenderContext::new(sc, opts).unwrap();
-    let image = match method {
-        Method::Ray => svazek::raytrace::render(&ctx, &no_progress),
-        Method::Beam => svazek::beamtrace::render(&ctx, &no_progress).image,
-        Method::Cone => svazek::conetrace::render(&ctx, &no_progress).image,
-    };
+    let image = svazek::render(&RenderContext::new(sc, opts).unwrap(), &no_progress);
     (image.rgb.iter().map(|p| p[0]).collect(), image.shadow)
 }
 

@@ -961,11 +961,7 @@ fn a_closed_room_keeps_a_light_outside_dark() {
             };
             let mut ctx = RenderContext::new(&scene, opts).unwrap();
             let lit = |ctx: &RenderContext| {
-                let img = match method {
-                    Method::Ray => render(ctx, &no_progress),
-                    Method::Beam => svazek::beamtrace::render(ctx, &no_progress).image,
-                    Method::Cone => svazek::conetrace::render(ctx, &no_progress).image,
-                };
+                let img = svazek::render(ctx, &no_progress);
                 img.rgb
                     .iter()
                     .filter(|px| px.iter().any(|&v| v != 0.0))
