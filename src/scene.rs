@@ -211,7 +211,7 @@ impl Scene {
         }
         // The true area is area * 4^k: beyond the f64 range (sides beyond about 1e+-154) the
         // polygon cannot be rendered (light sampling and shading divide by its area).
-        let area = triangulate::scale_pow2(DVec3::splat(area), 2 * k).x;
+        let area = beams::poly::scale_pow2(DVec3::splat(area), 2 * k).x;
         if !(area.is_finite() && area >= f64::MIN_POSITIVE) {
             self.stats.out_of_range_faces += 1;
             return None;

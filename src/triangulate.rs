@@ -8,6 +8,7 @@
 //! are decided the same way every time. Triangles keep the polygon's winding (their right-hand
 //! normals point to the same side as its Newell normal).
 
+use beams::poly::{binary_exponent, scale_pow2};
 use glam::{DVec2, DVec3};
 
 /// Vector area of a vertex loop by Newell's method: its direction is the loop's right-hand
@@ -55,18 +56,6 @@ pub fn planarity_defect(pts: &[DVec3]) -> Option<f64> {
     d.is_finite().then_some(d)
 }
 
-/// `x * 2^k`, exact whenever the result is a normal double (applied in steps, so that `2^k`
-/// itself need not be representable).
-pub fn scale_pow2(x: DVec3, mut k: i32) -> DVec3 {
-    let mut x = x;
-    while k != 0 {
-        let step = k.clamp(-1000, 1000);
-        x *= 2f64.powi(step);
-        k -= step;
-    }
-    x
-}
-
 /// The loop scaled by the power of two `2^-k` that brings its largest bounding-box side into
 /// [1, 2), and `k`. Scaling by a power of two is exact (unless a coordinate far below the
 /// loop's size becomes subnormal), so orientation signs and the Newell normal's direction are
@@ -87,19 +76,8 @@ pub fn normalize_scale(pts: &[DVec3]) -> Option<(Vec<DVec3>, i32)> {
     if side <= 0.0 || !side.is_finite() {
         return None;
     }
-    // side = m * 2^e with m in [1, 2) (also for subnormal sides, via the bits of side * 2^64).
-    let e = if side < f64::MIN_POSITIVE {
-        exponent(side * 2f64.powi(64)) - 64
-    } else {
-        exponent(side)
-    };
-    let k = e + 1;
+    let k = binary_exponent(side) + 1;
     Some((pts.iter().map(|&p| scale_pow2(p, -k)).collect(), k))
-}
-
-/// The binary exponent of a positive normal double.
-fn exponent(x: f64) -> i32 {
-    ((x.to_bits() >> 52) & 0x7ff) as i32 - 1023
 }
 
 /// The result of [`triangulate`].

@@ -1260,12 +1260,6 @@ fn camera_packets_of_the_cornell_box_match_single_rays() {
 /// A closest hit as bits (t, triangle, u, v) and the any-hit answer.
 type Answer = (Option<(u64, u32, u64, u64)>, bool);
 
-/// `v` times 2^k, exactly (two steps, so 2^k itself need not be a normal number).
-fn pow2(v: DVec3, k: i32) -> DVec3 {
-    let half = 2f64.powi(k / 2);
-    v * half * 2f64.powi(k - k / 2)
-}
-
 /// Scaling a scene and its rays (origins and directions) by a power of two changes no
 /// rounding anywhere: the build compares ratios of areas and the ray test forms differences,
 /// products and quotients of coordinates, all of which scale exactly while they stay normal
@@ -1306,8 +1300,8 @@ fn answers_do_not_change_when_the_scene_is_scaled_by_powers_of_two() {
         rays.iter()
             .map(|(r, t0, t1)| {
                 let r = Ray {
-                    origin: pow2(r.origin, k),
-                    dir: pow2(r.dir, k),
+                    origin: beams::poly::scale_pow2(r.origin, k),
+                    dir: beams::poly::scale_pow2(r.dir, k),
                 };
                 let h = kd
                     .intersect(&r, *t0, *t1)
@@ -1321,7 +1315,7 @@ fn answers_do_not_change_when_the_scene_is_scaled_by_powers_of_two() {
     assert!(hits > 800, "only {hits} hits");
     let su = unit.stats();
     for k in [-500, -300, -160, -53, -1, 1, 7, 64, 200, 330, 500] {
-        let q: Vec<DVec3> = p.iter().map(|&v| pow2(v, k)).collect();
+        let q: Vec<DVec3> = p.iter().map(|&v| beams::poly::scale_pow2(v, k)).collect();
         let kd = KdTree::build(&q, &t);
         kd.validate().unwrap();
         let s = kd.stats();
@@ -1334,8 +1328,8 @@ fn answers_do_not_change_when_the_scene_is_scaled_by_powers_of_two() {
         // Packets give the single rays' answers at every scale too.
         for (c, chunk) in rays.chunks_exact(4).enumerate() {
             let r: [Ray; 4] = std::array::from_fn(|l| Ray {
-                origin: pow2(chunk[l].0.origin, k),
-                dir: pow2(chunk[l].0.dir, k),
+                origin: beams::poly::scale_pow2(chunk[l].0.origin, k),
+                dir: beams::poly::scale_pow2(chunk[l].0.dir, k),
             });
             let (t0, t1) = (
                 std::array::from_fn(|l| chunk[l].1),

@@ -54,6 +54,29 @@ pub fn orient2d(a: DVec2, b: DVec2, c: DVec2) -> f64 {
     cross2(b - a, c - a)
 }
 
+/// `x * 2^k`, exact whenever the result is a normal double (applied in steps of at most
+/// 2^±1000, so that `2^k` itself need not be representable).
+pub fn scale_pow2(x: DVec3, mut k: i32) -> DVec3 {
+    let mut x = x;
+    while k != 0 {
+        let step = k.clamp(-1000, 1000);
+        x *= 2f64.powi(step);
+        k -= step;
+    }
+    x
+}
+
+/// The binary exponent `e` of a positive finite `x` (`x = m 2^e`, `m` in [1, 2)), subnormal
+/// `x` included.
+pub fn binary_exponent(x: f64) -> i32 {
+    let bits = |x: f64| ((x.to_bits() >> 52) & 0x7ff) as i32 - 1023;
+    if x < f64::MIN_POSITIVE {
+        bits(x * 2f64.powi(64)) - 64
+    } else {
+        bits(x)
+    }
+}
+
 /// True only when `p` lies strictly behind the plane of triangle `a b c` (on the side
 /// opposite its normal `(b - a) x (c - a)`), decided with a certified error bound: a `false`
 /// may also mean "in front", "in the plane" or "too close to tell" (or a non-finite value).
@@ -70,15 +93,8 @@ pub fn certainly_behind(a: DVec3, b: DVec3, c: DVec3, p: DVec3) -> bool {
     if !(m > 0.0 && m.is_finite()) {
         return false;
     }
-    // 2^-e with m = 1.x * 2^e (subnormal m via its bits times 2^64), in two exact steps.
-    let bits_exp = |x: f64| ((x.to_bits() >> 52) & 0x7ff) as i32 - 1023;
-    let e = if m < f64::MIN_POSITIVE {
-        bits_exp(m * 2f64.powi(64)) - 64
-    } else {
-        bits_exp(m)
-    };
-    let (h1, h2) = (2f64.powi(-e / 2), 2f64.powi(-e - (-e / 2)));
-    let (ad, bd, cd) = (ad * h1 * h2, bd * h1 * h2, cd * h1 * h2);
+    let e = binary_exponent(m);
+    let (ad, bd, cd) = (scale_pow2(ad, -e), scale_pow2(bd, -e), scale_pow2(cd, -e));
     let (bc_yz, cb_yz) = (bd.y * cd.z, bd.z * cd.y);
     let (ca_yz, ac_yz) = (cd.y * ad.z, cd.z * ad.y);
     let (ab_yz, ba_yz) = (ad.y * bd.z, ad.z * bd.y);
@@ -324,6 +340,22 @@ pub fn clip_plane_3d(poly: &[DVec3], plane: &Plane, out: &mut Vec<DVec3>) {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn binary_exponents_and_exact_power_of_two_scaling() {
+        for (x, e) in [(1.0, 0), (1.5, 0), (2.0, 1), (0.75, -1), (f64::MAX, 1023)] {
+            assert_eq!(binary_exponent(x), e, "{x}");
+        }
+        assert_eq!(binary_exponent(f64::MIN_POSITIVE), -1022);
+        assert_eq!(binary_exponent(f64::from_bits(1)), -1074);
+        assert_eq!(binary_exponent(3.0 * f64::from_bits(1 << 20)), -1053);
+        let v = DVec3::new(1.25, -3.0, 0.1);
+        // exact while the results stay normal (0.1 * 2^-1000 and 3 * 2^1000 do)
+        for k in [-1000, -600, 0, 700, 1000] {
+            let w = scale_pow2(v, k);
+            assert_eq!(scale_pow2(w, -k), v, "2^{k}");
+        }
+    }
 
     #[test]
     fn certainly_behind_is_sure_or_silent() {
