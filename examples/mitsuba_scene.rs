@@ -23,64 +23,43 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use svazek::scene::{Light, Scene};
 
+/// Writes a svazek scene as a Mitsuba 3 scene (module doc).
+#[derive(clap::Parser)]
+struct Args {
+    /// The svazek scene file (TOML).
+    scene: PathBuf,
+    /// Folder for scene.xml and the meshes (created if missing).
+    out: PathBuf,
+    /// Samples per pixel of Mitsuba's stratified sampler (a square number).
+    #[arg(long, default_value_t = 1024, value_parser = clap::value_parser!(u32).range(1..))]
+    spp: u32,
+    /// Mitsuba's sampler seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Image width (default: the scene file's).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+    width: Option<u32>,
+    /// Image height (default: the scene file's).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+    height: Option<u32>,
+}
+
 fn main() {
-    if let Err(e) = run() {
+    let a = <Args as clap::Parser>::parse();
+    if let Err(e) = run(&a) {
         eprintln!("mitsuba_scene: error: {e}");
         std::process::exit(1);
     }
 }
 
-struct Args {
-    scene: PathBuf,
-    out: PathBuf,
-    spp: u32,
-    seed: u64,
-    width: Option<u32>,
-    height: Option<u32>,
-}
-
-fn parse() -> Result<Args, String> {
-    let mut it = std::env::args().skip(1);
-    let mut pos = Vec::new();
-    let (mut spp, mut seed, mut width, mut height) = (1024, 0, None, None);
-    while let Some(a) = it.next() {
-        let mut value = |name: &str| -> Result<u64, String> {
-            let v = it.next().ok_or(format!("{name} needs a value"))?;
-            v.parse().map_err(|_| format!("{name}: not a number: {v}"))
-        };
-        match a.as_str() {
-            "--spp" => spp = u32::try_from(value("--spp")?).map_err(|e| e.to_string())?,
-            "--seed" => seed = value("--seed")?,
-            "--width" => width = Some(u32::try_from(value("--width")?).map_err(|e| e.to_string())?),
-            "--height" => {
-                height = Some(u32::try_from(value("--height")?).map_err(|e| e.to_string())?)
-            }
-            _ if a.starts_with("--") => return Err(format!("unknown option {a}")),
-            _ => pos.push(PathBuf::from(a)),
-        }
-    }
-    let [scene, out] = <[PathBuf; 2]>::try_from(pos).map_err(
-        |_| "usage: mitsuba_scene SCENE.toml OUT_DIR [--spp N] [--seed S] [--width W] [--height H]",
-    )?;
-    if spp == 0 || width == Some(0) || height == Some(0) {
-        return Err("--spp, --width and --height must be at least 1".into());
-    }
-    Ok(Args {
-        scene,
-        out,
-        spp,
-        seed,
-        width,
-        height,
-    })
-}
-
-fn run() -> Result<(), String> {
-    let a = parse()?;
-    let s = svazek::load::load_scene(&a.scene).map_err(|e| e.to_string())?;
+fn run(a: &Args) -> Result<(), String> {
+    let size = svazek::load::SizeOverride {
+        width: a.width,
+        height: a.height,
+    };
+    let s = svazek::load::load_scene_sized(&a.scene, size).map_err(|e| e.to_string())?;
     std::fs::create_dir_all(&a.out).map_err(|e| format!("{}: {e}", a.out.display()))?;
-    let (w, h) = (a.width.unwrap_or(s.width), a.height.unwrap_or(s.height));
-    let xml = scene_xml(&s, &a.out, w, h, a.spp, a.seed)?;
+    let xml = scene_xml(&s, &a.out, s.width, s.height, a.spp, a.seed)?;
     let path = a.out.join("scene.xml");
     std::fs::write(&path, xml).map_err(|e| format!("{}: {e}", path.display()))?;
     eprintln!("mitsuba_scene: wrote {}", path.display());
