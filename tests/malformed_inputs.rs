@@ -537,6 +537,20 @@ fn load_files(
     r
 }
 
+/// The first polygon's albedo is `albedo` (grey) and a warning names `at` and says `says`.
+fn albedo_and_warning(s: &Scene, albedo: f64, at: &str, says: &str) {
+    let got = s.materials[s.polygons[0].material as usize].albedo;
+    assert_eq!(got, glam::DVec3::splat(albedo));
+    assert!(
+        s.stats
+            .warnings
+            .iter()
+            .any(|w| w.contains(at) && w.contains(says)),
+        "{:?}",
+        s.stats.warnings
+    );
+}
+
 /// Inputs that load but that tobj read wrongly or silently (found by fuzzing the loader).
 #[test]
 fn quietly_misread_inputs_load_right_or_warn() {
@@ -567,18 +581,7 @@ fn quietly_misread_inputs_load_right_or_warn() {
         SizeOverride::default(),
     )
     .unwrap();
-    assert_eq!(
-        s.materials[s.polygons[0].material as usize].albedo,
-        glam::DVec3::splat(0.8)
-    );
-    assert!(
-        s.stats
-            .warnings
-            .iter()
-            .any(|w| w.contains("m.obj:1") && w.contains("before the `mtllib`")),
-        "{:?}",
-        s.stats.warnings
-    );
+    albedo_and_warning(&s, 0.8, "m.obj:1", "before the `mtllib`");
     // A material defined twice: the later definition wins; say so.
     let s = load_files(
         2,
@@ -593,18 +596,7 @@ fn quietly_misread_inputs_load_right_or_warn() {
         SizeOverride::default(),
     )
     .unwrap();
-    assert_eq!(
-        s.materials[s.polygons[0].material as usize].albedo,
-        glam::DVec3::splat(0.5)
-    );
-    assert!(
-        s.stats
-            .warnings
-            .iter()
-            .any(|w| w.contains("m.mtl:3") && w.contains("defined again")),
-        "{:?}",
-        s.stats.warnings
-    );
+    albedo_and_warning(&s, 0.5, "m.mtl:3", "defined again");
 }
 
 /// `--width` / `--height` override `[image]` (CONVENTIONS.md): an overridden 0 or negative
