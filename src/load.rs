@@ -14,7 +14,7 @@ mod obj;
 use crate::error::{Error, Result};
 use crate::scene::{Camera, Material, Scene};
 use crate::triangulate::planarity_defect;
-use beams::tol::{AREA_LIGHT_PLANARITY_REL, SCENE_SIZE_MAX, SCENE_SIZE_MIN};
+use beams::tol::AREA_LIGHT_PLANARITY_REL;
 use glam::DVec3;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -544,18 +544,6 @@ fn load_with(
 
     if scene.polygons.is_empty() {
         return Err(Error::input(path, None, "the scene has no polygons"));
-    }
-    // The renderers square areas and lengths: beyond these sizes they render black.
-    let b = scene.bounds().grow(scene.camera.eye);
-    let diag = (0.5 * b.max - 0.5 * b.min).length() * 2.0;
-    let far = b.min.abs().max(b.max.abs()).max_element();
-    if diag > SCENE_SIZE_MAX || far > SCENE_SIZE_MAX || diag < SCENE_SIZE_MIN {
-        scene.stats.warnings.push(format!(
-            "{}: the scene's size is out of range (bounding-box diagonal {diag:.1e}, largest \
-             coordinate {far:.1e}, camera included): the renderers work within about \
-             {SCENE_SIZE_MIN:.0e} .. {SCENE_SIZE_MAX:.0e} and may render it black",
-            path.display()
-        ));
     }
     if scene.lights.is_empty() {
         scene.stats.warnings.push(format!(

@@ -268,7 +268,8 @@ pub fn render_pixel_filtered_with_shadow(
     (sanitise(mean), fix(shadow, 1.0))
 }
 
-/// Depth along forward of the pixel-centre hit of pixel (i, j); 0 for background.
+/// Depth along forward of the pixel-centre hit of pixel (i, j), in the scene's units (at most
+/// `f32::MAX`); 0 for background.
 pub fn pixel_depth(ctx: &RenderContext, i: u32, j: u32, counts: &mut RayCounts) -> f64 {
     let ray = ctx
         .frame
@@ -276,7 +277,9 @@ pub fn pixel_depth(ctx: &RenderContext, i: u32, j: u32, counts: &mut RayCounts) 
     counts.primary += 1;
     // The ray's forward component is 1, so t is the depth.
     match ctx.kd.intersect(&ray, 0.0, f64::INFINITY) {
-        Some(h) if h.t.is_finite() => h.t,
+        // Clamped to the largest f32: the depth layer is f32 (an EXR channel), and a scene
+        // beyond 3.4e38 would otherwise write infinities.
+        Some(h) if h.t.is_finite() => ctx.world_length(h.t).min(f64::from(f32::MAX)),
         _ => 0.0,
     }
 }

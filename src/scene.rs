@@ -272,6 +272,44 @@ impl Scene {
             intensity,
         });
     }
+
+    /// The same scene with every length multiplied by `2^k`: vertex positions, the camera's
+    /// eye and target, polygon areas (by `4^k`), point and sphere lights' positions, sphere
+    /// radii and point intensities (by `4^k`, so that irradiance `I / r^2` stays the same).
+    /// Radiances, albedos, directions and angles do not change. Powers of two are exact in
+    /// binary floating point, so the scaled scene is the same scene in other units, bit for
+    /// bit, as long as no value leaves the normal f64 range (areas go out of it first: sides
+    /// beyond about 1e+-154, the loader's limit).
+    pub fn scaled_pow2(&self, k: i32) -> Scene {
+        use beams::poly::scale_pow2;
+        let len = |x: f64| scale_pow2(DVec3::splat(x), k).x;
+        let mut s = self.clone();
+        for p in &mut s.positions {
+            *p = scale_pow2(*p, k);
+        }
+        for p in &mut s.polygons {
+            p.area = scale_pow2(DVec3::splat(p.area), 2 * k).x;
+        }
+        s.camera.eye = scale_pow2(s.camera.eye, k);
+        s.camera.target = scale_pow2(s.camera.target, k);
+        for l in &mut s.lights {
+            match l {
+                Light::Point {
+                    position,
+                    intensity,
+                } => {
+                    *position = scale_pow2(*position, k);
+                    *intensity = scale_pow2(*intensity, 2 * k);
+                }
+                Light::Sphere { center, radius, .. } => {
+                    *center = scale_pow2(*center, k);
+                    *radius = len(*radius);
+                }
+                Light::Area { .. } | Light::Distant { .. } => {}
+            }
+        }
+        s
+    }
 }
 
 #[cfg(test)]

@@ -21,8 +21,9 @@ use crate::roundlight::{RoundLight, ShadowScratch as RoundScratch};
 use crate::sampling::{AreaSample, AreaSampler, Rng};
 use crate::scene::{Light, Scene};
 use crate::shadow::{ShadowScratch, exact_area_light};
-use beams::tol::{RAY_OFFSET_COORD_REL, RAY_OFFSET_MIN_SCALE, RAY_OFFSET_REL};
+use beams::tol::{RAY_OFFSET_COORD_REL, RAY_OFFSET_MIN_SCALE, RAY_OFFSET_REL, SCENE_EXPONENT_BAND};
 use glam::{DVec2, DVec3};
+use std::borrow::Cow;
 use std::f64::consts::PI;
 
 /// How surfaces are coloured.
@@ -159,8 +160,19 @@ pub enum LightInfo {
 
 /// What shading needs, built once per render: the scene, its KD-tree, the camera frame, the
 /// lights prepared for sampling and the ray offset.
+///
+/// **Units.** A scene whose largest coordinate lies outside `2^+-SCENE_EXPONENT_BAND`
+/// ([`beams::tol::SCENE_EXPONENT_BAND`]) is rendered as a copy scaled by a power of two
+/// (exact) to a largest coordinate in [1, 2): `scene` is then that copy, and every position,
+/// length, `offset` and `scale` of the context is in its units, `2^length_exponent` times
+/// the scene's own. The renderers are equivariant under such scalings within the band (the
+/// same bits, tests/scale.rs), so the image is the one the scene would give if nothing
+/// overflowed; only the depth layer is scaled back ([`RenderContext::world_length`]).
+/// Ordinary scenes are used as they are (`length_exponent` 0).
 pub struct RenderContext<'a> {
-    pub scene: &'a Scene,
+    pub scene: Cow<'a, Scene>,
+    /// Positions and lengths in the context are the scene's times `2^length_exponent`.
+    pub length_exponent: i32,
     pub kd: KdTree,
     pub frame: CameraFrame,
     pub opts: RenderOptions,
@@ -182,17 +194,39 @@ pub struct RenderContext<'a> {
 impl<'a> RenderContext<'a> {
     /// Builds the KD-tree and prepares the lights. Errors on a degenerate camera.
     pub fn new(scene: &'a Scene, opts: RenderOptions) -> Result<RenderContext<'a>> {
+        let (scene, k) = normalized(scene);
         let kd = KdTree::build(&scene.positions, &scene.triangles);
-        RenderContext::with_kdtree(scene, kd, opts)
+        RenderContext::prepare(scene, k, kd, opts)
     }
 
-    /// As [`RenderContext::new`] with a tree already built over `scene.triangles`.
+    /// As [`RenderContext::new`] with a tree already built over `scene.triangles` (rebuilt
+    /// when the scene is scaled, see the type's doc).
     pub fn with_kdtree(
         scene: &'a Scene,
         kd: KdTree,
         opts: RenderOptions,
     ) -> Result<RenderContext<'a>> {
         debug_assert_eq!(kd.triangle_count(), scene.triangles.len());
+        let (scene, k) = normalized(scene);
+        let kd = if k == 0 {
+            kd
+        } else {
+            KdTree::build(&scene.positions, &scene.triangles)
+        };
+        RenderContext::prepare(scene, k, kd, opts)
+    }
+
+    /// A length of the context's units in the scene's own (see the type's doc).
+    pub fn world_length(&self, x: f64) -> f64 {
+        beams::poly::scale_pow2(DVec3::splat(x), -self.length_exponent).x
+    }
+
+    fn prepare(
+        scene: Cow<'a, Scene>,
+        length_exponent: i32,
+        kd: KdTree,
+        opts: RenderOptions,
+    ) -> Result<RenderContext<'a>> {
         let mut frame = CameraFrame::new(&scene.camera, scene.width, scene.height)?;
         let b = kd.bounds();
         let diag = if b.is_empty() {
@@ -250,21 +284,57 @@ impl<'a> RenderContext<'a> {
                 ),
             }
         }
+        let solids = if opts.shadows == Shadows::Exact {
+            crate::shadow::Solids::of(&scene)
+        } else {
+            crate::shadow::Solids::none()
+        };
         Ok(RenderContext {
+            offset: ray_offset(scale, &b, scene.camera.eye),
             scene,
+            length_exponent,
             kd,
             frame,
             opts,
             lights,
-            offset: ray_offset(scale, &b, scene.camera.eye),
             scale,
             round_shadows_exact: opts.method != crate::shading::Method::Ray,
-            solids: if opts.shadows == Shadows::Exact {
-                crate::shadow::Solids::of(scene)
-            } else {
-                crate::shadow::Solids::none()
-            },
+            solids,
         })
+    }
+}
+
+/// The scene as the context uses it (see [`RenderContext`]'s doc): itself, or scaled by
+/// `2^k` to a largest coordinate in [1, 2) when that coordinate's binary exponent lies
+/// outside `+-SCENE_EXPONENT_BAND`. The largest coordinate is taken over the vertices, the
+/// camera's eye and target and the point and sphere lights (centres and radii).
+pub fn normalized(scene: &Scene) -> (Cow<'_, Scene>, i32) {
+    let mut m = scene
+        .camera
+        .eye
+        .abs()
+        .max(scene.camera.target.abs())
+        .max_element();
+    for p in &scene.positions {
+        m = m.max(p.abs().max_element());
+    }
+    for l in &scene.lights {
+        match *l {
+            Light::Point { position, .. } => m = m.max(position.abs().max_element()),
+            Light::Sphere { center, radius, .. } => {
+                m = m.max(center.abs().max_element()).max(radius.abs());
+            }
+            Light::Area { .. } | Light::Distant { .. } => {}
+        }
+    }
+    if !(m > 0.0 && m.is_finite()) {
+        return (Cow::Borrowed(scene), 0);
+    }
+    let e = beams::poly::binary_exponent(m);
+    if e.abs() <= SCENE_EXPONENT_BAND {
+        (Cow::Borrowed(scene), 0)
+    } else {
+        (Cow::Owned(scene.scaled_pow2(-e)), -e)
     }
 }
 
@@ -711,7 +781,7 @@ pub fn record_shade(
     d: &mut Deferred,
     counts: &mut RayCounts,
 ) -> Shaded {
-    let scene = ctx.scene;
+    let scene = &*ctx.scene;
     let polygon = scene.tri_polygon[tri as usize];
     let poly = &scene.polygons[polygon as usize];
     let mat = &scene.materials[poly.material as usize];

@@ -273,7 +273,7 @@ impl Occluders {
     /// whole polygon where only some of its triangles are listed is exact: the parts not
     /// listed cannot block (they lie outside the region the list was gathered for).
     pub fn build(&mut self, ctx: &RenderContext, tris: &[u32], convex: &mut Vec<u8>) {
-        let scene = ctx.scene;
+        let scene = &*ctx.scene;
         self.items.clear();
         self.verts.clear();
         self.sorted.clear();
@@ -321,7 +321,7 @@ impl Occluders {
     /// Whether scene polygon `poly` is planar (every vertex within
     /// [`tol::SHADOW_MERGE_PLANAR_REL`] of its extent off its plane) and convex in it.
     fn convex_planar(&mut self, ctx: &RenderContext, poly: u32) -> bool {
-        let scene = ctx.scene;
+        let scene = &*ctx.scene;
         let nrm = scene.polygons[poly as usize].normal;
         let mut it = scene.polygon_positions(poly);
         let Some(o) = it.next() else {
@@ -593,7 +593,7 @@ pub fn exact_area_light(
     s: &mut ShadowScratch,
     counts: &mut RayCounts,
 ) -> Result<ExactLight, PartitionError> {
-    let scene = ctx.scene;
+    let scene = &*ctx.scene;
     let li = light_index as usize;
     if s.light_cache.len() <= li {
         s.light_cache.resize_with(li + 1, LightCache::default);

@@ -44,7 +44,8 @@
 //! The flat-shaded beam is exact and deterministic; against point rays it is checked per
 //! pixel by Hoeffding's bound as well.
 
-use std::path::{Path, PathBuf};
+mod common;
+
 use svazek::raytrace::Rendered;
 use svazek::scene::Scene;
 use svazek::shading::{Filter, Method, RenderContext, RenderOptions, Shading, Shadows};
@@ -61,23 +62,7 @@ const NOISE_RATIO: f64 = 6.0;
 const MEAN_SIGMAS: f64 = 5.0;
 
 fn scenes() -> Vec<(String, Scene)> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
-    let mut paths: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-        .collect();
-    paths.sort();
-    assert!(paths.len() >= 8, "only {} scenes", paths.len());
-    paths
-        .into_iter()
-        .map(|p| {
-            let mut s = svazek::load::load_scene(&p).unwrap();
-            s.width = SIDE;
-            s.height = SIDE;
-            (p.file_name().unwrap().to_string_lossy().into_owned(), s)
-        })
-        .collect()
+    common::shipped_scenes(SIDE)
 }
 
 /// Renders with any method (radiance and shadow layer).

@@ -57,7 +57,7 @@ fn flat_opts() -> RenderOptions {
 /// mapped onto the ellipse (equal-area map up to the constant a b): front-most square
 /// containing each point (squares sorted by depth), background 0.
 fn polar_reference(ctx: &RenderContext, ell: &Ellipse, nr: usize, na: usize) -> f64 {
-    let s = ctx.scene;
+    let s = &*ctx.scene;
     // Projected outlines with depth and albedo, nearest first.
     let mut outl: Vec<(f64, Vec<DVec2>, f64)> = (0..s.polygons.len() as u32)
         .map(|p| {
@@ -100,7 +100,7 @@ fn polar_mean(ell: &Ellipse, nr: usize, na: usize, mut f: impl FnMut(DVec2) -> f
 /// projected outline; the nearest wins, and of two at the same depth (coplanar, 1e-12
 /// relative) the lower polygon index, as in the partition.
 fn polar_reference_by_planes(ctx: &RenderContext, ell: &Ellipse, nr: usize, na: usize) -> f64 {
-    let s = ctx.scene;
+    let s = &*ctx.scene;
     let polys: Vec<(DVec3, DVec3, Vec<DVec2>, f64)> = (0..s.polygons.len() as u32)
         .map(|p| {
             let pts: Vec<DVec3> = s.polygon_positions(p).collect();

@@ -647,9 +647,9 @@ fn size_overrides_win_over_the_image_table() {
 }
 
 /// Meshes far beyond 1e+-75 load (their areas once left the f64 range while squared and the
-/// faces were dropped as "degenerate"); beyond 1e+-154, where their areas do, the error says
-/// "out of range"; a scene larger than the renderers handle (1e75) is an "out of range"
-/// warning.
+/// faces were dropped as "degenerate"), without a warning (the renderers follow them: see
+/// tests/scale.rs); beyond 1e+-154, where their areas leave the f64 range, the error says
+/// "out of range".
 #[test]
 fn huge_and_tiny_meshes_load_or_are_out_of_range() {
     for (e, ok) in [
@@ -681,10 +681,12 @@ fn huge_and_tiny_meshes_load_or_are_out_of_range() {
                     s.polygons[0].area
                 );
                 assert_eq!(s.polygons[0].normal, glam::DVec3::Z);
-                // Beyond 1e75 the renderers cannot follow: a warning (a tiny mesh seen from
-                // the camera 5 units away is a small scene of size 5).
-                let warned = s.stats.warnings.iter().any(|w| w.contains("out of range"));
-                assert_eq!(warned, e > 75, "1e{e}: {:?}", s.stats.warnings);
+                // (The scene has no lights, the one warning.)
+                assert!(
+                    s.stats.warnings.iter().all(|w| w.contains("no lights")),
+                    "1e{e}: {:?}",
+                    s.stats.warnings
+                );
             }
             (Err(err), false) => {
                 let m = err.to_string();
@@ -696,21 +698,6 @@ fn huge_and_tiny_meshes_load_or_are_out_of_range() {
             (r, _) => panic!("1e{e}: {:?}", r.map(|s| s.polygons.len())),
         }
     }
-    // A whole scene, camera included, of size 1e-80: loads, with the warning.
-    let cam = "[camera]\neye = [0.0, 0.0, -5e-80]\ntarget = [0.0, 0.0, 0.0]\nfov_y = 40.0\n";
-    let obj = "v 0 0 0\nv 1e-80 0 0\nv 0 1e-80 0\nf 1 2 3\n";
-    let s = load_files(
-        31,
-        &[("scene.toml", &format!("{cam}{MESH}")), ("m.obj", obj)],
-        SizeOverride::default(),
-    )
-    .unwrap();
-    assert!(
-        s.stats
-            .warnings
-            .iter()
-            .any(|w| w.contains("scene.toml") && w.contains("out of range"))
-    );
 }
 
 mod fuzz {

@@ -1,6 +1,7 @@
 //! Scale and translation invariance: the same small scene (a floor, an occluder, an area
-//! light, camera included) scaled by 10^-60 .. 10^60 or moved far from the origin renders like
-//! the unit scene with every method. Floating point is scale-invariant; what is not is any
+//! light, camera included) scaled by 10^-150 .. 10^150 or moved far from the origin renders
+//! like the unit scene with every method, and every shipped scene scaled by powers of two
+//! renders the same bits (depth scaled alike). Floating point is scale-invariant; what is not is any
 //! absolute length, and two were found this way: the film plane at distance 1 from the eye
 //! (10^15: one unit is a few ulps of the coordinates, primary rays came out wrong and the
 //! image mostly black; 10^-15: the scene lay below the beams' smallest clipping parameter, a
@@ -10,7 +11,18 @@ use glam::DVec3;
 use svazek::scene::{Camera, Material, Scene};
 use svazek::shading::{Method, RenderContext, RenderOptions, Shadows};
 
+mod common;
+
 fn no_progress(_: u64) {}
+
+/// Every method and shadow mode.
+const METHODS: [(Method, Shadows); 5] = [
+    (Method::Ray, Shadows::Sampled),
+    (Method::Ray, Shadows::Exact),
+    (Method::Beam, Shadows::Sampled),
+    (Method::Beam, Shadows::Exact),
+    (Method::Cone, Shadows::Exact),
+];
 
 /// The scene scaled by `s` about the origin, then moved by `t`; its light is a square area
 /// light, or with `sphere` a sphere light (round lights: exact shadow cones for beams and
@@ -84,14 +96,7 @@ fn max_diff(a: &[f32], b: &[f32]) -> f32 {
 
 #[test]
 fn scaled_and_moved_scenes_render_like_the_unit_scene() {
-    let methods = [
-        (Method::Ray, Shadows::Sampled),
-        (Method::Ray, Shadows::Exact),
-        (Method::Beam, Shadows::Sampled),
-        (Method::Beam, Shadows::Exact),
-        (Method::Cone, Shadows::Exact),
-    ];
-    for ((method, shadows), sphere) in methods.into_iter().flat_map(|m| [(m, false), (m, true)]) {
+    for ((method, shadows), sphere) in METHODS.into_iter().flat_map(|m| [(m, false), (m, true)]) {
         let (rgb0, shadow0) = render(&scene_with(DVec3::ZERO, 1.0, sphere), method, shadows);
         let mean = rgb0.iter().sum::<f32>() / rgb0.len() as f32;
         assert!(
@@ -107,8 +112,13 @@ fn scaled_and_moved_scenes_render_like_the_unit_scene() {
             (0.0, 1e15),
             (0.0, 1e30),
             (0.0, 1e60),
+            (0.0, 1e-150),
+            (0.0, 1e-100),
+            (0.0, 1e100),
+            (0.0, 1e150),
             (1e6, 1.0),
             (1e9, 1e3),
+            (1e155, 1e150),
         ] {
             let moved = scene_with(DVec3::new(t, -0.5 * t, 0.25 * t), s, sphere);
             let (rgb, shadow) = render(&moved, method, shadows);
@@ -186,5 +196,48 @@ fn shadow_rays_far_from_the_origin_do_not_shadow_their_own_surface() {
             mean <= 5e-4 && max <= 0.07,
             "offset {off:e}: mean {mean} max {max}"
         );
+    }
+}
+
+/// Powers of two are exact, so a scene scaled by 2^k is the same scene in other units, and
+/// the renderers compute the same bits for it: radiance and shadow layers equal, depth
+/// scaled by 2^k. Within `tol::SCENE_EXPONENT_BAND` (largest coordinate up to 2^64) that is
+/// the renderers' own equivariance; beyond, they render a copy scaled back into the band.
+/// Without that copy the shipped scenes rendered black or wrong from about 2^250 (Cornell
+/// box: k = 250) and below about 2^-290 (k = -300): area lights were dropped (a cross
+/// product's squares overflow) and sampled geometry terms divide by a fourth power of the
+/// scale. k reaches -520 and 480, where the scenes' areas stay normal doubles (the loader
+/// holds faces to sides of about 1e+-154).
+#[test]
+fn shipped_scenes_scaled_by_powers_of_two_render_the_same_bits() {
+    for (name, s) in common::shipped_scenes(12) {
+        let (_, k0) = svazek::shading::normalized(&s);
+        assert_eq!(k0, 0, "{name}: an ordinary scene is used as it is");
+        for (method, shadows) in METHODS {
+            let opts = RenderOptions {
+                method,
+                shadows,
+                spp: 2,
+                light_samples: 2,
+                ..RenderOptions::default()
+            };
+            let base = svazek::render(&RenderContext::new(&s, opts).unwrap(), &no_progress);
+            let mean = base.rgb.iter().flatten().sum::<f32>() / base.rgb.len() as f32;
+            assert!(mean > 1e-3, "{name} {method:?}: dark ({mean})");
+            for k in [
+                -520, -400, -250, -100, -60, -1, 1, 7, 60, 100, 250, 400, 480,
+            ] {
+                let t = s.scaled_pow2(k);
+                let ctx = RenderContext::new(&t, opts).unwrap();
+                let r = svazek::render(&ctx, &no_progress);
+                let at = format!("{name} {method:?}/{shadows:?} scaled by 2^{k}");
+                assert!(r.rgb == base.rgb, "{at}: radiance differs");
+                assert!(r.shadow == base.shadow, "{at}: shadow layer differs");
+                for (z, z0) in r.depth.iter().zip(&base.depth) {
+                    let want = (f64::from(*z0) * 2f64.powi(k)).min(f64::from(f32::MAX)) as f32;
+                    assert_eq!(*z, want, "{at}: depth");
+                }
+            }
+        }
     }
 }

@@ -30,15 +30,15 @@ pub const RAY_OFFSET_COORD_REL: f64 = 256.0 * f64::EPSILON;
 /// below it.
 pub const AREA_LIGHT_PLANARITY_REL: f64 = 1e-6;
 
-/// Scenes (the vertices' bounding box with the camera's eye) whose diagonal or largest
-/// |coordinate| is above this, or whose diagonal is below `SCENE_SIZE_MIN`, are a warning
-/// ("out of range"): the loader holds polygons up to sides of about 1e+-154 (their areas
-/// stay in the f64 range), but the renderers square areas and lengths once more, and render
-/// black beyond about 1e76 and below about 1e-80 (measured with the scene of tests/scale.rs;
-/// 1e+-75 leaves a margin). Within these bounds tests/scale.rs renders alike.
-pub const SCENE_SIZE_MAX: f64 = 1e75;
-/// See `SCENE_SIZE_MAX`.
-pub const SCENE_SIZE_MIN: f64 = 1e-75;
+/// Scenes whose largest |coordinate| (camera and lights included) has a binary exponent
+/// beyond +-this are rendered scaled by a power of two to a largest coordinate in [1, 2)
+/// (`svazek::shading::RenderContext`): the renderers square areas and lengths, and rendered
+/// the Cornell box black from a scale factor of about 2^250 up and 2^-290 down, but are
+/// bit-for-bit equivariant under power-of-two scaling well inside that (every shipped scene
+/// and method: the same bits from 2^-250 to 2^200, measured with the scaled copy switched
+/// off; tests/scale.rs checks 2^-520 .. 2^480 with it). 64 keeps every ordinary scene (up to
+/// about 1.8e19, down to about 5e-20) as it is, far inside the measured range.
+pub const SCENE_EXPONENT_BAND: i32 = 64;
 
 // ---- Point-ray renderer, output, compare ----------------------------------------------------
 
