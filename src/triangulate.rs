@@ -110,6 +110,21 @@ pub fn triangulate(pts: &[DVec3]) -> Option<Triangulation> {
     Some(tris)
 }
 
+/// [`triangulate`] with the reflex vertices always found by walking the ring (the code
+/// before [`EAR_GRID_MIN_VERTICES`]): the same triangles, for benches/triangulate.rs.
+#[doc(hidden)]
+pub fn triangulate_walking(pts: &[DVec3]) -> Option<Triangulation> {
+    if pts.len() < 3 {
+        return None;
+    }
+    let (pts, _) = normalize_scale(pts)?;
+    let n = newell(&pts);
+    if !n.is_finite() || n == DVec3::ZERO {
+        return None;
+    }
+    ear_clip_with(&project(&pts, n), false)
+}
+
 /// Projects onto the coordinate plane that drops the Newell normal's largest component, so that
 /// the loop is counter-clockwise in 2D when seen from the normal's side.
 pub fn project(pts: &[DVec3], n: DVec3) -> Vec<DVec2> {
@@ -135,9 +150,21 @@ pub fn project(pts: &[DVec3], n: DVec3) -> Vec<DVec2> {
         .collect()
 }
 
+/// Loops with at least this many vertices find the reflex vertices that could block an ear
+/// in a grid ([`ReflexGrid`]) instead of walking the whole ring for every candidate ear: the
+/// same answers (the same triangles), but about O(n) rather than O(n^2) for loops of many
+/// vertices (a disk or a star of 32 000 vertices as one face took 5 and 13 s to load). Below
+/// it the walk is cheaper than building the grid.
+const EAR_GRID_MIN_VERTICES: usize = 64;
+
 /// Ear clipping of a 2D loop that is counter-clockwise overall (positive signed area).
 /// Returns `None` when nothing with positive area is left.
 fn ear_clip(q: &[DVec2]) -> Option<Triangulation> {
+    ear_clip_with(q, q.len() >= EAR_GRID_MIN_VERTICES)
+}
+
+/// [`ear_clip`], with the reflex vertices in a [`ReflexGrid`] or not (the same result).
+fn ear_clip_with(q: &[DVec2], grid: bool) -> Option<Triangulation> {
     let n = q.len();
     // Doubly linked ring over the input indices.
     let mut next: Vec<usize> = (0..n).map(|i| (i + 1) % n).collect();
@@ -167,6 +194,7 @@ fn ear_clip(q: &[DVec2]) -> Option<Triangulation> {
     if alive < 3 {
         return None;
     }
+    let mut grid = grid.then(|| ReflexGrid::new(q, &next, &prev));
 
     // Step 2: clip ears. A convex vertex b (prev a, next c) is an ear when no reflex vertex of
     // the ring lies in the closed triangle abc (vertices at a's or c's position excepted,
@@ -183,14 +211,20 @@ fn ear_clip(q: &[DVec2]) -> Option<Triangulation> {
         let o = orient2d(q[a], q[cur], q[c]);
         if o == 0.0 {
             // Became collinear (or a spike) after a clip: drop it, no triangle, no area lost.
-            unlink(&mut next, &mut prev, cur);
+            unlink_tracked(q, &mut next, &mut prev, cur, grid.as_mut());
             alive -= 1;
             cur = a;
             since_clip = 0;
             continue;
         }
         let ear = match relax {
-            0 => o > 0.0 && is_ear(q, &next, &prev, a, cur, c),
+            0 => {
+                o > 0.0
+                    && match &grid {
+                        Some(g) => g.is_ear(q, &next, a, cur, c),
+                        None => is_ear(q, &next, &prev, a, cur, c),
+                    }
+            }
             1 => o > 0.0,
             _ => true,
         };
@@ -201,7 +235,7 @@ fn ear_clip(q: &[DVec2]) -> Option<Triangulation> {
             if o > 0.0 {
                 out.tris.push([a, cur, c]);
             }
-            unlink(&mut next, &mut prev, cur);
+            unlink_tracked(q, &mut next, &mut prev, cur, grid.as_mut());
             alive -= 1;
             relax = 0;
             since_clip = 0;
@@ -238,6 +272,112 @@ fn is_linked(next: &[usize], i: usize) -> bool {
     next[i] != usize::MAX
 }
 
+/// [`unlink`], keeping `grid`'s reflex flags current: only the two neighbours' corners change.
+fn unlink_tracked(
+    q: &[DVec2],
+    next: &mut [usize],
+    prev: &mut [usize],
+    i: usize,
+    grid: Option<&mut ReflexGrid>,
+) {
+    let (a, c) = (prev[i], next[i]);
+    unlink(next, prev, i);
+    if let Some(g) = grid {
+        g.update(q, next, prev, a);
+        g.update(q, next, prev, c);
+    }
+}
+
+/// The reflex (or flat) corners of the ring, kept current as ears are clipped, binned by
+/// position in a uniform grid over the loop's bounding box: [`ReflexGrid::is_ear`] looks only
+/// at the cells that the candidate ear's bounding box overlaps. A vertex is binned once, the
+/// first time it is reflex (its position never changes); the flag says whether it still is.
+struct ReflexGrid {
+    lo: DVec2,
+    /// Cells per unit length, per axis (0 for an axis without extent).
+    inv: DVec2,
+    side: usize,
+    cells: Vec<Vec<usize>>,
+    reflex: Vec<bool>,
+    binned: Vec<bool>,
+}
+
+impl ReflexGrid {
+    fn new(q: &[DVec2], next: &[usize], prev: &[usize]) -> ReflexGrid {
+        let lo = q.iter().fold(DVec2::splat(f64::INFINITY), |m, &p| m.min(p));
+        let hi = q
+            .iter()
+            .fold(DVec2::splat(f64::NEG_INFINITY), |m, &p| m.max(p));
+        // About two vertices per cell.
+        let side = ((q.len() / 2) as f64).sqrt().ceil().max(1.0) as usize;
+        let ext = hi - lo;
+        let per = |e: f64| if e > 0.0 { side as f64 / e } else { 0.0 };
+        let mut g = ReflexGrid {
+            lo,
+            inv: DVec2::new(per(ext.x), per(ext.y)),
+            side,
+            cells: vec![Vec::new(); side * side],
+            reflex: vec![false; q.len()],
+            binned: vec![false; q.len()],
+        };
+        for i in 0..q.len() {
+            if is_linked(next, i) {
+                g.update(q, next, prev, i);
+            }
+        }
+        g
+    }
+
+    /// The cell coordinate of `x` along an axis: monotone in `x` (correctly rounded
+    /// subtraction and multiplication are), so a box's end cells bracket every point in it.
+    fn cell(&self, x: f64, lo: f64, inv: f64) -> usize {
+        (((x - lo) * inv) as usize).min(self.side - 1)
+    }
+
+    /// Recomputes the flag of vertex `i` (linked) from its current neighbours, as
+    /// [`is_ear`] would.
+    fn update(&mut self, q: &[DVec2], next: &[usize], prev: &[usize], i: usize) {
+        let r = orient2d(q[prev[i]], q[i], q[next[i]]) <= 0.0;
+        self.reflex[i] = r;
+        if r && !self.binned[i] {
+            self.binned[i] = true;
+            let (cx, cy) = (
+                self.cell(q[i].x, self.lo.x, self.inv.x),
+                self.cell(q[i].y, self.lo.y, self.inv.y),
+            );
+            self.cells[cy * self.side + cx].push(i);
+        }
+    }
+
+    /// [`is_ear`]: no linked reflex vertex other than a, b, c lies in the closed triangle
+    /// (positions equal to a corner excepted).
+    fn is_ear(&self, q: &[DVec2], next: &[usize], a: usize, b: usize, c: usize) -> bool {
+        let (pa, pb, pc) = (q[a], q[b], q[c]);
+        let (lo, hi) = (pa.min(pb).min(pc), pa.max(pb).max(pc));
+        let (x0, x1) = (
+            self.cell(lo.x, self.lo.x, self.inv.x),
+            self.cell(hi.x, self.lo.x, self.inv.x),
+        );
+        let (y0, y1) = (
+            self.cell(lo.y, self.lo.y, self.inv.y),
+            self.cell(hi.y, self.lo.y, self.inv.y),
+        );
+        for cy in y0..=y1 {
+            for cell in &self.cells[cy * self.side + x0..=cy * self.side + x1] {
+                for &p in cell {
+                    if p == a || p == b || p == c || !self.reflex[p] || !is_linked(next, p) {
+                        continue;
+                    }
+                    if blocks(pa, pb, pc, q[p]) {
+                        return false;
+                    }
+                }
+            }
+        }
+        true
+    }
+}
+
 /// Whether the convex corner (a, b, c) is an ear: no other reflex vertex inside or on it.
 fn is_ear(q: &[DVec2], next: &[usize], prev: &[usize], a: usize, b: usize, c: usize) -> bool {
     let (pa, pb, pc) = (q[a], q[b], q[c]);
@@ -248,19 +388,23 @@ fn is_ear(q: &[DVec2], next: &[usize], prev: &[usize], a: usize, b: usize, c: us
         // cannot without a reflex one inside too. Positions equal to a corner are shared
         // vertices of a keyhole and do not block.
         let reflex = orient2d(q[prev[p]], pp, q[next[p]]) <= 0.0;
-        if reflex
-            && pp != pa
-            && pp != pb
-            && pp != pc
-            && orient2d(pa, pb, pp) >= 0.0
-            && orient2d(pb, pc, pp) >= 0.0
-            && orient2d(pc, pa, pp) >= 0.0
-        {
+        if reflex && blocks(pa, pb, pc, pp) {
             return false;
         }
         p = next[p];
     }
     true
+}
+
+/// Whether the (reflex) vertex at `p` keeps the corner (a, b, c) from being an ear: it lies in
+/// the closed triangle and is not at one of its corners' positions.
+fn blocks(pa: DVec2, pb: DVec2, pc: DVec2, p: DVec2) -> bool {
+    p != pa
+        && p != pb
+        && p != pc
+        && orient2d(pa, pb, p) >= 0.0
+        && orient2d(pb, pc, p) >= 0.0
+        && orient2d(pc, pa, p) >= 0.0
 }
 
 // ---- Exact orientation -------------------------------------------------------------------
@@ -740,6 +884,85 @@ mod tests {
             let area = 0.5 * n.length();
             prop_assert!((proj - area).abs() <= 1e-9 * area, "{} vs {}", proj, area);
         }
+    }
+
+    /// A small xorshift generator for the grid tests.
+    fn rng(seed: u64) -> impl FnMut() -> f64 {
+        let mut state = seed | 1;
+        move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    /// The grid of reflex vertices changes how blocking vertices are found, not which: the
+    /// same triangles (and `simple`) as walking the ring, on loops of every kind: large
+    /// star-shaped ones with collinear runs and repeated vertices, combs (many reflex
+    /// vertices near every ear), random self-intersecting loops (the relaxed passes), and
+    /// loops on a coarse lattice (vertices exactly on other ears' edges and on cell borders).
+    #[test]
+    fn ear_grid_gives_the_same_triangles_as_walking_the_ring() {
+        let mut r = rng(7);
+        let mut loops: Vec<Vec<DVec2>> = Vec::new();
+        for n in [64, 100, 500, 1000] {
+            let raw: Vec<(f64, f64)> = (0..n)
+                .map(|_| (r() * std::f64::consts::TAU, 0.1 + 0.9 * r()))
+                .collect();
+            let mids: Vec<usize> = (0..n / 10).map(|_| (r() * 1e6) as usize).collect();
+            let dups: Vec<usize> = (0..n / 20).map(|_| (r() * 1e6) as usize).collect();
+            loops.push(star_loop(&raw, &mids, &dups));
+            // Random self-intersecting loops.
+            loops.push((0..n).map(|_| DVec2::new(r(), r())).collect());
+            // The same on a 16 x 16 lattice: many exactly collinear and coincident points.
+            loops.push(
+                (0..n)
+                    .map(|_| DVec2::new((r() * 16.0).floor(), (r() * 16.0).floor()))
+                    .collect(),
+            );
+        }
+        for teeth in [40, 400] {
+            // A comb: teeth of width 1 and depth 10 along y = 0, closed by a back at y = -1.
+            let mut q = vec![DVec2::new(2.0 * teeth as f64, -1.0), DVec2::new(0.0, -1.0)];
+            for t in 0..teeth {
+                let x = 2.0 * t as f64;
+                let h = 10.0 + r();
+                q.extend([
+                    DVec2::new(x, 0.0),
+                    DVec2::new(x + 0.5, h),
+                    DVec2::new(x + 1.0, 0.0),
+                ]);
+            }
+            loops.push(q);
+        }
+        let (mut compared, mut non_simple) = (0, 0);
+        for (k, q) in loops.iter().enumerate() {
+            let mut q = q.clone();
+            if shoelace(&q) < 0.0 {
+                q.reverse();
+            }
+            let walk = ear_clip_with(&q, false);
+            let grid = ear_clip_with(&q, true);
+            assert_eq!(grid, walk, "loop {k} ({} vertices)", q.len());
+            compared += walk.is_some() as usize;
+            non_simple += walk.as_ref().is_some_and(|t| !t.simple) as usize;
+        }
+        // The loops exercised both passes.
+        assert!(
+            compared == loops.len() && non_simple >= 6,
+            "{compared} {non_simple}"
+        );
+        // The grid path on a large star of 5000 vertices covers the polygon exactly once.
+        let raw: Vec<(f64, f64)> = (0..5000)
+            .map(|k| {
+                let t = std::f64::consts::TAU * k as f64 / 5000.0;
+                (t, if k % 2 == 0 { 1.0 } else { 0.3 + 0.2 * r() })
+            })
+            .collect();
+        let q = star_loop(&raw, &[], &[]);
+        assert!(q.len() >= EAR_GRID_MIN_VERTICES);
+        check(&q);
     }
 
     /// Exact reference for dyadic inputs: scale to integers and use i128.
