@@ -403,10 +403,10 @@ fn cases() -> Vec<Case> {
             files: vec![
                 ("scene.toml", scene("")),
                 ("m.obj", s(&format!("mtllib m.mtl\nusemtl a\n{TRI}"))),
-                ("m.mtl", s("newmtl a\nKd 0.5\n")),
+                ("m.mtl", s("newmtl a\nKd 0.5 0.5\n")),
             ],
             load: "scene.toml",
-            want: vec!["m.mtl:2", "three numbers"],
+            want: vec!["m.mtl:2", "one number (grey) or three numbers"],
         },
         Case {
             name: "albedo with four numbers",
@@ -597,6 +597,26 @@ fn quietly_misread_inputs_load_right_or_warn() {
     )
     .unwrap();
     albedo_and_warning(&s, 0.5, "m.mtl:3", "defined again");
+}
+
+/// `Kd r [g b]` (the MTL format): one number is grey, for every colour statement (tobj
+/// panicked on it).
+#[test]
+fn one_number_colours_load_as_grey() {
+    let s = load_files(
+        3,
+        &[
+            ("scene.toml", &format!("{CAM}{MESH}")),
+            ("m.obj", &format!("mtllib m.mtl\nusemtl a\n{TRI}")),
+            ("m.mtl", "newmtl a\nKa 0.1\nKd 0.25\nKs 0.5\nKe 3\n"),
+        ],
+        SizeOverride::default(),
+    )
+    .unwrap();
+    let m = &s.materials[s.polygons[0].material as usize];
+    assert_eq!(m.albedo, glam::DVec3::splat(0.25));
+    assert_eq!(m.emission, glam::DVec3::splat(3.0));
+    assert_eq!(s.lights.len(), 1);
 }
 
 /// `--width` / `--height` override `[image]` (CONVENTIONS.md): an overridden 0 or negative

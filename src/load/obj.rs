@@ -227,18 +227,25 @@ struct MtlScan {
     warnings: Vec<String>,
     /// Material names as tobj takes them, in order.
     names: Vec<String>,
+    /// The text to hand to tobj when it differs from the file's (one-number colours written
+    /// out as three), line for line.
+    tobj_text: Option<String>,
 }
 
-/// Checks every MTL line tobj interprets (tobj panics on a colour with fewer than three
-/// numbers) and our own rules: `Kd` and `Ke` exactly three finite, non-negative numbers,
-/// inside a material.
+/// Checks every MTL line tobj interprets and our own rules: `Kd` and `Ke` one number (grey,
+/// `Kd r [g b]` in the MTL format) or three, finite and non-negative, inside a material.
+/// tobj reads colours as exactly three numbers and panics on fewer, so a one-number `Ka`,
+/// `Kd`, `Ks` or `Ke` is handed to it as `K r r r`; two numbers are an error.
 fn prescan_mtl(text: &str, path: &Path) -> Result<MtlScan> {
     let err = |ln: usize, msg: String| Error::input(path, Some(ln), msg);
     let mut scan = MtlScan {
         warnings: Vec::new(),
         names: Vec::new(),
+        tobj_text: None,
     };
     let mut defined: HashMap<String, usize> = HashMap::new();
+    // (0-based line, its text for tobj) of the one-number colours.
+    let mut grey: Vec<(usize, String)> = Vec::new();
     for (i, raw) in text.lines().enumerate() {
         let ln = i + 1;
         let line = raw.trim();
@@ -261,19 +268,30 @@ fn prescan_mtl(text: &str, path: &Path) -> Result<MtlScan> {
                 scan.names.push(name.to_owned());
             }
             "Ka" | "Kd" | "Ks" | "Ke" => {
-                let vals: Vec<f64> = rest.iter().take(3).filter_map(|t| parse_f64(t)).collect();
-                if rest.len() < 3 || vals.len() < 3 {
-                    return Err(err(
-                        ln,
-                        format!("`{key}` needs three numbers (r g b), got `{line}`"),
-                    ));
-                }
+                let nums: Vec<f64> = rest.iter().take(3).map_while(|t| parse_f64(t)).collect();
+                let vals = match (rest.len(), nums.len()) {
+                    (1, 1) => {
+                        grey.push((i, format!("{key} {0} {0} {0}", rest[0])));
+                        [nums[0]; 3]
+                    }
+                    (n, 3) if n >= 3 => [nums[0], nums[1], nums[2]],
+                    _ => {
+                        return Err(err(
+                            ln,
+                            format!(
+                                "`{key}` needs one number (grey) or three numbers (r g b), got \
+                                 `{line}`"
+                            ),
+                        ));
+                    }
+                };
                 if key == "Kd" || key == "Ke" {
                     if rest.len() > 3 {
                         return Err(err(
                             ln,
                             format!(
-                                "`{key}` takes three numbers (r g b), got {} values in `{line}`",
+                                "`{key}` takes one number (grey) or three numbers (r g b), got \
+                                 {} values in `{line}`",
                                 rest.len()
                             ),
                         ));
@@ -314,6 +332,13 @@ fn prescan_mtl(text: &str, path: &Path) -> Result<MtlScan> {
             }
             _ => {}
         }
+    }
+    if !grey.is_empty() {
+        let mut lines: Vec<&str> = text.lines().collect();
+        for (i, l) in &grey {
+            lines[*i] = l.as_str();
+        }
+        scan.tobj_text = Some(lines.join("\n"));
     }
     Ok(scan)
 }
@@ -361,7 +386,7 @@ pub(super) fn load_obj(
         let m = prescan_mtl(&mtl, &mtl_path)?;
         scene.stats.warnings.extend(m.warnings);
         lib_names.push(m.names);
-        mtl_texts.insert(PathBuf::from(key), mtl);
+        mtl_texts.insert(PathBuf::from(key), m.tobj_text.unwrap_or(mtl));
     }
 
     let opts = tobj::LoadOptions {
@@ -565,7 +590,11 @@ mod tests {
         let p = Path::new("m.mtl");
         assert!(prescan_mtl("newmtl a\nKd 0.5 0.5 0.5\nKe 1 2 3\n", p).is_ok());
         for bad in [
-            "newmtl a\nKd 0.5\n",
+            "newmtl a\nKd 0.5 0.5\n",
+            "newmtl a\nKa 0.5 0.5\n",
+            "newmtl a\nKe 0.5 x\n",
+            "newmtl a\nKd x\n",
+            "newmtl a\nKs\n",
             "newmtl a\nKd -0.1 0.5 0.5\n",
             "newmtl a\nKe nan 1 1\n",
             "newmtl a\nKd 0.5 x 0.5\n",
@@ -577,5 +606,25 @@ mod tests {
             let e = prescan_mtl(bad, p).expect_err(bad).to_string();
             assert!(e.starts_with("m.mtl:"), "{e}");
         }
+    }
+
+    #[test]
+    fn one_number_colours_are_grey() {
+        // `K r [g b]`: tobj needs three numbers (and panics on fewer), so it reads them written
+        // out, line for line.
+        let text = "newmtl a\r\nKa 0.1\nKd 0.5\n  Ks 1e-3  \nKe 2.5\nNs 10\n";
+        let m = prescan_mtl(text, Path::new("m.mtl")).unwrap();
+        let t = m.tobj_text.unwrap();
+        assert_eq!(
+            t,
+            "newmtl a\nKa 0.1 0.1 0.1\nKd 0.5 0.5 0.5\nKs 1e-3 1e-3 1e-3\nKe 2.5 2.5 2.5\nNs 10"
+        );
+        let (mats, _) = tobj::load_mtl_buf(&mut Cursor::new(t.as_bytes())).unwrap();
+        assert_eq!(mats[0].diffuse, Some([0.5; 3]));
+        assert_eq!(mats[0].emissive, Some([2.5; 3]));
+        assert_eq!(mats[0].ambient, Some([0.1; 3]));
+        // Three numbers need no rewriting.
+        let m = prescan_mtl("newmtl a\nKd 0.5 0.5 0.5\n", Path::new("m.mtl")).unwrap();
+        assert!(m.tobj_text.is_none());
     }
 }
