@@ -111,6 +111,17 @@ impl Files {
         self.read(path)
     }
 
+    /// Whether `path` names something (a file, or anything else `read_named` then refuses).
+    fn exists(&self, path: &Path) -> bool {
+        match self {
+            Files::Disk => std::fs::metadata(path).is_ok(),
+            Files::Embedded(table) => {
+                let name = path.file_name().and_then(|n| n.to_str());
+                table.iter().any(|(n, _)| Some(*n) == name)
+            }
+        }
+    }
+
     fn read(&self, path: &Path) -> Result<String> {
         match self {
             Files::Disk => {

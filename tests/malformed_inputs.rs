@@ -84,6 +84,19 @@ fn cases() -> Vec<Case> {
             &format!("mtllib absent.mtl\n{TRI}"),
             vec!["m.obj:1", "absent.mtl"],
         ),
+        Case {
+            name: "missing mtl among several on one line",
+            files: vec![
+                ("scene.toml", scene("")),
+                (
+                    "m.obj",
+                    s(&format!("# two libraries\nmtllib a.mtl absent.mtl\n{TRI}")),
+                ),
+                ("a.mtl", s("newmtl a\nKd 0.5 0.5 0.5\n")),
+            ],
+            load: "scene.toml",
+            want: vec!["m.obj:2", "absent.mtl", "name 2 of 2"],
+        },
         toml_case(
             "duplicate key",
             &light(
@@ -597,6 +610,50 @@ fn quietly_misread_inputs_load_right_or_warn() {
     )
     .unwrap();
     albedo_and_warning(&s, 0.5, "m.mtl:3", "defined again");
+}
+
+/// `mtllib a.mtl b.mtl` loads both libraries, in order (a later definition wins); a name with
+/// spaces that names a file is one name.
+#[test]
+fn mtllib_loads_every_library_named() {
+    let scene = format!("{CAM}{MESH}");
+    let faces = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nusemtl a\nf 1 2 3\nusemtl b\nf 2 4 3\n";
+    let s = load_files(
+        4,
+        &[
+            ("scene.toml", &scene),
+            ("m.obj", &format!("mtllib  a.mtl\tb.mtl \n{faces}")),
+            (
+                "a.mtl",
+                "newmtl a\nKd 0.25 0.25 0.25\nnewmtl b\nKd 0.1 0.1 0.1\n",
+            ),
+            ("b.mtl", "newmtl b\nKd 0.5 0.5 0.5\n"),
+        ],
+        SizeOverride::default(),
+    )
+    .unwrap();
+    let albedo = |p: usize| s.materials[s.polygons[p].material as usize].albedo.x;
+    assert_eq!((albedo(0), albedo(1)), (0.25, 0.5));
+    assert!(
+        !s.stats.warnings.iter().any(|w| w.contains("not defined")),
+        "{:?}",
+        s.stats.warnings
+    );
+    // A file whose name has a space is still one name.
+    let s = load_files(
+        5,
+        &[
+            ("scene.toml", &scene),
+            ("m.obj", &format!("mtllib my lib.mtl\n{faces}")),
+            (
+                "my lib.mtl",
+                "newmtl a\nKd 0.25 0.25 0.25\nnewmtl b\nKd 0.5 0.5 0.5\n",
+            ),
+        ],
+        SizeOverride::default(),
+    )
+    .unwrap();
+    assert_eq!(s.materials[s.polygons[1].material as usize].albedo.x, 0.5);
 }
 
 /// `Kd r [g b]` (the MTL format): one number is grey, for every colour statement (tobj

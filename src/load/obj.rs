@@ -9,12 +9,13 @@ use beams::tol::AREA_LIGHT_PLANARITY_REL;
 use glam::DVec3;
 use std::collections::HashMap;
 use std::io::Cursor;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// What the pre-scan of an OBJ found.
 struct ObjScan {
-    /// (key tobj passes to the material loader, file name as written, 1-based line).
-    mtllibs: Vec<(String, String, usize)>,
+    /// (the `mtllib` line's argument as written, 1-based line); the line is handed to tobj as
+    /// `mtllib K`, K its index here, so that tobj's loader gets it whatever it names.
+    mtllibs: Vec<(String, usize)>,
     /// (material name as tobj looks it up, 1-based line, number of `mtllib` lines before it:
     /// tobj looks the name up in the libraries loaded so far).
     usemtl: Vec<(String, usize, usize)>,
@@ -27,13 +28,25 @@ struct ObjScan {
     short_faces: usize,
 }
 
-/// The remainder of `line` after its first space, trimmed, as tobj takes `mtllib` and
-/// `usemtl` arguments (so that our keys equal tobj's).
+/// The remainder of `line` after its first space, trimmed, as tobj takes `usemtl` arguments
+/// (so that our names equal tobj's).
 fn tobj_argument(line: &str) -> String {
     line.split_once(' ')
         .map(|(_, r)| r.trim())
         .unwrap_or_default()
         .to_owned()
+}
+
+/// The material library files an `mtllib` line's argument names: the whole argument when it
+/// is one word or names a file (a name with spaces), else each word (the OBJ format's
+/// `mtllib a.mtl b.mtl`).
+fn mtllib_files(files: &Files, dir: &Path, arg: &str) -> Vec<String> {
+    let words: Vec<&str> = arg.split_whitespace().collect();
+    if words.len() <= 1 || files.exists(&files.resolve(dir, arg)) {
+        vec![arg.to_owned()]
+    } else {
+        words.into_iter().map(str::to_owned).collect()
+    }
 }
 
 /// The argument after the keyword, as a person reads it.
@@ -206,7 +219,7 @@ fn prescan_obj(text: &str, path: &Path) -> Result<ObjScan> {
                 if file.is_empty() {
                     return Err(err(ln, "`mtllib` without a file name".into()));
                 }
-                scan.mtllibs.push((tobj_argument(line), file, ln));
+                scan.mtllibs.push((file, ln));
             }
             "usemtl" => {
                 let name = tobj_argument(line);
@@ -370,23 +383,40 @@ pub(super) fn load_obj(
 
     // Material libraries, relative to the OBJ's directory; a missing one is an error.
     let dir = obj_path.parent().map(Path::to_path_buf).unwrap_or_default();
-    let mut mtl_texts: HashMap<PathBuf, String> = HashMap::new();
-    // The material names of each `mtllib` line's library, in order.
+    // The texts (for tobj) of each `mtllib` line's libraries, and their material names, in
+    // order.
+    let mut lib_texts: Vec<Vec<String>> = Vec::new();
     let mut lib_names: Vec<Vec<String>> = Vec::new();
-    for (key, file, ln) in &scan.mtllibs {
-        let mtl_path = files.resolve(&dir, file);
-        let mtl = files.read_named(&mtl_path).map_err(|e| match e {
-            Error::Input { msg, .. } => Error::input(
-                obj_path,
-                Some(*ln),
-                format!("material library {}: {msg}", mtl_path.display()),
-            ),
-            other => other,
-        })?;
-        let m = prescan_mtl(&mtl, &mtl_path)?;
-        scene.stats.warnings.extend(m.warnings);
-        lib_names.push(m.names);
-        mtl_texts.insert(PathBuf::from(key), m.tobj_text.unwrap_or(mtl));
+    for (arg, ln) in &scan.mtllibs {
+        let names = mtllib_files(files, &dir, arg);
+        let (mut texts, mut mat_names) = (Vec::new(), Vec::new());
+        for (k, file) in names.iter().enumerate() {
+            let mtl_path = files.resolve(&dir, file);
+            let which = if names.len() > 1 {
+                format!(
+                    " (name {} of {} on the line: `{arg}` as one name is no file, so it is \
+                     split at white space)",
+                    k + 1,
+                    names.len()
+                )
+            } else {
+                String::new()
+            };
+            let mtl = files.read_named(&mtl_path).map_err(|e| match e {
+                Error::Input { msg, .. } => Error::input(
+                    obj_path,
+                    Some(*ln),
+                    format!("material library {}{which}: {msg}", mtl_path.display()),
+                ),
+                other => other,
+            })?;
+            let m = prescan_mtl(&mtl, &mtl_path)?;
+            scene.stats.warnings.extend(m.warnings);
+            mat_names.extend(m.names);
+            texts.push(m.tobj_text.unwrap_or(mtl));
+        }
+        lib_texts.push(texts);
+        lib_names.push(mat_names);
     }
 
     let opts = tobj::LoadOptions {
@@ -395,15 +425,20 @@ pub(super) fn load_obj(
         ignore_points: true,
         ignore_lines: true,
     };
-    // tobj reads `l` lines of three or more vertices as faces (ignore_lines notwithstanding):
-    // hand it the text with them blanked, line for line.
-    let tobj_text: std::borrow::Cow<str> = if scan.has_lines {
+    // The text tobj reads, line for line: `mtllib` lines become `mtllib K` (K the index into
+    // `lib_texts`: tobj takes the rest of the line as one file name); `l` lines of three or
+    // more vertices, which tobj reads as faces (ignore_lines notwithstanding), are blanked.
+    let tobj_text: std::borrow::Cow<str> = if scan.has_lines || !scan.mtllibs.is_empty() {
+        let mut k = 0usize;
         text.lines()
-            .map(|l| {
-                if l.split_whitespace().next() == Some("l") {
-                    ""
-                } else {
-                    l
+            .map(|l| -> std::borrow::Cow<str> {
+                match l.split_whitespace().next() {
+                    Some("l") => "".into(),
+                    Some("mtllib") => {
+                        k += 1;
+                        format!("mtllib {}", k - 1).into()
+                    }
+                    _ => l.into(),
                 }
             })
             .collect::<Vec<_>>()
@@ -412,16 +447,30 @@ pub(super) fn load_obj(
     } else {
         text.as_str().into()
     };
+    // The materials of one `mtllib` line: its libraries' in order, later names winning (as
+    // tobj merges libraries).
+    let load_libs = |p: &Path| -> tobj::MTLLoadResult {
+        let texts = p
+            .to_str()
+            .and_then(|k| k.parse::<usize>().ok())
+            .and_then(|k| lib_texts.get(k))
+            .ok_or(tobj::LoadError::OpenFileFailed)?;
+        let mut libs = texts
+            .iter()
+            .map(|t| tobj::load_mtl_buf(&mut Cursor::new(t.as_bytes())));
+        let (mut mats, mut map) = libs.next().ok_or(tobj::LoadError::OpenFileFailed)??;
+        for lib in libs {
+            let (more, more_map) = lib?;
+            for (name, i) in more_map {
+                map.insert(name, i + mats.len());
+            }
+            mats.extend(more);
+        }
+        Ok((mats, map))
+    };
     let (models, mats) =
-        tobj::load_obj_buf(
-            &mut Cursor::new(tobj_text.as_bytes()),
-            &opts,
-            |p| match mtl_texts.get(p) {
-                Some(t) => tobj::load_mtl_buf(&mut Cursor::new(t.as_bytes())),
-                None => Err(tobj::LoadError::OpenFileFailed),
-            },
-        )
-        .map_err(|e| Error::input(obj_path, None, format!("OBJ: {e}")))?;
+        tobj::load_obj_buf(&mut Cursor::new(tobj_text.as_bytes()), &opts, load_libs)
+            .map_err(|e| Error::input(obj_path, None, format!("OBJ: {e}")))?;
     let mats = mats.map_err(|e| Error::input(obj_path, None, format!("material library: {e}")))?;
 
     // Materials: Kd -> albedo (0.8 grey when absent), Ke -> emission.
