@@ -26,6 +26,26 @@ pub const DEFAULT_HEIGHT: u32 = 512;
 /// Largest accepted image side, to refuse absurd allocations early.
 pub const MAX_IMAGE_SIDE: u32 = 1 << 15;
 
+/// A warning (`at` is "file:line") when a radiance has a channel above the largest f32: the
+/// images are f32, so pixel values beyond it are clamped to it (`raytrace::sanitise`).
+/// `seen`: the camera sees the emitter (an area light or an emissive face; round lights are
+/// not geometry).
+fn radiance_beyond_f32(at: &str, what: &str, radiance: DVec3, seen: bool) -> Option<String> {
+    let max = radiance.max_element();
+    (max > f64::from(f32::MAX)).then(|| {
+        let who = if seen {
+            "pixels that see it"
+        } else {
+            "pixels it lights beyond that"
+        };
+        format!(
+            "{at}: {what} {max:e} is above the largest f32 ({:e}): {who} are clamped to the \
+             largest f32 in the image",
+            f32::MAX
+        )
+    })
+}
+
 /// Image sides that override the scene file's `[image]` (the command line's `--width` and
 /// `--height`): an overridden side of the file is not used, so it is not checked either.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -263,6 +283,24 @@ impl Ctx<'_> {
         Ok(d)
     }
 
+    /// A light's radiance: a colour, with a warning when it is beyond the f32 images.
+    fn radiance(
+        &self,
+        v: &Spanned<[f64; 3]>,
+        what: &str,
+        seen: bool,
+        warnings: &mut Vec<String>,
+    ) -> Result<DVec3> {
+        let d = self.colour(v, what)?;
+        let at = format!(
+            "{}:{}",
+            self.path.display(),
+            line_of(self.text, v.span().start)
+        );
+        warnings.extend(radiance_beyond_f32(&at, what, d, seen));
+        Ok(d)
+    }
+
     fn colour(&self, v: &Spanned<[f64; 3]>, what: &str) -> Result<DVec3> {
         let d = self.vec3(v, what)?;
         if d.min_element() < 0.0 {
@@ -446,7 +484,12 @@ fn load_with(
                         format!("sphere light radius must be positive and finite, got {radius}"),
                     ));
                 }
-                let radiance = cx.colour(rad, "sphere light radiance")?;
+                let radiance = cx.radiance(
+                    rad,
+                    "sphere light radiance",
+                    false,
+                    &mut scene.stats.warnings,
+                )?;
                 scene.add_sphere_light(center, radius, radiance);
             }
             LightKind::Distant => {
@@ -486,7 +529,12 @@ fn load_with(
                         ),
                     ));
                 }
-                let radiance = cx.colour(rad, "distant light radiance")?;
+                let radiance = cx.radiance(
+                    rad,
+                    "distant light radiance",
+                    false,
+                    &mut scene.stats.warnings,
+                )?;
                 scene.add_distant_light(direction, deg.to_radians(), radiance);
             }
             LightKind::Area => {
@@ -503,7 +551,8 @@ fn load_with(
                 let (Some(vs), Some(rad)) = (&l.vertices, &l.radiance) else {
                     return Err(cx.err(span, "an area light needs `vertices` and `radiance`"));
                 };
-                let radiance = cx.colour(rad, "area light radiance")?;
+                let radiance =
+                    cx.radiance(rad, "area light radiance", true, &mut scene.stats.warnings)?;
                 let verts = area_light_vertices(&cx, vs)?;
                 let mat = scene.add_material(Material {
                     name: format!("light {}", k + 1),

@@ -656,6 +656,75 @@ fn mtllib_loads_every_library_named() {
     assert_eq!(s.materials[s.polygons[1].material as usize].albedo.x, 0.5);
 }
 
+/// A radiance above the largest f32 (an MTL `Ke`, a scene light's `radiance`) loads with a
+/// warning naming its file and line: the f32 image clamps pixels that see it. Up to f32::MAX
+/// there is none; non-finite values stay errors (the table above).
+#[test]
+fn radiance_beyond_f32_is_a_warning() {
+    let big = |s: &Scene, at: &str| {
+        s.stats
+            .warnings
+            .iter()
+            .any(|w| w.contains(at) && w.contains("above the largest f32") && w.contains("clamped"))
+    };
+    // Facing the camera (at -z).
+    let obj = "mtllib m.mtl\nusemtl a\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 3 2\n";
+    let mtl = |ke: &str| format!("newmtl a\nKd 0.5 0.5 0.5\nKe {ke}\n");
+    let s = load_files(
+        6,
+        &[
+            ("scene.toml", &format!("{CAM}{MESH}")),
+            ("m.obj", obj),
+            ("m.mtl", &mtl("1 1e39 1")),
+        ],
+        SizeOverride {
+            width: Some(16),
+            height: Some(16),
+        },
+    )
+    .unwrap();
+    assert!(big(&s, "m.mtl:3"), "{:?}", s.stats.warnings);
+    // The camera sees the emitter: its pixels hold the largest f32.
+    let ctx = svazek::shading::RenderContext::new(
+        &s,
+        svazek::shading::RenderOptions {
+            shading: svazek::shading::Shading::Flat,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let r = svazek::render(&ctx, &|_| {});
+    assert!(r.rgb.iter().any(|p| p[1] == f32::MAX), "no clamped pixel");
+    let f32_max = format!("{:?}", f64::from(f32::MAX));
+    let s = load_files(
+        7,
+        &[
+            ("scene.toml", &format!("{CAM}{MESH}")),
+            ("m.obj", obj),
+            ("m.mtl", &mtl(&format!("{f32_max} 1 1"))),
+        ],
+        SizeOverride::default(),
+    )
+    .unwrap();
+    assert!(!big(&s, "m.mtl"), "{:?}", s.stats.warnings);
+    // Scene-file lights, area and round.
+    let lights = "[[light]]\ntype = \"area\"\nvertices = [[0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [0.0, 1.0, 1.0]]\n\
+                  radiance = [1e300, 0.0, 0.0]\n\
+                  [[light]]\ntype = \"sphere\"\ncenter = [0.0, 0.0, 3.0]\nradius = 1.0\n\
+                  radiance = [1.0, 1.0, 3.5e38]\n";
+    let s = load_files(
+        8,
+        &[
+            ("scene.toml", &format!("{CAM}{MESH}{lights}")),
+            ("m.obj", TRI),
+        ],
+        SizeOverride::default(),
+    )
+    .unwrap();
+    assert!(big(&s, "scene.toml:10"), "{:?}", s.stats.warnings);
+    assert!(big(&s, "scene.toml:15"), "{:?}", s.stats.warnings);
+}
+
 /// `Kd r [g b]` (the MTL format): one number is grey, for every colour statement (tobj
 /// panicked on it).
 #[test]

@@ -1,7 +1,7 @@
 //! OBJ and MTL meshes through tobj, with a pre-scan of the text that finds the line of every
 //! error tobj would report without one (and of inputs on which tobj would panic).
 
-use super::Files;
+use super::{Files, radiance_beyond_f32};
 use crate::error::{Error, Result};
 use crate::scene::{Material, Scene};
 use crate::triangulate::planarity_defect;
@@ -322,6 +322,11 @@ fn prescan_mtl(text: &str, path: &Path) -> Result<MtlScan> {
                     if vals.iter().any(|&v| v < 0.0) {
                         let what = if key == "Kd" { "albedo" } else { "emission" };
                         return Err(err(ln, format!("negative {what} in `{line}`")));
+                    }
+                    if key == "Ke" {
+                        let at = format!("{}:{ln}", path.display());
+                        let w = radiance_beyond_f32(&at, "emission", DVec3::from_array(vals), true);
+                        scan.warnings.extend(w);
                     }
                     if key == "Kd" && vals.iter().any(|&v| v > 1.0) {
                         scan.warnings.push(format!(
