@@ -241,3 +241,32 @@ fn shipped_scenes_scaled_by_powers_of_two_render_the_same_bits() {
         }
     }
 }
+
+/// `Scene::scaled_pow2` is the scene built at that scale: the polygons added afresh over the
+/// scaled vertices get the same triangles, normals and areas, bit for bit (the loader computes
+/// areas and normals on each face scaled by a power of two, which is exact). The renderers
+/// do not read `Polygon::area`, so no render test notices a wrong area; this one does.
+#[test]
+fn scaled_pow2_is_the_scene_built_at_that_scale() {
+    for (name, s) in common::shipped_scenes(4) {
+        for k in [-500, -100, -1, 3, 100, 450] {
+            let t = s.scaled_pow2(k);
+            let mut fresh = Scene::new(t.camera, t.width, t.height);
+            fresh.positions = t.positions.clone();
+            fresh.materials = t.materials.clone();
+            for (i, p) in s.polygons.iter().enumerate() {
+                let idx = &s.polygon_verts[p.first as usize..(p.first + p.count) as usize];
+                let q = fresh.add_polygon_indexed(idx, p.material);
+                assert_eq!(q, Some(i as u32), "{name} 2^{k}: polygon {i} not re-added");
+                let (a, b) = (&t.polygons[i], &fresh.polygons[i]);
+                assert_eq!(a.area, b.area, "{name} 2^{k}: polygon {i}'s area");
+                assert_eq!(a.normal, b.normal, "{name} 2^{k}: polygon {i}'s normal");
+            }
+            assert_eq!(t.triangles, fresh.triangles, "{name} 2^{k}: triangles");
+            assert_eq!(
+                t.tri_polygon, fresh.tri_polygon,
+                "{name} 2^{k}: tri_polygon"
+            );
+        }
+    }
+}
