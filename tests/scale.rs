@@ -270,3 +270,40 @@ fn scaled_pow2_is_the_scene_built_at_that_scale() {
         }
     }
 }
+
+/// The look-at point gives only the view direction, and a far point light only its direction
+/// and irradiance; neither makes the scene larger. Before the scaled copy, a target 10^100
+/// times beyond the scene and a point light 10^100 away (intensity 10^200, irradiance about 1)
+/// rendered like the near ones; normalising on the largest coordinate *including* them
+/// shrinks the geometry by about 2^-330, beyond what the renderers follow (2^-290): black.
+#[test]
+fn a_far_look_at_point_or_point_light_does_not_black_out_the_scene() {
+    for (method, shadows) in [
+        (Method::Ray, Shadows::Sampled),
+        (Method::Beam, Shadows::Exact),
+        (Method::Cone, Shadows::Exact),
+    ] {
+        let (rgb0, _) = render(&scene(DVec3::ZERO, 1.0), method, shadows);
+        let (rgb, _) = render(
+            &scene_looking(DVec3::ZERO, 1.0, false, 1e100),
+            method,
+            shadows,
+        );
+        let d = max_diff(&rgb, &rgb0);
+        assert!(
+            d <= 5e-3,
+            "{method:?}: target 1e100 x farther: max difference {d}"
+        );
+        let lit = |dist: f64| {
+            let mut s = scene(DVec3::ZERO, 1.0);
+            s.add_point_light(DVec3::new(0.0, dist, 0.0), DVec3::splat(dist * dist));
+            render(&s, method, shadows).0
+        };
+        let (near, far) = (lit(1e20), lit(1e100));
+        let d = max_diff(&far, &near);
+        assert!(
+            d <= 5e-3,
+            "{method:?}: point light 1e100 vs 1e20 away: max difference {d}"
+        );
+    }
+}
