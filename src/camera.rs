@@ -68,11 +68,14 @@ impl CameraFrame {
                 cam.fov_y_deg
             )));
         }
-        let forward = (cam.target - cam.eye).normalize_or_zero();
+        // The view direction and `up` scaled by powers of two (exact, the same unit vectors
+        // bit for bit) before their squares are taken: a target 1e160 away overflowed the
+        // length and read as "eye and target coincide".
+        let forward = pow2_unit_scale(cam.target - cam.eye).normalize_or_zero();
         if forward == DVec3::ZERO {
             return Err(Error::Scene("camera eye and target coincide".into()));
         }
-        let right = forward.cross(cam.up).normalize_or_zero();
+        let right = forward.cross(pow2_unit_scale(cam.up)).normalize_or_zero();
         if right == DVec3::ZERO || !right.is_finite() {
             return Err(Error::Scene(
                 "camera up is zero or parallel to the view direction".into(),
@@ -144,6 +147,17 @@ impl CameraFrame {
         let q = d / depth - self.film0;
         let s2 = self.u.length_squared();
         Some(DVec2::new(q.dot(self.u) / s2, q.dot(self.v) / s2))
+    }
+}
+
+/// `v` scaled by the power of two that brings its largest |component| into [1, 2) (exact:
+/// directions and ratios keep their bits); `v` itself when it is zero or not finite.
+fn pow2_unit_scale(v: DVec3) -> DVec3 {
+    let m = v.abs().max_element();
+    if m > 0.0 && m.is_finite() {
+        beams::poly::scale_pow2(v, -beams::poly::binary_exponent(m))
+    } else {
+        v
     }
 }
 

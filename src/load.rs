@@ -14,7 +14,7 @@ mod obj;
 use crate::error::{Error, Result};
 use crate::scene::{Camera, Material, Scene};
 use crate::triangulate::planarity_defect;
-use beams::tol::AREA_LIGHT_PLANARITY_REL;
+use beams::tol::{AREA_LIGHT_PLANARITY_REL, SCENE_DYNAMIC_RANGE_MIN};
 use glam::DVec3;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -604,6 +604,24 @@ fn load_with(
 
     if scene.polygons.is_empty() {
         return Err(Error::input(path, None, "the scene has no polygons"));
+    }
+    // Scaling brings any size into the renderers' range, but not a scene's dynamic range.
+    let b = scene.bounds();
+    if !b.is_empty() {
+        let diag = (0.5 * b.max - 0.5 * b.min).length() * 2.0;
+        let far = b
+            .min
+            .abs()
+            .max(b.max.abs())
+            .max(scene.camera.eye.abs())
+            .max_element();
+        if diag < SCENE_DYNAMIC_RANGE_MIN * far {
+            scene.stats.warnings.push(format!(
+                "{}: the scene's geometry (bounding-box diagonal {diag:.1e}) is too small                  beside its largest vertex or eye coordinate ({far:.1e}): the renderers follow                  a range of about {:.0e} and may render it black",
+                path.display(),
+                1.0 / SCENE_DYNAMIC_RANGE_MIN
+            ));
+        }
     }
     if scene.lights.is_empty() {
         scene.stats.warnings.push(format!(

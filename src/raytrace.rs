@@ -268,8 +268,8 @@ pub fn render_pixel_filtered_with_shadow(
     (sanitise(mean), fix(shadow, 1.0))
 }
 
-/// Depth along forward of the pixel-centre hit of pixel (i, j), in the scene's units (at most
-/// `f32::MAX`); 0 for background.
+/// Depth along forward of the pixel-centre hit of pixel (i, j), in the scene's units (clamped
+/// to the positive f32 range); 0 for background.
 pub fn pixel_depth(ctx: &RenderContext, i: u32, j: u32, counts: &mut RayCounts) -> f64 {
     let ray = ctx
         .frame
@@ -277,9 +277,12 @@ pub fn pixel_depth(ctx: &RenderContext, i: u32, j: u32, counts: &mut RayCounts) 
     counts.primary += 1;
     // The ray's forward component is 1, so t is the depth.
     match ctx.kd.intersect(&ray, 0.0, f64::INFINITY) {
-        // Clamped to the largest f32: the depth layer is f32 (an EXR channel), and a scene
-        // beyond 3.4e38 would otherwise write infinities.
-        Some(h) if h.t.is_finite() => ctx.world_length(h.t).min(f64::from(f32::MAX)),
+        // Clamped to the f32 range: the depth layer is f32 (an EXR channel), and a scene
+        // beyond 3.4e38 would otherwise write infinities, one below 1.4e-45 zeros (which
+        // read as background).
+        Some(h) if h.t.is_finite() => ctx
+            .world_length(h.t)
+            .clamp(f64::from(f32::from_bits(1)), f64::from(f32::MAX)),
         _ => 0.0,
     }
 }

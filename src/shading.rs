@@ -21,7 +21,10 @@ use crate::roundlight::{RoundLight, ShadowScratch as RoundScratch};
 use crate::sampling::{AreaSample, AreaSampler, Rng};
 use crate::scene::{Light, Scene};
 use crate::shadow::{ShadowScratch, exact_area_light};
-use beams::tol::{RAY_OFFSET_COORD_REL, RAY_OFFSET_MIN_SCALE, RAY_OFFSET_REL, SCENE_EXPONENT_BAND};
+use beams::tol::{
+    RAY_OFFSET_COORD_REL, RAY_OFFSET_MIN_SCALE, RAY_OFFSET_REL, SCENE_EXPONENT_BAND,
+    SCENE_EXPONENT_CAP,
+};
 use glam::{DVec2, DVec3};
 use std::borrow::Cow;
 use std::f64::consts::PI;
@@ -161,14 +164,20 @@ pub enum LightInfo {
 /// What shading needs, built once per render: the scene, its KD-tree, the camera frame, the
 /// lights prepared for sampling and the ray offset.
 ///
-/// **Units.** A scene whose largest coordinate lies outside `2^+-SCENE_EXPONENT_BAND`
+/// **Units.** A scene whose largest vertex or eye coordinate lies outside `2^+-SCENE_EXPONENT_BAND`
 /// ([`beams::tol::SCENE_EXPONENT_BAND`]) is rendered as a copy scaled by a power of two
 /// (exact) to a largest coordinate in [1, 2): `scene` is then that copy, and every position,
 /// length, `offset` and `scale` of the context is in its units, `2^length_exponent` times
 /// the scene's own. The renderers are equivariant under such scalings within the band (the
 /// same bits, tests/scale.rs), so the image is the one the scene would give if nothing
 /// overflowed; only the depth layer is scaled back ([`RenderContext::world_length`]).
-/// Ordinary scenes are used as they are (`length_exponent` 0).
+/// Ordinary scenes are used as they are (`length_exponent` 0). Points handed to functions
+/// that take a context must be in the context's units ([`RenderContext::context_point`]).
+/// What cannot be followed is dynamic range: geometry about 2^290 times smaller than the
+/// largest vertex or eye coordinate renders black (it is scaled below the renderers' range).
+/// The look-at point and the point and sphere lights do not set the scale (a far target or
+/// light only gives a direction), but cap it when the scene is scaled up
+/// ([`beams::tol::SCENE_EXPONENT_CAP`]).
 pub struct RenderContext<'a> {
     pub scene: Cow<'a, Scene>,
     /// Positions and lengths in the context are the scene's times `2^length_exponent`.
@@ -219,6 +228,13 @@ impl<'a> RenderContext<'a> {
     /// A length of the context's units in the scene's own (see the type's doc).
     pub fn world_length(&self, x: f64) -> f64 {
         beams::poly::scale_pow2(DVec3::splat(x), -self.length_exponent).x
+    }
+
+    /// A point of the scene's own units in the context's: what functions that take a
+    /// context and a point ([`irradiance`], [`shade_hit`], [`record_irradiance`], ...) expect
+    /// (the same point unless the scene was scaled, see the type's doc).
+    pub fn context_point(&self, p: DVec3) -> DVec3 {
+        beams::poly::scale_pow2(p, self.length_exponent)
     }
 
     fn prepare(
@@ -306,36 +322,44 @@ impl<'a> RenderContext<'a> {
 
 /// The scene as the context uses it (see [`RenderContext`]'s doc): itself, or scaled by
 /// `2^k` to a largest coordinate in [1, 2) when that coordinate's binary exponent lies
-/// outside `+-SCENE_EXPONENT_BAND`. The largest coordinate is taken over the vertices, the
-/// camera's eye and target and the point and sphere lights (centres and radii).
+/// outside `+-SCENE_EXPONENT_BAND`. The largest coordinate is taken over the vertices and the
+/// camera's eye only: the look-at point only gives a direction, and a far point or sphere
+/// light only a direction and an irradiance, so counting them would shrink the geometry for
+/// nothing (a target or a point light 1e100 away blacked the image out: an independent
+/// review's find). When the scene is scaled up, `k` is capped so that the target and the
+/// lights stay below `2^SCENE_EXPONENT_CAP` (finite, with room for their differences).
 pub fn normalized(scene: &Scene) -> (Cow<'_, Scene>, i32) {
-    let mut m = scene
-        .camera
-        .eye
-        .abs()
-        .max(scene.camera.target.abs())
-        .max_element();
+    let mut m = scene.camera.eye.abs().max_element();
     for p in &scene.positions {
         m = m.max(p.abs().max_element());
-    }
-    for l in &scene.lights {
-        match *l {
-            Light::Point { position, .. } => m = m.max(position.abs().max_element()),
-            Light::Sphere { center, radius, .. } => {
-                m = m.max(center.abs().max_element()).max(radius.abs());
-            }
-            Light::Area { .. } | Light::Distant { .. } => {}
-        }
     }
     if !(m > 0.0 && m.is_finite()) {
         return (Cow::Borrowed(scene), 0);
     }
     let e = beams::poly::binary_exponent(m);
     if e.abs() <= SCENE_EXPONENT_BAND {
-        (Cow::Borrowed(scene), 0)
-    } else {
-        (Cow::Owned(scene.scaled_pow2(-e)), -e)
+        return (Cow::Borrowed(scene), 0);
     }
+    let mut k = -e;
+    if k > 0 {
+        let mut far = scene.camera.target.abs().max_element();
+        for l in &scene.lights {
+            match *l {
+                Light::Point { position, .. } => far = far.max(position.abs().max_element()),
+                Light::Sphere { center, radius, .. } => {
+                    far = far.max(center.abs().max_element()).max(radius.abs());
+                }
+                Light::Area { .. } | Light::Distant { .. } => {}
+            }
+        }
+        if far > 0.0 && far.is_finite() {
+            k = k.min(SCENE_EXPONENT_CAP - beams::poly::binary_exponent(far));
+        }
+        if k <= 0 {
+            return (Cow::Borrowed(scene), 0);
+        }
+    }
+    (Cow::Owned(scene.scaled_pow2(k)), k)
 }
 
 /// The ray offset: `RAY_OFFSET_REL` of the scene's diagonal `scale`, or more far from the

@@ -794,8 +794,9 @@ fn size_overrides_win_over_the_image_table() {
 
 /// Meshes far beyond 1e+-75 load (their areas once left the f64 range while squared and the
 /// faces were dropped as "degenerate"), without a warning (the renderers follow them: see
-/// tests/scale.rs); beyond 1e+-154, where their areas leave the f64 range, the error says
-/// "out of range".
+/// tests/scale.rs) unless they are tiny beside the camera's distance (below 1e-75 of it: a
+/// "too small" warning, beyond the renderers' dynamic range); beyond 1e+-154, where their
+/// areas leave the f64 range, the error says "out of range".
 #[test]
 fn huge_and_tiny_meshes_load_or_are_out_of_range() {
     for (e, ok) in [
@@ -827,9 +828,15 @@ fn huge_and_tiny_meshes_load_or_are_out_of_range() {
                     s.polygons[0].area
                 );
                 assert_eq!(s.polygons[0].normal, glam::DVec3::Z);
-                // (The scene has no lights, the one warning.)
+                // The scene has no lights (a warning); a mesh below 1e-75 seen from 5 units
+                // away is beyond the renderers' dynamic range (a warning: see tests/scale.rs).
+                let range = s.stats.warnings.iter().any(|w| w.contains("too small"));
+                assert_eq!(range, e < -75, "1e{e}: {:?}", s.stats.warnings);
                 assert!(
-                    s.stats.warnings.iter().all(|w| w.contains("no lights")),
+                    s.stats
+                        .warnings
+                        .iter()
+                        .all(|w| w.contains("no lights") || w.contains("too small")),
                     "1e{e}: {:?}",
                     s.stats.warnings
                 );

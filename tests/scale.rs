@@ -207,7 +207,8 @@ fn shadow_rays_far_from_the_origin_do_not_shadow_their_own_surface() {
 /// box: k = 250) and below about 2^-290 (k = -300): area lights were dropped (a cross
 /// product's squares overflow) and sampled geometry terms divide by a fourth power of the
 /// scale. k reaches -520 and 480, where the scenes' areas stay normal doubles (the loader
-/// holds faces to sides of about 1e+-154).
+/// holds faces to sides of about 1e+-154). The f32 depth layer is clamped to the positive
+/// f32 range (a hit's depth never reads as background, 0).
 #[test]
 fn shipped_scenes_scaled_by_powers_of_two_render_the_same_bits() {
     for (name, s) in common::shipped_scenes(12) {
@@ -234,7 +235,13 @@ fn shipped_scenes_scaled_by_powers_of_two_render_the_same_bits() {
                 assert!(r.rgb == base.rgb, "{at}: radiance differs");
                 assert!(r.shadow == base.shadow, "{at}: shadow layer differs");
                 for (z, z0) in r.depth.iter().zip(&base.depth) {
-                    let want = (f64::from(*z0) * 2f64.powi(k)).min(f64::from(f32::MAX)) as f32;
+                    let want = if *z0 == 0.0 {
+                        0.0
+                    } else {
+                        (f64::from(*z0) * 2f64.powi(k))
+                            .clamp(f64::from(f32::from_bits(1)), f64::from(f32::MAX))
+                            as f32
+                    };
                     assert_eq!(*z, want, "{at}: depth");
                 }
             }
@@ -299,6 +306,18 @@ fn a_far_look_at_point_or_point_light_does_not_black_out_the_scene() {
             s.add_point_light(DVec3::new(0.0, dist, 0.0), DVec3::splat(dist * dist));
             render(&s, method, shadows).0
         };
+        // A small scene (scaled up) with a target 1e280 x farther: the target caps the
+        // scaling (it must stay finite), and the image is still the unit scene's.
+        let (rgb, _) = render(
+            &scene_looking(DVec3::ZERO, 1e-30, false, 1e280),
+            method,
+            shadows,
+        );
+        let d = max_diff(&rgb, &rgb0);
+        assert!(
+            d <= 5e-3,
+            "{method:?}: scale 1e-30, target 1e280 x farther: {d}"
+        );
         let (near, far) = (lit(1e20), lit(1e100));
         let d = max_diff(&far, &near);
         assert!(

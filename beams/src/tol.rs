@@ -30,7 +30,7 @@ pub const RAY_OFFSET_COORD_REL: f64 = 256.0 * f64::EPSILON;
 /// below it.
 pub const AREA_LIGHT_PLANARITY_REL: f64 = 1e-6;
 
-/// Scenes whose largest |coordinate| (camera and lights included) has a binary exponent
+/// Scenes whose largest |coordinate| (vertices and the camera's eye) has a binary exponent
 /// beyond +-this are rendered scaled by a power of two to a largest coordinate in [1, 2)
 /// (`svazek::shading::RenderContext`): the renderers square areas and lengths, and rendered
 /// the Cornell box black from a scale factor of about 2^250 up and 2^-290 down, but are
@@ -39,6 +39,20 @@ pub const AREA_LIGHT_PLANARITY_REL: f64 = 1e-6;
 /// off; tests/scale.rs checks 2^-520 .. 2^480 with it). 64 keeps every ordinary scene (up to
 /// about 1.8e19, down to about 5e-20) as it is, far inside the measured range.
 pub const SCENE_EXPONENT_BAND: i32 = 64;
+/// A scene scaled up (`SCENE_EXPONENT_BAND`) is scaled by at most what keeps its camera
+/// target and its point and sphere lights below `2^SCENE_EXPONENT_CAP`: finite, with room for
+/// the differences and squares the renderers take of them (2^500 squared is 2^1000, still
+/// below the largest double, 2^1024).
+pub const SCENE_EXPONENT_CAP: i32 = 500;
+/// Dynamic range the renderers follow: a scene whose vertices' bounding-box diagonal is below
+/// this fraction of its largest vertex or eye coordinate loads with a warning. Scaling cannot
+/// help there: the geometry lies below the renderers' range (they rendered it black about
+/// 2^-290 below it, tests/scale.rs) once the largest coordinate is brought to 1. 2^-250 (about
+/// 5.5e-76) leaves a margin; such geometry is far below a pixel from the camera anyway unless
+/// the eye is that close.
+pub const SCENE_DYNAMIC_RANGE_MIN: f64 = 5.527147875260445e-76;
+const _: () =
+    assert!(SCENE_DYNAMIC_RANGE_MIN == 1.0 / (1u128 << 125) as f64 / (1u128 << 125) as f64);
 
 // ---- Point-ray renderer, output, compare ----------------------------------------------------
 
