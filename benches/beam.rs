@@ -116,5 +116,53 @@ fn full(c: &mut Criterion) {
     bench_shading(c, Shading::Full, "full");
 }
 
-criterion_group!(benches, flat, full);
+/// One face of many vertices: a star of 4000 vertices (alternate corners at radius 1 and
+/// 0.5) filling most of a 64 x 64 image, under a point light, full shading: the beam render
+/// and 16-spp point rays. The beam renderer finds each quadrature point's triangle on such a
+/// face through the KD-tree (`beamtrace::HIT_POLYGON_KD_MIN_TRIS`); before, by a loop over the
+/// face's 3998 triangles.
+fn large_face(c: &mut Criterion) {
+    use glam::DVec3;
+    use svazek::scene::{Camera, Material};
+    let cam = Camera {
+        eye: DVec3::new(0.0, 0.0, -2.2),
+        target: DVec3::ZERO,
+        up: DVec3::Y,
+        fov_y_deg: 60.0,
+    };
+    let mut scene = Scene::new(cam, 64, 64);
+    let m = scene.add_material(Material::default_grey());
+    let star: Vec<DVec3> = (0..4000)
+        .map(|k| {
+            let a = std::f64::consts::TAU * k as f64 / 4000.0;
+            let r = if k % 2 == 0 { 1.0 } else { 0.5 };
+            DVec3::new(r * a.cos(), r * a.sin(), 0.0)
+        })
+        .collect();
+    scene.add_polygon(&star, m).unwrap();
+    scene.add_point_light(DVec3::new(0.3, 0.4, -1.5), DVec3::splat(2.0));
+    let beam_ctx = RenderContext::new(&scene, opts(Shading::Full, 4, 0)).unwrap();
+    let ray_ctx = RenderContext::new(&scene, opts(Shading::Full, 16, 0)).unwrap();
+    let params = BeamParams::default();
+    let b = render_with(&beam_ctx, &params, &no_progress);
+    eprintln!(
+        "large face: {} fallback pixels of {}, {} regions",
+        b.stats.fallbacks,
+        64 * 64,
+        b.stats.regions
+    );
+    let mut g = c.benchmark_group("beam_large_face");
+    g.sample_size(10);
+    g.warm_up_time(std::time::Duration::from_millis(500));
+    g.measurement_time(std::time::Duration::from_secs(2));
+    g.bench_function("beam", |bn| {
+        bn.iter(|| black_box(render_with(black_box(&beam_ctx), &params, &no_progress)))
+    });
+    g.bench_function("ray_16spp", |bn| {
+        bn.iter(|| black_box(render(black_box(&ray_ctx), &no_progress)))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, flat, full, large_face);
 criterion_main!(benches);

@@ -1104,14 +1104,36 @@ fn finish_film_point(
     (l, scratch.lit_fraction())
 }
 
+/// Polygons of at least this many triangles are looked up in the KD-tree by
+/// [`hit_polygon`] first: looping over every triangle of the polygon costs O(n) per
+/// quadrature point, and a star of 32 000 vertices as one face took 49 s to render with
+/// beams at 256 x 256 (point rays: 1.8 s). Below it, the loop (and its bits) stay.
+pub const HIT_POLYGON_KD_MIN_TRIS: u32 = 64;
+
 /// Where `ray` meets polygon `poly`: the point, the geometric normal and the triangle.
 /// The region says the ray sees this polygon, so the triangle whose plane the ray meets
-/// inside (or, at a triangle border, nearest to inside) is taken.
+/// inside (or, at a triangle border, nearest to inside) is taken. For polygons of
+/// [`HIT_POLYGON_KD_MIN_TRIS`] triangles or more, the KD-tree's closest hit along the ray is
+/// taken when it lies on the polygon (the same triangle but where the ray meets a border
+/// between two, or a fold of a non-planar polygon), and the loop runs only when it does not.
 pub(crate) fn hit_polygon(
     ctx: &RenderContext,
     poly: u32,
     ray: &Ray,
 ) -> Option<(DVec3, DVec3, u32)> {
+    let pg = &ctx.scene.polygons[poly as usize];
+    if pg.tri_count >= HIT_POLYGON_KD_MIN_TRIS
+        && let Some(h) = ctx.kd.intersect(ray, 0.0, f64::INFINITY)
+        && ctx.scene.tri_polygon[h.tri as usize] == poly
+    {
+        let [a, b, c] = ctx.kd.triangle(h.tri);
+        return Some((ray.origin + ray.dir * h.t, (b - a).cross(c - a), h.tri));
+    }
+    hit_polygon_loop(ctx, poly, ray)
+}
+
+/// [`hit_polygon`] by looping over the polygon's triangles.
+fn hit_polygon_loop(ctx: &RenderContext, poly: u32, ray: &Ray) -> Option<(DVec3, DVec3, u32)> {
     let pg = &ctx.scene.polygons[poly as usize];
     let mut best: Option<(f64, DVec3, DVec3, u32)> = None;
     for t in pg.first_tri..pg.first_tri + pg.tri_count {
@@ -1161,6 +1183,90 @@ mod tests {
     }
 
     const Q: DVec3 = DVec3::new(0.0, 0.0, 1.0);
+
+    /// The KD-tree lookup of large polygons finds what the loop over their triangles finds:
+    /// on a star of 400 vertices (398 triangles), flat and folded out of its plane (a fold of
+    /// 1e-3 of its size along a wave), the same triangle wherever the ray meets a triangle's
+    /// plane inside it by a margin, and the same point; near triangle borders (rays through
+    /// random points of the star's box) the triangle may differ, but only where the loop's
+    /// best triangle is itself on the border (its smallest barycentric coordinate about 0).
+    #[test]
+    fn large_polygons_are_hit_as_by_the_loop() {
+        use crate::scene::{Camera, Material, Scene};
+        use crate::shading::RenderOptions;
+        for fold in [0.0, 1e-3] {
+            let cam = Camera {
+                eye: DVec3::new(0.1, 0.2, -3.0),
+                target: DVec3::ZERO,
+                up: DVec3::Y,
+                fov_y_deg: 50.0,
+            };
+            let mut s = Scene::new(cam, 16, 16);
+            let m = s.add_material(Material::default_grey());
+            let star: Vec<DVec3> = (0..400)
+                .map(|k| {
+                    let a = std::f64::consts::TAU * k as f64 / 400.0;
+                    let r = if k % 2 == 0 { 1.0 } else { 0.6 };
+                    DVec3::new(r * a.cos(), r * a.sin(), fold * (7.0 * a).sin())
+                })
+                .collect();
+            let poly = s.add_polygon(&star, m).unwrap();
+            assert!(s.polygons[poly as usize].tri_count >= HIT_POLYGON_KD_MIN_TRIS);
+            let ctx = RenderContext::new(&s, RenderOptions::default()).unwrap();
+            let mut rng = Rng::new(3, 9);
+            let (mut same, mut border) = (0, 0);
+            for k in 0..20_000 {
+                let target = if k % 2 == 0 {
+                    // A point well inside a random triangle.
+                    let t = (rng.next_f64() * s.triangles.len() as f64) as u32;
+                    let [a, b, c] = s.triangle_positions(t);
+                    let (u, v) = (0.05 + 0.9 * rng.next_f64(), 0.05 + 0.9 * rng.next_f64());
+                    let (u, v) = if u + v > 0.95 {
+                        (0.95 - v, 0.95 - u)
+                    } else {
+                        (u, v)
+                    };
+                    a + (b - a) * u + (c - a) * v
+                } else {
+                    DVec3::new(2.0 * rng.next_f64() - 1.0, 2.0 * rng.next_f64() - 1.0, 0.0)
+                };
+                let ray = Ray {
+                    origin: s.camera.eye,
+                    dir: target - s.camera.eye,
+                };
+                let (kd, lp) = (
+                    hit_polygon(&ctx, poly, &ray),
+                    hit_polygon_loop(&ctx, poly, &ray),
+                );
+                let (Some((x, n, t)), Some((lx, ln, lt))) = (kd, lp) else {
+                    // Both miss (outside the star) or the KD-tree misses where the loop
+                    // (which extrapolates to the nearest triangle) does not.
+                    assert!(kd.is_none() || k % 2 == 1, "ray {k}: {kd:?} vs {lp:?}");
+                    continue;
+                };
+                if t == lt {
+                    same += 1;
+                    assert!((x - lx).length() <= 1e-12, "ray {k}: {x} vs {lx}");
+                    assert_eq!(n, ln);
+                } else {
+                    // The loop's own choice is on a border.
+                    let [a, b, c] = s.triangle_positions(lt);
+                    let w =
+                        |p: DVec3, q: DVec3| (q - p).cross(lx - p).dot(ln) / ln.length_squared();
+                    let inside = w(b, c).min(w(c, a)).min(w(a, b));
+                    assert!(
+                        k % 2 == 1 && inside.abs() <= 1e-9,
+                        "ray {k}: {t} vs {lt} ({inside})"
+                    );
+                    border += 1;
+                }
+            }
+            assert!(
+                same >= 15_000 && border <= 100,
+                "fold {fold}: {same} same, {border} border"
+            );
+        }
+    }
 
     /// Brute-force reference: every point of a fine grid over the rectangle (borders
     /// included) lies inside some facet of `facets`.

@@ -110,8 +110,9 @@ pub fn triangulate(pts: &[DVec3]) -> Option<Triangulation> {
     Some(tris)
 }
 
-/// [`triangulate`] with the reflex vertices always found by walking the ring (the code
-/// before [`EAR_GRID_MIN_VERTICES`]): the same triangles, for benches/triangulate.rs.
+/// [`triangulate`] by ear clipping alone, the reflex vertices found by walking the ring (the
+/// code before [`DELAUNAY_MIN_VERTICES`] and [`EAR_GRID_MIN_VERTICES`]), for
+/// benches/triangulate.rs.
 #[doc(hidden)]
 pub fn triangulate_walking(pts: &[DVec3]) -> Option<Triangulation> {
     if pts.len() < 3 {
@@ -157,10 +158,109 @@ pub fn project(pts: &[DVec3], n: DVec3) -> Vec<DVec2> {
 /// it the walk is cheaper than building the grid.
 const EAR_GRID_MIN_VERTICES: usize = 64;
 
+/// Simple loops of at least this many vertices are triangulated by a constrained Delaunay
+/// triangulation ([`delaunay`]) rather than by ear clipping, whose triangles for a large
+/// convex or star-shaped face are slivers fanning out from a few vertices: a 4000-vertex
+/// disk as one face crossed every pixel with dozens of slivers, so the beam renderer fell
+/// back on point rays in half the image, and the slivers' boxes make a poor KD-tree. Below
+/// it, and for loops the triangulation refuses (not simple), ear clipping as before.
+pub const DELAUNAY_MIN_VERTICES: usize = 64;
+
 /// Ear clipping of a 2D loop that is counter-clockwise overall (positive signed area).
 /// Returns `None` when nothing with positive area is left.
 fn ear_clip(q: &[DVec2]) -> Option<Triangulation> {
+    if q.len() >= DELAUNAY_MIN_VERTICES
+        && let Some(t) = delaunay(q)
+    {
+        return Some(t);
+    }
     ear_clip_with(q, q.len() >= EAR_GRID_MIN_VERTICES)
+}
+
+/// The constrained Delaunay triangulation (spade) of a simple counter-clockwise loop: every
+/// vertex inserted, every edge a constraint, and the triangles inside the loop found by
+/// parity (crossing a constraint edge goes in or out, starting outside at the hull). `None`
+/// (the caller then clips ears) when the loop is not simple as the triangulation sees it: an
+/// edge crosses another, a vertex repeats (a keyhole), the parities disagree, a triangle is
+/// not counter-clockwise by [`orient2d`], or the count is not that of a simple polygon's
+/// triangulation (distinct vertices - 2).
+fn delaunay(q: &[DVec2]) -> Option<Triangulation> {
+    use spade::{ConstrainedDelaunayTriangulation, Point2, Triangulation as _};
+    let mut cdt = ConstrainedDelaunayTriangulation::<Point2<f64>>::new();
+    let mut handles = Vec::with_capacity(q.len());
+    let mut index_of: Vec<usize> = Vec::with_capacity(q.len());
+    for (i, p) in q.iter().enumerate() {
+        let h = cdt.insert(Point2::new(p.x, p.y)).ok()?;
+        if h.index() < index_of.len() {
+            // A repeated position: consecutive duplicates are dropped below, others (a
+            // keyhole) are left to ear clipping.
+            if handles.last() != Some(&h) && !(i + 1 == q.len() && handles.first() == Some(&h)) {
+                return None;
+            }
+        } else {
+            index_of.push(i);
+        }
+        handles.push(h);
+    }
+    let distinct = index_of.len();
+    if distinct < 3 || cdt.num_vertices() != distinct {
+        return None;
+    }
+    for i in 0..handles.len() {
+        let (a, b) = (handles[i], handles[(i + 1) % handles.len()]);
+        if a != b && cdt.try_add_constraint(a, b).is_empty() {
+            return None;
+        }
+    }
+    // Parity of every face: 0 outside, 1 inside, 2 not reached yet.
+    let mut state = vec![2u8; cdt.num_all_faces()];
+    let mut stack = Vec::new();
+    for f in cdt.inner_faces() {
+        for e in f.adjacent_edges() {
+            if e.rev().face().is_outer() {
+                let inside = u8::from(cdt.is_constraint_edge(e.fix().as_undirected()));
+                let s = &mut state[f.fix().index()];
+                if *s == 2 {
+                    *s = inside;
+                    stack.push(f.fix());
+                } else if *s != inside {
+                    return None;
+                }
+            }
+        }
+    }
+    while let Some(fh) = stack.pop() {
+        let f = cdt.face(fh);
+        let s = state[fh.index()];
+        for e in f.adjacent_edges() {
+            let Some(g) = e.rev().face().as_inner() else {
+                continue;
+            };
+            let want = s ^ u8::from(cdt.is_constraint_edge(e.fix().as_undirected()));
+            let t = &mut state[g.fix().index()];
+            if *t == 2 {
+                *t = want;
+                stack.push(g.fix());
+            } else if *t != want {
+                return None;
+            }
+        }
+    }
+    let mut tris = Vec::with_capacity(distinct - 2);
+    for f in cdt.inner_faces() {
+        match state[f.fix().index()] {
+            1 => {
+                let [a, b, c] = f.vertices().map(|v| index_of[v.fix().index()]);
+                if orient2d(q[a], q[b], q[c]) <= 0.0 {
+                    return None;
+                }
+                tris.push([a, b, c]);
+            }
+            0 => {}
+            _ => return None,
+        }
+    }
+    (tris.len() == distinct - 2).then_some(Triangulation { tris, simple: true })
 }
 
 /// [`ear_clip`], with the reflex vertices in a [`ReflexGrid`] or not (the same result).
@@ -963,6 +1063,108 @@ mod tests {
         let q = star_loop(&raw, &[], &[]);
         assert!(q.len() >= EAR_GRID_MIN_VERTICES);
         check(&q);
+    }
+
+    /// Large simple loops get the constrained Delaunay triangulation: covering the loop once
+    /// (the `check` of coverage by winding number and area, on stars, a comb, a disk and a
+    /// spiral), without the ear clipper's long slivers (the total length of the interior
+    /// edges, against ear clipping's on the same loop); loops it cannot take (crossing edges,
+    /// a keyhole's repeated vertex) go to ear clipping.
+    #[test]
+    fn large_simple_loops_get_delaunay_triangles() {
+        let ring = |n: usize, inner: f64| -> Vec<DVec2> {
+            (0..n)
+                .map(|k| {
+                    let a = std::f64::consts::TAU * k as f64 / n as f64;
+                    let r = if k % 2 == 0 { 1.0 } else { inner };
+                    DVec2::new(r * a.cos(), r * a.sin())
+                })
+                .collect()
+        };
+        let spiral: Vec<DVec2> = {
+            // Two interleaved arms of a spiral, joined at both ends: simple, very concave.
+            let arm = |r0: f64| -> Vec<DVec2> {
+                (0..300)
+                    .map(|k| {
+                        let a = 0.05 * k as f64;
+                        let r = r0 + 0.1 * a;
+                        DVec2::new(r * a.cos(), r * a.sin())
+                    })
+                    .collect()
+            };
+            let mut q = arm(1.0);
+            q.extend(arm(1.25).into_iter().rev());
+            q.reverse();
+            q
+        };
+        let mut comb = vec![DVec2::new(200.0, -1.0), DVec2::new(0.0, -1.0)];
+        for t in 0..100 {
+            let x = 2.0 * t as f64;
+            comb.extend([
+                DVec2::new(x, 0.0),
+                DVec2::new(x + 0.5, 10.0),
+                DVec2::new(x + 1.0, 0.0),
+            ]);
+        }
+        let interior = |q: &[DVec2], t: &Triangulation| -> f64 {
+            let n = q.len();
+            let mut sum = 0.0;
+            for tr in &t.tris {
+                for k in 0..3 {
+                    let (a, b) = (tr[k], tr[(k + 1) % 3]);
+                    if (a + 1) % n != b && (b + 1) % n != a {
+                        sum += 0.5 * (q[a] - q[b]).length();
+                    }
+                }
+            }
+            sum
+        };
+        for (name, q) in [
+            ("disk", ring(4000, 1.0)),
+            ("star", ring(4000, 0.5)),
+            ("spiral", spiral),
+            ("comb", comb),
+        ] {
+            let mut q = q;
+            if shoelace(&q) < 0.0 {
+                q.reverse();
+            }
+            let d = delaunay(&q).unwrap_or_else(|| panic!("{name}: refused"));
+            assert_eq!(triangulate(&lift(&q)).as_ref(), Some(&d), "{name}");
+            check(&q);
+            let (dl, el) = (
+                interior(&q, &d),
+                interior(&q, &ear_clip_with(&q, true).unwrap()),
+            );
+            assert!(
+                dl <= el,
+                "{name}: interior edges {dl} against ear clipping's {el}"
+            );
+            if name == "disk" {
+                // A fan: about 4000 chords of the unit disk (~5000); Delaunay's are short.
+                assert!(dl < 0.05 * el, "{name}: {dl} against {el}");
+            }
+        }
+        // Not for the triangulation: a self-intersecting loop, a keyhole.
+        let mut r = rng(11);
+        let random: Vec<DVec2> = (0..200).map(|_| DVec2::new(r(), r())).collect();
+        assert_eq!(delaunay(&random), None);
+        let mut keyhole = ring(100, 1.0);
+        let hole: Vec<DVec2> = ring(80, 1.0).iter().rev().map(|p| *p * 0.5).collect();
+        keyhole.push(keyhole[0]);
+        keyhole.push(hole[0] + DVec2::new(0.0, 0.0));
+        keyhole.extend(hole.iter().skip(1));
+        keyhole.push(hole[0]);
+        assert_eq!(delaunay(&keyhole), None);
+        let t = triangulate(&lift(&keyhole)).expect("ear clipping takes the keyhole");
+        let sum: f64 = t
+            .tris
+            .iter()
+            .map(|tr| {
+                0.5 * (keyhole[tr[1]] - keyhole[tr[0]]).perp_dot(keyhole[tr[2]] - keyhole[tr[0]])
+            })
+            .sum();
+        assert!((sum - shoelace(&keyhole)).abs() <= 1e-12, "{sum}");
     }
 
     /// Exact reference for dyadic inputs: scale to integers and use i128.
