@@ -230,9 +230,13 @@ impl PointShadows {
                     continue;
                 }
                 for y in self.slab_b.iter_mut() {
-                    // dl - d >= off > 0 in the slab: a finite, positive stretch.
+                    // dl - d >= off > 0 in the slab: a finite, positive stretch. Stepped from
+                    // the vertex, not from the light: l + (y - l) dl / (dl - d) is the same
+                    // point, but for a far light it cancels to the light's ulps (a light 1e15
+                    // above a 4-unit scene put the shadow 0.125 off the plane and moved it by
+                    // 1-3 pixels); from y the error is relative to |p - y| <= |p - l|.
                     let d = n.dot(*y - q);
-                    *y = l + (*y - l) * (dl / (dl - d));
+                    *y += (*y - l) * (d / (dl - d));
                 }
                 if let Some(mut f) =
                     project_polygon_with(&mut self.clip, &eye_beam, &self.slab_b, &[], 0)

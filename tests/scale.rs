@@ -326,3 +326,28 @@ fn a_far_look_at_point_or_point_light_does_not_black_out_the_scene() {
         );
     }
 }
+
+/// A point light far above the scene casts, with beams' exact hard shadows, the shadow of a
+/// parallel light: lights 10^8 .. 10^30 away (intensity d^2, so the irradiance stays about 1)
+/// give the image of one 10^6 away (where the perspective differs by 1e-6). The shadow
+/// polygons were projected from the light, `l + (y - l) t`, which cancels to the light's ulps:
+/// 10^15 away (ulp 0.125 in a 4-unit scene) the shadow moved by 1-3 pixels (errors up to
+/// 0.15; an independent review saw it first). Point rays and cones never did this.
+#[test]
+fn a_far_point_light_casts_the_shadow_of_a_parallel_light() {
+    let lit = |dist: f64, method: Method| {
+        let mut s = scene(DVec3::ZERO, 1.0);
+        s.add_point_light(DVec3::new(0.0, dist, 0.0), DVec3::splat(dist * dist));
+        render(&s, method, Shadows::Exact).0
+    };
+    for method in [Method::Beam, Method::Cone] {
+        let base = lit(1e6, method);
+        for dist in [1e8, 1e12, 1e14, 1e15, 2e15, 8e15, 1e17, 1e20, 1e30] {
+            let d = max_diff(&lit(dist, method), &base);
+            assert!(
+                d <= 1e-3,
+                "{method:?}: point light {dist:e} away: max difference {d}"
+            );
+        }
+    }
+}
