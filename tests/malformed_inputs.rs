@@ -639,6 +639,42 @@ fn mtllib_loads_every_library_named() {
         "{:?}",
         s.stats.warnings
     );
+    // `b` is in both libraries: a warning naming both, once.
+    let twice: Vec<&String> = s
+        .stats
+        .warnings
+        .iter()
+        .filter(|w| w.contains("`b`") && w.contains("defined in"))
+        .collect();
+    assert!(
+        twice.len() == 1 && twice[0].contains("m.obj:1") && twice[0].contains("a.mtl"),
+        "{:?}",
+        s.stats.warnings
+    );
+    // A library named twice is read for tobj twice but checked once: its warning (an albedo
+    // above 1) appears once, and no material counts as defined in two libraries.
+    let s = load_files(
+        40,
+        &[
+            ("scene.toml", &scene),
+            ("m.obj", &format!("mtllib a.mtl\nmtllib a.mtl\n{faces}")),
+            ("a.mtl", "newmtl a\nKd 2 2 2\nnewmtl b\nKd 0.1 0.1 0.1\n"),
+        ],
+        SizeOverride::default(),
+    )
+    .unwrap();
+    let above: Vec<&String> = s
+        .stats
+        .warnings
+        .iter()
+        .filter(|w| w.contains("above 1"))
+        .collect();
+    assert_eq!(above.len(), 1, "{:?}", s.stats.warnings);
+    assert!(
+        !s.stats.warnings.iter().any(|w| w.contains("defined in")),
+        "{:?}",
+        s.stats.warnings
+    );
     // A file whose name has a space is still one name.
     let s = load_files(
         5,

@@ -392,6 +392,10 @@ pub(super) fn load_obj(
     // order.
     let mut lib_texts: Vec<Vec<String>> = Vec::new();
     let mut lib_names: Vec<Vec<String>> = Vec::new();
+    // Which library first defined each material name, and the libraries read so far (a
+    // library named again is not checked again: its warnings would repeat).
+    let mut defined_in: HashMap<String, std::path::PathBuf> = HashMap::new();
+    let mut read: Vec<std::path::PathBuf> = Vec::new();
     for (arg, ln) in &scan.mtllibs {
         let names = mtllib_files(files, &dir, arg);
         let (mut texts, mut mat_names) = (Vec::new(), Vec::new());
@@ -416,7 +420,27 @@ pub(super) fn load_obj(
                 other => other,
             })?;
             let m = prescan_mtl(&mtl, &mtl_path)?;
-            scene.stats.warnings.extend(m.warnings);
+            if !read.contains(&mtl_path) {
+                scene.stats.warnings.extend(m.warnings);
+                for name in &m.names {
+                    match defined_in.get(name) {
+                        Some(first) if *first != mtl_path => {
+                            scene.stats.warnings.push(format!(
+                                "{}:{ln}: material `{name}` of {} is defined in {} too; the \
+                                 later definition is used",
+                                obj_path.display(),
+                                mtl_path.display(),
+                                first.display()
+                            ));
+                        }
+                        Some(_) => {}
+                        None => {
+                            defined_in.insert(name.clone(), mtl_path.clone());
+                        }
+                    }
+                }
+                read.push(mtl_path.clone());
+            }
             mat_names.extend(m.names);
             texts.push(m.tobj_text.unwrap_or(mtl));
         }
