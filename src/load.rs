@@ -617,7 +617,9 @@ fn load_with(
             .max_element();
         if diag < SCENE_DYNAMIC_RANGE_MIN * far {
             scene.stats.warnings.push(format!(
-                "{}: the scene's geometry (bounding-box diagonal {diag:.1e}) is too small                  beside its largest vertex or eye coordinate ({far:.1e}): the renderers follow                  a range of about {:.0e} and may render it black",
+                "{}: the scene's geometry (bounding-box diagonal {diag:.1e}) is too small \
+                 beside its largest vertex or eye coordinate ({far:.1e}): the renderers \
+                 follow a range of about {:.0e} and may render it black",
                 path.display(),
                 1.0 / SCENE_DYNAMIC_RANGE_MIN
             ));

@@ -164,11 +164,11 @@ pub enum LightInfo {
 /// What shading needs, built once per render: the scene, its KD-tree, the camera frame, the
 /// lights prepared for sampling and the ray offset.
 ///
-/// **Units.** A scene whose largest vertex or eye coordinate lies outside `2^+-SCENE_EXPONENT_BAND`
-/// ([`beams::tol::SCENE_EXPONENT_BAND`]) is rendered as a copy scaled by a power of two
-/// (exact) to a largest coordinate in [1, 2): `scene` is then that copy, and every position,
-/// length, `offset` and `scale` of the context is in its units, `2^length_exponent` times
-/// the scene's own. The renderers are equivariant under such scalings within the band (the
+/// **Units.** A scene whose largest vertex or eye coordinate lies outside
+/// `2^+-SCENE_EXPONENT_BAND` ([`beams::tol::SCENE_EXPONENT_BAND`]) is rendered as a copy
+/// scaled by a power of two (exact) to a largest such coordinate in [1, 2): `scene` is then
+/// that copy, and every position, length, `offset` and `scale` of the context is in its
+/// units, `2^length_exponent` times the scene's own. The renderers are equivariant under such scalings within the band (the
 /// same bits, tests/scale.rs), so the image is the one the scene would give if nothing
 /// overflowed; only the depth layer is scaled back ([`RenderContext::world_length`]).
 /// Ordinary scenes are used as they are (`length_exponent` 0). Points handed to functions
