@@ -1210,3 +1210,7 @@ mod tests {
         assert!(disagree_naive > 0);
     }
 }
+
+#[cfg(test)]
+#[path = "triangulate_probe.rs"]
+mod probe;
