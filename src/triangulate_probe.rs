@@ -741,3 +741,26 @@ fn exactly_collinear_loops_with_rounded_newell() {
     // Most of them reached the triangulation (a nonzero Newell normal).
     assert!(nonzero > 20, "{nonzero}");
 }
+
+/// Loops that wind twice around a disk (a spiral closed across itself; winding 2 inside)
+/// are not simple: neither path may call them so.
+#[test]
+fn doubly_wound_loops_are_not_simple() {
+    let mut fails = Vec::new();
+    for n in [16usize, 64, 200, 1000] {
+        for (r1, r2) in [(1.0, 0.9), (1.0, 0.5), (1.0, 0.999)] {
+            let q: Vec<DVec2> = (0..2 * n)
+                .map(|k| {
+                    let a = std::f64::consts::TAU * k as f64 / n as f64;
+                    let r = r1 + (r2 - r1) * k as f64 / (2 * n) as f64;
+                    DVec2::new(r * a.cos(), r * a.sin())
+                })
+                .collect();
+            let e = probe(&q, 60, Some(false));
+            if !e.is_empty() {
+                fails.push(format!("n {n} r {r1} {r2}: {e:?}"));
+            }
+        }
+    }
+    assert!(fails.is_empty(), "{fails:#?}");
+}
