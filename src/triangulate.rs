@@ -295,6 +295,11 @@ fn ear_clip_with(q: &[DVec2], grid: bool) -> Option<Triangulation> {
         return None;
     }
     let mut grid = grid.then(|| ReflexGrid::new(q, &next, &prev));
+    // A simple loop turns once around; one that winds twice (a spiral closed across itself,
+    // every corner convex) has proper ears all the way and would be reported simple.
+    if turning_number(q, &next, &prev, cur) != 1 {
+        out.simple = false;
+    }
 
     // Step 2: clip ears. A convex vertex b (prev a, next c) is an ear when no reflex vertex of
     // the ring lies in the closed triangle abc (vertices at a's or c's position excepted,
@@ -358,6 +363,27 @@ fn ear_clip_with(q: &[DVec2], grid: bool) -> Option<Triangulation> {
         out.simple = false;
     }
     if out.tris.is_empty() { None } else { Some(out) }
+}
+
+/// How many times the ring through `start` turns around: its corners' turning angles
+/// summed, each signed by the exact [`orient2d`] (the rounded cross product may have the
+/// wrong sign at a nearly straight or nearly reversed corner) and measured by `atan2`, divided
+/// by a full turn and rounded. The ring has no exactly straight or reversed corner (step 1
+/// removed them), so each angle lies strictly between -pi and pi.
+fn turning_number(q: &[DVec2], next: &[usize], prev: &[usize], start: usize) -> i64 {
+    let mut sum = 0.0;
+    let mut b = start;
+    loop {
+        let (a, c) = (prev[b], next[b]);
+        let (u, v) = (q[b] - q[a], q[c] - q[b]);
+        let turn = u.perp_dot(v).abs().atan2(u.dot(v));
+        sum += orient2d(q[a], q[b], q[c]).signum() * turn;
+        b = c;
+        if b == start {
+            break;
+        }
+    }
+    (sum / std::f64::consts::TAU).round() as i64
 }
 
 fn unlink(next: &mut [usize], prev: &mut [usize], i: usize) {
@@ -583,7 +609,7 @@ fn grow_expansion(e: &mut Vec<f64>, b: f64) {
 mod tests {
     use super::*;
 
-    fn shoelace(q: &[DVec2]) -> f64 {
+    pub(super) fn shoelace(q: &[DVec2]) -> f64 {
         let mut s = 0.0;
         for i in 0..q.len() {
             let (a, b) = (q[i], q[(i + 1) % q.len()]);
@@ -596,16 +622,17 @@ mod tests {
         0.5 * ((b - a).perp_dot(c - a))
     }
 
-    /// Winding number of `p` with respect to the loop `q` (p not on the boundary).
-    fn winding(q: &[DVec2], p: DVec2) -> i32 {
+    /// Winding number of `p` with respect to the loop `q` (p not on the boundary), with the
+    /// exact orientation test.
+    pub(super) fn winding(q: &[DVec2], p: DVec2) -> i32 {
         let mut w = 0;
         for i in 0..q.len() {
             let (a, b) = (q[i], q[(i + 1) % q.len()]);
             if a.y <= p.y {
-                if b.y > p.y && (b - a).perp_dot(p - a) > 0.0 {
+                if b.y > p.y && orient2d(a, b, p) > 0.0 {
                     w += 1;
                 }
-            } else if b.y <= p.y && (b - a).perp_dot(p - a) < 0.0 {
+            } else if b.y <= p.y && orient2d(a, b, p) < 0.0 {
                 w -= 1;
             }
         }
@@ -1212,5 +1239,5 @@ mod tests {
 }
 
 #[cfg(test)]
-#[path = "triangulate_probe.rs"]
-mod probe;
+#[path = "triangulate_stress.rs"]
+mod stress;

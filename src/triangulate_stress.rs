@@ -1,9 +1,10 @@
-//! Adversarial checks of the large-face triangulation paths (constrained Delaunay, the
+//! Stress tests (an independent review's) of the large-face triangulation paths (constrained Delaunay, the
 //! reflex-vertex grid): random simple polygons of 64-3000 vertices (tree polyominoes with
 //! every lattice point on the boundary, star polygons on a coarse lattice, random walks made
 //! star-like), weakly simple ones (touching at a vertex, along an edge), and random loops.
 //! Oracle: the winding number at sample points equals the number of covering triangles.
 
+use super::tests::{shoelace, winding};
 use super::*;
 
 fn rng(seed: u64) -> impl FnMut() -> f64 {
@@ -14,31 +15,6 @@ fn rng(seed: u64) -> impl FnMut() -> f64 {
         state ^= state << 17;
         (state >> 11) as f64 / (1u64 << 53) as f64
     }
-}
-
-fn shoelace(q: &[DVec2]) -> f64 {
-    let mut s = 0.0;
-    for i in 0..q.len() {
-        let (a, b) = (q[i], q[(i + 1) % q.len()]);
-        s += a.x * b.y - a.y * b.x;
-    }
-    0.5 * s
-}
-
-/// Winding number of `p` (not on the boundary).
-fn winding(q: &[DVec2], p: DVec2) -> i32 {
-    let mut w = 0;
-    for i in 0..q.len() {
-        let (a, b) = (q[i], q[(i + 1) % q.len()]);
-        if a.y <= p.y {
-            if b.y > p.y && orient2d(a, b, p) > 0.0 {
-                w += 1;
-            }
-        } else if b.y <= p.y && orient2d(a, b, p) < 0.0 {
-            w -= 1;
-        }
-    }
-    w
 }
 
 /// Sample points off the lattice (irrational offsets), `m` x `m` over the loop's box.
