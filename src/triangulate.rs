@@ -96,18 +96,7 @@ pub struct Triangulation {
 /// non-finite Newell normal. Scale-free: the loop is first scaled by a power of two
 /// ([`normalize_scale`]), which changes no orientation sign.
 pub fn triangulate(pts: &[DVec3]) -> Option<Triangulation> {
-    if pts.len() < 3 {
-        return None;
-    }
-    let (pts, _) = normalize_scale(pts)?;
-    let pts = &pts[..];
-    let n = newell(pts);
-    if !n.is_finite() || n == DVec3::ZERO {
-        return None;
-    }
-    let q = project(pts, n);
-    let tris = ear_clip(&q)?;
-    Some(tris)
+    ear_clip(&projected(pts)?)
 }
 
 /// [`triangulate`] by ear clipping alone, the reflex vertices found by walking the ring (the
@@ -115,6 +104,12 @@ pub fn triangulate(pts: &[DVec3]) -> Option<Triangulation> {
 /// benches/triangulate.rs.
 #[doc(hidden)]
 pub fn triangulate_walking(pts: &[DVec3]) -> Option<Triangulation> {
+    ear_clip_with(&projected(pts)?, false)
+}
+
+/// The loop scaled ([`normalize_scale`]) and projected ([`project`]) for triangulation;
+/// `None` when it is degenerate (fewer than 3 vertices, a zero or non-finite Newell normal).
+fn projected(pts: &[DVec3]) -> Option<Vec<DVec2>> {
     if pts.len() < 3 {
         return None;
     }
@@ -123,7 +118,7 @@ pub fn triangulate_walking(pts: &[DVec3]) -> Option<Triangulation> {
     if !n.is_finite() || n == DVec3::ZERO {
         return None;
     }
-    ear_clip_with(&project(&pts, n), false)
+    Some(project(&pts, n))
 }
 
 /// Projects onto the coordinate plane that drops the Newell normal's largest component, so that
@@ -297,7 +292,8 @@ fn ear_clip_with(q: &[DVec2], grid: bool) -> Option<Triangulation> {
     let mut grid = grid.then(|| ReflexGrid::new(q, &next, &prev));
     // A simple loop turns once around; one that winds twice (a spiral closed across itself,
     // every corner convex) has proper ears all the way and would be reported simple.
-    if turning_number(q, &next, &prev, cur) != 1 {
+    // (A triangle, counter-clockwise overall, turns once.)
+    if alive > 3 && turning_number(q, &next, &prev, cur) != 1 {
         out.simple = false;
     }
 
