@@ -172,48 +172,70 @@ fn ear_clip(q: &[DVec2]) -> Option<Triangulation> {
     ear_clip_with(q, q.len() >= EAR_GRID_MIN_VERTICES)
 }
 
-/// The constrained Delaunay triangulation (spade) of a simple counter-clockwise loop: every
-/// vertex inserted, every edge a constraint, and the triangles inside the loop found by
-/// parity (crossing a constraint edge goes in or out, starting outside at the hull). `None`
-/// (the caller then clips ears) when the loop is not simple as the triangulation sees it: an
-/// edge crosses another, a vertex repeats (a keyhole), the parities disagree, a triangle is
-/// not counter-clockwise by [`orient2d`], or the count is not that of a simple polygon's
-/// triangulation (distinct vertices - 2).
+/// The constrained Delaunay triangulation (spade) of a simple or weakly simple
+/// counter-clockwise loop: every vertex inserted, every edge a constraint, and the triangles
+/// inside the loop found by parity (crossing an edge the loop runs along once goes in or out;
+/// one it runs along twice, both ways, as the bridge of a keyhole or a slit, does not),
+/// starting outside at the hull. `None` (the caller then clips ears) when the loop is not
+/// simple as the triangulation sees it: an edge crosses another, the loop runs along an edge
+/// twice the same way or more than twice, the parities disagree, an edge run along once does
+/// not have the inside on its left and the outside on its right, or a triangle is not
+/// counter-clockwise by [`orient2d`]. Those checks make the parity the winding number:
+/// crossing a once-run edge from right to left adds one to both, a twice-run one nothing.
 fn delaunay(q: &[DVec2]) -> Option<Triangulation> {
+    use spade::handles::FixedDirectedEdgeHandle;
     use spade::{ConstrainedDelaunayTriangulation, Point2, Triangulation as _};
+    use std::collections::HashMap;
     let mut cdt = ConstrainedDelaunayTriangulation::<Point2<f64>>::new();
     let mut handles = Vec::with_capacity(q.len());
     let mut index_of: Vec<usize> = Vec::with_capacity(q.len());
     for (i, p) in q.iter().enumerate() {
         let h = cdt.insert(Point2::new(p.x, p.y)).ok()?;
-        if h.index() < index_of.len() {
-            // A repeated position: consecutive duplicates are dropped below, others (a
-            // keyhole) are left to ear clipping.
-            if handles.last() != Some(&h) && !(i + 1 == q.len() && handles.first() == Some(&h)) {
-                return None;
-            }
-        } else {
+        if h.index() == index_of.len() {
             index_of.push(i);
         }
         handles.push(h);
     }
-    let distinct = index_of.len();
-    if distinct < 3 || cdt.num_vertices() != distinct {
+    if index_of.len() < 3 || cdt.num_vertices() != index_of.len() {
         return None;
     }
+    // The triangulation's edges along the loop, each directed the way the loop runs along
+    // it, by undirected edge.
+    let mut runs: HashMap<usize, Vec<FixedDirectedEdgeHandle>> = HashMap::new();
     for i in 0..handles.len() {
         let (a, b) = (handles[i], handles[(i + 1) % handles.len()]);
-        if a != b && cdt.try_add_constraint(a, b).is_empty() {
+        if a == b {
+            continue;
+        }
+        let edges = cdt.try_add_constraint(a, b);
+        if edges.is_empty() {
             return None;
         }
+        let d = q[index_of[b.index()]] - q[index_of[a.index()]];
+        for e in edges {
+            let de = cdt.directed_edge(e);
+            let [f, t] = [de.from(), de.to()].map(|v| q[index_of[v.fix().index()]]);
+            let e = if (t - f).dot(d) > 0.0 { e } else { de.rev().fix() };
+            runs.entry(e.as_undirected().index()).or_default().push(e);
+        }
     }
+    for r in runs.values() {
+        match r.as_slice() {
+            [_] => {}
+            [e1, e2] if cdt.directed_edge(*e1).rev().fix() == *e2 => {}
+            _ => return None,
+        }
+    }
+    let flips = |e: FixedDirectedEdgeHandle| {
+        runs.get(&e.as_undirected().index()).is_some_and(|r| r.len() == 1)
+    };
     // Parity of every face: 0 outside, 1 inside, 2 not reached yet.
     let mut state = vec![2u8; cdt.num_all_faces()];
     let mut stack = Vec::new();
     for f in cdt.inner_faces() {
         for e in f.adjacent_edges() {
             if e.rev().face().is_outer() {
-                let inside = u8::from(cdt.is_constraint_edge(e.fix().as_undirected()));
+                let inside = u8::from(flips(e.fix()));
                 let s = &mut state[f.fix().index()];
                 if *s == 2 {
                     *s = inside;
@@ -231,7 +253,7 @@ fn delaunay(q: &[DVec2]) -> Option<Triangulation> {
             let Some(g) = e.rev().face().as_inner() else {
                 continue;
             };
-            let want = s ^ u8::from(cdt.is_constraint_edge(e.fix().as_undirected()));
+            let want = s ^ u8::from(flips(e.fix()));
             let t = &mut state[g.fix().index()];
             if *t == 2 {
                 *t = want;
@@ -241,7 +263,18 @@ fn delaunay(q: &[DVec2]) -> Option<Triangulation> {
             }
         }
     }
-    let mut tris = Vec::with_capacity(distinct - 2);
+    // The inside on the left of every once-run edge, the outside on its right.
+    let side = |e: FixedDirectedEdgeHandle| {
+        cdt.directed_edge(e).face().as_inner().map_or(0, |f| state[f.fix().index()])
+    };
+    for r in runs.values() {
+        if let [e] = r.as_slice()
+            && (side(*e) != 1 || side(cdt.directed_edge(*e).rev().fix()) != 0)
+        {
+            return None;
+        }
+    }
+    let mut tris = Vec::with_capacity(index_of.len());
     for f in cdt.inner_faces() {
         match state[f.fix().index()] {
             1 => {
@@ -255,7 +288,7 @@ fn delaunay(q: &[DVec2]) -> Option<Triangulation> {
             _ => return None,
         }
     }
-    (tris.len() == distinct - 2).then_some(Triangulation { tris, simple: true })
+    (!tris.is_empty()).then_some(Triangulation { tris, simple: true })
 }
 
 /// [`ear_clip`], with the reflex vertices in a [`ReflexGrid`] or not (the same result).
@@ -1168,26 +1201,25 @@ mod tests {
                 assert!(dl < 0.05 * el, "{name}: {dl} against {el}");
             }
         }
-        // Not for the triangulation: a self-intersecting loop, a keyhole.
+        // Not for the triangulation: a self-intersecting loop.
         let mut r = rng(11);
         let random: Vec<DVec2> = (0..200).map(|_| DVec2::new(r(), r())).collect();
         assert_eq!(delaunay(&random), None);
+        // A keyhole (an annulus as one loop: the bridge run along twice, both ways) is
+        // weakly simple: the triangulation takes it and covers the annulus once.
         let mut keyhole = ring(100, 1.0);
         let hole: Vec<DVec2> = ring(80, 1.0).iter().rev().map(|p| *p * 0.5).collect();
         keyhole.push(keyhole[0]);
-        keyhole.push(hole[0] + DVec2::new(0.0, 0.0));
-        keyhole.extend(hole.iter().skip(1));
+        keyhole.extend(hole.iter().copied());
         keyhole.push(hole[0]);
-        assert_eq!(delaunay(&keyhole), None);
-        let t = triangulate(&lift(&keyhole)).expect("ear clipping takes the keyhole");
-        let sum: f64 = t
-            .tris
-            .iter()
-            .map(|tr| {
-                0.5 * (keyhole[tr[1]] - keyhole[tr[0]]).perp_dot(keyhole[tr[2]] - keyhole[tr[0]])
-            })
-            .sum();
-        assert!((sum - shoelace(&keyhole)).abs() <= 1e-12, "{sum}");
+        let d = delaunay(&keyhole).expect("a keyhole is weakly simple");
+        assert_eq!(triangulate(&lift(&keyhole)).as_ref(), Some(&d));
+        check(&keyhole);
+        // The same run along twice the same way (a loop around the annulus' outside twice
+        // over) is refused.
+        let mut twice = ring(100, 1.0);
+        twice.extend(ring(100, 1.0));
+        assert_eq!(delaunay(&twice), None);
     }
 
     /// Exact reference for dyadic inputs: scale to integers and use i128.

@@ -634,8 +634,8 @@ fn t_junctions_spikes_and_slits() {
 /// A thin lobe hanging off a vertex p of an n-gon (p, tip, a point eps beside the p-tip
 /// line, p again): counter-clockwise (eps > 0) the loop touches itself at p and is covered
 /// exactly; clockwise (eps < 0) it is not simple (winding -1 in the lobe, of area ~1e-10)
-/// and is reported so, but the relaxed ears then cover area outside the polygon far beyond
-/// the lobe (a few % of the polygon: see the report), which this test records.
+/// and is reported so (the relaxed ears then cover area outside the polygon far beyond the
+/// lobe, a few % of the polygon: a known weakness of ear clipping, not asserted).
 #[test]
 fn thin_lobe_at_a_vertex() {
     for (n, eps) in [
@@ -657,19 +657,13 @@ fn thin_lobe_at_a_vertex() {
         let mut l = vec![p, p + DVec2::new(0.3, 0.0), p + DVec2::new(0.15, eps)];
         l.extend(q.iter().copied());
         let t = triangulate(&lift(&l)).unwrap();
-        let sum: f64 = t
-            .tris
-            .iter()
-            .map(|tr| 0.5 * (l[tr[1]] - l[tr[0]]).perp_dot(l[tr[2]] - l[tr[0]]))
-            .sum();
         let (bad, first) = compare(&l, &t.tris, 100).unwrap();
         if eps > 0.0 {
             assert!(t.simple && bad == 0, "n {n} eps {eps}: {bad} {first}");
         } else {
+            // Not simple, and reported so. (Known, not asserted: the relaxed ears then cover
+            // 2-10 % of the polygon's area beyond it; see the session note.)
             assert!(!t.simple, "n {n} eps {eps}");
-            // Recorded behaviour, not a guarantee: area beyond the polygon's.
-            let excess = (sum - shoelace(&l)) / shoelace(&l);
-            assert!(excess > 0.02, "n {n} eps {eps}: excess {excess}");
         }
     }
 }
