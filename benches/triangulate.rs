@@ -1,10 +1,10 @@
 //! Triangulating one face of many vertices: a disk (every corner convex) and a star
-//! (alternate corners reflex) of 8000 vertices, by `triangulate` (the loader's path: for
-//! simple faces of `DELAUNAY_MIN_VERTICES` or more a constrained Delaunay triangulation) and
-//! by ear clipping walking the ring for every candidate ear (`triangulate_walking`, the code
-//! before; ear clipping with the reflex vertices in a grid, the path of large non-simple
-//! faces, gives the same triangles: unit test
-//! `ear_grid_gives_the_same_triangles_as_walking_the_ring`).
+//! (alternate corners reflex) of 8000 vertices, and a self-crossing face of 2000 random
+//! points, by `triangulate` (the loader's path: for simple and weakly simple faces of
+//! `DELAUNAY_MIN_VERTICES` or more a constrained Delaunay triangulation, else ear clipping
+//! with the reflex vertices in a grid and, once a face needed a relaxed clip, at most
+//! `EAR_RELAXED_LAP` candidates per search for a proper ear) and by `triangulate_walking`
+//! (the code before: ear clipping walking the ring for every candidate ear, whole laps).
 use criterion::{Criterion, criterion_group, criterion_main};
 use glam::DVec3;
 use std::hint::black_box;
@@ -23,12 +23,27 @@ fn ring(n: usize, inner: f64) -> Vec<DVec3> {
 fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("triangulate");
     g.sample_size(10);
-    for (name, pts) in [("disk8000", ring(8000, 1.0)), ("star8000", ring(8000, 0.5))] {
+    // A self-crossing face: 2000 random points in the unit square (ear clipping only).
+    let mut state = 0x9e37_79b9_7f4a_7c15u64;
+    let mut r = || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let random: Vec<DVec3> = (0..2000).map(|_| DVec3::new(r(), 0.0, r())).collect();
+    for (name, pts) in [
+        ("disk8000", ring(8000, 1.0)),
+        ("star8000", ring(8000, 0.5)),
+        ("random2000", random),
+    ] {
         let (a, b) = (
             triangulate(&pts).unwrap(),
             triangulate_walking(&pts).unwrap(),
         );
-        assert_eq!(a.tris.len(), b.tris.len());
+        // The same count for simple faces; a self-crossing one clips spikes without a
+        // triangle, so its count may differ.
+        assert!(a.tris.len().abs_diff(b.tris.len()) <= pts.len() / 4);
         g.bench_function(format!("{name}/triangulate"), |b| {
             b.iter(|| triangulate(black_box(&pts)).map(|t| t.tris.len()))
         });

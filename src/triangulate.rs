@@ -99,12 +99,12 @@ pub fn triangulate(pts: &[DVec3]) -> Option<Triangulation> {
     ear_clip(&projected(pts)?)
 }
 
-/// [`triangulate`] by ear clipping alone, the reflex vertices found by walking the ring (the
-/// code before [`DELAUNAY_MIN_VERTICES`] and [`EAR_GRID_MIN_VERTICES`]), for
-/// benches/triangulate.rs.
+/// [`triangulate`] by ear clipping alone, the reflex vertices found by walking the ring and
+/// a whole lap per search for a proper ear (the code before [`DELAUNAY_MIN_VERTICES`],
+/// [`EAR_GRID_MIN_VERTICES`] and [`EAR_RELAXED_LAP`]), for benches/triangulate.rs.
 #[doc(hidden)]
 pub fn triangulate_walking(pts: &[DVec3]) -> Option<Triangulation> {
-    ear_clip_with(&projected(pts)?, false)
+    ear_clip_with(&projected(pts)?, false, usize::MAX)
 }
 
 /// The loop scaled ([`normalize_scale`]) and projected ([`project`]) for triangulation;
@@ -161,6 +161,11 @@ const EAR_GRID_MIN_VERTICES: usize = 64;
 /// it, and for loops the triangulation refuses (not simple), ear clipping as before.
 pub const DELAUNAY_MIN_VERTICES: usize = 64;
 
+/// In a loop that has needed a relaxed clip (not simple), how many candidates a search for a
+/// proper ear tries before it relaxes again. A whole lap, as for simple loops, made every
+/// relaxed clip pay a lap of ear tests: one face of 20 000 random points took 103 s to load.
+const EAR_RELAXED_LAP: usize = 32;
+
 /// Ear clipping of a 2D loop that is counter-clockwise overall (positive signed area).
 /// Returns `None` when nothing with positive area is left.
 fn ear_clip(q: &[DVec2]) -> Option<Triangulation> {
@@ -169,7 +174,7 @@ fn ear_clip(q: &[DVec2]) -> Option<Triangulation> {
     {
         return Some(t);
     }
-    ear_clip_with(q, q.len() >= EAR_GRID_MIN_VERTICES)
+    ear_clip_with(q, q.len() >= EAR_GRID_MIN_VERTICES, EAR_RELAXED_LAP)
 }
 
 /// The constrained Delaunay triangulation (spade) of a simple or weakly simple
@@ -215,7 +220,11 @@ fn delaunay(q: &[DVec2]) -> Option<Triangulation> {
         for e in edges {
             let de = cdt.directed_edge(e);
             let [f, t] = [de.from(), de.to()].map(|v| q[index_of[v.fix().index()]]);
-            let e = if (t - f).dot(d) > 0.0 { e } else { de.rev().fix() };
+            let e = if (t - f).dot(d) > 0.0 {
+                e
+            } else {
+                de.rev().fix()
+            };
             runs.entry(e.as_undirected().index()).or_default().push(e);
         }
     }
@@ -227,7 +236,8 @@ fn delaunay(q: &[DVec2]) -> Option<Triangulation> {
         }
     }
     let flips = |e: FixedDirectedEdgeHandle| {
-        runs.get(&e.as_undirected().index()).is_some_and(|r| r.len() == 1)
+        runs.get(&e.as_undirected().index())
+            .is_some_and(|r| r.len() == 1)
     };
     // Parity of every face: 0 outside, 1 inside, 2 not reached yet.
     let mut state = vec![2u8; cdt.num_all_faces()];
@@ -265,7 +275,10 @@ fn delaunay(q: &[DVec2]) -> Option<Triangulation> {
     }
     // The inside on the left of every once-run edge, the outside on its right.
     let side = |e: FixedDirectedEdgeHandle| {
-        cdt.directed_edge(e).face().as_inner().map_or(0, |f| state[f.fix().index()])
+        cdt.directed_edge(e)
+            .face()
+            .as_inner()
+            .map_or(0, |f| state[f.fix().index()])
     };
     for r in runs.values() {
         if let [e] = r.as_slice()
@@ -291,8 +304,10 @@ fn delaunay(q: &[DVec2]) -> Option<Triangulation> {
     (!tris.is_empty()).then_some(Triangulation { tris, simple: true })
 }
 
-/// [`ear_clip`], with the reflex vertices in a [`ReflexGrid`] or not (the same result).
-fn ear_clip_with(q: &[DVec2], grid: bool) -> Option<Triangulation> {
+/// [`ear_clip`], with the reflex vertices in a [`ReflexGrid`] or not (the same result), and
+/// `relaxed_lap` candidates per search for a proper ear once the loop has needed a relaxed
+/// clip ([`EAR_RELAXED_LAP`]; `usize::MAX`: a whole lap, the code before).
+fn ear_clip_with(q: &[DVec2], grid: bool, relaxed_lap: usize) -> Option<Triangulation> {
     let n = q.len();
     // Doubly linked ring over the input indices.
     let mut next: Vec<usize> = (0..n).map(|i| (i + 1) % n).collect();
@@ -336,6 +351,9 @@ fn ear_clip_with(q: &[DVec2], grid: bool) -> Option<Triangulation> {
     // vertex, then any vertex, so the loop always ends.
     let mut relax = 0u8;
     let mut since_clip = 0;
+    // Once the loop has needed a relaxed clip (it is not simple), a search for a proper ear
+    // gives up after `relaxed_lap` candidates instead of a whole lap.
+    let mut relaxed_before = false;
     cur = 0;
     while !is_linked(&next, cur) {
         cur += 1;
@@ -365,6 +383,7 @@ fn ear_clip_with(q: &[DVec2], grid: bool) -> Option<Triangulation> {
         if ear {
             if relax > 0 {
                 out.simple = false;
+                relaxed_before = true;
             }
             if o > 0.0 {
                 out.tris.push([a, cur, c]);
@@ -378,7 +397,12 @@ fn ear_clip_with(q: &[DVec2], grid: bool) -> Option<Triangulation> {
         } else {
             cur = c;
             since_clip += 1;
-            if since_clip > alive {
+            let lap = if relaxed_before {
+                alive.min(relaxed_lap)
+            } else {
+                alive
+            };
+            if since_clip > lap {
                 relax = (relax + 1).min(2);
                 since_clip = 0;
             }
@@ -1098,8 +1122,8 @@ mod tests {
             if shoelace(&q) < 0.0 {
                 q.reverse();
             }
-            let walk = ear_clip_with(&q, false);
-            let grid = ear_clip_with(&q, true);
+            let walk = ear_clip_with(&q, false, EAR_RELAXED_LAP);
+            let grid = ear_clip_with(&q, true, EAR_RELAXED_LAP);
             assert_eq!(grid, walk, "loop {k} ({} vertices)", q.len());
             compared += walk.is_some() as usize;
             non_simple += walk.as_ref().is_some_and(|t| !t.simple) as usize;
@@ -1190,7 +1214,7 @@ mod tests {
             check(&q);
             let (dl, el) = (
                 interior(&q, &d),
-                interior(&q, &ear_clip_with(&q, true).unwrap()),
+                interior(&q, &ear_clip_with(&q, true, EAR_RELAXED_LAP).unwrap()),
             );
             assert!(
                 dl <= el,

@@ -238,8 +238,8 @@ fn probe(q: &[DVec2], m: usize, expect_simple: Option<bool>) -> Vec<String> {
             }
         }
     }
-    let walk = ear_clip_with(&q, false);
-    let grid = ear_clip_with(&q, true);
+    let walk = ear_clip_with(&q, false, EAR_RELAXED_LAP);
+    let grid = ear_clip_with(&q, true, EAR_RELAXED_LAP);
     if walk != grid {
         errs.push("grid differs from walk".into());
     }
