@@ -211,7 +211,7 @@ impl Scene {
         }
         // The true area is area * 4^k: beyond the f64 range (sides beyond about 1e+-154) the
         // polygon cannot be rendered (light sampling and shading divide by its area).
-        let area = beams::poly::scale_pow2(DVec3::splat(area), 2 * k).x;
+        let area = beams::poly::scale_pow2_f64(area, 2 * k);
         if !(area.is_finite() && area >= f64::MIN_POSITIVE) {
             self.stats.out_of_range_faces += 1;
             return None;
@@ -281,14 +281,13 @@ impl Scene {
     /// bit, as long as no value leaves the normal f64 range (areas go out of it first: sides
     /// beyond about 1e+-154, the loader's limit).
     pub fn scaled_pow2(&self, k: i32) -> Scene {
-        use beams::poly::scale_pow2;
-        let len = |x: f64| scale_pow2(DVec3::splat(x), k).x;
+        use beams::poly::{scale_pow2, scale_pow2_f64};
         let mut s = self.clone();
         for p in &mut s.positions {
             *p = scale_pow2(*p, k);
         }
         for p in &mut s.polygons {
-            p.area = scale_pow2(DVec3::splat(p.area), 2 * k).x;
+            p.area = scale_pow2_f64(p.area, 2 * k);
         }
         s.camera.eye = scale_pow2(s.camera.eye, k);
         s.camera.target = scale_pow2(s.camera.target, k);
@@ -303,7 +302,7 @@ impl Scene {
                 }
                 Light::Sphere { center, radius, .. } => {
                     *center = scale_pow2(*center, k);
-                    *radius = len(*radius);
+                    *radius = scale_pow2_f64(*radius, k);
                 }
                 Light::Area { .. } | Light::Distant { .. } => {}
             }

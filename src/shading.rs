@@ -227,7 +227,7 @@ impl<'a> RenderContext<'a> {
 
     /// A length of the context's units in the scene's own (see the type's doc).
     pub fn world_length(&self, x: f64) -> f64 {
-        beams::poly::scale_pow2(DVec3::splat(x), -self.length_exponent).x
+        beams::poly::scale_pow2_f64(x, -self.length_exponent)
     }
 
     /// A point of the scene's own units in the context's: what functions that take a

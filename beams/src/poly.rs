@@ -66,6 +66,11 @@ pub fn scale_pow2(x: DVec3, mut k: i32) -> DVec3 {
     x
 }
 
+/// [`scale_pow2`] of one number (the same multiplications, so the same bits).
+pub fn scale_pow2_f64(x: f64, k: i32) -> f64 {
+    scale_pow2(DVec3::splat(x), k).x
+}
+
 /// The binary exponent `e` of a positive finite `x` (`x = m 2^e`, `m` in [1, 2)), subnormal
 /// `x` included.
 pub fn binary_exponent(x: f64) -> i32 {
