@@ -194,7 +194,8 @@ struct Entry4 {
 
 /// A node packed in 16 bytes: `split` (inner) and `bits`: the low 2 bits are the axis (0..=2)
 /// or 3 for a leaf, the other 30 the above child (inner) or the first prim index (leaf);
-/// `count` is the leaf's number of prims.
+/// `count` is the leaf's number of prims, and in an inner node its flags [`EMPTY_BELOW`] and
+/// [`EMPTY_ABOVE`] (set by [`KdTree::build_with`] once the tree is complete).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C)]
 pub(crate) struct Node {
@@ -204,6 +205,13 @@ pub(crate) struct Node {
 }
 
 const LEAF: u32 = 3;
+/// Inner-node flag (in `count`): the below child is a leaf without triangles. The single-ray
+/// walk then treats the cell as visited without loading the child (a ray passing over a
+/// height field meets an empty leaf above it at most steps down; they are three quarters of
+/// the terrain bench's leaf visits).
+const EMPTY_BELOW: u32 = 1;
+/// Inner-node flag: the above child is a leaf without triangles (see [`EMPTY_BELOW`]).
+const EMPTY_ABOVE: u32 = 2;
 
 impl Node {
     fn inner(axis: usize, split: f64, above: u32) -> Node {
@@ -280,8 +288,9 @@ impl KdTree {
         } else {
             bounds.min.abs().max(bounds.max.abs()).max_element()
         };
-        let built = build::build(&tris, bounds, params);
+        let mut built = build::build(&tris, bounds, params);
         let leaf_tris = built.prims.iter().map(|&p| tris[p as usize]).collect();
+        mark_empty_children(&mut built.nodes);
         KdTree {
             tris,
             nodes: built.nodes,
@@ -806,13 +815,33 @@ impl KdTree {
         let mut node = 0u32;
         let mut best: Option<Hit> = None;
         let mut t_best = t_max;
-        loop {
+        'walk: loop {
             debug_assert!((node as usize) < self.nodes.len() && sp < STACK_SIZE);
             let n = self.load(node);
             let kind = n.bits & 3;
-            if kind != LEAF {
+            // Leaving the block: the cell [tn, tf] is done (a leaf's triangles tested, or an
+            // empty leaf, known from its parent's flags and never loaded); `continue`: `node`
+            // is the next node to visit.
+            'cell: {
+                if kind == LEAF {
+                    // Step 3: leaf: test its triangles against (t_min, t_best).
+                    let (tris, prims) = self.leaf_slices(n);
+                    for (tri, &p) in tris.iter().zip(prims) {
+                        if let Some((t, u, v)) = shear.hit::<KZ, ANY>(tri, t_min, t_best) {
+                            let h = Hit { t, tri: p, u, v };
+                            if ANY {
+                                return Some(h);
+                            }
+                            t_best = t;
+                            best = Some(h);
+                        }
+                    }
+                    break 'cell;
+                }
                 // Step 2: inner node: descend into the near child, push the far one if the
-                // ray reaches it within [tn, tf].
+                // ray reaches it within [tn, tf]. A child that is an empty leaf
+                // ([`EMPTY_BELOW`], [`EMPTY_ABOVE`]) is not entered: the walk goes on as
+                // after visiting it (its cell's exit test, then the next cell).
                 let k = kind as usize;
                 let below = node + 1;
                 let above = n.bits >> 2;
@@ -821,12 +850,18 @@ impl KdTree {
                 // on the branch's dependency chain). Only a plane inside the box takes the
                 // parameter tests below.
                 if SPACE && n.split > seg.hi[k] {
+                    if n.count & EMPTY_BELOW != 0 {
+                        break 'cell;
+                    }
                     node = below;
-                    continue;
+                    continue 'walk;
                 }
                 if SPACE && n.split < seg.lo[k] {
+                    if n.count & EMPTY_ABOVE != 0 {
+                        break 'cell;
+                    }
                     node = above;
-                    continue;
+                    continue 'walk;
                 }
                 // The plane lies beyond [tn, tf]: near child only; before it: far child only;
                 // else both, the far cell pushed and the near one ending at the plane. One
@@ -834,20 +869,46 @@ impl KdTree {
                 // the next node's address off the split computation's latency. `tn`, `tf`, `tp`
                 // and its padded bounds are never NaN (`tp` may be infinite, its pad is at
                 // most f64::MAX), so the selections below are one maxsd / minsd each.
+                // Both cells with an empty near one: its exit test, then straight on to the
+                // far cell, as a push, the empty leaf and the pop would (the pop's own test,
+                // `t_best < far_tn`, is implied: `far_tn <= tf_near`).
                 let dk = d[k];
                 if dk > 0.0 {
                     let tp = (n.split - o[k]) * inv[k];
                     let (lo, hi) = (tp - pad(tp), tp + pad(tp));
                     if lo > tf {
+                        if n.count & EMPTY_BELOW != 0 {
+                            break 'cell;
+                        }
                         node = below;
                     } else if hi < tn {
+                        if n.count & EMPTY_ABOVE != 0 {
+                            break 'cell;
+                        }
                         node = above;
                     } else {
                         let far_tn = if lo > tn { lo } else { tn };
-                        stack[sp & STACK_MASK].write((above, far_tn, tf));
-                        sp += 1;
+                        let tf_near = if hi < tf { hi } else { tf };
+                        if n.count & EMPTY_BELOW != 0 {
+                            debug_assert!(far_tn <= tf_near);
+                            if best.is_some() && t_best <= tf_near {
+                                return best;
+                            }
+                            node = above;
+                            tn = far_tn;
+                            if SPACE {
+                                seg.set(tn, tf);
+                            }
+                            continue 'walk;
+                        }
+                        // Any hit: an empty far cell would only be popped (no exit test
+                        // without a hit), so it is not pushed.
+                        if !(ANY && n.count & EMPTY_ABOVE != 0) {
+                            stack[sp & STACK_MASK].write((above, far_tn, tf));
+                            sp += 1;
+                        }
                         node = below;
-                        tf = if hi < tf { hi } else { tf };
+                        tf = tf_near;
                         if SPACE {
                             seg.end_at(tf);
                         }
@@ -856,21 +917,45 @@ impl KdTree {
                     let tp = (n.split - o[k]) * inv[k];
                     let (lo, hi) = (tp - pad(tp), tp + pad(tp));
                     if lo > tf {
+                        if n.count & EMPTY_ABOVE != 0 {
+                            break 'cell;
+                        }
                         node = above;
                     } else if hi < tn {
+                        if n.count & EMPTY_BELOW != 0 {
+                            break 'cell;
+                        }
                         node = below;
                     } else {
                         let far_tn = if lo > tn { lo } else { tn };
-                        stack[sp & STACK_MASK].write((below, far_tn, tf));
-                        sp += 1;
+                        let tf_near = if hi < tf { hi } else { tf };
+                        if n.count & EMPTY_ABOVE != 0 {
+                            debug_assert!(far_tn <= tf_near);
+                            if best.is_some() && t_best <= tf_near {
+                                return best;
+                            }
+                            node = below;
+                            tn = far_tn;
+                            if SPACE {
+                                seg.set(tn, tf);
+                            }
+                            continue 'walk;
+                        }
+                        // Any hit: an empty far cell would only be popped (no exit test
+                        // without a hit), so it is not pushed.
+                        if !(ANY && n.count & EMPTY_BELOW != 0) {
+                            stack[sp & STACK_MASK].write((below, far_tn, tf));
+                            sp += 1;
+                        }
                         node = above;
-                        tf = if hi < tf { hi } else { tf };
+                        tf = tf_near;
                         if SPACE {
                             seg.end_at(tf);
                         }
                     }
                 } else if o[k] < n.split {
-                    // Parallel: one side, or both when the ray lies in the plane.
+                    // Parallel: one side, or both when the ray lies in the plane (empty
+                    // children then visited as leaves).
                     node = below;
                 } else if o[k] > n.split {
                     node = above;
@@ -879,19 +964,7 @@ impl KdTree {
                     sp += 1;
                     node = below;
                 }
-                continue;
-            }
-            // Step 3: leaf: test its triangles against (t_min, t_best).
-            let (tris, prims) = self.leaf_slices(n);
-            for (tri, &p) in tris.iter().zip(prims) {
-                if let Some((t, u, v)) = shear.hit::<KZ, ANY>(tri, t_min, t_best) {
-                    let h = Hit { t, tri: p, u, v };
-                    if ANY {
-                        return Some(h);
-                    }
-                    t_best = t;
-                    best = Some(h);
-                }
+                continue 'walk;
             }
             // Step 4: early exit when the hit lies in this cell, else pop the next cell.
             if best.is_some() && t_best <= tf {
@@ -1022,6 +1095,9 @@ impl KdTree {
             if above.0 <= id || above.0 as usize >= nn || below.0 as usize >= nn {
                 return Err(format!("node {i}: bad children {}, {}", below.0, above.0));
             }
+            if n.count != empty_flags(&self.nodes, i) {
+                return Err(format!("node {i}: empty-child flags {} wrong", n.count));
+            }
             let (lb, rb) = bx.split(axis, split);
             stack.push((below.0, lb, depth + 1));
             stack.push((above.0, rb, depth + 1));
@@ -1083,6 +1159,22 @@ impl KdTree {
             }
         }
     }
+}
+
+/// Sets every inner node's [`EMPTY_BELOW`] / [`EMPTY_ABOVE`] flags from its children.
+fn mark_empty_children(nodes: &mut [Node]) {
+    for i in 0..nodes.len() {
+        if nodes[i].bits & 3 != LEAF {
+            nodes[i].count = empty_flags(nodes, i);
+        }
+    }
+}
+
+/// The flags inner node `i` should carry (its children are in range: built or validated).
+fn empty_flags(nodes: &[Node], i: usize) -> u32 {
+    let empty = |c: usize| nodes[c].bits & 3 == LEAF && nodes[c].count == 0;
+    let above = (nodes[i].bits >> 2) as usize;
+    u32::from(empty(i + 1)) * EMPTY_BELOW + u32::from(empty(above)) * EMPTY_ABOVE
 }
 
 /// The test in space of the single-ray walk ([`KD_SPACE_TEST_MIN_NODES`]): the ray's segment
@@ -1302,6 +1394,76 @@ mod tests {
         }
         assert!(hits > 3000, "only {hits} hits");
         assert_eq!(differ, 0, "answers differ on {differ} queries");
+    }
+
+    /// Skipping empty leaves by their parent's flags gives the answers of visiting them: a
+    /// height field (whose trees hold many empty leaves above the surface) against a copy of
+    /// its tree with the flags cleared, both walks, closest and any hit, rays from above and
+    /// from the sides, segment ends at random and a few ulps around the hits.
+    #[test]
+    fn skipping_empty_leaves_gives_the_answers_of_visiting_them() {
+        let n = 40;
+        let mut p = Vec::new();
+        let mut t = Vec::new();
+        let id = |i: usize, j: usize| (j * (n + 1) + i) as u32;
+        for j in 0..=n {
+            for i in 0..=n {
+                let (x, y) = (i as f64 / n as f64, j as f64 / n as f64);
+                p.push(DVec3::new(x, 0.05 * (17.0 * x).sin() * (13.0 * y).cos(), y));
+            }
+        }
+        for j in 0..n {
+            for i in 0..n {
+                t.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
+                t.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+            }
+        }
+        let kd = KdTree::build(&p, &t);
+        kd.validate().unwrap();
+        let flagged = kd
+            .nodes
+            .iter()
+            .filter(|n| n.bits & 3 != LEAF && n.count != 0)
+            .count();
+        assert!(
+            kd.nodes.len() >= KD_SPACE_TEST_MIN_NODES && flagged > 100,
+            "{flagged}"
+        );
+        let mut plain = KdTree::build(&p, &t);
+        for n in plain.nodes.iter_mut().filter(|n| n.bits & 3 != LEAF) {
+            n.count = 0;
+        }
+        assert!(plain.validate().unwrap_err().contains("flags"));
+        let ulps = |x: f64, k: i64| f64::from_bits((x.to_bits() as i64 + k) as u64);
+        let mut f = uniforms(0x51a7_2e1d_0b3c_9f47);
+        let (mut hits, mut queries, mut differ) = (0, 0, 0);
+        for r in 0..20_000 {
+            let origin = if r % 2 == 0 {
+                DVec3::new(f() * 1.4 - 0.2, 0.1 + f(), f() * 1.4 - 0.2)
+            } else {
+                DVec3::new(f() * 3.0 - 1.0, f() * 0.2 - 0.1, -0.5 - f())
+            };
+            let aim = DVec3::new(f(), f() * 0.1 - 0.05, f());
+            let ray = Ray {
+                origin,
+                dir: aim - origin,
+            };
+            let t_max = if r % 3 == 0 { f() * 2.0 } else { f64::INFINITY };
+            let mut segments = vec![(0.0, t_max)];
+            if let Some(h) = kd.intersect(&ray, 0.0, f64::INFINITY) {
+                hits += 1;
+                for k in [-3, -1, 0, 1, 3] {
+                    segments.push((0.0, ulps(h.t, k)));
+                    segments.push((ulps(h.t, k), f64::INFINITY));
+                }
+            }
+            for (a, b) in segments {
+                queries += 1;
+                differ += (both_walks(&kd, &ray, a, b) != both_walks(&plain, &ray, a, b)) as usize;
+            }
+        }
+        assert!(hits > 8000, "only {hits} hits");
+        assert_eq!(differ, 0, "answers differ on {differ} of {queries} queries");
     }
 
     /// The same where the two walks are most likely to part: segment ends a few ulps around
