@@ -562,137 +562,160 @@ impl KdTree {
         let mut stack = [const { MaybeUninit::<Entry4>::uninit() }; STACK_SIZE];
         let mut sp = 0;
         let mut node = 0u32;
-        loop {
+        'walk: loop {
             debug_assert!((node as usize) < self.nodes.len() && sp < STACK_SIZE && mask != 0);
             let n = self.load(node);
             let kind = n.bits & 3;
-            if kind != LEAF {
-                // Step 2: per lane the single ray's choice; the packet goes near first when
-                // any lane does, the far cell pushed for the lanes that reach it.
-                let k = kind as usize;
-                let below = node + 1;
-                let above = n.bits >> 2;
-                let s = lanes.sign[k];
-                let split = V4::splat(n.split);
-                if s == 0 {
-                    // Parallel lanes: one side each, both for a lane in the plane.
-                    let mb = ov[k].not_gt(split) & mask;
-                    let ma = ov[k].not_lt(split) & mask;
-                    if mb != 0 {
-                        if ma != 0 {
+            // Leaving the block: pop the next cell (an any-hit packet's next cell is an empty
+            // leaf, known from the flags: visiting it would change nothing).
+            'pop: {
+                if kind != LEAF {
+                    // Step 2: per lane the single ray's choice; the packet goes near first when
+                    // any lane does, the far cell pushed for the lanes that reach it.
+                    let k = kind as usize;
+                    let below = node + 1;
+                    let above = n.bits >> 2;
+                    let s = lanes.sign[k];
+                    let split = V4::splat(n.split);
+                    if s == 0 {
+                        // Parallel lanes: one side each, both for a lane in the plane.
+                        let mb = ov[k].not_gt(split) & mask;
+                        let ma = ov[k].not_lt(split) & mask;
+                        if mb != 0 {
+                            if ma != 0 {
+                                stack[sp & STACK_MASK].write(Entry4 {
+                                    node: above,
+                                    tn,
+                                    tf,
+                                    mask: ma,
+                                });
+                                sp += 1;
+                            }
+                            node = below;
+                            mask = mb;
+                        } else {
+                            node = above;
+                            mask = ma;
+                        }
+                        continue 'walk;
+                    }
+                    let tp = split.sub(ov[k]).mul(iv[k]);
+                    let pd = pad(tp);
+                    let (lo, hi) = (tp.sub(pd), tp.add(pd));
+                    // `walk`: lo > tf near only, hi < tn far only, else both.
+                    let gn = hi.not_lt(tn) & mask;
+                    let gf = lo.not_gt(tf) & mask;
+                    if ANY && s == MIXED {
+                        // Any hit, lanes of both signs: each lane gets its own near and far cell
+                        // (as alone), the packet visits below first. The order does not change
+                        // an any-hit answer: without a hit a lane visits all its cells either way.
+                        let pos = lanes.pos[k];
+                        let pv = lanes.pos_v[k];
+                        let (far_tn, near_tf) = (lo.max_sel(tn), hi.min_sel(tf));
+                        let mb = (gn & pos) | (gf & !pos);
+                        let ma = (gf & pos) | (gn & !pos);
+                        let (b_tn, b_tf) = (V4::blend(pv, tn, far_tn), V4::blend(pv, near_tf, tf));
+                        let (a_tn, a_tf) = (V4::blend(pv, far_tn, tn), V4::blend(pv, tf, near_tf));
+                        // Empty leaves need no visit (any hit: nothing to test, no exit test).
+                        let mb = if n.count & EMPTY_BELOW != 0 { 0 } else { mb };
+                        let ma = if n.count & EMPTY_ABOVE != 0 { 0 } else { ma };
+                        if mb != 0 {
+                            if ma != 0 {
+                                stack[sp & STACK_MASK].write(Entry4 {
+                                    node: above,
+                                    tn: a_tn,
+                                    tf: a_tf,
+                                    mask: ma,
+                                });
+                                sp += 1;
+                            }
+                            (node, tn, tf, mask) = (below, b_tn, b_tf, mb);
+                        } else if ma != 0 {
+                            (node, tn, tf, mask) = (above, a_tn, a_tf, ma);
+                        } else {
+                            break 'pop;
+                        }
+                        continue 'walk;
+                    }
+                    let (near, far, near_empty, far_empty) = if s == 1 {
+                        (below, above, EMPTY_BELOW, EMPTY_ABOVE)
+                    } else {
+                        (above, below, EMPTY_ABOVE, EMPTY_BELOW)
+                    };
+                    // Any hit: an empty leaf is not visited (nothing to test, no exit test), so
+                    // its lanes go on as after the visit; closest hit visits it for its exit test.
+                    let (gn, gf) = if ANY {
+                        (
+                            if n.count & near_empty != 0 { 0 } else { gn },
+                            if n.count & far_empty != 0 { 0 } else { gf },
+                        )
+                    } else {
+                        (gn, gf)
+                    };
+                    if gn != 0 {
+                        if gf != 0 {
                             stack[sp & STACK_MASK].write(Entry4 {
-                                node: above,
-                                tn,
+                                node: far,
+                                tn: lo.max_sel(tn),
                                 tf,
-                                mask: ma,
+                                mask: gf,
                             });
                             sp += 1;
                         }
-                        node = below;
-                        mask = mb;
+                        node = near;
+                        tf = hi.min_sel(tf);
+                        mask = gn;
+                    } else if gf != 0 {
+                        // Far only for every lane that goes on: the near cell is not reached or
+                        // (any hit) empty, so take `lo.max_sel(tn)` (their `tn` in the first case).
+                        node = far;
+                        tn = lo.max_sel(tn);
+                        mask = gf;
                     } else {
-                        node = above;
-                        mask = ma;
+                        break 'pop;
                     }
-                    continue;
+                    continue 'walk;
                 }
-                let tp = split.sub(ov[k]).mul(iv[k]);
-                let pd = pad(tp);
-                let (lo, hi) = (tp.sub(pd), tp.add(pd));
-                // `walk`: lo > tf near only, hi < tn far only, else both.
-                let gn = hi.not_lt(tn) & mask;
-                let gf = lo.not_gt(tf) & mask;
-                if ANY && s == MIXED {
-                    // Any hit, lanes of both signs: each lane gets its own near and far cell
-                    // (as alone), the packet visits below first. The order does not change
-                    // an any-hit answer: without a hit a lane visits all its cells either way.
-                    let pos = lanes.pos[k];
-                    let pv = lanes.pos_v[k];
-                    let (far_tn, near_tf) = (lo.max_sel(tn), hi.min_sel(tf));
-                    let mb = (gn & pos) | (gf & !pos);
-                    let ma = (gf & pos) | (gn & !pos);
-                    let (b_tn, b_tf) = (V4::blend(pv, tn, far_tn), V4::blend(pv, near_tf, tf));
-                    let (a_tn, a_tf) = (V4::blend(pv, far_tn, tn), V4::blend(pv, tf, near_tf));
-                    if mb != 0 {
-                        if ma != 0 {
-                            stack[sp & STACK_MASK].write(Entry4 {
-                                node: above,
-                                tn: a_tn,
-                                tf: a_tf,
-                                mask: ma,
-                            });
-                            sp += 1;
-                        }
-                        (node, tn, tf, mask) = (below, b_tn, b_tf, mb);
-                    } else {
-                        (node, tn, tf, mask) = (above, a_tn, a_tf, ma);
+                // Step 3: leaf: each triangle against every active lane, in the leaf's order.
+                let (tris, prims) = self.leaf_slices(n);
+                let mut testing = mask;
+                for (tri, &p) in tris.iter().zip(prims) {
+                    let (m, t, u, v) = shear.hit::<KZ, ANY>(tri, t_min4, t_best4, testing);
+                    if m == 0 {
+                        continue;
                     }
-                    continue;
-                }
-                let (near, far) = if s == 1 {
-                    (below, above)
-                } else {
-                    (above, below)
-                };
-                if gn != 0 {
-                    if gf != 0 {
-                        stack[sp & STACK_MASK].write(Entry4 {
-                            node: far,
-                            tn: lo.max_sel(tn),
-                            tf,
-                            mask: gf,
-                        });
-                        sp += 1;
-                    }
-                    node = near;
-                    tf = hi.min_sel(tf);
-                    mask = gn;
-                } else {
-                    // Far only for every lane: their `lo.max_sel(tn)` is their `tn`.
-                    node = far;
-                    mask = gf;
-                }
-                continue;
-            }
-            // Step 3: leaf: each triangle against every active lane, in the leaf's order.
-            let (tris, prims) = self.leaf_slices(n);
-            let mut testing = mask;
-            for (tri, &p) in tris.iter().zip(prims) {
-                let (m, t, u, v) = shear.hit::<KZ, ANY>(tri, t_min4, t_best4, testing);
-                if m == 0 {
-                    continue;
-                }
-                let (ta, ua, va) = (t.to_array(), u.to_array(), v.to_array());
-                for i in 0..PACKET {
-                    if m & (1 << i) != 0 {
-                        t_best[i] = ta[i];
-                        best[i] = Some(Hit {
-                            t: ta[i],
-                            tri: p,
-                            u: ua[i],
-                            v: va[i],
-                        });
-                    }
-                }
-                t_best4 = V4::new(t_best);
-                hits |= m;
-                if ANY {
-                    testing &= !m;
-                    if testing == 0 {
-                        break;
-                    }
-                }
-            }
-            // Step 4: a lane is done when its hit lies in this cell (any hit: when it has
-            // one); pop the next cell that still has lanes to visit.
-            if mask & hits != 0 {
-                if ANY {
-                    done |= mask & hits;
-                } else {
-                    let tfa = tf.to_array();
+                    let (ta, ua, va) = (t.to_array(), u.to_array(), v.to_array());
                     for i in 0..PACKET {
-                        if mask & hits & (1 << i) != 0 && t_best[i] <= tfa[i] {
-                            done |= 1 << i;
+                        if m & (1 << i) != 0 {
+                            t_best[i] = ta[i];
+                            best[i] = Some(Hit {
+                                t: ta[i],
+                                tri: p,
+                                u: ua[i],
+                                v: va[i],
+                            });
+                        }
+                    }
+                    t_best4 = V4::new(t_best);
+                    hits |= m;
+                    if ANY {
+                        testing &= !m;
+                        if testing == 0 {
+                            break;
+                        }
+                    }
+                }
+                // Step 4: a lane is done when its hit lies in this cell (any hit: when it has
+                // one); pop the next cell that still has lanes to visit.
+                if mask & hits != 0 {
+                    if ANY {
+                        done |= mask & hits;
+                    } else {
+                        let tfa = tf.to_array();
+                        for i in 0..PACKET {
+                            if mask & hits & (1 << i) != 0 && t_best[i] <= tfa[i] {
+                                done |= 1 << i;
+                            }
                         }
                     }
                 }
