@@ -1289,7 +1289,7 @@ mod tests {
     use super::*;
 
     /// Appends the 12 triangles of the axis-aligned box `lo..hi` to `(p, t)`.
-    fn add_box(p: &mut Vec<DVec3>, t: &mut Vec<[u32; 3]>, lo: DVec3, hi: DVec3) {
+    pub(super) fn add_box(p: &mut Vec<DVec3>, t: &mut Vec<[u32; 3]>, lo: DVec3, hi: DVec3) {
         let b = p.len() as u32;
         p.extend((0..8).map(|c| {
             DVec3::new(
@@ -1417,76 +1417,6 @@ mod tests {
         }
         assert!(hits > 3000, "only {hits} hits");
         assert_eq!(differ, 0, "answers differ on {differ} queries");
-    }
-
-    /// Skipping empty leaves by their parent's flags gives the answers of visiting them: a
-    /// height field (whose trees hold many empty leaves above the surface) against a copy of
-    /// its tree with the flags cleared, both walks, closest and any hit, rays from above and
-    /// from the sides, segment ends at random and a few ulps around the hits.
-    #[test]
-    fn skipping_empty_leaves_gives_the_answers_of_visiting_them() {
-        let n = 40;
-        let mut p = Vec::new();
-        let mut t = Vec::new();
-        let id = |i: usize, j: usize| (j * (n + 1) + i) as u32;
-        for j in 0..=n {
-            for i in 0..=n {
-                let (x, y) = (i as f64 / n as f64, j as f64 / n as f64);
-                p.push(DVec3::new(x, 0.05 * (17.0 * x).sin() * (13.0 * y).cos(), y));
-            }
-        }
-        for j in 0..n {
-            for i in 0..n {
-                t.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
-                t.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
-            }
-        }
-        let kd = KdTree::build(&p, &t);
-        kd.validate().unwrap();
-        let flagged = kd
-            .nodes
-            .iter()
-            .filter(|n| n.bits & 3 != LEAF && n.count != 0)
-            .count();
-        assert!(
-            kd.nodes.len() >= KD_SPACE_TEST_MIN_NODES && flagged > 100,
-            "{flagged}"
-        );
-        let mut plain = KdTree::build(&p, &t);
-        for n in plain.nodes.iter_mut().filter(|n| n.bits & 3 != LEAF) {
-            n.count = 0;
-        }
-        assert!(plain.validate().unwrap_err().contains("flags"));
-        let ulps = |x: f64, k: i64| f64::from_bits((x.to_bits() as i64 + k) as u64);
-        let mut f = uniforms(0x51a7_2e1d_0b3c_9f47);
-        let (mut hits, mut queries, mut differ) = (0, 0, 0);
-        for r in 0..20_000 {
-            let origin = if r % 2 == 0 {
-                DVec3::new(f() * 1.4 - 0.2, 0.1 + f(), f() * 1.4 - 0.2)
-            } else {
-                DVec3::new(f() * 3.0 - 1.0, f() * 0.2 - 0.1, -0.5 - f())
-            };
-            let aim = DVec3::new(f(), f() * 0.1 - 0.05, f());
-            let ray = Ray {
-                origin,
-                dir: aim - origin,
-            };
-            let t_max = if r % 3 == 0 { f() * 2.0 } else { f64::INFINITY };
-            let mut segments = vec![(0.0, t_max)];
-            if let Some(h) = kd.intersect(&ray, 0.0, f64::INFINITY) {
-                hits += 1;
-                for k in [-3, -1, 0, 1, 3] {
-                    segments.push((0.0, ulps(h.t, k)));
-                    segments.push((ulps(h.t, k), f64::INFINITY));
-                }
-            }
-            for (a, b) in segments {
-                queries += 1;
-                differ += (both_walks(&kd, &ray, a, b) != both_walks(&plain, &ray, a, b)) as usize;
-            }
-        }
-        assert!(hits > 8000, "only {hits} hits");
-        assert_eq!(differ, 0, "answers differ on {differ} of {queries} queries");
     }
 
     /// The same where the two walks are most likely to part: segment ends a few ulps around
@@ -1715,3 +1645,6 @@ mod tests {
         assert!(planes > 0);
     }
 }
+
+#[cfg(test)]
+mod empty_leaf_tests;
