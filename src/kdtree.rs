@@ -205,10 +205,10 @@ pub(crate) struct Node {
 }
 
 const LEAF: u32 = 3;
-/// Inner-node flag (in `count`): the below child is a leaf without triangles. The single-ray
-/// walk then treats the cell as visited without loading the child (a ray passing over a
-/// height field meets an empty leaf above it at most steps down; they are three quarters of
-/// the terrain bench's leaf visits).
+/// Inner-node flag (in `count`): the below child is a leaf without triangles. The walks then
+/// treat the cell as visited without loading the child (empty leaves, the empty space above a
+/// height field that the SAH cuts off, were three quarters of the leaf visits of the terrain
+/// bench's camera rays; benches/README.md, round 9).
 const EMPTY_BELOW: u32 = 1;
 /// Inner-node flag: the above child is a leaf without triangles (see [`EMPTY_BELOW`]).
 const EMPTY_ABOVE: u32 = 2;
