@@ -113,8 +113,13 @@ impl Image {
     }
 
     /// Linear f32 channels R, G, B and the extra layers, sorted by name, no compression loss.
+    /// Blocks in increasing line order: the exr crate compresses them in parallel, and with an
+    /// unspecified order it writes each as it is done, so the same image gave different bytes
+    /// from run to run.
     pub fn write_exr(&self, path: &Path) -> Result<()> {
-        use exr::prelude::{AnyChannel, AnyChannels, Encoding, FlatSamples, LayerAttributes};
+        use exr::prelude::{
+            AnyChannel, AnyChannels, Encoding, FlatSamples, LayerAttributes, LineOrder,
+        };
         self.check(path)?;
         let mut chans: Vec<AnyChannel<FlatSamples>> = Vec::new();
         for (k, name) in ["R", "G", "B"].into_iter().enumerate() {
@@ -128,7 +133,10 @@ impl Image {
         let layer = exr::prelude::Layer::new(
             size,
             LayerAttributes::default(),
-            Encoding::FAST_LOSSLESS,
+            Encoding {
+                line_order: LineOrder::Increasing,
+                ..Encoding::FAST_LOSSLESS
+            },
             AnyChannels::sort(chans.into()),
         );
         exr::prelude::WritableImage::write(&exr::prelude::Image::from_layer(layer))
@@ -270,6 +278,36 @@ mod tests {
             height: h,
             rgb,
             layers: vec![("Z".into(), z)],
+        }
+    }
+
+    /// The same image gives the same file bytes every time (the exr crate compresses blocks
+    /// in parallel; in unspecified line order it wrote them as they finished).
+    #[test]
+    fn exr_files_of_the_same_image_have_the_same_bytes() {
+        let (w, h) = (256u32, 256u32);
+        let mut x = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let rgb = (0..w * h).map(|_| [next(), next(), next()]).collect();
+        let z = (0..w * h).map(|_| next() * 100.0).collect();
+        let img = Image {
+            width: w,
+            height: h,
+            rgb,
+            layers: vec![("Z".into(), z)],
+        };
+        let first = tmp("same0.exr");
+        img.write(&first).unwrap();
+        let want = std::fs::read(&first).unwrap();
+        for k in 1..6 {
+            let p = tmp(&format!("same{k}.exr"));
+            img.write(&p).unwrap();
+            assert!(std::fs::read(&p).unwrap() == want, "write {k} differs");
         }
     }
 
