@@ -420,6 +420,9 @@ struct LightCache {
     verts: Vec<DVec3>,
     centroid: DVec3,
     normal: DVec3,
+    /// The light is a convex polygon (a shadow beam's section must be); a concave or
+    /// self-crossing light is sampled (counted as a fallback).
+    convex: bool,
     beam: Option<Beam>,
 }
 
@@ -606,6 +609,15 @@ pub fn exact_area_light(
         lc.centroid = lc.verts.iter().copied().sum::<DVec3>() / lc.verts.len().max(1) as f64;
         lc.normal = beams::poly::newell_normal(&lc.verts);
         lc.beam = None;
+        // Convex when the beam from a point off its plane (by its size, along the normal)
+        // can be built: `towards_polygon` refuses non-convex or degenerate sections.
+        let size = lc
+            .verts
+            .iter()
+            .map(|v| (*v - lc.centroid).length())
+            .fold(0.0, f64::max);
+        let off = lc.centroid + lc.normal.normalize_or_zero() * size;
+        lc.convex = Beam::towards_polygon(off, &lc.verts).is_some();
     }
     let light: &[DVec3] = &lc.verts;
     // Step 1: one-sided emission (as `emitter_faces`, with the cached centroid and normal);
@@ -617,6 +629,15 @@ pub fn exact_area_light(
         || !normal.is_finite()
     {
         return Ok(ExactLight::default());
+    }
+    if !lc.convex {
+        // The shadow beam needs a convex section: a concave (or self-crossing) light is
+        // sampled by the caller, as after a failed partition. (Before 2026-12-13 such a light
+        // gave no light at all with exact shadows, found by an adversarial probe.)
+        counts.shadow_fallbacks += 1;
+        return Err(PartitionError::BadInput(
+            "the area light is not convex".into(),
+        ));
     }
     let (light_c, light_n) = (lc.centroid, lc.normal);
     let beam = match &mut lc.beam {

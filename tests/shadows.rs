@@ -977,3 +977,64 @@ fn a_closed_room_keeps_a_light_outside_dark() {
         }
     }
 }
+
+/// A concave area light (an L, documented as allowed) lights the floor with exact shadows as
+/// with sampled ones: the shadow beam needs a convex section, so the light is sampled and the
+/// fallback counted. It once gave no light at all (no beam, no fallback). Reference: Lambert's
+/// closed form for the L, which holds for any simple polygon.
+#[test]
+fn a_concave_area_light_is_sampled_not_dropped() {
+    use svazek::scene::{Camera, Material};
+    let cam = Camera {
+        eye: DVec3::new(0.0, 3.0, -4.0),
+        target: DVec3::new(0.0, 0.3, 0.0),
+        up: DVec3::Y,
+        fov_y_deg: 60.0,
+    };
+    let mut s = Scene::new(cam, 8, 8);
+    let grey = s.add_material(Material {
+        name: "grey".into(),
+        albedo: DVec3::splat(0.5),
+        emission: DVec3::ZERO,
+    });
+    let light = s.add_material(Material {
+        name: "light".into(),
+        albedo: DVec3::splat(0.5),
+        emission: DVec3::ONE,
+    });
+    s.add_polygon(&square_at(5.0, 0.0), grey).unwrap();
+    // The L in the winding of `square_at` (facing down), at height 2.
+    let p = |x: f64, z: f64| DVec3::new(x, 2.0, z);
+    let l = [
+        p(-0.5, -0.5),
+        p(0.5, -0.5),
+        p(0.5, 0.0),
+        p(0.0, 0.0),
+        p(0.0, 0.5),
+        p(-0.5, 0.5),
+    ];
+    s.add_polygon(&l, light).unwrap();
+    let mut c = RayCounts::default();
+    for k in 0..12 {
+        let q = DVec3::new(-1.5 + 0.25 * k as f64, 0.0, 0.7 - 0.1 * k as f64);
+        let want = beams::irradiance::lambert(q, DVec3::Y, &l);
+        assert!(want > 0.01, "point {k}: {want}");
+        for shadows in [Shadows::Exact, Shadows::Sampled] {
+            let ctx = ctx_for(&s, shadows, 256);
+            let mut scratch = Scratch::default();
+            let (e, _) = eval(
+                &ctx,
+                (q, DVec3::Y, 0),
+                &mut Rng::new(k, 3),
+                &mut scratch,
+                &mut c,
+            );
+            assert!(
+                (e.x - want).abs() <= 0.02 * want,
+                "point {k}, {shadows:?}: {} against Lambert {want}",
+                e.x
+            );
+        }
+    }
+    assert!(c.shadow_fallbacks >= 12, "{} fallbacks", c.shadow_fallbacks);
+}
