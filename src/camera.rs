@@ -152,7 +152,7 @@ impl CameraFrame {
 
 /// `v` scaled by the power of two that brings its largest |component| into [1, 2) (exact:
 /// directions and ratios keep their bits); `v` itself when it is zero or not finite.
-fn pow2_unit_scale(v: DVec3) -> DVec3 {
+pub(crate) fn pow2_unit_scale(v: DVec3) -> DVec3 {
     let m = v.abs().max_element();
     if m > 0.0 && m.is_finite() {
         beams::poly::scale_pow2(v, -beams::poly::binary_exponent(m))

@@ -342,16 +342,21 @@ fn load_with(
         Some(u) => cx.vec3(u, "camera up")?,
         None => DVec3::Y,
     };
+    // Directions scaled by powers of two first, as `CameraFrame::new` does: squared
+    // lengths and cross products of directions near 1e308 or 1e-320 overflow or underflow
+    // (a valid `up = [0, 1e308, 1e308]` read as "zero or parallel").
     let forward = target - eye;
-    let fl = forward.length();
-    if fl == 0.0 || !fl.is_finite() {
+    if forward == DVec3::ZERO {
+        return Err(cx.err(cam.target.span(), "camera target equals its eye"));
+    }
+    if !forward.is_finite() {
         return Err(cx.err(
             cam.target.span(),
-            "camera target equals its eye (or is too far from it)",
+            "camera target is too far from its eye (their difference overflows)",
         ));
     }
-    let right = forward.cross(up);
-    if right.length() == 0.0 || !right.is_finite() {
+    let right = crate::camera::pow2_unit_scale(forward).cross(crate::camera::pow2_unit_scale(up));
+    if right == DVec3::ZERO || !right.is_finite() {
         return Err(cx.err(
             cam.up.as_ref().map_or(file.camera.span(), |u| u.span()),
             "camera up is zero or parallel to the viewing direction",

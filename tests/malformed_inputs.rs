@@ -534,6 +534,103 @@ fn well_formed_variants_load() {
     assert!(s.stats.warnings.iter().any(|w| w.contains("no lights")));
 }
 
+/// Camera directions at the ends of the f64 range load (the checks scale them by powers of two
+/// first; `up = [0, 1e308, 1e308]` once read as "zero or parallel", a target 1e300 away as
+/// "equals its eye"), and the same scenes render.
+#[test]
+fn cameras_at_the_ends_of_the_f64_range_load() {
+    let obj = "v -1 -1 0\nv 1 -1 0\nv 0 1 0\nf 1 2 3\n";
+    for (k, cam) in [
+        "eye = [0.0, 0.0, -5.0]\ntarget = [0.0, 0.0, 0.0]\nup = [0.0, 1e308, 1e308]\n",
+        "eye = [0.0, 0.0, -5.0]\ntarget = [0.0, 0.0, 0.0]\nup = [0.0, 1e-320, 0.0]\n",
+        "eye = [0.0, 1e299, -1e300]\ntarget = [0.0, 0.0, 0.0]\n",
+    ]
+    .iter()
+    .enumerate()
+    {
+        let toml = format!("[camera]\n{cam}fov_y = 40.0\n[image]\nwidth = 4\nheight = 4\n{MESH}");
+        let s = load_files(
+            100 + k,
+            &[("scene.toml", &toml), ("m.obj", obj)],
+            SizeOverride::default(),
+        )
+        .unwrap_or_else(|e| panic!("camera {k}: {e}"));
+        svazek::camera::CameraFrame::new(&s.camera, 4, 4)
+            .unwrap_or_else(|e| panic!("camera {k}: {e}"));
+    }
+    // Still errors: parallel up, coincident eye and target, a difference that overflows.
+    for (k, (cam, says)) in [
+        (
+            "eye = [0.0, 0.0, -5.0]\ntarget = [0.0, 0.0, 0.0]\nup = [0.0, 0.0, 1e308]\n",
+            "parallel",
+        ),
+        (
+            "eye = [1.0, 2.0, 3.0]\ntarget = [1.0, 2.0, 3.0]\n",
+            "equals its eye",
+        ),
+        (
+            "eye = [0.0, 0.0, -1e308]\ntarget = [0.0, 0.0, 1e308]\n",
+            "too far",
+        ),
+    ]
+    .iter()
+    .enumerate()
+    {
+        let toml = format!("[camera]\n{cam}fov_y = 40.0\n{MESH}");
+        let e = load_files(
+            110 + k,
+            &[("scene.toml", &toml), ("m.obj", obj)],
+            SizeOverride::default(),
+        )
+        .err()
+        .unwrap_or_else(|| panic!("case {k} loaded"));
+        let msg = e.to_string();
+        assert!(
+            msg.contains(says) && msg.contains("scene.toml:"),
+            "case {k}: {msg}"
+        );
+    }
+}
+
+/// A mesh whose faces are all out of range says so, and counts degenerate faces only when
+/// there are some (it once ended "...; the others degenerate" with no others).
+#[test]
+fn a_mesh_of_out_of_range_faces_counts_what_it_has() {
+    let toml = format!("{CAM}{MESH}");
+    for (k, (obj, says, not)) in [
+        (
+            "v 0 0 0\nv 1e200 0 0\nv 0 1e200 0\nv 0 0 1e200\nf 1 2 3\nf 1 3 4\n",
+            "2 out of range",
+            Some("degenerate"),
+        ),
+        (
+            "v 0 0 0\nv 1e200 0 0\nv 0 1e200 0\nv 2e200 0 0\nf 1 2 3\nf 1 2 4\n",
+            "1 out of range",
+            None,
+        ),
+    ]
+    .iter()
+    .enumerate()
+    {
+        let e = load_files(
+            120 + k,
+            &[("scene.toml", &toml), ("m.obj", obj)],
+            SizeOverride::default(),
+        )
+        .err()
+        .unwrap_or_else(|| panic!("case {k} loaded"));
+        let msg = e.to_string();
+        assert!(
+            msg.contains(says) && msg.contains("m.obj"),
+            "case {k}: {msg}"
+        );
+        match not {
+            Some(w) => assert!(!msg.contains(w), "case {k}: {msg}"),
+            None => assert!(msg.contains("1 degenerate"), "case {k}: {msg}"),
+        }
+    }
+}
+
 /// Writes `files` to a fresh directory and loads `scene.toml` from it with `size`.
 fn load_files(
     tag: usize,

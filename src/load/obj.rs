@@ -541,6 +541,8 @@ pub(super) fn load_obj(
     // faces are triangles.
     let mut added = 0usize;
     let out_of_range_before = scene.stats.out_of_range_faces;
+    // This mesh's degenerate faces so far are its short ones (counted above).
+    let degenerate_before = scene.stats.degenerate_faces - scan.short_faces;
     let mut emitters: Vec<u32> = Vec::new();
     for model in &models {
         let mesh = &model.mesh;
@@ -606,12 +608,18 @@ pub(super) fn load_obj(
     }
     if added == 0 {
         let far = scene.stats.out_of_range_faces - out_of_range_before;
+        let degenerate = scene.stats.degenerate_faces - degenerate_before;
         let why = if far == 0 {
             "all are degenerate".to_owned()
         } else {
             format!(
                 "{far} out of range: their areas are beyond the f64 range (sides beyond about \
-                 1e+-154); the others degenerate"
+                 1e+-154){}",
+                if degenerate > 0 {
+                    format!("; {degenerate} degenerate")
+                } else {
+                    String::new()
+                }
             )
         };
         return Err(Error::input(
