@@ -534,6 +534,18 @@ fn well_formed_variants_load() {
     assert!(s.stats.warnings.iter().any(|w| w.contains("no lights")));
 }
 
+/// The message of loading `scene.toml` = `toml` with `m.obj` = `obj`, which must fail.
+fn load_error(tag: usize, toml: &str, obj: &str) -> String {
+    match load_files(
+        tag,
+        &[("scene.toml", toml), ("m.obj", obj)],
+        SizeOverride::default(),
+    ) {
+        Ok(_) => panic!("case {tag} loaded"),
+        Err(e) => e.to_string(),
+    }
+}
+
 /// Camera directions at the ends of the f64 range load (the checks scale them by powers of two
 /// first; `up = [0, 1e308, 1e308]` once read as "zero or parallel", a target 1e300 away as
 /// "equals its eye"), and the same scenes render.
@@ -577,14 +589,7 @@ fn cameras_at_the_ends_of_the_f64_range_load() {
     .enumerate()
     {
         let toml = format!("[camera]\n{cam}fov_y = 40.0\n{MESH}");
-        let e = load_files(
-            110 + k,
-            &[("scene.toml", &toml), ("m.obj", obj)],
-            SizeOverride::default(),
-        )
-        .err()
-        .unwrap_or_else(|| panic!("case {k} loaded"));
-        let msg = e.to_string();
+        let msg = load_error(110 + k, &toml, obj);
         assert!(
             msg.contains(says) && msg.contains("scene.toml:"),
             "case {k}: {msg}"
@@ -612,14 +617,7 @@ fn a_mesh_of_out_of_range_faces_counts_what_it_has() {
     .iter()
     .enumerate()
     {
-        let e = load_files(
-            120 + k,
-            &[("scene.toml", &toml), ("m.obj", obj)],
-            SizeOverride::default(),
-        )
-        .err()
-        .unwrap_or_else(|| panic!("case {k} loaded"));
-        let msg = e.to_string();
+        let msg = load_error(120 + k, &toml, obj);
         assert!(
             msg.contains(says) && msg.contains("m.obj"),
             "case {k}: {msg}"
