@@ -271,6 +271,7 @@ fn bench_rays(c: &mut Criterion) {
     );
     let shadow = shadow_rays(&kd, &cam, light, 2);
     bench_scene(c, "terrain100k_512", &kd, &cam, 512, &shadow);
+    bench_empty_leaf_flags(c, &kd, &cam, &shadow);
 
     // 10^5 random triangles in a cube seen from outside.
     let (p, t) = soup(100_000, 5);
@@ -288,6 +289,43 @@ fn bench_rays(c: &mut Criterion) {
     ];
     let shadow = shadow_rays(&kd, &cam, light, 3);
     bench_scene(c, "soup100k", &kd, &cam, 128, &shadow);
+}
+
+/// Round 9's empty-leaf flags against their absence on the same tree, in one run, single
+/// rays alternating: camera rays (closest hit) and shadow rays (any hit) of the 512 x 512
+/// terrain. Same answers either way (unit tests); only the walks' cost differs.
+fn bench_empty_leaf_flags(
+    c: &mut Criterion,
+    kd: &KdTree,
+    cam: &[Ray],
+    shadow: &[Option<(Ray, f64)>],
+) {
+    let plain = kd.without_empty_leaf_flags();
+    let shadow: Vec<(Ray, f64)> = shadow.iter().flatten().copied().collect();
+    let mut g = c.benchmark_group("kdtree_empty_leaf_flags_terrain100k_512");
+    for (name, tree) in [("flags", kd), ("no_flags", &plain)] {
+        g.throughput(Throughput::Elements(cam.len() as u64));
+        g.bench_function(format!("closest/{name}"), |b| {
+            b.iter(|| {
+                let mut n = 0u32;
+                for r in cam {
+                    n += tree.intersect(black_box(r), 0.0, f64::INFINITY).is_some() as u32;
+                }
+                n
+            })
+        });
+        g.throughput(Throughput::Elements(shadow.len() as u64));
+        g.bench_function(format!("shadow/{name}"), |b| {
+            b.iter(|| {
+                let mut n = 0u32;
+                for (r, t_max) in &shadow {
+                    n += tree.occluded(black_box(r), 0.0, *t_max) as u32;
+                }
+                n
+            })
+        });
+    }
+    g.finish();
 }
 
 criterion_group!(benches, bench_build, bench_rays);

@@ -1050,6 +1050,24 @@ impl KdTree {
         }
     }
 
+    /// A copy of the tree whose inner nodes do not flag their empty-leaf children, so every
+    /// walk visits the empty leaves (the walks before round 9; same answers). For
+    /// benchmarking the flags against their absence in one run only; `validate` rejects it.
+    #[doc(hidden)]
+    pub fn without_empty_leaf_flags(&self) -> KdTree {
+        let mut nodes = self.nodes.clone();
+        for n in nodes.iter_mut().filter(|n| n.bits & 3 != LEAF) {
+            n.count = 0;
+        }
+        KdTree {
+            tris: self.tris.clone(),
+            nodes,
+            prims: self.prims.clone(),
+            leaf_tris: self.leaf_tris.clone(),
+            ..*self
+        }
+    }
+
     /// Checks every invariant of the tree: node and prim indices in range, children after
     /// their parent (so no cycles) and every node reached exactly once, split planes inside
     /// the parent box, depth within the limit, every leaf triangle touching the leaf box,

@@ -43,11 +43,7 @@ fn bits(h: &Option<Hit>) -> Option<(u64, u32, u64, u64)> {
 }
 
 fn cleared(p: &[DVec3], t: &[[u32; 3]]) -> KdTree {
-    let mut kd = KdTree::build(p, t);
-    for n in kd.nodes.iter_mut().filter(|n| n.bits & 3 != LEAF) {
-        n.count = 0;
-    }
-    kd
+    KdTree::build(p, t).without_empty_leaf_flags()
 }
 
 fn singles(kd: &KdTree, ray: &Ray, a: f64, b: f64) -> [Option<(u64, u32, u64, u64)>; 4] {
