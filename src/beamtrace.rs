@@ -95,6 +95,10 @@ counters! {
         /// Squares or regions whose point lights fell back on shadow rays (non-planar polygon,
         /// failed partition, too many shadow facets).
         pub shadow_fallbacks: u64,
+        /// Shadow cones of round lights computed, and shaded points whose round light fell
+        /// back on sampling (see `roundlight::irradiance`).
+        pub round_cones: u64,
+        pub round_fallbacks: u64,
     }
 }
 
@@ -283,6 +287,7 @@ fn render_tile(
     };
     let mut counts = RayCounts::default();
     let mut stats = BeamStats::default();
+    let (rc0, rf0) = (work.scratch.round.cones, work.scratch.round.fallbacks);
     // Exact shadows' cell lists start empty in every tile (the gather count then does not
     // depend on the thread count).
     work.scratch.shadow.forget_cells();
@@ -334,6 +339,8 @@ fn render_tile(
             }
         }
     }
+    stats.round_cones = work.scratch.round.cones - rc0;
+    stats.round_fallbacks = work.scratch.round.fallbacks - rf0;
     let mut depth = Vec::with_capacity(n);
     for j in y0..y1 {
         for i in x0..x1 {

@@ -459,6 +459,12 @@ fn render_command(args: &RenderArgs, bare: bool) -> Result<()> {
                 ("point-shadow fallbacks", st.shadow_fallbacks),
             ]);
         }
+        if st.round_cones + st.round_fallbacks > 0 {
+            extra.extend([
+                ("round-light shadow cones", st.round_cones),
+                ("round-light shadow fallbacks", st.round_fallbacks),
+            ]);
+        }
         if opts.shadows == Shadows::Exact {
             extra.extend(c_extra(&out.image.counts));
         }

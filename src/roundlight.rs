@@ -13,13 +13,17 @@
 //! occluding triangle becomes a polygon) and section the disk of radius `tan alpha`. The KD-tree
 //! walk with [`ConeCuller`] gathers the occluders, [`project_polygon_cone`] clips them to the
 //! circumscribed 16-gon, the exact partition gives the unoccluded regions; each is cut to the
-//! receiver's upper half-plane `n_w + n_xy . x >= 0` and measured exactly against the disk:
-//! area `A` and first moment `M` ([`disk_area_moment`]). Then
-//! `P ~= cos^2(alpha) (n_w A + n_xy . M)`.
-//! In gnomonic coordinates the exact integrand is `(n_w + n_xy . x) / (1 + |x|^2)^2`; the
-//! factor `cos^2 alpha` replaces `(1 + |x|^2)^-2`, which lies in `[cos^4 alpha, 1]` on the
-//! disk, so the relative error is below `tan^2 alpha` (1 % for `R / d = 0.1`, 2e-5 for the
-//! sun) and **zero for an unoccluded cap above the horizon** (`P = pi sin^2 alpha (n . w)`).
+//! receiver's upper half-plane `n_w + n_xy . x >= 0` (there `n . omega >= 0`) and its
+//! directions inside the cap measured exactly by their vector irradiance
+//! `Phi = integral of omega d omega` ([`disk_flux`]: Stokes' theorem turns it into a contour
+//! integral over great-circle arcs, the straight edges, and arcs of the cap's rim, each in
+//! closed form). Then `P = n . sum Phi`, exact up to rounding for any cap width
+//! (`P = pi sin^2 alpha (n . w)` unoccluded above the horizon). Caps wider than
+//! `tan alpha` = [`tol::ROUND_LIGHT_MAX_TAN`] are sampled instead: the frame's coordinates
+//! grow with `tan alpha` and the partition loses the occluders against them.
+//! (Before 2026-12-13 the cosine weight was taken to first order, `cos^2(alpha) (n_w A +
+//! n_xy . M)` from the area `A` and moment `M` of the piece, off by up to `tan^2 alpha`
+//! relative: 6.98 against 0.65 for a 179-degree distant light.)
 //!
 //! Occluders count between the receiver and the plane of the sphere's tangent circle (depth
 //! `(d^2 - R^2) / d` along `w`); a distant light has no far limit. A sphere light is not
@@ -264,8 +268,9 @@ pub fn sampled_projected(
 }
 
 /// The shadow cone of `cap` from `origin` (module doc): the visible projected solid angle,
-/// or `None` when the cone cannot be built, meets more than [`MAX_SHADOW_FACETS`] occluders
-/// or its partition fails (the caller samples instead).
+/// or `None` when the cap is wider than `tan(alpha)` = [`tol::ROUND_LIGHT_MAX_TAN`], the cone
+/// cannot be built, meets more than [`MAX_SHADOW_FACETS`] occluders or its partition fails
+/// (the caller samples instead).
 pub fn shadow_cone_projected(
     ctx: &RenderContext,
     cap: &Cap,
@@ -274,6 +279,9 @@ pub fn shadow_cone_projected(
     skip_polygon: Option<u32>,
     scratch: &mut ShadowScratch,
 ) -> Option<f64> {
+    if cap.tan_half.is_nan() || cap.tan_half > tol::ROUND_LIGHT_MAX_TAN {
+        return None;
+    }
     let (e1, e2) = cap.axis.any_orthonormal_pair();
     // The frame's plane at distance `d` (the scene's diagonal) along the axis, its unit
     // steps `d` long: frame coordinates are the same directions (tangents of the angle from
@@ -313,12 +321,10 @@ pub fn shadow_cone_projected(
     // Step 2: the receiver's horizon in the frame: h(x) = n_w + n_xy . x >= 0 above it.
     let h = DVec3::new(n.dot(e1), n.dot(e2), n.dot(cap.axis));
     let section = cone.ellipse.polygon(CONE_CLIP_SIDES, true);
-    let mut acc = (0.0, DVec2::ZERO);
+    let mut acc = DVec3::ZERO;
     let mut add = |tri: &[DVec2], poly: &mut Vec<DVec2>| {
         clip_half_plane(tri, h, poly);
-        let (a, m) = disk_area_moment(poly, r);
-        acc.0 += a;
-        acc.1 += m;
+        acc += disk_flux(poly, cap);
     };
     let mut poly = std::mem::take(&mut scratch.poly);
     if scratch.facets.is_empty() {
@@ -337,7 +343,7 @@ pub fn shadow_cone_projected(
         }
     }
     scratch.poly = poly;
-    let p = cap.cos_half * cap.cos_half * (h.z * acc.0 + h.x * acc.1.x + h.y * acc.1.y);
+    let p = h.dot(acc);
     // Rounding may leave a tiny negative value at a grazing horizon; never NaN.
     Some(if p.is_finite() { p.max(0.0) } else { 0.0 })
 }
@@ -360,115 +366,129 @@ fn clip_half_plane(poly: &[DVec2], h: DVec3, out: &mut Vec<DVec2>) {
     }
 }
 
-/// Area and first moment (integral of x over the set) of `poly ∩ disk(0, r)`, exact up to
-/// rounding, for a simple polygon of either orientation; `(0, 0)` for bad input.
+/// The vector irradiance `Phi = integral of omega d omega` over the directions whose gnomonic
+/// images lie in `poly ∩ disk(0, tan alpha)`, in frame coordinates (x along `e1`, y along
+/// `e2`, z along the axis): exact up to rounding, for a simple polygon of either orientation;
+/// zero for bad input. The projected solid angle of that set for a unit normal with frame
+/// coordinates `h` is `h . Phi` where `h . omega >= 0` on the set.
 ///
-/// Per edge `p -> q` the signed set (triangle 0-p-q) ∩ disk is cut at the circle: a piece
-/// inside is a triangle (area `cross / 2`, moment `area (m1 + m2) / 3`), a piece outside a
-/// circular sector (area `angle / 2`, moment `(sin b - sin a, cos a - cos b) / 3` in the unit
-/// disk, for the sector from angle a to b).
-pub fn disk_area_moment(poly: &[DVec2], r: f64) -> (f64, DVec2) {
+/// By Stokes (the cone over the set is closed), `Phi = 1/2 (contour integral of omega x
+/// d omega)` around its boundary. Per edge `p -> q` the signed set (triangle 0-p-q) ∩ disk is
+/// cut at the circle: the radial sides cancel between neighbouring edges, a piece of the edge
+/// inside the disk is a great-circle arc (angle `theta` between the directions `A`, `B`:
+/// `theta A x B / |A x B|`), a piece outside becomes an arc of the cap's rim from angle `a` to
+/// `b` (`(sin alpha cos alpha (sin a - sin b), sin alpha cos alpha (cos b - cos a),
+/// sin^2 alpha (b - a))`). The whole cap gives `(0, 0, pi sin^2 alpha)`.
+pub fn disk_flux(poly: &[DVec2], cap: &Cap) -> DVec3 {
+    let r = cap.tan_half;
     if poly.len() < 3 || !(r > 0.0 && r.is_finite()) {
-        return (0.0, DVec2::ZERO);
+        return DVec3::ZERO;
     }
     let inv = 1.0 / r;
     let n = poly.len();
-    let (mut area, mut mom) = (0.0, DVec2::ZERO);
+    let mut phi = DVec3::ZERO;
+    let mut area = 0.0;
     for k in 0..n {
-        let (a, m) = edge_unit(poly[k] * inv, poly[(k + 1) % n] * inv);
-        area += a;
-        mom += m;
+        let (p, q) = (poly[k], poly[(k + 1) % n]);
+        area += p.perp_dot(q);
+        phi += edge_flux(p * inv, q * inv, r, cap.sin_half, cap.cos_half);
     }
-    if area < 0.0 {
-        area = -area;
-        mom = -mom;
-    }
-    let (area, mom) = (area * r * r, mom * (r * r * r));
-    if area.is_finite() && mom.is_finite() {
-        (area, mom)
-    } else {
-        (0.0, DVec2::ZERO)
-    }
+    let phi = if area < 0.0 { -0.5 * phi } else { 0.5 * phi };
+    if phi.is_finite() { phi } else { DVec3::ZERO }
 }
 
-/// Signed area and moment of (triangle 0-p-q) ∩ unit disk.
-fn edge_unit(p: DVec2, q: DVec2) -> (f64, DVec2) {
-    let sector = |x: DVec2, y: DVec2| {
+/// Twice the contour integral's share of edge `p -> q` (in units of the disk's radius `r`,
+/// the cap's half-angle of sine `s` and cosine `c`): see [`disk_flux`].
+fn edge_flux(p: DVec2, q: DVec2, r: f64, s: f64, c: f64) -> DVec3 {
+    // The rim from the angle of x to the angle of y (less than pi apart, signed).
+    let rim = |x: DVec2, y: DVec2| {
         let (ux, uy) = (x.normalize_or_zero(), y.normalize_or_zero());
         let ang = x.perp_dot(y).atan2(x.dot(y));
-        (0.5 * ang, DVec2::new(uy.y - ux.y, ux.x - uy.x) / 3.0)
+        let sc = s * c;
+        DVec3::new(sc * (ux.y - uy.y), sc * (uy.x - ux.x), s * s * ang)
     };
-    let tri = |x: DVec2, y: DVec2| {
-        let a = 0.5 * x.perp_dot(y);
-        (a, a * (x + y) / 3.0)
+    // The great-circle arc between the directions of frame points x r and y r.
+    let great = |x: DVec2, y: DVec2| {
+        let (a, b) = ((x * r).extend(1.0), (y * r).extend(1.0));
+        let cr = a.cross(b);
+        let len = cr.length();
+        if len == 0.0 || !len.is_finite() {
+            return DVec3::ZERO;
+        }
+        cr * (len.atan2(a.dot(b)) / len)
     };
     let d = q - p;
     let a = d.length_squared();
     if a == 0.0 {
-        return (0.0, DVec2::ZERO);
+        return DVec3::ZERO;
     }
-    // Crossings p + s d with |x| = 1: a s^2 + 2 b s + (|p|^2 - 1) = 0.
+    // Crossings p + t d with |x| = 1: a t^2 + 2 b t + (|p|^2 - 1) = 0.
     let b = p.dot(d);
     let perp = p.perp_dot(d);
     let disc = a - perp * perp; // = b^2 - a c
     if disc <= 0.0 {
-        return sector(p, q);
+        return rim(p, q);
     }
     let sq = disc.sqrt();
-    let (s1, s2) = ((-b - sq) / a, (-b + sq) / a);
-    if s1 >= 1.0 || s2 <= 0.0 || !(s1.is_finite() && s2.is_finite()) {
-        return sector(p, q);
+    let (t1, t2) = ((-b - sq) / a, (-b + sq) / a);
+    if t1 >= 1.0 || t2 <= 0.0 || !(t1.is_finite() && t2.is_finite()) {
+        return rim(p, q);
     }
-    let (s1, s2) = (s1.max(0.0), s2.min(1.0));
-    let m1 = if s1 <= 0.0 { p } else { p + d * s1 };
-    let m2 = if s2 >= 1.0 { q } else { p + d * s2 };
-    let (mut ar, mut mo) = tri(m1, m2);
-    if s1 > 0.0 {
-        let (x, y) = sector(p, m1);
-        ar += x;
-        mo += y;
+    let (t1, t2) = (t1.max(0.0), t2.min(1.0));
+    let m1 = if t1 <= 0.0 { p } else { p + d * t1 };
+    let m2 = if t2 >= 1.0 { q } else { p + d * t2 };
+    let mut f = great(m1, m2);
+    if t1 > 0.0 {
+        f += rim(p, m1);
     }
-    if s2 < 1.0 {
-        let (x, y) = sector(m2, q);
-        ar += x;
-        mo += y;
+    if t2 < 1.0 {
+        f += rim(m2, q);
     }
-    (ar, mo)
+    f
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    /// Area and moment of poly ∩ disk by polar midpoint quadrature (independent reference).
-    fn polar(poly: &[DVec2], r: f64, nr: usize, na: usize) -> (f64, DVec2) {
-        let (mut a, mut m) = (0.0, DVec2::ZERO);
-        for i in 0..nr {
-            let rho = r * (i as f64 + 0.5) / nr as f64;
-            for k in 0..na {
-                let th = TAU * (k as f64 + 0.5) / na as f64;
-                let x = DVec2::new(th.cos(), th.sin()) * rho;
-                if beams::poly::point_in_polygon(x, poly) {
-                    let w = rho * (r / nr as f64) * (TAU / na as f64);
-                    a += w;
-                    m += x * w;
+    /// The cap of half-angle `alpha` about the z axis.
+    fn cap_of(alpha: f64) -> Cap {
+        RoundLight::distant(DVec3::Z, 2.0 * alpha, DVec3::ONE)
+            .unwrap()
+            .cap(DVec3::ZERO)
+            .unwrap()
+    }
+
+    /// `integral of omega d omega` over the directions of the cap (about z) whose gnomonic
+    /// images `tan(theta) (cos phi, sin phi)` lie in `poly`: midpoint quadrature in the cap's
+    /// polar angles (independent reference).
+    fn polar(poly: &[DVec2], alpha: f64, nt: usize, np: usize) -> DVec3 {
+        let mut f = DVec3::ZERO;
+        let (dt, dp) = (alpha / nt as f64, TAU / np as f64);
+        for i in 0..nt {
+            let th = dt * (i as f64 + 0.5);
+            let (st, ct) = th.sin_cos();
+            for k in 0..np {
+                let (sp, cp) = (dp * (k as f64 + 0.5)).sin_cos();
+                if beams::poly::point_in_polygon(DVec2::new(cp, sp) * (st / ct), poly) {
+                    f += DVec3::new(st * cp, st * sp, ct) * (st * dt * dp);
                 }
             }
         }
-        (a, m)
+        f
     }
 
     #[test]
-    fn area_moment_against_polar_quadrature() {
+    fn flux_against_polar_quadrature_and_closed_forms() {
         let cases: Vec<Vec<DVec2>> = vec![
-            // Half-plane-ish big square cut at x = 0.3.
+            // The half-plane x >= 0.3 (a big square).
             vec![
-                DVec2::new(0.3, -5.0),
-                DVec2::new(5.0, -5.0),
-                DVec2::new(5.0, 5.0),
-                DVec2::new(0.3, 5.0),
+                DVec2::new(0.3, -50.0),
+                DVec2::new(50.0, -50.0),
+                DVec2::new(50.0, 50.0),
+                DVec2::new(0.3, 50.0),
             ],
-            // A triangle crossing the circle, clockwise.
+            // A triangle crossing the rim, clockwise.
             vec![
                 DVec2::new(-0.2, 0.1),
                 DVec2::new(0.4, 1.5),
@@ -480,27 +500,57 @@ mod tests {
                 DVec2::new(0.3, -0.1),
                 DVec2::new(0.0, 0.4),
             ],
+            // Around the centre, crossing the rim of the narrow caps.
+            vec![
+                DVec2::new(-2.0, -0.5),
+                DVec2::new(1.5, -1.0),
+                DVec2::new(0.5, 3.0),
+            ],
         ];
-        let r = 1.0;
-        for poly in &cases {
-            let (a, m) = disk_area_moment(poly, r);
-            let (qa, qm) = polar(poly, r, 800, 1600);
-            assert!((a - qa).abs() < 2e-3, "{a} vs {qa}");
-            assert!((m - qm).length() < 2e-3, "{m} vs {qm}");
+        // Narrow to nearly a hemisphere (tan alpha = 0.1 .. 14): the first-order weight
+        // of earlier versions was off by up to tan^2(alpha) here.
+        for alpha in [0.1, 0.7, 1.2, 1.5] {
+            let cap = cap_of(alpha);
+            for (i, poly) in cases.iter().enumerate() {
+                let got = disk_flux(poly, &cap);
+                let want = polar(poly, alpha, 600, 1200);
+                let scale = cap.solid_angle();
+                assert!(
+                    (got - want).length() < 3e-3 * scale,
+                    "alpha {alpha}, case {i}: {got} vs {want}"
+                );
+                // Either orientation.
+                let rev: Vec<DVec2> = poly.iter().rev().copied().collect();
+                assert!((disk_flux(&rev, &cap) - got).length() <= 1e-14 * scale);
+            }
+            // Closed forms: the whole cap (pi sin^2 alpha along the axis) and the half
+            // x >= 0 (alpha - sin alpha cos alpha along x).
+            let (s, c) = alpha.sin_cos();
+            let big = 1e3 * cap.tan_half;
+            let square = [
+                DVec2::new(-big, -big),
+                DVec2::new(big, -big),
+                DVec2::new(big, big),
+                DVec2::new(-big, big),
+            ];
+            let whole = disk_flux(&square, &cap);
+            let want = DVec3::new(0.0, 0.0, PI * s * s);
+            assert!((whole - want).length() < 1e-14, "{whole} vs {want}");
+            let half = [
+                DVec2::new(0.0, -big),
+                DVec2::new(big, -big),
+                DVec2::new(big, big),
+                DVec2::new(0.0, big),
+            ];
+            let got = disk_flux(&half, &cap);
+            let want = DVec3::new(alpha - s * c, 0.0, 0.5 * PI * s * s);
+            assert!((got - want).length() < 1e-13, "{got} vs {want}");
         }
-        // Closed form: the segment x >= 0.3 of the unit disk.
-        let h = 0.3f64;
-        let seg_area = h.acos() - h * (1.0 - h * h).sqrt();
-        let seg_mx = 2.0 / 3.0 * (1.0 - h * h).powf(1.5);
-        let (a, m) = disk_area_moment(&cases[0], 1.0);
-        assert!((a - seg_area).abs() < 1e-13 && (m.x - seg_mx).abs() < 1e-13 && m.y.abs() < 1e-13);
-        // Scaling: r = 2 multiplies the area by 4 and the moment by 8.
-        let s: Vec<DVec2> = cases[0].iter().map(|&p| p * 2.0).collect();
-        let (a2, m2) = disk_area_moment(&s, 2.0);
-        assert!((a2 - 4.0 * seg_area).abs() < 1e-12 && (m2.x - 8.0 * seg_mx).abs() < 1e-12);
         // Bad input.
-        assert_eq!(disk_area_moment(&cases[0], f64::NAN), (0.0, DVec2::ZERO));
-        assert_eq!(disk_area_moment(&cases[0][..2], 1.0), (0.0, DVec2::ZERO));
+        let cap = cap_of(0.3);
+        assert_eq!(disk_flux(&cases[0][..2], &cap), DVec3::ZERO);
+        let nan = [DVec2::new(f64::NAN, 0.0), DVec2::X, DVec2::Y];
+        assert_eq!(disk_flux(&nan, &cap), DVec3::ZERO);
     }
 
     #[test]

@@ -396,27 +396,54 @@ fn shadow_scene(h: f64) -> Scene {
     s
 }
 
-/// Area and first moment (along the outward normal of the cut) of the part of the disk of
-/// radius `r` beyond the chord at signed distance `c` from the centre: the visible segment.
-fn segment(r: f64, c: f64) -> (f64, f64) {
-    let c = c.clamp(-r, r);
-    let area = r * r * (c / r).acos() - c * (r * r - c * c).sqrt();
-    let moment = 2.0 / 3.0 * (r * r - c * c).powf(1.5);
-    (area, moment)
+/// Tanh-sinh (double exponential) quadrature of `f` over `[a, b]`: exact to rounding for
+/// integrands analytic inside the interval, even with square-root kinks at its ends.
+fn tanh_sinh(a: f64, b: f64, f: impl Fn(f64) -> f64) -> f64 {
+    let (mid, half) = (0.5 * (a + b), 0.5 * (b - a));
+    let h = 1.0 / 64.0;
+    let mut sum = 0.0;
+    for k in -256i32..=256 {
+        let t = h * f64::from(k);
+        let u = std::f64::consts::FRAC_PI_2 * t.sinh();
+        let w = std::f64::consts::FRAC_PI_2 * t.cosh() / (u.cosh() * u.cosh());
+        let x = u.tanh();
+        if x.abs() < 1.0 {
+            sum += w * f(mid + half * x);
+        }
+    }
+    sum * half * h
 }
 
-/// The shadow cones' value `cos^2(alpha) (n_w A + n_xy . M)` over the part of the cap on the
-/// side `m . d >= 0` of a plane through the receiver point (unit normal `m`), in closed form:
-/// in the cap's gnomonic frame the plane is the chord `m_w + m_xy . x = 0`, at signed distance
-/// `c = -m_w / |m_xy|` from the centre along `m_xy / |m_xy|`: a circle segment (`segment`).
+/// The projected solid angle (normal `n`) of the part of the cap on the side `m . d >= 0` of
+/// a plane through the receiver point (unit normal `m`), the whole cap above the horizon of
+/// `n` (or `m = n`: the part above the horizon). Independent of the shadow cone's contour formula: ring by ring at angle `theta` from
+/// the axis the plane keeps the arc `|phi - phi_m| <= beta(theta)`, over which the integral of
+/// `n . omega d phi` is `2 beta n_w cos theta + 2 sin theta sin beta (n_xy . m_xy / |m_xy|)`;
+/// then tanh-sinh over `theta` in `[0, alpha]`, split where the plane touches a ring.
 fn cap_beyond_plane(cap: &svazek::roundlight::Cap, n: DVec3, m: DVec3) -> f64 {
     let (e1, e2) = cap.axis.any_orthonormal_pair();
+    let (nw, mw) = (n.dot(cap.axis), m.dot(cap.axis));
+    assert!(
+        nw >= cap.sin_half || m == n,
+        "the kept part must lie above the horizon"
+    );
     let mxy = DVec2::new(m.dot(e1), m.dot(e2));
-    let c = -m.dot(cap.axis) / mxy.length();
-    let (a, mom) = segment(cap.tan_half, c);
-    let dir = mxy / mxy.length();
     let nxy = DVec2::new(n.dot(e1), n.dot(e2));
-    cap.cos_half * cap.cos_half * (n.dot(cap.axis) * a + nxy.dot(dir) * mom)
+    let ml = mxy.length();
+    let cross = nxy.dot(mxy) / ml;
+    let ring = |th: f64| {
+        let (st, ct) = th.sin_cos();
+        let c = -mw * ct / (st * ml);
+        let beta = c.clamp(-1.0, 1.0).acos();
+        (2.0 * beta * nw * ct + 2.0 * st * beta.sin() * cross) * st
+    };
+    let alpha = cap.sin_half.atan2(cap.cos_half);
+    let touch = (mw.abs() / ml).atan();
+    if touch > 0.0 && touch < alpha {
+        tanh_sinh(0.0, touch, ring) + tanh_sinh(touch, alpha, ring)
+    } else {
+        tanh_sinh(0.0, alpha, ring)
+    }
 }
 
 #[test]
@@ -458,13 +485,14 @@ fn sphere_light_behind_half_plane_closed_form_and_monte_carlo() {
             (exact - closed).abs() < 1e-9 * cap.solid_angle(),
             "x {x}: {exact} vs {closed}"
         );
-        // Dense Monte Carlo (stratified, 65536 samples): the approximation's bias is below
-        // tan^2(alpha) = 1 % of the unoccluded value, MC error far below that.
+        // Dense Monte Carlo (stratified, 65536 samples): each sample lies in [0, Omega], so
+        // the estimator's standard deviation is below Omega / (2 sqrt N) (Popoviciu;
+        // stratification only lowers it): four of them.
         let mut rng = Rng::new(7, k as u64);
         let (mut sq, mut cnt) = (Vec::new(), RayCounts::default());
         let mc = sampled_projected(&ctx, &cap, p, n, &mut rng, &mut sq, &mut cnt);
         let full = cap.projected_unoccluded(n).unwrap();
-        let bound = cap.tan_half * cap.tan_half * full + 2e-3 * full;
+        let bound = 4.0 * cap.solid_angle() / (2.0 * f64::from(1u32 << 16).sqrt());
         assert!((exact - mc).abs() < bound, "x {x}: exact {exact} mc {mc}");
         if exact > 0.05 * full && exact < 0.95 * full {
             partial += 1;
@@ -524,9 +552,9 @@ fn sphere_light_interpenetrating_occluders_and_the_facet_fallback() {
         let (mut sq, mut cnt) = (Vec::new(), RayCounts::default());
         let mc = sampled_projected(&ctx, &cap, q, n, &mut rng, &mut sq, &mut cnt);
         let full = cap.projected_unoccluded(n).unwrap();
-        // As in `sphere_light_behind_half_plane_closed_form_and_monte_carlo`: the cap's
-        // gnomonic approximation within tan^2(alpha) of the unoccluded value, MC far below.
-        let bound = cap.tan_half * cap.tan_half * full + 2e-3 * full;
+        // Four standard deviations, as in
+        // `sphere_light_behind_half_plane_closed_form_and_monte_carlo`.
+        let bound = 4.0 * cap.solid_angle() / (2.0 * f64::from(1u32 << 16).sqrt());
         assert!(
             (exact - mc).abs() < bound,
             "point {k}: exact {exact} mc {mc}"
@@ -560,6 +588,138 @@ fn sphere_light_interpenetrating_occluders_and_the_facet_fallback() {
     let q = p(0.0, 1e-7, 0.0);
     let cap = light.cap(q).unwrap();
     assert!(shadow_cone_projected(&ctx2, &cap, q, n, Some(0), &mut scratch).is_none());
+}
+
+/// Round lights of nearly a hemisphere (tan(alpha) up to 1100): distant lights of angular
+/// diameter 120 to 179.9 degrees, tilted, and a sphere light lying on the floor seen from
+/// points close to it (its cap reaching below their horizon). (1) Unoccluded, against the
+/// ring quadrature of the part above the horizon (`cap_beyond_plane` with `m = n`), 1e-9 of
+/// the solid angle; (2) behind the half-plane occluder, against 2^18 stratified samples within
+/// four standard deviations (Popoviciu). The first-order weight `cos^2(alpha)` of earlier
+/// versions gave 6.98 for the 179-degree light where sampling gave 0.65 (beam renders).
+#[test]
+fn wide_round_lights_against_quadrature_and_sampling() {
+    let p = DVec3::new;
+    let floor_only = {
+        let mut s = Scene::new(shadow_camera(), 8, 8);
+        let m = mat(&mut s, 0.5);
+        s.add_polygon(&flat_quad(-50.0, 50.0, -50.0, 50.0, 0.0), m)
+            .unwrap();
+        s
+    };
+    let occluded = shadow_scene(1.0);
+    let n = DVec3::Y;
+    let k = 1u32 << 18;
+    let opts = RenderOptions {
+        light_samples: k,
+        ..RenderOptions::default()
+    };
+    let mut lights: Vec<(RoundLight, Vec<DVec3>)> = Vec::new();
+    let dir = p(0.3, 1.0, 0.2);
+    let along: Vec<DVec3> = (0..=8)
+        .map(|i| p(-2.0 + 0.5 * f64::from(i), 1e-7, 0.1))
+        .collect();
+    for deg in [120.0f64, 170.0, 179.0, 179.9] {
+        lights.push((
+            RoundLight::distant(dir, deg.to_radians(), DVec3::ONE).unwrap(),
+            along.clone(),
+        ));
+    }
+    // The sphere on the floor, centre (1.5, 0, 0.5), radius 0.3: points 0.3003 .. 2.5 away.
+    let centre = p(1.5, 0.0, 0.5);
+    let near: Vec<DVec3> = [0.3003, 0.31, 0.35, 0.5, 1.0, 2.5]
+        .into_iter()
+        .map(|d| centre + p(-0.6, 0.0, -0.8) * d + p(0.0, 1e-7, 0.0))
+        .collect();
+    lights.push((RoundLight::sphere(centre, 0.3, DVec3::ONE).unwrap(), near));
+    let (mut worst_q, mut worst_mc, mut partial, mut max_tan) = (0.0f64, 0.0f64, 0, 0.0f64);
+    let mut scratch = ShadowScratch::default();
+    for (li, (light, points)) in lights.iter().enumerate() {
+        for (pi, &q) in points.iter().enumerate() {
+            let cap = light.cap(q).unwrap();
+            max_tan = max_tan.max(cap.tan_half);
+            // (1) Unoccluded.
+            let ctx = RenderContext::new(&floor_only, opts).unwrap();
+            let got = shadow_cone_projected(&ctx, &cap, q, n, Some(0), &mut scratch)
+                .unwrap_or_else(|| panic!("light {li}, point {pi}: refused"));
+            let want = cap_beyond_plane(&cap, n, n);
+            worst_q = worst_q.max((got - want).abs() / cap.solid_angle());
+            assert!(
+                (got - want).abs() <= 1e-9 * cap.solid_angle(),
+                "light {li}, point {pi} (tan alpha {}): {got} vs quadrature {want}",
+                cap.tan_half
+            );
+            // (2) Behind the occluder.
+            let ctx = RenderContext::new(&occluded, opts).unwrap();
+            let got = shadow_cone_projected(&ctx, &cap, q, n, Some(0), &mut scratch)
+                .unwrap_or_else(|| panic!("light {li}, point {pi}: refused"));
+            let mut rng = Rng::new(29, (li * 100 + pi) as u64);
+            let (mut sq, mut cnt) = (Vec::new(), RayCounts::default());
+            let mc = sampled_projected(&ctx, &cap, q, n, &mut rng, &mut sq, &mut cnt);
+            let sd = cap.solid_angle() / (2.0 * f64::from(k).sqrt());
+            worst_mc = worst_mc.max((got - mc).abs() / sd);
+            assert!(
+                (got - mc).abs() < 4.0 * sd,
+                "light {li}, point {pi} (tan alpha {}): exact {got} vs sampled {mc} (sd {sd})",
+                cap.tan_half
+            );
+            partial += u32::from(got > 0.05 * want && got < 0.95 * want);
+        }
+    }
+    eprintln!(
+        "wide caps (tan alpha up to {max_tan:.0}): worst {worst_q:e} of the solid angle against quadrature, {worst_mc:.2} sd against sampling, {partial} points partly shadowed"
+    );
+    assert!(
+        max_tan > 1000.0 && partial >= 10,
+        "max tan {max_tan}, partial {partial}"
+    );
+    // Wider than tan(alpha) = ROUND_LIGHT_MAX_TAN: refused, and the renderers sample it.
+    let ctx = RenderContext::new(&occluded, opts).unwrap();
+    let q = p(0.5, 1e-7, 0.1);
+    for t in [1.01, 1e3, 1e8] {
+        let t = t * svazek::tol::ROUND_LIGHT_MAX_TAN;
+        let light = RoundLight::distant(dir, 2.0 * t.atan(), DVec3::ONE).unwrap();
+        let cap = light.cap(q).unwrap();
+        assert!(shadow_cone_projected(&ctx, &cap, q, n, Some(0), &mut scratch).is_none());
+    }
+    let r = 0.3;
+    let sphere = RoundLight::sphere(centre, r, DVec3::ONE).unwrap();
+    let q = centre + p(-0.6, 0.0, -0.8) * (r * (1.0 + 4e-9)) + p(0.0, 1e-7, 0.0);
+    let cap = sphere.cap(q).unwrap();
+    assert!(cap.tan_half > svazek::tol::ROUND_LIGHT_MAX_TAN);
+    assert!(shadow_cone_projected(&ctx, &cap, q, n, Some(0), &mut scratch).is_none());
+}
+
+/// The beam renderer counts its round lights' shadow cones and sampled fallbacks (the
+/// summary line prints them): a 5-degree sun is exact everywhere, a sun wider than
+/// `tan(alpha)` = `ROUND_LIGHT_MAX_TAN` is sampled everywhere, and the image stays finite.
+#[test]
+fn beam_renders_count_round_light_cones_and_fallbacks() {
+    let mut s = svazek::load::load_scene(&scenes_dir().join("square-sun.toml")).unwrap();
+    s.width = 8;
+    s.height = 8;
+    let opts = RenderOptions {
+        method: svazek::shading::Method::Beam,
+        ..RenderOptions::default()
+    };
+    let ctx = RenderContext::new(&s, opts).unwrap();
+    let st = svazek::beamtrace::render(&ctx, &no_progress).stats;
+    assert!(st.round_cones > 0 && st.round_fallbacks == 0, "{st:?}");
+    let t = 2.0 * svazek::tol::ROUND_LIGHT_MAX_TAN;
+    s.lights.clear();
+    s.add_distant_light(DVec3::new(0.3, 1.0, 0.2), 2.0 * t.atan(), DVec3::ONE);
+    let ctx = RenderContext::new(&s, opts).unwrap();
+    let out = svazek::beamtrace::render(&ctx, &no_progress);
+    let st = out.stats;
+    assert!(st.round_cones == 0 && st.round_fallbacks > 0, "{st:?}");
+    // One sample in a cap of solid angle up to 2 pi: at most twice the albedo.
+    assert!(
+        out.image
+            .rgb
+            .iter()
+            .flatten()
+            .all(|v| v.is_finite() && *v <= 2.0)
+    );
 }
 
 #[test]
@@ -1527,12 +1687,10 @@ fn sphere_light_coplanar_occluders_union_and_edge_on_planes() {
         let (mut sq, mut cnt) = (Vec::new(), RayCounts::default());
         let mc = sampled_projected(&ctx, &cap, p, n, &mut rng, &mut sq, &mut cnt);
         let full = cap.projected_unoccluded(n).unwrap();
-        // The gnomonic approximation is within tan^2(alpha) of the unoccluded value (as in
-        // `sphere_light_behind_half_plane_closed_form_and_monte_carlo`); the estimator's
-        // samples lie in [0, Omega], so its standard deviation is below Omega / (2 sqrt N)
-        // (Popoviciu; stratification only lowers it): four of them.
+        // The estimator's samples lie in [0, Omega], so its standard deviation is below
+        // Omega / (2 sqrt N) (Popoviciu; stratification only lowers it): four of them.
         let sd = cap.solid_angle() / (2.0 * f64::from(1u32 << 16).sqrt());
-        let bound = cap.tan_half * cap.tan_half * full + 4.0 * sd;
+        let bound = 4.0 * sd;
         worst_mc = worst_mc.max((exact - mc).abs() / full);
         assert!((exact - mc).abs() < bound, "x {x}: exact {exact} mc {mc}");
         partial += u32::from(exact > 0.05 * full && exact < 0.95 * full);
@@ -1652,11 +1810,12 @@ fn sphere_light_sliver_occluders_hide_their_width() {
         let got = shadow_cone_projected(&ctx, &cap, q, n, Some(0), &mut scratch).unwrap();
         // Seen from q straight below (axis = y, the frame's plane parallel to the
         // triangle's) the triangle's gnomonic image is itself scaled by 1 / hgt: area
-        // 0.5 w / hgt^2; the weight cos^2(alpha) n_w is below 1.
+        // 0.5 w / hgt^2; the weight (1 + |x|^2)^-2 n_w of the projected solid angle in
+        // gnomonic coordinates is below 1.
         let bound = 0.5 * w / (hgt * hgt);
         // And at least 0.8 of it: the cap's disk (radius tan(alpha) = 0.1005 in the frame)
         // holds the triangle's image for |x| <= 0.3 / hgt, 5/6 of its area (its apex at 0.1),
-        // with the weight cos^2(alpha) n_w = 0.99.
+        // with the weight (1 + |x|^2)^-2 n_w >= cos^4(alpha) = 0.98.
         let lower = 0.8 * bound;
         eprintln!(
             "triangle sliver f {f:e}: hidden {:e}, bound {bound:e}",

@@ -235,6 +235,16 @@ pub const SHADOW_CELL_PAD_REL: f64 = 1e-9;
 /// far below any meaningful gap between a receiver and a light.
 pub const ROUND_LIGHT_INSIDE_REL: f64 = 1e-9;
 
+/// A round light's shadow cone is exact only while the cap's `tan(alpha)` (the radius of its
+/// disk in the gnomonic frame) is at most this; wider caps (a distant light wider than
+/// 179.9885 degrees, a receiver closer to a sphere light's surface than 5e-9 of its radius)
+/// are sampled, counted as fallbacks. The cone's culling, clipping and partition work in frame
+/// coordinates up to `tan(alpha)`, against which the occluders shrink: in a probe (the
+/// half-plane scene of tests/cones.rs, 42 points, 65 536 samples each) the exact value agreed
+/// with sampling to its noise up to tan(alpha) = 1e6 and was off by 0.5 from 1e7 on; 1e4
+/// keeps a margin of 100.
+pub const ROUND_LIGHT_MAX_TAN: f64 = 1e4;
+
 /// The cone renderer's tile beam is the bounding rectangle of its pixels' 16-gons enlarged by
 /// this fraction of its size, so that every pixel's 16-gon lies strictly inside the rectangle
 /// the tile's facets are clipped to (a facet edge on the section boundary is legal but pointless
