@@ -412,18 +412,72 @@ fn hull_of_cell(
     hull.reset(pts, light, cell.center(), scale);
 }
 
-/// The last light polygon met: its vertices, centroid, Newell normal and the shadow beam
-/// towards it (whose frame and section depend on the light only; each point moves the apex).
+/// The last light polygon met: its vertices, centroid and Newell normal, and its convex
+/// pieces with their shadow beams (whose frame and section depend on the light only; each
+/// point moves the apex).
 #[derive(Default)]
 struct LightCache {
     polygon: Option<u32>,
     verts: Vec<DVec3>,
     centroid: DVec3,
     normal: DVec3,
-    /// The light is a convex polygon (a shadow beam's section must be); a concave or
-    /// self-crossing light is sampled (counted as a fallback).
-    convex: bool,
+    /// A shadow beam's section must be convex: a convex light is its one piece; a concave
+    /// (simple) one is split into convex pieces ([`crate::triangulate::convex_pieces`]) whose
+    /// exact values add up; a self-crossing light (its pieces would overlap) has none and is
+    /// sampled (counted as a fallback).
+    pieces: Vec<LightPiece>,
+}
+
+/// A convex piece of an area light and the cached shadow beam towards it.
+struct LightPiece {
+    verts: Vec<DVec3>,
+    centroid: DVec3,
+    normal: DVec3,
     beam: Option<Beam>,
+}
+
+impl LightPiece {
+    fn new(verts: Vec<DVec3>) -> LightPiece {
+        let centroid = verts.iter().copied().sum::<DVec3>() / verts.len().max(1) as f64;
+        let normal = beams::poly::newell_normal(&verts);
+        LightPiece {
+            verts,
+            centroid,
+            normal,
+            beam: None,
+        }
+    }
+
+    /// Whether a shadow beam can take the piece as its section: built from a point off the
+    /// piece's plane (by the light's size `size`, along its normal); `towards_polygon` refuses
+    /// non-convex or degenerate sections.
+    fn takes_a_beam(&self, size: f64) -> bool {
+        let off = self.centroid + self.normal.normalize_or_zero() * size;
+        Beam::towards_polygon(off, &self.verts).is_some()
+    }
+}
+
+/// The convex pieces of the light polygon `verts` (centroid `c`): itself when convex, else
+/// its split into convex pieces; none when it cannot be split (self-crossing, degenerate) or
+/// a piece is refused as a beam's section.
+fn light_pieces(verts: &[DVec3], c: DVec3) -> Vec<LightPiece> {
+    let size = verts.iter().map(|v| (*v - c).length()).fold(0.0, f64::max);
+    let whole = LightPiece::new(verts.to_vec());
+    if whole.takes_a_beam(size) {
+        return vec![whole];
+    }
+    let Some(split) = crate::triangulate::convex_pieces(verts) else {
+        return Vec::new();
+    };
+    let pieces: Vec<LightPiece> = split
+        .iter()
+        .map(|loop_| LightPiece::new(loop_.iter().map(|&i| verts[i]).collect()))
+        .collect();
+    if pieces.iter().all(|p| p.takes_a_beam(size)) {
+        pieces
+    } else {
+        Vec::new()
+    }
 }
 
 /// Per-point culler of candidate triangles by their vertices: a triangle cannot block any
@@ -608,20 +662,10 @@ pub fn exact_area_light(
         lc.polygon = Some(light_polygon);
         lc.centroid = lc.verts.iter().copied().sum::<DVec3>() / lc.verts.len().max(1) as f64;
         lc.normal = beams::poly::newell_normal(&lc.verts);
-        lc.beam = None;
-        // Convex when the beam from a point off its plane (by its size, along the normal)
-        // can be built: `towards_polygon` refuses non-convex or degenerate sections.
-        let size = lc
-            .verts
-            .iter()
-            .map(|v| (*v - lc.centroid).length())
-            .fold(0.0, f64::max);
-        let off = lc.centroid + lc.normal.normalize_or_zero() * size;
-        lc.convex = Beam::towards_polygon(off, &lc.verts).is_some();
+        lc.pieces = light_pieces(&lc.verts, lc.centroid);
     }
     let light: &[DVec3] = &lc.verts;
-    // Step 1: one-sided emission (as `emitter_faces`, with the cached centroid and normal);
-    // the beam from the point to the light (the cached one with its apex moved).
+    // Step 1: one-sided emission (as `emitter_faces`, with the cached centroid and normal).
     if light.len() < 3
         || !beams::poly::all_finite3(light)
         || !point.is_finite()
@@ -630,37 +674,18 @@ pub fn exact_area_light(
     {
         return Ok(ExactLight::default());
     }
-    if !lc.convex {
-        // The shadow beam needs a convex section: a concave (or self-crossing) light is
-        // sampled by the caller, as after a failed partition. (Before 2026-12-13 such a light
+    if lc.pieces.is_empty() {
+        // No convex pieces (a self-crossing light): sampled by the caller, as after a failed
+        // partition. (Before 2026-12-13 a concave light was sampled too, and before that it
         // gave no light at all with exact shadows, found by an adversarial probe.)
         counts.shadow_fallbacks += 1;
         return Err(PartitionError::BadInput(
-            "the area light is not convex".into(),
+            "the area light cannot be split into convex pieces (self-crossing)".into(),
         ));
     }
-    let (light_c, light_n) = (lc.centroid, lc.normal);
-    let beam = match &mut lc.beam {
-        Some(b) => {
-            if !b.set_apex(point) {
-                return Ok(ExactLight::default());
-            }
-            b
-        }
-        slot @ None => match Beam::towards_polygon(point, light) {
-            Some(b) => slot.insert(b),
-            None => return Ok(ExactLight::default()),
-        },
-    };
     debug_assert!(emitter_faces(light, point));
-    // Only what lies between the point and the light, short of the light by the ray offset,
-    // occludes (the beam's far plane; t = 1 on the light): the sampled path's shadow rays
-    // stop `ctx.offset` before the light, so a surface in the light's plane (a ceiling
-    // around a light set into it) or touching it shadows neither way.
-    let dist = light_n.dot(point - light_c) / light_n.length();
-    beam.far = (1.0 - ctx.offset / dist).max(0.0);
-    counts.shadow_beams += 1;
-    // Step 2: the cell's candidate list (cached), or a direct gather when no cell applies.
+    // Step 2: the cell's candidate list (cached; gathered for the whole light, so it holds
+    // every piece's), or a direct gather per piece when no cell applies.
     let root = ctx.kd.bounds();
     let diag = if root.is_empty() {
         0.0
@@ -683,7 +708,7 @@ pub fn exact_area_light(
         fine,
     } = s;
     let cell = cell_of(point, h);
-    let list: &Occluders = match cell {
+    let shared: Option<&Occluders> = match cell {
         Some(k) => {
             if slots.is_empty() {
                 slots.resize(CACHE_SLOTS, Slot::default());
@@ -731,61 +756,97 @@ pub fn exact_area_light(
                 slot.key = Some((light_index, k));
                 slot.occ.build(ctx, tris, convex);
             }
-            &slot.occ
+            Some(&slot.occ)
         }
-        None => {
-            counts.shadow_gathers += 1;
-            let c = BeamCuller::new(beam);
-            gather.collect(&ctx.kd, |b| c.classify(b));
-            direct.build(ctx, &gather.tris, convex);
-            direct
-        }
+        None => None,
     };
-    // Step 3: this point's candidates: not the light, not the receiver, not off the pyramid.
-    cand.clear();
-    if !list.items.is_empty() {
-        // every tested vertex, the point and the light lie in the KD root's box
-        let scale = root
-            .min
-            .abs()
-            .max(root.max.abs())
-            .max(point.abs())
-            .max_element()
-            * 6.0;
-        tri_culler.reset_with(point, normal, light, light_c, light_n, scale);
-    }
-    for &(poly, a, b) in &list.items {
-        if poly == light_polygon || Some(poly) == skip_polygon {
-            continue;
+    // every tested vertex, the point and the light lie in the KD root's box
+    let scale = root
+        .min
+        .abs()
+        .max(root.max.abs())
+        .max(point.abs())
+        .max_element()
+        * 6.0;
+    let mut out = ExactLight::default();
+    for piece in &mut lc.pieces {
+        // The beam from the point to the piece (the cached one with its apex moved).
+        let beam = match &mut piece.beam {
+            Some(b) => {
+                if !b.set_apex(point) {
+                    continue;
+                }
+                b
+            }
+            slot @ None => match Beam::towards_polygon(point, &piece.verts) {
+                Some(b) => slot.insert(b),
+                None => continue,
+            },
+        };
+        // Only what lies between the point and the light, short of the light by the ray
+        // offset, occludes (the beam's far plane; t = 1 on the light): the sampled path's
+        // shadow rays stop `ctx.offset` before the light, so a surface in the light's plane
+        // (a ceiling around a light set into it) or touching it shadows neither way.
+        let dist = piece.normal.dot(point - piece.centroid) / piece.normal.length();
+        beam.far = (1.0 - ctx.offset / dist).max(0.0);
+        counts.shadow_beams += 1;
+        let list: &Occluders = match shared {
+            Some(l) => l,
+            None => {
+                counts.shadow_gathers += 1;
+                let c = BeamCuller::new(beam);
+                gather.collect(&ctx.kd, |b| c.classify(b));
+                direct.build(ctx, &gather.tris, convex);
+                direct
+            }
+        };
+        // Step 3: this point's candidates: not the light, not the receiver, not off the
+        // piece's pyramid.
+        cand.clear();
+        if !list.items.is_empty() {
+            tri_culler.reset_with(
+                point,
+                normal,
+                &piece.verts,
+                piece.centroid,
+                piece.normal,
+                scale,
+            );
         }
-        let verts = &list.verts[a as usize..b as usize];
-        if tri_culler.rejects_polygon(verts)
-            || ctx
-                .solids
-                .faces_away(poly, verts, point, skip_polygon, ctx.offset)
-        {
-            continue;
+        for &(poly, a, b) in &list.items {
+            if poly == light_polygon || Some(poly) == skip_polygon {
+                continue;
+            }
+            let verts = &list.verts[a as usize..b as usize];
+            if tri_culler.rejects_polygon(verts)
+                || ctx
+                    .solids
+                    .faces_away(poly, verts, point, skip_polygon, ctx.offset)
+            {
+                continue;
+            }
+            cand.push((a, b));
         }
-        cand.push((a, b));
-    }
-    // Step 4: the visible part (no candidate: Lambert of the clipped light, no partition).
-    let verts = &list.verts;
-    let polys = cand.iter().map(|&(a, b)| &verts[a as usize..b as usize]);
-    let v = match occ.visible_through(beam, normal, polys) {
-        Ok(v) => v,
-        Err(e) => {
-            counts.shadow_fallbacks += 1;
-            return Err(e);
+        // Step 4: the visible part (no candidate: Lambert of the clipped piece, no
+        // partition).
+        let verts = &list.verts;
+        let polys = cand.iter().map(|&(a, b)| &verts[a as usize..b as usize]);
+        let v = match occ.visible_through(beam, normal, polys) {
+            Ok(v) => v,
+            Err(e) => {
+                counts.shadow_fallbacks += 1;
+                return Err(e);
+            }
+        };
+        // "partitions" counts beams with some occluder over the light, whichever path
+        // decided
+        if matches!(v.path, OcclusionPath::Partitioned | OcclusionPath::Boundary) {
+            counts.shadow_partitions += 1;
         }
-    };
-    // "partitions" counts beams with some occluder over the light, whichever path decided
-    if matches!(v.path, OcclusionPath::Partitioned | OcclusionPath::Boundary) {
-        counts.shadow_partitions += 1;
+        out.cos_integral += v.cos_integral;
+        out.visible_area += v.visible_area;
     }
-    Ok(ExactLight {
-        cos_integral: v.cos_integral,
-        visible_area: v.visible_area,
-    })
+    Ok(out)
 }
 
 /// The coherence cell of `p` for cell side `h`, `None` when `h` is not a usable side or the

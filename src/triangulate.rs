@@ -146,6 +146,65 @@ pub fn project(pts: &[DVec3], n: DVec3) -> Vec<DVec2> {
         .collect()
 }
 
+/// Splits the simple vertex loop `pts` into convex pieces (loops of indices into `pts`,
+/// wound like it): its triangulation, then, triangle by triangle and edge by edge, two
+/// neighbouring pieces merged across their shared diagonal whenever both ends of the diagonal
+/// stay strictly convex in the merged loop ([`orient2d`] in the triangulation's projection,
+/// exact). This is Hertel and Mehlhorn's greedy pass: at most four times the fewest convex
+/// pieces, and the pieces tile the polygon without overlap. `None` when the loop is degenerate
+/// or not simple (a self-crossing loop's triangles overlap; its pieces would too).
+pub fn convex_pieces(pts: &[DVec3]) -> Option<Vec<Vec<usize>>> {
+    use std::collections::HashMap;
+    let q = projected(pts)?;
+    let t = ear_clip(&q)?;
+    if !t.simple {
+        return None;
+    }
+    let mut pieces: Vec<Option<Vec<usize>>> = t.tris.iter().map(|t| Some(t.to_vec())).collect();
+    // Directed edge -> the piece whose loop runs along it.
+    let mut owner: HashMap<(usize, usize), usize> = HashMap::new();
+    for (k, tri) in t.tris.iter().enumerate() {
+        for e in 0..3 {
+            owner.insert((tri[e], tri[(e + 1) % 3]), k);
+        }
+    }
+    for tri in &t.tris {
+        for e in 0..3 {
+            let (a, b) = (tri[e], tri[(e + 1) % 3]);
+            let (Some(&pa), Some(&pb)) = (owner.get(&(a, b)), owner.get(&(b, a))) else {
+                continue;
+            };
+            if pa == pb {
+                continue;
+            }
+            // P runs a -> b, Q runs b -> a. Merged: P from b round to a, then Q strictly
+            // between a and b.
+            let (p, qq) = (pieces[pa].as_ref()?, pieces[pb].as_ref()?);
+            let ip = p.iter().position(|&v| v == b)?;
+            let iq = qq.iter().position(|&v| v == a)?;
+            let mut merged: Vec<usize> = (0..p.len()).map(|k| p[(ip + k) % p.len()]).collect();
+            merged.extend((1..qq.len() - 1).map(|k| qq[(iq + k) % qq.len()]));
+            let m = merged.len();
+            let (ia, ib) = (p.len() - 1, 0);
+            let convex_at = |i: usize| {
+                let (u, v, w) = (merged[(i + m - 1) % m], merged[i], merged[(i + 1) % m]);
+                orient2d(q[u], q[v], q[w]) > 0.0
+            };
+            if !(convex_at(ia) && convex_at(ib)) {
+                continue;
+            }
+            for k in 0..qq.len() {
+                owner.insert((qq[k], qq[(k + 1) % qq.len()]), pa);
+            }
+            owner.remove(&(a, b));
+            owner.remove(&(b, a));
+            pieces[pa] = Some(merged);
+            pieces[pb] = None;
+        }
+    }
+    Some(pieces.into_iter().flatten().collect())
+}
+
 /// Loops with at least this many vertices find the reflex vertices that could block an ear
 /// in a grid ([`ReflexGrid`]) instead of walking the whole ring for every candidate ear: the
 /// same answers (the same triangles), but about O(n) rather than O(n^2) for loops of many
@@ -1004,6 +1063,112 @@ mod tests {
         q
     }
 
+    /// The checks of [`convex_pieces`] on a counter-clockwise loop `q` (in the plane z = 0):
+    /// every piece convex and counter-clockwise, their areas summing to the loop's, every
+    /// test point inside the loop in exactly one piece and outside it in none, and at most
+    /// 2 r + 1 pieces for r reflex (or flat) vertices (Hertel and Mehlhorn's bound).
+    fn check_pieces(q: &[DVec2]) {
+        let pts: Vec<DVec3> = q.iter().map(|p| p.extend(0.0)).collect();
+        let pieces = convex_pieces(&pts).expect("a simple loop");
+        let mut sum = 0.0;
+        for piece in &pieces {
+            assert!(piece.len() >= 3, "{piece:?}");
+            let m = piece.len();
+            for k in 0..m {
+                let (a, b, c) = (q[piece[k]], q[piece[(k + 1) % m]], q[piece[(k + 2) % m]]);
+                assert!(orient2d(a, b, c) >= 0.0, "piece {piece:?} not convex");
+            }
+            let poly: Vec<DVec2> = piece.iter().map(|&i| q[i]).collect();
+            let a = shoelace(&poly);
+            assert!(a > 0.0, "piece {piece:?} has area {a}");
+            sum += a;
+        }
+        let area = shoelace(q);
+        assert!((sum - area).abs() <= 1e-12 * area, "{sum} vs {area}");
+        let n = q.len();
+        let flat_or_reflex = (0..n)
+            .filter(|&i| orient2d(q[(i + n - 1) % n], q[i], q[(i + 1) % n]) <= 0.0)
+            .count();
+        assert!(
+            pieces.len() <= 2 * flat_or_reflex + 1,
+            "{} pieces for {flat_or_reflex} reflex vertices",
+            pieces.len()
+        );
+        let (lo, hi) = q
+            .iter()
+            .fold((q[0], q[0]), |(lo, hi), &p| (lo.min(p), hi.max(p)));
+        for i in 0..23 {
+            for j in 0..19 {
+                let x =
+                    lo + (hi - lo) * DVec2::new((i as f64 + 0.37) / 23.0, (j as f64 + 0.61) / 19.0);
+                let inside = beams::poly::point_in_polygon(x, q) as usize;
+                let hits = pieces
+                    .iter()
+                    .filter(|piece| {
+                        let poly: Vec<DVec2> = piece.iter().map(|&i| q[i]).collect();
+                        beams::poly::point_in_polygon(x, &poly)
+                    })
+                    .count();
+                assert_eq!(hits, inside, "point {x}");
+            }
+        }
+    }
+
+    #[test]
+    fn convex_pieces_of_simple_loops() {
+        let v = |x: f64, y: f64| DVec2::new(x, y);
+        // Convex: one piece, the loop itself.
+        let sq = [v(0.0, 0.0), v(1.0, 0.0), v(1.0, 1.0), v(0.0, 1.0)];
+        let pts: Vec<DVec3> = sq.iter().map(|p| p.extend(0.0)).collect();
+        let pieces = convex_pieces(&pts).unwrap();
+        assert_eq!(pieces.len(), 1);
+        assert_eq!(
+            shoelace(&pieces[0].iter().map(|&i| sq[i]).collect::<Vec<_>>()),
+            1.0
+        );
+        // An L: one reflex vertex, two or three pieces.
+        let l = [
+            v(0.0, 0.0),
+            v(2.0, 0.0),
+            v(2.0, 1.0),
+            v(1.0, 1.0),
+            v(1.0, 2.0),
+            v(0.0, 2.0),
+        ];
+        check_pieces(&l);
+        // A comb of five teeth, a ten-pointed star, a spiral-ish zigzag.
+        let mut comb = vec![v(0.0, 0.0), v(10.0, 0.0)];
+        for k in (0..5).rev() {
+            let x = 2.0 * f64::from(k);
+            comb.extend([v(x + 2.0, 3.0), v(x + 1.0, 3.0), v(x + 1.0, 1.0), v(x, 1.0)]);
+        }
+        comb.pop();
+        comb.push(v(0.0, 3.0));
+        check_pieces(&comb);
+        let star: Vec<DVec2> = (0..20)
+            .map(|k| {
+                let a = std::f64::consts::PI * f64::from(k) / 10.0;
+                let r = if k % 2 == 0 { 1.0 } else { 0.4 };
+                v(r * a.cos(), r * a.sin())
+            })
+            .collect();
+        check_pieces(&star);
+        // Self-crossing: no pieces.
+        let bow = [v(0.0, 0.0), v(2.0, 1.0), v(2.0, 0.0), v(0.0, 2.0)];
+        let pts: Vec<DVec3> = bow.iter().map(|p| p.extend(0.0)).collect();
+        assert!(convex_pieces(&pts).is_none());
+    }
+
+    /// Whether the loop's vertices, seen from the origin, leave no gap of angle 3 or more
+    /// (sorted angles can leave the origin outside, all in a half-plane, and the loop may then
+    /// self-overlap).
+    fn angle_gaps_below_pi(q: &[DVec2]) -> bool {
+        let mut ang: Vec<f64> = q.iter().map(|p| p.y.atan2(p.x)).collect();
+        ang.sort_by(f64::total_cmp);
+        ang.windows(2).all(|w| w[1] - w[0] < 3.0)
+            && ang[0] + std::f64::consts::TAU - ang[ang.len() - 1] < 3.0
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(200))]
 
@@ -1014,14 +1179,18 @@ mod tests {
             dups in prop::collection::vec(0usize..100, 0..3),
         ) {
             let q = star_loop(&raw, &mids, &dups);
-            // Sorted angles can still leave the origin outside (all in a half-plane), and
-            // then the loop may self-overlap; keep loops whose angle gaps are all < pi.
-            let mut ang: Vec<f64> = q.iter().map(|p| p.y.atan2(p.x)).collect();
-            ang.sort_by(f64::total_cmp);
-            let gaps_ok = ang.windows(2).all(|w| w[1] - w[0] < 3.0)
-                && ang[0] + std::f64::consts::TAU - ang[ang.len() - 1] < 3.0;
-            prop_assume!(gaps_ok && shoelace(&q) > 1e-3);
+            prop_assume!(angle_gaps_below_pi(&q) && shoelace(&q) > 1e-3);
             check(&q);
+        }
+
+        #[test]
+        fn random_star_polygons_in_convex_pieces(
+            raw in prop::collection::vec((0.0..std::f64::consts::TAU, 0.1f64..1.0), 3..40),
+            mids in prop::collection::vec(0usize..100, 0..4),
+        ) {
+            let q = star_loop(&raw, &mids, &[]);
+            prop_assume!(angle_gaps_below_pi(&q) && shoelace(&q) > 1e-3);
+            check_pieces(&q);
         }
 
         #[test]
@@ -1032,10 +1201,7 @@ mod tests {
             noise in prop::collection::vec(-1e-4f64..1e-4, 30),
         ) {
             let q = star_loop(&raw, &[], &[]);
-            let mut ang: Vec<f64> = q.iter().map(|p| p.y.atan2(p.x)).collect();
-            ang.sort_by(f64::total_cmp);
-            let gaps_ok = ang.windows(2).all(|w| w[1] - w[0] < 3.0)
-                && ang[0] + std::f64::consts::TAU - ang[ang.len() - 1] < 3.0;
+            let gaps_ok = angle_gaps_below_pi(&q);
             let axis = DVec3::new(axis.0, axis.1, axis.2);
             prop_assume!(gaps_ok && shoelace(&q) > 1e-2 && axis.length() > 0.1);
             let rot = glam::DQuat::from_axis_angle(axis.normalize(), angle);

@@ -978,12 +978,17 @@ fn a_closed_room_keeps_a_light_outside_dark() {
     }
 }
 
-/// A concave area light (an L, documented as allowed) lights the floor with exact shadows as
-/// with sampled ones: the shadow beam needs a convex section, so the light is sampled and the
-/// fallback counted. It once gave no light at all (no beam, no fallback). Reference: Lambert's
-/// closed form for the L, which holds for any simple polygon.
+/// Concave area lights (documented as allowed) are exact: split into convex pieces whose
+/// shadow beams add up. An L over the floor, unoccluded, against Lambert's closed form for the
+/// L (1e-12); behind a square occluder parallel to it, against Lambert of the L minus its part
+/// hidden behind the occluder's shadow (the occluder projected from the point onto the light's
+/// plane: a rectangle, cut from each of the L's two rectangles in closed form), 1e-12; a
+/// ten-pointed star against Lambert (1e-12); no fallback for any. Sampled shadows (16 384 light
+/// samples) within 2 % of the same references. A self-crossing light (a bow tie with unequal
+/// lobes) cannot be split without overlaps: sampled and counted. (Concave lights once gave no
+/// light at all with exact shadows, then were sampled.)
 #[test]
-fn a_concave_area_light_is_sampled_not_dropped() {
+fn a_concave_area_light_is_exact_in_convex_pieces() {
     use svazek::scene::{Camera, Material};
     let cam = Camera {
         eye: DVec3::new(0.0, 3.0, -4.0),
@@ -991,21 +996,14 @@ fn a_concave_area_light_is_sampled_not_dropped() {
         up: DVec3::Y,
         fov_y_deg: 60.0,
     };
-    let mut s = Scene::new(cam, 8, 8);
-    let grey = s.add_material(Material {
-        name: "grey".into(),
-        albedo: DVec3::splat(0.5),
-        emission: DVec3::ZERO,
-    });
-    let light = s.add_material(Material {
-        name: "light".into(),
-        albedo: DVec3::splat(0.5),
-        emission: DVec3::ONE,
-    });
-    s.add_polygon(&square_at(5.0, 0.0), grey).unwrap();
-    // The L in the winding of `square_at` (facing down), at height 2.
+    let lambert = |q: DVec3, poly: &[DVec3]| beams::irradiance::lambert(q, DVec3::Y, poly);
+    // A rectangle at height 2 in the winding of `square_at` (facing down).
+    let rect = |x0: f64, x1: f64, z0: f64, z1: f64| {
+        let p = |x: f64, z: f64| DVec3::new(x, 2.0, z);
+        [p(x0, z0), p(x1, z0), p(x1, z1), p(x0, z1)]
+    };
     let p = |x: f64, z: f64| DVec3::new(x, 2.0, z);
-    let l = [
+    let l = vec![
         p(-0.5, -0.5),
         p(0.5, -0.5),
         p(0.5, 0.0),
@@ -1013,28 +1011,116 @@ fn a_concave_area_light_is_sampled_not_dropped() {
         p(0.0, 0.5),
         p(-0.5, 0.5),
     ];
-    s.add_polygon(&l, light).unwrap();
-    let mut c = RayCounts::default();
-    for k in 0..12 {
-        let q = DVec3::new(-1.5 + 0.25 * k as f64, 0.0, 0.7 - 0.1 * k as f64);
-        let want = beams::irradiance::lambert(q, DVec3::Y, &l);
-        assert!(want > 0.01, "point {k}: {want}");
-        for shadows in [Shadows::Exact, Shadows::Sampled] {
-            let ctx = ctx_for(&s, shadows, 256);
-            let mut scratch = Scratch::default();
-            let (e, _) = eval(
-                &ctx,
-                (q, DVec3::Y, 0),
-                &mut Rng::new(k, 3),
-                &mut scratch,
-                &mut c,
-            );
-            assert!(
-                (e.x - want).abs() <= 0.02 * want,
-                "point {k}, {shadows:?}: {} against Lambert {want}",
-                e.x
-            );
+    // The L's two rectangles: [-0.5, 0.5] x [-0.5, 0] and [-0.5, 0] x [0, 0.5].
+    let l_rects = [(-0.5, 0.5, -0.5, 0.0), (-0.5, 0.0, 0.0, 0.5)];
+    let star: Vec<DVec3> = (0..20)
+        .map(|k| {
+            let a = std::f64::consts::PI * f64::from(k) / 10.0;
+            let r = if k % 2 == 0 { 0.6 } else { 0.25 };
+            p(r * a.cos(), r * a.sin())
+        })
+        .collect();
+    // The occluder at height 1: x in [-0.1, 0.7], z in [-0.3, 0.2].
+    let occ = (-0.1, 0.7, -0.3, 0.2);
+    let scene = |light: &[DVec3], occluded: bool| {
+        let mut s = Scene::new(cam, 8, 8);
+        let grey = s.add_material(Material {
+            name: "grey".into(),
+            albedo: DVec3::splat(0.5),
+            emission: DVec3::ZERO,
+        });
+        let lm = s.add_material(Material {
+            name: "light".into(),
+            albedo: DVec3::splat(0.5),
+            emission: DVec3::ONE,
+        });
+        s.add_polygon(&square_at(5.0, 0.0), grey).unwrap();
+        s.add_polygon(light, lm).unwrap();
+        if occluded {
+            let o = rect(occ.0, occ.1, occ.2, occ.3).map(|v| v - DVec3::Y);
+            s.add_polygon(&o, grey).unwrap();
+        }
+        s
+    };
+    let points: Vec<DVec3> = (0..12)
+        .map(|k| DVec3::new(-1.5 + 0.25 * f64::from(k), 0.0, 0.7 - 0.1 * f64::from(k)))
+        .collect();
+    let mut hidden_somewhere = 0;
+    for (name, light, occluded) in [
+        ("L", &l, false),
+        ("L behind the occluder", &l, true),
+        ("star", &star, false),
+    ] {
+        let s = scene(light, occluded);
+        for (k, &q) in points.iter().enumerate() {
+            let mut want = lambert(q, light);
+            if occluded {
+                // The occluder's shadow on the light's plane (y = 2) seen from q (y = 0): its
+                // corners pushed to twice their height.
+                let proj = |x: f64, qx: f64| qx + 2.0 * (x - qx);
+                let (x0, x1) = (proj(occ.0, q.x), proj(occ.1, q.x));
+                let (z0, z1) = (proj(occ.2, q.z), proj(occ.3, q.z));
+                for &(a0, a1, b0, b1) in &l_rects {
+                    let (u0, u1, v0, v1) = (
+                        f64::max(a0, x0),
+                        f64::min(a1, x1),
+                        f64::max(b0, z0),
+                        f64::min(b1, z1),
+                    );
+                    if u0 < u1 && v0 < v1 {
+                        want -= lambert(q, &rect(u0, u1, v0, v1));
+                        hidden_somewhere += 1;
+                    }
+                }
+            }
+            // Errors are measured against the unoccluded value (umbra points have none).
+            let full = lambert(q, light);
+            assert!(full > 0.005, "{name}, point {k}: {full}");
+            for shadows in [Shadows::Exact, Shadows::Sampled] {
+                let ctx = ctx_for(&s, shadows, 1 << 14);
+                let mut c = RayCounts::default();
+                let (e, _) = eval(
+                    &ctx,
+                    (q, DVec3::Y, 0),
+                    &mut Rng::new(k as u64, 3),
+                    &mut Scratch::default(),
+                    &mut c,
+                );
+                let tol = if shadows == Shadows::Exact {
+                    1e-12
+                } else {
+                    0.02
+                };
+                assert!(
+                    (e.x - want).abs() <= tol * full,
+                    "{name}, point {k}, {shadows:?}: {} against {want}",
+                    e.x
+                );
+                if shadows == Shadows::Exact {
+                    assert_eq!(c.shadow_fallbacks, 0, "{name}, point {k}");
+                    assert!(
+                        c.shadow_beams >= 2,
+                        "{name}, point {k}: one beam for a concave light"
+                    );
+                }
+            }
         }
     }
-    assert!(c.shadow_fallbacks >= 12, "{} fallbacks", c.shadow_fallbacks);
+    assert!(
+        hidden_somewhere >= 8,
+        "the occluder must hide part of the L: {hidden_somewhere}"
+    );
+    // A bow tie with unequal lobes (self-crossing): sampled, counted.
+    let bow = [p(-0.5, -0.5), p(0.8, 0.3), p(0.8, -0.3), p(-0.5, 0.5)];
+    let s = scene(&bow, false);
+    let ctx = ctx_for(&s, Shadows::Exact, 16);
+    let mut c = RayCounts::default();
+    let (e, _) = eval(
+        &ctx,
+        (points[5], DVec3::Y, 0),
+        &mut Rng::new(1, 3),
+        &mut Scratch::default(),
+        &mut c,
+    );
+    assert!(e.x > 0.0 && c.shadow_fallbacks == 1, "{e} {c:?}");
 }
