@@ -159,5 +159,70 @@ fn closed_mesh(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, shadows, renders, closed_mesh);
+/// Round area lights as polygons of many vertices: a floor, a square occluder at height 1 and
+/// a disk light of radius 0.5 at height 2 as one face of `n` = 4, 64 and 256 vertices (the
+/// 4-gon a square), 48 x 48 (24 x 24 in test mode), 1 spp: exact shadows against 16 light
+/// samples, in one run. The per-point cost of exact shadows grows with the light's vertex
+/// count (Lambert's sum and the clipping are O(n); the boundary path's tests of the occluders'
+/// clipped edges against the light are O(n) per edge).
+fn disk_light(c: &mut Criterion) {
+    use svazek::scene::{Camera, Material, Scene};
+    let test = std::env::args().any(|a| a == "--test") || !std::env::args().any(|a| a == "--bench");
+    let size = if test { 24 } else { 48 };
+    let mut g = c.benchmark_group("shadows_disk_light");
+    g.sample_size(10);
+    g.warm_up_time(std::time::Duration::from_millis(500));
+    g.measurement_time(std::time::Duration::from_secs(3));
+    for n in [4u32, 64, 256] {
+        let cam = Camera {
+            eye: DVec3::new(0.0, 3.0, -4.0),
+            target: DVec3::new(0.0, 0.3, 0.0),
+            up: DVec3::Y,
+            fov_y_deg: 60.0,
+        };
+        let mut s = Scene::new(cam, size, size);
+        let mut mat = |emission: DVec3| {
+            s.add_material(Material {
+                name: "m".into(),
+                albedo: DVec3::splat(0.5),
+                emission,
+            })
+        };
+        let (grey, light) = (mat(DVec3::ZERO), mat(DVec3::splat(5.0)));
+        let p = DVec3::new;
+        let quad = |x0: f64, x1: f64, z0: f64, z1: f64, y: f64| {
+            [p(x0, y, z0), p(x0, y, z1), p(x1, y, z1), p(x1, y, z0)]
+        };
+        s.add_polygon(&quad(-3.0, 3.0, -3.0, 3.0, 0.0), grey)
+            .unwrap();
+        s.add_polygon(&quad(-0.1, 0.7, -0.3, 0.2, 1.0), grey)
+            .unwrap();
+        // Counter-clockwise in (x, z): facing down.
+        let disk: Vec<DVec3> = (0..n)
+            .map(|k| {
+                let a = std::f64::consts::TAU * f64::from(k) / f64::from(n);
+                p(0.5 * a.cos(), 2.0, 0.5 * a.sin())
+            })
+            .collect();
+        s.add_polygon(&disk, light).unwrap();
+        for (name, shadows, light_samples) in [
+            ("exact", Shadows::Exact, 1),
+            ("sampled_16", Shadows::Sampled, 16),
+        ] {
+            let opts = RenderOptions {
+                spp: 1,
+                shadows,
+                light_samples,
+                ..RenderOptions::default()
+            };
+            let ctx = RenderContext::new(&s, opts).unwrap();
+            g.bench_function(format!("{n}/{name}"), |b| {
+                b.iter(|| black_box(svazek::raytrace::render(black_box(&ctx), &|_| {})))
+            });
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(benches, shadows, renders, closed_mesh, disk_light);
 criterion_main!(benches);

@@ -398,6 +398,7 @@ fn hull_of_cell(
     root: Aabb,
     cell: Aabb,
     light: &[DVec3],
+    outline: &[DVec3],
 ) {
     pts.clear();
     pts.extend_from_slice(&cell.corners());
@@ -409,7 +410,52 @@ fn hull_of_cell(
         .max(cell.min.abs())
         .max(cell.max.abs())
         .max_element();
-    hull.reset(pts, light, cell.center(), scale);
+    hull.reset(pts, outline, cell.center(), scale);
+}
+
+/// Lights with more vertices than this get a coarse outline for the coherence culler's side
+/// axes ([`light_outline`]): the culler's cost per KD node and its set-up grow with the
+/// number of axes (a 256-gon light spent half its render time there).
+const OUTLINE_MAX_VERTICES: usize = 8;
+
+/// The polygon whose edges give the coherence culler its side axes: the light itself when it
+/// has at most [`OUTLINE_MAX_VERTICES`] vertices, else the octagon bounding the light's
+/// vertices in its plane (support lines in eight directions, 45 degrees apart, about the
+/// centroid `c`, normal `n`). Any axes keep the culler conservative, since the hull's
+/// extent along each is measured on the light's own vertices; these only need to be tight.
+fn light_outline(verts: &[DVec3], c: DVec3, n: DVec3) -> Vec<DVec3> {
+    let nn = n.normalize_or_zero();
+    if verts.len() <= OUTLINE_MAX_VERTICES || nn == DVec3::ZERO {
+        return verts.to_vec();
+    }
+    let (u, v) = nn.any_orthonormal_pair();
+    let dirs: Vec<glam::DVec2> = (0..8)
+        .map(|j| {
+            let (s, c) = (std::f64::consts::FRAC_PI_4 * f64::from(j)).sin_cos();
+            glam::DVec2::new(c, s)
+        })
+        .collect();
+    let support: Vec<f64> = dirs
+        .iter()
+        .map(|d| {
+            verts
+                .iter()
+                .map(|&x| d.x * u.dot(x - c) + d.y * v.dot(x - c))
+                .fold(f64::NEG_INFINITY, f64::max)
+        })
+        .collect();
+    // Corner j: where the support lines of directions j and j + 1 meet (45 degrees apart:
+    // the 2x2 system has determinant sin 45).
+    (0..8)
+        .map(|j| {
+            let k = (j + 1) % 8;
+            let (a, b) = (dirs[j], dirs[k]);
+            let det = a.x * b.y - a.y * b.x;
+            let x = (support[j] * b.y - support[k] * a.y) / det;
+            let y = (a.x * support[k] - b.x * support[j]) / det;
+            c + u * x + v * y
+        })
+        .collect()
 }
 
 /// The last light polygon met: its vertices, centroid and Newell normal, and its convex
@@ -426,6 +472,8 @@ struct LightCache {
     /// exact values add up; a self-crossing light (its pieces would overlap) has none and is
     /// sampled (counted as a fallback).
     pieces: Vec<LightPiece>,
+    /// The coherence culler's outline of the light ([`light_outline`]).
+    outline: Vec<DVec3>,
 }
 
 /// A convex piece of an area light and the cached shadow beam towards it.
@@ -663,8 +711,10 @@ pub fn exact_area_light(
         lc.centroid = lc.verts.iter().copied().sum::<DVec3>() / lc.verts.len().max(1) as f64;
         lc.normal = beams::poly::newell_normal(&lc.verts);
         lc.pieces = light_pieces(&lc.verts, lc.centroid);
+        lc.outline = light_outline(&lc.verts, lc.centroid, lc.normal);
     }
     let light: &[DVec3] = &lc.verts;
+    let outline: &[DVec3] = &lc.outline;
     // Step 1: one-sided emission (as `emitter_faces`, with the cached centroid and normal).
     if light.len() < 3
         || !beams::poly::all_finite3(light)
@@ -730,29 +780,34 @@ pub fn exact_area_light(
                         root,
                         cell_box(kc, COARSE_CELLS as f64 * h),
                         light,
+                        outline,
                     );
                     gather.collect(&ctx.kd, |b| hull.classify(b));
                     cslot.key = Some((light_index, kc));
                     cslot.tris.clear();
-                    cslot.tris.extend_from_slice(&gather.tris);
+                    // The light's own triangles never occlude it (a light of many vertices
+                    // has many, and they made the lists long).
+                    let own = |t: &&u32| scene.tri_polygon[**t as usize] != light_polygon;
+                    cslot.tris.extend(gather.tris.iter().filter(own));
                 }
                 // Step 2b: the fine cell's list: the coarse list filtered by each triangle's
                 // box against the fine hull, or its own KD walk when the coarse list is long.
-                hull_of_cell(hull, pts, root, cell_box(k, h), light);
-                let tris: &[u32] = if cslot.tris.len() <= COARSE_MAX_TRIS {
-                    fine.clear();
+                hull_of_cell(hull, pts, root, cell_box(k, h), light, outline);
+                fine.clear();
+                if cslot.tris.len() <= COARSE_MAX_TRIS {
                     for &t in &cslot.tris {
                         let b = Aabb::from_points(&ctx.kd.triangle(t));
                         if hull.classify(&b) != Cull::Outside {
                             fine.push(t);
                         }
                     }
-                    fine
                 } else {
                     counts.shadow_gathers += 1;
                     gather.collect(&ctx.kd, |b| hull.classify(b));
-                    &gather.tris
-                };
+                    let own = |t: &&u32| scene.tri_polygon[**t as usize] != light_polygon;
+                    fine.extend(gather.tris.iter().filter(own));
+                }
+                let tris: &[u32] = fine;
                 slot.key = Some((light_index, k));
                 slot.occ.build(ctx, tris, convex);
             }

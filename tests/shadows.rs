@@ -978,6 +978,35 @@ fn a_closed_room_keeps_a_light_outside_dark() {
     }
 }
 
+/// A 10 x 10 grey floor (polygon 0, y = 0) lit by the emissive polygon `light` (radiance 1,
+/// polygon 1), with grey `occluders` after it, seen from above the floor (8 x 8 pixels).
+fn lit_floor(light: &[DVec3], occluders: &[Vec<DVec3>]) -> Scene {
+    use svazek::scene::{Camera, Material};
+    let cam = Camera {
+        eye: DVec3::new(0.0, 3.0, -4.0),
+        target: DVec3::new(0.0, 0.3, 0.0),
+        up: DVec3::Y,
+        fov_y_deg: 60.0,
+    };
+    let mut s = Scene::new(cam, 8, 8);
+    let grey = s.add_material(Material {
+        name: "grey".into(),
+        albedo: DVec3::splat(0.5),
+        emission: DVec3::ZERO,
+    });
+    let lm = s.add_material(Material {
+        name: "light".into(),
+        albedo: DVec3::splat(0.5),
+        emission: DVec3::ONE,
+    });
+    s.add_polygon(&square_at(5.0, 0.0), grey).unwrap();
+    s.add_polygon(light, lm).unwrap();
+    for o in occluders {
+        s.add_polygon(o, grey).unwrap();
+    }
+    s
+}
+
 /// Concave area lights (documented as allowed) are exact: split into convex pieces whose
 /// shadow beams add up. An L over the floor, unoccluded, against Lambert's closed form for the
 /// L (1e-12); behind a square occluder parallel to it, against Lambert of the L minus its part
@@ -989,13 +1018,6 @@ fn a_closed_room_keeps_a_light_outside_dark() {
 /// light at all with exact shadows, then were sampled.)
 #[test]
 fn a_concave_area_light_is_exact_in_convex_pieces() {
-    use svazek::scene::{Camera, Material};
-    let cam = Camera {
-        eye: DVec3::new(0.0, 3.0, -4.0),
-        target: DVec3::new(0.0, 0.3, 0.0),
-        up: DVec3::Y,
-        fov_y_deg: 60.0,
-    };
     let lambert = |q: DVec3, poly: &[DVec3]| beams::irradiance::lambert(q, DVec3::Y, poly);
     // A rectangle at height 2 in the winding of `square_at` (facing down).
     let rect = |x0: f64, x1: f64, z0: f64, z1: f64| {
@@ -1023,24 +1045,17 @@ fn a_concave_area_light_is_exact_in_convex_pieces() {
     // The occluder at height 1: x in [-0.1, 0.7], z in [-0.3, 0.2].
     let occ = (-0.1, 0.7, -0.3, 0.2);
     let scene = |light: &[DVec3], occluded: bool| {
-        let mut s = Scene::new(cam, 8, 8);
-        let grey = s.add_material(Material {
-            name: "grey".into(),
-            albedo: DVec3::splat(0.5),
-            emission: DVec3::ZERO,
-        });
-        let lm = s.add_material(Material {
-            name: "light".into(),
-            albedo: DVec3::splat(0.5),
-            emission: DVec3::ONE,
-        });
-        s.add_polygon(&square_at(5.0, 0.0), grey).unwrap();
-        s.add_polygon(light, lm).unwrap();
-        if occluded {
-            let o = rect(occ.0, occ.1, occ.2, occ.3).map(|v| v - DVec3::Y);
-            s.add_polygon(&o, grey).unwrap();
-        }
-        s
+        let o = rect(occ.0, occ.1, occ.2, occ.3)
+            .map(|v| v - DVec3::Y)
+            .to_vec();
+        lit_floor(
+            light,
+            if occluded {
+                std::slice::from_ref(&o)
+            } else {
+                &[]
+            },
+        )
     };
     let points: Vec<DVec3> = (0..12)
         .map(|k| DVec3::new(-1.5 + 0.25 * f64::from(k), 0.0, 0.7 - 0.1 * f64::from(k)))
@@ -1123,4 +1138,89 @@ fn a_concave_area_light_is_exact_in_convex_pieces() {
         &mut c,
     );
     assert!(e.x > 0.0 && c.shadow_fallbacks == 1, "{e} {c:?}");
+}
+
+/// An area light of many vertices (a 64-gon disk; the coherence culler then takes its side
+/// axes from a bounding octagon, not from the 64 edges) behind square occluders of several
+/// sizes and places, some over the disk's rim: exact shadows against Lambert of the disk minus
+/// the part hidden behind each occluder's shadow (the occluder projected from the point onto
+/// the light's plane, a rectangle, clipped against the disk in closed form), 1e-12 of the
+/// unoccluded value, at points over a grid under and around the light (penumbra, umbra and
+/// lit), no fallback.
+#[test]
+fn a_light_of_many_vertices_is_exact_behind_occluders() {
+    use beams::poly::clip_convex;
+    use glam::DVec2;
+    let n = 64;
+    // Counter-clockwise in (x, z): facing down; at height 2.
+    let disk2: Vec<DVec2> = (0..n)
+        .map(|k| {
+            let a = std::f64::consts::TAU * f64::from(k) / f64::from(n);
+            DVec2::new(0.5 * a.cos(), 0.5 * a.sin())
+        })
+        .collect();
+    let lift =
+        |q: &[DVec2], y: f64| -> Vec<DVec3> { q.iter().map(|v| DVec3::new(v.x, y, v.y)).collect() };
+    let rect2 = |x0: f64, x1: f64, z0: f64, z1: f64| {
+        vec![
+            DVec2::new(x0, z0),
+            DVec2::new(x1, z0),
+            DVec2::new(x1, z1),
+            DVec2::new(x0, z1),
+        ]
+    };
+    let (mut penumbra, mut umbra) = (0, 0);
+    // Occluders at height 1: a large one (umbra under it), one over the rim in the
+    // octagon's corner direction (45 degrees), a thin strip across.
+    for occ in [
+        (-0.4, 0.8, -0.35, 0.4),
+        (0.2, 0.45, 0.2, 0.45),
+        (-0.6, 0.6, -0.02, 0.01),
+    ] {
+        let light = lift(&disk2, 2.0);
+        let s = lit_floor(&light, &[lift(&rect2(occ.0, occ.1, occ.2, occ.3), 1.0)]);
+        let ctx = ctx_for(&s, Shadows::Exact, 1);
+        let mut scratch = Scratch::default();
+        for i in 0..13 {
+            for j in 0..13 {
+                let q = DVec3::new(-1.2 + 0.2 * f64::from(i), 0.0, -1.2 + 0.2 * f64::from(j));
+                let full = beams::irradiance::lambert(q, DVec3::Y, &light);
+                // The occluder's shadow on the light's plane seen from q: corners pushed to
+                // twice their height.
+                let pr = |x: f64, qx: f64| qx + 2.0 * (x - qx);
+                let shadow = rect2(
+                    pr(occ.0, q.x),
+                    pr(occ.1, q.x),
+                    pr(occ.2, q.z),
+                    pr(occ.3, q.z),
+                );
+                let hidden = clip_convex(&disk2, &shadow);
+                let want = if hidden.len() >= 3 {
+                    full - beams::irradiance::lambert(q, DVec3::Y, &lift(&hidden, 2.0))
+                } else {
+                    full
+                };
+                let mut c = RayCounts::default();
+                let (e, _) = eval(
+                    &ctx,
+                    (q, DVec3::Y, 0),
+                    &mut Rng::new(1, 1),
+                    &mut scratch,
+                    &mut c,
+                );
+                assert!(
+                    (e.x - want).abs() <= 1e-12 * full,
+                    "occluder {occ:?}, point {q}: {} against {want} (unoccluded {full})",
+                    e.x
+                );
+                assert_eq!(c.shadow_fallbacks, 0);
+                penumbra += usize::from(want > 1e-3 * full && want < 0.999 * full);
+                umbra += usize::from(want <= 1e-12 * full);
+            }
+        }
+    }
+    assert!(
+        penumbra >= 30 && umbra >= 3,
+        "penumbra {penumbra}, umbra {umbra}"
+    );
 }

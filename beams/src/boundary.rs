@@ -367,6 +367,14 @@ fn classify(
     let mut doubt = false;
     for (k, pr) in polys.iter().enumerate() {
         let k = k as u32;
+        if k == 0 && owner == 0 {
+            // A sub-segment of the mask's own edge: the mask is convex (`push_polygon`
+            // checks), so the edge's inner side is inside it. Testing it against every mask
+            // edge cost O(E) per sub-segment, O(E^2) for a mask of many edges (a 256-gon
+            // light spent half its render time here), and could only add doubts next to
+            // the mask's corners.
+            continue;
+        }
         if (k == owner && owner != 0)
             || m.x < pr.lo.x - tol
             || m.x > pr.hi.x + tol
