@@ -272,7 +272,8 @@ impl RenderArgs {
         let radius = self.filter_radius.unwrap_or(DEFAULT_FILTER_RADIUS);
         if !(radius > 0.0 && radius <= MAX_FILTER_RADIUS) {
             return Err(Error::Usage(format!(
-                "--filter-radius must be in (0, {MAX_FILTER_RADIUS}] pixels, got {radius}"
+                "--filter-radius must be in (0, {MAX_FILTER_RADIUS}] pixels, got {}",
+                crate::error::num(radius)
             )));
         }
         let disk = match (self.method, self.filter) {

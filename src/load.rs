@@ -278,7 +278,10 @@ impl Ctx<'_> {
     fn vec3(&self, v: &Spanned<[f64; 3]>, what: &str) -> Result<DVec3> {
         let d = DVec3::from_array(*v.get_ref());
         if !d.is_finite() {
-            return Err(self.err(v.span(), format!("{what} must be finite, got {d}")));
+            return Err(self.err(
+                v.span(),
+                format!("{what} must be finite, got {}", crate::error::vec3(d)),
+            ));
         }
         Ok(d)
     }
@@ -304,7 +307,10 @@ impl Ctx<'_> {
     fn colour(&self, v: &Spanned<[f64; 3]>, what: &str) -> Result<DVec3> {
         let d = self.vec3(v, what)?;
         if d.min_element() < 0.0 {
-            return Err(self.err(v.span(), format!("{what} must not be negative, got {d}")));
+            return Err(self.err(
+                v.span(),
+                format!("{what} must not be negative, got {}", crate::error::vec3(d)),
+            ));
         }
         Ok(d)
     }
@@ -366,7 +372,10 @@ fn load_with(
     if !(fov > 0.0 && fov < 180.0) {
         return Err(cx.err(
             cam.fov_y.span(),
-            format!("fov_y must be between 0 and 180 degrees (exclusive), got {fov}"),
+            format!(
+                "fov_y must be between 0 and 180 degrees (exclusive), got {}",
+                crate::error::num(fov)
+            ),
         ));
     }
     let camera = Camera {
@@ -486,7 +495,10 @@ fn load_with(
                 if !(radius > 0.0 && radius.is_finite()) {
                     return Err(cx.err(
                         r.span(),
-                        format!("sphere light radius must be positive and finite, got {radius}"),
+                        format!(
+                            "sphere light radius must be positive and finite, got {}",
+                            crate::error::num(radius)
+                        ),
                     ));
                 }
                 let radiance = cx.radiance(
@@ -515,8 +527,9 @@ fn load_with(
                     return Err(cx.err(
                         d.span(),
                         format!(
-                            "distant light direction {direction} is out of range: its length \
-                             {} the f64 range (give a direction of moderate length)",
+                            "distant light direction {} is out of range: its length {} the \
+                             f64 range (give a direction of moderate length)",
+                            crate::error::vec3(direction),
                             if len.is_finite() {
                                 "underflows"
                             } else {
@@ -530,7 +543,8 @@ fn load_with(
                     return Err(cx.err(
                         a.span(),
                         format!(
-                            "distant light angular_diameter (degrees) must be in (0, 180), got {deg}"
+                            "distant light angular_diameter (degrees) must be in (0, 180), got {}",
+                            crate::error::num(deg)
                         ),
                     ));
                 }
@@ -656,7 +670,11 @@ fn area_light_vertices(cx: &Ctx, vs: &Spanned<Vec<[f64; 3]>>) -> Result<Vec<DVec
         return Err(cx.err(vs.span(), "area light vertices must be finite"));
     }
     let Some(defect) = planarity_defect(&verts) else {
-        return Err(cx.err(vs.span(), "area light polygon is degenerate (zero area)"));
+        return Err(cx.err(
+            vs.span(),
+            "area light polygon is degenerate: zero net area (collinear vertices, or a loop \
+             crossing itself whose lobes cancel: they face opposite ways, so it has no front side)",
+        ));
     };
     if defect > AREA_LIGHT_PLANARITY_REL {
         return Err(cx.err(

@@ -30,7 +30,8 @@ pub fn newell(pts: &[DVec3]) -> DVec3 {
 
 /// How far the loop is from planar: the largest distance of a vertex from the plane through
 /// the vertices' centroid normal to the Newell normal, divided by the loop's bounding-box
-/// diagonal. `None` for a degenerate (zero or non-finite Newell normal) loop. Scale-free: it is
+/// diagonal. `None` for a degenerate loop: a non-finite Newell normal, or one whose length (twice
+/// the net area) is below `DEGENERATE_AREA_REL` of the squared diagonal. Scale-free: it is
 /// computed on the loop scaled by a power of two ([`normalize_scale`]), so it is the same at
 /// any scale the doubles can hold.
 pub fn planarity_defect(pts: &[DVec3]) -> Option<f64> {
@@ -38,16 +39,22 @@ pub fn planarity_defect(pts: &[DVec3]) -> Option<f64> {
     let pts = &pts[..];
     let n = newell(pts);
     let nl = n.length();
-    if pts.len() < 3 || nl == 0.0 || !nl.is_finite() {
-        return None;
-    }
-    let n = n / nl;
-    let c = pts.iter().copied().sum::<DVec3>() / pts.len() as f64;
     let (lo, hi) = pts.iter().fold(
         (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
         |(lo, hi), &p| (lo.min(p), hi.max(p)),
     );
     let diag = (hi - lo).length();
+    // A net area at rounding level (`|n| / 2`, the loop's side in [1, 2)) has no plane: its
+    // normal's direction is noise (a bow tie whose lobes cancel measured 0.26 "off its
+    // plane").
+    if pts.len() < 3
+        || !nl.is_finite()
+        || beams::poly::not_above(0.5 * nl, beams::tol::DEGENERATE_AREA_REL * diag * diag)
+    {
+        return None;
+    }
+    let n = n / nl;
+    let c = pts.iter().copied().sum::<DVec3>() / pts.len() as f64;
     let worst = pts
         .iter()
         .map(|&p| (p - c).dot(n).abs())

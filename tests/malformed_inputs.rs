@@ -214,6 +214,13 @@ fn cases() -> Vec<Case> {
             vec!["scene.toml:9", "degenerate"],
         ),
         toml_case(
+            "area light bow tie whose lobes cancel",
+            &light(
+                "type = \"area\"\nvertices = [[-0.5, 1.0, -0.5], [0.9, 1.0, 0.5], [0.5, 1.0, -0.5], [-0.5, 1.0, 0.5]]\nradiance = [1.0, 1.0, 1.0]\n",
+            ),
+            vec!["scene.toml:9", "degenerate", "lobes"],
+        ),
+        toml_case(
             "area light beyond the f64 range of areas",
             &light(
                 "type = \"area\"\nvertices = [[0.0, 1e200, 0.0], [1e200, 1e200, 0.0], [1e200, 1e200, 1e200]]\nradiance = [1.0, 1.0, 1.0]\n",

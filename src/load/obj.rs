@@ -120,7 +120,10 @@ fn prescan_obj(text: &str, path: &Path) -> Result<ObjScan> {
                     let w = parse_f64(rest[3])
                         .ok_or_else(|| err(ln, format!("malformed vertex weight `{}`", rest[3])))?;
                     if w == 0.0 || !w.is_finite() {
-                        return Err(err(ln, format!("vertex weight w = {w} is not usable")));
+                        return Err(err(
+                            ln,
+                            format!("vertex weight w = {} is not usable", crate::error::num(w)),
+                        ));
                     }
                     xyz = xyz.map(|c| c / w);
                 }
