@@ -306,21 +306,40 @@ pub fn shadow_cone_projected(
     let culler = ConeCuller::new(&cone);
     scratch.gather.collect(&ctx.kd, |b| culler.classify(b));
     scratch.facets.clear();
+    let section = cone.ellipse.polygon(CONE_CLIP_SIDES, true);
+    // The projection drops facets of area below DEGENERATE_AREA_REL times the squared
+    // section size; under a wide cap (a big section) whole tessellated occluders fell below
+    // it and cast no shadow (found by an independent review). Their areas are summed (a
+    // bound on what they could hide: the weight of the projected solid angle is at most 1
+    // per unit of frame area) and the cone refuses when that could matter.
+    let (lo, hi) = section.iter().fold(
+        (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)),
+        |(lo, hi), &q| (lo.min(q), hi.max(q)),
+    );
+    let ext = (hi - lo).max_element();
+    let tiny = tol::DEGENERATE_AREA_REL * ext * ext;
+    let pr = cone.projector();
+    let mut dropped = 0.0;
     for &t in &scratch.gather.tris {
         let id = ctx.scene.tri_polygon[t as usize];
         if skip_polygon == Some(id) {
             continue;
         }
-        if let Some(f) = project_polygon_cone(&cone, &ctx.kd.triangle(t), &[], id) {
+        let tri = ctx.kd.triangle(t);
+        if let Some(f) = project_polygon_cone(&cone, &tri, &[], id) {
             scratch.facets.push(f);
+            if scratch.facets.len() > MAX_SHADOW_FACETS {
+                return None;
+            }
+        } else if let Some(a) = dropped_area(&pr, &tri, cone.far, lo, hi) {
+            dropped += a.min(tiny);
         }
     }
-    if scratch.facets.len() > MAX_SHADOW_FACETS {
+    if dropped > tol::ROUND_LIGHT_DROPPED_REL * cap.solid_angle() {
         return None;
     }
     // Step 2: the receiver's horizon in the frame: h(x) = n_w + n_xy . x >= 0 above it.
     let h = DVec3::new(n.dot(e1), n.dot(e2), n.dot(cap.axis));
-    let section = cone.ellipse.polygon(CONE_CLIP_SIDES, true);
     let mut acc = DVec3::ZERO;
     let mut add = |tri: &[DVec2], poly: &mut Vec<DVec2>| {
         clip_half_plane(tri, h, poly);
@@ -346,6 +365,33 @@ pub fn shadow_cone_projected(
     let p = h.dot(acc);
     // Rounding may leave a tiny negative value at a grazing horizon; never NaN.
     Some(if p.is_finite() { p.max(0.0) } else { 0.0 })
+}
+
+/// The frame area of triangle `tri`'s image when it lies wholly in front of the apex and
+/// short of `far` and its image's box meets the box `lo..hi` (the section's): a triangle the
+/// projection may have dropped for its size. `None` otherwise (behind, beyond, aside, or
+/// not finite).
+fn dropped_area(
+    pr: &beams::beam::Projector,
+    tri: &[DVec3; 3],
+    far: f64,
+    lo: DVec2,
+    hi: DVec2,
+) -> Option<f64> {
+    let mut q = [DVec2::ZERO; 3];
+    for (k, &v) in tri.iter().enumerate() {
+        let h = pr.homogeneous(v);
+        if !(h.z > tol::CLIP_T_MIN && h.z <= far) {
+            return None;
+        }
+        q[k] = DVec2::new(h.x / h.z, h.y / h.z);
+    }
+    let (a, b) = (q[0].min(q[1]).min(q[2]), q[0].max(q[1]).max(q[2]));
+    if a.x > hi.x || a.y > hi.y || b.x < lo.x || b.y < lo.y {
+        return None;
+    }
+    let area = 0.5 * (q[1] - q[0]).perp_dot(q[2] - q[0]).abs();
+    area.is_finite().then_some(area)
 }
 
 /// Sutherland-Hodgman clip of a convex polygon to `h.x x + h.y y + h.z >= 0` into `out`.

@@ -1009,13 +1009,12 @@ fn lit_floor(light: &[DVec3], occluders: &[Vec<DVec3>]) -> Scene {
 
 /// Concave area lights (documented as allowed) are exact: split into convex pieces whose
 /// shadow beams add up. An L over the floor, unoccluded, against Lambert's closed form for the
-/// L (1e-12); behind a square occluder parallel to it, against Lambert of the L minus its part
-/// hidden behind the occluder's shadow (the occluder projected from the point onto the light's
-/// plane: a rectangle, cut from each of the L's two rectangles in closed form), 1e-12; a
-/// ten-pointed star against Lambert (1e-12); no fallback for any. Sampled shadows (16 384 light
-/// samples) within 2 % of the same references. A self-crossing light (a bow tie with unequal
-/// lobes) cannot be split without overlaps: sampled and counted. (Concave lights once gave no
-/// light at all with exact shadows, then were sampled.)
+/// L; behind a square occluder parallel to it, against Lambert of the L minus its part hidden
+/// behind the occluder's shadow (the occluder projected from the point onto the light's plane:
+/// a rectangle, cut from each of the L's two rectangles in closed form); a ten-pointed star
+/// against Lambert; all within 1e-12 of the unoccluded value, no fallback. Sampled shadows
+/// (16 384 light samples) within 2 % of it. (Concave lights once gave no light at all with
+/// exact shadows, then were sampled.)
 #[test]
 fn a_concave_area_light_is_exact_in_convex_pieces() {
     let lambert = |q: DVec3, poly: &[DVec3]| beams::irradiance::lambert(q, DVec3::Y, poly);
@@ -1125,19 +1124,115 @@ fn a_concave_area_light_is_exact_in_convex_pieces() {
         hidden_somewhere >= 8,
         "the occluder must hide part of the L: {hidden_somewhere}"
     );
-    // A bow tie with unequal lobes (self-crossing): sampled, counted.
-    let bow = [p(-0.5, -0.5), p(0.8, 0.3), p(0.8, -0.3), p(-0.5, 0.5)];
-    let s = scene(&bow, false);
-    let ctx = ctx_for(&s, Shadows::Exact, 16);
-    let mut c = RayCounts::default();
-    let (e, _) = eval(
-        &ctx,
-        (points[5], DVec3::Y, 0),
-        &mut Rng::new(1, 3),
-        &mut Scratch::default(),
-        &mut c,
+}
+
+/// Self-crossing area lights (a bow tie of unequal lobes, a pentagram, a random 12-gon) emit
+/// from the union of their triangles, each point once: ear clipping leaves such a loop's
+/// triangles overlapping, and sampling each of them counted the overlaps twice (a probe's
+/// 2000-point loop reached 18.5 from radiance 1 on albedo 0.8). Reference: grid quadrature over
+/// the light's plane (1400 x 1400 cells over its box) of `cos cos / r^2` where at least one of
+/// the polygon's own triangles covers the cell (one-sided, the polygon's front). Exact shadows
+/// (the union's triangles as convex pieces, no fallback) within 2e-3 of it, sampled ones (2^14
+/// samples) within 2 %; at some point the overlaps counted twice would be over 5 % off.
+#[test]
+fn self_crossing_lights_emit_from_their_union_once() {
+    let p = |x: f64, z: f64| DVec3::new(x, 2.0, z);
+    let bow = vec![p(-0.5, -0.5), p(0.8, 0.3), p(0.8, -0.3), p(-0.5, 0.5)];
+    let star: Vec<DVec3> = (0..5)
+        .map(|k| {
+            let a = std::f64::consts::TAU * f64::from(2 * k) / 5.0;
+            p(0.6 * a.cos(), 0.6 * a.sin())
+        })
+        .collect();
+    let mut state = 0x9E37_79B9_7F4A_7C15u64;
+    let mut rnd = || {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let random: Vec<DVec3> = (0..12).map(|_| p(rnd() - 0.5, rnd() - 0.5)).collect();
+    let points: Vec<DVec3> = (0..6)
+        .map(|k| DVec3::new(-1.0 + 0.4 * f64::from(k), 0.0, 0.3 - 0.2 * f64::from(k)))
+        .collect();
+    let mut overlap_matters = 0;
+    for (name, light) in [
+        ("bow tie", &bow),
+        ("pentagram", &star),
+        ("random 12-gon", &random),
+    ] {
+        let s = lit_floor(light, &[]);
+        let poly = &s.polygons[1];
+        let front = poly.normal;
+        let own: Vec<[DVec3; 3]> = (poly.first_tri..poly.first_tri + poly.tri_count)
+            .map(|t| s.triangle_positions(t))
+            .collect();
+        // Grid quadrature over the light's box in (x, z): covered by any / counted per
+        // triangle.
+        let (lo, hi) = light.iter().fold(
+            (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+            |(lo, hi), &v| (lo.min(v), hi.max(v)),
+        );
+        let nc = 1400;
+        let (dx, dz) = ((hi.x - lo.x) / nc as f64, (hi.z - lo.z) / nc as f64);
+        let inside = |t: &[DVec3; 3], x: f64, z: f64| {
+            let e = |a: DVec3, b: DVec3| (b.x - a.x) * (z - a.z) - (b.z - a.z) * (x - a.x);
+            let (e0, e1, e2) = (e(t[0], t[1]), e(t[1], t[2]), e(t[2], t[0]));
+            (e0 >= 0.0 && e1 >= 0.0 && e2 >= 0.0) || (e0 <= 0.0 && e1 <= 0.0 && e2 <= 0.0)
+        };
+        let mut cover = vec![0u8; nc * nc];
+        for i in 0..nc {
+            for j in 0..nc {
+                let (x, z) = (lo.x + (i as f64 + 0.5) * dx, lo.z + (j as f64 + 0.5) * dz);
+                cover[i * nc + j] = own.iter().filter(|t| inside(t, x, z)).count() as u8;
+            }
+        }
+        for (k, &q) in points.iter().enumerate() {
+            let (mut once, mut counted) = (0.0, 0.0);
+            for i in 0..nc {
+                for j in 0..nc {
+                    let c = cover[i * nc + j];
+                    if c == 0 {
+                        continue;
+                    }
+                    let x = p(lo.x + (i as f64 + 0.5) * dx, lo.z + (j as f64 + 0.5) * dz);
+                    let v = x - q;
+                    let r2 = v.length_squared();
+                    let (cs, cl) = (v.y / r2.sqrt(), -front.dot(v) / r2.sqrt());
+                    if cs > 0.0 && cl > 0.0 {
+                        let w = cs * cl / r2 * dx * dz;
+                        once += w;
+                        counted += w * f64::from(c);
+                    }
+                }
+            }
+            assert!(once > 1e-3, "{name}, point {k}: {once}");
+            overlap_matters += usize::from(counted > 1.05 * once);
+            for (shadows, tol) in [(Shadows::Exact, 2e-3), (Shadows::Sampled, 0.02)] {
+                let ctx = ctx_for(&s, shadows, 1 << 14);
+                let mut c = RayCounts::default();
+                let (e, _) = eval(
+                    &ctx,
+                    (q, DVec3::Y, 0),
+                    &mut Rng::new(k as u64, 5),
+                    &mut Scratch::default(),
+                    &mut c,
+                );
+                assert!(
+                    (e.x - once).abs() <= tol * once,
+                    "{name}, point {k}, {shadows:?}: {} against {once} (overlaps counted: {counted})",
+                    e.x
+                );
+                if shadows == Shadows::Exact {
+                    assert_eq!(c.shadow_fallbacks, 0, "{name}, point {k}");
+                }
+            }
+        }
+    }
+    assert!(
+        overlap_matters >= 3,
+        "the overlaps must matter somewhere: {overlap_matters}"
     );
-    assert!(e.x > 0.0 && c.shadow_fallbacks == 1, "{e} {c:?}");
 }
 
 /// An area light of many vertices (a 64-gon disk; the coherence culler then takes its side

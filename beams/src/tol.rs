@@ -240,10 +240,20 @@ pub const ROUND_LIGHT_INSIDE_REL: f64 = 1e-9;
 /// 179.9885 degrees, a receiver closer to a sphere light's surface than 5e-9 of its radius)
 /// are sampled, counted as fallbacks. The cone's culling, clipping and partition work in frame
 /// coordinates up to `tan(alpha)`, against which the occluders shrink: in a probe (the
-/// half-plane scene of tests/cones.rs, 42 points, 65 536 samples each) the exact value agreed
-/// with sampling to its noise up to tan(alpha) = 1e6 and was off by 0.5 from 1e7 on; 1e4
-/// keeps a margin of 100.
+/// half-plane scene of tests/cones.rs, 42 points, 65 536 samples each, so resolving about 1 %
+/// of the hemisphere) the exact value agreed with sampling up to tan(alpha) = 1e6 and was off
+/// by 0.5 from 1e7 on; 1e4 keeps a margin of 100. Small occluders matter before that: the
+/// projection drops facets below `DEGENERATE_AREA_REL` of the squared section size, which
+/// `ROUND_LIGHT_DROPPED_REL` accounts for.
 pub const ROUND_LIGHT_MAX_TAN: f64 = 1e4;
+
+/// A round light's shadow cone refuses (the point is sampled, counted) when the occluders its
+/// projection dropped as too small (area below `DEGENERATE_AREA_REL` of the squared section
+/// size) could hide more than this fraction of the cap's solid angle (their summed frame
+/// areas bound what they hide). Under wide caps the section is large and a finely tessellated
+/// occluder fell below that size whole: it cast no shadow (an independent review: 80 000
+/// triangles hiding 2.8 % of the hemisphere). 1e-9 matches the exactness the tests demand.
+pub const ROUND_LIGHT_DROPPED_REL: f64 = 1e-9;
 
 /// The cone renderer's tile beam is the bounding rectangle of its pixels' 16-gons enlarged by
 /// this fraction of its size, so that every pixel's 16-gon lies strictly inside the rectangle
