@@ -883,6 +883,47 @@ fn one_number_colours_load_as_grey() {
     assert_eq!(s.lights.len(), 1);
 }
 
+/// `Ka` / `Ks` in the `spectral` or `xyz` forms (colours svazek does not use) are ignored with
+/// a warning naming the line; `Kd` / `Ke` in those forms are errors naming the line (they were
+/// all errors, so real-world MTL files with spectral ambient colours did not load).
+#[test]
+fn spectral_and_xyz_colours() {
+    let mtl = "newmtl a\nKa spectral ka.rfl 1.0\nKd 0.25 0.5 0.75\nKs xyz 0.1 0.2 0.3\n";
+    let s = load_files(
+        14,
+        &[
+            ("scene.toml", &format!("{CAM}{MESH}")),
+            ("m.obj", &format!("mtllib m.mtl\nusemtl a\n{TRI}")),
+            ("m.mtl", mtl),
+        ],
+        SizeOverride::default(),
+    )
+    .unwrap();
+    let m = &s.materials[s.polygons[0].material as usize];
+    assert_eq!(m.albedo, glam::DVec3::new(0.25, 0.5, 0.75));
+    for line in ["m.mtl:2", "m.mtl:4"] {
+        assert!(
+            s.stats.warnings.iter().any(|w| w.contains(line) && w.contains("ignored")),
+            "{line}: {:?}",
+            s.stats.warnings
+        );
+    }
+    for (k, bad) in ["Kd spectral kd.rfl", "Ke xyz 1 1 1"].into_iter().enumerate() {
+        let e = load_files(
+            15 + k,
+            &[
+                ("scene.toml", &format!("{CAM}{MESH}")),
+                ("m.obj", &format!("mtllib m.mtl\nusemtl a\n{TRI}")),
+                ("m.mtl", &format!("newmtl a\n{bad}\n")),
+            ],
+            SizeOverride::default(),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("m.mtl:2") && e.contains("not supported"), "{e}");
+    }
+}
+
 /// `--width` / `--height` override `[image]` (CONVENTIONS.md): an overridden 0 or negative
 /// side is not an error; one that is not overridden is, naming the key and its line.
 #[test]

@@ -260,7 +260,7 @@ fn prescan_mtl(text: &str, path: &Path) -> Result<MtlScan> {
         tobj_text: None,
     };
     let mut defined: HashMap<String, usize> = HashMap::new();
-    // (0-based line, its text for tobj) of the one-number colours.
+    // (0-based line, its text for tobj) of the one-number colours and the ignored lines.
     let mut grey: Vec<(usize, String)> = Vec::new();
     for (i, raw) in text.lines().enumerate() {
         let ln = i + 1;
@@ -285,12 +285,33 @@ fn prescan_mtl(text: &str, path: &Path) -> Result<MtlScan> {
             }
             "Ka" | "Kd" | "Ks" | "Ke" => {
                 let nums: Vec<f64> = rest.iter().take(3).map_while(|t| parse_f64(t)).collect();
+                let form = rest.first().copied().unwrap_or("");
                 let vals = match (rest.len(), nums.len()) {
                     (1, 1) => {
                         grey.push((i, format!("{key} {0} {0} {0}", rest[0])));
                         [nums[0]; 3]
                     }
                     (n, 3) if n >= 3 => [nums[0], nums[1], nums[2]],
+                    _ if matches!(form, "spectral" | "xyz") && matches!(key, "Ka" | "Ks") => {
+                        // Ambient and specular colours are not used; tobj cannot read these
+                        // forms, so the line is left out of what it sees.
+                        scan.warnings.push(format!(
+                            "{}:{ln}: `{key} {form}` colours are not supported; svazek uses \
+                             only Kd and Ke, this line is ignored",
+                            path.display()
+                        ));
+                        grey.push((i, String::new()));
+                        continue;
+                    }
+                    _ if matches!(form, "spectral" | "xyz") => {
+                        return Err(err(
+                            ln,
+                            format!(
+                                "`{key} {form}` colours are not supported: give `{key} r g b` \
+                                 (or one number for grey)"
+                            ),
+                        ));
+                    }
                     _ => {
                         return Err(err(
                             ln,
