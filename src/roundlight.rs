@@ -26,7 +26,9 @@
 //! relative: 6.98 against 0.65 for a 179-degree distant light.)
 //!
 //! Occluders count between the receiver and the plane of the sphere's tangent circle (depth
-//! `(d^2 - R^2) / d` along `w`); a distant light has no far limit. A sphere light is not
+//! `(d^2 - R^2) / d` along `w`), which holds exactly when nothing lies inside the sphere: a
+//! sphere light that geometry enters ([`geometry_enters_ball`]) is sampled instead. A distant
+//! light has no far limit. A sphere light is not
 //! geometry: it casts no shadow and the camera does not see it. A receiver inside a sphere
 //! light gets nothing from it.
 
@@ -204,14 +206,72 @@ pub struct ShadowScratch {
     pub fallbacks: u64,
 }
 
+/// Whether some triangle of `scene` has a point strictly inside the ball (`center`, `radius`):
+/// then a sphere light there is sampled rather than shadowed by cones, which count occluders
+/// up to the plane of the tangent circle, so also inside the sphere (an independent review: a
+/// wall through a sphere light, 36 % off at a point next to it). Triangles whose box misses
+/// the ball's are skipped; the others are measured by their closest point to the centre.
+pub fn geometry_enters_ball(scene: &crate::scene::Scene, center: DVec3, radius: f64) -> bool {
+    let (lo, hi) = (center - DVec3::splat(radius), center + DVec3::splat(radius));
+    (0..scene.triangles.len() as u32).any(|t| {
+        let tri = scene.triangle_positions(t);
+        let (a, b) = (
+            tri[0].min(tri[1]).min(tri[2]),
+            tri[0].max(tri[1]).max(tri[2]),
+        );
+        if a.cmpgt(hi).any() || b.cmplt(lo).any() {
+            return false;
+        }
+        let q = closest_on_triangle(center, &tri);
+        (q - center).length_squared() < radius * radius
+    })
+}
+
+/// The point of triangle `t` closest to `p` (Ericson, Real-Time Collision Detection 5.1.5:
+/// Voronoi regions of the vertices, edges and face).
+fn closest_on_triangle(p: DVec3, t: &[DVec3; 3]) -> DVec3 {
+    let [a, b, c] = *t;
+    let (ab, ac, ap) = (b - a, c - a, p - a);
+    let (d1, d2) = (ab.dot(ap), ac.dot(ap));
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return a;
+    }
+    let bp = p - b;
+    let (d3, d4) = (ab.dot(bp), ac.dot(bp));
+    if d3 >= 0.0 && d4 <= d3 {
+        return b;
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        return a + ab * (d1 / (d1 - d3));
+    }
+    let cp = p - c;
+    let (d5, d6) = (ab.dot(cp), ac.dot(cp));
+    if d6 >= 0.0 && d5 <= d6 {
+        return c;
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        return a + ac * (d2 / (d2 - d6));
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
+        return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
+    }
+    let denom = 1.0 / (va + vb + vc);
+    a + ab * (vb * denom) + ac * (vc * denom)
+}
+
 /// Irradiance from a round light at `origin` (the receiver point already offset off its
-/// surface) with unit normal `n`: the exact shadow cone when `ctx.round_shadows_exact`, else
+/// surface) with unit normal `n`: the exact shadow cone when `ctx.round_shadows_exact` and
+/// `exact` (false for a sphere light that geometry enters, [`geometry_enters_ball`]), else
 /// (or when the cone's partition fails or is over budget) `ctx.opts.light_samples` stratified
 /// samples uniform in the cap, each with a shadow ray.
 #[allow(clippy::too_many_arguments)]
 pub fn irradiance(
     ctx: &RenderContext,
     light: &RoundLight,
+    exact: bool,
     origin: DVec3,
     n: DVec3,
     skip_polygon: Option<u32>,
@@ -228,6 +288,10 @@ pub fn irradiance(
         return DVec3::ZERO;
     }
     if ctx.round_shadows_exact {
+        if !exact {
+            scratch.fallbacks += 1;
+            return light.radiance() * sampled_projected(ctx, &cap, origin, n, rng, square, counts);
+        }
         if let Some(p) = shadow_cone_projected(ctx, &cap, origin, n, skip_polygon, scratch) {
             scratch.cones += 1;
             return light.radiance() * p;

@@ -162,8 +162,13 @@ pub enum LightInfo {
         /// self-crossing ones whose union could not be computed (overlaps kept).
         union: bool,
     },
-    /// A sphere or distant light ([`crate::roundlight`]).
-    Round(RoundLight),
+    /// A sphere or distant light ([`crate::roundlight`]). `exact`: its shadow cones may be
+    /// used (false for a sphere light that geometry passes through, whose cones would count
+    /// occluders inside the sphere: it is sampled, counted as a fallback).
+    Round {
+        light: RoundLight,
+        exact: bool,
+    },
 }
 
 /// What shading needs, built once per render: the scene, its KD-tree, the camera frame, the
@@ -306,15 +311,19 @@ impl<'a> RenderContext<'a> {
                     center,
                     radius,
                     radiance,
-                } => lights
-                    .extend(RoundLight::sphere(center, radius, radiance).map(LightInfo::Round)),
+                } => lights.extend(RoundLight::sphere(center, radius, radiance).map(|light| {
+                    LightInfo::Round {
+                        light,
+                        exact: !crate::roundlight::geometry_enters_ball(&scene, center, radius),
+                    }
+                })),
                 Light::Distant {
                     direction,
                     angular_diameter,
                     radiance,
                 } => lights.extend(
                     RoundLight::distant(direction, angular_diameter, radiance)
-                        .map(LightInfo::Round),
+                        .map(|light| LightInfo::Round { light, exact: true }),
                 ),
             }
         }
@@ -726,10 +735,11 @@ pub fn record_irradiance(
                     to: d.slots.len() as u32,
                 });
             }
-            LightInfo::Round(l) => {
+            LightInfo::Round { light, exact } => {
                 let e = crate::roundlight::irradiance(
                     ctx,
-                    l,
+                    light,
+                    *exact,
                     origin,
                     normal,
                     skip_polygon,
@@ -1031,7 +1041,7 @@ mod tests {
                     e += *radiance * sum;
                     lit_area += lit;
                 }
-                LightInfo::Round(_) => unreachable!("no round light in this test"),
+                LightInfo::Round { .. } => unreachable!("no round light in this test"),
             }
         }
         (e, lit_area, light_area)

@@ -722,6 +722,94 @@ fn beam_renders_count_round_light_cones_and_fallbacks() {
     );
 }
 
+/// A sphere light that geometry passes through is sampled (its shadow cones would count
+/// occluders inside the sphere: an independent review found 36 % off next to a wall through
+/// the light), counted as round-light fallbacks; one clear of geometry keeps its cones.
+/// `geometry_enters_ball` against a brute-force minimum distance over a barycentric grid of
+/// each triangle, on random triangles and balls.
+#[test]
+fn a_sphere_light_that_geometry_enters_is_sampled() {
+    use svazek::roundlight::geometry_enters_ball;
+    let mut state = 0x2545_F491_4F6C_DD1Du64;
+    let mut rnd = || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let (mut inside, mut outside) = (0, 0);
+    for case in 0..400 {
+        let mut s = Scene::new(shadow_camera(), 8, 8);
+        let m = mat(&mut s, 0.5);
+        let mut v = || DVec3::new(rnd() * 2.0 - 1.0, rnd() * 2.0 - 1.0, rnd() * 2.0 - 1.0);
+        let tri = [v(), v(), v()];
+        let centre = v();
+        if s.add_polygon(&tri, m).is_none() {
+            continue;
+        }
+        // Brute force: the nearest of 200 x 200 barycentric grid points.
+        let n = 200;
+        let mut best = f64::INFINITY;
+        for i in 0..=n {
+            for j in 0..=n - i {
+                let (a, b) = (f64::from(i) / f64::from(n), f64::from(j) / f64::from(n));
+                let x = tri[0] + (tri[1] - tri[0]) * a + (tri[2] - tri[0]) * b;
+                best = best.min((x - centre).length());
+            }
+        }
+        // Radii clearly below and above the distance (the grid is within 0.02 of it).
+        for (r, want) in [(best * 0.9 - 0.02, false), (best + 0.03, true)] {
+            if r > 0.0 {
+                assert_eq!(
+                    geometry_enters_ball(&s, centre, r),
+                    want,
+                    "case {case}: radius {r}, distance about {best}"
+                );
+                if want {
+                    inside += 1;
+                } else {
+                    outside += 1;
+                }
+            }
+        }
+    }
+    assert!(inside > 300 && outside > 100, "{inside} / {outside}");
+    // Renders: a wall at x = 0.6 through the light, and the light moved clear of it.
+    let wall = |s: &mut Scene| {
+        let m = mat(s, 0.5);
+        let p = DVec3::new;
+        s.add_polygon(
+            &[
+                p(0.6, 0.0, -2.0),
+                p(0.6, 0.0, 2.0),
+                p(0.6, 1.0, 2.0),
+                p(0.6, 1.0, -2.0),
+            ],
+            m,
+        )
+        .unwrap();
+    };
+    let opts = RenderOptions {
+        method: svazek::shading::Method::Beam,
+        ..RenderOptions::default()
+    };
+    for (centre, pierced) in [
+        (DVec3::new(0.6, 0.5, 0.0), true),
+        (DVec3::new(1.2, 0.5, 0.0), false),
+    ] {
+        let mut s = shadow_scene(1.0);
+        wall(&mut s);
+        s.add_sphere_light(centre, 0.15, DVec3::ONE);
+        let ctx = RenderContext::new(&s, opts).unwrap();
+        let st = svazek::beamtrace::render(&ctx, &no_progress).stats;
+        if pierced {
+            assert!(st.round_cones == 0 && st.round_fallbacks > 0, "{st:?}");
+        } else {
+            assert!(st.round_cones > 0 && st.round_fallbacks == 0, "{st:?}");
+        }
+    }
+}
+
 #[test]
 fn distant_light_penumbra_width() {
     let h = 2.0;

@@ -903,12 +903,18 @@ fn spectral_and_xyz_colours() {
     assert_eq!(m.albedo, glam::DVec3::new(0.25, 0.5, 0.75));
     for line in ["m.mtl:2", "m.mtl:4"] {
         assert!(
-            s.stats.warnings.iter().any(|w| w.contains(line) && w.contains("ignored")),
+            s.stats
+                .warnings
+                .iter()
+                .any(|w| w.contains(line) && w.contains("ignored")),
             "{line}: {:?}",
             s.stats.warnings
         );
     }
-    for (k, bad) in ["Kd spectral kd.rfl", "Ke xyz 1 1 1"].into_iter().enumerate() {
+    for (k, bad) in ["Kd spectral kd.rfl", "Ke xyz 1 1 1"]
+        .into_iter()
+        .enumerate()
+    {
         let e = load_files(
             15 + k,
             &[
