@@ -657,6 +657,14 @@ fn load_with(
             scene.stats.non_simple_faces
         ));
     }
+    if scene.stats.non_simple_lights > 0 {
+        scene.stats.warnings.push(format!(
+            "{} of them emissive: a self-crossing area light emits from its triangles, which \
+             can overlap (emitting twice there) and need not match the polygon's region; \
+             split it into simple faces",
+            scene.stats.non_simple_lights
+        ));
+    }
     Ok(scene)
 }
 

@@ -90,6 +90,8 @@ pub struct LoadStats {
     /// Faces whose vertex loop is not a simple polygon (self-intersecting or folded); they
     /// are kept, triangulated as well as possible.
     pub non_simple_faces: usize,
+    /// Of those, the emissive ones (area lights).
+    pub non_simple_lights: usize,
     /// Faces skipped because their area is out of the f64 range (overflows, or is below the
     /// smallest normal double): sides beyond about 1e+-154.
     pub out_of_range_faces: usize,
@@ -218,6 +220,9 @@ impl Scene {
         }
         if !tri.simple {
             self.stats.non_simple_faces += 1;
+            if self.materials[material as usize].is_emissive() {
+                self.stats.non_simple_lights += 1;
+            }
         }
         let p = self.polygons.len() as u32;
         let first_tri = self.triangles.len() as u32;

@@ -156,11 +156,6 @@ pub enum LightInfo {
         normal: DVec3,
         radiance: DVec3,
         sampler: AreaSampler,
-        /// The polygon crosses itself and `sampler`'s triangles are the union of its
-        /// overlapping ones ([`crate::shadow::union_of_triangles`]): disjoint, each a convex
-        /// piece for exact shadows. `false` for simple polygons (their own triangles) and for
-        /// self-crossing ones whose union could not be computed (overlaps kept).
-        union: bool,
     },
     /// A sphere or distant light ([`crate::roundlight`]). `exact`: its shadow cones may be
     /// used (false for a sphere light that geometry passes through, whose cones would count
@@ -281,21 +276,9 @@ impl<'a> RenderContext<'a> {
                 Light::Area { polygon } => {
                     let poly = &scene.polygons[polygon as usize];
                     let radiance = scene.materials[poly.material as usize].emission;
-                    let mut tris: Vec<[DVec3; 3]> = (poly.first_tri
-                        ..poly.first_tri + poly.tri_count)
+                    let tris = (poly.first_tri..poly.first_tri + poly.tri_count)
                         .map(|t| scene.triangle_positions(t))
                         .collect();
-                    // A self-crossing light's triangles may overlap: emit from their union.
-                    let verts: Vec<DVec3> = scene.polygon_positions(polygon).collect();
-                    let crossing =
-                        crate::triangulate::triangulate(&verts).is_some_and(|t| !t.simple);
-                    let mut union = false;
-                    if crossing
-                        && let Some(u) = crate::shadow::union_of_triangles(&tris, poly.normal)
-                    {
-                        tris = u;
-                        union = true;
-                    }
                     // A light without area emits nothing; skip it.
                     if let Some(sampler) = AreaSampler::new(tris) {
                         lights.push(LightInfo::Area {
@@ -303,7 +286,6 @@ impl<'a> RenderContext<'a> {
                             normal: poly.normal,
                             radiance,
                             sampler,
-                            union,
                         });
                     }
                 }

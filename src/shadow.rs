@@ -46,7 +46,6 @@ use beams::beam::Beam;
 use beams::cull::{BeamCuller, Cull};
 use beams::irradiance::emitter_faces;
 use beams::occlusion::{Occlusion, OcclusionPath};
-use beams::partition::Partitioner;
 use beams::{Aabb, PartitionError, tol};
 use glam::DVec3;
 
@@ -470,8 +469,7 @@ struct LightCache {
     normal: DVec3,
     /// A shadow beam's section must be convex: a convex light is its one piece; a concave
     /// (simple) one is split into convex pieces ([`crate::triangulate::convex_pieces`]) whose
-    /// exact values add up; a self-crossing one has the triangles of its union (at most
-    /// [`MAX_UNION_PIECES`]); without them (no union, too many) it is sampled (counted as a
+    /// exact values add up; a self-crossing light has none and is sampled (counted as a
     /// fallback).
     pieces: Vec<LightPiece>,
     /// The coherence culler's outline of the light ([`light_outline`]).
@@ -505,64 +503,6 @@ impl LightPiece {
         let off = self.centroid + self.normal.normalize_or_zero() * size;
         Beam::towards_polygon(off, &self.verts).is_some()
     }
-}
-
-/// Most triangles of a self-crossing light's union ([`union_of_triangles`]) that exact
-/// shadows take as pieces, one shadow beam each (a budget, not a tolerance); a light of more
-/// is sampled, counted as a fallback.
-const MAX_UNION_PIECES: usize = 64;
-
-/// The union of a self-crossing light's overlapping triangles `tris` as disjoint
-/// triangles facing `normal` (unit, the light's front), so that sampling and exact shadows
-/// count each point of the light once (overlapping triangles each sampled made such a light
-/// emit more than its area: 18.5 from radiance 1 on albedo 0.8 in a probe). The triangles are
-/// projected onto the plane through their vertices' centroid normal to `normal` and
-/// partitioned exactly as coplanar facets of one id ([`Partitioner`]); `None` when that
-/// fails (too complex, bad input): the caller keeps the overlapping triangles.
-pub fn union_of_triangles(tris: &[[DVec3; 3]], normal: DVec3) -> Option<Vec<[DVec3; 3]>> {
-    use beams::Facet;
-    use glam::DVec2;
-    if tris.is_empty() || !normal.is_finite() || normal == DVec3::ZERO {
-        return None;
-    }
-    let nn = normal.normalize();
-    let c = tris.iter().flatten().copied().sum::<DVec3>() / (3 * tris.len()) as f64;
-    let (u, v) = nn.any_orthonormal_pair();
-    let to2 = |p: DVec3| DVec2::new(u.dot(p - c), v.dot(p - c));
-    let facets: Vec<Facet> = tris
-        .iter()
-        .map(|t| Facet {
-            id: 0,
-            verts: t.iter().map(|&p| to2(p)).collect(),
-            inv_depth: DVec3::new(0.0, 0.0, 1.0),
-        })
-        .collect();
-    let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
-    for f in &facets {
-        for &p in &f.verts {
-            (lo, hi) = (lo.min(p), hi.max(p));
-        }
-    }
-    let pad = (hi - lo) * 0.01;
-    let (lo, hi) = (lo - pad, hi + pad);
-    let section = [lo, DVec2::new(hi.x, lo.y), hi, DVec2::new(lo.x, hi.y)];
-    let part = Partitioner::new().partition(&section, &facets).ok()?;
-    let region = part.regions.iter().find(|r| r.id == Some(0))?;
-    let to3 = |q: DVec2| c + u * q.x + v * q.y;
-    let out: Vec<[DVec3; 3]> = region
-        .triangles
-        .iter()
-        .map(|t| {
-            let [a, b, d] = t.map(to3);
-            // Wound to face the light's front.
-            if (b - a).cross(d - a).dot(nn) < 0.0 {
-                [a, d, b]
-            } else {
-                [a, b, d]
-            }
-        })
-        .collect();
-    (!out.is_empty()).then_some(out)
 }
 
 /// The convex pieces of the light polygon `verts` (centroid `c`): itself when convex, else
@@ -770,31 +710,7 @@ pub fn exact_area_light(
         lc.polygon = Some(light_polygon);
         lc.centroid = lc.verts.iter().copied().sum::<DVec3>() / lc.verts.len().max(1) as f64;
         lc.normal = beams::poly::newell_normal(&lc.verts);
-        lc.pieces = match ctx.lights.get(li) {
-            // A self-crossing light: the disjoint triangles of its union, when not too many.
-            Some(crate::shading::LightInfo::Area {
-                union: true,
-                sampler,
-                ..
-            }) if sampler.tris.len() <= MAX_UNION_PIECES => {
-                let size = lc
-                    .verts
-                    .iter()
-                    .map(|v| (*v - lc.centroid).length())
-                    .fold(0.0, f64::max);
-                let pieces: Vec<LightPiece> = sampler
-                    .tris
-                    .iter()
-                    .map(|t| LightPiece::new(t.to_vec()))
-                    .collect();
-                if pieces.iter().all(|p| p.takes_a_beam(size)) {
-                    pieces
-                } else {
-                    Vec::new()
-                }
-            }
-            _ => light_pieces(&lc.verts, lc.centroid),
-        };
+        lc.pieces = light_pieces(&lc.verts, lc.centroid);
         lc.outline = light_outline(&lc.verts, lc.centroid, lc.normal);
     }
     let light: &[DVec3] = &lc.verts;

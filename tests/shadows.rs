@@ -1126,113 +1126,44 @@ fn a_concave_area_light_is_exact_in_convex_pieces() {
     );
 }
 
-/// Self-crossing area lights (a bow tie of unequal lobes, a pentagram, a random 12-gon) emit
-/// from the union of their triangles, each point once: ear clipping leaves such a loop's
-/// triangles overlapping, and sampling each of them counted the overlaps twice (a probe's
-/// 2000-point loop reached 18.5 from radiance 1 on albedo 0.8). Reference: grid quadrature over
-/// the light's plane (1400 x 1400 cells over its box) of `cos cos / r^2` where at least one of
-/// the polygon's own triangles covers the cell (one-sided, the polygon's front). Exact shadows
-/// (the union's triangles as convex pieces, no fallback) within 2e-3 of it, sampled ones (2^14
-/// samples) within 2 %; at some point the overlaps counted twice would be over 5 % off.
+/// A self-crossing area light (a pentagram) has no convex pieces: with exact shadows it is
+/// sampled at every point, counted as a fallback, and gives what sampled shadows give; the
+/// scene counts it among the non-simple faces and the emissive ones (the loader warns: its
+/// triangles, not the polygon's region, emit). Not fixed: an independent review showed that
+/// those triangles (ear clipping of a self-crossing loop) neither cover the pentagram nor stay
+/// inside it, and depend on the loop's first vertex.
 #[test]
-fn self_crossing_lights_emit_from_their_union_once() {
+fn a_self_crossing_light_is_sampled_and_counted() {
     let p = |x: f64, z: f64| DVec3::new(x, 2.0, z);
-    let bow = vec![p(-0.5, -0.5), p(0.8, 0.3), p(0.8, -0.3), p(-0.5, 0.5)];
     let star: Vec<DVec3> = (0..5)
         .map(|k| {
             let a = std::f64::consts::TAU * f64::from(2 * k) / 5.0;
             p(0.6 * a.cos(), 0.6 * a.sin())
         })
         .collect();
-    let mut state = 0x9E37_79B9_7F4A_7C15u64;
-    let mut rnd = || {
-        state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (state >> 11) as f64 / (1u64 << 53) as f64
-    };
-    let random: Vec<DVec3> = (0..12).map(|_| p(rnd() - 0.5, rnd() - 0.5)).collect();
-    let points: Vec<DVec3> = (0..6)
-        .map(|k| DVec3::new(-1.0 + 0.4 * f64::from(k), 0.0, 0.3 - 0.2 * f64::from(k)))
-        .collect();
-    let mut overlap_matters = 0;
-    for (name, light) in [
-        ("bow tie", &bow),
-        ("pentagram", &star),
-        ("random 12-gon", &random),
-    ] {
-        let s = lit_floor(light, &[]);
-        let poly = &s.polygons[1];
-        let front = poly.normal;
-        let own: Vec<[DVec3; 3]> = (poly.first_tri..poly.first_tri + poly.tri_count)
-            .map(|t| s.triangle_positions(t))
-            .collect();
-        // Grid quadrature over the light's box in (x, z): covered by any / counted per
-        // triangle.
-        let (lo, hi) = light.iter().fold(
-            (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
-            |(lo, hi), &v| (lo.min(v), hi.max(v)),
-        );
-        let nc = 1400;
-        let (dx, dz) = ((hi.x - lo.x) / nc as f64, (hi.z - lo.z) / nc as f64);
-        let inside = |t: &[DVec3; 3], x: f64, z: f64| {
-            let e = |a: DVec3, b: DVec3| (b.x - a.x) * (z - a.z) - (b.z - a.z) * (x - a.x);
-            let (e0, e1, e2) = (e(t[0], t[1]), e(t[1], t[2]), e(t[2], t[0]));
-            (e0 >= 0.0 && e1 >= 0.0 && e2 >= 0.0) || (e0 <= 0.0 && e1 <= 0.0 && e2 <= 0.0)
-        };
-        let mut cover = vec![0u8; nc * nc];
-        for i in 0..nc {
-            for j in 0..nc {
-                let (x, z) = (lo.x + (i as f64 + 0.5) * dx, lo.z + (j as f64 + 0.5) * dz);
-                cover[i * nc + j] = own.iter().filter(|t| inside(t, x, z)).count() as u8;
-            }
-        }
-        for (k, &q) in points.iter().enumerate() {
-            let (mut once, mut counted) = (0.0, 0.0);
-            for i in 0..nc {
-                for j in 0..nc {
-                    let c = cover[i * nc + j];
-                    if c == 0 {
-                        continue;
-                    }
-                    let x = p(lo.x + (i as f64 + 0.5) * dx, lo.z + (j as f64 + 0.5) * dz);
-                    let v = x - q;
-                    let r2 = v.length_squared();
-                    let (cs, cl) = (v.y / r2.sqrt(), -front.dot(v) / r2.sqrt());
-                    if cs > 0.0 && cl > 0.0 {
-                        let w = cs * cl / r2 * dx * dz;
-                        once += w;
-                        counted += w * f64::from(c);
-                    }
-                }
-            }
-            assert!(once > 1e-3, "{name}, point {k}: {once}");
-            overlap_matters += usize::from(counted > 1.05 * once);
-            for (shadows, tol) in [(Shadows::Exact, 2e-3), (Shadows::Sampled, 0.02)] {
-                let ctx = ctx_for(&s, shadows, 1 << 14);
-                let mut c = RayCounts::default();
-                let (e, _) = eval(
-                    &ctx,
-                    (q, DVec3::Y, 0),
-                    &mut Rng::new(k as u64, 5),
-                    &mut Scratch::default(),
-                    &mut c,
-                );
-                assert!(
-                    (e.x - once).abs() <= tol * once,
-                    "{name}, point {k}, {shadows:?}: {} against {once} (overlaps counted: {counted})",
-                    e.x
-                );
-                if shadows == Shadows::Exact {
-                    assert_eq!(c.shadow_fallbacks, 0, "{name}, point {k}");
-                }
-            }
-        }
-    }
-    assert!(
-        overlap_matters >= 3,
-        "the overlaps must matter somewhere: {overlap_matters}"
+    let s = lit_floor(&star, &[]);
+    assert_eq!(
+        (s.stats.non_simple_faces, s.stats.non_simple_lights),
+        (1, 1)
     );
+    let q = DVec3::new(-0.2, 0.0, -0.1);
+    let mut got = [0.0; 2];
+    for (k, shadows) in [Shadows::Exact, Shadows::Sampled].into_iter().enumerate() {
+        let ctx = ctx_for(&s, shadows, 64);
+        let mut c = RayCounts::default();
+        let (e, _) = eval(
+            &ctx,
+            (q, DVec3::Y, 0),
+            &mut Rng::new(1, 5),
+            &mut Scratch::default(),
+            &mut c,
+        );
+        got[k] = e.x;
+        assert_eq!(c.shadow_fallbacks, u64::from(shadows == Shadows::Exact));
+    }
+    // The fallback is the sampled path itself: the same samples, the same bits.
+    assert_eq!(got[0], got[1]);
+    assert!(got[0] > 0.0);
 }
 
 /// An area light of many vertices (a 64-gon disk; the coherence culler then takes its side
@@ -1318,4 +1249,226 @@ fn a_light_of_many_vertices_is_exact_behind_occluders() {
         penumbra >= 30 && umbra >= 3,
         "penumbra {penumbra}, umbra {umbra}"
     );
+}
+
+// ---- concave lights of awkward shapes (tests of an independent review, 2026-12-13) ----
+
+/// Irradiance (red channel) at floor point `q` (normal +y) and the counts.
+fn floor_irradiance(
+    s: &Scene,
+    shadows: Shadows,
+    light_samples: u32,
+    q: DVec3,
+    seed: u64,
+) -> (f64, RayCounts) {
+    let opts = RenderOptions {
+        shadows,
+        light_samples,
+        ..RenderOptions::default()
+    };
+    let ctx = RenderContext::new(s, opts).unwrap();
+    let mut c = RayCounts::default();
+    let e = irradiance(
+        &ctx,
+        q,
+        DVec3::Y,
+        Some(0),
+        &mut Rng::new(seed, 3),
+        &mut Scratch::default(),
+        &mut c,
+    );
+    assert!(e.is_finite());
+    (e.x, c)
+}
+
+/// Winding number of (x, z) about the loop `poly` (projected on y).
+fn winding(x: f64, z: f64, poly: &[DVec3]) -> i32 {
+    let mut w = 0;
+    for i in 0..poly.len() {
+        let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
+        let side = (b.x - a.x) * (z - a.z) - (b.z - a.z) * (x - a.x);
+        if a.z <= z {
+            if b.z > z && side > 0.0 {
+                w += 1;
+            }
+        } else if b.z <= z && side < 0.0 {
+            w -= 1;
+        }
+    }
+    w
+}
+
+/// Midpoint-grid quadrature (`nc` x `nc` cells over the light's box) of `cos cos / r^2` over
+/// the light (in the plane y = 2, facing down) at floor point `q`, over the cells where
+/// `keep(winding)`, with the cells hidden by the rectangle `occ` (x0, x1, z0, z1) at height 1
+/// left out. Returns (nonzero-winding fill, even-odd fill).
+fn quadrature(
+    light: &[DVec3],
+    q: DVec3,
+    occ: Option<(f64, f64, f64, f64)>,
+    nc: usize,
+) -> (f64, f64) {
+    let (lo, hi) = light.iter().fold(
+        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+        |(lo, hi), &v| (lo.min(v), hi.max(v)),
+    );
+    let (dx, dz) = ((hi.x - lo.x) / nc as f64, (hi.z - lo.z) / nc as f64);
+    let (mut nonzero, mut even_odd) = (0.0, 0.0);
+    for i in 0..nc {
+        for j in 0..nc {
+            let (x, z) = (lo.x + (i as f64 + 0.5) * dx, lo.z + (j as f64 + 0.5) * dz);
+            let w = winding(x, z, light);
+            if w == 0 {
+                continue;
+            }
+            if let Some((x0, x1, z0, z1)) = occ {
+                let (mx, mz) = ((x + q.x) / 2.0, (z + q.z) / 2.0);
+                if mx > x0 && mx < x1 && mz > z0 && mz < z1 {
+                    continue;
+                }
+            }
+            let v = DVec3::new(x, 2.0, z) - q;
+            let r2 = v.length_squared();
+            let t = (v.y / r2.sqrt()) * (v.y / r2.sqrt()) / r2 * dx * dz;
+            nonzero += t;
+            if w % 2 != 0 {
+                even_odd += t;
+            }
+        }
+    }
+    (nonzero, even_odd)
+}
+
+/// A point of the light plane y = 2.
+fn at2(x: f64, z: f64) -> DVec3 {
+    DVec3::new(x, 2.0, z)
+}
+
+/// A comb of 20 teeth 0.025 wide (80 vertices, concave), at height 2.
+fn comb_light() -> Vec<DVec3> {
+    let mut comb = vec![at2(-0.5, -0.5), at2(0.5, -0.5)];
+    for k in (0..20).rev() {
+        let x = -0.5 + 0.05 * f64::from(k);
+        comb.extend([
+            at2(x + 0.05, 0.5),
+            at2(x + 0.025, 0.5),
+            at2(x + 0.025, -0.3),
+            at2(x, -0.3),
+        ]);
+    }
+    comb.pop();
+    comb.push(at2(-0.5, 0.5));
+    comb
+}
+
+/// A square light with a square hole reached by a slit (a weakly simple loop: the slit's two
+/// edges coincide), at height 2.
+fn keyhole_light() -> Vec<DVec3> {
+    [
+        (-0.5, -0.5),
+        (0.5, -0.5),
+        (0.5, 0.5),
+        (-0.5, 0.5),
+        (-0.5, 0.0),
+        (-0.2, 0.0),
+        (-0.2, 0.2),
+        (0.2, 0.2),
+        (0.2, -0.2),
+        (-0.2, -0.2),
+        (-0.2, 0.0),
+        (-0.5, 0.0),
+    ]
+    .map(|(x, z)| at2(x, z))
+    .to_vec()
+}
+
+fn floor_points() -> Vec<DVec3> {
+    (0..8)
+        .map(|k| DVec3::new(-1.2 + 0.3 * f64::from(k), 0.0, 0.5 - 0.13 * f64::from(k)))
+        .collect()
+}
+
+/// Concave (simple or weakly simple) lights of awkward loops, unoccluded, against Lambert's
+/// closed form of the loop (1e-12 of it, no fallback): an L with two copies of every vertex
+/// and two collinear vertices on every edge, a keyhole (a square with a square hole reached
+/// by a slit, the slit's two edges coincident), two squares touching at a vertex (the loop
+/// passes through it twice), a comb of 20 teeth.
+#[test]
+fn awkward_concave_lights_are_exact() {
+    let l = [
+        at2(-0.5, -0.5),
+        at2(0.5, -0.5),
+        at2(0.5, 0.0),
+        at2(0.0, 0.0),
+        at2(0.0, 0.5),
+        at2(-0.5, 0.5),
+    ];
+    let mut dup_collinear = Vec::new();
+    for i in 0..l.len() {
+        let (a, b) = (l[i], l[(i + 1) % l.len()]);
+        dup_collinear.extend([a, a, a.lerp(b, 0.3), a.lerp(b, 0.7)]);
+    }
+    let keyhole = keyhole_light();
+    let touching = vec![
+        at2(-0.5, -0.5),
+        at2(0.0, -0.5),
+        at2(0.0, 0.0),
+        at2(0.5, 0.0),
+        at2(0.5, 0.5),
+        at2(0.0, 0.5),
+        at2(0.0, 0.0),
+        at2(-0.5, 0.0),
+    ];
+    let comb = comb_light();
+    for (name, light) in [
+        ("L, duplicated and collinear vertices", &dup_collinear),
+        ("keyhole", &keyhole),
+        ("touching at a vertex", &touching),
+        ("comb", &comb),
+    ] {
+        let s = lit_floor(light, &[]);
+        for (k, &q) in floor_points().iter().enumerate() {
+            let want = beams::irradiance::lambert(q, DVec3::Y, light);
+            assert!(want > 1e-3, "{name}, point {k}");
+            let (e, c) = floor_irradiance(&s, Shadows::Exact, 1, q, k as u64);
+            assert!(
+                (e - want).abs() <= 1e-12 * want,
+                "{name}, point {k}: {e} vs {want}"
+            );
+            assert_eq!(c.shadow_fallbacks, 0, "{name}, point {k}");
+        }
+    }
+}
+
+/// Concave lights behind an occluder (a comb of 20 teeth, 59 convex pieces; a keyhole)
+/// against grid quadrature of the visible part (1200^2 cells, 1e-3 of the unoccluded value),
+/// no fallback (agreement about 1e-6).
+#[test]
+fn occluded_concave_lights_match_quadrature() {
+    let comb = comb_light();
+    let keyhole = keyhole_light();
+    for (name, light, occ) in [
+        ("comb", &comb, (-0.2, 0.5, -0.3, 0.1)),
+        ("keyhole", &keyhole, (-0.3, 0.1, -0.35, 0.05)),
+    ] {
+        let (x0, x1, z0, z1) = occ;
+        let o = vec![
+            DVec3::new(x0, 1.0, z0),
+            DVec3::new(x1, 1.0, z0),
+            DVec3::new(x1, 1.0, z1),
+            DVec3::new(x0, 1.0, z1),
+        ];
+        let s = lit_floor(light, &[o]);
+        for k in 0..5 {
+            let q = DVec3::new(-1.0 + 0.4 * f64::from(k), 0.0, 0.3 - 0.2 * f64::from(k));
+            let full = beams::irradiance::lambert(q, DVec3::Y, light);
+            let (want, _) = quadrature(light, q, Some(occ), 1200);
+            let (e, c) = floor_irradiance(&s, Shadows::Exact, 1, q, k as u64);
+            assert!(
+                (e - want).abs() <= 1e-3 * full,
+                "{name}, point {k}: {e} vs {want}"
+            );
+            assert_eq!(c.shadow_fallbacks, 0, "{name}, point {k}");
+        }
+    }
 }
