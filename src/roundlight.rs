@@ -390,6 +390,11 @@ pub fn shadow_cone_projected(
             continue;
         }
         let tri = ctx.kd.triangle(t);
+        // A closed mesh's facets facing away from the point hide nothing its facing ones do
+        // not (`Solids::faces_away`): half a tessellated solid's facets, under the budget.
+        if ctx.solids.faces_away(id, &tri, origin, skip_polygon, ctx.offset) {
+            continue;
+        }
         if let Some(f) = project_polygon_cone(&cone, &tri, &[], id) {
             scratch.facets.push(f);
             if scratch.facets.len() > MAX_SHADOW_FACETS {

@@ -201,7 +201,8 @@ pub struct RenderContext<'a> {
     /// Round lights (sphere, distant) by exact shadow cones instead of sampling; set for
     /// every method but `Ray` (which stays the Monte Carlo reference).
     pub round_shadows_exact: bool,
-    /// The scene's closed meshes, for the exact shadows (empty unless `--shadows exact`).
+    /// The scene's closed meshes, for the exact shadows of area lights and round lights' shadow
+    /// cones (empty unless `--shadows exact`, or round lights with shadow cones).
     pub solids: crate::shadow::Solids,
 }
 
@@ -309,7 +310,12 @@ impl<'a> RenderContext<'a> {
                 ),
             }
         }
-        let solids = if opts.shadows == Shadows::Exact {
+        let round_shadows_exact = opts.method != crate::shading::Method::Ray;
+        let exact_round = round_shadows_exact
+            && lights
+                .iter()
+                .any(|l| matches!(l, LightInfo::Round { exact: true, .. }));
+        let solids = if opts.shadows == Shadows::Exact || exact_round {
             crate::shadow::Solids::of(&scene)
         } else {
             crate::shadow::Solids::none()
@@ -323,7 +329,7 @@ impl<'a> RenderContext<'a> {
             opts,
             lights,
             scale,
-            round_shadows_exact: opts.method != crate::shading::Method::Ray,
+            round_shadows_exact,
             solids,
         })
     }

@@ -810,6 +810,78 @@ fn a_sphere_light_that_geometry_enters_is_sampled() {
     }
 }
 
+/// Shadow cones drop a closed mesh's facets that face away from the point (as the area
+/// lights' exact shadows do): the shipped icosphere under a 60-degree distant light, from
+/// points of the floor around it. With the culling the cone must give what it gives without
+/// (`Solids::none()`, where it does not refuse), within 1e-12 of the cap's solid angle, agree
+/// with 2^14 samples within four standard deviations, and refuse (more than
+/// `MAX_SHADOW_FACETS` facets) at far fewer points: the sphere's front half fits the budget.
+#[test]
+fn shadow_cones_drop_the_far_facets_of_closed_meshes() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/icosphere.toml");
+    let mut s = svazek::load::load_scene(&path).unwrap();
+    s.lights.clear();
+    let dir = DVec3::new(0.3, 1.0, 0.2);
+    s.add_distant_light(dir, 60f64.to_radians(), DVec3::ONE);
+    let k = 1u32 << 14;
+    let opts = RenderOptions {
+        method: svazek::shading::Method::Cone,
+        light_samples: k,
+        ..RenderOptions::default()
+    };
+    let ctx = RenderContext::new(&s, opts).unwrap();
+    let mut bare = RenderContext::new(&s, opts).unwrap();
+    bare.solids = svazek::shadow::Solids::none();
+    let light = RoundLight::distant(dir, 60f64.to_radians(), DVec3::ONE).unwrap();
+    // The floor's polygon: the triangles in the plane y = 0 (the scene also holds the sphere
+    // and the quad of its area light, which stays as geometry).
+    let floor = (0..s.triangles.len() as u32)
+        .find(|&t| s.triangle_positions(t).iter().all(|v| v.y == 0.0))
+        .map(|t| s.tri_polygon[t as usize])
+        .unwrap();
+    let mut scratch = ShadowScratch::default();
+    let (mut both, mut only_culled, mut only_bare, mut worst) = (0, 0, 0, 0.0f64);
+    for i in 0..15 {
+        for j in 0..15 {
+            let q = DVec3::new(-1.4 + 0.2 * f64::from(i), 1e-7, -1.4 + 0.2 * f64::from(j));
+            let cap = light.cap(q).unwrap();
+            let a = shadow_cone_projected(&ctx, &cap, q, DVec3::Y, Some(floor), &mut scratch);
+            let b = shadow_cone_projected(&bare, &cap, q, DVec3::Y, Some(floor), &mut scratch);
+            match (a, b) {
+                (Some(a), Some(b)) => {
+                    both += 1;
+                    worst = worst.max((a - b).abs() / cap.solid_angle());
+                    assert!(
+                        (a - b).abs() <= 1e-12 * cap.solid_angle(),
+                        "point {q}: {a} culled, {b} not"
+                    );
+                }
+                (Some(_), None) => only_culled += 1,
+                (None, Some(_)) => only_bare += 1,
+                (None, None) => {}
+            }
+            if let Some(a) = a {
+                let mut rng = Rng::new(31, (i * 15 + j) as u64);
+                let (mut sq, mut cnt) = (Vec::new(), RayCounts::default());
+                let mc = sampled_projected(&ctx, &cap, q, DVec3::Y, &mut rng, &mut sq, &mut cnt);
+                let sd = cap.solid_angle() / (2.0 * f64::from(k).sqrt());
+                assert!(
+                    (a - mc).abs() < 4.0 * sd,
+                    "point {q}: exact {a}, sampled {mc}, without culling {b:?}, unoccluded {:?}",
+                    cap.projected_unoccluded(DVec3::Y)
+                );
+            }
+        }
+    }
+    eprintln!(
+        "closed-mesh culling: {both} points both ways (worst {worst:e} of the cap), {only_culled} only with it, {only_bare} only without"
+    );
+    assert!(
+        only_bare == 0 && only_culled >= 20 && both >= 20,
+        "{both} {only_culled} {only_bare}"
+    );
+}
+
 #[test]
 fn distant_light_penumbra_width() {
     let h = 2.0;
