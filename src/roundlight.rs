@@ -392,7 +392,10 @@ pub fn shadow_cone_projected(
         let tri = ctx.kd.triangle(t);
         // A closed mesh's facets facing away from the point hide nothing its facing ones do
         // not (`Solids::faces_away`): half a tessellated solid's facets, under the budget.
-        if ctx.solids.faces_away(id, &tri, origin, skip_polygon, ctx.offset) {
+        if ctx
+            .solids
+            .faces_away(id, &tri, origin, skip_polygon, ctx.offset)
+        {
             continue;
         }
         if let Some(f) = project_polygon_cone(&cone, &tri, &[], id) {
