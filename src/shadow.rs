@@ -758,6 +758,9 @@ pub fn exact_area_light(
         fine,
     } = s;
     let cell = cell_of(point, h);
+    // The light's own triangles never occlude it: the lists leave them out (a light of many
+    // vertices has many, and they made the lists long).
+    let not_light = |t: &&u32| scene.tri_polygon[**t as usize] != light_polygon;
     let shared: Option<&Occluders> = match cell {
         Some(k) => {
             if slots.is_empty() {
@@ -785,10 +788,7 @@ pub fn exact_area_light(
                     gather.collect(&ctx.kd, |b| hull.classify(b));
                     cslot.key = Some((light_index, kc));
                     cslot.tris.clear();
-                    // The light's own triangles never occlude it (a light of many vertices
-                    // has many, and they made the lists long).
-                    let own = |t: &&u32| scene.tri_polygon[**t as usize] != light_polygon;
-                    cslot.tris.extend(gather.tris.iter().filter(own));
+                    cslot.tris.extend(gather.tris.iter().filter(not_light));
                 }
                 // Step 2b: the fine cell's list: the coarse list filtered by each triangle's
                 // box against the fine hull, or its own KD walk when the coarse list is long.
@@ -804,8 +804,7 @@ pub fn exact_area_light(
                 } else {
                     counts.shadow_gathers += 1;
                     gather.collect(&ctx.kd, |b| hull.classify(b));
-                    let own = |t: &&u32| scene.tri_polygon[**t as usize] != light_polygon;
-                    fine.extend(gather.tris.iter().filter(own));
+                    fine.extend(gather.tris.iter().filter(not_light));
                 }
                 let tris: &[u32] = fine;
                 slot.key = Some((light_index, k));

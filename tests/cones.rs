@@ -730,13 +730,8 @@ fn beam_renders_count_round_light_cones_and_fallbacks() {
 #[test]
 fn a_sphere_light_that_geometry_enters_is_sampled() {
     use svazek::roundlight::geometry_enters_ball;
-    let mut state = 0x2545_F491_4F6C_DD1Du64;
-    let mut rnd = || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        (state >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rng = Rng::new(41, 0);
+    let mut rnd = || rng.next_f64();
     let (mut inside, mut outside) = (0, 0);
     for case in 0..400 {
         let mut s = Scene::new(shadow_camera(), 8, 8);
