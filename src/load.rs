@@ -652,17 +652,36 @@ fn load_with(
     }
     if scene.stats.non_simple_faces > 0 {
         scene.stats.warnings.push(format!(
-            "{} face(s) are not simple polygons (self-intersecting or folded); their \
-             triangulation may overlap",
-            scene.stats.non_simple_faces
+            "{} face(s) are not simple polygons (self-crossing, winding round twice, or folded); \
+             they are filled by the nonzero winding rule{}",
+            scene.stats.non_simple_faces,
+            if scene.stats.non_simple_lights > 0 {
+                format!(
+                    " ({} of them emissive, emitting from that region to the side of the \
+                     face's net normal)",
+                    scene.stats.non_simple_lights
+                )
+            } else {
+                String::new()
+            }
         ));
     }
-    if scene.stats.non_simple_lights > 0 {
+    if scene.stats.unpartitioned_faces > 0 {
         scene.stats.warnings.push(format!(
-            "{} of them emissive: a self-crossing area light emits from its triangles, which \
-             can overlap (emitting twice there) and need not match the polygon's region; \
-             split it into simple faces",
-            scene.stats.non_simple_lights
+            "{} of them cross themselves too often to be partitioned (more than {} vertices or \
+             {} crossings): their triangles may overlap and stray outside the face{}; split \
+             them into simple faces",
+            scene.stats.unpartitioned_faces,
+            crate::triangulate::WINDING_MAX_VERTICES,
+            crate::triangulate::WINDING_MAX_CROSSINGS,
+            if scene.stats.unpartitioned_lights > 0 {
+                format!(
+                    " ({} emissive: their light is wrong there)",
+                    scene.stats.unpartitioned_lights
+                )
+            } else {
+                String::new()
+            }
         ));
     }
     Ok(scene)

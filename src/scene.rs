@@ -87,11 +87,19 @@ pub struct LoadStats {
     pub degenerate_faces: usize,
     /// Triangles of otherwise valid polygons dropped for zero area.
     pub degenerate_triangles: usize,
-    /// Faces whose vertex loop is not a simple polygon (self-intersecting or folded); they
-    /// are kept, triangulated as well as possible.
+    /// Faces whose vertex loop is not a simple polygon (self-crossing, winding round twice, or
+    /// folded by non-planarity); they are kept, filled by the nonzero winding rule
+    /// ([`crate::triangulate::Triangulation::partition`]).
     pub non_simple_faces: usize,
     /// Of those, the emissive ones (area lights).
     pub non_simple_lights: usize,
+    /// Of the non-simple faces, those too large or crossing themselves too often to be
+    /// partitioned ([`crate::triangulate::WINDING_MAX_VERTICES`],
+    /// [`crate::triangulate::WINDING_MAX_CROSSINGS`]): ear clipping's triangles, which may
+    /// overlap and stray outside the face.
+    pub unpartitioned_faces: usize,
+    /// Of those, the emissive ones: their light is wrong where the triangles overlap.
+    pub unpartitioned_lights: usize,
     /// Faces skipped because their area is out of the f64 range (overflows, or is below the
     /// smallest normal double): sides beyond about 1e+-154.
     pub out_of_range_faces: usize,
@@ -193,13 +201,39 @@ impl Scene {
         };
         // Keep the triangles with nonzero 3D area (a projected-positive ear always has one,
         // but a relaxed ear of a non-simple loop may not).
+        // A non-simple loop's partition adds vertices where its edges cross: appended to
+        // `positions` once the polygon is kept (indices from `base` on).
+        if tri.steiner.iter().any(|p| !p.is_finite()) {
+            self.stats.degenerate_faces += 1;
+            return None;
+        }
+        let base = self.positions.len();
+        let sst: Vec<DVec3> = tri
+            .steiner
+            .iter()
+            .map(|&p| beams::poly::scale_pow2(p, -k))
+            .collect();
+        let scaled = |i: usize| {
+            if i < spts.len() {
+                spts[i]
+            } else {
+                sst[i - spts.len()]
+            }
+        };
+        let index = |i: usize| {
+            if i < idx.len() {
+                idx[i]
+            } else {
+                (base + i - idx.len()) as u32
+            }
+        };
         let mut kept: Vec<[u32; 3]> = Vec::with_capacity(tri.tris.len());
         let mut area = 0.0;
         for t in &tri.tris {
-            let [a, b, c] = t.map(|k| spts[k]);
+            let [a, b, c] = t.map(scaled);
             let ta = 0.5 * (b - a).cross(c - a).length();
             if ta > 0.0 && ta.is_finite() {
-                kept.push(t.map(|k| idx[k]));
+                kept.push(t.map(index));
                 area += ta;
             } else {
                 self.stats.degenerate_triangles += 1;
@@ -219,11 +253,15 @@ impl Scene {
             return None;
         }
         if !tri.simple {
+            let emissive = self.materials[material as usize].is_emissive();
             self.stats.non_simple_faces += 1;
-            if self.materials[material as usize].is_emissive() {
-                self.stats.non_simple_lights += 1;
+            self.stats.non_simple_lights += emissive as usize;
+            if !tri.partition {
+                self.stats.unpartitioned_faces += 1;
+                self.stats.unpartitioned_lights += emissive as usize;
             }
         }
+        self.positions.extend_from_slice(&tri.steiner);
         let p = self.polygons.len() as u32;
         let first_tri = self.triangles.len() as u32;
         for t in kept {

@@ -517,10 +517,7 @@ fn light_pieces(verts: &[DVec3], c: DVec3) -> Vec<LightPiece> {
     let Some(split) = crate::triangulate::convex_pieces(verts) else {
         return Vec::new();
     };
-    let pieces: Vec<LightPiece> = split
-        .iter()
-        .map(|loop_| LightPiece::new(loop_.iter().map(|&i| verts[i]).collect()))
-        .collect();
+    let pieces: Vec<LightPiece> = split.into_iter().map(LightPiece::new).collect();
     if pieces.iter().all(|p| p.takes_a_beam(size)) {
         pieces
     } else {

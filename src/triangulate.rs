@@ -6,7 +6,10 @@
 //! is counter-clockwise, and cut by ear clipping. Every orientation decision uses an exact
 //! predicate ([`orient2d`]), so collinear runs, duplicate vertices and nearly-degenerate ears
 //! are decided the same way every time. Triangles keep the polygon's winding (their right-hand
-//! normals point to the same side as its Newell normal).
+//! normals point to the same side as its Newell normal). A loop that is not simple
+//! (self-crossing, winding round twice) is filled by the nonzero winding rule: split where its
+//! edges cross ([`winding_partition`]), its triangles tile the points it winds around a
+//! nonzero number of times.
 
 use beams::poly::{binary_exponent, scale_pow2};
 use glam::{DVec2, DVec3};
@@ -90,20 +93,56 @@ pub fn normalize_scale(pts: &[DVec3]) -> Option<(Vec<DVec3>, i32)> {
 /// The result of [`triangulate`].
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Triangulation {
-    /// Triangles as indices into the input loop, wound like the polygon.
+    /// Triangles as indices into the input loop followed by [`Triangulation::steiner`]
+    /// (index `pts.len() + s` is `steiner[s]`), wound like the polygon.
     pub tris: Vec<[usize; 3]>,
-    /// Whether every ear was a proper ear. `false` means the loop is not a simple polygon
-    /// (self-intersecting, or folded by non-planarity): the triangles still cover it, but
-    /// possibly with overlaps.
+    /// Whether the loop is a simple (or weakly simple) polygon. `false` means it is not
+    /// (self-crossing, winding around twice, or folded by non-planarity); then
+    /// [`Triangulation::partition`] says whether its region could be partitioned.
     pub simple: bool,
+    /// Whether the triangles tile the polygon's region without overlap: always for a simple
+    /// loop; for one that is not, the region is the set of points of nonzero winding number
+    /// (the nonzero fill rule), split at the loop's self-crossings ([`winding_partition`]).
+    /// `false` only when that partition was not made ([`WINDING_MAX_VERTICES`],
+    /// [`WINDING_MAX_CROSSINGS`]): the triangles are then ear clipping's, which cover the loop
+    /// but may overlap and stray outside it.
+    pub partition: bool,
+    /// The new vertices of a non-simple loop's partition: the points where its edges cross
+    /// (in 3D, on the loop's plane through its centroid normal to its Newell normal).
+    pub steiner: Vec<DVec3>,
+}
+
+impl Triangulation {
+    /// The position of triangle corner `i` ([`Triangulation::tris`]) of the loop `pts`.
+    pub fn corner(&self, pts: &[DVec3], i: usize) -> DVec3 {
+        if i < pts.len() {
+            pts[i]
+        } else {
+            self.steiner[i - pts.len()]
+        }
+    }
 }
 
 /// Triangulates the vertex loop `pts`. Returns `None` when the loop is degenerate: fewer than
 /// three distinct vertices after dropping duplicates and collinear vertices, or a zero or
 /// non-finite Newell normal. Scale-free: the loop is first scaled by a power of two
-/// ([`normalize_scale`]), which changes no orientation sign.
+/// ([`normalize_scale`]), which changes no orientation sign. A loop that is not simple is
+/// filled by the nonzero winding rule ([`winding_partition`]).
 pub fn triangulate(pts: &[DVec3]) -> Option<Triangulation> {
-    ear_clip(&projected(pts)?)
+    let (q, proj) = projected_with(pts)?;
+    let t = ear_clip(&q)?;
+    if t.simple {
+        return Some(t);
+    }
+    match winding_partition(&q) {
+        Some((tris, extra)) => Some(Triangulation {
+            tris,
+            simple: false,
+            partition: true,
+            steiner: extra.iter().map(|&p| proj.lift(p)).collect(),
+        }),
+        None => Some(t),
+    }
 }
 
 /// [`triangulate`] by ear clipping alone, the reflex vertices found by walking the ring and
@@ -117,28 +156,70 @@ pub fn triangulate_walking(pts: &[DVec3]) -> Option<Triangulation> {
 /// The loop scaled ([`normalize_scale`]) and projected ([`project`]) for triangulation;
 /// `None` when it is degenerate (fewer than 3 vertices, a zero or non-finite Newell normal).
 fn projected(pts: &[DVec3]) -> Option<Vec<DVec2>> {
+    projected_with(pts).map(|(q, _)| q)
+}
+
+/// [`projected`], and the projection's inverse onto the loop's plane.
+fn projected_with(pts: &[DVec3]) -> Option<(Vec<DVec2>, Lift)> {
     if pts.len() < 3 {
         return None;
     }
-    let (pts, _) = normalize_scale(pts)?;
+    let (pts, k) = normalize_scale(pts)?;
     let n = newell(&pts);
     if !n.is_finite() || n == DVec3::ZERO {
         return None;
     }
-    Some(project(&pts, n))
+    let centroid = pts.iter().copied().sum::<DVec3>() / pts.len() as f64;
+    Some((
+        project(&pts, n),
+        Lift {
+            n,
+            centroid,
+            exp: k,
+        },
+    ))
 }
 
-/// Projects onto the coordinate plane that drops the Newell normal's largest component, so that
-/// the loop is counter-clockwise in 2D when seen from the normal's side.
-pub fn project(pts: &[DVec3], n: DVec3) -> Vec<DVec2> {
+/// From the 2D coordinates of [`project`] back to 3D: onto the plane through the scaled
+/// loop's `centroid` normal to its Newell normal `n`, then scaled back by `2^exp`.
+struct Lift {
+    n: DVec3,
+    centroid: DVec3,
+    exp: i32,
+}
+
+impl Lift {
+    fn lift(&self, p: DVec2) -> DVec3 {
+        let (n, c) = (self.n, self.centroid);
+        let k = dominant_axis(n);
+        let (u, v) = ((k + 1) % 3, (k + 2) % 3);
+        let (pu, pv) = if n[k] < 0.0 { (p.y, p.x) } else { (p.x, p.y) };
+        let mut x = DVec3::ZERO;
+        x[u] = pu;
+        x[v] = pv;
+        // n . (x - c) = 0; |n_k| is the largest component, so the division is well posed.
+        x[k] = c[k] - (n[u] * (pu - c[u]) + n[v] * (pv - c[v])) / n[k];
+        scale_pow2(x, self.exp)
+    }
+}
+
+/// The axis of `n`'s largest component (the first of equal ones): the coordinate
+/// [`project`] drops.
+fn dominant_axis(n: DVec3) -> usize {
     let a = n.abs();
-    let k = if a.x >= a.y && a.x >= a.z {
+    if a.x >= a.y && a.x >= a.z {
         0
     } else if a.y >= a.z {
         1
     } else {
         2
-    };
+    }
+}
+
+/// Projects onto the coordinate plane that drops the Newell normal's largest component, so that
+/// the loop is counter-clockwise in 2D when seen from the normal's side.
+pub fn project(pts: &[DVec3], n: DVec3) -> Vec<DVec2> {
+    let k = dominant_axis(n);
     // (u, v, k) is a cyclic permutation of (x, y, z): u x v = +e_k.
     let (u, v) = ((k + 1) % 3, (k + 2) % 3);
     let flip = n[k] < 0.0;
@@ -153,19 +234,24 @@ pub fn project(pts: &[DVec3], n: DVec3) -> Vec<DVec2> {
         .collect()
 }
 
-/// Splits the simple vertex loop `pts` into convex pieces (loops of indices into `pts`,
-/// wound like it): its triangulation, then, triangle by triangle and edge by edge, two
-/// neighbouring pieces merged across their shared diagonal whenever both ends of the diagonal
-/// stay strictly convex in the merged loop ([`orient2d`] in the triangulation's projection,
-/// exact). This is Hertel and Mehlhorn's greedy pass: at most four times the fewest convex
-/// pieces, and the pieces tile the polygon without overlap. `None` when the loop is degenerate
-/// or not simple (a self-crossing loop's triangles overlap; its pieces would too).
-pub fn convex_pieces(pts: &[DVec3]) -> Option<Vec<Vec<usize>>> {
+/// Splits the vertex loop `pts` into convex pieces (loops of positions, wound like it): its
+/// triangulation ([`triangulate`]: for a loop that is not simple, the partition of its
+/// region of nonzero winding number, whose corners include the points where its edges
+/// cross), then, triangle by triangle and edge by edge, two neighbouring pieces merged across
+/// their shared edge whenever both ends of the edge stay strictly convex in the merged loop
+/// ([`orient2d`] in the triangulation's projection, exact). This is Hertel and Mehlhorn's
+/// greedy pass: for a simple loop at most four times the fewest convex pieces; the pieces
+/// tile the polygon's region without overlap. `None` when the loop is degenerate or not
+/// simple and not partitioned ([`Triangulation::partition`]: its triangles may overlap).
+pub fn convex_pieces(pts: &[DVec3]) -> Option<Vec<Vec<DVec3>>> {
     use std::collections::HashMap;
-    let q = projected(pts)?;
-    let t = ear_clip(&q)?;
+    let (mut q, proj) = projected_with(pts)?;
+    let mut t = ear_clip(&q)?;
     if !t.simple {
-        return None;
+        let (tris, extra) = winding_partition(&q)?;
+        t.steiner = extra.iter().map(|&p| proj.lift(p)).collect();
+        t.tris = tris;
+        q.extend(extra);
     }
     let mut pieces: Vec<Option<Vec<usize>>> = t.tris.iter().map(|t| Some(t.to_vec())).collect();
     // Directed edge -> the piece whose loop runs along it.
@@ -209,7 +295,13 @@ pub fn convex_pieces(pts: &[DVec3]) -> Option<Vec<Vec<usize>>> {
             pieces[pb] = None;
         }
     }
-    Some(pieces.into_iter().flatten().collect())
+    Some(
+        pieces
+            .into_iter()
+            .flatten()
+            .map(|piece| piece.iter().map(|&i| t.corner(pts, i)).collect())
+            .collect(),
+    )
 }
 
 /// Loops with at least this many vertices find the reflex vertices that could block an ear
@@ -367,7 +459,269 @@ fn delaunay(q: &[DVec2]) -> Option<Triangulation> {
             _ => return None,
         }
     }
-    (!tris.is_empty()).then_some(Triangulation { tris, simple: true })
+    (!tris.is_empty()).then_some(Triangulation {
+        tris,
+        simple: true,
+        partition: true,
+        steiner: Vec::new(),
+    })
+}
+
+/// Loops that are not simple and have more vertices than this are not partitioned
+/// ([`winding_partition`]; they keep ear clipping's triangles): their crossings are counted
+/// by testing every pair of edges.
+pub const WINDING_MAX_VERTICES: usize = 4096;
+
+/// Loops whose edges meet (cross or touch, apart from neighbours at their shared vertex) in
+/// more pairs than this are not partitioned: every crossing is a new vertex, and every region
+/// of the partition costs a winding number over the whole loop. (A loop of 2000 random
+/// points crosses itself about 10^5 times.)
+pub const WINDING_MAX_CROSSINGS: usize = 4096;
+
+/// The region of nonzero winding number of the loop `q` (counter-clockwise overall: the
+/// projection of [`triangulate`]) as triangles. The loop's arrangement first: every pair of
+/// edges that meet ([`orient2d`], exact), split where they cross (a new vertex, a `Steiner
+/// point`, at the rounded crossing; returned in order: index `q.len() + s` is the `s`-th) or
+/// where a vertex lies on the other edge. Then the constrained Delaunay triangulation (spade)
+/// of all those vertices with every piece of every edge a constraint; its faces grouped into
+/// regions joined across edges that are not constraints; each region's winding number taken
+/// exactly at the centroid of its largest triangle, and the regions of winding number zero
+/// dropped. Every triangle is counter-clockwise, so the polygon's front stays its Newell
+/// normal's side also where the loop runs clockwise (a bow tie's smaller lobe). A region
+/// whose largest triangle is too thin for its centroid to lie inside it (by rounding) is
+/// dropped. `None` (the caller keeps ear clipping's triangles) beyond
+/// [`WINDING_MAX_VERTICES`] or [`WINDING_MAX_CROSSINGS`], when the rounded crossings make two
+/// pieces of edges cross after all (spade refuses the constraint), or when nothing is left.
+fn winding_partition(q: &[DVec2]) -> Option<(Vec<[usize; 3]>, Vec<DVec2>)> {
+    use spade::{ConstrainedDelaunayTriangulation, Point2, Triangulation as _};
+    let n = q.len();
+    if !(3..=WINDING_MAX_VERTICES).contains(&n) {
+        return None;
+    }
+    let (cuts, crossings) = arrangement(q, WINDING_MAX_CROSSINGS)?;
+    let mut cdt = ConstrainedDelaunayTriangulation::<Point2<f64>>::new();
+    // Per input vertex (the loop's, then the crossings): its spade vertex. Per spade vertex:
+    // its output index (a loop index, or `n +` an index into `steiner`).
+    let mut handle = Vec::with_capacity(n + crossings.len());
+    let mut out_index: Vec<usize> = Vec::with_capacity(n + crossings.len());
+    let mut steiner = Vec::new();
+    for (i, p) in q.iter().chain(&crossings).enumerate() {
+        let h = cdt.insert(Point2::new(p.x, p.y)).ok()?;
+        if h.index() == out_index.len() {
+            if i < n {
+                out_index.push(i);
+            } else {
+                out_index.push(n + steiner.len());
+                steiner.push(*p);
+            }
+        }
+        handle.push(h);
+    }
+    if out_index.len() < 3 || cdt.num_vertices() != out_index.len() {
+        return None;
+    }
+    for (i, edge_cuts) in cuts.iter().enumerate() {
+        let mut from = handle[i];
+        for &(_, v) in edge_cuts.iter().chain(&[(1.0, (i + 1) % n)]) {
+            let to = handle[v];
+            if to != from {
+                if cdt.try_add_constraint(from, to).is_empty() {
+                    return None;
+                }
+                from = to;
+            }
+        }
+    }
+    let at = |p: Point2<f64>| DVec2::new(p.x, p.y);
+    // Regions: union-find over the inner faces, joined across edges that are not constraints.
+    let mut parent: Vec<usize> = (0..cdt.num_all_faces()).collect();
+    fn root(parent: &mut [usize], mut x: usize) -> usize {
+        while parent[x] != x {
+            parent[x] = parent[parent[x]];
+            x = parent[x];
+        }
+        x
+    }
+    for f in cdt.inner_faces() {
+        for e in f.adjacent_edges() {
+            if e.is_constraint_edge() {
+                continue;
+            }
+            if let Some(g) = e.rev().face().as_inner() {
+                let (a, b) = (
+                    root(&mut parent, f.fix().index()),
+                    root(&mut parent, g.fix().index()),
+                );
+                parent[a.max(b)] = a.min(b);
+            }
+        }
+    }
+    // Per region (by its root): the largest triangle's doubled area and its centroid.
+    let mut largest: Vec<(f64, Option<DVec2>)> = vec![(-1.0, None); parent.len()];
+    for f in cdt.inner_faces() {
+        let [a, b, c] = f.positions().map(at);
+        if orient2d(a, b, c) <= 0.0 {
+            return None;
+        }
+        let r = root(&mut parent, f.fix().index());
+        let area = (b - a).perp_dot(c - a);
+        if area > largest[r].0 {
+            let m = (a + b + c) / 3.0;
+            let inside =
+                orient2d(a, b, m) > 0.0 && orient2d(b, c, m) > 0.0 && orient2d(c, a, m) > 0.0;
+            largest[r] = (area, inside.then_some(m));
+        }
+    }
+    let mut winding: Vec<Option<i64>> = vec![None; parent.len()];
+    let mut tris = Vec::new();
+    let corner = |v: spade::handles::FixedVertexHandle| out_index[v.index()];
+    for f in cdt.inner_faces() {
+        let r = root(&mut parent, f.fix().index());
+        let w = *winding[r].get_or_insert_with(|| largest[r].1.map_or(0, |m| winding_number(q, m)));
+        if w != 0 {
+            tris.push(f.vertices().map(|v| corner(v.fix())));
+        }
+    }
+    (!tris.is_empty()).then_some((tris, steiner))
+}
+
+/// The winding number of the loop `q` about the point `p` (not on the loop), with the exact
+/// orientation test: signed crossings of the horizontal ray from `p` to the right.
+fn winding_number(q: &[DVec2], p: DVec2) -> i64 {
+    let mut w = 0;
+    for i in 0..q.len() {
+        let (a, b) = (q[i], q[(i + 1) % q.len()]);
+        if (a.y <= p.y) != (b.y <= p.y) {
+            let o = orient2d(a, b, p);
+            if b.y > p.y && o > 0.0 {
+                w += 1;
+            } else if b.y <= p.y && o < 0.0 {
+                w -= 1;
+            }
+        }
+    }
+    w
+}
+
+/// The points where one edge is cut: (parameter along it, vertex index), sorted.
+type Cuts = Vec<(f64, usize)>;
+
+/// The arrangement of the loop `q`'s edges: per edge, the points where it is cut, sorted
+/// along it, as (parameter from 0 at its start to 1 at its end, vertex index: a loop index,
+/// or `q.len() +` an index into the crossings), and the crossings (two edges crossing at a
+/// point inside both, at the rounded crossing point). Every pair of edges other than
+/// neighbours with overlapping boxes is tested by [`orient2d`]; where they only touch or
+/// overlap along a line, each is cut at the other's end points lying on it. `None` when more
+/// than `cap` pairs meet.
+fn arrangement(q: &[DVec2], cap: usize) -> Option<(Vec<Cuts>, Vec<DVec2>)> {
+    let n = q.len();
+    let seg = |i: usize| (q[i], q[(i + 1) % n]);
+    let boxes: Vec<(DVec2, DVec2)> = (0..n)
+        .map(|i| {
+            let (a, b) = seg(i);
+            (a.min(b), a.max(b))
+        })
+        .collect();
+    let sign = |x: f64| (x > 0.0) as i32 - (x < 0.0) as i32;
+    let along = |i: usize, p: DVec2| {
+        let (a, b) = seg(i);
+        let e = b - a;
+        ((p - a).dot(e) / e.dot(e)).clamp(0.0, 1.0)
+    };
+    let mut cuts: Vec<Cuts> = vec![Vec::new(); n];
+    let mut crossings = Vec::new();
+    let mut met = 0;
+    for i in 0..n {
+        let (lo, hi) = boxes[i];
+        let (a, b) = seg(i);
+        for j in i + 2..n {
+            if i == 0 && j == n - 1 {
+                continue;
+            }
+            let (l2, h2) = boxes[j];
+            if l2.x > hi.x || l2.y > hi.y || lo.x > h2.x || lo.y > h2.y {
+                continue;
+            }
+            let (c, d) = seg(j);
+            let (o1, o2) = (sign(orient2d(a, b, c)), sign(orient2d(a, b, d)));
+            let (o3, o4) = (sign(orient2d(c, d, a)), sign(orient2d(c, d, b)));
+            if o1 * o2 > 0 || o3 * o4 > 0 {
+                continue;
+            }
+            met += 1;
+            if met > cap {
+                return None;
+            }
+            if o1 != 0 && o2 != 0 && o3 != 0 && o4 != 0 {
+                let (e, f) = (b - a, d - c);
+                let den = e.perp_dot(f);
+                let (s, t) = ((c - a).perp_dot(f) / den, (c - a).perp_dot(e) / den);
+                let v = n + crossings.len();
+                crossings.push(a + s.clamp(0.0, 1.0) * e);
+                cuts[i].push((s.clamp(0.0, 1.0), v));
+                cuts[j].push((t.clamp(0.0, 1.0), v));
+                continue;
+            }
+            // Touching or overlapping: each edge cut at the other's end points on it (strictly
+            // between its own ends).
+            let on = |p: DVec2, (lo, hi): (DVec2, DVec2), (u, w): (DVec2, DVec2)| {
+                p != u
+                    && p != w
+                    && orient2d(u, w, p) == 0.0
+                    && p.cmpge(lo).all()
+                    && p.cmple(hi).all()
+            };
+            for (p, v, k) in [
+                (c, j, i),
+                (d, (j + 1) % n, i),
+                (a, i, j),
+                (b, (i + 1) % n, j),
+            ] {
+                if on(p, boxes[k], seg(k)) {
+                    cuts[k].push((along(k, p), v));
+                }
+            }
+        }
+    }
+    // Crossings that differ by rounding only become one (the first of them), every cut's
+    // parameter recomputed from the position it ends up at.
+    let size = q.iter().fold(0.0f64, |m, p| m.max(p.abs().max_element()));
+    let eps = beams::tol::WINDING_CROSSING_MERGE_REL * size;
+    let mut order: Vec<usize> = (0..crossings.len()).collect();
+    order.sort_by(|&a, &b| crossings[a].x.total_cmp(&crossings[b].x));
+    let mut rep: Vec<usize> = (0..crossings.len()).collect();
+    for (k, &a) in order.iter().enumerate() {
+        for &b in &order[k + 1..] {
+            if crossings[b].x - crossings[a].x > eps {
+                break;
+            }
+            if (crossings[b].y - crossings[a].y).abs() <= eps {
+                let (ra, rb) = (rep[a], rep[b]);
+                let (lo, hi) = (ra.min(rb), ra.max(rb));
+                for r in rep.iter_mut().filter(|r| **r == hi) {
+                    *r = lo;
+                }
+            }
+        }
+    }
+    let mut new_index = vec![usize::MAX; crossings.len()];
+    let mut kept = Vec::new();
+    for c in 0..crossings.len() {
+        if rep[c] == c {
+            new_index[c] = n + kept.len();
+            kept.push(crossings[c]);
+        }
+    }
+    for (k, c) in cuts.iter_mut().enumerate() {
+        for cut in c.iter_mut() {
+            if cut.1 >= n {
+                cut.1 = new_index[rep[cut.1 - n]];
+                cut.0 = along(k, kept[cut.1 - n]);
+            }
+        }
+        c.sort_by(|x, y| x.0.total_cmp(&y.0));
+    }
+    Some((cuts, kept))
 }
 
 /// [`ear_clip`], with the reflex vertices in a [`ReflexGrid`] or not (the same result), and
@@ -382,6 +736,7 @@ fn ear_clip_with(q: &[DVec2], grid: bool, relaxed_lap: usize) -> Option<Triangul
     let mut out = Triangulation {
         tris: Vec::with_capacity(n.saturating_sub(2)),
         simple: true,
+        ..Triangulation::default()
     };
 
     // Step 1: drop duplicates and collinear vertices (orient == 0 with the current
@@ -481,6 +836,7 @@ fn ear_clip_with(q: &[DVec2], grid: bool, relaxed_lap: usize) -> Option<Triangul
     } else if o < 0.0 {
         out.simple = false;
     }
+    out.partition = out.simple;
     if out.tris.is_empty() { None } else { Some(out) }
 }
 
@@ -1076,21 +1432,9 @@ mod tests {
     /// 2 r + 1 pieces for r reflex (or flat) vertices (Hertel and Mehlhorn's bound).
     fn check_pieces(q: &[DVec2]) {
         let pts: Vec<DVec3> = q.iter().map(|p| p.extend(0.0)).collect();
-        let pieces = convex_pieces(&pts).expect("a simple loop");
-        let mut sum = 0.0;
-        for piece in &pieces {
-            assert!(piece.len() >= 3, "{piece:?}");
-            let m = piece.len();
-            for k in 0..m {
-                let (a, b, c) = (q[piece[k]], q[piece[(k + 1) % m]], q[piece[(k + 2) % m]]);
-                assert!(orient2d(a, b, c) >= 0.0, "piece {piece:?} not convex");
-            }
-            let poly: Vec<DVec2> = piece.iter().map(|&i| q[i]).collect();
-            let a = shoelace(&poly);
-            assert!(a > 0.0, "piece {piece:?} has area {a}");
-            sum += a;
-        }
+        let pieces = flat_pieces(&pts);
         let area = shoelace(q);
+        let sum = pieces_area(&pieces);
         assert!((sum - area).abs() <= 1e-12 * area, "{sum} vs {area}");
         let n = q.len();
         let flat_or_reflex = (0..n)
@@ -1111,14 +1455,41 @@ mod tests {
                 let inside = beams::poly::point_in_polygon(x, q) as usize;
                 let hits = pieces
                     .iter()
-                    .filter(|piece| {
-                        let poly: Vec<DVec2> = piece.iter().map(|&i| q[i]).collect();
-                        beams::poly::point_in_polygon(x, &poly)
-                    })
+                    .filter(|piece| beams::poly::point_in_polygon(x, piece))
                     .count();
                 assert_eq!(hits, inside, "point {x}");
             }
         }
+    }
+
+    /// [`convex_pieces`] of a loop in the plane z = 0, as 2D loops.
+    fn flat_pieces(pts: &[DVec3]) -> Vec<Vec<DVec2>> {
+        convex_pieces(pts)
+            .expect("pieces")
+            .iter()
+            .map(|p| {
+                assert!(p.iter().all(|x| x.z == 0.0), "{p:?} left the plane");
+                p.iter().map(|x| x.truncate()).collect()
+            })
+            .collect()
+    }
+
+    /// The pieces' total area, each checked convex (no corner turning right) and of positive
+    /// area.
+    fn pieces_area(pieces: &[Vec<DVec2>]) -> f64 {
+        let mut sum = 0.0;
+        for piece in pieces {
+            assert!(piece.len() >= 3, "{piece:?}");
+            let m = piece.len();
+            for k in 0..m {
+                let (a, b, c) = (piece[k], piece[(k + 1) % m], piece[(k + 2) % m]);
+                assert!(orient2d(a, b, c) >= 0.0, "piece {piece:?} not convex");
+            }
+            let a = shoelace(piece);
+            assert!(a > 0.0, "piece {piece:?} has area {a}");
+            sum += a;
+        }
+        sum
     }
 
     #[test]
@@ -1127,12 +1498,9 @@ mod tests {
         // Convex: one piece, the loop itself.
         let sq = [v(0.0, 0.0), v(1.0, 0.0), v(1.0, 1.0), v(0.0, 1.0)];
         let pts: Vec<DVec3> = sq.iter().map(|p| p.extend(0.0)).collect();
-        let pieces = convex_pieces(&pts).unwrap();
+        let pieces = flat_pieces(&pts);
         assert_eq!(pieces.len(), 1);
-        assert_eq!(
-            shoelace(&pieces[0].iter().map(|&i| sq[i]).collect::<Vec<_>>()),
-            1.0
-        );
+        assert_eq!(shoelace(&pieces[0]), 1.0);
         // An L: one reflex vertex, two or three pieces.
         let l = [
             v(0.0, 0.0),
@@ -1160,10 +1528,296 @@ mod tests {
             })
             .collect();
         check_pieces(&star);
-        // Self-crossing: no pieces.
+        // Self-crossing: the pieces of its nonzero-winding region (below).
         let bow = [v(0.0, 0.0), v(2.0, 1.0), v(2.0, 0.0), v(0.0, 2.0)];
-        let pts: Vec<DVec3> = bow.iter().map(|p| p.extend(0.0)).collect();
-        assert!(convex_pieces(&pts).is_none());
+        check_nonzero_pieces(&bow);
+    }
+
+    /// The sample grid of the partition checks: `m` x `m` points at irrational offsets over
+    /// the loop's box (no sample on a lattice line or a rational edge).
+    fn grid_samples(q: &[DVec2], m: usize) -> Vec<DVec2> {
+        let (lo, hi) = q
+            .iter()
+            .fold((q[0], q[0]), |(lo, hi), &p| (lo.min(p), hi.max(p)));
+        let mut out = Vec::with_capacity(m * m);
+        for j in 0..m {
+            for i in 0..m {
+                let f = DVec2::new(
+                    (i as f64 + 0.318_21) / m as f64,
+                    (j as f64 + 0.577_215_664) / m as f64,
+                );
+                out.push(lo + (hi - lo) * f);
+            }
+        }
+        out
+    }
+
+    /// Checks [`triangulate`] of a loop `q` in z = 0 that is not simple: reported not simple
+    /// and partitioned; every triangle counter-clockwise (exact predicate, on the rounded
+    /// corners); at `m` x `m` sample points, exactly one triangle holds each point of
+    /// nonzero winding number (the independent [`winding`] above) and none holds the others;
+    /// every Steiner point lies on two of the loop's edges (within 1e-14 of the loop's size).
+    /// Returns the triangles' total area.
+    fn check_nonzero(q: &[DVec2], m: usize) -> f64 {
+        assert!(
+            shoelace(q) > 0.0,
+            "the checks need a counter-clockwise loop"
+        );
+        let t = triangulate(&lift(q)).expect("not degenerate");
+        assert!(
+            !t.simple && t.partition,
+            "simple {} partition {}",
+            t.simple,
+            t.partition
+        );
+        let mut corners = q.to_vec();
+        for p in &t.steiner {
+            assert_eq!(p.z, 0.0);
+            corners.push(p.truncate());
+        }
+        let size = grid_samples(q, 2)
+            .iter()
+            .fold(0.0f64, |a, p| a.max(p.abs().max_element()))
+            .max(1e-300);
+        for p in &corners[q.len()..] {
+            let on = (0..q.len())
+                .filter(|&i| {
+                    let (a, b) = (q[i], q[(i + 1) % q.len()]);
+                    let e = b - a;
+                    let s = (*p - a).dot(e) / e.dot(e);
+                    (-1e-12..=1.0 + 1e-12).contains(&s)
+                        && (*p - a).perp_dot(e).abs() / e.length() <= 1e-14 * size
+                })
+                .count();
+            assert!(on >= 2, "Steiner point {p} on {on} edges");
+        }
+        let mut area = 0.0;
+        for tr in &t.tris {
+            let [a, b, c] = tr.map(|i| corners[i]);
+            assert!(orient2d(a, b, c) > 0.0, "{tr:?} not counter-clockwise");
+            area += 0.5 * (b - a).perp_dot(c - a);
+        }
+        for p in grid_samples(q, m) {
+            let want = (winding(q, p) != 0) as usize;
+            let mut got = 0;
+            for tr in &t.tris {
+                let [a, b, c] = tr.map(|i| corners[i]);
+                let o = [orient2d(a, b, p), orient2d(b, c, p), orient2d(c, a, p)];
+                assert!(o.iter().all(|&x| x != 0.0), "sample {p} on an edge");
+                got += o.iter().all(|&x| x > 0.0) as usize;
+            }
+            assert_eq!(got, want, "sample {p}: winding {}", winding(q, p));
+        }
+        area
+    }
+
+    /// [`check_nonzero`] for [`convex_pieces`]: convex pieces, each sample of nonzero winding
+    /// number in exactly one, the others in none. Returns their total area.
+    fn check_nonzero_pieces(q: &[DVec2]) -> f64 {
+        let pieces = flat_pieces(&lift(q));
+        let area = pieces_area(&pieces);
+        for p in grid_samples(q, 40) {
+            let want = (winding(q, p) != 0) as usize;
+            let got = pieces
+                .iter()
+                .filter(|piece| beams::poly::point_in_polygon(p, piece))
+                .count();
+            assert_eq!(got, want, "sample {p}");
+        }
+        area
+    }
+
+    /// A regular pentagram of circumradius `r` (every second vertex of a pentagon).
+    fn pentagram(r: f64, start: usize) -> Vec<DVec2> {
+        (0..5)
+            .map(|k| {
+                let a = std::f64::consts::TAU * (2 * (k + start)) as f64 / 5.0 + 0.3;
+                DVec2::new(r * a.cos(), r * a.sin())
+            })
+            .collect()
+    }
+
+    #[test]
+    fn self_crossing_loops_are_filled_by_the_nonzero_rule() {
+        use std::f64::consts::PI;
+        let v = |x: f64, y: f64| DVec2::new(x, y);
+        // The pentagram, from each of its five vertices: the filled star (winding 2 in the
+        // middle counts once), 5 R r sin 36 degrees with inner radius r = R cos 72 / cos 36.
+        // Ear clipping gave 0.0955 .. 0.0824 of irradiance at one point, by start vertex.
+        let (big_r, rr) = (0.6, 0.6 * (0.4 * PI).cos() / (0.2 * PI).cos());
+        let star = 5.0 * big_r * rr * (0.2 * PI).sin();
+        for start in 0..5 {
+            let a = check_nonzero(&pentagram(big_r, start), 60);
+            assert!((a - star).abs() <= 1e-14, "start {start}: {a} vs {star}");
+            let a = check_nonzero_pieces(&pentagram(big_r, start));
+            assert!(
+                (a - star).abs() <= 1e-14,
+                "pieces, start {start}: {a} vs {star}"
+            );
+        }
+        // A bow tie of unequal lobes: crossing at (1, 2/3)... two triangles, each lobe once,
+        // the clockwise one too (areas 4/3 and 1/3: the diagonals (0,0)-(2,1) and (2,0)-(0,2)
+        // cross at (4/3, 2/3)).
+        let bow = [v(0.0, 0.0), v(2.0, 1.0), v(2.0, 0.0), v(0.0, 2.0)];
+        let want = 0.5 * 2.0 * (4.0 / 3.0) + 0.5 * 1.0 * (2.0 - 4.0 / 3.0);
+        let a = check_nonzero(&bow, 60);
+        assert!((a - want).abs() <= 1e-15, "{a} vs {want}");
+        assert!((check_nonzero_pieces(&bow) - want).abs() <= 1e-15);
+        // A square traced twice round (winding 2 everywhere): the square once.
+        let twice = [
+            v(0.0, 0.0),
+            v(1.0, 0.0),
+            v(1.0, 1.0),
+            v(0.0, 1.0),
+            v(0.0, 0.0),
+            v(1.0, 0.0),
+            v(1.0, 1.0),
+            v(0.0, 1.0),
+        ];
+        assert!((check_nonzero(&twice, 30) - 1.0).abs() <= 1e-15);
+        // A figure eight through one vertex, its small lobe clockwise: 1 + 4.
+        let eight: Vec<DVec2> = [
+            v(0.0, 0.0),
+            v(1.0, 0.0),
+            v(1.0, 1.0),
+            v(1.0, 3.0),
+            v(3.0, 3.0),
+            v(3.0, 1.0),
+            v(1.0, 1.0),
+            v(0.0, 1.0),
+        ]
+        .into_iter()
+        .rev()
+        .collect();
+        assert!((check_nonzero(&eight, 30) - 5.0).abs() <= 1e-15);
+        // A spiral closed across itself: a square with a loop that overlaps it (winding 2 in
+        // the overlap, 1 around it).
+        let over = [
+            v(0.0, 0.0),
+            v(3.0, 0.0),
+            v(3.0, 3.0),
+            v(1.0, 3.0),
+            v(1.0, 1.0),
+            v(4.0, 1.0),
+            v(4.0, 4.0),
+            v(0.0, 4.0),
+        ];
+        let _ = check_nonzero(&over, 50);
+        let _ = check_nonzero_pieces(&over);
+    }
+
+    #[test]
+    fn a_tilted_self_crossing_loop_keeps_its_plane() {
+        // The pentagram in a tilted plane, far from the origin and scaled by 2^-40: the
+        // Steiner points on that plane and on the edges (to 1e-14 of the size), the
+        // triangles' total area the star's.
+        let frame = |p: DVec2| {
+            (DVec3::new(p.x, 0.3 * p.x + 0.8 * p.y, 0.6 * p.y - 0.2 * p.x)
+                + DVec3::new(5.0, -3.0, 7.0))
+                * 2f64.powi(-40)
+        };
+        let q = pentagram(0.6, 2);
+        let pts: Vec<DVec3> = q.iter().map(|&p| frame(p)).collect();
+        let t = triangulate(&pts).unwrap();
+        assert!(!t.simple && t.partition && t.steiner.len() == 5, "{t:?}");
+        let size = 10.0 * 2f64.powi(-40);
+        let n = newell(&pts).normalize();
+        for s in &t.steiner {
+            assert!(
+                (*s - pts[0]).dot(n).abs() <= 1e-14 * size,
+                "{s} off the plane"
+            );
+            let on = (0..5)
+                .filter(|&i| {
+                    let (a, b) = (pts[i], pts[(i + 1) % 5]);
+                    (*s - a).cross(b - a).length() / (b - a).length() <= 1e-14 * size
+                })
+                .count();
+            assert_eq!(on, 2, "{s}");
+        }
+        let area: f64 = t
+            .tris
+            .iter()
+            .map(|tr| {
+                let [a, b, c] = tr.map(|i| t.corner(&pts, i));
+                let c = (b - a).cross(c - a);
+                assert!(c.dot(n) > 0.0, "wound against the loop");
+                0.5 * c.length()
+            })
+            .sum();
+        let flat: f64 = check_nonzero(&q, 20);
+        // The frame stretches areas by |(1, 0.3, -0.2) x (0, 0.8, 0.6)|.
+        let stretch = DVec3::new(1.0, 0.3, -0.2)
+            .cross(DVec3::new(0.0, 0.8, 0.6))
+            .length();
+        let want = flat * stretch * 2f64.powi(-80);
+        assert!((area - want).abs() <= 1e-13 * want, "{area} vs {want}");
+    }
+
+    #[test]
+    fn random_loops_are_almost_always_partitioned() {
+        // 1500 random loops of 4-63 points in [-1, 1]^2, raw and snapped to lattices of
+        // spacing 1/4, 1/16 and 1/1000 (exact touchings, overlaps, edges through vertices,
+        // several edges through one crossing). Those partitioned are checked against the
+        // winding number (`check_nonzero`, fewer samples); the rest, where the rounded
+        // crossings made pieces of edges cross (spade refused a constraint), keep ear
+        // clipping's triangles. Measured when written: 2 of about 1450 non-simple loops
+        // (3 of 8800 in a larger run) not partitioned.
+        let mut r = rng(99);
+        let (mut non_simple, mut refused) = (0, 0);
+        for k in 0..1500 {
+            let snap = [0.0, 4.0, 16.0, 1000.0][k % 4];
+            let n = 4 + (r() * 60.0) as usize;
+            let q: Vec<DVec2> = (0..n)
+                .map(|_| {
+                    let p = DVec2::new(2.0 * r() - 1.0, 2.0 * r() - 1.0);
+                    if snap > 0.0 {
+                        (p * snap).round() / snap
+                    } else {
+                        p
+                    }
+                })
+                .collect();
+            let Some(t) = triangulate(&lift(&q)) else {
+                continue;
+            };
+            if t.simple {
+                continue;
+            }
+            non_simple += 1;
+            if !t.partition {
+                refused += 1;
+            } else if k % 10 == 0 {
+                let q: Vec<DVec2> = if shoelace(&q) < 0.0 {
+                    q.iter().rev().copied().collect()
+                } else {
+                    q
+                };
+                let _ = check_nonzero(&q, 30);
+            }
+        }
+        assert!(non_simple > 1400, "{non_simple}");
+        assert!(
+            refused * 200 <= non_simple,
+            "{refused} of {non_simple} not partitioned"
+        );
+    }
+
+    #[test]
+    fn loops_beyond_the_budget_keep_ear_clipping() {
+        // 400 random points cross themselves beyond WINDING_MAX_CROSSINGS: ear clipping's
+        // triangles, reported neither simple nor a partition; 100 are partitioned.
+        let mut r = rng(11);
+        for (n, partition) in [(100usize, true), (400, false)] {
+            let q: Vec<DVec2> = (0..n).map(|_| DVec2::new(r(), r())).collect();
+            let t = triangulate(&lift(&q)).unwrap();
+            assert!(!t.simple);
+            assert_eq!(t.partition, partition, "n {n}");
+            assert_eq!(t.steiner.is_empty(), !partition);
+            if partition {
+                let _ = check_nonzero(&q, 60);
+            }
+        }
     }
 
     /// Whether the loop's vertices, seen from the origin, leave no gap of angle 3 or more
@@ -1188,6 +1842,28 @@ mod tests {
             let q = star_loop(&raw, &mids, &dups);
             prop_assume!(angle_gaps_below_pi(&q) && shoelace(&q) > 1e-3);
             check(&q);
+        }
+
+        #[test]
+        fn random_self_crossing_loops_partition_their_nonzero_region(
+            raw in prop::collection::vec((-1.0f64..1.0, -1.0f64..1.0), 4..40),
+            snap in 0usize..3,
+        ) {
+            // Random points, or snapped to a coarse lattice (exact touchings and overlaps).
+            let q: Vec<DVec2> = raw
+                .iter()
+                .map(|&(x, y)| match snap {
+                    0 => DVec2::new(x, y),
+                    _ => (DVec2::new(x, y) * 4.0).round() / 4.0,
+                })
+                .collect();
+            let Some(t) = triangulate(&lift(&q)) else {
+                return Ok(());
+            };
+            prop_assume!(!t.simple && t.partition);
+            // CCW overall, as the projection sees it.
+            let q: Vec<DVec2> = if shoelace(&q) < 0.0 { q.iter().rev().copied().collect() } else { q };
+            let _ = check_nonzero(&q, 40);
         }
 
         #[test]

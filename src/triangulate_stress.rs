@@ -37,15 +37,21 @@ fn samples(q: &[DVec2], m: usize) -> (DVec2, DVec2, Vec<DVec2>) {
 
 /// Number of triangles covering each sample (strictly inside by the exact predicate; a
 /// sample on a triangle edge counts as an error: it would hide a gap or overlap).
-fn coverage(q: &[DVec2], tris: &[[usize; 3]], m: usize) -> Result<Vec<i32>, String> {
+/// `corners`: the triangles' corners by index (the loop's vertices, then any Steiner points).
+fn coverage(
+    q: &[DVec2],
+    corners: &[DVec2],
+    tris: &[[usize; 3]],
+    m: usize,
+) -> Result<Vec<i32>, String> {
     let (lo, hi, s) = samples(q, m);
     let mut cover = vec![0i32; s.len()];
     let step = (hi - lo) / m as f64;
     for tr in tris {
-        if tr.iter().any(|&i| i >= q.len()) {
+        if tr.iter().any(|&i| i >= corners.len()) {
             return Err(format!("index out of range {tr:?}"));
         }
-        let t = [q[tr[0]], q[tr[1]], q[tr[2]]];
+        let t = [corners[tr[0]], corners[tr[1]], corners[tr[2]]];
         let o = orient2d(t[0], t[1], t[2]);
         if o <= 0.0 {
             return Err(format!("triangle {tr:?} not CCW ({o})"));
@@ -75,12 +81,25 @@ fn coverage(q: &[DVec2], tris: &[[usize; 3]], m: usize) -> Result<Vec<i32>, Stri
 
 /// Coverage minus winding at the samples: `(bad samples, first bad)`.
 fn compare(q: &[DVec2], tris: &[[usize; 3]], m: usize) -> Result<(usize, String), String> {
-    let cover = coverage(q, tris, m)?;
+    compare_with(q, q, tris, m, false)
+}
+
+/// [`compare`] with the corners given ([`coverage`]); `nonzero`: against the nonzero fill
+/// rule (coverage 1 where the winding number is not 0) instead of the winding number itself.
+fn compare_with(
+    q: &[DVec2],
+    corners: &[DVec2],
+    tris: &[[usize; 3]],
+    m: usize,
+    nonzero: bool,
+) -> Result<(usize, String), String> {
+    let cover = coverage(q, corners, tris, m)?;
     let (_, _, s) = samples(q, m);
     let mut bad = 0;
     let mut first = String::new();
     for (k, p) in s.iter().enumerate() {
         let w = winding(q, *p);
+        let w = if nonzero { (w != 0) as i32 } else { w };
         if cover[k] != w {
             if bad == 0 {
                 first = format!("{p:?}: cover {} winding {w}", cover[k]);
@@ -248,8 +267,11 @@ fn probe(q: &[DVec2], m: usize, expect_simple: Option<bool>) -> Vec<String> {
         Err(_) => errs.push("triangulate panicked".into()),
         Ok(None) => errs.push("triangulate: None".into()),
         Ok(Some(t)) => {
+            // The loop lies in z = 0, counter-clockwise: the projection is (x, y).
+            let mut corners = q.clone();
+            corners.extend(t.steiner.iter().map(|p| p.truncate()));
             if weakly_simple {
-                match compare(&q, &t.tris, m) {
+                match compare_with(&q, &corners, &t.tris, m, false) {
                     Err(e) => errs.push(format!("triangulate: {e}")),
                     Ok((0, _)) => {}
                     Ok((n, f)) => errs.push(format!(
@@ -260,6 +282,12 @@ fn probe(q: &[DVec2], m: usize, expect_simple: Option<bool>) -> Vec<String> {
                 }
             } else if t.simple {
                 errs.push(format!("winding {wlo}..{whi} but simple = true"));
+            } else if t.partition {
+                match compare_with(&q, &corners, &t.tris, m, true) {
+                    Err(e) => errs.push(format!("partition: {e}")),
+                    Ok((0, _)) => {}
+                    Ok((n, f)) => errs.push(format!("partition: {n} samples wrong, {f}")),
+                }
             }
             if let Some(s) = expect_simple
                 && s != t.simple
@@ -428,9 +456,12 @@ fn tilted_noisy_polyomino() {
                 continue;
             }
         };
-        let (np, _) = normalize_scale(&pts).unwrap();
+        let (np, k) = normalize_scale(&pts).unwrap();
         let q = project(&np, newell(&np));
-        match compare(&q, &t.tris, 50) {
+        let steiner: Vec<DVec3> = t.steiner.iter().map(|&p| scale_pow2(p, -k)).collect();
+        let mut corners = q.clone();
+        corners.extend(project(&steiner, newell(&np)));
+        match compare_with(&q, &corners, &t.tris, 50, !t.simple) {
             Ok((0, _)) => {}
             other => fails.push(format!(
                 "rep {rep} noise {noise}: {other:?} simple {}",
@@ -657,13 +688,19 @@ fn thin_lobe_at_a_vertex() {
         let mut l = vec![p, p + DVec2::new(0.3, 0.0), p + DVec2::new(0.15, eps)];
         l.extend(q.iter().copied());
         let t = triangulate(&lift(&l)).unwrap();
-        let (bad, first) = compare(&l, &t.tris, 100).unwrap();
+        let mut corners = l.clone();
+        corners.extend(t.steiner.iter().map(|p| p.truncate()));
+        let (bad, first) = compare_with(&l, &corners, &t.tris, 100, !t.simple).unwrap();
         if eps > 0.0 {
             assert!(t.simple && bad == 0, "n {n} eps {eps}: {bad} {first}");
         } else {
-            // Not simple, and reported so. (Known, not asserted: the relaxed ears then cover
-            // 2-10 % of the polygon's area beyond it; see the session note.)
-            assert!(!t.simple, "n {n} eps {eps}");
+            // Not simple, and reported so; its region (nonzero rule: the lobe folded back
+            // over the disk counts once) partitioned. (Ear clipping's relaxed ears covered 2-10
+            // % of the polygon's area beyond it.)
+            assert!(
+                !t.simple && t.partition && bad == 0,
+                "n {n} eps {eps}: {bad} {first}"
+            );
         }
     }
 }

@@ -281,6 +281,71 @@ fn flat_parallel_triangles_match_exact_clipping() {
     }
 }
 
+/// Self-crossing faces are seen as their region by the nonzero winding rule: screen-parallel
+/// pentagrams (the filled star, every vertex order start and both windings) in front of a bow
+/// tie of unequal lobes (two triangles meeting at its crossing), flat shading, against the
+/// clipping reference of the same regions written out by hand (the star as ten triangles
+/// from its centre, the bow tie's two lobes), 1e-6 per pixel as for triangles. Before, ear
+/// clipping's triangles of the pentagram covered part of it twice and part of the outside.
+#[test]
+fn flat_self_crossing_faces_cover_their_nonzero_region() {
+    use std::f64::consts::{PI, TAU};
+    let (w, h) = (24, 24);
+    for (case, start, reverse) in [
+        (0, 0usize, false),
+        (1, 2, false),
+        (2, 4, true),
+        (3, 1, true),
+    ] {
+        let mut s = Scene::new(camera(), w, h);
+        let frame = CameraFrame::new(&s.camera, w, h).unwrap();
+        let mut rng = Rng::new(case, 23);
+        let mut tris: Vec<([DVec2; 3], DVec3)> = Vec::new();
+        // The pentagram at depth 3: centre, radius and turn at random.
+        let c = DVec2::new(8.0 + 8.0 * rng.next_f64(), 8.0 + 8.0 * rng.next_f64());
+        let (big_r, turn) = (5.0 + 3.0 * rng.next_f64(), TAU * rng.next_f64());
+        let r = big_r * (0.4 * PI).cos() / (0.2 * PI).cos();
+        let at = |rr: f64, a: f64| c + rr * DVec2::new((a + turn).cos(), (a + turn).sin());
+        let mut loop5: Vec<DVec2> = (0..5)
+            .map(|k| at(big_r, TAU * (2 * ((k + start) % 5)) as f64 / 5.0))
+            .collect();
+        if reverse {
+            loop5.reverse();
+        }
+        let albedo = random_albedo(&mut rng);
+        let m = material(&mut s, albedo);
+        let world: Vec<DVec3> = loop5.iter().map(|&f| at_depth(&frame, f, 3.0)).collect();
+        s.add_polygon(&world, m).expect("a pentagram");
+        for k in 0..10 {
+            let (a0, a1) = (TAU * k as f64 / 10.0, TAU * (k + 1) as f64 / 10.0);
+            let rr = |k: usize| if k.is_multiple_of(2) { big_r } else { r };
+            tris.push(([c, at(rr(k), a0), at(rr(k + 1), a1)], albedo));
+        }
+        // The bow tie at depth 5: (0, 0) -> (2, 1) -> (2, 0) -> (0, 2), scaled by 10 and moved;
+        // its diagonals cross at (4/3, 2/3).
+        let o = DVec2::new(2.0 * rng.next_f64(), 2.0 * rng.next_f64());
+        let p = |x: f64, y: f64| o + 10.0 * DVec2::new(x, y);
+        let bow = [p(0.0, 0.0), p(2.0, 1.0), p(2.0, 0.0), p(0.0, 2.0)];
+        let albedo = random_albedo(&mut rng);
+        let m = material(&mut s, albedo);
+        let world: Vec<DVec3> = bow.iter().map(|&f| at_depth(&frame, f, 5.0)).collect();
+        s.add_polygon(&world, m).expect("a bow tie");
+        let x = p(4.0 / 3.0, 2.0 / 3.0);
+        tris.push(([bow[0], x, bow[3]], albedo));
+        tris.push(([x, bow[1], bow[2]], albedo));
+        assert_eq!(s.stats.non_simple_faces, 2, "case {case}");
+        assert_eq!(s.stats.unpartitioned_faces, 0, "case {case}");
+        let b = beam(&s, flat(1, 0), 8);
+        let worst = worst_pixel(&b, &tris);
+        assert!(
+            worst.0 <= 1e-6,
+            "case {case}: max abs error {} at pixel {:?}",
+            worst.0,
+            worst.1
+        );
+    }
+}
+
 /// Slivers: screen-parallel triangles 6-14 pixels long and 1e-3, 1e-7 or 1e-12 pixels wide
 /// (at their widest), at all angles, in front of a wall; against the clipping reference, and
 /// no pixel falls back.

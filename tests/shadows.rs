@@ -1126,44 +1126,97 @@ fn a_concave_area_light_is_exact_in_convex_pieces() {
     );
 }
 
-/// A self-crossing area light (a pentagram) has no convex pieces: with exact shadows it is
-/// sampled at every point, counted as a fallback, and gives what sampled shadows give; the
-/// scene counts it among the non-simple faces and the emissive ones (the loader warns: its
-/// triangles, not the polygon's region, emit). Not fixed: an independent review showed that
-/// those triangles (ear clipping of a self-crossing loop) neither cover the pentagram nor stay
-/// inside it, and depend on the loop's first vertex.
+/// A self-crossing area light (a pentagram) emits from its region by the nonzero winding
+/// rule, the filled star, whichever vertex its loop starts at: exact shadows (its partition's
+/// convex pieces, no fallback) against Lambert's closed form of the star as a simple 10-gon
+/// (1e-12); behind an occluder against the exact shadow of that 10-gon as the light (1e-12;
+/// concave lights are checked against quadrature above) and against grid quadrature of the
+/// pentagram's nonzero-winding region (4800^2 cells, 1e-3 of the unoccluded value: at 1200^2
+/// the quadrature itself was off by 2e-3); sampled shadows (16 384 light samples over the
+/// partition's triangles) within 2 % of Lambert. The loader counts it as non-simple and emissive, and as
+/// partitioned. Before, ear clipping's two triangles covered 0.18 outside the star and gave
+/// 0.0955 .. 0.0824 at (-1, 0, 0.3) by start vertex, against 0.0616.
 #[test]
-fn a_self_crossing_light_is_sampled_and_counted() {
-    let p = |x: f64, z: f64| DVec3::new(x, 2.0, z);
-    let star: Vec<DVec3> = (0..5)
+fn a_self_crossing_light_emits_from_its_nonzero_winding_region() {
+    use std::f64::consts::{PI, TAU};
+    let (big_r, r) = (0.6, 0.6 * (0.4 * PI).cos() / (0.2 * PI).cos());
+    let star10: Vec<DVec3> = (0..10)
         .map(|k| {
-            let a = std::f64::consts::TAU * f64::from(2 * k) / 5.0;
-            p(0.6 * a.cos(), 0.6 * a.sin())
+            let a = TAU * f64::from(k) / 10.0;
+            let rr = if k % 2 == 0 { big_r } else { r };
+            at2(rr * a.cos(), rr * a.sin())
         })
         .collect();
-    let s = lit_floor(&star, &[]);
-    assert_eq!(
-        (s.stats.non_simple_faces, s.stats.non_simple_lights),
-        (1, 1)
-    );
-    let q = DVec3::new(-0.2, 0.0, -0.1);
-    let mut got = [0.0; 2];
-    for (k, shadows) in [Shadows::Exact, Shadows::Sampled].into_iter().enumerate() {
-        let ctx = ctx_for(&s, shadows, 64);
-        let mut c = RayCounts::default();
-        let (e, _) = eval(
-            &ctx,
-            (q, DVec3::Y, 0),
-            &mut Rng::new(1, 5),
-            &mut Scratch::default(),
-            &mut c,
+    let occ = (-0.3, 0.2, -0.25, 0.15);
+    let o = vec![
+        DVec3::new(occ.0, 1.0, occ.2),
+        DVec3::new(occ.1, 1.0, occ.2),
+        DVec3::new(occ.1, 1.0, occ.3),
+        DVec3::new(occ.0, 1.0, occ.3),
+    ];
+    let points = [
+        DVec3::new(-1.0, 0.0, 0.3),
+        DVec3::new(0.0, 0.0, 0.0),
+        DVec3::new(0.3, 0.0, -0.4),
+        DVec3::new(1.2, 0.0, 0.9),
+    ];
+    let explicit = lit_floor(&star10, std::slice::from_ref(&o));
+    let pentagram: Vec<DVec3> = (0..5)
+        .map(|k| {
+            let a = TAU * f64::from(2 * k) / 5.0;
+            at2(big_r * a.cos(), big_r * a.sin())
+        })
+        .collect();
+    let hidden: Vec<(f64, f64)> = points
+        .iter()
+        .enumerate()
+        .map(|(k, &q)| {
+            let (e, c) = floor_irradiance(&explicit, Shadows::Exact, 1, q, k as u64);
+            assert_eq!(c.shadow_fallbacks, 0);
+            (e, quadrature(&pentagram, q, Some(occ), 4800).0)
+        })
+        .collect();
+    for start in 0..5u32 {
+        let star: Vec<DVec3> = (0..5)
+            .map(|k| {
+                let a = TAU * f64::from(2 * (k + start)) / 5.0;
+                at2(big_r * a.cos(), big_r * a.sin())
+            })
+            .collect();
+        let open = lit_floor(&star, &[]);
+        let st = &open.stats;
+        assert_eq!(
+            (
+                st.non_simple_faces,
+                st.non_simple_lights,
+                st.unpartitioned_faces
+            ),
+            (1, 1, 0),
+            "start {start}"
         );
-        got[k] = e.x;
-        assert_eq!(c.shadow_fallbacks, u64::from(shadows == Shadows::Exact));
+        let shadowed = lit_floor(&star, std::slice::from_ref(&o));
+        for (k, &q) in points.iter().enumerate() {
+            let want = beams::irradiance::lambert(q, DVec3::Y, &star10);
+            let (e, c) = floor_irradiance(&open, Shadows::Exact, 1, q, k as u64);
+            assert!(
+                (e - want).abs() <= 1e-12 * want,
+                "start {start}, point {k}: {e} vs {want}"
+            );
+            assert_eq!(c.shadow_fallbacks, 0, "start {start}, point {k}");
+            let (e, _) = floor_irradiance(&open, Shadows::Sampled, 16_384, q, k as u64);
+            assert!(
+                (e - want).abs() <= 0.02 * want,
+                "sampled, start {start}, point {k}: {e} vs {want}"
+            );
+            let (e, c) = floor_irradiance(&shadowed, Shadows::Exact, 1, q, k as u64);
+            let (ten, quad) = hidden[k];
+            assert!(
+                (e - ten).abs() <= 1e-12 * want && (e - quad).abs() <= 1e-3 * want,
+                "occluded, start {start}, point {k}: {e} vs {ten} (10-gon), {quad} (quadrature)"
+            );
+            assert_eq!(c.shadow_fallbacks, 0, "occluded, start {start}, point {k}");
+        }
     }
-    // The fallback is the sampled path itself: the same samples, the same bits.
-    assert_eq!(got[0], got[1]);
-    assert!(got[0] > 0.0);
 }
 
 /// An area light of many vertices (a 64-gon disk; the coherence culler then takes its side

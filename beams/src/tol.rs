@@ -123,6 +123,15 @@ pub const EDGE_ON_REL: f64 = 1e-12;
 /// section (done first, homogeneously) keeps the quotient bounded, so a tiny value is safe.
 pub const CLIP_T_MIN: f64 = 1e-12;
 
+/// Where a self-crossing loop is partitioned (svazek's `triangulate::winding_partition`),
+/// crossing points closer together than `WINDING_CROSSING_MERGE_REL` times the loop's largest
+/// coordinate magnitude become one vertex. Several edges crossing at one point (a spike's two
+/// edges crossed by a third, lattice loops) give crossings that differ by rounding only (a
+/// few ulps: the crossing is `a + s (b - a)` with `s` a rounded quotient); kept apart, the
+/// pieces of the edges between them zigzag and cross, and the partition is refused. 2^-46 is
+/// about 64 ulps; merging moves a crossing by less, a rounding-level change of the region.
+pub const WINDING_CROSSING_MERGE_REL: f64 = 1.0 / (1u64 << 46) as f64;
+
 /// A polygon whose area is below `DEGENERATE_AREA_REL` times the square of its extent (3D
 /// polygons: Newell normal; 2D facets: extent of the section) counts as zero-area. 1e-14 is
 /// about 50 ulps of relative area: rounding noise of collinear vertices, nothing real.
