@@ -668,12 +668,13 @@ fn load_with(
     }
     if scene.stats.unpartitioned_faces > 0 {
         scene.stats.warnings.push(format!(
-            "{} of them cross themselves too often to be partitioned (more than {} vertices or \
-             {} crossings): their triangles may overlap and stray outside the face{}; split \
-             them into simple faces",
+            "{} of them could not be partitioned (more than {} vertices, {} crossings or {} \
+             touching edge pairs, or crossings too close to resolve in doubles): their \
+             triangles may overlap and stray outside the face{}; split them into simple faces",
             scene.stats.unpartitioned_faces,
             crate::triangulate::WINDING_MAX_VERTICES,
             crate::triangulate::WINDING_MAX_CROSSINGS,
+            crate::triangulate::WINDING_MAX_TOUCHES,
             if scene.stats.unpartitioned_lights > 0 {
                 format!(
                     " ({} emissive: their light is wrong there)",

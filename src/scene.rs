@@ -93,10 +93,13 @@ pub struct LoadStats {
     pub non_simple_faces: usize,
     /// Of those, the emissive ones (area lights).
     pub non_simple_lights: usize,
-    /// Of the non-simple faces, those too large or crossing themselves too often to be
-    /// partitioned ([`crate::triangulate::WINDING_MAX_VERTICES`],
-    /// [`crate::triangulate::WINDING_MAX_CROSSINGS`]): ear clipping's triangles, which may
-    /// overlap and stray outside the face.
+    /// Of the non-simple faces, those not partitioned: too large or crossing themselves too
+    /// often ([`crate::triangulate::WINDING_MAX_VERTICES`],
+    /// [`crate::triangulate::WINDING_MAX_CROSSINGS`],
+    /// [`crate::triangulate::WINDING_MAX_TOUCHES`]), or whose rounded arrangement spade refused
+    /// also after the coarser snapping (`tol::WINDING_SNAP_RETRY_REL`; none in the tests'
+    /// random and lattice loops): ear clipping's triangles, which may overlap and stray
+    /// outside the face.
     pub unpartitioned_faces: usize,
     /// Of those, the emissive ones: their light is wrong where the triangles overlap.
     pub unpartitioned_lights: usize,

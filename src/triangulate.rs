@@ -103,9 +103,11 @@ pub struct Triangulation {
     /// Whether the triangles tile the polygon's region without overlap: always for a simple
     /// loop; for one that is not, the region is the set of points of nonzero winding number
     /// (the nonzero fill rule), split at the loop's self-crossings ([`winding_partition`]).
-    /// `false` only when that partition was not made ([`WINDING_MAX_VERTICES`],
-    /// [`WINDING_MAX_CROSSINGS`]): the triangles are then ear clipping's, which cover the loop
-    /// but may overlap and stray outside it.
+    /// `false` only when that partition was not made (beyond [`WINDING_MAX_VERTICES`],
+    /// [`WINDING_MAX_CROSSINGS`] or [`WINDING_MAX_TOUCHES`], or spade refused its rounded
+    /// arrangement at both snapping distances: none in the tests' random and lattice loops):
+    /// the triangles are then ear clipping's, which cover the loop but may overlap and stray
+    /// outside it.
     pub partition: bool,
     /// The new vertices of a non-simple loop's partition: the points where its edges cross
     /// (in 3D, on the loop's plane through its centroid normal to its Newell normal).
@@ -133,6 +135,11 @@ pub fn triangulate(pts: &[DVec3]) -> Option<Triangulation> {
     let t = ear_clip(&q)?;
     if t.simple {
         return Some(t);
+    }
+    // A loop that is not simple and has no net area to speak of has no plane to fill it in
+    // (and no front side): degenerate, like a symmetric bow tie.
+    if !proj.net_area {
+        return None;
     }
     match winding_partition(&q) {
         Some((tris, extra)) => Some(Triangulation {
@@ -170,12 +177,21 @@ fn projected_with(pts: &[DVec3]) -> Option<(Vec<DVec2>, Lift)> {
         return None;
     }
     let centroid = pts.iter().copied().sum::<DVec3>() / pts.len() as f64;
+    let (lo, hi) = pts.iter().fold(
+        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+        |(lo, hi), &p| (lo.min(p), hi.max(p)),
+    );
+    let diag2 = (hi - lo).length_squared();
     Some((
         project(&pts, n),
         Lift {
             n,
             centroid,
             exp: k,
+            net_area: !beams::poly::not_above(
+                0.5 * n.length(),
+                beams::tol::DEGENERATE_AREA_REL * diag2,
+            ),
         },
     ))
 }
@@ -186,6 +202,10 @@ struct Lift {
     n: DVec3,
     centroid: DVec3,
     exp: i32,
+    /// Whether the loop's net (Newell) area is above `DEGENERATE_AREA_REL` of its squared
+    /// diagonal, as [`planarity_defect`] asks: below, its normal's direction is rounding
+    /// noise (a figure eight of equal lobes in a tilted plane), and so is the projection.
+    net_area: bool,
 }
 
 impl Lift {
@@ -247,6 +267,9 @@ pub fn convex_pieces(pts: &[DVec3]) -> Option<Vec<Vec<DVec3>>> {
     use std::collections::HashMap;
     let (mut q, proj) = projected_with(pts)?;
     let mut t = ear_clip(&q)?;
+    if !t.simple && !proj.net_area {
+        return None;
+    }
     if !t.simple {
         let (tris, extra) = winding_partition(&q)?;
         t.steiner = extra.iter().map(|&p| proj.lift(p)).collect();
@@ -472,33 +495,70 @@ fn delaunay(q: &[DVec2]) -> Option<Triangulation> {
 /// by testing every pair of edges.
 pub const WINDING_MAX_VERTICES: usize = 4096;
 
-/// Loops whose edges meet (cross or touch, apart from neighbours at their shared vertex) in
-/// more pairs than this are not partitioned: every crossing is a new vertex, and every region
-/// of the partition costs a winding number over the whole loop. (A loop of 2000 random
-/// points crosses itself about 10^5 times.)
+/// Loops whose edges cross (properly, at a point inside both) more often than this are not
+/// partitioned: every crossing is a new vertex, and every region of the partition costs a
+/// winding number over the whole loop. (A loop of 2000 random points crosses itself about
+/// 10^5 times; of 180 random points in a square, about 4000.)
 pub const WINDING_MAX_CROSSINGS: usize = 4096;
 
+/// Loops with more pairs of edges that touch (a vertex on the other edge, overlaps along a
+/// line) than this are not partitioned: each such pair cuts an edge. A face traced twice round
+/// has about three per edge.
+pub const WINDING_MAX_TOUCHES: usize = 4 * WINDING_MAX_VERTICES;
+
 /// The region of nonzero winding number of the loop `q` (counter-clockwise overall: the
-/// projection of [`triangulate`]) as triangles. The loop's arrangement first: every pair of
-/// edges that meet ([`orient2d`], exact), split where they cross (a new vertex, a `Steiner
-/// point`, at the rounded crossing; returned in order: index `q.len() + s` is the `s`-th) or
-/// where a vertex lies on the other edge. Then the constrained Delaunay triangulation (spade)
+/// projection of [`triangulate`]) as triangles. The loop snapped first ([`snapped`]: vertices
+/// within `tol::WINDING_CROSSING_MERGE_REL` of its coordinates' magnitude made one), then its
+/// arrangement ([`arrangement`]): every pair of edges that meet, split where they cross (a new
+/// vertex, a `Steiner point`, at the rounded crossing; returned in order: index `q.len() + s`
+/// is the `s`-th) or where a vertex lies on (within the snapping distance of) the other
+/// edge. Then the constrained Delaunay triangulation (spade)
 /// of all those vertices with every piece of every edge a constraint; its faces grouped into
 /// regions joined across edges that are not constraints; each region's winding number taken
 /// exactly at the centroid of its largest triangle, and the regions of winding number zero
 /// dropped. Every triangle is counter-clockwise, so the polygon's front stays its Newell
 /// normal's side also where the loop runs clockwise (a bow tie's smaller lobe). A region
 /// whose largest triangle is too thin for its centroid to lie inside it (by rounding) is
-/// dropped. `None` (the caller keeps ear clipping's triangles) beyond
-/// [`WINDING_MAX_VERTICES`] or [`WINDING_MAX_CROSSINGS`], when the rounded crossings make two
-/// pieces of edges cross after all (spade refuses the constraint), or when nothing is left.
+/// dropped. When the rounded crossings make two pieces of edges cross after all (spade
+/// refuses the constraint), or nothing is left, it is tried once more snapped at
+/// `tol::WINDING_SNAP_RETRY_REL` ([`partition_snapped`]). `None` (the caller keeps ear
+/// clipping's triangles) beyond [`WINDING_MAX_VERTICES`], [`WINDING_MAX_CROSSINGS`] or
+/// [`WINDING_MAX_TOUCHES`], or when the retry is refused too.
 fn winding_partition(q: &[DVec2]) -> Option<(Vec<[usize; 3]>, Vec<DVec2>)> {
-    use spade::{ConstrainedDelaunayTriangulation, Point2, Triangulation as _};
-    let n = q.len();
-    if !(3..=WINDING_MAX_VERTICES).contains(&n) {
+    if !(3..=WINDING_MAX_VERTICES).contains(&q.len()) {
         return None;
     }
-    let (cuts, crossings) = arrangement(q, WINDING_MAX_CROSSINGS)?;
+    for rel in [
+        beams::tol::WINDING_CROSSING_MERGE_REL,
+        beams::tol::WINDING_SNAP_RETRY_REL,
+    ] {
+        match partition_snapped(q, rel) {
+            Ok(p) => return Some(p),
+            Err(Refusal::Budget) => return None,
+            Err(Refusal::Rounding) => {}
+        }
+    }
+    None
+}
+
+/// Why [`partition_snapped`] made no partition.
+enum Refusal {
+    /// Beyond [`WINDING_MAX_CROSSINGS`] or [`WINDING_MAX_TOUCHES`]: no retry.
+    Budget,
+    /// The rounded arrangement was inconsistent (spade refused a constraint, a face came out
+    /// clockwise) or nothing was left: worth a retry with coarser snapping.
+    Rounding,
+}
+
+/// [`winding_partition`] with the loop snapped at `rel` times its largest coordinate
+/// magnitude ([`snapped`]). Triangles that are not counter-clockwise in the unsnapped loop's
+/// coordinates (slivers thinner than the snapping distance) are dropped.
+fn partition_snapped(q0: &[DVec2], rel: f64) -> Result<(Vec<[usize; 3]>, Vec<DVec2>), Refusal> {
+    use spade::{ConstrainedDelaunayTriangulation, Point2, Triangulation as _};
+    let n = q0.len();
+    let (q, eps) = snapped(q0, rel);
+    let q = &q[..];
+    let (cuts, crossings) = arrangement(q, eps).ok_or(Refusal::Budget)?;
     let mut cdt = ConstrainedDelaunayTriangulation::<Point2<f64>>::new();
     // Per input vertex (the loop's, then the crossings): its spade vertex. Per spade vertex:
     // its output index (a loop index, or `n +` an index into `steiner`).
@@ -506,7 +566,9 @@ fn winding_partition(q: &[DVec2]) -> Option<(Vec<[usize; 3]>, Vec<DVec2>)> {
     let mut out_index: Vec<usize> = Vec::with_capacity(n + crossings.len());
     let mut steiner = Vec::new();
     for (i, p) in q.iter().chain(&crossings).enumerate() {
-        let h = cdt.insert(Point2::new(p.x, p.y)).ok()?;
+        let h = cdt
+            .insert(Point2::new(p.x, p.y))
+            .map_err(|_| Refusal::Rounding)?;
         if h.index() == out_index.len() {
             if i < n {
                 out_index.push(i);
@@ -518,7 +580,7 @@ fn winding_partition(q: &[DVec2]) -> Option<(Vec<[usize; 3]>, Vec<DVec2>)> {
         handle.push(h);
     }
     if out_index.len() < 3 || cdt.num_vertices() != out_index.len() {
-        return None;
+        return Err(Refusal::Rounding);
     }
     for (i, edge_cuts) in cuts.iter().enumerate() {
         let mut from = handle[i];
@@ -526,7 +588,7 @@ fn winding_partition(q: &[DVec2]) -> Option<(Vec<[usize; 3]>, Vec<DVec2>)> {
             let to = handle[v];
             if to != from {
                 if cdt.try_add_constraint(from, to).is_empty() {
-                    return None;
+                    return Err(Refusal::Rounding);
                 }
                 from = to;
             }
@@ -561,7 +623,7 @@ fn winding_partition(q: &[DVec2]) -> Option<(Vec<[usize; 3]>, Vec<DVec2>)> {
     for f in cdt.inner_faces() {
         let [a, b, c] = f.positions().map(at);
         if orient2d(a, b, c) <= 0.0 {
-            return None;
+            return Err(Refusal::Rounding);
         }
         let r = root(&mut parent, f.fix().index());
         let area = (b - a).perp_dot(c - a);
@@ -579,10 +641,17 @@ fn winding_partition(q: &[DVec2]) -> Option<(Vec<[usize; 3]>, Vec<DVec2>)> {
         let r = root(&mut parent, f.fix().index());
         let w = *winding[r].get_or_insert_with(|| largest[r].1.map_or(0, |m| winding_number(q, m)));
         if w != 0 {
-            tris.push(f.vertices().map(|v| corner(v.fix())));
+            let t = f.vertices().map(|v| corner(v.fix()));
+            let [a, b, c] = t.map(|i| if i < n { q0[i] } else { steiner[i - n] });
+            if orient2d(a, b, c) > 0.0 {
+                tris.push(t);
+            }
         }
     }
-    (!tris.is_empty()).then_some((tris, steiner))
+    if tris.is_empty() {
+        return Err(Refusal::Rounding);
+    }
+    Ok((tris, steiner))
 }
 
 /// The winding number of the loop `q` about the point `p` (not on the loop), with the exact
@@ -606,20 +675,81 @@ fn winding_number(q: &[DVec2], p: DVec2) -> i64 {
 /// The points where one edge is cut: (parameter along it, vertex index), sorted.
 type Cuts = Vec<(f64, usize)>;
 
-/// The arrangement of the loop `q`'s edges: per edge, the points where it is cut, sorted
-/// along it, as (parameter from 0 at its start to 1 at its end, vertex index: a loop index,
-/// or `q.len() +` an index into the crossings), and the crossings (two edges crossing at a
-/// point inside both, at the rounded crossing point). Every pair of edges other than
-/// neighbours with overlapping boxes is tested by [`orient2d`]; where they only touch or
-/// overlap along a line, each is cut at the other's end points lying on it. `None` when more
-/// than `cap` pairs meet.
-fn arrangement(q: &[DVec2], cap: usize) -> Option<(Vec<Cuts>, Vec<DVec2>)> {
+/// The loop `q` snapped for its arrangement, with `eps` = `rel` (the tolerances
+/// [`tol::WINDING_CROSSING_MERGE_REL`], then [`tol::WINDING_SNAP_RETRY_REL`]) times its largest
+/// coordinate magnitude: coordinates within `eps` of zero become zero
+/// (spade refuses magnitudes below about 2^-142), and vertices within `eps` of each other (in
+/// both coordinates) take the position of the first of them, so that a vertex that should
+/// repeat another, written rounded (thirds, tenths), is the same vertex. Returns the snapped
+/// loop and `eps`.
+///
+/// [`tol::WINDING_CROSSING_MERGE_REL`]: beams::tol::WINDING_CROSSING_MERGE_REL
+/// [`tol::WINDING_SNAP_RETRY_REL`]: beams::tol::WINDING_SNAP_RETRY_REL
+fn snapped(q: &[DVec2], rel: f64) -> (Vec<DVec2>, f64) {
+    let size = q.iter().fold(0.0f64, |m, p| m.max(p.abs().max_element()));
+    let eps = rel * size;
+    let flush = |x: f64| if x.abs() <= eps { 0.0 } else { x };
+    let mut out: Vec<DVec2> = q
+        .iter()
+        .map(|p| DVec2::new(flush(p.x), flush(p.y)))
+        .collect();
+    let rep = clusters(&out, eps);
+    for i in 0..out.len() {
+        out[i] = out[rep[i]];
+    }
+    (out, eps)
+}
+
+/// For every point, the first (smallest index) of the points within `eps` of it in both
+/// coordinates, transitively: clusters by a sweep in x.
+fn clusters(p: &[DVec2], eps: f64) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..p.len()).collect();
+    order.sort_by(|&a, &b| p[a].x.total_cmp(&p[b].x));
+    let mut rep: Vec<usize> = (0..p.len()).collect();
+    fn root(rep: &mut [usize], mut x: usize) -> usize {
+        while rep[x] != x {
+            rep[x] = rep[rep[x]];
+            x = rep[x];
+        }
+        x
+    }
+    for (k, &a) in order.iter().enumerate() {
+        for &b in &order[k + 1..] {
+            if p[b].x - p[a].x > eps {
+                break;
+            }
+            if (p[b].y - p[a].y).abs() <= eps {
+                let (ra, rb) = (root(&mut rep, a), root(&mut rep, b));
+                rep[ra.max(rb)] = ra.min(rb);
+            }
+        }
+    }
+    (0..p.len()).map(|i| root(&mut rep, i)).collect()
+}
+
+/// The arrangement of the (snapped, [`snapped`]) loop `q`'s edges: per edge, the points where
+/// it is cut, sorted along it, as (parameter from 0 at its start to 1 at its end, vertex
+/// index: a loop index, or `q.len() +` an index into the crossings), and the crossings (new
+/// vertices). Every pair of edges with boxes within `eps` of each other is tested:
+///
+/// - a vertex of one edge strictly inside the other (not at its ends) and within `eps` of it
+///   (exactly on it included) cuts the other edge
+///   there: touching, overlapping along a line, and hair-thin spikes of two neighbouring
+///   edges (which are never tested otherwise);
+/// - else, two edges that are not neighbours and cross properly (exact [`orient2d`] signs)
+///   make a crossing at the rounded crossing point, cutting both; a crossing within `eps` of
+///   a loop vertex that cuts one of its two edges becomes that vertex, and crossings within
+///   `eps` of each other become one.
+///
+/// `None` beyond [`WINDING_MAX_CROSSINGS`] crossings or [`WINDING_MAX_TOUCHES`] touching
+/// pairs.
+fn arrangement(q: &[DVec2], eps: f64) -> Option<(Vec<Cuts>, Vec<DVec2>)> {
     let n = q.len();
     let seg = |i: usize| (q[i], q[(i + 1) % n]);
     let boxes: Vec<(DVec2, DVec2)> = (0..n)
         .map(|i| {
             let (a, b) = seg(i);
-            (a.min(b), a.max(b))
+            (a.min(b) - DVec2::splat(eps), a.max(b) + DVec2::splat(eps))
         })
         .collect();
     let sign = |x: f64| (x > 0.0) as i32 - (x < 0.0) as i32;
@@ -628,97 +758,103 @@ fn arrangement(q: &[DVec2], cap: usize) -> Option<(Vec<Cuts>, Vec<DVec2>)> {
         let e = b - a;
         ((p - a).dot(e) / e.dot(e)).clamp(0.0, 1.0)
     };
+    // Point `p` strictly between the ends of edge `k` and within `eps` of it: its parameter.
+    let near = |p: DVec2, k: usize| -> Option<f64> {
+        let (a, b) = seg(k);
+        let e = b - a;
+        let l2 = e.dot(e);
+        if p == a || p == b || l2 == 0.0 {
+            return None;
+        }
+        let s = (p - a).dot(e) / l2;
+        // The distance from the edge's line by the rounded cross product (its error is far
+        // below `eps`); `orient2d` gives only the sign.
+        let o = e.perp_dot(p - a);
+        (s > 0.0 && s < 1.0 && o.abs() <= eps * l2.sqrt()).then_some(s)
+    };
     let mut cuts: Vec<Cuts> = vec![Vec::new(); n];
-    let mut crossings = Vec::new();
-    let mut met = 0;
+    // Crossing points and the two edges each lies on.
+    let mut crossings: Vec<(DVec2, usize, usize)> = Vec::new();
+    let mut touches = 0;
     for i in 0..n {
         let (lo, hi) = boxes[i];
         let (a, b) = seg(i);
-        for j in i + 2..n {
-            if i == 0 && j == n - 1 {
-                continue;
-            }
-            let (l2, h2) = boxes[j];
+        for (j, &(l2, h2)) in boxes.iter().enumerate().skip(i + 1) {
             if l2.x > hi.x || l2.y > hi.y || lo.x > h2.x || lo.y > h2.y {
                 continue;
             }
             let (c, d) = seg(j);
-            let (o1, o2) = (sign(orient2d(a, b, c)), sign(orient2d(a, b, d)));
-            let (o3, o4) = (sign(orient2d(c, d, a)), sign(orient2d(c, d, b)));
-            if o1 * o2 > 0 || o3 * o4 > 0 {
-                continue;
-            }
-            met += 1;
-            if met > cap {
-                return None;
-            }
-            if o1 != 0 && o2 != 0 && o3 != 0 && o4 != 0 {
-                let (e, f) = (b - a, d - c);
-                let den = e.perp_dot(f);
-                let (s, t) = ((c - a).perp_dot(f) / den, (c - a).perp_dot(e) / den);
-                let v = n + crossings.len();
-                crossings.push(a + s.clamp(0.0, 1.0) * e);
-                cuts[i].push((s.clamp(0.0, 1.0), v));
-                cuts[j].push((t.clamp(0.0, 1.0), v));
-                continue;
-            }
-            // Touching or overlapping: each edge cut at the other's end points on it (strictly
-            // between its own ends).
-            let on = |p: DVec2, (lo, hi): (DVec2, DVec2), (u, w): (DVec2, DVec2)| {
-                p != u
-                    && p != w
-                    && orient2d(u, w, p) == 0.0
-                    && p.cmpge(lo).all()
-                    && p.cmple(hi).all()
-            };
+            let mut touched = false;
             for (p, v, k) in [
                 (c, j, i),
                 (d, (j + 1) % n, i),
                 (a, i, j),
                 (b, (i + 1) % n, j),
             ] {
-                if on(p, boxes[k], seg(k)) {
-                    cuts[k].push((along(k, p), v));
+                if let Some(s) = near(p, k) {
+                    cuts[k].push((s, v));
+                    touched = true;
                 }
+            }
+            if touched {
+                touches += 1;
+                if touches > WINDING_MAX_TOUCHES {
+                    return None;
+                }
+                continue;
+            }
+            if j == i + 1 || (i == 0 && j == n - 1) {
+                continue;
+            }
+            let (o1, o2) = (sign(orient2d(a, b, c)), sign(orient2d(a, b, d)));
+            let (o3, o4) = (sign(orient2d(c, d, a)), sign(orient2d(c, d, b)));
+            if o1 * o2 < 0 && o3 * o4 < 0 {
+                if crossings.len() >= WINDING_MAX_CROSSINGS {
+                    return None;
+                }
+                let (e, f) = (b - a, d - c);
+                let s = (c - a).perp_dot(f) / e.perp_dot(f);
+                crossings.push((a + s.clamp(0.0, 1.0) * e, i, j));
             }
         }
     }
-    // Crossings that differ by rounding only become one (the first of them), every cut's
-    // parameter recomputed from the position it ends up at.
-    let size = q.iter().fold(0.0f64, |m, p| m.max(p.abs().max_element()));
-    let eps = beams::tol::WINDING_CROSSING_MERGE_REL * size;
-    let mut order: Vec<usize> = (0..crossings.len()).collect();
-    order.sort_by(|&a, &b| crossings[a].x.total_cmp(&crossings[b].x));
-    let mut rep: Vec<usize> = (0..crossings.len()).collect();
-    for (k, &a) in order.iter().enumerate() {
-        for &b in &order[k + 1..] {
-            if crossings[b].x - crossings[a].x > eps {
+    // Where each crossing ends up: a loop vertex cutting one of its edges within `eps`, or
+    // the first of the crossings within `eps` of it.
+    let mut target = vec![usize::MAX; crossings.len()];
+    for (c, &(x, i, j)) in crossings.iter().enumerate() {
+        for &(_, v) in cuts[i].iter().chain(&cuts[j]) {
+            if v < n && (q[v] - x).abs().max_element() <= eps {
+                target[c] = v;
                 break;
             }
-            if (crossings[b].y - crossings[a].y).abs() <= eps {
-                let (ra, rb) = (rep[a], rep[b]);
-                let (lo, hi) = (ra.min(rb), ra.max(rb));
-                for r in rep.iter_mut().filter(|r| **r == hi) {
-                    *r = lo;
-                }
-            }
         }
     }
-    let mut new_index = vec![usize::MAX; crossings.len()];
+    let free: Vec<usize> = (0..crossings.len())
+        .filter(|&c| target[c] == usize::MAX)
+        .collect();
+    let rep = clusters(
+        &free.iter().map(|&c| crossings[c].0).collect::<Vec<_>>(),
+        eps,
+    );
     let mut kept = Vec::new();
-    for c in 0..crossings.len() {
-        if rep[c] == c {
-            new_index[c] = n + kept.len();
-            kept.push(crossings[c]);
+    for (k, &c) in free.iter().enumerate() {
+        if rep[k] == k {
+            target[c] = n + kept.len();
+            kept.push(crossings[c].0);
+        } else {
+            target[c] = target[free[rep[k]]];
         }
     }
-    for (k, c) in cuts.iter_mut().enumerate() {
-        for cut in c.iter_mut() {
-            if cut.1 >= n {
-                cut.1 = new_index[rep[cut.1 - n]];
-                cut.0 = along(k, kept[cut.1 - n]);
+    for (c, &(_, i, j)) in crossings.iter().enumerate() {
+        let v = target[c];
+        let x = if v < n { q[v] } else { kept[v - n] };
+        for k in [i, j] {
+            if x != seg(k).0 && x != seg(k).1 {
+                cuts[k].push((along(k, x), v));
             }
         }
+    }
+    for c in &mut cuts {
         c.sort_by(|x, y| x.0.total_cmp(&y.0));
     }
     Some((cuts, kept))
@@ -1756,23 +1892,27 @@ mod tests {
 
     #[test]
     fn random_loops_are_almost_always_partitioned() {
-        // 1500 random loops of 4-63 points in [-1, 1]^2, raw and snapped to lattices of
+        // 2100 random loops of 4-63 points in [-1, 1]^2, raw and snapped to lattices of
         // spacing 1/4, 1/16 and 1/1000 (exact touchings, overlaps, edges through vertices,
-        // several edges through one crossing). Those partitioned are checked against the
-        // winding number (`check_nonzero`, fewer samples); the rest, where the rounded
-        // crossings made pieces of edges cross (spade refused a constraint), keep ear
-        // clipping's triangles. Measured when written: 2 of about 1450 non-simple loops
-        // (3 of 8800 in a larger run) not partitioned.
+        // several edges through one crossing), to decimal lattices as an OBJ file writes
+        // them (tenths, thirds: rounded, so "collinear" vertices are not), and to the 1/4
+        // lattice moved by up to 1e-12 (nearly parallel edges crossing at tiny angles). Those
+        // partitioned are checked against the winding number (`check_nonzero`, fewer
+        // samples). Measured when written: none refused; before the snapping (vertices onto
+        // edges, then the retry at WINDING_SNAP_RETRY_REL) 2 of about 1450 binary-lattice
+        // loops, 10-19 % of decimal-lattice ones and 6 % of perturbed ones were.
         let mut r = rng(99);
         let (mut non_simple, mut refused) = (0, 0);
-        for k in 0..1500 {
-            let snap = [0.0, 4.0, 16.0, 1000.0][k % 4];
+        for k in 0..2100 {
+            let snap = [0.0, 4.0, 16.0, 1000.0, 10.0, 3.0, -4.0][k % 7];
             let n = 4 + (r() * 60.0) as usize;
             let q: Vec<DVec2> = (0..n)
                 .map(|_| {
                     let p = DVec2::new(2.0 * r() - 1.0, 2.0 * r() - 1.0);
                     if snap > 0.0 {
                         (p * snap).round() / snap
+                    } else if snap < 0.0 {
+                        (p * -snap).round() / -snap + DVec2::new(r(), r()) * 1e-12
                     } else {
                         p
                     }
@@ -1796,11 +1936,8 @@ mod tests {
                 let _ = check_nonzero(&q, 30);
             }
         }
-        assert!(non_simple > 1400, "{non_simple}");
-        assert!(
-            refused * 200 <= non_simple,
-            "{refused} of {non_simple} not partitioned"
-        );
+        assert!(non_simple > 1900, "{non_simple}");
+        assert_eq!(refused, 0, "{refused} of {non_simple} not partitioned");
     }
 
     #[test]
@@ -1847,20 +1984,22 @@ mod tests {
         #[test]
         fn random_self_crossing_loops_partition_their_nonzero_region(
             raw in prop::collection::vec((-1.0f64..1.0, -1.0f64..1.0), 4..40),
-            snap in 0usize..3,
+            snap in 0usize..4,
         ) {
-            // Random points, or snapped to a coarse lattice (exact touchings and overlaps).
+            // Random points, or snapped to a coarse lattice (exact touchings and overlaps), or
+            // to a decimal one (tenths, thirds: rounded as an OBJ file writes them).
             let q: Vec<DVec2> = raw
                 .iter()
-                .map(|&(x, y)| match snap {
-                    0 => DVec2::new(x, y),
-                    _ => (DVec2::new(x, y) * 4.0).round() / 4.0,
+                .map(|&(x, y)| {
+                    let d = [1.0, 4.0, 10.0, 3.0][snap];
+                    if snap == 0 { DVec2::new(x, y) } else { (DVec2::new(x, y) * d).round() / d }
                 })
                 .collect();
             let Some(t) = triangulate(&lift(&q)) else {
                 return Ok(());
             };
-            prop_assume!(!t.simple && t.partition);
+            prop_assume!(!t.simple);
+            prop_assert!(t.partition, "not partitioned: {:?}", q);
             // CCW overall, as the projection sees it.
             let q: Vec<DVec2> = if shoelace(&q) < 0.0 { q.iter().rev().copied().collect() } else { q };
             let _ = check_nonzero(&q, 40);

@@ -1525,3 +1525,110 @@ fn occluded_concave_lights_match_quadrature() {
         }
     }
 }
+
+// ---- self-crossing lights an independent review found refused (2026-12-13) ----------------
+
+/// Light in the plane y = 1 from (x, z); CCW in (x, z) emits down (-y).
+fn at1(x: f64, z: f64) -> DVec3 {
+    DVec3::new(x, 1.0, z)
+}
+
+/// Both lobes as triangles wound to emit down; their Lambert values add up.
+fn lambert_down(tris: &[[DVec3; 3]], q: DVec3) -> f64 {
+    tris.iter()
+        .map(|t| {
+            let o = (t[1] - t[0]).cross(t[2] - t[0]);
+            let t: Vec<DVec3> = if o.y < 0.0 {
+                t.to_vec()
+            } else {
+                t.iter().rev().copied().collect()
+            };
+            beams::irradiance::lambert(q, DVec3::Y, &t)
+        })
+        .sum()
+}
+
+/// The five-vertex light with coordinates in thirds ((1, -1/3), (1/3, 1), (2/3, 2/3),
+/// (-1, -1/3), (2/3, 1/3), halved): in exact thirds two neighbouring edges are collinear (a
+/// zero-width spike), so its nonzero region is the bow tie (2/3, 1/3), (1/3, 1), (2/3, 2/3),
+/// (-1, -1/3), whose edges cross at (7/13, 23/39): two triangles. Rounded to f64, the spike is
+/// 4e-17 wide; before the partition snapped it, spade refused it (unpartitioned_lights 1)
+/// and ear clipping's triangles stayed: 0.667 of area against 0.291.
+#[test]
+fn thirds_light_matches_lambert_of_its_region() {
+    let t3 = 1.0 / 3.0;
+    let h = 0.5;
+    let light: Vec<DVec3> = [
+        (1.0, -t3),
+        (t3, 1.0),
+        (2.0 * t3, 2.0 * t3),
+        (-1.0, -t3),
+        (2.0 * t3, t3),
+    ]
+    .iter()
+    .map(|&(x, z)| at1(h * x, h * z))
+    .collect();
+    let s = lit_floor(&light, &[]);
+    eprintln!("stats {:?}", s.stats);
+    let x = (7.0 / 13.0, 23.0 / 39.0);
+    let p = |(a, b): (f64, f64)| at1(h * a, h * b);
+    let lobes = [
+        [p(x), p((t3, 1.0)), p((2.0 * t3, 2.0 * t3))],
+        [p(x), p((-1.0, -t3)), p((2.0 * t3, t3))],
+    ];
+    let mut worst = 0.0f64;
+    for q in [
+        DVec3::new(0.0, 0.0, 0.0),
+        DVec3::new(0.3, 0.0, 0.2),
+        DVec3::new(-0.5, 0.0, 0.4),
+        DVec3::new(1.0, 0.0, -0.7),
+    ] {
+        let want = lambert_down(&lobes, q);
+        let (e, c) = floor_irradiance(&s, Shadows::Exact, 1, q, 1);
+        let (es, _) = floor_irradiance(&s, Shadows::Sampled, 4096, q, 1);
+        eprintln!(
+            "q {q}: exact {e} sampled {es} Lambert of the region {want}; fallbacks {}",
+            c.shadow_fallbacks
+        );
+        worst = worst
+            .max((e - want).abs() / want)
+            .max((es - want).abs() / want);
+    }
+    assert_eq!(s.stats.unpartitioned_lights, 0);
+    assert!(worst < 0.03, "worst relative error {worst}");
+}
+
+/// A 1400-gon light traced twice round (2800 vertices, no proper crossing): the nonzero
+/// region is the 1400-gon once; every edge meets its twin and the twin's neighbours (4200
+/// touching pairs: once counted against WINDING_MAX_CROSSINGS, so ear clipping's triangles
+/// stayed, covering it twice: twice the light; now within WINDING_MAX_TOUCHES).
+#[test]
+fn twice_traced_light_emits_once() {
+    use std::f64::consts::TAU;
+    let m = 1400;
+    let light: Vec<DVec3> = (0..2 * m)
+        .map(|k| {
+            let a = -TAU * (k % m) as f64 / m as f64; // clockwise in (x, z)?
+            at1(0.4 * a.cos(), 0.4 * a.sin())
+        })
+        .collect();
+    // Orient to emit down.
+    let n = svazek::triangulate::newell(&light);
+    let light: Vec<DVec3> = if n.y < 0.0 {
+        light
+    } else {
+        light.into_iter().rev().collect()
+    };
+    let once: Vec<DVec3> = light[..m].to_vec();
+    let s = lit_floor(&light, &[]);
+    eprintln!("stats {:?}", s.stats);
+    let q = DVec3::new(0.2, 0.0, 0.1);
+    let want = beams::irradiance::lambert(q, DVec3::Y, &once);
+    let (e, c) = floor_irradiance(&s, Shadows::Exact, 1, q, 1);
+    let (es, _) = floor_irradiance(&s, Shadows::Sampled, 4096, q, 1);
+    eprintln!(
+        "exact {e} sampled {es} Lambert of the disk once {want}; fallbacks {}",
+        c.shadow_fallbacks
+    );
+    assert!((e - want).abs() < 0.02 * want && (es - want).abs() < 0.02 * want);
+}

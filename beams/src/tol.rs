@@ -123,14 +123,30 @@ pub const EDGE_ON_REL: f64 = 1e-12;
 /// section (done first, homogeneously) keeps the quotient bounded, so a tiny value is safe.
 pub const CLIP_T_MIN: f64 = 1e-12;
 
-/// Where a self-crossing loop is partitioned (svazek's `triangulate::winding_partition`),
-/// crossing points closer together than `WINDING_CROSSING_MERGE_REL` times the loop's largest
-/// coordinate magnitude become one vertex. Several edges crossing at one point (a spike's two
-/// edges crossed by a third, lattice loops) give crossings that differ by rounding only (a
-/// few ulps: the crossing is `a + s (b - a)` with `s` a rounded quotient); kept apart, the
-/// pieces of the edges between them zigzag and cross, and the partition is refused. 2^-46 is
-/// about 64 ulps; merging moves a crossing by less, a rounding-level change of the region.
+/// The snapping distance where a self-crossing loop is partitioned (svazek's
+/// `triangulate::winding_partition`), times the loop's largest coordinate magnitude:
+/// coordinates within it of zero become zero (spade refuses magnitudes below about 2^-142),
+/// vertices within it of each other one vertex (a lattice written in rounded thirds or tenths
+/// repeats exactly), a vertex within it of another edge cuts that edge (touching, hair-thin
+/// spikes), and crossing points within it of each other or of a loop vertex on one of their
+/// edges one vertex. Several edges crossing at one point (a spike's two edges crossed by a
+/// third, lattice loops) give crossings that differ by rounding only (a few ulps: the
+/// crossing is `a + s (b - a)` with `s` a rounded quotient); kept apart, the pieces of the
+/// edges between them zigzag and cross, and the partition is refused. 2^-46 is about 64 ulps;
+/// snapping moves a vertex by less, a rounding-level change of the region. Before vertices
+/// were snapped, 10-19 % of random self-crossing loops on decimal lattices were refused.
 pub const WINDING_CROSSING_MERGE_REL: f64 = 1.0 / (1u64 << 46) as f64;
+
+/// When the partition of a self-crossing loop snapped at `WINDING_CROSSING_MERGE_REL` is
+/// inconsistent after rounding (spade refuses a piece of an edge that crosses another), it is
+/// tried once more snapped at `WINDING_SNAP_RETRY_REL` of the loop's largest coordinate
+/// magnitude. The case: two nearly parallel edges crossing at a tiny angle (a lattice loop
+/// perturbed by 1e-12, float noise on collinear overlaps), whose rounded crossing point
+/// lies far along them from the exact one (its error is an ulp over the angle), out of order
+/// with the other cuts. 2^-30 (about 1e-9) merges such features; the region moves by at most
+/// that distance, far below a pixel at any image size, and slivers thinner than it are
+/// dropped. Random loops on a 1e-12-perturbed lattice: 57 of 915 refused before.
+pub const WINDING_SNAP_RETRY_REL: f64 = 1.0 / (1u64 << 30) as f64;
 
 /// A polygon whose area is below `DEGENERATE_AREA_REL` times the square of its extent (3D
 /// polygons: Newell normal; 2D facets: extent of the section) counts as zero-area. 1e-14 is

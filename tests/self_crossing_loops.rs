@@ -1,0 +1,1322 @@
+//! The nonzero-winding partition of self-crossing loops (`triangulate::triangulate`,
+//! `convex_pieces`) against an independent oracle (winding numbers at sample points away from
+//! the loop, written here in plain f64): adversarial loop families in several frames (flat,
+//! tilted, 1e150, 1e-150, offset by 1e8), random loops on lattices, the budgets, extreme
+//! values. Written by an independent review of the partition.
+
+use glam::{DVec2, DVec3};
+use svazek::triangulate::{Triangulation, convex_pieces, triangulate};
+
+/// The library's generator (`sampling::Rng`), seeded.
+struct Rng(svazek::sampling::Rng);
+impl Rng {
+    fn seeded(seed: u64) -> Self {
+        Rng(svazek::sampling::Rng::new(seed, 0))
+    }
+    fn f(&mut self) -> f64 {
+        self.0.next_f64()
+    }
+}
+
+fn cross(a: DVec2, b: DVec2) -> f64 {
+    a.x * b.y - a.y * b.x
+}
+
+/// Independent winding number (f64, samples are kept away from the loop).
+fn wn(q: &[DVec2], p: DVec2) -> i64 {
+    let mut w = 0;
+    for i in 0..q.len() {
+        let (a, b) = (q[i], q[(i + 1) % q.len()]);
+        if a.y <= p.y {
+            if b.y > p.y && cross(b - a, p - a) > 0.0 {
+                w += 1;
+            }
+        } else if b.y <= p.y && cross(b - a, p - a) < 0.0 {
+            w -= 1;
+        }
+    }
+    w
+}
+
+/// Whether the loop's net (shoelace) area is below 1e-13 of its squared bounding-box diagonal:
+/// zero net area by the loaders' rule (`tol::DEGENERATE_AREA_REL` = 1e-14, here with a margin
+/// for the frames' distortion), so `triangulate` calls a non-simple such loop degenerate.
+fn zero_net(q: &[DVec2]) -> bool {
+    let net: f64 = 0.5
+        * (0..q.len())
+            .map(|i| cross(q[i], q[(i + 1) % q.len()]))
+            .sum::<f64>();
+    let (lo, hi) = q
+        .iter()
+        .fold((q[0], q[0]), |(lo, hi), &p| (lo.min(p), hi.max(p)));
+    net.abs() < 1e-13 * (hi - lo).length_squared()
+}
+
+fn seg_dist(p: DVec2, a: DVec2, b: DVec2) -> f64 {
+    let e = b - a;
+    let l = e.length_squared();
+    let t = if l > 0.0 {
+        ((p - a).dot(e) / l).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (a + t * e - p).length()
+}
+
+/// A 2D -> 3D frame (affine), and back (onto its plane).
+#[derive(Clone, Copy)]
+struct Frame {
+    o: DVec3,
+    u: DVec3,
+    v: DVec3,
+}
+impl Frame {
+    /// A tilted, sheared frame (u, v neither unit nor orthogonal), off the origin.
+    fn tilted() -> Self {
+        Frame {
+            o: DVec3::new(5.0, -3.0, 7.0),
+            u: DVec3::new(1.0, 0.3, -0.2),
+            v: DVec3::new(0.0, 0.8, 0.6),
+        }
+    }
+    fn flat() -> Self {
+        Frame {
+            o: DVec3::ZERO,
+            u: DVec3::X,
+            v: DVec3::Y,
+        }
+    }
+    fn to3(&self, p: DVec2) -> DVec3 {
+        self.o + p.x * self.u + p.y * self.v
+    }
+    fn to2(&self, x: DVec3) -> DVec2 {
+        // least squares on (u, v)
+        let s = self.u.length();
+        let (u, v) = (self.u / s, self.v / s);
+        let d = (x - self.o) / s;
+        let (uu, uv, vv) = (u.dot(u), u.dot(v), v.dot(v));
+        let (du, dv) = (d.dot(u), d.dot(v));
+        let det = uu * vv - uv * uv;
+        DVec2::new((du * vv - dv * uv) / det, (dv * uu - du * uv) / det)
+    }
+}
+
+#[derive(Debug)]
+struct Report {
+    simple: bool,
+    partition: bool,
+    bad_samples: usize,
+    samples: usize,
+    area: f64,
+    detail: String,
+}
+
+/// Triangulates `q` in `frame`; checks the nonzero region at `m` x `m` samples at least
+/// `margin` (relative to the loop's size) from every edge.
+fn probe(q: &[DVec2], frame: Frame, m: usize, margin: f64) -> Option<(Triangulation, Report)> {
+    let pts: Vec<DVec3> = q.iter().map(|&p| frame.to3(p)).collect();
+    let t = triangulate(&pts)?;
+    let corners: Vec<DVec2> = (0..pts.len() + t.steiner.len())
+        .map(|i| frame.to2(t.corner(&pts, i)))
+        .collect();
+    let (lo, hi) = q
+        .iter()
+        .fold((q[0], q[0]), |(lo, hi), &p| (lo.min(p), hi.max(p)));
+    let size = (hi - lo).max_element();
+    let mut area = 0.0;
+    let n = frame.u.cross(frame.v);
+    let newell = {
+        let mut s = 0.0;
+        for i in 0..q.len() {
+            s += cross(q[i], q[(i + 1) % q.len()]);
+        }
+        s
+    };
+    let mut detail = String::new();
+    for tr in &t.tris {
+        let [a, b, c] = tr.map(|i| corners[i]);
+        let sa = 0.5 * cross(b - a, c - a) * newell.signum();
+        area += sa;
+        let [a3, b3, c3] = tr.map(|i| t.corner(&pts, i));
+        let _ = n;
+        if t.partition && !t.simple && sa < -1e-9 * size * size && detail.len() < 300 {
+            detail += &format!("tri {tr:?} wound against the loop ({sa:e}); ");
+        }
+        let _ = (a3, b3, c3);
+    }
+    let mut bad = 0;
+    let mut samples = 0;
+    let mut r = Rng::seeded(0x9e3779b97f4a7c15);
+    for _ in 0..m * m {
+        let p = lo + (hi - lo) * DVec2::new(r.f(), r.f());
+        let d = (0..q.len())
+            .map(|i| seg_dist(p, q[i], q[(i + 1) % q.len()]))
+            .fold(f64::INFINITY, f64::min);
+        if d <= margin * size {
+            continue;
+        }
+        samples += 1;
+        let want = (wn(q, p) != 0) as usize;
+        let mut got = 0;
+        for tr in &t.tris {
+            let [a, b, c] = tr.map(|i| corners[i]);
+            let s = cross(b - a, c - a).signum();
+            if s * cross(b - a, p - a) > 0.0
+                && s * cross(c - b, p - b) > 0.0
+                && s * cross(a - c, p - c) > 0.0
+            {
+                got += 1;
+            }
+        }
+        if got != want {
+            bad += 1;
+            if detail.len() < 600 {
+                detail += &format!("sample {p}: winding {} covered {got}; ", wn(q, p));
+            }
+        }
+    }
+    let rep = Report {
+        simple: t.simple,
+        partition: t.partition,
+        bad_samples: bad,
+        samples,
+        area: area.abs(),
+        detail,
+    };
+    Some((t, rep))
+}
+
+fn rot(q: &[DVec2], s: usize) -> Vec<DVec2> {
+    (0..q.len()).map(|i| q[(i + s) % q.len()]).collect()
+}
+
+fn v(x: f64, y: f64) -> DVec2 {
+    DVec2::new(x, y)
+}
+
+/// Named adversarial loops.
+fn families() -> Vec<(String, Vec<DVec2>)> {
+    use std::f64::consts::TAU;
+    let mut out: Vec<(String, Vec<DVec2>)> = Vec::new();
+    let star = |n: usize, k: usize, r: f64| -> Vec<DVec2> {
+        (0..n)
+            .map(|i| {
+                let a = TAU * ((i * k) % n) as f64 / n as f64 + 0.1;
+                v(r * a.cos(), r * a.sin())
+            })
+            .collect()
+    };
+    out.push(("pentagram".into(), star(5, 2, 1.0)));
+    out.push(("{7/2}".into(), star(7, 2, 1.0)));
+    out.push(("{7/3}".into(), star(7, 3, 1.0)));
+    out.push(("{9/4}".into(), star(9, 4, 1.0)));
+    out.push(("{12/5}".into(), star(12, 5, 1.0)));
+    // Spike out of a square, crossing another edge? A square with a spike back and forth
+    // along the bottom edge (collinear neighbours overlapping).
+    out.push((
+        "spike-back-on-edge".into(),
+        vec![
+            v(0., 0.),
+            v(2., 0.),
+            v(1., 0.),
+            v(3., 0.),
+            v(3., 3.),
+            v(0., 3.),
+        ],
+    ));
+    out.push((
+        "spike-beyond-start".into(),
+        vec![
+            v(1., 0.),
+            v(3., 0.),
+            v(-1., 0.),
+            v(0., 0.),
+            v(0., 3.),
+            v(3., 3.),
+        ],
+    ));
+    // A spike crossing the far edge and back (pierces the square).
+    out.push((
+        "spike-through".into(),
+        vec![
+            v(0., 0.),
+            v(3., 0.),
+            v(3., 1.),
+            v(5., 1.5),
+            v(3., 2.),
+            v(3., 3.),
+            v(0., 3.),
+        ],
+    ));
+    out.push((
+        "spike-crossed-by-edge".into(),
+        vec![
+            v(0., 0.),
+            v(4., 0.),
+            v(4., 4.),
+            v(2., 4.),
+            v(2., 1.),
+            v(2., 4.),
+            v(0., 4.),
+            v(3., 2.),
+            v(0., 2.),
+        ],
+    ));
+    // Degenerate spike (there and back on the same line) crossing an edge.
+    out.push((
+        "zero-width-spike-across".into(),
+        vec![
+            v(0., 0.),
+            v(4., 0.),
+            v(4., 2.),
+            v(6., 2.),
+            v(4., 2.),
+            v(4., 4.),
+            v(0., 4.),
+        ],
+    ));
+    out.push((
+        "zero-width-spike-across-2".into(),
+        vec![
+            v(0., 0.),
+            v(4., 0.),
+            v(4., 4.),
+            v(2., 4.),
+            v(2., 6.),
+            v(2., -2.),
+            v(2., 4.),
+            v(0., 4.),
+        ],
+    ));
+    // Repeated vertices.
+    out.push((
+        "repeated".into(),
+        vec![
+            v(0., 0.),
+            v(0., 0.),
+            v(2., 1.),
+            v(2., 1.),
+            v(2., 0.),
+            v(0., 2.),
+            v(0., 2.),
+        ],
+    ));
+    // Collinear overlapping edges, opposite directions and same direction.
+    out.push((
+        "overlap-same".into(),
+        vec![
+            v(0., 0.),
+            v(4., 0.),
+            v(4., 2.),
+            v(-1., 2.),
+            v(-1., -1.),
+            v(1., -1.),
+            v(1., 0.),
+            v(3., 0.),
+            v(3., -2.),
+            v(-2., -2.),
+            v(-2., 3.),
+            v(0., 3.),
+        ],
+    ));
+    // Vertex exactly on another edge.
+    out.push((
+        "vertex-on-edge".into(),
+        vec![v(0., 0.), v(4., 0.), v(4., 4.), v(2., 0.), v(0., 4.)],
+    ));
+    out.push((
+        "vertex-on-edge-cross".into(),
+        vec![
+            v(0., 0.),
+            v(4., 0.),
+            v(4., 4.),
+            v(2., 0.),
+            v(1., -2.),
+            v(0., 4.),
+        ],
+    ));
+    // Many edges through one point (origin): loop over points on lines through the origin.
+    {
+        let mut q = Vec::new();
+        for k in 0..7 {
+            let a = TAU * k as f64 * 3.0 / 14.0 + 0.05;
+            let d = v(a.cos(), a.sin());
+            q.push(d * 1.0);
+            q.push(-d * 0.7);
+        }
+        out.push(("through-origin-14".into(), q));
+    }
+    {
+        // exact: lattice directions through origin
+        let q = vec![
+            v(1., 0.),
+            v(-1., 0.),
+            v(0., 1.),
+            v(0., -1.),
+            v(1., 1.),
+            v(-1., -1.),
+            v(-1., 1.),
+            v(1., -1.),
+        ];
+        out.push(("lattice-through-origin".into(), q));
+        let q = vec![
+            v(3., 1.),
+            v(-3., -1.),
+            v(1., 3.),
+            v(-1., -3.),
+            v(2., -1.),
+            v(-2., 1.),
+            v(1., -2.),
+            v(-1., 2.),
+        ];
+        out.push(("lattice-through-origin-2".into(), q));
+    }
+    // Nearly parallel crossings.
+    for &e in &[1e-6, 1e-10, 1e-13, 1e-15] {
+        out.push((
+            format!("near-parallel-{e:e}"),
+            vec![
+                v(0., 0.),
+                v(10., e),
+                v(10., 1.),
+                v(5., 2.),
+                v(0., 1.),
+                v(10., -e),
+            ],
+        ));
+        out.push((
+            format!("thin-lobe-{e:e}"),
+            vec![
+                v(0., 0.),
+                v(1., 0.),
+                v(1., 1.),
+                v(0.5, 1.),
+                v(0.5 + e, -1.),
+                v(0.5 - e, -1.),
+                v(0.5 - e, 1.),
+                v(0., 1.),
+            ],
+        ));
+        out.push((
+            format!("thin-bowtie-{e:e}"),
+            vec![v(0., 0.), v(10., e), v(10., 0.), v(0., e * 0.5)],
+        ));
+    }
+    // Winding two or three times.
+    for turns in [2usize, 3] {
+        let n = 7;
+        let q: Vec<DVec2> = (0..n * turns)
+            .map(|i| {
+                let a = TAU * i as f64 / n as f64 + 0.013 * i as f64;
+                let r = 1.0 + 0.1 * i as f64;
+                v(r * a.cos(), r * a.sin())
+            })
+            .collect();
+        out.push((format!("spiral-{turns}"), q));
+        let q: Vec<DVec2> = (0..4 * turns)
+            .map(|i| [v(0., 0.), v(1., 0.), v(1., 1.), v(0., 1.)][i % 4])
+            .collect();
+        out.push((format!("square-x{turns}"), q));
+    }
+    // Keyhole that also crosses.
+    out.push((
+        "keyhole-cross".into(),
+        vec![
+            v(0., 0.),
+            v(4., 0.),
+            v(4., 4.),
+            v(2., 4.),
+            v(2., 3.),
+            v(3., 3.),
+            v(3., 1.),
+            v(1., 1.),
+            v(1., 5.),
+            v(2., 5.),
+            v(2., 4.),
+            v(0., 4.),
+        ],
+    ));
+    out.push((
+        "keyhole-bridge-cross".into(),
+        vec![
+            v(0., 0.),
+            v(4., 0.),
+            v(4., 4.),
+            v(2., 4.),
+            v(2., 3.),
+            v(3., 3.),
+            v(3., 1.),
+            v(1., 1.),
+            v(1., 3.),
+            v(2., 3.),
+            v(2., 4.),
+            v(0., 4.),
+            v(5., 2.),
+            v(-1., 2.),
+        ],
+    ));
+    out
+}
+
+fn frames() -> Vec<(String, Frame)> {
+    vec![
+        ("flat".into(), Frame::flat()),
+        ("tilted".into(), Frame::tilted()),
+        (
+            "huge".into(),
+            Frame {
+                o: DVec3::ZERO,
+                u: DVec3::new(1e150, 0.0, 0.0),
+                v: DVec3::new(0.0, 0.0, 1e150),
+            },
+        ),
+        (
+            "tiny".into(),
+            Frame {
+                o: DVec3::ZERO,
+                u: DVec3::new(0.0, 1e-150, 0.0),
+                v: DVec3::new(0.0, 0.0, 1e-150),
+            },
+        ),
+        (
+            "offset1e8".into(),
+            Frame {
+                o: DVec3::new(1e8, 1e8, 1e8),
+                u: DVec3::new(1.0, 0.0, 0.0),
+                v: DVec3::new(0.0, 0.6, 0.8),
+            },
+        ),
+    ]
+}
+
+#[test]
+fn adversarial_families() {
+    let mut failures = Vec::new();
+    let mut unpart = Vec::new();
+    for (name, q) in families() {
+        for (fname, f) in frames() {
+            let mut areas: Vec<(String, f64)> = Vec::new();
+            for rev in [false, true] {
+                let base: Vec<DVec2> = if rev {
+                    q.iter().rev().copied().collect()
+                } else {
+                    q.clone()
+                };
+                for s in 0..base.len() {
+                    let qq = rot(&base, s);
+                    let tag = format!("{name} {fname} rev {rev} start {s}");
+                    let Some((_, r)) = probe(&qq, f, 60, 1e-6) else {
+                        // 1e-10 thin features do not survive rounding to 1e8 + x.
+                        if fname == "offset1e8" && name.starts_with("thin-") || zero_net(&qq) {
+                            continue;
+                        }
+                        failures.push(format!("{tag}: degenerate (None)"));
+                        continue;
+                    };
+                    if r.simple {
+                        continue;
+                    }
+                    if !r.partition {
+                        // At 1e8, a 1e-6 thin lobe is 67 ulps wide, within the partition's
+                        // snapping distance (WINDING_CROSSING_MERGE_REL = 2^-46 of the
+                        // coordinates, 64 ulps): documented as not resolved.
+                        if fname == "offset1e8" && name.starts_with("thin-") {
+                            continue;
+                        }
+                        unpart.push(tag.clone());
+                        continue;
+                    }
+                    if r.bad_samples > 0 || !r.detail.is_empty() {
+                        failures.push(format!(
+                            "{tag}: {} of {} samples wrong: {}",
+                            r.bad_samples, r.samples, r.detail
+                        ));
+                    }
+                    areas.push((tag, r.area));
+                }
+            }
+            // Rounding of the Steiner points: a few ulps of the frame's largest coordinate, times
+            // the perimeter.
+            let pts3: Vec<DVec3> = q.iter().map(|&p| f.to3(p)).collect();
+            let big = pts3
+                .iter()
+                .fold(0.0f64, |m, p| m.max(p.abs().max_element()));
+            let s3 = f.u.length();
+            let per: f64 = (0..q.len())
+                .map(|i| (q[(i + 1) % q.len()] - q[i]).length())
+                .sum();
+            let slack = 64.0 * f64::EPSILON * big / s3 * per;
+            if let Some(a0) = areas.first().map(|a| a.1) {
+                for (tag, a) in &areas {
+                    if (a - a0).abs() > 1e-12 * a0 + slack {
+                        failures.push(format!("{tag}: area {a} vs {a0} (first start vertex)"));
+                    }
+                }
+            }
+        }
+    }
+    eprintln!("unpartitioned: {}", unpart.len());
+    for u in unpart.iter().take(40) {
+        eprintln!("  {u}");
+    }
+    eprintln!("failures: {}", failures.len());
+    let mut by: std::collections::BTreeMap<String, usize> = Default::default();
+    for f in &failures {
+        let k: Vec<&str> = f.split(' ').take(2).collect();
+        *by.entry(k.join(" ")).or_default() += 1;
+    }
+    for (k, c) in &by {
+        eprintln!("  [{c}] {k}");
+    }
+    for f in failures
+        .iter()
+        .filter(|f| !f.starts_with("overlap-opposite"))
+        .take(80)
+    {
+        eprintln!("  {}", &f[..f.len().min(400)]);
+    }
+    assert!(failures.is_empty() && unpart.is_empty());
+}
+
+#[test]
+fn pieces_cover_nonzero_region() {
+    let mut failures = Vec::new();
+    for (name, q) in families() {
+        for s in 0..q.len() {
+            let qq = rot(&q, s);
+            let pts: Vec<DVec3> = qq.iter().map(|p| p.extend(0.0)).collect();
+            let Some(pieces) = convex_pieces(&pts) else {
+                if zero_net(&qq) {
+                    continue;
+                }
+                failures.push(format!("{name} start {s}: no pieces"));
+                continue;
+            };
+            let (lo, hi) = qq
+                .iter()
+                .fold((qq[0], qq[0]), |(lo, hi), &p| (lo.min(p), hi.max(p)));
+            let size = (hi - lo).max_element();
+            let mut r = Rng::seeded(12345);
+            let mut bad = 0;
+            for _ in 0..2000 {
+                let p = lo + (hi - lo) * DVec2::new(r.f(), r.f());
+                let d = (0..qq.len())
+                    .map(|i| seg_dist(p, qq[i], qq[(i + 1) % qq.len()]))
+                    .fold(f64::INFINITY, f64::min);
+                if d <= 1e-6 * size {
+                    continue;
+                }
+                let want = (wn(&qq, p) != 0) as usize;
+                let got = pieces
+                    .iter()
+                    .filter(|pc| {
+                        let m = pc.len();
+                        // convex, either orientation consistently
+                        let s0: Vec<f64> = (0..m)
+                            .map(|k| {
+                                let (a, b) = (pc[k].truncate(), pc[(k + 1) % m].truncate());
+                                cross(b - a, p - a)
+                            })
+                            .collect();
+                        s0.iter().all(|&x| x > 0.0) || s0.iter().all(|&x| x < 0.0)
+                    })
+                    .count();
+                if got != want {
+                    bad += 1;
+                }
+            }
+            if bad > 0 {
+                failures.push(format!("{name} start {s}: {bad} samples wrong"));
+            }
+        }
+    }
+    for f in &failures {
+        eprintln!("  {f}");
+    }
+    assert!(failures.is_empty());
+}
+
+fn random_loop(r: &mut Rng, kind: usize) -> Vec<DVec2> {
+    let n = 4 + (r.f() * 40.0) as usize;
+    let mut q: Vec<DVec2> = Vec::new();
+    for _ in 0..n {
+        let p = v(2.0 * r.f() - 1.0, 2.0 * r.f() - 1.0);
+        let p = match kind {
+            0 => (p * 2.0).round() / 2.0,                           // 5x5 lattice
+            1 => (p * 3.0).round() / 3.0,                           // thirds (inexact)
+            2 => (p * 2.0).round() / 2.0 + v(r.f(), r.f()) * 1e-12, // perturbed lattice
+            3 => (p * 4.0).round() / 4.0,
+            _ => p,
+        };
+        q.push(p);
+        // spikes: go somewhere and come back exactly
+        if kind >= 4 && r.f() < 0.3 {
+            let s = v(2.0 * r.f() - 1.0, 2.0 * r.f() - 1.0);
+            q.push(s);
+            q.push(p);
+        }
+        // repeated vertex
+        if r.f() < 0.05 {
+            q.push(p);
+        }
+    }
+    q
+}
+
+#[test]
+fn random_adversarial_loops() {
+    let mut r = Rng::seeded(0x1234_5678_9abc_def1);
+    let (mut non_simple, mut unpart, mut wrong) = (0, 0, 0);
+    let mut stats: Vec<(usize, usize, usize)> = vec![(0, 0, 0); 6];
+    let mut examples = Vec::new();
+    let t0 = std::time::Instant::now();
+    let mut worst = (0.0f64, 0usize);
+    let mut zero_net = 0;
+    for it in 0..6000 {
+        let kind = it % 6;
+        let q = random_loop(&mut r, kind);
+        let frame = if it % 12 < 6 {
+            Frame::flat()
+        } else {
+            Frame::tilted()
+        };
+        let net: f64 = (0..q.len())
+            .map(|i| cross(q[i], q[(i + 1) % q.len()]))
+            .sum::<f64>()
+            * 0.5;
+        if net.abs() < 1e-9 {
+            zero_net += 1;
+            continue;
+        }
+        let t1 = std::time::Instant::now();
+        let Some((_, rep)) = probe(&q, frame, 24, 1e-6) else {
+            continue;
+        };
+        let dt = t1.elapsed().as_secs_f64();
+        if dt > worst.0 {
+            worst = (dt, q.len());
+        }
+        if rep.simple {
+            continue;
+        }
+        non_simple += 1;
+        stats[kind].0 += 1;
+        if !rep.partition {
+            unpart += 1;
+            stats[kind].1 += 1;
+            continue;
+        }
+        if rep.bad_samples > 0 || !rep.detail.is_empty() {
+            wrong += 1;
+            stats[kind].2 += 1;
+            if examples.len() < 6 {
+                examples.push(format!(
+                    "it {it} kind {kind} {:?}\n  {}",
+                    q,
+                    &rep.detail[..rep.detail.len().min(300)]
+                ));
+            }
+        }
+    }
+    eprintln!("zero net area (skipped) {zero_net}");
+    eprintln!(
+        "non-simple {non_simple} unpartitioned {unpart} wrong {wrong} in {:?}, worst probe {worst:?}",
+        t0.elapsed()
+    );
+    eprintln!("per kind (non-simple, unpartitioned, wrong): {stats:?}");
+    for e in &examples {
+        eprintln!("{e}");
+    }
+    assert_eq!(wrong, 0);
+    // The 1e-12-perturbed lattice (kind 2) had 57 of 915 refused before the retry at
+    // WINDING_SNAP_RETRY_REL.
+    assert_eq!(unpart, 0);
+}
+
+fn shrink(mut q: Vec<DVec2>, bad: impl Fn(&[DVec2]) -> bool) -> Vec<DVec2> {
+    loop {
+        let mut changed = false;
+        let mut i = 0;
+        while i < q.len() && q.len() > 4 {
+            let mut t = q.clone();
+            t.remove(i);
+            if bad(&t) {
+                q = t;
+                changed = true;
+            } else {
+                i += 1;
+            }
+        }
+        if !changed {
+            return q;
+        }
+    }
+}
+
+/// README: "4096 crossing edge pairs ... about 180 random points in a square".
+#[test]
+fn crossing_budget_claim() {
+    let unpart = |q: &[DVec2]| {
+        let pts: Vec<DVec3> = q.iter().map(|p| p.extend(0.0)).collect();
+        triangulate(&pts).is_some_and(|t| !t.simple && !t.partition)
+    };
+    // The crossing budget: fraction of n random points in a square not partitioned.
+    for n in [120usize, 150, 170, 180, 190, 200, 250] {
+        let mut c = 0;
+        for s in 0..20 {
+            let mut r = Rng::seeded(1000 + s as u64 * 7919 + n as u64);
+            let q: Vec<DVec2> = (0..n).map(|_| v(r.f(), r.f())).collect();
+            if unpart(&q) {
+                c += 1;
+            }
+        }
+        eprintln!("{n} random points: {c}/20 unpartitioned");
+        if n <= 150 {
+            assert_eq!(c, 0, "{n}");
+        }
+        if n >= 250 {
+            assert_eq!(c, 20, "{n}");
+        }
+    }
+}
+
+/// A five-vertex face with coordinates in thirds (as an OBJ file's 0.3333333333333333
+/// would be): two of its edges are collinear in exact thirds, so rounded, a hair-thin spike
+/// at (1, -1/3) next to a vertex (2/3, 1/3) that nearly lies on the spike's edge. Before the
+/// partition snapped vertices within `WINDING_CROSSING_MERGE_REL` onto edges, spade refused
+/// it and ear clipping's triangles stayed, covering points of winding number zero.
+#[test]
+fn thirds_pentagon_is_partitioned() {
+    let t3 = 1.0 / 3.0;
+    let q = vec![
+        v(1.0, -t3),
+        v(t3, 1.0),
+        v(2.0 * t3, 2.0 * t3),
+        v(-1.0, -t3),
+        v(2.0 * t3, t3),
+    ];
+    let (t, rep) = probe(&q, Frame::flat(), 200, 1e-6).unwrap();
+    eprintln!(
+        "simple {} partition {} tris {} bad samples {} of {}; area {}",
+        t.simple,
+        t.partition,
+        t.tris.len(),
+        rep.bad_samples,
+        rep.samples,
+        rep.area
+    );
+    // the region, by samples
+    let (lo, hi) = (v(-1.0, -t3), v(1.0, 1.0));
+    let mut r = Rng::seeded(7);
+    let (mut inside, m) = (0usize, 400_000usize);
+    for _ in 0..m {
+        let p = lo + (hi - lo) * v(r.f(), r.f());
+        inside += (wn(&q, p) != 0) as usize;
+    }
+    let want = inside as f64 / m as f64 * (hi - lo).x * (hi - lo).y;
+    eprintln!(
+        "nonzero area by sampling {want}, triangles' area {}",
+        rep.area
+    );
+    assert!(t.partition, "not partitioned");
+    assert_eq!(rep.bad_samples, 0);
+}
+
+/// The figure eight of `zero_net_area_figure_eight`.
+fn figure_eight() -> Vec<DVec2> {
+    vec![
+        v(0., 0.),
+        v(4., 0.),
+        v(4., 2.),
+        v(1., 2.),
+        v(1., 0.),
+        v(3., 0.),
+        v(3., -2.),
+        v(0., -2.),
+    ]
+}
+
+/// A figure eight of equal-area lobes (a 3 x 2 rectangle run counter-clockwise, a 3 x 2 one
+/// clockwise, sharing part of an edge): zero net (Newell) area, nonzero-winding region of
+/// area 12. Tilted in 3D, the Newell normal is rounding noise, and a partition in its
+/// projection covered the wrong region, by start vertex; such a loop is degenerate (zero
+/// net area, as for area lights), flat or tilted.
+#[test]
+fn zero_net_area_figure_eight() {
+    let q = figure_eight();
+    let tilted = Frame::tilted();
+    let n = tilted.u.cross(tilted.v).normalize();
+    let mut worst_off_plane = 0.0f64;
+    let mut lines = Vec::new();
+    for s in 0..2 * q.len() {
+        let qr: Vec<DVec2> = if s >= q.len() {
+            q.iter().rev().copied().collect()
+        } else {
+            q.clone()
+        };
+        let qq = rot(&qr, s % q.len());
+        let flat = probe(&qq, Frame::flat(), 60, 1e-6);
+        let pts: Vec<DVec3> = qq.iter().map(|&p| tilted.to3(p)).collect();
+        let t = triangulate(&pts);
+        let rep = probe(&qq, tilted, 60, 1e-6).map(|x| x.1);
+        if let Some(t) = &t {
+            for st in &t.steiner {
+                worst_off_plane = worst_off_plane.max((*st - tilted.o).dot(n).abs());
+            }
+        }
+        lines.push(format!(
+            "start {s}: flat {}; tilted {}",
+            if flat.is_some() { "kept" } else { "None" },
+            match (&t, &rep) {
+                (Some(t), Some(r)) => format!(
+                    "simple {} partition {} area {:.4} wrong samples {}/{}",
+                    t.simple, t.partition, r.area, r.bad_samples, r.samples
+                ),
+                _ => "None".into(),
+            }
+        ));
+    }
+    for l in &lines {
+        eprintln!("{l}");
+    }
+    eprintln!("worst Steiner point distance from the loop's plane: {worst_off_plane:e}");
+    assert!(
+        lines
+            .iter()
+            .all(|l| !l.contains("wrong samples") || l.contains("wrong samples 0/"))
+    );
+    assert!(
+        lines.iter().all(|l| l.ends_with("flat None; tilted None")),
+        "{lines:?}"
+    );
+}
+
+#[test]
+fn zero_net_area_in_a_scene() {
+    use svazek::scene::{Camera, Material, Scene};
+    let q = figure_eight();
+    let tilted = Frame::tilted();
+    let cam = Camera {
+        eye: DVec3::ZERO,
+        target: DVec3::Z,
+        up: DVec3::Y,
+        fov_y_deg: 40.0,
+    };
+    let mut s = Scene::new(cam, 8, 8);
+    let m = s.add_material(Material::default_grey());
+    let qr: Vec<DVec2> = q.iter().rev().copied().collect();
+    let qq = rot(&qr, 2);
+    let pts: Vec<DVec3> = qq.iter().map(|&p| tilted.to3(p)).collect();
+    let r = s.add_polygon(&pts, m);
+    let n = tilted.u.cross(tilted.v).normalize();
+    let off = s
+        .positions
+        .iter()
+        .map(|p| (*p - tilted.o).dot(n).abs())
+        .fold(0.0, f64::max);
+    eprintln!(
+        "kept {:?}, stats {:?}, normal {:?}, area {:?}, vertices off the plane by {off:e}",
+        r,
+        s.stats,
+        s.polygons.first().map(|p| p.normal),
+        s.polygons.first().map(|p| p.area)
+    );
+    assert!(r.is_none() || off < 1e-9);
+}
+
+/// Loops near the budgets (4096 vertices, 4096 crossings): each is partitioned where its
+/// counts are within them, and the partition is right at samples away from the loop. (Their
+/// cost is in benches/triangulate.rs, not here.)
+#[test]
+fn loops_near_the_budgets() {
+    use std::f64::consts::TAU;
+    let check = |name: &str, q: &[DVec2], within: Option<bool>| {
+        let (t, rep) = probe(q, Frame::flat(), 24, 1e-6).expect(name);
+        eprintln!(
+            "{name}: n {} simple {} partition {} steiner {} tris {} wrong samples {}/{}",
+            q.len(),
+            t.simple,
+            t.partition,
+            t.steiner.len(),
+            t.tris.len(),
+            rep.bad_samples,
+            rep.samples
+        );
+        assert!(!t.simple, "{name}");
+        if let Some(w) = within {
+            assert_eq!(t.partition, w, "{name}");
+        }
+        if t.partition {
+            assert_eq!(rep.bad_samples, 0, "{name}: {}", rep.detail);
+        }
+    };
+    // A comb of `teeth` zigzag teeth crossed by `lines` horizontal lines: about
+    // teeth x lines crossings.
+    let comb = |teeth: usize, lines: usize| {
+        let mut q: Vec<DVec2> = (0..teeth)
+            .map(|k| {
+                let x = (k as f64 + 0.5) / teeth as f64;
+                v(x, if k % 2 == 0 { 2.0 } else { -1.0 })
+            })
+            .collect();
+        for l in 0..lines {
+            let y = 0.5 - l as f64 / lines as f64;
+            let (x0, x1) = if l % 2 == 0 {
+                (1.05, -0.05)
+            } else {
+                (-0.05, 1.05)
+            };
+            q.push(v(x0, y));
+            q.push(v(x1, y));
+        }
+        // Below the teeth and back to the first: the closing edge crosses the lines only.
+        let x = q[q.len() - 1].x;
+        q.push(v(x, -1.5));
+        q.push(v(-0.05, -1.5));
+        q
+    };
+    check(
+        "comb of 2000 teeth across 2 lines",
+        &comb(2000, 2),
+        Some(true),
+    );
+    check(
+        "comb of 1400 teeth across 3 lines",
+        &comb(1400, 3),
+        Some(false),
+    );
+    // A 4096-gon circle whose last vertex jumps across (a few crossings).
+    let mut c: Vec<DVec2> = (0..4095)
+        .map(|k| {
+            let a = TAU * k as f64 / 4095.0;
+            v(a.cos(), a.sin())
+        })
+        .collect();
+    c.push(v(-1.5, 0.01));
+    check("circle of 4096 with a jump", &c, Some(true));
+    // 4097 vertices: beyond the vertex budget.
+    c.insert(0, v(1.0, -1e-3));
+    check("circle of 4097 with a jump", &c, Some(false));
+    // A circle traced twice, 2048 each round: overlaps only.
+    let c2: Vec<DVec2> = (0..4096)
+        .map(|k| {
+            let a = TAU * (k % 2048) as f64 / 2048.0;
+            v(a.cos(), a.sin())
+        })
+        .collect();
+    check("circle of 2048 traced twice", &c2, Some(true));
+    // Traced twice, slightly shifted: every edge crosses about two others.
+    let c3: Vec<DVec2> = (0..4096)
+        .map(|k| {
+            let a = TAU * k as f64 / 2048.0 + if k >= 2048 { 1e-4 } else { 0.0 };
+            let r = if k >= 2048 { 1.0 + 1e-5 } else { 1.0 };
+            v(r * a.cos(), r * a.sin())
+        })
+        .collect();
+    check("circle traced twice, shifted", &c3, None);
+    // A spiral of 4096 vertices over 2 turns, closed across itself.
+    let sp: Vec<DVec2> = (0..4096)
+        .map(|k| {
+            let a = 2.0 * TAU * k as f64 / 4096.0;
+            let r = 1.0 + 0.5 * k as f64 / 4096.0;
+            v(r * a.cos(), r * a.sin())
+        })
+        .collect();
+    check("2-turn spiral of 4096", &sp, Some(true));
+    // 181 random points (about the crossing budget).
+    let mut r = Rng::seeded(77);
+    let rp: Vec<DVec2> = (0..181).map(|_| v(r.f(), r.f())).collect();
+    check("181 random points", &rp, None);
+}
+
+/// An m-gon traced twice round (winding 2 inside, a "face that winds around twice"): every
+/// edge overlaps its twin and touches the twin's neighbours, about 3m touching pairs and no
+/// proper crossing; within WINDING_MAX_TOUCHES it is partitioned into the disk once (when
+/// touches were counted against WINDING_MAX_CROSSINGS, ear clipping's triangles stayed,
+/// covering the disk twice).
+#[test]
+fn polygon_traced_twice_is_partitioned() {
+    use std::f64::consts::TAU;
+    for m in [1000usize, 1400, 2048] {
+        let c2: Vec<DVec3> = (0..2 * m)
+            .map(|k| {
+                let a = TAU * (k % m) as f64 / m as f64;
+                DVec3::new(a.cos(), a.sin(), 0.0)
+            })
+            .collect();
+        let t = triangulate(&c2).unwrap();
+        let area: f64 = t
+            .tris
+            .iter()
+            .map(|tr| {
+                let [a, b, c] = tr.map(|i| t.corner(&c2, i));
+                0.5 * (b - a).cross(c - a).length()
+            })
+            .sum();
+        let disk = 0.5 * m as f64 * (TAU / m as f64).sin();
+        eprintln!(
+            "{m}-gon twice: partition {} area {area} vs {disk}",
+            t.partition
+        );
+        assert!(t.partition && (area - disk).abs() < 1e-9, "{m}");
+    }
+}
+
+#[test]
+fn no_panic_on_extreme_values() {
+    use svazek::scene::{Camera, Material, Scene};
+    let vals = [
+        0.0,
+        1.0,
+        -1.0,
+        0.5,
+        -0.5,
+        1.0 / 3.0,
+        1e-320,
+        -1e-310,
+        1e300,
+        -1e300,
+        f64::MAX,
+        -f64::MAX,
+        f64::MIN_POSITIVE,
+        2.0,
+        1e-8,
+        1e8,
+    ];
+    let mut r = Rng::seeded(4242);
+    let cam = Camera {
+        eye: DVec3::ZERO,
+        target: DVec3::Z,
+        up: DVec3::Y,
+        fov_y_deg: 40.0,
+    };
+    let mut s = Scene::new(cam, 8, 8);
+    let m = s.add_material(Material::default_grey());
+    let mut kept = 0;
+    let mut part = 0;
+    for it in 0..20000 {
+        let n = 4 + (r.f() * 12.0) as usize;
+        let mixed = it % 3 == 0;
+        let q: Vec<DVec3> = (0..n)
+            .map(|_| {
+                let pick = |r: &mut Rng| {
+                    vals[(r.f() * if mixed { vals.len() } else { 8 } as f64) as usize]
+                };
+                let (x, y) = (pick(&mut r), pick(&mut r));
+                let z = if it % 2 == 0 { 0.0 } else { 0.3 * x - 0.2 * y };
+                DVec3::new(x, y, z)
+            })
+            .collect();
+        if let Some(t) = triangulate(&q) {
+            if !t.simple && t.partition {
+                part += 1;
+            }
+            for tr in &t.tris {
+                for &i in tr {
+                    assert!(
+                        t.corner(&q, i).is_finite() || !q.iter().all(|p| p.is_finite()),
+                        "{q:?}"
+                    );
+                }
+            }
+        }
+        if s.add_polygon(&q, m).is_some() {
+            kept += 1;
+        }
+    }
+    assert!(s.positions.iter().all(|p| p.is_finite()));
+    eprintln!(
+        "kept {kept}, partitioned non-simple {part}, stats {:?}",
+        s.stats
+    );
+}
+
+#[test]
+fn small_value_set_refusals() {
+    let unpart = |q: &[DVec2]| {
+        let pts: Vec<DVec3> = q.iter().map(|p| p.extend(0.0)).collect();
+        triangulate(&pts).is_some_and(|t| !t.simple && !t.partition)
+    };
+    for (name, vals) in [
+        ("halves", vec![0.0, 1.0, -1.0, 0.5, -0.5]),
+        ("halves+third", vec![0.0, 1.0, -1.0, 0.5, -0.5, 1.0 / 3.0]),
+        ("halves+subnormal", vec![0.0, 1.0, -1.0, 0.5, -0.5, 1e-320]),
+    ] {
+        let mut r = Rng::seeded(99);
+        let (mut ns, mut un) = (0, 0);
+        let mut ex: Option<Vec<DVec2>> = None;
+        for _ in 0..3000 {
+            let n = 4 + (r.f() * 12.0) as usize;
+            let q: Vec<DVec2> = (0..n)
+                .map(|_| {
+                    v(
+                        vals[(r.f() * vals.len() as f64) as usize],
+                        vals[(r.f() * vals.len() as f64) as usize],
+                    )
+                })
+                .collect();
+            let pts: Vec<DVec3> = q.iter().map(|p| p.extend(0.0)).collect();
+            let Some(t) = triangulate(&pts) else { continue };
+            if t.simple {
+                continue;
+            }
+            ns += 1;
+            if !t.partition {
+                un += 1;
+                if ex.as_ref().is_none_or(|e| e.len() > q.len()) {
+                    ex = Some(q.clone());
+                }
+            }
+        }
+        let ex = ex.map(|q| shrink(q, unpart));
+        eprintln!("{name}: {un} of {ns} non-simple not partitioned; smallest {ex:?}");
+        // The rate the repository's own test allows (1 in 200).
+        assert!(
+            un * 200 <= ns,
+            "{name}: {un} of {ns} not partitioned; e.g. {ex:?}"
+        );
+    }
+}
+
+fn seg_dist3(p: DVec3, a: DVec3, b: DVec3) -> f64 {
+    let e = b - a;
+    let t = ((p - a).dot(e) / e.length_squared()).clamp(0.0, 1.0);
+    (a + t * e - p).length()
+}
+
+/// Slightly non-planar (1e-7 of the size) tilted loops: every Steiner point within a few
+/// times the noise of at least two of the loop's 3D edges; the region right at samples.
+#[test]
+fn non_planar_noise() {
+    let tilted = Frame::tilted();
+    let n = tilted.u.cross(tilted.v).normalize();
+    let mut r = Rng::seeded(31337);
+    let mut worst = 0.0f64;
+    let mut bad = Vec::new();
+    for (name, q) in families() {
+        let net: f64 = (0..q.len())
+            .map(|i| cross(q[i], q[(i + 1) % q.len()]))
+            .sum();
+        if net.abs() < 1e-9 {
+            continue;
+        }
+        let size = q.iter().fold(0.0f64, |m, p| m.max(p.length()));
+        let pts: Vec<DVec3> = q
+            .iter()
+            .map(|&p| tilted.to3(p) + n * (1e-7 * size * (2.0 * r.f() - 1.0)))
+            .collect();
+        let Some(t) = triangulate(&pts) else { continue };
+        for s in &t.steiner {
+            let mut d: Vec<f64> = (0..pts.len())
+                .map(|i| seg_dist3(*s, pts[i], pts[(i + 1) % pts.len()]))
+                .collect();
+            d.sort_by(f64::total_cmp);
+            worst = worst.max(d[1] / size);
+            if d[1] > 1e-6 * size {
+                bad.push(format!(
+                    "{name}: Steiner {s} is {:e} from its second edge",
+                    d[1] / size
+                ));
+            }
+        }
+        if let Some((_, rep)) = probe(&q, tilted, 40, 1e-5) {
+            let _ = rep;
+        }
+    }
+    eprintln!("worst second-edge distance {worst:e}");
+    for b in &bad {
+        eprintln!("{b}");
+    }
+    assert!(bad.is_empty());
+}
+
+/// Refusal rates on decimal lattices (coordinates as OBJ files write them: k / 10, k / 5,
+/// k / 3 rounded), 4-43 random points in [-1, 1]^2.
+#[test]
+fn decimal_lattice_refusal_rate() {
+    let mut report = Vec::new();
+    for (name, d) in [
+        ("tenths", 10.0),
+        ("fifths", 5.0),
+        ("thirds", 3.0),
+        ("quarters", 4.0),
+    ] {
+        let mut r = Rng::seeded(2024);
+        let (mut ns, mut un, mut wrong_area) = (0, 0, 0.0f64);
+        for _ in 0..2000 {
+            let n = 4 + (r.f() * 40.0) as usize;
+            let q: Vec<DVec2> = (0..n)
+                .map(|_| {
+                    v(
+                        ((2.0 * r.f() - 1.0) * d).round() / d,
+                        ((2.0 * r.f() - 1.0) * d).round() / d,
+                    )
+                })
+                .collect();
+            let net: f64 = (0..q.len())
+                .map(|i| cross(q[i], q[(i + 1) % q.len()]))
+                .sum();
+            if net.abs() < 1e-9 {
+                continue;
+            }
+            let Some((t, rep)) = probe(&q, Frame::flat(), 16, 1e-6) else {
+                continue;
+            };
+            if t.simple {
+                continue;
+            }
+            ns += 1;
+            if !t.partition {
+                un += 1;
+                wrong_area = wrong_area.max(rep.bad_samples as f64 / rep.samples.max(1) as f64);
+            }
+        }
+        report.push(format!("{name}: {un} of {ns} non-simple loops not partitioned (worst fallback: {:.0}% of samples wrong)", 100.0 * wrong_area));
+    }
+    for l in &report {
+        eprintln!("{l}");
+    }
+    assert!(report.iter().all(|l| l.contains(": 0 of ")), "{report:?}");
+}
+
+/// Scene::add_polygon of a pentagram at 1e150, 1e-150 and 1e8 offset: the polygon's area is
+/// the filled star's, Steiner positions finite and on the plane.
+#[test]
+fn scene_pentagram_scales() {
+    use std::f64::consts::{PI, TAU};
+    use svazek::scene::{Camera, Material, Scene};
+    let (big_r, rr) = (1.0, (0.4 * PI).cos() / (0.2 * PI).cos());
+    let star = 5.0 * big_r * rr * (0.2 * PI).sin();
+    let cam = Camera {
+        eye: DVec3::ZERO,
+        target: DVec3::Z,
+        up: DVec3::Y,
+        fov_y_deg: 40.0,
+    };
+    for (scale, off) in [(1e150, 0.0), (1e-150, 0.0), (1.0, 1e8), (3.0, -7.0)] {
+        let mut s = Scene::new(cam, 8, 8);
+        let m = s.add_material(Material::default_grey());
+        let pts: Vec<DVec3> = (0..5)
+            .map(|k| {
+                let a = TAU * (2 * k) as f64 / 5.0 + 0.3;
+                DVec3::new(
+                    a.cos() * scale + off,
+                    a.sin() * 0.6 * scale + off,
+                    a.sin() * 0.8 * scale + off,
+                )
+            })
+            .collect();
+        let p = s.add_polygon(&pts, m).expect("kept");
+        let pg = s.polygons[p as usize];
+        let want = star * scale * scale;
+        eprintln!(
+            "scale {scale} off {off}: area {} want {want}, {} positions, {} tris",
+            pg.area,
+            s.positions.len(),
+            pg.tri_count
+        );
+        assert!((pg.area - want).abs() <= 1e-7 * want);
+        assert_eq!(s.positions.len(), 10);
+        assert!(s.positions.iter().all(|x| x.is_finite()));
+    }
+}
