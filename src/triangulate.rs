@@ -677,11 +677,11 @@ type Cuts = Vec<(f64, usize)>;
 
 /// The loop `q` snapped for its arrangement, with `eps` = `rel` (the tolerances
 /// [`tol::WINDING_CROSSING_MERGE_REL`], then [`tol::WINDING_SNAP_RETRY_REL`]) times its largest
-/// coordinate magnitude: coordinates within `eps` of zero become zero
-/// (spade refuses magnitudes below about 2^-142), and vertices within `eps` of each other (in
-/// both coordinates) take the position of the first of them, so that a vertex that should
-/// repeat another, written rounded (thirds, tenths), is the same vertex. Returns the snapped
-/// loop and `eps`.
+/// coordinate magnitude: coordinates within `eps` of zero become zero (spade refuses
+/// magnitudes below about 2^-142), and vertices within `eps` of each other (in both
+/// coordinates) take the position of one of them ([`clusters`]: none moves by more than
+/// `eps`), so that a vertex that should repeat another, written rounded (thirds, tenths), is
+/// the same vertex. Returns the snapped loop and `eps`.
 ///
 /// [`tol::WINDING_CROSSING_MERGE_REL`]: beams::tol::WINDING_CROSSING_MERGE_REL
 /// [`tol::WINDING_SNAP_RETRY_REL`]: beams::tol::WINDING_SNAP_RETRY_REL
@@ -700,31 +700,29 @@ fn snapped(q: &[DVec2], rel: f64) -> (Vec<DVec2>, f64) {
     (out, eps)
 }
 
-/// For every point, the first (smallest index) of the points within `eps` of it in both
-/// coordinates, transitively: clusters by a sweep in x.
+/// For every point, its representative: a point within `eps` of it in both coordinates (or
+/// itself, then its own representative). Greedy, by a sweep in x: each point in turn joins the
+/// nearest-in-x representative within `eps`, else becomes one; so no point moves by more than
+/// `eps` (a chain of points each within `eps` of the next is not collapsed into one), and
+/// representatives are more than `eps` apart in one coordinate.
 fn clusters(p: &[DVec2], eps: f64) -> Vec<usize> {
     let mut order: Vec<usize> = (0..p.len()).collect();
     order.sort_by(|&a, &b| p[a].x.total_cmp(&p[b].x));
     let mut rep: Vec<usize> = (0..p.len()).collect();
-    fn root(rep: &mut [usize], mut x: usize) -> usize {
-        while rep[x] != x {
-            rep[x] = rep[rep[x]];
-            x = rep[x];
-        }
-        x
-    }
-    for (k, &a) in order.iter().enumerate() {
-        for &b in &order[k + 1..] {
-            if p[b].x - p[a].x > eps {
-                break;
-            }
-            if (p[b].y - p[a].y).abs() <= eps {
-                let (ra, rb) = (root(&mut rep, a), root(&mut rep, b));
-                rep[ra.max(rb)] = ra.min(rb);
-            }
+    // Representatives so far, in increasing x.
+    let mut reps: Vec<usize> = Vec::new();
+    for &a in &order {
+        let found = reps
+            .iter()
+            .rev()
+            .take_while(|&&r| p[a].x - p[r].x <= eps)
+            .find(|&&r| (p[a].y - p[r].y).abs() <= eps);
+        match found {
+            Some(&r) => rep[a] = r,
+            None => reps.push(a),
         }
     }
-    (0..p.len()).map(|i| root(&mut rep, i)).collect()
+    rep
 }
 
 /// The arrangement of the (snapped, [`snapped`]) loop `q`'s edges: per edge, the points where
@@ -819,7 +817,7 @@ fn arrangement(q: &[DVec2], eps: f64) -> Option<(Vec<Cuts>, Vec<DVec2>)> {
         }
     }
     // Where each crossing ends up: a loop vertex cutting one of its edges within `eps`, or
-    // the first of the crossings within `eps` of it.
+    // the representative of the crossings within `eps` of it ([`clusters`]).
     let mut target = vec![usize::MAX; crossings.len()];
     for (c, &(x, i, j)) in crossings.iter().enumerate() {
         for &(_, v) in cuts[i].iter().chain(&cuts[j]) {
@@ -841,7 +839,10 @@ fn arrangement(q: &[DVec2], eps: f64) -> Option<(Vec<Cuts>, Vec<DVec2>)> {
         if rep[k] == k {
             target[c] = n + kept.len();
             kept.push(crossings[c].0);
-        } else {
+        }
+    }
+    for (k, &c) in free.iter().enumerate() {
+        if rep[k] != k {
             target[c] = target[free[rep[k]]];
         }
     }
@@ -1888,6 +1889,35 @@ mod tests {
             .length();
         let want = flat * stretch * 2f64.powi(-80);
         assert!((area - want).abs() <= 1e-13 * want, "{area} vs {want}");
+    }
+
+    #[test]
+    fn snapping_moves_no_vertex_by_more_than_its_distance() {
+        // A chain of 200 points each eps / 2 from the next (a transitive merge collapsed it
+        // into one point, moving the last by 100 eps), and random clumps: every point lies
+        // within eps of its representative (in both coordinates), a representative is its
+        // own, and two representatives are more than eps apart in some coordinate.
+        let eps = 1e-3;
+        let mut r = rng(5);
+        let mut p: Vec<DVec2> = (0..200)
+            .map(|k| DVec2::new(k as f64 * 0.5 * eps, 0.0))
+            .collect();
+        for _ in 0..300 {
+            let c = DVec2::new(r(), r()) * 0.05;
+            p.push(c + DVec2::new(r() - 0.5, r() - 0.5) * 2.0 * eps);
+        }
+        let rep = clusters(&p, eps);
+        for (i, &k) in rep.iter().enumerate() {
+            assert!((p[i] - p[k]).abs().max_element() <= eps, "{i} -> {k}");
+            assert_eq!(rep[k], k);
+        }
+        let reps: Vec<usize> = (0..p.len()).filter(|&i| rep[i] == i).collect();
+        for (x, &a) in reps.iter().enumerate() {
+            for &b in &reps[x + 1..] {
+                assert!((p[a] - p[b]).abs().max_element() > eps, "{a} {b}");
+            }
+        }
+        assert!(reps.len() >= 50, "{}", reps.len());
     }
 
     #[test]
