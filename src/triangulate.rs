@@ -110,7 +110,8 @@ pub struct Triangulation {
     /// outside it.
     pub partition: bool,
     /// The new vertices of a non-simple loop's partition: the points where its edges cross
-    /// (in 3D, on the loop's plane through its centroid normal to its Newell normal).
+    /// (in 3D, on the plane through the loop's centroid normal to the plane of three of its
+    /// vertices far apart: `partition_projection`).
     pub steiner: Vec<DVec3>,
 }
 
@@ -141,15 +142,61 @@ pub fn triangulate(pts: &[DVec3]) -> Option<Triangulation> {
     if !proj.net_area {
         return None;
     }
+    let Some((q, lift)) = partition_projection(pts, &proj) else {
+        return Some(t);
+    };
     match winding_partition(&q) {
         Some((tris, extra)) => Some(Triangulation {
             tris,
             simple: false,
             partition: true,
-            steiner: extra.iter().map(|&p| proj.lift(p)).collect(),
+            steiner: extra.iter().map(|&p| lift.lift(p)).collect(),
         }),
         None => Some(t),
     }
+}
+
+/// The projection and lift for the partition of a loop that is not simple
+/// ([`winding_partition`]): along the normal of its plane through three of its vertices far
+/// apart ([`plane_normal`]), turned to the side of its Newell normal `proj.n`. The Newell
+/// normal is twice the net area, which for a self-crossing loop may be small against its
+/// size (lobes of opposite orientation nearly cancel), and then its direction is rounding
+/// noise of the order of the coordinates' ulp over that area: Steiner points lifted onto
+/// its plane were 1.6e-3 of the size off a tilted loop of net area 1e-12. The three
+/// vertices span an area of the order of the loop's extent squared.
+fn partition_projection(pts: &[DVec3], proj: &Lift) -> Option<(Vec<DVec2>, Lift)> {
+    let (pts, _) = normalize_scale(pts)?;
+    let m = plane_normal(&pts);
+    let m = if m.dot(proj.n) < 0.0 { -m } else { m };
+    if !m.is_finite() || m == DVec3::ZERO {
+        return None;
+    }
+    Some((
+        project(&pts, m),
+        Lift {
+            n: m,
+            centroid: proj.centroid,
+            exp: proj.exp,
+            net_area: proj.net_area,
+        },
+    ))
+}
+
+/// The normal of the plane through three vertices of `pts` far apart: `a` the farthest from
+/// their centroid, `b` the farthest from `a`, `c` the farthest from the line `ab`; its length
+/// is twice the triangle's area (zero for collinear vertices).
+fn plane_normal(pts: &[DVec3]) -> DVec3 {
+    let centroid = pts.iter().copied().sum::<DVec3>() / pts.len() as f64;
+    let farthest = |f: &dyn Fn(DVec3) -> f64| {
+        pts.iter()
+            .copied()
+            .max_by(|&x, &y| f(x).total_cmp(&f(y)))
+            .unwrap_or(DVec3::ZERO)
+    };
+    let a = farthest(&|p| (p - centroid).length_squared());
+    let b = farthest(&|p| (p - a).length_squared());
+    let c = farthest(&|p| (p - a).cross(b - a).length_squared());
+    (b - a).cross(c - a)
 }
 
 /// [`triangulate`] by ear clipping alone, the reflex vertices found by walking the ring and
@@ -197,7 +244,8 @@ fn projected_with(pts: &[DVec3]) -> Option<(Vec<DVec2>, Lift)> {
 }
 
 /// From the 2D coordinates of [`project`] back to 3D: onto the plane through the scaled
-/// loop's `centroid` normal to its Newell normal `n`, then scaled back by `2^exp`.
+/// loop's `centroid` normal to `n` (its Newell normal, or for a partition the normal of
+/// `partition_projection`), then scaled back by `2^exp`.
 struct Lift {
     n: DVec3,
     centroid: DVec3,
@@ -271,9 +319,11 @@ pub fn convex_pieces(pts: &[DVec3]) -> Option<Vec<Vec<DVec3>>> {
         return None;
     }
     if !t.simple {
-        let (tris, extra) = winding_partition(&q)?;
-        t.steiner = extra.iter().map(|&p| proj.lift(p)).collect();
+        let (pq, lift) = partition_projection(pts, &proj)?;
+        let (tris, extra) = winding_partition(&pq)?;
+        t.steiner = extra.iter().map(|&p| lift.lift(p)).collect();
         t.tris = tris;
+        q = pq;
         q.extend(extra);
     }
     let mut pieces: Vec<Option<Vec<usize>>> = t.tris.iter().map(|t| Some(t.to_vec())).collect();
@@ -507,8 +557,10 @@ pub const WINDING_MAX_CROSSINGS: usize = 4096;
 pub const WINDING_MAX_TOUCHES: usize = 4 * WINDING_MAX_VERTICES;
 
 /// The region of nonzero winding number of the loop `q` (counter-clockwise overall: the
-/// projection of [`triangulate`]) as triangles. The loop snapped first ([`snapped`]: vertices
-/// within `tol::WINDING_CROSSING_MERGE_REL` of its coordinates' magnitude made one), then its
+/// projection of [`partition_projection`]) as triangles, computed about the centre of its
+/// box (so that crossings round at its size, not at its distance from the origin). The loop
+/// snapped first ([`snapped`]: vertices within `tol::WINDING_CROSSING_MERGE_REL` of its
+/// coordinates' magnitude made one), then its
 /// arrangement ([`arrangement`]): every pair of edges that meet, split where they cross (a new
 /// vertex, a `Steiner point`, at the rounded crossing; returned in order: index `q.len() + s`
 /// is the `s`-th) or where a vertex lies on (within the snapping distance of) the other
@@ -520,45 +572,51 @@ pub const WINDING_MAX_TOUCHES: usize = 4 * WINDING_MAX_VERTICES;
 /// normal's side also where the loop runs clockwise (a bow tie's smaller lobe). A region
 /// whose largest triangle is too thin for its centroid to lie inside it (by rounding) is
 /// dropped. When the rounded crossings make two pieces of edges cross after all (spade
-/// refuses the constraint), or nothing is left, it is tried once more snapped at
-/// `tol::WINDING_SNAP_RETRY_REL` ([`partition_snapped`]). `None` (the caller keeps ear
-/// clipping's triangles) beyond [`WINDING_MAX_VERTICES`], [`WINDING_MAX_CROSSINGS`] or
-/// [`WINDING_MAX_TOUCHES`], or when the retry is refused too.
+/// refuses the constraint), when nothing is left, or beyond [`WINDING_MAX_CROSSINGS`] or
+/// [`WINDING_MAX_TOUCHES`] (near-copies of one point crossing each other: the coarser
+/// snapping merges them), it is tried once more snapped at `tol::WINDING_SNAP_RETRY_REL`
+/// of the loop's extent, at least `tol::WINDING_SNAP_RETRY_FLOOR` times the first distance
+/// ([`partition_snapped`]). Triangles that are not counter-clockwise in the loop's own
+/// coordinates (slivers thinner than the snapping distance) are dropped at the end. `None`
+/// (the caller keeps ear clipping's triangles) beyond [`WINDING_MAX_VERTICES`], or when the
+/// retry is refused too.
 fn winding_partition(q: &[DVec2]) -> Option<(Vec<[usize; 3]>, Vec<DVec2>)> {
     if !(3..=WINDING_MAX_VERTICES).contains(&q.len()) {
         return None;
     }
-    for rel in [
-        beams::tol::WINDING_CROSSING_MERGE_REL,
-        beams::tol::WINDING_SNAP_RETRY_REL,
-    ] {
-        match partition_snapped(q, rel) {
-            Ok(p) => return Some(p),
-            Err(Refusal::Budget) => return None,
-            Err(Refusal::Rounding) => {}
-        }
-    }
-    None
+    let magnitude = q.iter().fold(0.0f64, |m, p| m.max(p.abs().max_element()));
+    let (lo, hi) = q
+        .iter()
+        .fold((q[0], q[0]), |(lo, hi), &p| (lo.min(p), hi.max(p)));
+    let fine = beams::tol::WINDING_CROSSING_MERGE_REL * magnitude;
+    let coarse = (beams::tol::WINDING_SNAP_RETRY_REL * (hi - lo).max_element())
+        .max(beams::tol::WINDING_SNAP_RETRY_FLOOR * fine);
+    // About its box's centre, so that crossing points round at the loop's own size, not at
+    // its distance from the origin (a face at 1e8: ulps of 1e-8 against 1e-16).
+    let c = 0.5 * (lo + hi);
+    let (q0, n) = (q, q.len());
+    let q: Vec<DVec2> = q0.iter().map(|&p| p - c).collect();
+    let (mut tris, steiner) =
+        partition_snapped(&q, fine).or_else(|| partition_snapped(&q, coarse))?;
+    let steiner: Vec<DVec2> = steiner.into_iter().map(|p| p + c).collect();
+    // Slivers thinner than the snapping distance (or than the rounding of the translation)
+    // may have come out clockwise or flat in the loop's own coordinates: dropped.
+    tris.retain(|t| {
+        let [x, y, z] = t.map(|i| if i < n { q0[i] } else { steiner[i - n] });
+        orient2d(x, y, z) > 0.0
+    });
+    (!tris.is_empty()).then_some((tris, steiner))
 }
 
-/// Why [`partition_snapped`] made no partition.
-enum Refusal {
-    /// Beyond [`WINDING_MAX_CROSSINGS`] or [`WINDING_MAX_TOUCHES`]: no retry.
-    Budget,
-    /// The rounded arrangement was inconsistent (spade refused a constraint, a face came out
-    /// clockwise) or nothing was left: worth a retry with coarser snapping.
-    Rounding,
-}
-
-/// [`winding_partition`] with the loop snapped at `rel` times its largest coordinate
-/// magnitude ([`snapped`]). Triangles that are not counter-clockwise in the unsnapped loop's
-/// coordinates (slivers thinner than the snapping distance) are dropped.
-fn partition_snapped(q0: &[DVec2], rel: f64) -> Result<(Vec<[usize; 3]>, Vec<DVec2>), Refusal> {
+/// [`winding_partition`] with the loop snapped at distance `eps` ([`snapped`]). `None`
+/// beyond the budgets, when spade refuses a constraint, a face comes out clockwise, or
+/// nothing is left.
+fn partition_snapped(q0: &[DVec2], eps: f64) -> Option<(Vec<[usize; 3]>, Vec<DVec2>)> {
     use spade::{ConstrainedDelaunayTriangulation, Point2, Triangulation as _};
     let n = q0.len();
-    let (q, eps) = snapped(q0, rel);
+    let q = snapped(q0, eps);
     let q = &q[..];
-    let (cuts, crossings) = arrangement(q, eps).ok_or(Refusal::Budget)?;
+    let (cuts, crossings) = arrangement(q, eps)?;
     let mut cdt = ConstrainedDelaunayTriangulation::<Point2<f64>>::new();
     // Per input vertex (the loop's, then the crossings): its spade vertex. Per spade vertex:
     // its output index (a loop index, or `n +` an index into `steiner`).
@@ -566,9 +624,7 @@ fn partition_snapped(q0: &[DVec2], rel: f64) -> Result<(Vec<[usize; 3]>, Vec<DVe
     let mut out_index: Vec<usize> = Vec::with_capacity(n + crossings.len());
     let mut steiner = Vec::new();
     for (i, p) in q.iter().chain(&crossings).enumerate() {
-        let h = cdt
-            .insert(Point2::new(p.x, p.y))
-            .map_err(|_| Refusal::Rounding)?;
+        let h = cdt.insert(Point2::new(p.x, p.y)).ok()?;
         if h.index() == out_index.len() {
             if i < n {
                 out_index.push(i);
@@ -580,7 +636,7 @@ fn partition_snapped(q0: &[DVec2], rel: f64) -> Result<(Vec<[usize; 3]>, Vec<DVe
         handle.push(h);
     }
     if out_index.len() < 3 || cdt.num_vertices() != out_index.len() {
-        return Err(Refusal::Rounding);
+        return None;
     }
     for (i, edge_cuts) in cuts.iter().enumerate() {
         let mut from = handle[i];
@@ -588,7 +644,7 @@ fn partition_snapped(q0: &[DVec2], rel: f64) -> Result<(Vec<[usize; 3]>, Vec<DVe
             let to = handle[v];
             if to != from {
                 if cdt.try_add_constraint(from, to).is_empty() {
-                    return Err(Refusal::Rounding);
+                    return None;
                 }
                 from = to;
             }
@@ -623,7 +679,7 @@ fn partition_snapped(q0: &[DVec2], rel: f64) -> Result<(Vec<[usize; 3]>, Vec<DVe
     for f in cdt.inner_faces() {
         let [a, b, c] = f.positions().map(at);
         if orient2d(a, b, c) <= 0.0 {
-            return Err(Refusal::Rounding);
+            return None;
         }
         let r = root(&mut parent, f.fix().index());
         let area = (b - a).perp_dot(c - a);
@@ -641,17 +697,10 @@ fn partition_snapped(q0: &[DVec2], rel: f64) -> Result<(Vec<[usize; 3]>, Vec<DVe
         let r = root(&mut parent, f.fix().index());
         let w = *winding[r].get_or_insert_with(|| largest[r].1.map_or(0, |m| winding_number(q, m)));
         if w != 0 {
-            let t = f.vertices().map(|v| corner(v.fix()));
-            let [a, b, c] = t.map(|i| if i < n { q0[i] } else { steiner[i - n] });
-            if orient2d(a, b, c) > 0.0 {
-                tris.push(t);
-            }
+            tris.push(f.vertices().map(|v| corner(v.fix())));
         }
     }
-    if tris.is_empty() {
-        return Err(Refusal::Rounding);
-    }
-    Ok((tris, steiner))
+    (!tris.is_empty()).then_some((tris, steiner))
 }
 
 /// The winding number of the loop `q` about the point `p` (not on the loop), with the exact
@@ -675,19 +724,18 @@ fn winding_number(q: &[DVec2], p: DVec2) -> i64 {
 /// The points where one edge is cut: (parameter along it, vertex index), sorted.
 type Cuts = Vec<(f64, usize)>;
 
-/// The loop `q` snapped for its arrangement, with `eps` = `rel` (the tolerances
-/// [`tol::WINDING_CROSSING_MERGE_REL`], then [`tol::WINDING_SNAP_RETRY_REL`]) times its largest
-/// coordinate magnitude: coordinates within `eps` of zero become zero (spade refuses
+/// The loop `q` snapped at distance `eps` for its arrangement (first
+/// [`tol::WINDING_CROSSING_MERGE_REL`] times its largest coordinate magnitude, then
+/// [`tol::WINDING_SNAP_RETRY_REL`] times its extent): coordinates within `eps` of zero
+/// become zero (spade refuses
 /// magnitudes below about 2^-142), and vertices within `eps` of each other (in both
 /// coordinates) take the position of one of them ([`clusters`]: none moves by more than
 /// `eps`), so that a vertex that should repeat another, written rounded (thirds, tenths), is
-/// the same vertex. Returns the snapped loop and `eps`.
+/// the same vertex.
 ///
 /// [`tol::WINDING_CROSSING_MERGE_REL`]: beams::tol::WINDING_CROSSING_MERGE_REL
 /// [`tol::WINDING_SNAP_RETRY_REL`]: beams::tol::WINDING_SNAP_RETRY_REL
-fn snapped(q: &[DVec2], rel: f64) -> (Vec<DVec2>, f64) {
-    let size = q.iter().fold(0.0f64, |m, p| m.max(p.abs().max_element()));
-    let eps = rel * size;
+fn snapped(q: &[DVec2], eps: f64) -> Vec<DVec2> {
     let flush = |x: f64| if x.abs() <= eps { 0.0 } else { x };
     let mut out: Vec<DVec2> = q
         .iter()
@@ -697,7 +745,7 @@ fn snapped(q: &[DVec2], rel: f64) -> (Vec<DVec2>, f64) {
     for i in 0..out.len() {
         out[i] = out[rep[i]];
     }
-    (out, eps)
+    out
 }
 
 /// For every point, its representative: a point within `eps` of it in both coordinates (or

@@ -1320,3 +1320,316 @@ fn scene_pentagram_scales() {
         assert!(s.positions.iter().all(|x| x.is_finite()));
     }
 }
+
+// ---- a second independent review (2026-12-25): far offsets, small net area, hubs ----------
+
+fn shoelace(q: &[DVec2]) -> f64 {
+    0.5 * (0..q.len())
+        .map(|i| cross(q[i], q[(i + 1) % q.len()]))
+        .sum::<f64>()
+}
+
+/// A lattice loop with 1e-5 noise written in absolute coordinates near 1e8 (extent 2). The
+/// retry's snapping distance was 2^-30 of the coordinates' magnitude, 0.09 here, and the
+/// partition it made lost 4.8 % of the region (samples 2e-3 of the size from every edge
+/// wrong), uncounted; with that distance relative to the extent instead, no retry was left
+/// (the first distance, 64 ulps of 1e8, is larger) and ear clipping's triangles had 288 of
+/// 1560 samples wrong. Now the arrangement is computed about the loop's centre and the retry
+/// snaps at `WINDING_SNAP_RETRY_FLOOR` times the first distance.
+#[test]
+fn a_loop_far_from_the_origin_is_partitioned_at_its_own_size() {
+    let q = [
+        v(99999999.00000893, 99999999.99999316),
+        v(100000000.49999897, 99999999.49999323),
+        v(100000000.00000967, 99999999.50000417),
+        v(100000000.99999976, 99999999.50000283),
+        v(99999999.50000192, 99999999.49999887),
+        v(100000000.50000684, 99999999.5000047),
+        v(100000000.00000177, 100000000.00000119),
+        v(99999999.50000109, 99999998.99999002),
+        v(100000000.5000062, 100000000.50000784),
+    ];
+    let q0: Vec<DVec2> = q.iter().map(|&p| p - v(1e8, 1e8)).collect();
+    let (_, far) = probe(&q, Frame::flat(), 40, 2e-3).unwrap();
+    let (_, near) = probe(&q0, Frame::flat(), 40, 2e-3).unwrap();
+    eprintln!(
+        "at 1e8: partition {} wrong {} of {} area {}; at 0: partition {} wrong {} area {}",
+        far.partition,
+        far.bad_samples,
+        far.samples,
+        far.area,
+        near.partition,
+        near.bad_samples,
+        near.area
+    );
+    assert!(near.partition && near.bad_samples == 0);
+    assert!(far.partition, "not partitioned");
+    assert_eq!(far.bad_samples, 0, "{}", far.detail);
+    // The retry snaps at 2^-38 of the coordinates (WINDING_SNAP_RETRY_FLOOR times the first
+    // distance), 3.6e-4 here: the region moves by at most that along its boundary.
+    let perimeter: f64 = (0..q.len())
+        .map(|i| (q[(i + 1) % q.len()] - q[i]).length())
+        .sum();
+    let moved = 2f64.powi(-38) * 1e8 * perimeter;
+    eprintln!(
+        "area difference {:e}, bound {moved:e}",
+        (far.area - near.area).abs()
+    );
+    assert!((far.area - near.area).abs() <= moved);
+}
+
+/// A tilted self-crossing loop of f32 coordinates whose net area is small (1e-12 of its
+/// squared size after a vertex is moved, above `DEGENERATE_AREA_REL`): its Newell normal is
+/// off the plane by the rounding over that area, and the Steiner points lifted onto the
+/// Newell plane were 1.6e-3 of the size off the loop's plane (its vertices within 1e-15).
+/// The partition now lifts them onto the plane of three vertices far apart.
+#[test]
+fn steiner_points_of_a_small_net_area_loop_lie_on_its_plane() {
+    let s = [
+        v(-0.5666506886482239, -0.9637982249259949),
+        v(-0.5327500700950623, -0.4649488031864166),
+        v(0.0, 0.0),
+        v(0.9298976063728333, -1.0655001401901245),
+        v(0.49884942173957825, -0.033900629729032516),
+        v(-0.4649488031864166, 0.5327500700950623),
+        v(0.0, 0.0),
+        v(-0.5327500700950623, -0.4649488031864166),
+        v(-0.4649488031864166, 0.5327500700950623),
+        v(0.06780125945806503, 0.9976988434791565),
+        v(-0.49884942173957825, 0.033900629729032516),
+        v(-0.9976988434791565, 0.06780125945806503),
+        v(0.06780125945806503, 0.9976988434791565),
+        v(-1.0655001401901245, -0.9298976063728333),
+        v(1.0655001401901245, 0.9298976063728333),
+        v(-0.033900629729032516, -0.49884942173957825),
+        v(0.4649488031864166, -0.5327500700950623),
+        v(0.5327500700950623, 0.4649488031864166),
+    ];
+    let f = Frame::tilted();
+    let n = f.u.cross(f.v).normalize();
+    let mut worst = 0.0f64;
+    // The loop as it is, then with a vertex inserted off its first edge so that the net area
+    // comes down to `target`.
+    for target in [None, Some(1e-9), Some(1e-10), Some(1e-11), Some(1e-12)] {
+        let mut q = s.to_vec();
+        if let Some(target) = target {
+            let (a, b) = (s[0], s[1]);
+            let e = b - a;
+            let net = shoelace(&s);
+            let d = 2.0 * (net - target * net.signum()) / e.length();
+            q.insert(1, (a + b) * 0.5 + e.perp().normalize() * d);
+        }
+        let pts: Vec<DVec3> = q.iter().map(|&p| f.to3(p)).collect();
+        let Some(t) = triangulate(&pts) else {
+            eprintln!("net {:e}: degenerate", shoelace(&q));
+            continue;
+        };
+        let off = t
+            .steiner
+            .iter()
+            .map(|&p| (p - f.o).dot(n).abs())
+            .fold(0.0, f64::max);
+        let (_, rep) = probe(&q, f, 40, 1e-6).unwrap();
+        eprintln!(
+            "net area {:e}: partition {}, {} Steiner points, off the plane by {off:e}, wrong samples {} of {}",
+            shoelace(&q),
+            t.partition,
+            t.steiner.len(),
+            rep.bad_samples,
+            rep.samples
+        );
+        assert!(t.partition);
+        assert_eq!(rep.bad_samples, 0, "{}", rep.detail);
+        worst = worst.max(off);
+    }
+    assert!(worst <= 1e-12, "Steiner points {worst:e} off the plane");
+}
+
+/// 101 spokes from a hub whose copies are 1e-11 apart (far above the first snapping
+/// distance, below the retry's): they cross each other near the hub more often than
+/// `WINDING_MAX_CROSSINGS`, and a budget refusal was final, so the retry that merges the hub
+/// was never tried (ear clipping's triangles, many samples wrong). The same loop with an
+/// exact hub is partitioned.
+#[test]
+fn a_hub_of_nearly_coincident_vertices_is_merged_by_the_retry() {
+    let mut r = Rng::seeded(11);
+    for (spokes, noise) in [(101, 1e-11), (150, 1e-13), (150, 1e-10)] {
+        let mut q = Vec::new();
+        for k in 0..spokes {
+            let a = std::f64::consts::TAU * k as f64 / spokes as f64;
+            let b = std::f64::consts::TAU * (k as f64 + 0.4) / spokes as f64;
+            q.push(v(0.3, 0.2) + noise * v(2.0 * r.f() - 1.0, 2.0 * r.f() - 1.0));
+            q.push(v(a.cos(), a.sin()));
+            q.push(v(b.cos(), b.sin()) * 0.9);
+        }
+        let exact: Vec<DVec2> = q
+            .iter()
+            .enumerate()
+            .map(|(i, &p)| if i % 3 == 0 { v(0.3, 0.2) } else { p })
+            .collect();
+        let (_, noisy) = probe(&q, Frame::flat(), 24, 1e-5).unwrap();
+        let (_, clean) = probe(&exact, Frame::flat(), 24, 1e-5).unwrap();
+        eprintln!(
+            "{spokes} spokes, hub noise {noise:e}: partition {} wrong {} of {}; exact hub: partition {} wrong {}",
+            noisy.partition, noisy.bad_samples, noisy.samples, clean.partition, clean.bad_samples
+        );
+        assert!(clean.partition && clean.bad_samples == 0);
+        assert!(
+            noisy.partition,
+            "{spokes} spokes, noise {noise:e}: not partitioned"
+        );
+        assert_eq!(noisy.bad_samples, 0, "{}", noisy.detail);
+    }
+}
+
+/// Star polygons whose every vertex is a chain of six points each 0.7 of the snapping
+/// distance from the next (first distance, the retry's, and 4 x that): the snapping keeps
+/// every point within its distance of its representative, and no triangle of the partition
+/// is clockwise or flat by the exact orientation in the loop's own coordinates (before the
+/// final filter ran on the unsnapped coordinates, the translation to the loop's centre let a
+/// few flat and clockwise slivers through).
+#[test]
+fn chains_of_nearly_coincident_vertices_partition_cleanly() {
+    use svazek::triangulate::orient2d;
+    let mut r = Rng::seeded(3);
+    let (mut total, mut fallbacks, mut wrong) = (0, 0, Vec::new());
+    for rel in [2f64.powi(-46), 2f64.powi(-30), 4.0 * 2f64.powi(-30)] {
+        for _ in 0..300 {
+            let np = [5usize, 7, 9][(r.f() * 3.0) as usize];
+            let step = [2usize, 3, 4][(r.f() * 3.0) as usize].min(np / 2);
+            let mut q = Vec::new();
+            for k in 0..np {
+                let a = std::f64::consts::TAU * ((k * step) % np) as f64 / np as f64;
+                let p = v(a.cos(), a.sin());
+                let d = rel * v(2.0 * r.f() - 1.0, 2.0 * r.f() - 1.0);
+                for j in 0..6 {
+                    q.push(p + d * (0.7 * j as f64));
+                }
+            }
+            let (t, rep) = probe(&q, Frame::flat(), 24, 1e-6).unwrap();
+            total += 1;
+            if !t.partition {
+                fallbacks += 1;
+                continue;
+            }
+            let pts: Vec<DVec3> = q.iter().map(|p| p.extend(0.0)).collect();
+            let sign = shoelace(&q).signum();
+            let cw = t
+                .tris
+                .iter()
+                .filter(|tr| {
+                    let [a, b, c] = tr.map(|i| t.corner(&pts, i).truncate());
+                    sign * orient2d(a, b, c) <= 0.0
+                })
+                .count();
+            if rep.bad_samples > 0 || cw > 0 {
+                wrong.push(format!(
+                    "rel {rel:e}: {} wrong samples, {cw} clockwise or flat triangles: {:?}",
+                    rep.bad_samples, q
+                ));
+            }
+        }
+    }
+    eprintln!(
+        "chains: {total} loops, {fallbacks} fallbacks, {} wrong",
+        wrong.len()
+    );
+    for w in wrong.iter().take(3) {
+        eprintln!("  {w}");
+    }
+    assert!(wrong.is_empty());
+    assert_eq!(fallbacks, 0);
+}
+
+/// Loops that take the retry (found by a witness: a square of side 1e-10 of the size, whose
+/// corners the first snapping keeps apart and the retry merges), extended by a thin strip
+/// 2.4 long: strips 10 and 100 times the retry's distance and 1e-6 keep their area within
+/// 10 %; one of about the distance itself may lose up to that distance times its perimeter.
+#[test]
+fn the_retry_keeps_regions_thicker_than_its_distance() {
+    let with_witness = |q: &[DVec2], w: DVec2| {
+        let d = 1e-10
+            * q.iter()
+                .fold(w.abs().max_element(), |m, p| m.max(p.abs().max_element()));
+        let mut out = q.to_vec();
+        let k = out.len();
+        out.extend([w, w + v(d, 0.0), w + v(d, d), w + v(0.0, d)]);
+        (out, k)
+    };
+    let retried = |t: &Triangulation, k: usize| {
+        let mut used = [false; 4];
+        for &i in t.tris.iter().flatten() {
+            if (k..k + 4).contains(&i) {
+                used[i - k] = true;
+            }
+        }
+        used.iter().filter(|&&u| u).count() < 3
+    };
+    let mut r = Rng::seeded(99);
+    let mut found = Vec::new();
+    for _ in 0..4000 {
+        if found.len() >= 8 {
+            break;
+        }
+        let n = 4 + (r.f() * 40.0) as usize;
+        let q: Vec<DVec2> = (0..n)
+            .map(|_| {
+                let p = v(2.0 * r.f() - 1.0, 2.0 * r.f() - 1.0);
+                (p * 2.0).round() / 2.0 + 1e-12 * v(r.f(), r.f())
+            })
+            .collect();
+        if shoelace(&q).abs() < 1e-9 {
+            continue;
+        }
+        let (qw, k) = with_witness(&q, v(1.5, 1.5));
+        let pts: Vec<DVec3> = qw.iter().map(|p| p.extend(0.0)).collect();
+        if let Some(t) = triangulate(&pts)
+            && !t.simple
+            && t.partition
+            && retried(&t, k)
+        {
+            found.push(q);
+        }
+    }
+    eprintln!("loops that take the retry: {}", found.len());
+    assert!(!found.is_empty());
+    let mut lost = Vec::new();
+    for q in &found {
+        // The extent with the strip and the witness is 3: the retry snaps at 3 * 2^-30.
+        let dist = 3.0 * 2f64.powi(-30);
+        for h in [dist, 10.0 * dist, 100.0 * dist, 1e-6] {
+            let (y0, mut qq) = (-1.5, q.clone());
+            qq.extend([v(-1.2, y0), v(1.2, y0), v(1.2, y0 + h), v(-1.1, y0 + h)]);
+            let (qw, k) = with_witness(&qq, v(1.5, 1.5));
+            let pts: Vec<DVec3> = qw.iter().map(|p| p.extend(0.0)).collect();
+            let Some(t) = triangulate(&pts) else { continue };
+            if !t.partition {
+                continue;
+            }
+            let mut strip = 0.0;
+            for tr in &t.tris {
+                let [a, b, c] = tr.map(|i| t.corner(&pts, i).truncate());
+                let m = (a + b + c) / 3.0;
+                if m.y < y0 + h + 1e-12 && m.y > y0 - 1e-12 {
+                    strip += 0.5 * cross(b - a, c - a).abs();
+                }
+            }
+            let want = 2.4 * h - 0.05 * h;
+            let allowed = if h > dist {
+                0.1 * want
+            } else {
+                dist * 2.0 * (2.4 + h)
+            };
+            if (strip - want).abs() > allowed {
+                lost.push(format!(
+                    "h {h:e} retried {}: strip area {strip:e} want {want:e}",
+                    retried(&t, k)
+                ));
+            }
+        }
+    }
+    for l in &lost {
+        eprintln!("{l}");
+    }
+    assert!(lost.is_empty());
+}

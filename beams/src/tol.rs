@@ -138,15 +138,26 @@ pub const CLIP_T_MIN: f64 = 1e-12;
 pub const WINDING_CROSSING_MERGE_REL: f64 = 1.0 / (1u64 << 46) as f64;
 
 /// When the partition of a self-crossing loop snapped at `WINDING_CROSSING_MERGE_REL` is
-/// inconsistent after rounding (spade refuses a piece of an edge that crosses another), it is
-/// tried once more snapped at `WINDING_SNAP_RETRY_REL` of the loop's largest coordinate
-/// magnitude. The case: two nearly parallel edges crossing at a tiny angle (a lattice loop
-/// perturbed by 1e-12, float noise on collinear overlaps), whose rounded crossing point
-/// lies far along them from the exact one (its error is an ulp over the angle), out of order
-/// with the other cuts. 2^-30 (about 1e-9) merges such features; the region moves by at most
-/// that distance, far below a pixel at any image size, and slivers thinner than it are
-/// dropped. Random loops on a 1e-12-perturbed lattice: 57 of 915 refused before.
+/// refused (spade finds two rounded pieces of edges crossing, or the crossing or touch budget
+/// is exceeded), it is tried once more snapped at `WINDING_SNAP_RETRY_REL` of the loop's
+/// extent (its bounding box's largest side), or at `WINDING_SNAP_RETRY_FLOOR` times the first
+/// distance if that is larger. The cases: two nearly parallel edges crossing at a tiny angle
+/// (a lattice loop perturbed by 1e-12, float noise on collinear overlaps), whose rounded
+/// crossing point lies far along them (its error is an ulp over the angle), out of order with
+/// the other cuts; a hub of near-copies of one vertex 1e-11 apart, crossing each other beyond
+/// the budget. 2^-30 (about 1e-9 of the loop's size) merges such features; the region moves
+/// by at most that distance, and slivers thinner than it are dropped. Random loops on a
+/// 1e-12-perturbed lattice: 57 of 915 refused before the retry.
 pub const WINDING_SNAP_RETRY_REL: f64 = 1.0 / (1u64 << 30) as f64;
+
+/// The retry's snapping distance is at least `WINDING_SNAP_RETRY_FLOOR` times the first one
+/// (`WINDING_CROSSING_MERGE_REL` of the coordinates' magnitude), which for a loop far from the
+/// origin is larger than `WINDING_SNAP_RETRY_REL` of its extent (beyond 2^16 times its size):
+/// there the first distance is 64 ulps of its coordinates, and a retry must be coarser to
+/// change anything. 256 is 2^-38 of the magnitude: for a face of size 2 at 1e8, 3.6e-4 (1.8e-4
+/// of its size); a lattice loop with 1e-5 noise there was left to ear clipping's triangles,
+/// 288 of 1560 samples wrong, without the floor.
+pub const WINDING_SNAP_RETRY_FLOOR: f64 = 256.0;
 
 /// A polygon whose area is below `DEGENERATE_AREA_REL` times the square of its extent (3D
 /// polygons: Newell normal; 2D facets: extent of the section) counts as zero-area. 1e-14 is
