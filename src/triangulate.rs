@@ -15,13 +15,18 @@ use beams::poly::{binary_exponent, scale_pow2};
 use glam::{DVec2, DVec3};
 
 /// Vector area of a vertex loop by Newell's method: its direction is the loop's right-hand
-/// normal, its length twice the (projected) area.
+/// normal, its length twice the (projected) area. Computed about the first vertex, so that
+/// its rounding is at the loop's size, not at its distance from the origin (about the origin,
+/// a loop at 1e8 of net area 1e-9 had a normal of the wrong sign; an independent review).
 pub fn newell(pts: &[DVec3]) -> DVec3 {
     let mut n = DVec3::ZERO;
+    let Some(&o) = pts.first() else {
+        return n;
+    };
     for i in 0..pts.len() {
-        let a = pts[i];
-        let b = pts[(i + 1) % pts.len()];
-        // (a - b) x (a + b) summed = 2 * vector area; this form is translation-robust.
+        let a = pts[i] - o;
+        let b = pts[(i + 1) % pts.len()] - o;
+        // (a - b) x (a + b) summed = 2 * vector area.
         n += DVec3::new(
             (a.y - b.y) * (a.z + b.z),
             (a.z - b.z) * (a.x + b.x),
@@ -576,7 +581,9 @@ pub const WINDING_MAX_TOUCHES: usize = 4 * WINDING_MAX_VERTICES;
 /// [`WINDING_MAX_TOUCHES`] (near-copies of one point crossing each other: the coarser
 /// snapping merges them), it is tried once more snapped at `tol::WINDING_SNAP_RETRY_REL`
 /// of the loop's extent, at least `tol::WINDING_SNAP_RETRY_FLOOR` times the first distance
-/// ([`partition_snapped`]). Triangles that are not counter-clockwise in the loop's own
+/// ([`partition_snapped`]), unless that is more than `tol::WINDING_SNAP_RETRY_MAX_REL` of
+/// its extent (a loop less than about 2^26 ulps of its coordinates in size). Triangles that are
+/// not counter-clockwise in the loop's own
 /// coordinates (slivers thinner than the snapping distance) are dropped at the end. `None`
 /// (the caller keeps ear clipping's triangles) beyond [`WINDING_MAX_VERTICES`], or when the
 /// retry is refused too.
@@ -588,16 +595,19 @@ fn winding_partition(q: &[DVec2]) -> Option<(Vec<[usize; 3]>, Vec<DVec2>)> {
     let (lo, hi) = q
         .iter()
         .fold((q[0], q[0]), |(lo, hi), &p| (lo.min(p), hi.max(p)));
+    let extent = (hi - lo).max_element();
     let fine = beams::tol::WINDING_CROSSING_MERGE_REL * magnitude;
-    let coarse = (beams::tol::WINDING_SNAP_RETRY_REL * (hi - lo).max_element())
+    let coarse = (beams::tol::WINDING_SNAP_RETRY_REL * extent)
         .max(beams::tol::WINDING_SNAP_RETRY_FLOOR * fine);
+    // A retry that would move the region by a visible part of the loop is not made.
+    let retry = coarse <= beams::tol::WINDING_SNAP_RETRY_MAX_REL * extent;
     // About its box's centre, so that crossing points round at the loop's own size, not at
     // its distance from the origin (a face at 1e8: ulps of 1e-8 against 1e-16).
     let c = 0.5 * (lo + hi);
     let (q0, n) = (q, q.len());
     let q: Vec<DVec2> = q0.iter().map(|&p| p - c).collect();
-    let (mut tris, steiner) =
-        partition_snapped(&q, fine).or_else(|| partition_snapped(&q, coarse))?;
+    let (mut tris, steiner) = partition_snapped(&q, fine)
+        .or_else(|| retry.then(|| partition_snapped(&q, coarse)).flatten())?;
     let steiner: Vec<DVec2> = steiner.into_iter().map(|p| p + c).collect();
     // Slivers thinner than the snapping distance (or than the rounding of the translation)
     // may have come out clockwise or flat in the loop's own coordinates: dropped.

@@ -1633,3 +1633,107 @@ fn the_retry_keeps_regions_thicker_than_its_distance() {
     }
     assert!(lost.is_empty());
 }
+
+/// A {97/48} star (4559 crossings, beyond the budget) of radius `r` at 1e6: beyond the
+/// budget the retry runs, and far from the origin its distance is 256 times the first
+/// (2^-38 of 1e6, 3.6e-6). At r = 1e-5 that was 36 % of the radius: the merged loop's
+/// partition covered 0.38 r^2 of a 1.05 r^2 region and said it was right (an independent
+/// review). Partitioned only where it is right; elsewhere ear clipping's triangles, counted.
+#[test]
+fn a_retry_coarser_than_the_loops_features_is_not_made() {
+    use std::f64::consts::TAU;
+    let (n, k) = (97usize, 48usize);
+    let q: Vec<DVec2> = (0..n)
+        .map(|i| {
+            let a = TAU * ((i * k) % n) as f64 / n as f64 + 0.1;
+            v(a.cos(), -a.sin())
+        })
+        .collect();
+    for ratio in [1e9, 1e10, 4e10, 7e10, 1e11, 1.5e11, 2e11, 4e11] {
+        let rad = 1e6 / ratio;
+        let frame = Frame {
+            o: DVec3::new(1e6, 1e6, 0.0),
+            u: DVec3::new(rad, 0.0, 0.0),
+            v: DVec3::new(0.0, rad, 0.0),
+        };
+        let Some((t, rep)) = probe(&q, frame, 40, 2e-3) else {
+            eprintln!("ratio {ratio:e}: degenerate");
+            continue;
+        };
+        eprintln!(
+            "ratio {ratio:e}: partition {} tris {} wrong {} of {}",
+            t.partition,
+            t.tris.len(),
+            rep.bad_samples,
+            rep.samples
+        );
+        assert!(
+            !t.partition || rep.bad_samples == 0,
+            "ratio {ratio:e}: partitioned, {} of {} samples wrong",
+            rep.bad_samples,
+            rep.samples
+        );
+    }
+}
+
+/// Newell's normal far from the origin: computed about the origin, its rounding was at the
+/// coordinates' size, so a tilted bow tie of small net area at (1e8, 2e8, -3e8) could get a
+/// normal of the wrong sign (both triangles facing away; an independent review), and a small
+/// face there a normal off by the rounding of 1e8 over its area. Checked against the plain
+/// sum of cross products about the first vertex (exact differences there, by Sterbenz).
+#[test]
+fn newell_normals_far_from_the_origin_are_right() {
+    use svazek::triangulate::newell;
+    let t = Frame::tilted();
+    let reference = |pts: &[DVec3]| {
+        let o = pts[0];
+        (1..pts.len() - 1)
+            .map(|i| (pts[i] - o).cross(pts[i + 1] - o))
+            .sum::<DVec3>()
+    };
+    let (mut flips, mut worst) = (0, 0.0f64);
+    for size in [1e-3, 1e-2, 0.1] {
+        let far = Frame {
+            o: DVec3::new(1e8, 2e8, -3e8),
+            u: t.u * size,
+            v: t.v * size,
+        };
+        for d in [1e-2, 1e-3, 1e-4] {
+            let bow = [v(0.0, 0.0), v(1.0, 1.0), v(1.0, 0.0), v(0.0, 1.0 + d)];
+            let pts: Vec<DVec3> = bow.iter().map(|&p| far.to3(p)).collect();
+            let (nn, want) = (newell(&pts), reference(&pts));
+            let off = nn.normalize().cross(want.normalize()).length();
+            worst = worst.max(off);
+            let Some(tr) = triangulate(&pts) else {
+                continue;
+            };
+            let away = tr
+                .tris
+                .iter()
+                .filter(|tri| {
+                    let [a, b, c] = tri.map(|i| tr.corner(&pts, i));
+                    (b - a).cross(c - a).dot(want) <= 0.0
+                })
+                .count();
+            eprintln!(
+                "size {size:e} lobe difference {d:e}: Newell off by {off:e}, {away} of {} triangles facing away",
+                tr.tris.len()
+            );
+            flips += (nn.dot(want) <= 0.0) as usize + away;
+        }
+    }
+    // A 1e-3 square there.
+    let far = Frame {
+        o: DVec3::new(1e8, 2e8, -3e8),
+        ..t
+    };
+    let sq = [v(0.0, 0.0), v(1e-3, 0.0), v(1e-3, 1e-3), v(0.0, 1e-3)];
+    let pts: Vec<DVec3> = sq.iter().map(|&p| far.to3(p)).collect();
+    let err = newell(&pts)
+        .normalize()
+        .cross(reference(&pts).normalize())
+        .length();
+    eprintln!("1e-3 square at 1e8: normal off by {err:e}");
+    assert_eq!(flips, 0);
+    assert!(worst < 1e-9 && err < 1e-12, "{worst:e} {err:e}");
+}

@@ -159,6 +159,16 @@ pub const WINDING_SNAP_RETRY_REL: f64 = 1.0 / (1u64 << 30) as f64;
 /// 288 of 1560 samples wrong, without the floor.
 pub const WINDING_SNAP_RETRY_FLOOR: f64 = 256.0;
 
+/// The retry is not made when its snapping distance (`WINDING_SNAP_RETRY_FLOOR` times the
+/// first, for a loop far from the origin) would exceed `WINDING_SNAP_RETRY_MAX_REL` of the
+/// loop's extent: snapping then merges the loop's own features, and a partition of the
+/// merged loop is wrong while it says it is right (a 97-vertex star of radius 1e-5 at 1e6,
+/// beyond the crossing budget, snapped at 36 % of its radius, covered 0.38 r^2 of a
+/// 1.05 r^2 region, reported partitioned; an independent review). Ear clipping's triangles
+/// stay then, counted as unpartitioned. 2^-12 (2.4e-4) keeps the retry for a face of size 2
+/// at 1e8 (1.8e-4 of its size) and bounds how far any partition moves the region.
+pub const WINDING_SNAP_RETRY_MAX_REL: f64 = 1.0 / (1u64 << 12) as f64;
+
 /// A polygon whose area is below `DEGENERATE_AREA_REL` times the square of its extent (3D
 /// polygons: Newell normal; 2D facets: extent of the section) counts as zero-area. 1e-14 is
 /// about 50 ulps of relative area: rounding noise of collinear vertices, nothing real.
