@@ -506,8 +506,17 @@ impl LightPiece {
 }
 
 /// The convex pieces of the light polygon `verts` (centroid `c`): itself when convex, else
-/// its split into convex pieces; none when it cannot be split (self-crossing, degenerate) or
-/// a piece is refused as a beam's section.
+/// its split into convex pieces ([`crate::triangulate::convex_pieces`]), else its triangles;
+/// none when it cannot be split (not partitioned, degenerate) or a triangle is refused as a
+/// beam's section.
+///
+/// The triangles are for a light a little off planar: a merged piece's corner that is
+/// straight to rounding (a pentagram's outline has collinear vertices) can turn reflex in
+/// the piece's own plane by the noise, and the beam refuses the piece; a triangle is always
+/// planar and convex. (Before, every point of such a light was sampled: an independent
+/// review found it for f32-like noise of 1e-7 of the light's size.) A triangle refused as
+/// degenerate (area below `DEGENERATE_AREA_REL` of its extent squared) emits nothing worth
+/// a beam and is left out.
 fn light_pieces(verts: &[DVec3], c: DVec3) -> Vec<LightPiece> {
     let size = verts.iter().map(|v| (*v - c).length()).fold(0.0, f64::max);
     let whole = LightPiece::new(verts.to_vec());
@@ -519,10 +528,24 @@ fn light_pieces(verts: &[DVec3], c: DVec3) -> Vec<LightPiece> {
     };
     let pieces: Vec<LightPiece> = split.into_iter().map(LightPiece::new).collect();
     if pieces.iter().all(|p| p.takes_a_beam(size)) {
-        pieces
-    } else {
-        Vec::new()
+        return pieces;
     }
+    let Some(t) = crate::triangulate::triangulate(verts).filter(|t| t.simple || t.partition) else {
+        return Vec::new();
+    };
+    let mut out = Vec::with_capacity(t.tris.len());
+    for tri in &t.tris {
+        let piece = LightPiece::new(tri.iter().map(|&i| t.corner(verts, i)).collect());
+        if piece.takes_a_beam(size) {
+            out.push(piece);
+        } else if !beams::poly::not_above(
+            piece.normal.length(),
+            beams::tol::DEGENERATE_AREA_REL * size * size,
+        ) {
+            return Vec::new();
+        }
+    }
+    out
 }
 
 /// Per-point culler of candidate triangles by their vertices: a triangle cannot block any

@@ -1,7 +1,7 @@
 //! Exact soft shadows (`--shadows exact`) against the Monte Carlo reference (sampled shadow
 //! rays) on the real Cornell box (`svazek::load::default_scene()`).
 
-use glam::DVec3;
+use glam::{DVec2, DVec3};
 use svazek::compare::compare;
 use svazek::load::default_scene;
 use svazek::output::Image;
@@ -1631,4 +1631,82 @@ fn twice_traced_light_emits_once() {
         c.shadow_fallbacks
     );
     assert!((e - want).abs() < 0.02 * want && (es - want).abs() < 0.02 * want);
+}
+
+/// Concave and self-crossing lights a little off planar (f32-like noise, 1e-7 .. 1e-5 of
+/// their size, along the normal) in tilted planes: exact shadows stay exact, within the noise
+/// of Lambert's formula over the noise-free region, with no fallback. Before, the convex
+/// pieces of such a light could have corners straight to rounding (a pentagram's outline has
+/// collinear vertices), which the noise turned reflex in the piece's own plane: the shadow
+/// beam refused the piece, and every point sampled the light (with `--light-samples 1`, one
+/// sample; found by an independent review). Now the light falls back on its triangles.
+#[test]
+fn slightly_non_planar_concave_lights_stay_exact() {
+    use std::f64::consts::{PI, TAU};
+    let rot = |axis: DVec3, ang: f64| {
+        let k = axis.normalize();
+        move |p: DVec3| p * ang.cos() + k.cross(p) * ang.sin() + k * k.dot(p) * (1.0 - ang.cos())
+    };
+    let (big_r, r) = (0.6, 0.6 * (0.4 * PI).cos() / (0.2 * PI).cos());
+    let tip = |k: usize| {
+        let a = TAU * k as f64 / 5.0;
+        DVec2::new(big_r * a.cos(), big_r * a.sin())
+    };
+    let pentagram: Vec<DVec2> = (0..5).map(|k| tip(2 * k % 5)).collect();
+    let outline: Vec<DVec2> = (0..10)
+        .map(|k| {
+            let a = TAU * k as f64 / 10.0;
+            let rr = if k % 2 == 0 { big_r } else { r };
+            DVec2::new(rr * a.cos(), rr * a.sin())
+        })
+        .collect();
+    let points = [
+        DVec3::new(-1.0, 0.0, 0.3),
+        DVec3::new(0.0, 0.0, 0.0),
+        DVec3::new(0.3, 0.0, -0.4),
+        DVec3::new(0.8, 0.0, 0.5),
+    ];
+    let (mut worst, mut fallbacks, mut checked) = (0.0f64, 0u64, 0);
+    for noise in [1e-7, 1e-6, 1e-5] {
+        for (name, shape) in [("pentagram", &pentagram), ("outline", &outline)] {
+            for (axis, ang) in [
+                (DVec3::X, PI / 4.0),
+                (DVec3::new(1.0, 0.0, -1.0), (1.0f64 / 3f64.sqrt()).acos()),
+            ] {
+                let rot = rot(axis, ang);
+                let c = DVec3::new(0.0, 2.0, 0.0);
+                let n0 = rot(DVec3::NEG_Y);
+                let to3 = |p: DVec2| c + rot(DVec3::new(p.x, 0.0, p.y));
+                // Counter-clockwise in (x, z): emitting down (x cross z = -y).
+                let light: Vec<DVec3> = shape
+                    .iter()
+                    .enumerate()
+                    .map(|(i, &p)| to3(p) + n0 * noise * (((i * 7919) % 13) as f64 / 6.0 - 1.0))
+                    .collect();
+                let region: Vec<DVec3> = outline.iter().map(|&p| to3(p)).collect();
+                let s = lit_floor(&light, &[]);
+                for (k, &q) in points.iter().enumerate() {
+                    if (q - c).dot(n0) < 0.2 {
+                        continue;
+                    }
+                    checked += 1;
+                    let want = beams::irradiance::lambert(q, DVec3::Y, &region);
+                    let (e, counts) = floor_irradiance(&s, Shadows::Exact, 1, q, k as u64);
+                    fallbacks += counts.shadow_fallbacks;
+                    let err = (e - want).abs() / want;
+                    if err > 1e-3 || counts.shadow_fallbacks > 0 {
+                        eprintln!(
+                            "{name} noise {noise:e} axis {axis} point {k}: exact {e} Lambert {want}, fallbacks {}",
+                            counts.shadow_fallbacks
+                        );
+                    }
+                    worst = worst.max(err);
+                }
+            }
+        }
+    }
+    eprintln!("{checked} points, worst relative error {worst:e}, fallbacks {fallbacks}");
+    assert!(checked >= 20);
+    assert_eq!(fallbacks, 0);
+    assert!(worst < 1e-3, "{worst:e}");
 }
