@@ -50,7 +50,8 @@ pub struct Polygon {
     pub first_tri: u32,
     pub tri_count: u32,
     pub material: u32,
-    /// Unit normal by Newell's method (right-hand rule over the vertex order).
+    /// Unit normal by Newell's method (right-hand rule over the vertex order;
+    /// [`crate::triangulate::face_normal`]).
     pub normal: DVec3,
     /// Area (sum of its triangles' areas).
     pub area: f64,
@@ -242,7 +243,7 @@ impl Scene {
                 self.stats.degenerate_triangles += 1;
             }
         }
-        let n = triangulate::newell(&spts);
+        let n = triangulate::face_normal(&spts);
         let nlen = n.length();
         if kept.is_empty() || nlen == 0.0 || !nlen.is_finite() {
             self.stats.degenerate_faces += 1;
