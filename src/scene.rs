@@ -50,8 +50,8 @@ pub struct Polygon {
     pub first_tri: u32,
     pub tri_count: u32,
     pub material: u32,
-    /// Unit normal by Newell's method (right-hand rule over the vertex order;
-    /// [`crate::triangulate::face_normal`]).
+    /// Unit normal ([`crate::triangulate::face_normal`]: Newell's method, the right-hand rule
+    /// over the vertex order).
     pub normal: DVec3,
     /// Area (sum of its triangles' areas).
     pub area: f64,

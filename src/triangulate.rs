@@ -595,29 +595,30 @@ pub const WINDING_MAX_TOUCHES: usize = 4 * WINDING_MAX_VERTICES;
 /// The region of nonzero winding number of the loop `q` (counter-clockwise overall: the
 /// projection of [`partition_projection`]) as triangles, computed about the centre of its
 /// box (so that crossings round at its size, not at its distance from the origin). The loop
-/// snapped first ([`snapped`]: vertices within `tol::WINDING_CROSSING_MERGE_REL` of its
-/// coordinates' magnitude made one), then its
-/// arrangement ([`arrangement`]): every pair of edges that meet, split where they cross (a new
-/// vertex, a `Steiner point`, at the rounded crossing; returned in order: index `q.len() + s`
-/// is the `s`-th) or where a vertex lies on (within the snapping distance of) the other
-/// edge. Then the constrained Delaunay triangulation (spade)
-/// of all those vertices with every piece of every edge a constraint; its faces grouped into
-/// regions joined across edges that are not constraints; each region's winding number taken
-/// exactly at the centroid of its largest triangle, and the regions of winding number zero
-/// dropped. Every triangle is counter-clockwise, so the polygon's front stays its Newell
-/// normal's side also where the loop runs clockwise (a bow tie's smaller lobe). A region
-/// whose largest triangle is too thin for its centroid to lie inside it (by rounding) is
-/// dropped. When the rounded crossings make two pieces of edges cross after all (spade
-/// refuses the constraint), when nothing is left, or beyond [`WINDING_MAX_CROSSINGS`] or
+/// is snapped first ([`snapped`]: vertices within `tol::WINDING_CROSSING_MERGE_REL` of its
+/// coordinates' magnitude made one), then its arrangement made ([`arrangement`]): every pair
+/// of edges that meet, split where they cross (a new vertex, a `Steiner point`, at the
+/// rounded crossing; returned in order: index `q.len() + s` is the `s`-th) or where a vertex
+/// lies on (within the snapping distance of) the other edge. Then the constrained Delaunay
+/// triangulation (spade) of all those vertices with every piece of every edge a constraint;
+/// its faces grouped into regions joined across edges that are not constraints; each
+/// region's winding number taken exactly at the centroid of its largest triangle, and the
+/// regions of winding number zero dropped. Every triangle is counter-clockwise, so the
+/// polygon's front stays its normal's side ([`face_normal`]) also where the loop runs
+/// clockwise (a bow tie's smaller lobe). A region whose largest triangle is too thin for its
+/// centroid to lie inside it (by rounding) is dropped.
+///
+/// When the rounded crossings make two pieces of edges cross after all (spade refuses the
+/// constraint), when nothing is left, or beyond [`WINDING_MAX_CROSSINGS`] or
 /// [`WINDING_MAX_TOUCHES`] (near-copies of one point crossing each other: the coarser
-/// snapping merges them), it is tried once more snapped at `tol::WINDING_SNAP_RETRY_REL`
-/// of the loop's extent, at least `tol::WINDING_SNAP_RETRY_FLOOR` times the first distance
-/// ([`partition_snapped`]), unless that is more than `tol::WINDING_SNAP_RETRY_MAX_REL` of
-/// its extent (a loop less than about 2^26 ulps of its coordinates in size). Triangles that are
-/// not counter-clockwise in the loop's own
+/// snapping merges them), it is tried once more ([`partition_snapped`]) snapped at
+/// `tol::WINDING_SNAP_RETRY_REL` of the loop's extent, at least
+/// `tol::WINDING_SNAP_RETRY_FLOOR` times the first distance, unless that is more than
+/// `tol::WINDING_SNAP_RETRY_MAX_REL` of the extent (a loop less than about 2^26 ulps of its
+/// coordinates in size). Triangles that are not counter-clockwise in the loop's own
 /// coordinates (slivers thinner than the snapping distance) are dropped at the end. `None`
 /// (the caller keeps ear clipping's triangles) beyond [`WINDING_MAX_VERTICES`], or when the
-/// retry is refused too.
+/// retry is refused too or not made.
 fn winding_partition(q: &[DVec2]) -> Option<(Vec<[usize; 3]>, Vec<DVec2>)> {
     if !(3..=WINDING_MAX_VERTICES).contains(&q.len()) {
         return None;
