@@ -50,8 +50,7 @@ pub struct Polygon {
     pub first_tri: u32,
     pub tri_count: u32,
     pub material: u32,
-    /// Unit normal ([`crate::triangulate::face_normal`]: Newell's method, the right-hand rule
-    /// over the vertex order).
+    /// Unit normal by Newell's method (right-hand rule over the vertex order).
     pub normal: DVec3,
     /// Area (sum of its triangles' areas).
     pub area: f64,
@@ -243,7 +242,7 @@ impl Scene {
                 self.stats.degenerate_triangles += 1;
             }
         }
-        let n = triangulate::face_normal(&spts);
+        let n = triangulate::newell(&spts);
         let nlen = n.length();
         if kept.is_empty() || nlen == 0.0 || !nlen.is_finite() {
             self.stats.degenerate_faces += 1;

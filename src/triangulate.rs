@@ -36,39 +36,8 @@ pub fn newell(pts: &[DVec3]) -> DVec3 {
     n
 }
 
-/// The normal of a vertex loop that its faces are projected along and shaded with: its
-/// Newell normal ([`newell`]; its length is twice the net area), or, when that is shorter
-/// than `tol::FACE_NORMAL_NET_AREA_MIN_REL` times the normal of the plane through three of
-/// its vertices far apart ([`plane_normal`]), that plane's direction, turned to the Newell
-/// normal's side, at the Newell normal's length. The case: a self-crossing loop whose lobes
-/// nearly cancel and which is a little off planar; its net area is then of the order of its
-/// non-planarity, and the Newell normal may lie almost in its plane (a bow tie with z noise
-/// 1e-5 and net area 5e-7 had it along y: projected along it, ear clipping called the loop
-/// simple and covered points of winding 0 twice; an independent review).
-pub fn face_normal(pts: &[DVec3]) -> DVec3 {
-    let n = newell(pts);
-    if pts.len() < 3 {
-        return n;
-    }
-    // |plane_normal| is at most the squared diagonal: ordinary faces stop here.
-    let (lo, hi) = pts
-        .iter()
-        .fold((pts[0], pts[0]), |(lo, hi), &p| (lo.min(p), hi.max(p)));
-    if n.length() >= beams::tol::FACE_NORMAL_NET_AREA_MIN_REL * (hi - lo).length_squared() {
-        return n;
-    }
-    let m = plane_normal(pts);
-    let (nl, ml) = (n.length(), m.length());
-    if ml > 0.0 && ml.is_finite() && nl < beams::tol::FACE_NORMAL_NET_AREA_MIN_REL * ml {
-        let m = m / ml * nl;
-        if m.dot(n) < 0.0 { -m } else { m }
-    } else {
-        n
-    }
-}
-
 /// How far the loop is from planar: the largest distance of a vertex from the plane through
-/// the vertices' centroid normal to its normal ([`face_normal`]), divided by the loop's bounding-box
+/// the vertices' centroid normal to the Newell normal, divided by the loop's bounding-box
 /// diagonal. `None` for a degenerate loop: a non-finite Newell normal, or one whose length (twice
 /// the net area) is below `DEGENERATE_AREA_REL` of the squared diagonal. Scale-free: it is
 /// computed on the loop scaled by a power of two ([`normalize_scale`]), so it is the same at
@@ -76,7 +45,7 @@ pub fn face_normal(pts: &[DVec3]) -> DVec3 {
 pub fn planarity_defect(pts: &[DVec3]) -> Option<f64> {
     let (pts, _) = normalize_scale(pts)?;
     let pts = &pts[..];
-    let n = face_normal(pts);
+    let n = newell(pts);
     let nl = n.length();
     let (lo, hi) = pts.iter().fold(
         (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
@@ -255,7 +224,7 @@ fn projected_with(pts: &[DVec3]) -> Option<(Vec<DVec2>, Lift)> {
         return None;
     }
     let (pts, k) = normalize_scale(pts)?;
-    let n = face_normal(&pts);
+    let n = newell(&pts);
     if !n.is_finite() || n == DVec3::ZERO {
         return None;
     }
@@ -604,7 +573,7 @@ pub const WINDING_MAX_TOUCHES: usize = 4 * WINDING_MAX_VERTICES;
 /// its faces grouped into regions joined across edges that are not constraints; each
 /// region's winding number taken exactly at the centroid of its largest triangle, and the
 /// regions of winding number zero dropped. Every triangle is counter-clockwise, so the
-/// polygon's front stays its normal's side ([`face_normal`]) also where the loop runs
+/// polygon's front stays its Newell normal's side also where the loop runs
 /// clockwise (a bow tie's smaller lobe). A region whose largest triangle is too thin for its
 /// centroid to lie inside it (by rounding) is dropped.
 ///

@@ -169,16 +169,6 @@ pub const WINDING_SNAP_RETRY_FLOOR: f64 = 256.0;
 /// at 1e8 (1.8e-4 of its size) and bounds how far any partition moves the region.
 pub const WINDING_SNAP_RETRY_MAX_REL: f64 = 1.0 / (1u64 << 12) as f64;
 
-/// A loop whose Newell normal (twice its net area) is shorter than `FACE_NORMAL_NET_AREA_MIN_REL`
-/// times the normal of the plane through three of its vertices far apart (twice that
-/// triangle's area) takes that plane's direction as its normal (svazek's
-/// `triangulate::face_normal`): its lobes nearly cancel, and a little non-planarity can turn
-/// the Newell normal almost into its plane (a bow tie with z noise 1e-5, net area 5e-7: the
-/// Newell normal along y). Simple loops have a net area of the order of their extent
-/// squared unless they are thin spirals or combs, for which the two planes agree where the
-/// loop is planar; 2^-10 leaves every ordinary face to Newell.
-pub const FACE_NORMAL_NET_AREA_MIN_REL: f64 = 1.0 / (1u64 << 10) as f64;
-
 /// A polygon whose area is below `DEGENERATE_AREA_REL` times the square of its extent (3D
 /// polygons: Newell normal; 2D facets: extent of the section) counts as zero-area. 1e-14 is
 /// about 50 ulps of relative area: rounding noise of collinear vertices, nothing real.
