@@ -162,17 +162,26 @@ pub fn triangulate(pts: &[DVec3]) -> Option<Triangulation> {
 }
 
 /// The projection and lift for the partition of a loop that is not simple
-/// ([`winding_partition`]): along the normal of its plane through three of its vertices far
-/// apart ([`plane_normal`]), turned to the side of its Newell normal `proj.n`. The Newell
-/// normal is twice the net area, which for a self-crossing loop may be small against its
-/// size (lobes of opposite orientation nearly cancel), and then its direction is rounding
-/// noise of the order of the coordinates' ulp over that area: Steiner points lifted onto
-/// its plane were 1.6e-3 of the size off a tilted loop of net area 1e-12. The three
-/// vertices span an area of the order of the loop's extent squared.
+/// ([`winding_partition`]). Along its Newell normal `proj.n` (the projection of
+/// [`triangulate`]) while that is well above its rounding: at least
+/// `1 / tol::PARTITION_NEWELL_ROUNDING_REL` times [`newell_rounding`]. Below (lobes of
+/// opposite orientation nearly cancel, leaving a net area at rounding level: Steiner points
+/// lifted onto the Newell plane were 1.6e-3 of the size off a tilted loop of net area 1e-12),
+/// along the normal of its plane through three of its vertices far apart ([`plane_normal`]),
+/// turned to the Newell normal's side. Only then: for a thin strip bent by more than its
+/// width, those three vertices span the bend, and their plane lies across the strip (a bent
+/// self-crossing ribbon, 1e-6 wide, projected along it, was left to ear clipping, a quarter
+/// of its samples wrong).
 fn partition_projection(pts: &[DVec3], proj: &Lift) -> Option<(Vec<DVec2>, Lift)> {
     let (pts, _) = normalize_scale(pts)?;
-    let m = plane_normal(&pts);
-    let m = if m.dot(proj.n) < 0.0 { -m } else { m };
+    let trusted =
+        proj.n.length() * beams::tol::PARTITION_NEWELL_ROUNDING_REL > newell_rounding(&pts);
+    let m = if trusted {
+        proj.n
+    } else {
+        let m = plane_normal(&pts);
+        if m.dot(proj.n) < 0.0 { -m } else { m }
+    };
     if !m.is_finite() || m == DVec3::ZERO {
         return None;
     }
@@ -185,6 +194,22 @@ fn partition_projection(pts: &[DVec3], proj: &Lift) -> Option<(Vec<DVec2>, Lift)
             net_area: proj.net_area,
         },
     ))
+}
+
+/// A bound, of the order of its rounding error, on [`newell`]'s result for `pts`: 4 ulps of
+/// 1 times the sum over its edges of `(|a - o| + |b - o|)^2` (`o` its first vertex), the
+/// size of the terms it adds.
+fn newell_rounding(pts: &[DVec3]) -> f64 {
+    let Some(&o) = pts.first() else {
+        return 0.0;
+    };
+    let s: f64 = (0..pts.len())
+        .map(|i| {
+            let (a, b) = (pts[i] - o, pts[(i + 1) % pts.len()] - o);
+            (a.length() + b.length()).powi(2)
+        })
+        .sum();
+    4.0 * f64::EPSILON * s
 }
 
 /// The normal of the plane through three vertices of `pts` far apart: `a` the farthest from

@@ -1778,3 +1778,67 @@ fn a_thin_bent_strip_keeps_its_newell_normal() {
         assert!(d > 1e-5, "{d:e}");
     }
 }
+
+/// A self-crossing ribbon 1e-6 wide and 2 long, bent by 1e-3: its net area (1e-6) is far
+/// above Newell's rounding, so its partition is projected along the Newell normal (+z). The
+/// plane of three far-apart vertices spans the bend and lies across the ribbon: projected
+/// along it (a4d958e .. this test) the loop collapsed, the partition was refused, and ear
+/// clipping's triangles covered a quarter of the samples wrongly (area 7.5e-4 against 1.3e-6).
+#[test]
+fn a_thin_bent_self_crossing_ribbon_is_partitioned_along_its_newell_normal() {
+    let (w, bend) = (1e-6, 1e-3);
+    let z = |x: f64| bend * (1.0 - x * x);
+    let mut pts = Vec::new();
+    for x in [-1.0, -0.5, 0.5, 1.0] {
+        pts.push(DVec3::new(x, w * (x + 1.0) / 2.0, z(x)));
+    }
+    for x in [1.0, 0.5, -0.5, -1.0] {
+        pts.push(DVec3::new(x, 1.5 * w * (1.0 - x) / 2.0, z(x)));
+    }
+    let t = triangulate(&pts).unwrap();
+    assert!(
+        !t.simple && t.partition,
+        "simple {} partition {}",
+        t.simple,
+        t.partition
+    );
+    let q: Vec<DVec2> = pts.iter().map(|p| p.truncate()).collect();
+    let mut wrong = 0;
+    for i in 0..200 {
+        for j in 0..50 {
+            let p = v(
+                -1.0 + 2.0 * (i as f64 + 0.5) / 200.0,
+                1.5 * w * (j as f64 + 0.5) / 50.0,
+            );
+            let d = (0..q.len())
+                .map(|k| seg_dist(p, q[k], q[(k + 1) % q.len()]))
+                .fold(f64::INFINITY, f64::min);
+            if d < 1e-3 * w {
+                continue;
+            }
+            let covered = t
+                .tris
+                .iter()
+                .filter(|tr| {
+                    let [a, b, c] = tr.map(|k| t.corner(&pts, k).truncate());
+                    let s = cross(b - a, c - a).signum();
+                    s * cross(b - a, p - a) > 0.0
+                        && s * cross(c - b, p - b) > 0.0
+                        && s * cross(a - c, p - c) > 0.0
+                })
+                .count();
+            wrong += (covered != (wn(&q, p) != 0) as usize) as usize;
+        }
+    }
+    let area: f64 = t
+        .tris
+        .iter()
+        .map(|tr| {
+            let [a, b, c] = tr.map(|k| t.corner(&pts, k));
+            0.5 * (b - a).cross(c - a).length()
+        })
+        .sum();
+    eprintln!("wrong {wrong}, area {area:e}");
+    assert_eq!(wrong, 0);
+    assert!((area - 1.3e-6).abs() < 1e-8, "{area:e}");
+}

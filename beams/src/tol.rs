@@ -169,6 +169,14 @@ pub const WINDING_SNAP_RETRY_FLOOR: f64 = 256.0;
 /// at 1e8 (1.8e-4 of its size) and bounds how far any partition moves the region.
 pub const WINDING_SNAP_RETRY_MAX_REL: f64 = 1.0 / (1u64 << 12) as f64;
 
+/// A self-crossing loop's partition is projected along its Newell normal while that normal's
+/// rounding bound (svazek's `triangulate::newell_rounding`, about 4 ulps of its terms' sum)
+/// is below `PARTITION_NEWELL_ROUNDING_REL` of its length, i.e. its direction is good to
+/// about 1e-6; below, its lobes nearly cancel and the plane of three far-apart vertices is
+/// taken. 2^-20: a tilted f32 loop of net area 1e-12 (ratio about 8) takes the plane, a
+/// thin bent ribbon of net area 1e-6 (about 9e6) keeps Newell, as every ordinary face does.
+pub const PARTITION_NEWELL_ROUNDING_REL: f64 = 1.0 / (1u64 << 20) as f64;
+
 /// A polygon whose area is below `DEGENERATE_AREA_REL` times the square of its extent (3D
 /// polygons: Newell normal; 2D facets: extent of the section) counts as zero-area. 1e-14 is
 /// about 50 ulps of relative area: rounding noise of collinear vertices, nothing real.
