@@ -11,6 +11,7 @@
 //! edges cross ([`winding_partition`]), its triangles tile the points it winds around a
 //! nonzero number of times.
 
+use beams::Aabb;
 use beams::poly::{binary_exponent, scale_pow2};
 use glam::{DVec2, DVec3};
 
@@ -47,11 +48,7 @@ pub fn planarity_defect(pts: &[DVec3]) -> Option<f64> {
     let pts = &pts[..];
     let n = newell(pts);
     let nl = n.length();
-    let (lo, hi) = pts.iter().fold(
-        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
-        |(lo, hi), &p| (lo.min(p), hi.max(p)),
-    );
-    let diag = (hi - lo).length();
+    let diag = Aabb::from_points(pts).extent().length();
     // A net area at rounding level (`|n| / 2`, the loop's side in [1, 2)) has no plane: its
     // normal's direction is noise (a bow tie whose lobes cancel measured 0.26 "off its
     // plane").
@@ -179,7 +176,7 @@ fn partition_projection(pts: &[DVec3], proj: &Lift) -> Option<(Vec<DVec2>, Lift)
     let m = if trusted {
         proj.n
     } else {
-        let m = plane_normal(&pts);
+        let m = plane_normal(&pts, proj.centroid);
         if m.dot(proj.n) < 0.0 { -m } else { m }
     };
     if !m.is_finite() || m == DVec3::ZERO {
@@ -213,10 +210,9 @@ fn newell_rounding(pts: &[DVec3]) -> f64 {
 }
 
 /// The normal of the plane through three vertices of `pts` far apart: `a` the farthest from
-/// their centroid, `b` the farthest from `a`, `c` the farthest from the line `ab`; its length
-/// is twice the triangle's area (zero for collinear vertices).
-fn plane_normal(pts: &[DVec3]) -> DVec3 {
-    let centroid = pts.iter().copied().sum::<DVec3>() / pts.len() as f64;
+/// their `centroid`, `b` the farthest from `a`, `c` the farthest from the line `ab`; its
+/// length is twice the triangle's area (zero for collinear vertices).
+fn plane_normal(pts: &[DVec3], centroid: DVec3) -> DVec3 {
     let farthest = |f: &dyn Fn(DVec3) -> f64| {
         pts.iter()
             .copied()
@@ -254,11 +250,7 @@ fn projected_with(pts: &[DVec3]) -> Option<(Vec<DVec2>, Lift)> {
         return None;
     }
     let centroid = pts.iter().copied().sum::<DVec3>() / pts.len() as f64;
-    let (lo, hi) = pts.iter().fold(
-        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
-        |(lo, hi), &p| (lo.min(p), hi.max(p)),
-    );
-    let diag2 = (hi - lo).length_squared();
+    let diag2 = Aabb::from_points(&pts).extent().length_squared();
     Some((
         project(&pts, n),
         Lift {
