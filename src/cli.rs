@@ -93,7 +93,8 @@ pub enum Command {
 pub struct SceneArgs {
     /// Scene file (TOML); without it the embedded default scene (the Cornell box).
     pub scene: Option<PathBuf>,
-    /// Area-light samples per shaded point and per area light.
+    /// Area-light samples per shaded point and per area light (at least 16 where an exact
+    /// shadow falls back to sampling).
     #[arg(allow_negative_numbers = true, long = "light-samples", default_value_t = 1,
           value_parser = clap::value_parser!(u32).range(1..=i64::from(MAX_SAMPLES)))]
     pub light_samples: u32,

@@ -265,8 +265,9 @@ fn closest_on_triangle(p: DVec3, t: &[DVec3; 3]) -> DVec3 {
 /// Irradiance from a round light at `origin` (the receiver point already offset off its
 /// surface) with unit normal `n`: the exact shadow cone when `ctx.round_shadows_exact` and
 /// `exact` (false for a sphere light that geometry enters, [`geometry_enters_ball`]), else
-/// (or when the cone's partition fails or is over budget) `ctx.opts.light_samples` stratified
-/// samples uniform in the cap, each with a shadow ray.
+/// `ctx.opts.light_samples` stratified samples uniform in the cap, each with a shadow ray
+/// (where an exact shadow cone was asked for but is refused or not applicable, at least
+/// [`crate::shading::EXACT_FALLBACK_MIN_LIGHT_SAMPLES`], counted as a fallback).
 #[allow(clippy::too_many_arguments)]
 pub fn irradiance(
     ctx: &RenderContext,
@@ -287,22 +288,23 @@ pub fn irradiance(
     if n.dot(cap.axis) <= -cap.sin_half {
         return DVec3::ZERO;
     }
-    if ctx.round_shadows_exact {
-        if !exact {
-            scratch.fallbacks += 1;
-            return light.radiance() * sampled_projected(ctx, &cap, origin, n, rng, square, counts);
-        }
-        if let Some(p) = shadow_cone_projected(ctx, &cap, origin, n, skip_polygon, scratch) {
+    let samples = if ctx.round_shadows_exact {
+        if exact && let Some(p) = shadow_cone_projected(ctx, &cap, origin, n, skip_polygon, scratch)
+        {
             scratch.cones += 1;
             return light.radiance() * p;
         }
         scratch.fallbacks += 1;
-    }
-    light.radiance() * sampled_projected(ctx, &cap, origin, n, rng, square, counts)
+        ctx.opts.fallback_light_samples()
+    } else {
+        ctx.opts.light_samples
+    };
+    light.radiance() * sampled_projected_with(ctx, &cap, origin, n, samples, rng, square, counts)
 }
 
-/// Monte Carlo estimate of the visible projected solid angle: `light_samples` stratified
-/// samples uniform in the cap's solid angle (estimator `Omega / N sum max(n . d, 0) V(d)`).
+/// Monte Carlo estimate of the visible projected solid angle: `ctx.opts.light_samples`
+/// stratified samples uniform in the cap's solid angle (estimator
+/// `Omega / N sum max(n . d, 0) V(d)`).
 pub fn sampled_projected(
     ctx: &RenderContext,
     cap: &Cap,
@@ -312,7 +314,23 @@ pub fn sampled_projected(
     square: &mut Vec<DVec2>,
     counts: &mut RayCounts,
 ) -> f64 {
-    let k = ctx.opts.light_samples.max(1);
+    let k = ctx.opts.light_samples;
+    sampled_projected_with(ctx, cap, origin, n, k, rng, square, counts)
+}
+
+/// [`sampled_projected`] with `samples` (at least 1) samples.
+#[allow(clippy::too_many_arguments)]
+fn sampled_projected_with(
+    ctx: &RenderContext,
+    cap: &Cap,
+    origin: DVec3,
+    n: DVec3,
+    samples: u32,
+    rng: &mut Rng,
+    square: &mut Vec<DVec2>,
+    counts: &mut RayCounts,
+) -> f64 {
+    let k = samples.max(1);
     square.clear();
     stratified_2d(k, rng, square);
     let mut sum = 0.0;

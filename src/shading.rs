@@ -85,13 +85,24 @@ impl Filter {
     }
 }
 
+/// Light samples at least at a point where an exact shadow gives up and the light is sampled
+/// (an area light's failed partition with `--shadows exact`; a round light's shadow cone
+/// refused, or a sphere light that geometry enters, with `--method beam|cone`): the user
+/// asked for an exact shadow, and at the default `--light-samples 1` such points were
+/// one-sample noise (74 774 of 95 204 points of a 170-degree round light over a tessellated
+/// mesh). 16 stratified samples cut the noise of a half-occluded point 4 x, at a cost
+/// comparable with the exact shadow's own there. A higher `--light-samples` is used as given.
+pub const EXACT_FALLBACK_MIN_LIGHT_SAMPLES: u32 = 16;
+
 /// Everything a render needs besides the scene.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RenderOptions {
     pub method: Method,
     /// Film samples per pixel (>= 1).
     pub spp: u32,
-    /// Area-light samples per shaded point and per area light (>= 1).
+    /// Area-light samples per shaded point and per area light (>= 1); at least
+    /// [`EXACT_FALLBACK_MIN_LIGHT_SAMPLES`] where an exact shadow falls back to sampling
+    /// ([`RenderOptions::fallback_light_samples`]).
     pub light_samples: u32,
     pub shading: Shading,
     pub shadows: Shadows,
@@ -100,6 +111,14 @@ pub struct RenderOptions {
     pub threads: usize,
     /// Pixel filter of the point-ray renderer (the cone renderer always uses a disk).
     pub filter: Filter,
+}
+
+impl RenderOptions {
+    /// Light samples at a point where an exact shadow fell back to sampling:
+    /// `light_samples`, at least [`EXACT_FALLBACK_MIN_LIGHT_SAMPLES`].
+    pub fn fallback_light_samples(&self) -> u32 {
+        self.light_samples.max(EXACT_FALLBACK_MIN_LIGHT_SAMPLES)
+    }
 }
 
 impl Default for RenderOptions {
@@ -695,7 +714,13 @@ pub fn record_irradiance(
                     });
                     continue;
                 }
-                let n = ctx.opts.light_samples.max(1);
+                // Sampled: as asked, or, where the exact shadow failed, at least
+                // `EXACT_FALLBACK_MIN_LIGHT_SAMPLES`.
+                let n = if ctx.opts.shadows == Shadows::Exact {
+                    ctx.opts.fallback_light_samples()
+                } else {
+                    ctx.opts.light_samples.max(1)
+                };
                 scratch.area.clear();
                 sampler.sample(n, rng, &mut scratch.square, &mut scratch.area);
                 // The samples facing both ways, with their geometry term cos_s cos_l / r^2

@@ -722,6 +722,80 @@ fn beam_renders_count_round_light_cones_and_fallbacks() {
     );
 }
 
+/// Where a round light's exact shadow cone is refused (a sun wider than `ROUND_LIGHT_MAX_TAN`)
+/// or does not apply (a sphere light that a wall passes through), the beam and cone renderers
+/// sample it with at least `EXACT_FALLBACK_MIN_LIGHT_SAMPLES` (16) samples: the image has the
+/// same bits with `light_samples` 1, 4 and 16 and other bits with 17, while the point-ray reference
+/// (no shadow cones) still takes the samples asked for (1 and 16 differ). Before, such points
+/// took the one sample of the default.
+#[test]
+fn round_light_fallbacks_take_at_least_the_floor_of_light_samples() {
+    use svazek::shading::{EXACT_FALLBACK_MIN_LIGHT_SAMPLES as FLOOR, Method};
+    let mut sun = svazek::load::load_scene(&scenes_dir().join("square-sun.toml")).unwrap();
+    sun.width = 8;
+    sun.height = 8;
+    sun.lights.clear();
+    let t = 2.0 * svazek::tol::ROUND_LIGHT_MAX_TAN;
+    sun.add_distant_light(DVec3::new(0.3, 1.0, 0.2), 2.0 * t.atan(), DVec3::ONE);
+    let mut pierced = shadow_scene(1.0);
+    pierced.width = 8;
+    pierced.height = 8;
+    let m = mat(&mut pierced, 0.5);
+    let p = DVec3::new;
+    pierced
+        .add_polygon(
+            &[
+                p(0.6, 0.0, -2.0),
+                p(0.6, 0.0, 2.0),
+                p(0.6, 1.0, 2.0),
+                p(0.6, 1.0, -2.0),
+            ],
+            m,
+        )
+        .unwrap();
+    pierced.add_sphere_light(p(0.6, 0.5, 0.0), 0.15, DVec3::ONE);
+    for (name, s) in [("wide sun", &sun), ("pierced sphere", &pierced)] {
+        let image = |method: Method, light_samples: u32| {
+            let opts = RenderOptions {
+                method,
+                light_samples,
+                spp: 2,
+                ..RenderOptions::default()
+            };
+            let ctx = RenderContext::new(s, opts).unwrap();
+            let (rgb, fallbacks) = match method {
+                Method::Beam => {
+                    let out = svazek::beamtrace::render(&ctx, &no_progress);
+                    (out.image.rgb, out.stats.round_fallbacks)
+                }
+                Method::Cone => {
+                    let out = svazek::conetrace::render(&ctx, &no_progress);
+                    (out.image.rgb, out.stats.shadow_fallbacks)
+                }
+                Method::Ray => (svazek::raytrace::render(&ctx, &no_progress).rgb, 0),
+            };
+            assert!(rgb.iter().flatten().all(|v| v.is_finite()), "{name}");
+            let bits: Vec<u32> = rgb.iter().flatten().map(|v| v.to_bits()).collect();
+            (bits, fallbacks)
+        };
+        for method in [Method::Beam, Method::Cone] {
+            let (one, fallbacks) = image(method, 1);
+            assert!(fallbacks > 0, "{name}, {method:?}");
+            for ls in [4, FLOOR] {
+                assert!(
+                    one == image(method, ls).0,
+                    "{name}, {method:?}: 1 and {ls} differ"
+                );
+            }
+            assert!(one != image(method, FLOOR + 1).0, "{name}, {method:?}");
+        }
+        assert!(
+            image(Method::Ray, 1).0 != image(Method::Ray, FLOOR).0,
+            "{name}"
+        );
+    }
+}
+
 /// A sphere light that geometry passes through is sampled (its shadow cones would count
 /// occluders inside the sphere: an independent review found 36 % off next to a wall through
 /// the light), counted as round-light fallbacks; one clear of geometry keeps its cones.

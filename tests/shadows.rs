@@ -1710,3 +1710,57 @@ fn slightly_non_planar_concave_lights_stay_exact() {
     assert_eq!(fallbacks, 0);
     assert!(worst < 1e-3, "{worst:e}");
 }
+
+/// Where an exact shadow gives up and the light is sampled, it takes at least
+/// `EXACT_FALLBACK_MIN_LIGHT_SAMPLES` samples, not `--light-samples` (default 1): a {201/100}
+/// star light (19 899 crossings, beyond the partition's budget, so no convex pieces: sampled
+/// at every point, counted as a fallback) gives the same bits with 1 and with 16 light
+/// samples, other bits with 17 (more samples than the floor are used as given), and its
+/// spread over 64 seeds at 1 sample is that of 16 samples: under 0.4 x the one-sample spread of
+/// `--shadows sampled` (measured 0.25 x). (Before, such points took the one sample of the
+/// default `--light-samples 1` in exact mode, and that spread.)
+#[test]
+fn exact_shadow_fallbacks_take_at_least_the_floor_of_light_samples() {
+    use std::f64::consts::TAU;
+    use svazek::shading::EXACT_FALLBACK_MIN_LIGHT_SAMPLES as FLOOR;
+    let (n, k) = (201u32, 100u32);
+    let star: Vec<DVec3> = (0..n)
+        .map(|i| {
+            let a = TAU * f64::from(i * k % n) / f64::from(n);
+            at2(0.6 * a.cos(), 0.6 * a.sin())
+        })
+        .collect();
+    let occ = vec![
+        DVec3::new(-0.3, 1.0, -0.25),
+        DVec3::new(0.2, 1.0, -0.25),
+        DVec3::new(0.2, 1.0, 0.15),
+        DVec3::new(-0.3, 1.0, 0.15),
+    ];
+    let s = lit_floor(&star, std::slice::from_ref(&occ));
+    assert_eq!(s.stats.non_simple_lights, 1, "{:?}", s.stats);
+    let q = DVec3::new(0.1, 0.0, 0.2);
+    let spread = |shadows: Shadows, ls: u32| {
+        let v: Vec<f64> = (0..64)
+            .map(|seed| floor_irradiance(&s, shadows, ls, q, seed).0)
+            .collect();
+        let m = v.iter().sum::<f64>() / v.len() as f64;
+        (v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
+    };
+    for seed in 0..8 {
+        let (one, c) = floor_irradiance(&s, Shadows::Exact, 1, q, seed);
+        assert!(
+            c.shadow_fallbacks > 0 && c.shadow == u64::from(FLOOR),
+            "{c:?}"
+        );
+        let (floor, _) = floor_irradiance(&s, Shadows::Exact, FLOOR, q, seed);
+        assert_eq!(one.to_bits(), floor.to_bits(), "seed {seed}");
+        let (more, c) = floor_irradiance(&s, Shadows::Exact, FLOOR + 1, q, seed);
+        assert_eq!(c.shadow, u64::from(FLOOR + 1));
+        assert_ne!(one.to_bits(), more.to_bits(), "seed {seed}");
+    }
+    let (exact1, sampled1) = (spread(Shadows::Exact, 1), spread(Shadows::Sampled, 1));
+    assert!(
+        sampled1 > 0.0 && exact1 < 0.4 * sampled1,
+        "{exact1} vs {sampled1}"
+    );
+}
