@@ -142,7 +142,11 @@ impl SceneArgs {
         if let Some(h) = self.height {
             scene.height = h;
         }
-        check_size(&scene)?;
+        check_size(&scene).map_err(|e| match (&self.scene, self.width.zip(self.height)) {
+            // Some side came from the scene file's [image]: say so.
+            (Some(p), None) => Error::Usage(format!("{}: {e} (see its [image])", p.display())),
+            _ => e,
+        })?;
         Ok((scene, name))
     }
 

@@ -87,9 +87,16 @@ fn metrics(a: &[f32], b: &[f32], channels: usize, width: u32) -> Result<Metrics>
     for (idx, (&x, &y)) in a.iter().zip(b).enumerate() {
         let (x, y) = (f64::from(x), f64::from(y));
         if !(x.is_finite() && y.is_finite()) {
-            return Err(Error::Usage(
-                "an image contains NaN or infinite values".into(),
-            ));
+            let which = if x.is_finite() {
+                "reference B"
+            } else {
+                "image A"
+            };
+            let p = (idx / channels) as u64;
+            let (px, py) = (p % u64::from(width), p / u64::from(width));
+            return Err(Error::Usage(format!(
+                "{which} contains NaN or infinite values (first at pixel ({px}, {py}))"
+            )));
         }
         let d = x - y;
         se += d * d;
@@ -196,5 +203,14 @@ mod tests {
         assert!(compare(&a, &b).is_err());
         let c = img(&[[f32::NAN, 0.0, 0.0], [0.0; 3], [0.0; 3], [0.0; 3]], 2);
         assert!(compare(&c, &a).is_err());
+        // The message says which image and where (it once said only "an image").
+        let d = img(
+            &[[0.0; 3], [0.0; 3], [0.0, f32::INFINITY, 0.0], [0.0; 3]],
+            2,
+        );
+        let e = compare(&d, &a).unwrap_err().to_string();
+        assert!(e.contains("image A") && e.contains("(0, 1)"), "{e}");
+        let e = compare(&a, &d).unwrap_err().to_string();
+        assert!(e.contains("reference B") && e.contains("(0, 1)"), "{e}");
     }
 }

@@ -64,7 +64,7 @@ pub fn load_scene(path: &Path) -> Result<Scene> {
 /// command-line flags override `[image]`).
 pub fn load_scene_sized(path: &Path, size: SizeOverride) -> Result<Scene> {
     let files = Files::Disk;
-    let text = files.read(path)?;
+    let text = files.read_limited(path, SCENE_FILE_MAX_BYTES)?;
     let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
     load_with(&text, path, &base, &files, size)
 }
@@ -100,6 +100,12 @@ pub fn default_scene() -> Result<Scene> {
         SizeOverride::default(),
     )
 }
+
+/// The largest scene file read (TOML: a camera, an image size, mesh paths and lights; a
+/// light polygon of 10^6 vertices is some 50 MB). The scene file may be a pipe, so it is
+/// read up to this size and refused beyond it: `svazek render /dev/zero` filled 24 GB of
+/// memory until the kernel killed it (found by a review).
+pub const SCENE_FILE_MAX_BYTES: u64 = 256 << 20;
 
 /// Where mesh and material files come from.
 enum Files {
@@ -143,10 +149,28 @@ impl Files {
     }
 
     fn read(&self, path: &Path) -> Result<String> {
+        self.read_limited(path, u64::MAX)
+    }
+
+    /// [`Files::read`], refusing more than `limit` bytes (before reading them all: a pipe or
+    /// device may never end).
+    fn read_limited(&self, path: &Path, limit: u64) -> Result<String> {
         match self {
             Files::Disk => {
-                let bytes = std::fs::read(path)
-                    .map_err(|e| Error::input(path, None, format!("cannot read: {e}")))?;
+                use std::io::Read;
+                let cannot =
+                    |e: std::io::Error| Error::input(path, None, format!("cannot read: {e}"));
+                let mut bytes = Vec::new();
+                std::fs::File::open(path)
+                    .and_then(|f| f.take(limit.saturating_add(1)).read_to_end(&mut bytes))
+                    .map_err(cannot)?;
+                if bytes.len() as u64 > limit {
+                    return Err(Error::input(
+                        path,
+                        None,
+                        format!("cannot read: larger than {} MiB", limit >> 20),
+                    ));
+                }
                 String::from_utf8(bytes).map_err(|e| {
                     let upto = e.utf8_error().valid_up_to();
                     let line = e.as_bytes()[..upto].iter().filter(|&&b| b == b'\n').count() + 1;
@@ -170,6 +194,20 @@ impl Files {
 
 // ---- The scene file ----------------------------------------------------------------------
 
+/// Three numbers (`[x, y, z]`, a colour), exactly three: toml's fixed-size arrays accept
+/// extra elements and drop them silently (`eye = [0, 1, 2, 3]`, found by a review).
+#[derive(Clone, Copy)]
+struct Xyz([f64; 3]);
+
+impl<'de> Deserialize<'de> for Xyz {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Xyz, D::Error> {
+        let v = Vec::<f64>::deserialize(d)?;
+        <[f64; 3]>::try_from(v.as_slice())
+            .map(Xyz)
+            .map_err(|_| serde::de::Error::invalid_length(v.len(), &"an array of 3 numbers"))
+    }
+}
+
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct SceneFile {
@@ -184,9 +222,9 @@ struct SceneFile {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct CameraToml {
-    eye: Spanned<[f64; 3]>,
-    target: Spanned<[f64; 3]>,
-    up: Option<Spanned<[f64; 3]>>,
+    eye: Spanned<Xyz>,
+    target: Spanned<Xyz>,
+    up: Option<Spanned<Xyz>>,
     fov_y: Spanned<f64>,
 }
 
@@ -219,15 +257,15 @@ enum LightKind {
 struct LightToml {
     #[serde(rename = "type")]
     kind: Spanned<LightKind>,
-    vertices: Option<Spanned<Vec<[f64; 3]>>>,
-    radiance: Option<Spanned<[f64; 3]>>,
-    position: Option<Spanned<[f64; 3]>>,
-    intensity: Option<Spanned<[f64; 3]>>,
+    vertices: Option<Spanned<Vec<Xyz>>>,
+    radiance: Option<Spanned<Xyz>>,
+    position: Option<Spanned<Xyz>>,
+    intensity: Option<Spanned<Xyz>>,
     /// Sphere light: centre and radius.
-    center: Option<Spanned<[f64; 3]>>,
+    center: Option<Spanned<Xyz>>,
     radius: Option<Spanned<f64>>,
     /// Distant light: direction toward the light and full angular diameter in degrees.
-    direction: Option<Spanned<[f64; 3]>>,
+    direction: Option<Spanned<Xyz>>,
     angular_diameter: Option<Spanned<f64>>,
 }
 
@@ -275,8 +313,8 @@ impl Ctx<'_> {
         Error::input(self.path, Some(line_of(self.text, span.start)), msg)
     }
 
-    fn vec3(&self, v: &Spanned<[f64; 3]>, what: &str) -> Result<DVec3> {
-        let d = DVec3::from_array(*v.get_ref());
+    fn vec3(&self, v: &Spanned<Xyz>, what: &str) -> Result<DVec3> {
+        let d = DVec3::from_array(v.get_ref().0);
         if !d.is_finite() {
             return Err(self.err(
                 v.span(),
@@ -289,7 +327,7 @@ impl Ctx<'_> {
     /// A light's radiance: a colour, with a warning when it is beyond the f32 images.
     fn radiance(
         &self,
-        v: &Spanned<[f64; 3]>,
+        v: &Spanned<Xyz>,
         what: &str,
         seen: bool,
         warnings: &mut Vec<String>,
@@ -304,7 +342,7 @@ impl Ctx<'_> {
         Ok(d)
     }
 
-    fn colour(&self, v: &Spanned<[f64; 3]>, what: &str) -> Result<DVec3> {
+    fn colour(&self, v: &Spanned<Xyz>, what: &str) -> Result<DVec3> {
         let d = self.vec3(v, what)?;
         if d.min_element() < 0.0 {
             return Err(self.err(
@@ -689,8 +727,12 @@ fn load_with(
 }
 
 /// Checks an area light's vertex list: at least 3 finite vertices in one plane.
-fn area_light_vertices(cx: &Ctx, vs: &Spanned<Vec<[f64; 3]>>) -> Result<Vec<DVec3>> {
-    let verts: Vec<DVec3> = vs.get_ref().iter().map(|&v| DVec3::from_array(v)).collect();
+fn area_light_vertices(cx: &Ctx, vs: &Spanned<Vec<Xyz>>) -> Result<Vec<DVec3>> {
+    let verts: Vec<DVec3> = vs
+        .get_ref()
+        .iter()
+        .map(|v| DVec3::from_array(v.0))
+        .collect();
     if verts.len() < 3 {
         return Err(cx.err(vs.span(), "an area light needs at least 3 vertices"));
     }

@@ -141,6 +141,12 @@ fn load_reference_seeded(
                 scene.height
             )));
         }
+        if img.rgb.iter().flatten().any(|v| !v.is_finite()) {
+            return Err(Error::Usage(format!(
+                "reference {} contains NaN or infinite values",
+                p.display()
+            )));
+        }
         return Ok(img);
     }
     let path = reference_cache_path(cfg, scene);

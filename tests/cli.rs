@@ -481,6 +481,29 @@ fn malformed_inputs_exit_with_one_line_naming_file_and_line() {
         assert!(!out.exists(), "{name}: wrote an image");
         let _ = std::fs::remove_dir_all(&dir);
     }
+    // An image size out of range that the scene file's [image] set: the error names the file.
+    let big = scene("[image]\nwidth = 32768\nheight = 32768\n");
+    let dir = case_files(
+        "image-size",
+        &[("scene.toml", big.as_bytes()), ("m.obj", TRI.as_bytes())],
+    );
+    let out = dir.join("out.png");
+    let o = run(&[
+        "render",
+        dir.join("scene.toml").to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    let line = assert_clean_error(&o, "image size");
+    for w in [
+        "scene.toml",
+        "image size 32768x32768 out of range",
+        "[image]",
+    ] {
+        assert!(line.contains(w), "image size: `{line}` lacks `{w}`");
+    }
+    assert!(!out.exists());
+    let _ = std::fs::remove_dir_all(&dir);
     // A scene without lights is not an error: a warning on stderr and a black image.
     let dir = case_files(
         "no-lights",

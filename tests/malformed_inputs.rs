@@ -59,6 +59,14 @@ fn cases() -> Vec<Case> {
             load: "nope.toml",
             want: vec!["nope.toml", "cannot read"],
         },
+        // A scene file may be a pipe, so it is read up to a size; /dev/zero once filled 24 GB
+        // until the kernel killed the process.
+        Case {
+            name: "scene file is a device without end",
+            files: vec![],
+            load: "/dev/zero",
+            want: vec!["/dev/zero", "larger than 256 MiB"],
+        },
         toml_case(
             "missing mesh",
             &format!("{CAM}[[mesh]]\npath = \"absent.obj\"\n"),
@@ -113,6 +121,40 @@ fn cases() -> Vec<Case> {
             "toml syntax error later",
             &format!("{CAM}{MESH}[[light]]\ntype = = \"area\"\n"),
             vec!["scene.toml:8"],
+        ),
+        // toml's fixed-size arrays dropped extra elements silently (found by a review).
+        toml_case(
+            "camera eye with four components",
+            &format!(
+                "[camera]\neye = [0.0, 0.9, 1.0, 2.0]\ntarget = [0.0, 0.0, 0.0]\nfov_y = 40.0\n{MESH}"
+            ),
+            vec!["scene.toml:2", "invalid length 4", "3 numbers"],
+        ),
+        toml_case(
+            "camera eye with a fourth component that is a string",
+            &format!(
+                "[camera]\neye = [0.0, 0.9, 1.0, \"x\"]\ntarget = [0.0, 0.0, 0.0]\nfov_y = 40.0\n{MESH}"
+            ),
+            vec!["scene.toml:2", "string"],
+        ),
+        toml_case(
+            "light vertex with four components",
+            &light(
+                "type = \"area\"\nvertices = [[0.0, 1.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 1.0, 7.0]]\nradiance = [1.0, 1.0, 1.0]\n",
+            ),
+            vec!["scene.toml:9", "invalid length 4"],
+        ),
+        toml_case(
+            "radiance with four components",
+            &light(
+                "type = \"area\"\nvertices = [[0.0, 1.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 1.0]]\nradiance = [1.0, 1.0, 1.0, 5.0]\n",
+            ),
+            vec!["scene.toml:10", "invalid length 4"],
+        ),
+        toml_case(
+            "point light position with two components",
+            &light("type = \"point\"\nposition = [0.0, 1.0]\nintensity = [1.0, 1.0, 1.0]\n"),
+            vec!["scene.toml:9", "invalid length 2"],
         ),
         toml_case(
             "unknown key",

@@ -418,7 +418,7 @@ pub(super) fn load_obj(
     let mut lib_names: Vec<Vec<String>> = Vec::new();
     // Which library first defined each material name, and the libraries read so far (a
     // library named again is not checked again: its warnings would repeat).
-    let mut defined_in: HashMap<String, std::path::PathBuf> = HashMap::new();
+    let mut defined_in: HashMap<String, (std::path::PathBuf, std::path::PathBuf)> = HashMap::new();
     let mut read: Vec<std::path::PathBuf> = Vec::new();
     for (arg, ln) in &scan.mtllibs {
         let names = mtllib_files(files, &dir, arg);
@@ -444,11 +444,13 @@ pub(super) fn load_obj(
                 other => other,
             })?;
             let m = prescan_mtl(&mtl, &mtl_path)?;
-            if !read.contains(&mtl_path) {
+            // The same file under two names (`m.mtl`, `../dir/m.mtl`) is one library.
+            let key = std::fs::canonicalize(&mtl_path).unwrap_or_else(|_| mtl_path.clone());
+            if !read.contains(&key) {
                 scene.stats.warnings.extend(m.warnings);
                 for name in &m.names {
                     match defined_in.get(name) {
-                        Some(first) if *first != mtl_path => {
+                        Some((first_key, first)) if *first_key != key => {
                             scene.stats.warnings.push(format!(
                                 "{}:{ln}: material `{name}` of {} is defined in {} too; the \
                                  later definition is used",
@@ -459,11 +461,11 @@ pub(super) fn load_obj(
                         }
                         Some(_) => {}
                         None => {
-                            defined_in.insert(name.clone(), mtl_path.clone());
+                            defined_in.insert(name.clone(), (key.clone(), mtl_path.clone()));
                         }
                     }
                 }
-                read.push(mtl_path.clone());
+                read.push(key);
             }
             mat_names.extend(m.names);
             texts.push(m.tobj_text.unwrap_or(mtl));
