@@ -122,7 +122,13 @@ impl RoundLight {
         match *self {
             RoundLight::Sphere { center, radius, .. } => {
                 let v = center - p;
-                let d = v.length();
+                let mut d = v.length();
+                if d == f64::INFINITY && v.is_finite() {
+                    // |v|^2 overflows (a light beyond about 1.3e154): scaled by its largest
+                    // component. (Such a light was "inside" and gave no light, by a review.)
+                    let m = v.abs().max_element();
+                    d = m * (v / m).length();
+                }
                 if d.is_nan() || d <= radius * (1.0 + tol::ROUND_LIGHT_INSIDE_REL) || !d.is_finite()
                 {
                     return None;
@@ -134,7 +140,9 @@ impl RoundLight {
                     cos_half: c,
                     sin_half: s,
                     tan_half: s / c,
-                    far: (d - radius) * (d + radius) / d,
+                    far: Some((d - radius) * (d + radius) / d)
+                        .filter(|f| f.is_finite())
+                        .unwrap_or((d - radius) * (1.0 + s)),
                     dist: d,
                     radius,
                 })

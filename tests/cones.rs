@@ -2057,3 +2057,46 @@ fn sphere_light_sliver_occluders_hide_their_width() {
     }
     eprintln!("sliver occluders: worst error relative to the hidden part per width {worst:?}");
 }
+
+/// A sphere light straight above a floor point, `sin(alpha)` = 0.1, as far as the f64 range
+/// allows: the reflected radiance is the closed form `albedo * sin^2(alpha)` (irradiance
+/// `pi L sin^2(alpha)`, unoccluded) with every method, also where `|centre - p|^2` overflows
+/// (beyond about 1.3e154, where the light was taken for "inside" and gave no light: a review).
+#[test]
+fn sphere_lights_far_beyond_the_square_root_of_f64_max_still_shine() {
+    use svazek::shading::Method;
+    let cam = Camera {
+        eye: DVec3::new(0.5, 0.9, 0.0),
+        target: DVec3::new(0.5, 0.0, 0.0),
+        up: DVec3::Z,
+        fov_y_deg: 0.01,
+    };
+    for d in [10.0, 1e100, 1e154, 1e155, 1e200, 1e300] {
+        let mut s = Scene::new(cam, 1, 1);
+        let m = mat(&mut s, 0.8);
+        let p = |x: f64, z: f64| DVec3::new(x, 0.0, z);
+        s.add_polygon(&[p(-1.0, -1.0), p(-1.0, 2.0), p(2.0, 2.0), p(2.0, -1.0)], m)
+            .unwrap();
+        s.add_sphere_light(DVec3::new(0.5, d, 0.0), 0.1 * d, DVec3::ONE);
+        let want = 0.8 * 0.01;
+        for method in [Method::Ray, Method::Beam, Method::Cone] {
+            let opts = RenderOptions {
+                method,
+                spp: 4,
+                light_samples: 16,
+                ..RenderOptions::default()
+            };
+            let ctx = RenderContext::new(&s, opts).unwrap();
+            let rgb = match method {
+                Method::Ray => svazek::raytrace::render(&ctx, &no_progress).rgb,
+                Method::Beam => svazek::beamtrace::render(&ctx, &no_progress).image.rgb,
+                Method::Cone => svazek::conetrace::render(&ctx, &no_progress).image.rgb,
+            };
+            let got = f64::from(rgb[0][1]);
+            assert!(
+                (got - want).abs() <= 1e-3 * want,
+                "{method:?}, light at {d:e}: {got} vs {want}"
+            );
+        }
+    }
+}
