@@ -288,9 +288,19 @@ impl Scene {
         Some(p)
     }
 
-    /// Bounding box of all vertex positions (empty for a scene without vertices).
+    /// Bounding box of the triangles' vertices (empty for a scene without triangles). Vertices
+    /// no triangle uses (those of skipped degenerate faces, unused OBJ `v` lines) are not
+    /// geometry: a skipped face at 1e100 once set the scene's scale and rendered it black.
     pub fn bounds(&self) -> Aabb {
-        Aabb::from_points(&self.positions)
+        self.triangle_vertices().fold(Aabb::EMPTY, Aabb::grow)
+    }
+
+    /// The vertices of every triangle (repeated where shared).
+    pub fn triangle_vertices(&self) -> impl Iterator<Item = DVec3> + '_ {
+        self.triangles
+            .iter()
+            .flatten()
+            .map(|&i| self.positions[i as usize])
     }
 
     /// Adds a sphere light (not geometry: see [`Light::Sphere`]).

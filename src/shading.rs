@@ -364,7 +364,7 @@ impl<'a> RenderContext<'a> {
 /// lights stay below `2^SCENE_EXPONENT_CAP` (finite, with room for their differences).
 pub fn normalized(scene: &Scene) -> (Cow<'_, Scene>, i32) {
     let mut m = scene.camera.eye.abs().max_element();
-    for p in &scene.positions {
+    for p in scene.triangle_vertices() {
         m = m.max(p.abs().max_element());
     }
     if !(m > 0.0 && m.is_finite()) {

@@ -421,3 +421,72 @@ fn load_scene_str_and_crlf_text() {
     let e = svazek::load::load_scene_str("[camera\n", &scenes_dir(), "inline.toml").unwrap_err();
     assert!(e.to_string().starts_with("inline.toml:1:"), "{e}");
 }
+
+/// Vertices no triangle uses are not geometry: an OBJ whose skipped degenerate face lies at
+/// 1e100 (or at 1e300, or is a face with an out-of-range index) bounds, scales and renders as
+/// the same OBJ without it, bit for bit. (The skipped face's vertices once set the scene's
+/// scale: the image was black, with only "skipped 1 degenerate face" said; a review.)
+#[test]
+fn vertices_of_skipped_faces_do_not_set_the_scale() {
+    use svazek::shading::{RenderContext, RenderOptions};
+    let dir = std::env::temp_dir().join(format!("svazek-skipped-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let quad = "v -2 0 -2\nv -2 0 2\nv 2 0 2\nv 2 0 -2\nf 1 2 3 4\n";
+    let toml = "[camera]\neye = [0.0, 0.9, -4.5]\ntarget = [0.0, 0.2, 0.0]\nfov_y = 45.0\n\
+                [image]\nwidth = 8\nheight = 8\n[[mesh]]\npath = \"m.obj\"\n[[light]]\n\
+                type = \"point\"\nposition = [0.0, 1.0, 0.0]\nintensity = [1.0, 1.0, 1.0]\n";
+    let image = |obj: &str| {
+        std::fs::write(dir.join("m.obj"), obj).unwrap();
+        std::fs::write(dir.join("s.toml"), toml).unwrap();
+        let s = load_scene(&dir.join("s.toml")).unwrap();
+        let ctx = RenderContext::new(&s, RenderOptions::default()).unwrap();
+        let rgb = svazek::render(&ctx, &|_| {}).rgb;
+        (s.bounds(), s.stats.degenerate_faces, rgb)
+    };
+    let (b0, n0, want) = image(quad);
+    assert_eq!(
+        (b0.min, b0.max, n0),
+        (DVec3::new(-2.0, 0.0, -2.0), DVec3::new(2.0, 0.0, 2.0), 0)
+    );
+    assert!(want.iter().flatten().any(|&v| v > 0.0));
+    for extra in [
+        "v 1e100 0 0\nv 1e100 0 0\nv 1e100 1 0\nf 5 6 7\n",
+        "v 1e300 0 0\nv 1e300 0 0\nv -1e300 1 0\nf 5 6 7\n",
+        "v 1e100 0 0\nv 1e100 1 0\nf 5 6 5\n",
+    ] {
+        let (b, n, got) = image(&format!("{quad}{extra}"));
+        assert_eq!((b.min, b.max), (b0.min, b0.max), "{extra}");
+        assert_eq!(n, 1, "{extra}");
+        assert!(got == want, "{extra}: the image changed");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// One material library named twice under different paths (`m.mtl`, `../d/m.mtl`) is one
+/// library: no "defined in ... too" warning (the paths are compared as canonical paths); two
+/// different files defining one name still warn.
+#[test]
+fn one_library_under_two_paths_is_read_once() {
+    let dir = std::env::temp_dir().join(format!("svazek-mtl-paths-{}", std::process::id()));
+    let sub = dir.join("d");
+    std::fs::create_dir_all(&sub).unwrap();
+    let toml = "[camera]\neye = [0.0, 0.0, -5.0]\ntarget = [0.0, 0.0, 0.0]\nfov_y = 40.0\n\
+                [[mesh]]\npath = \"m.obj\"\n";
+    std::fs::write(sub.join("s.toml"), toml).unwrap();
+    std::fs::write(sub.join("m.mtl"), "newmtl a\nKd 0.5 0.5 0.5\n").unwrap();
+    std::fs::write(sub.join("n.mtl"), "newmtl a\nKd 0.25 0.5 0.5\n").unwrap();
+    let tri = "v 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl a\nf 1 2 3\n";
+    let warnings = |libs: &str| {
+        std::fs::write(sub.join("m.obj"), format!("{libs}{tri}")).unwrap();
+        let s = load_scene(&sub.join("s.toml")).unwrap();
+        s.stats
+            .warnings
+            .iter()
+            .filter(|w| w.contains("too"))
+            .count()
+    };
+    assert_eq!(warnings("mtllib m.mtl\nmtllib ../d/m.mtl\n"), 0);
+    assert_eq!(warnings("mtllib m.mtl\nmtllib ./m.mtl\n"), 0);
+    assert_eq!(warnings("mtllib m.mtl\nmtllib n.mtl\n"), 1);
+    let _ = std::fs::remove_dir_all(&dir);
+}
