@@ -35,7 +35,7 @@ use crate::shading::{
 use beams::beam::{Beam, Frame};
 use beams::clip::project_polygon;
 use beams::cull::BeamCuller;
-use beams::partition::Partitioner;
+use beams::partition::{Partitioner, depth_tie};
 use beams::{Facet, Partition, poly, tol};
 use glam::{DVec2, DVec3};
 
@@ -445,11 +445,10 @@ fn covering_facet(facets: &[Facet], live: &[u32], corners: &[DVec2; 4]) -> Optio
             if same_plane {
                 continue;
             }
-            // Strictly in front at every corner, with the partition's tie tolerance as margin.
-            let front = corners.iter().all(|&p| {
-                let (qf, qg) = (q_at(f, p), q_at(g, p));
-                qf > qg + tol::PARTITION_DEPTH_TIE_REL * qf.abs().max(qg.abs())
-            });
+            // Strictly in front at every corner, with the partition's depth tie as margin.
+            let front = corners
+                .iter()
+                .all(|&p| q_at(f, p) > q_at(g, p) + depth_tie(f, g, p));
             if !front {
                 continue 'cand;
             }
@@ -1177,6 +1176,7 @@ mod tests {
             id,
             verts: verts.iter().map(|&[x, y]| DVec2::new(x, y)).collect(),
             inv_depth,
+            inv_depth_err: DVec3::ZERO,
         }
     }
 
@@ -1384,6 +1384,7 @@ mod tests {
                     id: 1,
                     verts: vec![poly[0], poly[k], poly[k + 1]],
                     inv_depth: Q,
+                    inv_depth_err: DVec3::ZERO,
                 })
                 .collect();
             let live: Vec<u32> = (0..fs.len() as u32).collect();

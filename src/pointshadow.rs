@@ -244,6 +244,7 @@ impl PointShadows {
                     // All shadow facets lie on one plane and share one id: one constant
                     // depth, so the partition never sees a depth flip between them.
                     f.inv_depth = DVec3::Z;
+                    f.inv_depth_err = DVec3::ZERO;
                     set.boxes.push(bbox(&f.verts));
                     set.facets.push(f);
                 }

@@ -17,7 +17,7 @@ use svazek::load::{default_scene, load_scene};
 use svazek::raytrace::{Rendered, render as ray_render};
 use svazek::sampling::Rng;
 use svazek::scene::{Camera, Material, Scene};
-use svazek::shading::{RenderContext, RenderOptions, Shading};
+use svazek::shading::{Method, RenderContext, RenderOptions, Shading};
 
 fn no_progress(_: u64) {}
 
@@ -1103,4 +1103,81 @@ fn one_and_two_threads_give_the_same_bits() {
     let one = render_with_threads(&ctx, 1, &no_progress).unwrap();
     let two = render_with_threads(&ctx, 2, &no_progress).unwrap();
     assert_same_bits(&one, &two, "soup flat");
+}
+
+/// A camera far from the scene compared with its depth differences: three nested squares
+/// facing it 0.5 apart in depth (indices 0, 1, 2 from the back, so that a false "coplanar"
+/// tie would show the back ones), their edges on pixel borders.
+/// The eye 1e8 .. 1e14 away (relative depth differences down to 5e-15, some 20 ulps): beam,
+/// cone and point-ray images show the front-most square. Before, the partition took inverse
+/// depths within 1e-9 (relative) of each other for a coplanar tie and the lower index won:
+/// from 1e9 on the beam and cone images showed the back squares (an independent review).
+#[test]
+fn far_camera_depth_differences_are_not_coplanar_ties() {
+    let band = |x: f64| -> f64 {
+        let x = x.abs();
+        if x < 0.75 {
+            0.9
+        } else if x < 1.5 {
+            0.5
+        } else if x < 2.25 {
+            0.2
+        } else {
+            0.0
+        }
+    };
+    for e in 8..=14 {
+        let d = 10f64.powi(e);
+        // 24 pixels over 6 units: a pixel is 0.25 wide, pixel k spans -3 + [k, k + 1] / 4.
+        let cam = Camera {
+            eye: DVec3::new(0.0, d, 0.0),
+            target: DVec3::ZERO,
+            up: DVec3::Z,
+            fov_y_deg: 2.0 * (3.0 / d).atan().to_degrees(),
+        };
+        let mut s = Scene::new(cam, 24, 24);
+        for (r, y, a) in [(2.25, 0.0, 0.2), (1.5, 0.5, 0.5), (0.75, 1.0, 0.9)] {
+            let m = material(&mut s, DVec3::splat(a));
+            let sq = [
+                DVec3::new(-r, y, -r),
+                DVec3::new(r, y, -r),
+                DVec3::new(r, y, r),
+                DVec3::new(-r, y, r),
+            ];
+            s.add_polygon(&sq, m).unwrap();
+        }
+        for method in [Method::Beam, Method::Cone, Method::Ray] {
+            let opts = RenderOptions {
+                method,
+                ..flat(1, 0)
+            };
+            let img = svazek::render(&RenderContext::new(&s, opts).unwrap(), &no_progress);
+            assert_finite(&img);
+            for j in 0..24u32 {
+                for i in 0..24u32 {
+                    let c = |k: u32| -3.0 + (f64::from(k) + 0.5) / 4.0;
+                    let (x, z) = (c(i), c(j));
+                    // the nested squares' value: the innermost square containing the centre
+                    let want = band(x).min(band(z));
+                    // only pixels whose centre is at least 1.5 pixels from every edge: the
+                    // cone's disk filter reaches into the neighbouring pixels, and the edges'
+                    // projections round by some ulps of the eye's distance (1e-5 pixels at
+                    // 1e11), slivers along the pixel borders that are not the point here
+                    let near_edge = [x, z].iter().any(|v| {
+                        [0.75, 1.5, 2.25]
+                            .iter()
+                            .any(|e| (v.abs() - e).abs() < 0.375)
+                    });
+                    if near_edge {
+                        continue;
+                    }
+                    let got = f64::from(img.rgb[(j * 24 + i) as usize][0]);
+                    assert!(
+                        (got - want).abs() <= 1e-6,
+                        "{method:?}, eye 1e{e} away: pixel ({i}, {j}) {got}, want {want}"
+                    );
+                }
+            }
+        }
+    }
 }

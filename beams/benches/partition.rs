@@ -38,6 +38,7 @@ fn crossing_triangles(n: usize, seed: u64) -> Vec<Facet> {
                 DVec2::new(0.0, 30.0),
             ],
             inv_depth: DVec3::new(0.0, 0.0, 1.0),
+            inv_depth_err: DVec3::ZERO,
         }];
     }
     (0..n)
@@ -51,6 +52,7 @@ fn crossing_triangles(n: usize, seed: u64) -> Vec<Facet> {
                 id: k as u32,
                 verts: vec![c - d * 50.0, c + d * 50.0, c + side * 40.0],
                 inv_depth: DVec3::new(0.0, 0.0, 1.0 + rng.next()),
+                inv_depth_err: DVec3::ZERO,
             }
         })
         .collect()

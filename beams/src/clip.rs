@@ -13,7 +13,8 @@
 //! 4. project (divide by `gamma`) and clip exactly in 2D to the convex section (the
 //!    section's own edges, so neighbouring facets meet on bit-identical lines);
 //! 5. drop a result of (numerically) zero area; compute the affine inverse depth from the
-//!    polygon's plane.
+//!    polygon's plane and its rounding bound ([`Facet::inv_depth_err`], see
+//!    [`inv_depth_rounding`]).
 //!
 //! Clipping by the enlarged rectangle first and the section second equals clipping by the
 //! section alone, since the section lies inside the rectangle.
@@ -92,7 +93,8 @@ pub fn project_polygon_cone(
 }
 
 /// [`project_polygon_with`] that appends the facet's vertices (counter-clockwise) to `out`
-/// instead of allocating a [`Facet`], and returns its inverse depth; `pr` must be
+/// instead of allocating a [`Facet`], and returns its inverse depth and the inverse depth's
+/// rounding bound ([`Facet::inv_depth_err`]); `pr` must be
 /// `beam.projector()` (computed once per beam by the caller). `None` (and `out` unchanged)
 /// when nothing of positive area remains.
 pub fn project_polygon_into(
@@ -102,7 +104,7 @@ pub fn project_polygon_into(
     polygon: &[DVec3],
     extra: &[Plane],
     out: &mut Vec<DVec2>,
-) -> Option<DVec3> {
+) -> Option<(DVec3, DVec3)> {
     let q = project_core(
         scratch,
         pr,
@@ -129,16 +131,18 @@ fn project_polygon_to(
     extra: &[Plane],
     id: u32,
 ) -> Option<Facet> {
-    let inv_depth = project_core(scratch, pr, f, near, far, section, polygon, extra)?;
+    let (inv_depth, inv_depth_err) =
+        project_core(scratch, pr, f, near, far, section, polygon, extra)?;
     Some(Facet {
         id,
         verts: scratch.a2.clone(),
         inv_depth,
+        inv_depth_err,
     })
 }
 
 /// Steps 1-5 of the module doc; the facet's vertices are left in `scratch.a2`, the inverse
-/// depth is returned.
+/// depth and its rounding bound are returned.
 #[allow(clippy::too_many_arguments)]
 fn project_core(
     scratch: &mut ClipScratch,
@@ -149,7 +153,7 @@ fn project_core(
     section: &[DVec2],
     polygon: &[DVec3],
     extra: &[Plane],
-) -> Option<DVec3> {
+) -> Option<(DVec3, DVec3)> {
     let apex = pr.apex;
     if pr.is_degenerate() || section.len() < 3 || !poly::all_finite2(section) {
         return None;
@@ -259,15 +263,65 @@ fn project_core(
         return None;
     }
     poly::make_ccw(verts);
-    let inv_depth = DVec3::new(
-        nrm.dot(f.u) / k,
-        nrm.dot(f.v) / k,
-        nrm.dot(f.origin - apex) / k,
-    );
+    let w = f.origin - apex;
+    let inv_depth = DVec3::new(nrm.dot(f.u) / k, nrm.dot(f.v) / k, nrm.dot(w) / k);
     if !inv_depth.is_finite() {
         return None;
     }
-    Some(inv_depth)
+    let err = inv_depth_rounding(polygon, nrm, x0 - apex, k, [f.u, f.v, w], inv_depth);
+    err.is_finite().then_some((inv_depth, err))
+}
+
+/// Rounding bound `(ea, eb, ec)` of the inverse depth `q = (N.u, N.v, N.w) / k` that
+/// [`project_core`] computed for `polygon` ([`crate::Facet::inv_depth_err`]): `N` is the Newell
+/// normal (a fan of cross products of vertex differences), `r = x0 - apex` the rounded
+/// difference of its first vertex and the apex, `k = N . r`, `axes = [u, v, w]` the frame's
+/// vectors (`w` = frame origin - apex, the same rounded vector for every facet of a beam: a
+/// common change of the ray, which changes no depth order). First-order bounds, with
+/// `gamma(n) = n u / (1 - n u)` (`u` = 2^-53, Higham's notation); second-order terms are
+/// some 2^-53 of these and below the rounding of this sum itself:
+/// - the coordinates carry [`tol::PLANE_VERTEX_ROUNDING_REL`] `M` each (`M` the largest
+///   |coordinate|): the plane moves by `eps |N|_1` along `N` (`k` changes by that), and `N`
+///   by `sqrt 3 eps sum_j |p_(j+1) - p_(j-1)|` (its derivative in the vertices);
+/// - the fan rounds `N` by `gamma(n + 1) sum_i |e_i| |e_(i+1)|` per component (`e_i` the
+///   rounded vertex differences: each is within `u` of its own value, not of `M`);
+/// - an error `dN` of the normal turns the plane about `x0`: `q` changes by
+///   `dN . (d - q r) / k` along the ray `d = w + x u + y v`, i.e. by `dN . (w - C r) / k`,
+///   `dN . (u - A r) / k`, `dN . (v - B r) / k` per coefficient, small when the polygon is
+///   far (then `d - q r`, `q` times the in-plane offset of the hit from `x0`, is small);
+/// - `r` and `k` round by `gamma(4) sum_i |N_i r_i|`, which changes every coefficient by the
+///   same relative amount; the numerators by `gamma(3) sum_i |N_i a_i|` each, the quotients
+///   by `u` of themselves.
+fn inv_depth_rounding(
+    polygon: &[DVec3],
+    nrm: DVec3,
+    r: DVec3,
+    k: f64,
+    axes: [DVec3; 3],
+    q: DVec3,
+) -> DVec3 {
+    let u = 0.5 * f64::EPSILON;
+    let gamma = |n: usize| n as f64 * u / (1.0 - n as f64 * u);
+    let n = polygon.len();
+    let o = polygon[0];
+    let (mut m, mut chords, mut fan) = (0.0f64, 0.0, 0.0);
+    for (j, &p) in polygon.iter().enumerate() {
+        m = m.max(p.abs().max_element());
+        chords += (polygon[(j + 1) % n] - polygon[(j + n - 1) % n]).length();
+        if (1..n - 1).contains(&j) {
+            fan += (p - o).length() * (polygon[j + 1] - o).length();
+        }
+    }
+    let eps = tol::PLANE_VERTEX_ROUNDING_REL * m;
+    let sqrt3 = 3f64.sqrt();
+    let dn = sqrt3 * (eps * chords + gamma(n + 1) * fan);
+    let ak = k.abs();
+    let rel = (gamma(4) * nrm.abs().dot(r.abs()) + eps * nrm.abs().element_sum()) / ak + u;
+    let na = nrm.abs();
+    let coef = |a: DVec3, qa: f64| {
+        gamma(3) * na.dot(a.abs()) / ak + qa.abs() * rel + dn * (a - qa * r).length() / ak
+    };
+    DVec3::new(coef(axes[0], q.x), coef(axes[1], q.y), coef(axes[2], q.z))
 }
 
 #[cfg(test)]
@@ -327,6 +381,87 @@ mod tests {
         // Entirely behind: nothing.
         let behind: Vec<DVec3> = g.iter().map(|&p| p - DVec3::Z * 20.0).collect();
         assert!(project_polygon(&b, &behind, &[], 0).is_none());
+    }
+
+    /// `inv_depth_err` (with the partition's `depth_tie`) is a sound and tight tie: two
+    /// triangles drawn in one tilted plane (vertices rounded, the plane up to 1e10 from the
+    /// origin, the apex 3 .. 1e13 away) tie at every point of the section (their difference
+    /// is at most 0.11 of the tie, measured), the same triangle moved along the normal by 1e-11
+    /// of the coordinates' size and the distance does not; with the apex far (1e9, 1e13) the
+    /// tie is below 1e-14 of the inverse depth (measured 3.6e-15; a fixed 1e-9 of it was the
+    /// tie before, and tied these).
+    #[test]
+    fn inv_depth_err_ties_coplanar_polygons_and_orders_parallel_ones() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut rnd = move || {
+            seed = seed
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let sec = vec![
+            DVec2::new(-1.0, -1.0),
+            DVec2::new(1.0, -1.0),
+            DVec2::new(1.0, 1.0),
+            DVec2::new(-1.0, 1.0),
+        ];
+        let (mut tied, mut ordered) = (0, 0);
+        let mut rel = 0.0f64;
+        for (off, dist) in [(0.0, 3.0), (1e6, 3.0), (1e10, 3.0), (0.0, 1e9), (1e3, 1e13)] {
+            for _ in 0..100 {
+                let o = DVec3::new(off, -0.5 * off, 0.25 * off) + DVec3::new(rnd(), rnd(), rnd());
+                let n = DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5).normalize();
+                let e1 = n.any_orthonormal_vector();
+                let e2 = n.cross(e1);
+                let apex = o + (n * 0.8 + e1 * (rnd() - 0.5) * 0.6) * dist;
+                let fwd = (o - apex).normalize();
+                let fu = fwd.any_orthonormal_vector();
+                let frame = Frame {
+                    origin: apex + fwd * dist,
+                    u: fu * 0.5,
+                    v: fwd.cross(fu) * 0.5,
+                };
+                let b = Beam::new(apex, frame, sec.clone(), 0.0, f64::INFINITY).unwrap();
+                let mut tri = || {
+                    [0.0, 2.1, 4.2].map(|a: f64| {
+                        let r = 1.0 + rnd();
+                        o + e1 * (r * (a + rnd()).cos()) + e2 * (r * (a + rnd()).sin())
+                    })
+                };
+                let (t1, t2) = (tri(), tri());
+                let delta = 1e-11 * (dist + o.abs().max_element());
+                let t3 = t2.map(|x| x + n * delta);
+                let (Some(f1), Some(f2), Some(f3)) = (
+                    project_polygon(&b, &t1, &[], 1),
+                    project_polygon(&b, &t2, &[], 2),
+                    project_polygon(&b, &t3, &[], 3),
+                ) else {
+                    continue;
+                };
+                let q = |f: &Facet, p: DVec2| f.inv_depth.dot(p.extend(1.0));
+                for i in 0..=4 {
+                    for j in 0..=4 {
+                        let p = DVec2::new(f64::from(i) * 0.5 - 1.0, f64::from(j) * 0.5 - 1.0);
+                        let tie = crate::partition::depth_tie(&f1, &f2, p);
+                        let d = (q(&f1, p) - q(&f2, p)).abs();
+                        assert!(d <= tie, "off {off:e}, dist {dist:e}: {d:e} > tie {tie:e}");
+                        let tie3 = crate::partition::depth_tie(&f2, &f3, p);
+                        let d3 = (q(&f2, p) - q(&f3, p)).abs();
+                        assert!(
+                            d3 > tie3,
+                            "off {off:e}, dist {dist:e}: {d3:e} <= tie {tie3:e}"
+                        );
+                        if dist >= 1e9 {
+                            rel = rel.max(tie3 / q(&f2, p).abs());
+                        }
+                    }
+                }
+                tied += 1;
+                ordered += 1;
+            }
+        }
+        assert!(tied >= 250 && ordered >= 250, "{tied} {ordered}");
+        assert!(rel < 1e-14, "relative tie {rel:e} with a far apex");
     }
 
     #[test]

@@ -119,10 +119,11 @@ pub struct Occlusion {
     part: Partition,
     clip: ClipScratch,
     facets: Vec<Facet>,
-    /// The projected occluders, flat: vertices, (start, end) per facet, inverse depths.
+    /// The projected occluders, flat: vertices, (start, end) per facet, inverse depths and
+    /// their rounding bounds.
     fverts: Vec<DVec2>,
     franges: Vec<(u32, u32)>,
-    finv: Vec<DVec3>,
+    finv: Vec<(DVec3, DVec3)>,
     boundary: Boundary,
     method: OcclusionMethod,
     section: Vec<DVec2>,
@@ -274,11 +275,12 @@ impl Occlusion {
             // Step 6: partition; the region with id None is the visible part.
             self.out.path = OcclusionPath::Partitioned;
             self.facets.clear();
-            for (&(a, b), &q) in self.franges.iter().zip(&self.finv) {
+            for (&(a, b), &(q, e)) in self.franges.iter().zip(&self.finv) {
                 self.facets.push(Facet {
                     id: OCCLUDER_ID,
                     verts: self.fverts[a as usize..b as usize].to_vec(),
                     inv_depth: q,
+                    inv_depth_err: e,
                 });
             }
             self.partitioner

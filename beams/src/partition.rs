@@ -83,8 +83,13 @@ struct FacetInfo {
     bmax: DVec2,
     /// Inverse depth `A X + B Y + C` in the normalised frame.
     q: DVec3,
-    /// |A| + |B| + |C|: bound of |q| over the unit-radius section.
-    qscale: f64,
+    /// Bound of the rounding of `q` over the unit-radius section: the caller's
+    /// [`Facet::inv_depth_err`] carried to the normalised frame, plus
+    /// [`tol::PARTITION_DEPTH_ROUNDING_REL`] of the terms' magnitudes (|A| + |B| + |C|, the
+    /// bound of |q| over the unit-radius section, or more for a section far from the caller's
+    /// origin) for the partition's own arithmetic.
+    /// Two facets' depths within the sum of their `qtol` are a tie (see [`depth_tie`]).
+    qtol: f64,
     /// Largest q over the section (at one of its vertices; q is affine); set by
     /// `sort_by_qmax` before the depth test, NaN before.
     qmax: f64,
@@ -580,7 +585,12 @@ impl Partitioner {
                 q.x * frame.c.x + q.y * frame.c.y + q.z,
             );
             let qscale = qn.abs().element_sum();
-            if !qscale.is_finite() {
+            // |error| <= ea |x| + eb |y| + ec at x = c + s X, |X|, |Y| <= 1; the
+            // normalisation and evaluation round by some ulps of the terms' magnitudes
+            let reach = DVec3::new(frame.s + frame.c.x.abs(), frame.s + frame.c.y.abs(), 1.0);
+            let qtol = f.inv_depth_err.abs().dot(reach)
+                + tol::PARTITION_DEPTH_ROUNDING_REL * q.abs().dot(reach);
+            if !(qscale.is_finite() && qtol.is_finite()) {
                 return Err(PartitionError::BadInput(format!(
                     "facet {} inverse depth overflows",
                     f.id
@@ -596,7 +606,7 @@ impl Partitioner {
                 bmin,
                 bmax,
                 q: qn,
-                qscale,
+                qtol,
                 qmax: f64::NAN, // set by `sort_by_qmax`: only the depth test needs it
                 convex,
                 orient,
@@ -1162,11 +1172,11 @@ fn front_most(
 ) -> Option<u32> {
     // step 1: covering facets, scanned by decreasing qmax until none can reach the best q
     cover.clear();
-    let mut best: Option<(f64, f64)> = None; // (q, qscale)
+    let mut best: Option<(f64, f64)> = None; // (q, qtol)
     for &fi in by_qmax {
         let f = &finfo[fi as usize];
-        if let Some((bq, bs)) = best
-            && f.qmax < bq - tol::PARTITION_DEPTH_TIE_REL * (bs + f.qscale)
+        if let Some((bq, bt)) = best
+            && f.qmax < bq - (bt + f.qtol)
         {
             break; // this and all later facets are behind the best everywhere
         }
@@ -1174,16 +1184,16 @@ fn front_most(
             let q = f.q.x * p.x + f.q.y * p.y + f.q.z;
             cover.push((q, fi));
             if best.is_none_or(|(bq, _)| q > bq) {
-                best = Some((q, f.qscale));
+                best = Some((q, f.qtol));
             }
         }
     }
-    let (bq, bs) = best?;
+    let (bq, bt) = best?;
     // step 2: lowest id among those tied with the best
     let mut id = u32::MAX;
     for &(q, fi) in cover.iter() {
         let f = &finfo[fi as usize];
-        if f.id < id && bq - q <= tol::PARTITION_DEPTH_TIE_REL * (bs + f.qscale) {
+        if f.id < id && bq - q <= bt + f.qtol {
             id = f.id;
         }
     }
@@ -1201,14 +1211,15 @@ fn finite_bounded(p: DVec2) -> bool {
     p.x.abs() <= tol::PARTITION_MAX_COORD && p.y.abs() <= tol::PARTITION_MAX_COORD
 }
 
-/// Two facets have equal inverse depth over the whole unit-radius section (within tolerance).
+/// Two facets have equal inverse depth over the whole unit-radius section (within their
+/// rounding).
 fn coplanar(f: &FacetInfo, g: &FacetInfo) -> bool {
-    (f.q - g.q).abs().element_sum() <= tol::PARTITION_DEPTH_TIE_REL * (f.qscale + g.qscale)
+    (f.q - g.q).abs().element_sum() <= f.qtol + g.qtol
 }
 
 /// The depth order of `f` and `g` strictly changes between the section's vertices.
 fn flips_on(f: &FacetInfo, g: &FacetInfo, sec: &[DVec2]) -> bool {
-    let t = tol::PARTITION_DEPTH_TIE_REL * (f.qscale + g.qscale);
+    let t = f.qtol + g.qtol;
     let (mut pos, mut neg) = (false, false);
     for p in sec {
         let d = (f.q.x - g.q.x) * p.x + (f.q.y - g.q.y) * p.y + (f.q.z - g.q.z);
@@ -1223,12 +1234,25 @@ fn beats_everywhere(f: &FacetInfo, g: &FacetInfo, sec: &[DVec2]) -> bool {
     if coplanar(f, g) {
         return f.id <= g.id;
     }
-    let t = tol::PARTITION_DEPTH_TIE_REL * (f.qscale + g.qscale);
+    let t = f.qtol + g.qtol;
     // affine difference: its minimum over a convex polygon is at a vertex
     sec.iter().all(|p| {
         let d = (f.q.x - g.q.x) * p.x + (f.q.y - g.q.y) * p.y + (f.q.z - g.q.z);
         d > t || (d >= -t && f.id <= g.id)
     })
+}
+
+/// The depth tie of facets `f` and `g` at point `p` of the caller's frame: their inverse
+/// depths there within this of each other are a coplanar overlap (the lower id wins), as in
+/// [`Partitioner::partition`] (which bounds the same rounding over the whole section). The
+/// sum of the facets' [`Facet::inv_depth_err`] at `p` and
+/// [`tol::PARTITION_DEPTH_ROUNDING_REL`] of `|a x| + |b y| + |c|` of each (the evaluation).
+pub fn depth_tie(f: &Facet, g: &Facet, p: DVec2) -> f64 {
+    let at = |h: &Facet| {
+        let a = DVec3::new(p.x.abs(), p.y.abs(), 1.0);
+        h.inv_depth_err.abs().dot(a) + tol::PARTITION_DEPTH_ROUNDING_REL * h.inv_depth.abs().dot(a)
+    };
+    at(f) + at(g)
 }
 
 /// `a + t (b - a)`, returning the end points bit-exactly at t = 0 and t = 1.
@@ -1432,6 +1456,7 @@ mod tests {
             id,
             verts: verts.to_vec(),
             inv_depth: q,
+            inv_depth_err: DVec3::ZERO,
         }
     }
 

@@ -247,12 +247,32 @@ pub const PARTITION_MERGE_REL: f64 = 1e-10;
 /// their distance error to both lines stays at rounding level.
 pub const PARTITION_PARALLEL_SIN: f64 = 1e-12;
 
-/// Two facets' inverse depths are "equal" (coplanar overlap, tie broken by lower id) when they
-/// differ by less than this times the sum of their magnitudes |A|+|B|+|C| in the normalised
-/// frame (the bound of |q| over the unit-radius section). 1e-9 is well above the rounding of
-/// plane coefficients computed from f64 vertices (~1e-15) and small enough that a real depth
-/// difference losing the tie moves less than 1e-9 of the section's area.
-pub const PARTITION_DEPTH_TIE_REL: f64 = 1e-9;
+/// Two facets' inverse depths are "equal" (a coplanar overlap, the tie broken by the lower
+/// id) where they differ by no more than the sum of their rounding bounds: each facet's
+/// [`crate::Facet::inv_depth_err`] (the rounding of its plane coefficients, bounded where they
+/// are computed: `crate::clip`) carried to the normalised frame, plus this times the
+/// magnitude of its terms over the section, `|a| (s + |c_x|) + |b| (s + |c_y|) + |c|` for the
+/// section's centroid `c` and radius `s` (at least |A|+|B|+|C| of the normalised frame, the
+/// bound of |q| over the unit-radius section), for the partition's own arithmetic:
+/// normalising the coefficients (two products and two sums), evaluating `q` at a point (two
+/// products, two sums) and differencing two facets' values, about 8 units of rounding
+/// (2^-53) of that magnitude; 4 * f64::EPSILON is that. A fixed 1e-9 of |q| was the
+/// tie before: a camera 10^9 times farther from the scene than two parallel planes are apart
+/// saw them "coplanar" and the lower id won over a nearer surface (an independent review).
+pub const PARTITION_DEPTH_ROUNDING_REL: f64 = 4.0 * f64::EPSILON;
+
+/// Vertex coordinates are taken to carry this much rounding, times the polygon's largest
+/// |coordinate|, when a polygon's plane (its inverse depth in a beam's frame) is given its
+/// rounding bound (`crate::Facet::inv_depth_err`): polygons modelled in one plane but written
+/// as rounded decimals (within half an ulp) or moved and scaled (a product and a sum per
+/// coordinate, each within half an ulp) are coplanar only to about an ulp of their
+/// coordinates, and their overlap is a tie (the lower id wins) as it was meant to be.
+/// f64::EPSILON (2 units of rounding) is at least one ulp of the largest coordinate; surfaces
+/// closer than that are not told apart by their coordinates either. The tie grows with it:
+/// in a scene 1e10 from the origin seen from 3 away, up to 2e-5 of the inverse depth (the
+/// planes' tilt, an ulp over the polygon's size, over the section), 4e-15 for one near the
+/// origin seen from 1e9 away.
+pub const PLANE_VERTEX_ROUNDING_REL: f64 = f64::EPSILON;
 
 /// The partition is rejected (Err(Failed)) when its regions' areas sum to the section's area
 /// with a relative error above this. Merging moves points by at most PARTITION_MERGE_REL of the

@@ -8,7 +8,8 @@
 //! `q(x, y) = 1 / t` where the ray meets the polygon's plane. `q` is an affine function of
 //! `(x, y)`, stored as [`Facet::inv_depth`] `= (a, b, c)` with `q = a x + b y + c`. Larger `q`
 //! means nearer to the apex; `q > 0` in front of the apex. Two facets' depth order flips on the
-//! line `q_i = q_j`.
+//! line `q_i = q_j`. Two facets whose `q` differ by no more than their rounding
+//! ([`Facet::inv_depth_err`]) are coplanar there: the lower id is in front.
 //!
 //! All 2D polygons are simple; their orientation is counter-clockwise in the (x, y) frame
 //! unless a function says otherwise.
@@ -125,6 +126,13 @@ pub struct Facet {
     pub verts: Vec<DVec2>,
     /// Inverse depth `q = a x + b y + c` over the frame (see the module doc).
     pub inv_depth: DVec3,
+    /// Rounding bound of `inv_depth`, `(ea, eb, ec) >= 0`: the computed `q` is within
+    /// `ea |x| + eb |y| + ec` of the inverse depth of the polygon's plane at `(x, y)`, so two
+    /// facets closer than their bounds together are a coplanar overlap (the lower id wins) and
+    /// farther ones are depth-ordered however far the apex is. [`crate::clip`] computes it
+    /// from the polygon's coordinates; zero for exact planes (the partition adds the rounding
+    /// of its own arithmetic, [`crate::tol::PARTITION_DEPTH_ROUNDING_REL`]).
+    pub inv_depth_err: DVec3,
 }
 
 /// One visible region of a partition: where `id` is front-most (`None`: nothing is seen).

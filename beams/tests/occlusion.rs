@@ -553,6 +553,7 @@ fn grid_check(scale: f64, offset: f64, cases: u64) {
                 id: 0,
                 verts: v.clone(),
                 inv_depth: DVec3::new(0.0, 0.0, 1.0),
+                inv_depth_err: DVec3::ZERO,
             })
             .collect();
         let want = match part.partition(&mask, &facets) {

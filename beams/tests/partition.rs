@@ -18,6 +18,7 @@ fn facet(id: u32, verts: &[DVec2], q: DVec3) -> Facet {
         id,
         verts: verts.to_vec(),
         inv_depth: q,
+        inv_depth_err: DVec3::ZERO,
     }
 }
 
@@ -712,6 +713,7 @@ fn offsets_and_scales_behave_like_unit_input() {
                     id: g.id,
                     verts: g.verts.iter().map(map).collect(),
                     inv_depth: DVec3::new(a, b, q.z - a * o.x - b * o.y),
+                    inv_depth_err: DVec3::ZERO,
                 }
             })
             .collect();
@@ -725,6 +727,7 @@ fn offsets_and_scales_behave_like_unit_input() {
                 id: g.id,
                 verts: g.verts.iter().map(back).collect(),
                 inv_depth: g0.inv_depth,
+                inv_depth_err: DVec3::ZERO,
             })
             .collect();
         let base = Partitioner::new().partition(&sec1, &f1).unwrap();

@@ -13,6 +13,7 @@ fn facets(raw: &[RawFacet]) -> Vec<Facet> {
             id: *id,
             verts: v.iter().map(|p| DVec2::new(p[0], p[1])).collect(),
             inv_depth: DVec3::from_array(*q),
+            inv_depth_err: DVec3::ZERO,
         })
         .collect()
 }
