@@ -114,26 +114,51 @@ pub fn stratified_2d(n: u32, rng: &mut Rng, out: &mut Vec<DVec2>) {
 /// The largest f64 below 1.
 const ONE_MINUS: f64 = 1.0 - f64::EPSILON / 2.0;
 
-/// A polygon prepared for area sampling: its triangles and their cumulative area fractions.
+/// A polygon prepared for area sampling: its triangles, their cumulative area fractions and
+/// the unit normal of the side each emits to.
 #[derive(Clone, Debug, PartialEq)]
 pub struct AreaSampler {
     pub tris: Vec<[DVec3; 3]>,
     /// `cdf[k]` = area of triangles 0..=k over the total; the last entry is exactly 1.
     pub cdf: Vec<f64>,
     pub area: f64,
+    /// Per triangle, the unit normal of its front: the polygon's one normal for a planar
+    /// light ([`AreaSampler::planar`]), each triangle's own for a folded one
+    /// ([`AreaSampler::new`]).
+    pub normals: Vec<DVec3>,
 }
 
-/// An area sample: the point and its weight `area / N` (the estimator of the integral of f over
-/// the polygon is the weighted sum of f at the points).
+/// An area sample: the point, its weight `area / N` (the estimator of the integral of f over
+/// the polygon is the weighted sum of f at the points) and the unit normal of the front of
+/// the triangle it lies on ([`AreaSampler::normals`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AreaSample {
     pub point: DVec3,
     pub weight: f64,
+    pub normal: DVec3,
 }
 
 impl AreaSampler {
-    /// `None` when the triangles have no area (nothing to sample).
+    /// A sampler of the triangles `tris`, each emitting to its own front (the side its
+    /// winding's right-hand normal points to): a light that is not planar is its triangles,
+    /// each with its own plane. `None` when the triangles have no area (nothing to sample).
     pub fn new(tris: Vec<[DVec3; 3]>) -> Option<AreaSampler> {
+        let normals = tris
+            .iter()
+            .map(|t| (t[1] - t[0]).cross(t[2] - t[0]).normalize_or_zero())
+            .collect();
+        AreaSampler::with_normals(tris, normals)
+    }
+
+    /// A sampler of the triangles `tris` of a planar polygon whose front has the unit normal
+    /// `normal` (every triangle's, so that a planar light's samples all use the polygon's
+    /// normal, not their triangles' rounded ones). `None` as [`AreaSampler::new`].
+    pub fn planar(tris: Vec<[DVec3; 3]>, normal: DVec3) -> Option<AreaSampler> {
+        let normals = vec![normal; tris.len()];
+        AreaSampler::with_normals(tris, normals)
+    }
+
+    fn with_normals(tris: Vec<[DVec3; 3]>, normals: Vec<DVec3>) -> Option<AreaSampler> {
         let mut cdf = Vec::with_capacity(tris.len());
         let mut acc = 0.0;
         for t in &tris {
@@ -151,6 +176,7 @@ impl AreaSampler {
             tris,
             cdf,
             area: acc,
+            normals,
         })
     }
 
@@ -188,6 +214,7 @@ impl AreaSampler {
             out.push(AreaSample {
                 point: p0 + (p1 - p0) * a + (p2 - p0) * b,
                 weight,
+                normal: self.normals[k],
             });
         }
     }

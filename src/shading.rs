@@ -3,7 +3,8 @@
 //! Surfaces are two-sided Lambertian (BRDF albedo / pi, the normal flipped to face the viewer);
 //! point lights give I cos / r^2 with a hard shadow ray; area lights are integrated with
 //! `light_samples` stratified area samples (geometry term cos_s cos_l / r^2, one-sided emission
-//! from the light polygon's front), each with a shadow ray that stops short of the light.
+//! from the light polygon's front; a folded light's from each triangle's own front, see
+//! [`LightInfo::Area`]), each with a shadow ray that stops short of the light.
 //! [`shade_hit`] is public: the beam renderer calls it for its quadrature points.
 //! [`record_shade`] / [`record_irradiance`], [`Deferred::trace`] and [`finish_shade`] split it
 //! in three so that the shadow rays of many points go through the KD-tree in packets (the
@@ -171,10 +172,17 @@ pub enum LightInfo {
     },
     Area {
         polygon: u32,
-        /// Unit normal of the emitting (front) side.
+        /// Unit normal of the emitting (front) side (the polygon's Newell normal; a folded
+        /// light's triangles emit to their own fronts, [`AreaSampler::normals`]).
         normal: DVec3,
         radiance: DVec3,
+        /// Its triangles (the scene's), with the normal each emits along.
         sampler: AreaSampler,
+        /// Whether the light is folded: a vertex farther than
+        /// [`beams::tol::AREA_LIGHT_PLANARITY_REL`] of its size from its plane (the loader
+        /// warns). A folded light is its triangles, each emitting to its own front in its own
+        /// plane, sampled and exact alike; a planar one is one polygon of normal `normal`.
+        folded: bool,
     },
     /// A sphere or distant light ([`crate::roundlight`]). `exact`: its shadow cones may be
     /// used (false for a sphere light that geometry passes through, whose cones would count
@@ -299,13 +307,25 @@ impl<'a> RenderContext<'a> {
                     let tris = (poly.first_tri..poly.first_tri + poly.tri_count)
                         .map(|t| scene.triangle_positions(t))
                         .collect();
+                    // A folded light emits from its triangles, each to its own front (README,
+                    // "area light"); a planar one along its Newell normal, every triangle
+                    // alike (its triangles' own normals differ from it by rounding only).
+                    let verts: Vec<DVec3> = scene.polygon_positions(polygon).collect();
+                    let folded = crate::triangulate::planarity_defect(&verts)
+                        .is_some_and(|d| d > beams::tol::AREA_LIGHT_PLANARITY_REL);
+                    let sampler = if folded {
+                        AreaSampler::new(tris)
+                    } else {
+                        AreaSampler::planar(tris, poly.normal)
+                    };
                     // A light without area emits nothing; skip it.
-                    if let Some(sampler) = AreaSampler::new(tris) {
+                    if let Some(sampler) = sampler {
                         lights.push(LightInfo::Area {
                             polygon,
                             normal: poly.normal,
                             radiance,
                             sampler,
+                            folded,
                         });
                     }
                 }
@@ -680,7 +700,6 @@ pub fn record_irradiance(
             }
             LightInfo::Area {
                 polygon,
-                normal: ln,
                 radiance,
                 sampler,
                 ..
@@ -724,13 +743,14 @@ pub fn record_irradiance(
                 scratch.area.clear();
                 sampler.sample(n, rng, &mut scratch.square, &mut scratch.area);
                 // The samples facing both ways, with their geometry term cos_s cos_l / r^2
-                // (one-sided emission, front = ln) and shadow ray.
+                // (one-sided emission to the front of the sample's triangle: the light's
+                // normal, or for a folded light its triangle's) and shadow ray.
                 let first = d.slots.len() as u32;
                 for s in &scratch.area {
                     let v = s.point - point;
                     let r2 = v.length_squared();
                     let cos_s = normal.dot(v);
-                    let cos_l = -ln.dot(v);
+                    let cos_l = -s.normal.dot(v);
                     if !(cos_s > 0.0 && cos_l > 0.0 && r2 > 0.0) {
                         continue;
                     }
@@ -1030,7 +1050,6 @@ mod tests {
                 }
                 LightInfo::Area {
                     polygon,
-                    normal: ln,
                     radiance,
                     sampler,
                     ..
@@ -1045,7 +1064,7 @@ mod tests {
                     for s in &samples {
                         let v = s.point - point;
                         let r2 = v.length_squared();
-                        let (cos_s, cos_l) = (normal.dot(v), -ln.dot(v));
+                        let (cos_s, cos_l) = (normal.dot(v), -s.normal.dot(v));
                         if cos_s > 0.0 && cos_l > 0.0 && r2 > 0.0 && !blocked(s.point) {
                             sum += s.weight * cos_s * cos_l / (r2 * r2);
                             lit += s.weight;

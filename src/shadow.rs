@@ -22,7 +22,9 @@
 //! do not depend on the order of points or on the thread count. The shadow beam towards each
 //! light is built once per worker and light ([`Beam::set_apex`] moves its apex per point).
 //!
-//! The light polygon itself and the receiver's own polygon are never occluders.
+//! The light polygon itself and the receiver's own polygon are never occluders, except that
+//! the triangles of a folded light (not planar, [`crate::shading::LightInfo::Area`]), which
+//! are its pieces, occlude each other.
 //!
 //! # Closed meshes
 //! A ray from a point outside a closed mesh (a solid) that meets the mesh meets it first where
@@ -41,13 +43,13 @@
 
 use crate::gather::Gather;
 use crate::scene::Scene;
-use crate::shading::{RayCounts, RenderContext};
+use crate::shading::{LightInfo, RayCounts, RenderContext};
 use beams::beam::Beam;
 use beams::cull::{BeamCuller, Cull};
 use beams::irradiance::emitter_faces;
 use beams::occlusion::{Occlusion, OcclusionPath};
 use beams::{Aabb, PartitionError, tol};
-use glam::DVec3;
+use glam::{DVec2, DVec3};
 
 /// Side of a coherence cell relative to the scene's bounding-box diagonal. Smaller cells give
 /// tighter candidate lists (fewer per-point box tests), larger ones fewer KD walks; 1/64 of
@@ -360,6 +362,9 @@ pub struct ShadowScratch {
     tri_culler: TriCuller,
     /// One per light index.
     light_cache: Vec<LightCache>,
+    /// A folded light's own triangles that may block the current piece (indices into
+    /// [`LightCache::tris`]).
+    cand_self: Vec<u32>,
     /// Per scene polygon: 0 not yet known, 1 convex and planar, 2 not (see [`Occluders`]).
     convex: Vec<u8>,
     hull: HullCuller,
@@ -470,8 +475,14 @@ struct LightCache {
     /// A shadow beam's section must be convex: a convex light is its one piece; a concave
     /// (simple) one is split into convex pieces ([`crate::triangulate::convex_pieces`]) whose
     /// exact values add up; a self-crossing light has none and is sampled (counted as a
-    /// fallback).
+    /// fallback). A folded light ([`crate::shading::LightInfo::Area`]'s `folded`) is its
+    /// scene triangles, each in its own plane.
     pieces: Vec<LightPiece>,
+    /// Whether the light is folded: then each piece emits to its own front, and the light's
+    /// other triangles may shadow it.
+    folded: bool,
+    /// A folded light's pieces, as occluders of its other pieces (empty when not folded).
+    folds: FoldOccluders,
     /// The coherence culler's outline of the light ([`light_outline`]).
     outline: Vec<DVec3>,
 }
@@ -505,20 +516,28 @@ impl LightPiece {
     }
 }
 
-/// The convex pieces of the light polygon `verts` (centroid `c`): itself when convex, else
-/// its split into convex pieces ([`crate::triangulate::convex_pieces`]), else its triangles;
-/// none when it cannot be split (not partitioned, degenerate) or a triangle is refused as a
-/// beam's section.
+/// The convex pieces of the light polygon `verts` (centroid `c`): for a folded light
+/// (`folded`: its scene triangles, those the sampler draws from) those triangles; else itself
+/// when convex, else its split into convex pieces ([`crate::triangulate::convex_pieces`]),
+/// else its triangles; none when it cannot be split (not partitioned, degenerate) or a
+/// triangle is refused as a beam's section.
 ///
-/// The triangles are for a light a little off planar: a merged piece's corner that is
-/// straight to rounding (a pentagram's outline has collinear vertices) can turn reflex in
-/// the piece's own plane by the noise, and the beam refuses the piece; a triangle is always
-/// planar and convex. (Before, every point of such a light was sampled: an independent
-/// review found it for f32-like noise of 1e-7 of the light's size.) A triangle refused as
-/// degenerate (area below `DEGENERATE_AREA_REL` of its extent squared) emits nothing worth
-/// a beam and is left out.
-fn light_pieces(verts: &[DVec3], c: DVec3) -> Vec<LightPiece> {
+/// A folded light is not flattened: each triangle keeps its own plane and normal, as in
+/// sampling. (Before, the whole folded light, or its merged convex pieces, passed as a
+/// beam's section, which projects it onto one plane: a quad folded by 0.3 of its side gave
+/// the flat square's light, 6 % low, and a fully lit point read 0.92 in the `shadow` layer;
+/// an independent review.)
+///
+/// The triangles of a planar light are for a light a little off planar: a merged piece's
+/// corner that is straight to rounding (a pentagram's outline has collinear vertices) can
+/// turn reflex in the piece's own plane by the noise, and the beam refuses the piece; a
+/// triangle is always planar and convex. (Before, every point of such a light was sampled: an
+/// independent review found it for f32-like noise of 1e-7 of the light's size.)
+fn light_pieces(verts: &[DVec3], c: DVec3, folded: Option<&[[DVec3; 3]]>) -> Vec<LightPiece> {
     let size = verts.iter().map(|v| (*v - c).length()).fold(0.0, f64::max);
+    if let Some(tris) = folded {
+        return triangle_pieces(tris.iter().map(|t| t.to_vec()), size);
+    }
     let whole = LightPiece::new(verts.to_vec());
     if whole.takes_a_beam(size) {
         return vec![whole];
@@ -533,9 +552,20 @@ fn light_pieces(verts: &[DVec3], c: DVec3) -> Vec<LightPiece> {
     let Some(t) = crate::triangulate::triangulate(verts).filter(|t| t.simple || t.partition) else {
         return Vec::new();
     };
-    let mut out = Vec::with_capacity(t.tris.len());
-    for tri in &t.tris {
-        let piece = LightPiece::new(tri.iter().map(|&i| t.corner(verts, i)).collect());
+    let tris = t
+        .tris
+        .iter()
+        .map(|tri| tri.iter().map(|&i| t.corner(verts, i)).collect());
+    triangle_pieces(tris, size)
+}
+
+/// The triangles `tris` of a light of size `size` as pieces: none when one is refused as a
+/// beam's section although not degenerate; a degenerate one (area below
+/// `DEGENERATE_AREA_REL` of the size squared) emits nothing worth a beam and is left out.
+fn triangle_pieces(tris: impl Iterator<Item = Vec<DVec3>>, size: f64) -> Vec<LightPiece> {
+    let mut out = Vec::new();
+    for tri in tris {
+        let piece = LightPiece::new(tri);
         if piece.takes_a_beam(size) {
             out.push(piece);
         } else if !beams::poly::not_above(
@@ -546,6 +576,171 @@ fn light_pieces(verts: &[DVec3], c: DVec3) -> Vec<LightPiece> {
         }
     }
     out
+}
+
+/// The fold grid has at most this many cells on a side ([`FoldOccluders`]): about the square
+/// root of the light's triangle count, so that a cell holds a few triangles.
+const FOLD_GRID_MAX_SIDE: usize = 64;
+
+/// A folded light's triangles as occluders of each other, with a grid over the light's
+/// (Newell) plane to find those that may block a segment from a point to one of them: such a
+/// blocker lies in the light's slab (the heights of its vertices along the normal), so it
+/// meets the part of the segments' pyramid inside the slab, whose outline in the plane is
+/// bounded by the triangle's vertices and the points where the segments from them to the
+/// point leave the slab. (Testing every triangle against every other cost n^2 per point: a
+/// 1024-gon folded light rendered 30 times slower than with the grid.)
+#[derive(Default)]
+struct FoldOccluders {
+    tris: Vec<[DVec3; 3]>,
+    /// The light's frame: centroid, unit normal, in-plane axes.
+    c: DVec3,
+    n: DVec3,
+    u: DVec3,
+    v: DVec3,
+    /// The slab: lowest and highest vertex height along `n` (from `c`).
+    low: f64,
+    high: f64,
+    /// The grid over the triangles' boxes in (u, v): origin, cell size, cells per side.
+    origin: DVec2,
+    cell: DVec2,
+    side: usize,
+    /// Per cell `k`, its triangles: `items[start[k]..start[k + 1]]`.
+    start: Vec<u32>,
+    items: Vec<u32>,
+}
+
+impl FoldOccluders {
+    fn new(tris: Vec<[DVec3; 3]>, c: DVec3, normal: DVec3) -> FoldOccluders {
+        let n = normal.normalize_or_zero();
+        let (u, v) = n.any_orthonormal_pair();
+        let mut f = FoldOccluders {
+            c,
+            n,
+            u,
+            v,
+            low: f64::INFINITY,
+            high: f64::NEG_INFINITY,
+            origin: DVec2::splat(f64::INFINITY),
+            side: ((tris.len() as f64).sqrt().ceil() as usize).clamp(1, FOLD_GRID_MAX_SIDE),
+            ..FoldOccluders::default()
+        };
+        let mut top = DVec2::splat(f64::NEG_INFINITY);
+        for &x in tris.iter().flatten() {
+            let (q, h) = (f.flat(x), n.dot(x - c));
+            f.origin = f.origin.min(q);
+            top = top.max(q);
+            f.low = f.low.min(h);
+            f.high = f.high.max(h);
+        }
+        f.cell = ((top - f.origin) / f.side as f64).max(DVec2::splat(f64::MIN_POSITIVE));
+        // Counting sort of the triangles into the cells their boxes meet.
+        let boxes: Vec<_> = tris
+            .iter()
+            .map(|t| f.cells_of(t.iter().copied(), 0.0))
+            .collect();
+        let mut start = vec![0u32; f.side * f.side + 1];
+        for &(x0, x1, y0, y1) in boxes.iter().flatten() {
+            for y in y0..=y1 {
+                for x in x0..=x1 {
+                    start[y * f.side + x + 1] += 1;
+                }
+            }
+        }
+        for k in 1..start.len() {
+            start[k] += start[k - 1];
+        }
+        let mut next = start.clone();
+        let mut items = vec![0u32; start[start.len() - 1] as usize];
+        for (j, b) in boxes.iter().enumerate() {
+            let Some((x0, x1, y0, y1)) = *b else {
+                continue;
+            };
+            for y in y0..=y1 {
+                for x in x0..=x1 {
+                    let k = y * f.side + x;
+                    items[next[k] as usize] = j as u32;
+                    next[k] += 1;
+                }
+            }
+        }
+        (f.start, f.items, f.tris) = (start, items, tris);
+        f
+    }
+
+    fn flat(&self, x: DVec3) -> DVec2 {
+        DVec2::new(self.u.dot(x - self.c), self.v.dot(x - self.c))
+    }
+
+    /// The range of cells (x0, x1, y0, y1) that the (u, v) box of `pts`, padded by `pad`,
+    /// meets; `None` when it misses the grid; every cell when it cannot be told (not finite).
+    fn cells_of(
+        &self,
+        pts: impl Iterator<Item = DVec3>,
+        pad: f64,
+    ) -> Option<(usize, usize, usize, usize)> {
+        let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+        for x in pts {
+            let q = self.flat(x);
+            lo = lo.min(q);
+            hi = hi.max(q);
+        }
+        let s = (self.side - 1) as f64;
+        let a = ((lo - DVec2::splat(pad) - self.origin) / self.cell).floor();
+        let b = ((hi + DVec2::splat(pad) - self.origin) / self.cell).floor();
+        if !(a.is_finite() && b.is_finite()) {
+            return Some((0, self.side - 1, 0, self.side - 1));
+        }
+        if b.x < 0.0 || b.y < 0.0 || a.x > s || a.y > s {
+            return None;
+        }
+        let (a, b) = (
+            a.clamp(DVec2::ZERO, DVec2::splat(s)),
+            b.min(DVec2::splat(s)),
+        );
+        Some((a.x as usize, b.x as usize, a.y as usize, b.y as usize))
+    }
+
+    /// Sets `out` to the triangles other than `skip` that may meet a segment from `p` to
+    /// triangle `skip` (`piece`, its vertices), sorted. `slack` bounds the rounding of
+    /// heights and (u, v) coordinates (the per-point culler's); the slab is widened by it, so
+    /// that the rounded points where the segments leave it lie beyond the true ones.
+    fn near(&self, p: DVec3, piece: &[DVec3], skip: usize, slack: f64, out: &mut Vec<u32>) {
+        out.clear();
+        if self.tris.len() < 2 {
+            return;
+        }
+        let hp = self.n.dot(p - self.c);
+        let (low, high) = (self.low - slack, self.high + slack);
+        let exits = piece.iter().map(|&a| {
+            let ha = self.n.dot(a - self.c);
+            let t = if hp > high {
+                (high - ha) / (hp - ha)
+            } else if hp < low {
+                (low - ha) / (hp - ha)
+            } else {
+                1.0
+            };
+            let t = if t.is_finite() {
+                t.clamp(0.0, 1.0)
+            } else {
+                1.0
+            };
+            a + (p - a) * t
+        });
+        let Some((x0, x1, y0, y1)) = self.cells_of(piece.iter().copied().chain(exits), slack)
+        else {
+            return;
+        };
+        for y in y0..=y1 {
+            for x in x0..=x1 {
+                let k = y * self.side + x;
+                let cell = &self.items[self.start[k] as usize..self.start[k + 1] as usize];
+                out.extend(cell.iter().filter(|&&j| j as usize != skip));
+            }
+        }
+        out.sort_unstable();
+        out.dedup();
+    }
 }
 
 /// Per-point culler of candidate triangles by their vertices: a triangle cannot block any
@@ -730,16 +925,37 @@ pub fn exact_area_light(
         lc.polygon = Some(light_polygon);
         lc.centroid = lc.verts.iter().copied().sum::<DVec3>() / lc.verts.len().max(1) as f64;
         lc.normal = beams::poly::newell_normal(&lc.verts);
-        lc.pieces = light_pieces(&lc.verts, lc.centroid);
+        let folded = match ctx.lights.get(li) {
+            Some(LightInfo::Area {
+                polygon,
+                sampler,
+                folded: true,
+                ..
+            }) if *polygon == light_polygon => Some(&sampler.tris[..]),
+            _ => None,
+        };
+        lc.folded = folded.is_some();
+        lc.pieces = light_pieces(&lc.verts, lc.centroid, folded);
+        lc.folds = FoldOccluders::default();
+        if lc.folded {
+            // every piece is a triangle: `tris[k]` is piece `k`
+            let tri = |p: &LightPiece| <[DVec3; 3]>::try_from(&p.verts[..]).ok();
+            let tris: Vec<[DVec3; 3]> = lc.pieces.iter().filter_map(tri).collect();
+            debug_assert_eq!(tris.len(), lc.pieces.len());
+            lc.folds = FoldOccluders::new(tris, lc.centroid, lc.normal);
+        }
         lc.outline = light_outline(&lc.verts, lc.centroid, lc.normal);
     }
     let light: &[DVec3] = &lc.verts;
     let outline: &[DVec3] = &lc.outline;
-    // Step 1: one-sided emission (as `emitter_faces`, with the cached centroid and normal).
+    // Step 1: one-sided emission (as `emitter_faces`, with the cached centroid and normal;
+    // a folded light's pieces each to their own front, step 3).
     if light.len() < 3
         || !beams::poly::all_finite3(light)
         || !point.is_finite()
-        || lc.normal.dot(point - lc.centroid).partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)
+        || (!lc.folded
+            && lc.normal.dot(point - lc.centroid).partial_cmp(&0.0)
+                != Some(std::cmp::Ordering::Greater))
         || !normal.is_finite()
     {
         return Ok(ExactLight::default());
@@ -753,7 +969,7 @@ pub fn exact_area_light(
             "the area light cannot be split into convex pieces (self-crossing)".into(),
         ));
     }
-    debug_assert!(emitter_faces(light, point));
+    debug_assert!(lc.folded || emitter_faces(light, point));
     // Step 2: the cell's candidate list (cached; gathered for the whole light, so it holds
     // every piece's), or a direct gather per piece when no cell applies.
     let root = ctx.kd.bounds();
@@ -771,6 +987,7 @@ pub fn exact_area_light(
         direct,
         tri_culler,
         light_cache: _,
+        cand_self,
         convex,
         hull,
         pts,
@@ -843,7 +1060,17 @@ pub fn exact_area_light(
         .max_element()
         * 6.0;
     let mut out = ExactLight::default();
-    for piece in &mut lc.pieces {
+    let (folded, folds) = (lc.folded, &lc.folds);
+    // the per-point culler's slack, also the fold grid's
+    let slack = tol::SHADOW_TRI_SLACK_SCENE_REL * scale;
+    for (k, piece) in lc.pieces.iter_mut().enumerate() {
+        // A folded light's piece emits to its own front only.
+        if folded
+            && piece.normal.dot(point - piece.centroid).partial_cmp(&0.0)
+                != Some(std::cmp::Ordering::Greater)
+        {
+            continue;
+        }
         // The beam from the point to the piece (the cached one with its apex moved).
         let beam = match &mut piece.beam {
             Some(b) => {
@@ -877,7 +1104,11 @@ pub fn exact_area_light(
         // Step 3: this point's candidates: not the light, not the receiver, not off the
         // piece's pyramid.
         cand.clear();
-        if !list.items.is_empty() {
+        cand_self.clear();
+        if folded {
+            folds.near(point, &piece.verts, k, slack, cand_self);
+        }
+        if !list.items.is_empty() || !cand_self.is_empty() {
             tri_culler.reset_with(
                 point,
                 normal,
@@ -901,10 +1132,25 @@ pub fn exact_area_light(
             }
             cand.push((a, b));
         }
+        // A folded light's other triangles may hide this one (the light's triangles are
+        // left out of the lists above; the sampled path's shadow rays meet them too).
+        // A neighbour across an edge that the point also sees from the front hides nothing
+        // of it: the open segments from the point to the piece lie in front of the piece's
+        // plane and, where the fold is concave, in front of the neighbour's too.
+        cand_self.retain(|&j| {
+            let t = &folds.tris[j as usize];
+            let across = t.iter().filter(|x| piece.verts.contains(x)).count() == 2;
+            let seen_front = (t[1] - t[0]).cross(t[2] - t[0]).dot(point - t[0]) > 0.0;
+            let harmless = across && seen_front;
+            !harmless && !tri_culler.rejects(t)
+        });
         // Step 4: the visible part (no candidate: Lambert of the clipped piece, no
         // partition).
         let verts = &list.verts;
-        let polys = cand.iter().map(|&(a, b)| &verts[a as usize..b as usize]);
+        let polys = cand
+            .iter()
+            .map(|&(a, b)| &verts[a as usize..b as usize])
+            .chain(cand_self.iter().map(|&j| &folds.tris[j as usize][..]));
         let v = match occ.visible_through(beam, normal, polys) {
             Ok(v) => v,
             Err(e) => {
@@ -995,6 +1241,73 @@ mod tests {
         r.build(&ctx, &[t], &mut convex);
         assert_eq!(r.items.len(), 1);
         assert_eq!(&r.verts[..], &o.verts[a as usize..b as usize]);
+    }
+
+    /// The fold grid keeps every triangle of a folded light that a segment from a point to
+    /// one of its triangles passes through (brute force over random points above, below and
+    /// inside the light's slab, on a bumpy height field of 288 triangles), and drops most.
+    #[test]
+    fn fold_grid_keeps_every_triangle_a_segment_meets() {
+        let g = 12;
+        let mut rng = crate::sampling::Rng::new(3, 9);
+        let heights: Vec<f64> = (0..(g + 1) * (g + 1))
+            .map(|_| 0.1 * rng.next_f64())
+            .collect();
+        let at = |i: usize, j: usize| {
+            DVec3::new(
+                i as f64 / g as f64,
+                heights[i * (g + 1) + j],
+                j as f64 / g as f64,
+            )
+        };
+        let mut tris = Vec::new();
+        for i in 0..g {
+            for j in 0..g {
+                tris.push([at(i, j), at(i + 1, j), at(i + 1, j + 1)]);
+                tris.push([at(i, j), at(i + 1, j + 1), at(i, j + 1)]);
+            }
+        }
+        let f = FoldOccluders::new(tris.clone(), DVec3::new(0.5, 0.05, 0.5), DVec3::Y);
+        // segment p -> a meets triangle t inside both (Moller-Trumbore)
+        let meets = |p: DVec3, a: DVec3, t: &[DVec3; 3]| {
+            let (d, e1, e2) = (a - p, t[1] - t[0], t[2] - t[0]);
+            let h = d.cross(e2);
+            let det = e1.dot(h);
+            if det.abs() < 1e-12 {
+                return false;
+            }
+            let s = p - t[0];
+            let u = s.dot(h) / det;
+            let q = s.cross(e1);
+            let v = d.dot(q) / det;
+            let w = e2.dot(q) / det;
+            u > 1e-9 && v > 1e-9 && u + v < 1.0 - 1e-9 && w > 1e-9 && w < 1.0 - 1e-9
+        };
+        let (mut out, mut hits, mut kept, mut tested) = (Vec::new(), 0, 0, 0);
+        for _ in 0..3000 {
+            let mut r = || rng.next_f64();
+            let p = DVec3::new(3.0 * r() - 1.0, 0.6 * r() - 0.25, 3.0 * r() - 1.0);
+            let k = (r() * tris.len() as f64) as usize % tris.len();
+            let t = &tris[k];
+            f.near(p, t, k, 1e-9, &mut out);
+            kept += out.len();
+            tested += tris.len() - 1;
+            for _ in 0..8 {
+                let (mut u, mut v) = (r(), r());
+                if u + v > 1.0 {
+                    (u, v) = (1.0 - u, 1.0 - v);
+                }
+                let a = t[0] + (t[1] - t[0]) * u + (t[2] - t[0]) * v;
+                for (j, b) in tris.iter().enumerate() {
+                    if j != k && meets(p, a, b) {
+                        hits += 1;
+                        assert!(out.binary_search(&(j as u32)).is_ok(), "{p} {k} {j}");
+                    }
+                }
+            }
+        }
+        assert!(hits > 1000, "{hits}");
+        assert!(kept * 4 < tested, "{kept} of {tested}");
     }
 
     #[test]

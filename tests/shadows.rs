@@ -1764,3 +1764,227 @@ fn exact_shadow_fallbacks_take_at_least_the_floor_of_light_samples() {
         "{exact1} vs {sampled1}"
     );
 }
+
+// ---- folded (non-planar) area lights (an independent review, 2026-12-25) ----
+
+/// A quad light of side 1 at height 1 over the origin, two opposite corners raised by `fold`
+/// (the review's `np.obj` at fold 0.3), wound to emit down.
+fn folded_quad(fold: f64) -> Vec<DVec3> {
+    let p = DVec3::new;
+    vec![
+        p(-0.5, 1.0, -0.5),
+        p(0.5, 1.0 + fold, -0.5),
+        p(0.5, 1.0, 0.5),
+        p(-0.5, 1.0 + fold, 0.5),
+    ]
+}
+
+/// The scene's triangles of polygon `poly`.
+fn polygon_triangles(s: &Scene, poly: usize) -> Vec<[DVec3; 3]> {
+    let p = &s.polygons[poly];
+    (p.first_tri..p.first_tri + p.tri_count)
+        .map(|t| s.triangle_positions(t))
+        .collect()
+}
+
+/// Whether triangle `t` faces `q` (`q` strictly on its front, by its winding).
+fn faces(t: &[DVec3; 3], q: DVec3) -> bool {
+    (t[1] - t[0]).cross(t[2] - t[0]).dot(q - t[0]) > 0.0
+}
+
+/// Irradiance (red) and `shadow` fraction at point `q` with unit normal `n` (on no polygon).
+fn irradiance_at(
+    s: &Scene,
+    shadows: Shadows,
+    light_samples: u32,
+    q: DVec3,
+    n: DVec3,
+    seed: u64,
+) -> (f64, f64, RayCounts) {
+    let ctx = ctx_for(s, shadows, light_samples);
+    let (mut c, mut scratch) = (RayCounts::default(), Scratch::default());
+    let e = irradiance(
+        &ctx,
+        q,
+        n,
+        None,
+        &mut Rng::new(seed, 5),
+        &mut scratch,
+        &mut c,
+    );
+    assert!(e.is_finite());
+    (e.x, scratch.lit_fraction(), c)
+}
+
+/// [`irradiance_at`] sampled with 1024 light samples at seeds 0..32: the irradiances and the
+/// `shadow` fractions.
+fn sampled_runs(s: &Scene, q: DVec3, n: DVec3) -> (Vec<f64>, Vec<f64>) {
+    (0..32)
+        .map(|seed| {
+            let (e, f, _) = irradiance_at(s, Shadows::Sampled, 1024, q, n, seed);
+            (e, f)
+        })
+        .unzip()
+}
+
+/// A folded light emits from its triangles, each to its own front in its own plane (README,
+/// "area light"), sampled and exact alike. The review's quad folded by 0.3 (and by 0.01)
+/// over a floor: at floor points (every triangle in front) exact shadows within 1e-9 of
+/// Lambert's formula summed over the triangles (per unit radiance), sampled shadows (32 seeds
+/// of 1024 samples) within 4 standard errors of it, and the `shadow` layer 1 both ways; at
+/// points beside the light that face one triangle's front and the other's back, Lambert of
+/// the facing triangle only, and the `shadow` layer its share of the light's area. Before,
+/// sampling used the face's averaged (Newell) normal on the tilted triangles (+10 % at fold
+/// 0.3), the exact shadow flattened the quad onto one plane (-6 %; -0.28 % at fold 0.01) and
+/// read 0.921 in the `shadow` layer at a fully lit point, and a point beside the light that
+/// saw one triangle's front was dark with exact shadows (behind the Newell plane).
+#[test]
+fn a_folded_light_emits_from_its_triangles_sampled_and_exact_alike() {
+    let mut mixed = 0;
+    // (fold, point, normal): floor points under the quad; points beside the quad folded the
+    // other way (its triangles' crease towards the front), facing it (-x), in front of one
+    // triangle and behind the other.
+    let mut cases = Vec::new();
+    for fold in [0.3, 0.01] {
+        for q in [
+            DVec3::new(1.5, 0.0, 0.0),
+            DVec3::new(0.0, 0.0, 0.0),
+            DVec3::new(0.3, 0.0, -0.4),
+            DVec3::new(-0.8, 0.0, 0.6),
+        ] {
+            cases.push((fold, q, DVec3::Y));
+        }
+        for q in [
+            DVec3::new(0.9, 1.0 - fold, 0.0),
+            DVec3::new(0.7, 1.0 - fold, 0.3),
+        ] {
+            cases.push((-fold, q, DVec3::NEG_X));
+        }
+    }
+    for (fold, q, n) in cases {
+        let s = lit_floor(&folded_quad(fold), &[]);
+        let tris = polygon_triangles(&s, 1);
+        assert_eq!(tris.len(), 2);
+        let area: f64 = tris
+            .iter()
+            .map(|t| 0.5 * (t[1] - t[0]).cross(t[2] - t[0]).length())
+            .sum();
+        {
+            let facing: Vec<&[DVec3; 3]> = tris.iter().filter(|t| faces(t, q)).collect();
+            // No triangle hides another here: a triangle seen from behind could only hide
+            // parts of the other that lie in front of its plane.
+            for a in &facing {
+                for b in tris.iter().filter(|t| !faces(t, q)) {
+                    assert!(a.iter().all(|&v| !faces(b, v)), "fold {fold} q {q}");
+                }
+            }
+            if facing.len() == 1 {
+                mixed += 1;
+            }
+            let want: f64 = facing
+                .iter()
+                .map(|t| beams::irradiance::lambert(q, n, &t[..]))
+                .sum();
+            let lit: f64 = facing
+                .iter()
+                .map(|t| 0.5 * (t[1] - t[0]).cross(t[2] - t[0]).length())
+                .sum::<f64>()
+                / area;
+            // every point sees the light above its horizon
+            assert!(tris.iter().flatten().all(|&v| n.dot(v - q) > 0.0));
+            let (e, frac, c) = irradiance_at(&s, Shadows::Exact, 1, q, n, 0);
+            let (runs, fracs) = sampled_runs(&s, q, n);
+            let (m, se) = mean_se(&runs);
+            eprintln!(
+                "fold {fold} q {q} n {n}: Lambert {want}, exact {e} (shadow {frac}), sampled \
+                 {m} +- {se} (shadow {}); lit share {lit}",
+                fracs[0]
+            );
+            assert_eq!(c.shadow_fallbacks, 0);
+            assert!(
+                (e - want).abs() <= 1e-9 * want,
+                "fold {fold} q {q}: exact {e}, Lambert {want}"
+            );
+            assert!(
+                (m - want).abs() <= 4.0 * se && se < 2e-3 * want,
+                "fold {fold} q {q}: sampled {m} +- {se}, Lambert {want}"
+            );
+            assert!(
+                (frac - lit).abs() <= 1e-12,
+                "fold {fold} q {q}: {frac} {lit}"
+            );
+            assert!(
+                fracs.iter().all(|f| (f - lit).abs() <= 0.02),
+                "fold {fold} q {q}: {fracs:?} {lit}"
+            );
+            if facing.len() == 2 {
+                assert!(fracs.iter().all(|f| (f - 1.0).abs() <= 1e-12), "{fracs:?}");
+            }
+        }
+    }
+    assert!(mixed >= 4, "{mixed} points face one triangle only");
+}
+
+/// Behind an occluder, and where one of its triangles hides part of the other, a folded
+/// light's exact shadow agrees with its sampled one (within 4 standard errors of 32 seeds of
+/// 1024 samples) and so does the `shadow` layer (within 0.01). Before: at floor points 6 %
+/// (exact) and 10 % (sampled) apart from the truth in opposite directions; beside the
+/// light, dark with exact shadows. (The light's own triangles are left out of the exact
+/// path's occluders, so a folded light's triangles are added back as occluders of each other.)
+#[test]
+fn a_folded_light_behind_an_occluder_is_exact_as_sampled() {
+    let p = DVec3::new;
+    let occ = vec![
+        p(-0.3, 0.5, -0.6),
+        p(0.2, 0.5, -0.6),
+        p(0.2, 0.55, 0.1),
+        p(-0.3, 0.5, 0.1),
+    ];
+    let s = lit_floor(&folded_quad(0.3), std::slice::from_ref(&occ));
+    let tris = polygon_triangles(&s, 1);
+    let (mut partial, mut self_shadowed) = (0, 0);
+    let cases = [
+        (p(0.0, 0.0, 0.0), DVec3::Y),
+        (p(0.4, 0.0, -0.3), DVec3::Y),
+        (p(-0.5, 0.0, 0.2), DVec3::Y),
+        (p(0.1, 0.0, 0.5), DVec3::Y),
+        // beside the light (crease away from the front): the near triangle, seen from
+        // behind, hides part of the far one
+        (p(0.9, 1.2, 0.0), DVec3::NEG_X),
+        (p(0.9, 1.4, -0.2), DVec3::NEG_X),
+        (p(1.0, 1.1, 0.3), DVec3::NEG_X),
+    ];
+    for (q, n) in cases {
+        let (e, frac, c) = irradiance_at(&s, Shadows::Exact, 1, q, n, 0);
+        let (runs, fracs) = sampled_runs(&s, q, n);
+        let (m, se) = mean_se(&runs);
+        let (mf, _) = mean_se(&fracs);
+        let unblocked: f64 = tris
+            .iter()
+            .filter(|t| faces(t, q))
+            .map(|t| beams::irradiance::lambert(q, n, &t[..]))
+            .sum();
+        eprintln!(
+            "q {q}: exact {e} (shadow {frac}), sampled {m} +- {se} (shadow {mf}); \
+             unblocked {unblocked}"
+        );
+        if n == DVec3::NEG_X && e < 0.98 * unblocked {
+            self_shadowed += 1;
+        }
+        assert_eq!(c.shadow_fallbacks, 0);
+        // (plus 1e-6 of the unblocked light: where the near triangle hides all of the far
+        // one, the exact path sees a sliver of it along their shared edge, as wide as the ray
+        // offset by which the near triangle is cut short of the far one's plane, as shadow
+        // rays stop short of the light: 7e-8 of its area measured)
+        assert!(
+            (e - m).abs() <= 4.0 * se + 1e-6 * unblocked,
+            "q {q}: exact {e}, sampled {m} +- {se}"
+        );
+        assert!((frac - mf).abs() <= 0.01, "q {q}: {frac} {mf}");
+        if frac > 0.05 && frac < 0.95 {
+            partial += 1;
+        }
+    }
+    assert!(partial >= 2, "{partial} points in the penumbra");
+    assert!(self_shadowed >= 3, "{self_shadowed}");
+}

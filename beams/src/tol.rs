@@ -27,7 +27,10 @@ pub const RAY_OFFSET_COORD_REL: f64 = 256.0 * f64::EPSILON;
 /// relative to the light's bounding-box diagonal, of the plane through its centroid normal to
 /// its Newell normal. 1e-6 accepts vertices typed with about seven significant digits (the
 /// rounding of a decimal literal) and rejects any visible fold; f64 rounding (1e-16) is far
-/// below it.
+/// below it. An emissive OBJ face beyond it is a warning and a *folded* light
+/// (`svazek::shading::LightInfo::Area`): it emits from its triangles, each in its own plane
+/// to its own front, sampled and exact; within it, a light is one polygon in its Newell
+/// plane (an error of the order of its defect).
 pub const AREA_LIGHT_PLANARITY_REL: f64 = 1e-6;
 
 /// Scenes whose largest |coordinate| (vertices and the camera's eye) has a binary exponent
@@ -420,7 +423,8 @@ pub const SHADOW_BOUNDARY_CLOSURE: f64 = 8.0;
 /// six times the largest coordinate magnitude of the scene and the point (so `S` bounds
 /// `|x|_1 + |o|_1`). The rounding of the two dot products is below `4 eps |nrm|_1 S`; 1e-9
 /// never rejects a triangle that touches a plane and is far below any modelled gap. One
-/// threshold per plane, no per-vertex slack.
+/// threshold per plane, no per-vertex slack. The same slack widens a folded light's slab and
+/// pads the boxes of its grid of self-occluders (`svazek::shadow`, `FoldOccluders`).
 pub const SHADOW_TRI_SLACK_SCENE_REL: f64 = 1e-9;
 
 /// A scene polygon is handed to the exact-shadow occlusion whole (instead of its triangles)
