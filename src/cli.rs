@@ -425,7 +425,12 @@ fn render_command(args: &RenderArgs, bare: bool) -> Result<()> {
     args.pixel_filter()?;
     let opts = args.options();
     let (scene, _) = args.common.load()?;
-    let ctx = RenderContext::new(&scene, opts)?;
+    // A camera the render cannot use (the loader checks it too, but not every case) is the
+    // scene file's: the error names it.
+    let ctx = RenderContext::new(&scene, opts).map_err(|e| match (&e, &args.common.scene) {
+        (Error::Scene(msg), Some(p)) => Error::Scene(format!("{}: {msg}", p.display())),
+        _ => e,
+    })?;
     let pixels = u64::from(scene.width) * u64::from(scene.height);
     let bar = if std::io::stderr().is_terminal() {
         indicatif::ProgressBar::new(pixels)

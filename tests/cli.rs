@@ -481,20 +481,30 @@ fn malformed_inputs_exit_with_one_line_naming_file_and_line() {
         assert!(!out.exists(), "{name}: wrote an image");
         let _ = std::fs::remove_dir_all(&dir);
     }
+    // Errors found after loading, without the image size flags the table passes: the error
+    // line of rendering `toml` (with the mesh `m.obj`), which must fail and write nothing.
+    let render_error = |tag: &str, toml: &str| {
+        let dir = case_files(
+            tag,
+            &[("scene.toml", toml.as_bytes()), ("m.obj", TRI.as_bytes())],
+        );
+        let out = dir.join("out.png");
+        let o = run(&[
+            "render",
+            dir.join("scene.toml").to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        let line = assert_clean_error(&o, tag);
+        assert!(!out.exists(), "{tag}: wrote an image");
+        let _ = std::fs::remove_dir_all(&dir);
+        line
+    };
     // An image size out of range that the scene file's [image] set: the error names the file.
-    let big = scene("[image]\nwidth = 32768\nheight = 32768\n");
-    let dir = case_files(
+    let line = render_error(
         "image-size",
-        &[("scene.toml", big.as_bytes()), ("m.obj", TRI.as_bytes())],
+        &scene("[image]\nwidth = 32768\nheight = 32768\n"),
     );
-    let out = dir.join("out.png");
-    let o = run(&[
-        "render",
-        dir.join("scene.toml").to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-    ]);
-    let line = assert_clean_error(&o, "image size");
     for w in [
         "scene.toml",
         "image size 32768x32768 out of range",
@@ -502,8 +512,12 @@ fn malformed_inputs_exit_with_one_line_naming_file_and_line() {
     ] {
         assert!(line.contains(w), "image size: `{line}` lacks `{w}`");
     }
-    assert!(!out.exists());
-    let _ = std::fs::remove_dir_all(&dir);
+    // A camera that loads but that the render cannot use (its view direction parallel to
+    // `up` in f64): the error names the scene file.
+    let far = "[camera]\neye = [0.0, 1e308, -4.5]\ntarget = [0.0, 0.2, 0.0]\nfov_y = 45.0\n\
+               [[mesh]]\npath = \"m.obj\"\n";
+    let line = render_error("far-eye", far);
+    assert!(line.contains("scene.toml: camera"), "far eye: `{line}`");
     // A scene without lights is not an error: a warning on stderr and a black image.
     let dir = case_files(
         "no-lights",
