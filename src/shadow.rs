@@ -587,8 +587,8 @@ const FOLD_GRID_MAX_SIDE: usize = 64;
 /// blocker lies in the light's slab (the heights of its vertices along the normal), so it
 /// meets the part of the segments' pyramid inside the slab, whose outline in the plane is
 /// bounded by the triangle's vertices and the points where the segments from them to the
-/// point leave the slab. (Testing every triangle against every other cost n^2 per point: a
-/// 1024-gon folded light rendered 30 times slower than with the grid.)
+/// point leave the slab. (Testing every triangle against every other costs n^2 per point;
+/// the grid keeps the few near each piece. Not benchmarked: no criterion figure.)
 #[derive(Default)]
 struct FoldOccluders {
     tris: Vec<[DVec3; 3]>,

@@ -893,17 +893,9 @@ fn zero_net_area_figure_eight() {
 
 #[test]
 fn zero_net_area_in_a_scene() {
-    use svazek::scene::{Camera, Material, Scene};
     let q = figure_eight();
     let tilted = Frame::tilted();
-    let cam = Camera {
-        eye: DVec3::ZERO,
-        target: DVec3::Z,
-        up: DVec3::Y,
-        fov_y_deg: 40.0,
-    };
-    let mut s = Scene::new(cam, 8, 8);
-    let m = s.add_material(Material::default_grey());
+    let (mut s, m) = grey_scene();
     let qr: Vec<DVec2> = q.iter().rev().copied().collect();
     let qq = rot(&qr, 2);
     let pts: Vec<DVec3> = qq.iter().map(|&p| tilted.to3(p)).collect();
@@ -1064,7 +1056,6 @@ fn polygon_traced_twice_is_partitioned() {
 
 #[test]
 fn no_panic_on_extreme_values() {
-    use svazek::scene::{Camera, Material, Scene};
     let vals = [
         0.0,
         1.0,
@@ -1084,14 +1075,7 @@ fn no_panic_on_extreme_values() {
         1e8,
     ];
     let mut r = Rng::seeded(4242);
-    let cam = Camera {
-        eye: DVec3::ZERO,
-        target: DVec3::Z,
-        up: DVec3::Y,
-        fov_y_deg: 40.0,
-    };
-    let mut s = Scene::new(cam, 8, 8);
-    let m = s.add_material(Material::default_grey());
+    let (mut s, m) = grey_scene();
     let mut kept = 0;
     let mut part = 0;
     for it in 0..20000 {
@@ -1284,18 +1268,10 @@ fn decimal_lattice_refusal_rate() {
 #[test]
 fn scene_pentagram_scales() {
     use std::f64::consts::{PI, TAU};
-    use svazek::scene::{Camera, Material, Scene};
     let (big_r, rr) = (1.0, (0.4 * PI).cos() / (0.2 * PI).cos());
     let star = 5.0 * big_r * rr * (0.2 * PI).sin();
-    let cam = Camera {
-        eye: DVec3::ZERO,
-        target: DVec3::Z,
-        up: DVec3::Y,
-        fov_y_deg: 40.0,
-    };
     for (scale, off) in [(1e150, 0.0), (1e-150, 0.0), (1.0, 1e8), (3.0, -7.0)] {
-        let mut s = Scene::new(cam, 8, 8);
-        let m = s.add_material(Material::default_grey());
+        let (mut s, m) = grey_scene();
         let pts: Vec<DVec3> = (0..5)
             .map(|k| {
                 let a = TAU * (2 * k) as f64 / 5.0 + 0.3;
@@ -1746,7 +1722,6 @@ fn newell_normals_far_from_the_origin_are_right() {
 /// second's triangles faced -z, and the bend's defect read 5.8e-9 (an independent review).
 #[test]
 fn a_thin_bent_strip_keeps_its_newell_normal() {
-    use svazek::scene::{Camera, Material, Scene};
     use svazek::triangulate::planarity_defect;
     for dz in [0.0, 1e-13] {
         let pts = [
@@ -1757,14 +1732,7 @@ fn a_thin_bent_strip_keeps_its_newell_normal() {
             DVec3::new(0.0, 1e-8, 1e-4 + dz),
             DVec3::new(-1.0, 1e-8, 0.0),
         ];
-        let cam = Camera {
-            eye: DVec3::ZERO,
-            target: DVec3::Z,
-            up: DVec3::Y,
-            fov_y_deg: 40.0,
-        };
-        let mut s = Scene::new(cam, 8, 8);
-        let m = s.add_material(Material::default_grey());
+        let (mut s, m) = grey_scene();
         let p = s.add_polygon(&pts, m).expect("kept");
         let pg = s.polygons[p as usize];
         eprintln!("dz {dz:e}: normal {}, area {:e}", pg.normal, pg.area);
@@ -1841,4 +1809,18 @@ fn a_thin_bent_self_crossing_ribbon_is_partitioned_along_its_newell_normal() {
     eprintln!("wrong {wrong}, area {area:e}");
     assert_eq!(wrong, 0);
     assert!((area - 1.3e-6).abs() < 1e-8, "{area:e}");
+}
+
+/// An empty 8 x 8 scene seen along +z from the origin, and its grey material.
+fn grey_scene() -> (svazek::scene::Scene, u32) {
+    use svazek::scene::{Camera, Material, Scene};
+    let cam = Camera {
+        eye: DVec3::ZERO,
+        target: DVec3::Z,
+        up: DVec3::Y,
+        fov_y_deg: 40.0,
+    };
+    let mut s = Scene::new(cam, 8, 8);
+    let m = s.add_material(Material::default_grey());
+    (s, m)
 }
