@@ -1133,9 +1133,22 @@ pub(crate) fn hit_polygon(
         && ctx.scene.tri_polygon[h.tri as usize] == poly
     {
         let [a, b, c] = ctx.kd.triangle(h.tri);
-        return Some((ray.origin + ray.dir * h.t, (b - a).cross(c - a), h.tri));
+        let n = (b - a).cross(c - a);
+        return Some((onto_plane(ray.origin + ray.dir * h.t, a, n), n, h.tri));
     }
     hit_polygon_loop(ctx, poly, ray)
+        .map(|(x, n, t)| (onto_plane(x, ctx.kd.triangle(t)[0], n), n, t))
+}
+
+/// `x` moved along `n` into the plane through `a` normal to `n`. A point `origin + s dir`
+/// carries rounding of some ulps of the ray's origin, the eye, along the ray; far from the
+/// scene (an eye 1e13 away from a unit scene: 2e-3) that puts it off its surface by more than
+/// the ray offset, which follows the scene's coordinates (`shading::ray_offset`). In the
+/// plane it is off by ulps of the scene's coordinates, as a point-ray hit from barycentrics.
+fn onto_plane(x: DVec3, a: DVec3, n: DVec3) -> DVec3 {
+    let n2 = n.length_squared();
+    let off = n.dot(x - a) / n2;
+    if off.is_finite() { x - n * off } else { x }
 }
 
 /// [`hit_polygon`] by looping over the polygon's triangles.

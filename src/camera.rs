@@ -13,9 +13,12 @@
 //! 10^15 one unit is a few ulps of the coordinates).
 //!
 //! Beams and cones see the film through [`CameraFrame::beam_film`]: the same frame scaled
-//! to the plane at `film_distance` (the scene's diagonal in a render), so that their ray
-//! parameter (1 on that plane) is of order 1 on the scene at any scale; at distance 1 a
-//! scene of size 10^-15 lay below the clipping's smallest parameter and rendered black.
+//! to the plane at `film_distance` (in a render the scene's diagonal, or the eye's distance
+//! from the scene's box when that is larger), so that their ray parameter (1 on that plane)
+//! is of order 1 on the scene at any scale and distance; at distance 1 a scene of size
+//! 10^-15 lay below the clipping's smallest parameter and rendered black, and at the
+//! diagonal an eye 10^9 away from a unit scene put the frame's origin (a world point, rounded
+//! to ulps of the eye) 80 pixels off.
 
 use crate::error::{Error, Result};
 use crate::kdtree::Ray;
@@ -42,8 +45,9 @@ pub struct CameraFrame {
     /// `origin`.
     pub film0: DVec3,
     /// Distance of the beams' film plane ([`CameraFrame::beam_film`]): |target - eye|, or
-    /// 1 when that is not a positive finite number; a render sets it to the scene's size
-    /// (`RenderContext::new`), so that a far look-at point does not matter.
+    /// 1 when that is not a positive finite number; a render sets it to the scene's size, or
+    /// the eye's distance from the scene's box when larger (`RenderContext::new`), so that a
+    /// far look-at point does not matter and a far eye's rounding stays below a pixel.
     pub film_distance: f64,
     pub width: u32,
     pub height: u32,

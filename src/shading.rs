@@ -289,8 +289,22 @@ impl<'a> RenderContext<'a> {
             RAY_OFFSET_MIN_SCALE
         };
         // The beams' film plane at the scene's size, not at the look-at point: a target far
-        // beyond the scene would put it below the clipping's smallest parameter.
-        frame.film_distance = scale;
+        // beyond the scene would put it below the clipping's smallest parameter. And at least
+        // as far as the scene from the eye: the frame's origin is a world point, rounded to
+        // ulps of the eye's coordinates, and on a plane at the scene's size from an eye 1e9
+        // away from a unit scene (a pixel there 1e-9 wide) that moved the film by some 80
+        // pixels; the beams and cones missed the scene and rendered black (tests/scale.rs).
+        let eye = frame.eye;
+        let to_scene = if b.is_empty() {
+            0.0
+        } else {
+            (eye.clamp(b.min, b.max) - eye).length()
+        };
+        frame.film_distance = if to_scene > scale && to_scene.is_finite() {
+            to_scene
+        } else {
+            scale
+        };
         let mut lights = Vec::with_capacity(scene.lights.len());
         for l in &scene.lights {
             match *l {
@@ -360,7 +374,7 @@ impl<'a> RenderContext<'a> {
             crate::shadow::Solids::none()
         };
         Ok(RenderContext {
-            offset: ray_offset(scale, &b, scene.camera.eye),
+            offset: ray_offset(scale, &b),
             scene,
             length_exponent,
             kd,
@@ -418,12 +432,17 @@ pub fn normalized(scene: &Scene) -> (Cow<'_, Scene>, i32) {
 
 /// The ray offset: `RAY_OFFSET_REL` of the scene's diagonal `scale`, or more far from the
 /// origin, where rounding of the coordinates outgrows it (`RAY_OFFSET_COORD_REL` of the
-/// largest coordinate of the triangles' box `b` and the eye).
-fn ray_offset(scale: f64, b: &beams::Aabb, eye: DVec3) -> f64 {
-    let mut m = eye.abs().max_element();
-    if !b.is_empty() {
-        m = m.max(b.min.abs().max(b.max.abs()).max_element());
-    }
+/// largest coordinate of the triangles' box `b`). The eye does not count: every shaded point
+/// is computed in its triangle's plane (point rays from barycentrics, beams and cones snapped
+/// to the plane, `beamtrace::hit_polygon`), so its rounding is the scene's coordinates'.
+/// Counting the eye, a camera 1e13 away from a unit scene pushed shadow rays 0.57 off their
+/// surface, and its shadows vanished (tests/scale.rs).
+fn ray_offset(scale: f64, b: &beams::Aabb) -> f64 {
+    let m = if b.is_empty() {
+        0.0
+    } else {
+        b.min.abs().max(b.max.abs()).max_element()
+    };
     let coord = RAY_OFFSET_COORD_REL * m;
     let rel = RAY_OFFSET_REL * scale;
     if coord.is_finite() && coord > rel {

@@ -86,6 +86,11 @@ fn render(sc: &Scene, method: Method, shadows: Shadows) -> (Vec<f32>, Vec<f32>) 
     (image.rgb.iter().map(|p| p[0]).collect(), image.shadow)
 }
 
+fn mean_diff(a: &[f32], b: &[f32]) -> f32 {
+    assert_eq!(a.len(), b.len());
+    a.iter().zip(b).map(|(x, y)| (x - y).abs()).sum::<f32>() / a.len() as f32
+}
+
 fn max_diff(a: &[f32], b: &[f32]) -> f32 {
     assert_eq!(a.len(), b.len());
     a.iter()
@@ -127,12 +132,7 @@ fn scaled_and_moved_scenes_render_like_the_unit_scene() {
             // beams' and cones' quadrature by ulps: a few pixels up to 1e-2, 1e-5 on average
             // (a lost shadow or a black image is 0.03 on average).
             let (d_rgb, d_shadow) = (max_diff(&rgb, &rgb0), max_diff(&shadow, &shadow0));
-            let mean = rgb
-                .iter()
-                .zip(&rgb0)
-                .map(|(a, b)| (a - b).abs())
-                .sum::<f32>()
-                / rgb.len() as f32;
+            let mean = mean_diff(&rgb, &rgb0);
             assert!(
                 d_rgb <= 1e-2 && mean <= 5e-5 && d_shadow <= 0.07,
                 "{method:?}/{shadows:?}, sphere {sphere}, scale {s:e}, moved {t:e}: radiance \
@@ -347,6 +347,53 @@ fn a_far_point_light_casts_the_shadow_of_a_parallel_light() {
             assert!(
                 d <= 1e-3,
                 "{method:?}: point light {dist:e} away: max difference {d}"
+            );
+        }
+    }
+}
+
+/// A camera far from a scene at the origin. Two bugs showed here (an independent review
+/// found the first):
+/// - the ray offset counted the eye's coordinates (256 ulps of them), so an eye 1e13 away
+///   pushed shadow rays 0.57 off the floor, most of the way to the occluder 0.8 above it, and
+///   1e14 away past it: point rays lost the shadows. The offset now follows the scene's
+///   coordinates; the shaded points are in their triangles' planes (point rays: barycentric
+///   points; beams and cones: snapped to the plane);
+/// - the beams' film plane lay at the scene's size from the eye (5.7 here), a world point
+///   rounded to ulps of the eye's coordinates: from 1e9 away (a pixel 1e-9 wide there) that
+///   moved the film by some 80 pixels, and beams and cones rendered black. It now lies at
+///   least as far as the scene.
+///
+/// Each method's image with the eye 1e8 .. 1e14 away is its image from 1e6 away (where the
+/// view is already parallel to 1e-6) up to the projection's rounding (ulps of the eye, 0.02
+/// units or 0.15 pixels at 1e14), which moves the edges' pixels. At 1e15 that is a pixel.
+#[test]
+fn a_far_camera_keeps_the_shadows_and_the_scene() {
+    let view = |d: f64| {
+        let mut s = scene(DVec3::ZERO, 1.0);
+        let dir = DVec3::new(0.0, 3.0, -4.0) / 5.0;
+        s.camera = Camera {
+            eye: dir * d,
+            target: DVec3::ZERO,
+            up: DVec3::Y,
+            // the unit scene's view at the origin: half-height tan(22.5 deg) * 5
+            fov_y_deg: 2.0 * (22.5f64.to_radians().tan() * 5.0 / d).atan().to_degrees(),
+        };
+        s
+    };
+    for (method, shadows) in METHODS {
+        let (rgb0, shadow0) = render(&view(1e6), method, shadows);
+        let lit0 = shadow0.iter().sum::<f32>() / shadow0.len() as f32;
+        assert!(lit0 > 0.4, "{method:?}/{shadows:?}: lit fraction {lit0}");
+        for d in [1e8, 1e9, 1e10, 1e12, 1e13, 1e14] {
+            let (rgb, shadow) = render(&view(d), method, shadows);
+            let lit = shadow.iter().sum::<f32>() / shadow.len() as f32;
+            let mean = mean_diff(&rgb, &rgb0);
+            // Before: point rays 1.2e-3 and 0.013 at 1e13; beams and cones 0.028 (black).
+            assert!(
+                mean <= 6e-4 && (lit - lit0).abs() <= 6e-3,
+                "{method:?}/{shadows:?}, eye {d:e} away: radiance differs by {mean} on \
+                 average; lit fraction {lit}, want {lit0}"
             );
         }
     }

@@ -12,10 +12,13 @@
 /// (2^-52 relative), well below any feature a scene models.
 pub const RAY_OFFSET_REL: f64 = 1e-9;
 
-/// The ray offset is at least this times the largest |coordinate| of the scene's box and the
-/// eye: a hit point carries rounding of a few ulps of its coordinates (and of the ray's
-/// origin), which exceeds `RAY_OFFSET_REL` of the diagonal once the scene lies more than about
-/// 10^7 diagonals from the origin (a review found self-shadowing "acne" at 10^8 and 10^9).
+/// The ray offset is at least this times the largest |coordinate| of the scene's box: a hit
+/// point carries rounding of a few ulps of its coordinates, which exceeds `RAY_OFFSET_REL` of
+/// the diagonal once the scene lies more than about 10^7 diagonals from the origin (a review
+/// found self-shadowing "acne" at 10^8 and 10^9). The eye does not count: hit points are
+/// computed in their triangle's plane (barycentric points, or snapped to the plane), not as
+/// `eye + t dir`, whose rounding follows the eye (counted, a camera 1e13 away from a unit
+/// scene pushed shadow rays past its occluder).
 /// 256 * f64::EPSILON = 5.7e-14 is some 100 such ulps; for every scene within about 17 000
 /// diagonals of the origin (all shipped ones) `RAY_OFFSET_REL` of the diagonal is larger and
 /// stays the offset.
