@@ -490,3 +490,36 @@ fn one_library_under_two_paths_is_read_once() {
     assert_eq!(warnings("mtllib m.mtl\nmtllib n.mtl\n"), 1);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A face whose vertices mix the OBJ forms (`f 1/1 2 3`) loads (only positions are read) with
+/// one warning that names the file, the first such face's line and vertices, and the count;
+/// a file whose faces each keep one form has no warning. Before, the mix passed silently (a
+/// review).
+#[test]
+fn faces_mixing_vertex_forms_load_with_a_warning() {
+    let dir = std::env::temp_dir().join(format!("svazek-mixed-forms-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let toml = "[camera]\neye = [0.0, 0.0, -5.0]\ntarget = [0.0, 0.0, 0.0]\nfov_y = 40.0\n\
+                [[mesh]]\npath = \"m.obj\"\n";
+    std::fs::write(dir.join("s.toml"), toml).unwrap();
+    let base = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nvt 0 0\nvn 0 0 1\n";
+    let load = |faces: &str| {
+        std::fs::write(dir.join("m.obj"), format!("{base}{faces}")).unwrap();
+        let s = load_scene(&dir.join("s.toml")).unwrap();
+        assert_eq!(s.triangles.len(), 2, "{faces}");
+        // (the scene has no lights: a warning on the scene file, not the OBJ)
+        let obj = s.stats.warnings.into_iter().filter(|w| w.contains("m.obj"));
+        obj.collect::<Vec<_>>()
+    };
+    let w = load("f 1/1 2/1 3/1\nf 2//1 4//1 3//1\n");
+    assert!(w.is_empty(), "{w:?}");
+    let w = load("f 1/1 2 3\nf 2//1 4/1/1 3//1\n");
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert!(
+        w[0].contains("m.obj:7")
+            && w[0].contains("`1/1` and `2`")
+            && w[0].contains("1 more such faces"),
+        "{w:?}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -26,6 +26,10 @@ struct ObjScan {
     faces: usize,
     /// `f` lines with one or two vertices (tobj drops them; they count as degenerate).
     short_faces: usize,
+    /// The first face whose vertices mix the OBJ forms (`f 1/1 2 3`), as "line: first, other",
+    /// and how many such faces there are: a warning (only positions are read, so they load).
+    mixed_forms: Option<(usize, String, String)>,
+    mixed_faces: usize,
 }
 
 /// The remainder of `line` after its first space, trimmed, as tobj takes `usemtl` arguments
@@ -71,6 +75,8 @@ fn prescan_obj(text: &str, path: &Path) -> Result<ObjScan> {
         faces: 0,
         short_faces: 0,
         has_lines: false,
+        mixed_forms: None,
+        mixed_faces: 0,
     };
     let (mut nv, mut nvt, mut nvn) = (0usize, 0usize, 0usize);
     // Line of the first vertex and whether it has a colour (r g b): tobj keeps colours in one
@@ -159,6 +165,10 @@ fn prescan_obj(text: &str, path: &Path) -> Result<ObjScan> {
                 if key == "l" {
                     scan.has_lines = true;
                 }
+                // The form of the first vertex (which indices it has: v, vt, vn): OBJ gives
+                // every vertex of an element the same form; a mix is a warning.
+                let mut form: Option<(&str, [bool; 3])> = None;
+                let mut mixed = false;
                 for tok in &rest {
                     let parts: Vec<&str> = tok.split('/').collect();
                     // The OBJ forms are v, v/vt, v/vt/vn and v//vn: only the texture index
@@ -177,6 +187,19 @@ fn prescan_obj(text: &str, path: &Path) -> Result<ObjScan> {
                                 "malformed face vertex `{tok}` (expected v, v/vt, v/vt/vn or v//vn)"
                             ),
                         ));
+                    }
+                    let has: [bool; 3] =
+                        std::array::from_fn(|k| parts.get(k).is_some_and(|p| !p.is_empty()));
+                    match form {
+                        None => form = Some((tok, has)),
+                        Some((first, f)) if f != has && !mixed => {
+                            mixed = true;
+                            scan.mixed_faces += 1;
+                            if scan.mixed_forms.is_none() {
+                                scan.mixed_forms = Some((ln, first.to_string(), tok.to_string()));
+                            }
+                        }
+                        Some(_) => {}
                     }
                     for (k, part) in parts.iter().enumerate() {
                         if part.is_empty() {
@@ -409,6 +432,17 @@ pub(super) fn load_obj(
         ));
     }
     scene.stats.degenerate_faces += scan.short_faces;
+    if let Some((ln, first, other)) = &scan.mixed_forms {
+        let more = match scan.mixed_faces {
+            1 => String::new(),
+            n => format!(" ({} more such faces)", n - 1),
+        };
+        scene.stats.warnings.push(format!(
+            "{}:{ln}: face vertices `{first}` and `{other}` mix the OBJ forms (v, v/vt, \
+             v/vt/vn, v//vn: one per face){more}; only the positions are read",
+            obj_path.display()
+        ));
+    }
 
     // Material libraries, relative to the OBJ's directory; a missing one is an error.
     let dir = obj_path.parent().map(Path::to_path_buf).unwrap_or_default();
@@ -691,8 +725,14 @@ mod tests {
         ] {
             assert!(scan_err(&format!("{base}vt 0 0\n{bad}\n")).starts_with("m.obj:5:"));
         }
-        let ok = format!("{base}vt 0 0\nvn 0 0 1\nf 1//1 2/1/1 3/1\nf 1 2 3\n");
-        assert!(prescan_obj(&ok, Path::new("m.obj")).is_ok());
+        let ok = format!("{base}vt 0 0\nvn 0 0 1\nf 1/1/1 2/1/1 3/1/1\nf 1 2 3\n");
+        let scan = prescan_obj(&ok, Path::new("m.obj")).unwrap();
+        assert_eq!((scan.mixed_faces, scan.mixed_forms), (0, None));
+        // Mixed forms load, and the first is reported with its line and the count.
+        let mixed = format!("{base}vt 0 0\nvn 0 0 1\nf 1//1 2/1/1 3/1\nf 1 2 3\nf 1/1 2 3/1\n");
+        let scan = prescan_obj(&mixed, Path::new("m.obj")).unwrap();
+        assert_eq!(scan.mixed_faces, 2);
+        assert_eq!(scan.mixed_forms, Some((6, "1//1".into(), "2/1/1".into())));
         // Relative indices within range are fine.
         assert!(prescan_obj(&format!("{base}f -3 -2 -1\n"), Path::new("m.obj")).is_ok());
     }
