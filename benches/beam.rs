@@ -164,5 +164,70 @@ fn large_face(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, flat, full, large_face);
+/// One self-crossing face of 20 000 random vertices in the unit square (an independent
+/// review's input): too large to partition by winding, so it is ear-clipped into long
+/// overlapping slivers, thousands over each pixel, one id and one plane (a "group" for the
+/// quadtree's cover test). Under a point light, full shading, 32 x 32, one thread: the beam
+/// render against the cone render and 16-spp point rays. The beam's cover test searched
+/// every member's edges for each edge, O(n^2) per square; it now uses a per-tile index
+/// (`beamtrace::EdgeMates`).
+fn self_crossing_face(c: &mut Criterion) {
+    use glam::DVec3;
+    use svazek::scene::{Camera, Material};
+    use svazek::shading::Method;
+    let cam = Camera {
+        eye: DVec3::new(0.5, 0.5, -3.0),
+        target: DVec3::new(0.5, 0.5, 0.0),
+        up: DVec3::Y,
+        fov_y_deg: 30.0,
+    };
+    let mut scene = Scene::new(cam, 32, 32);
+    let m = scene.add_material(Material::default_grey());
+    // splitmix64: a fixed loop, the same on every machine
+    let mut state = 0x9e37_79b9_7f4a_7c15u64;
+    let mut next = || {
+        state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let n = if test_mode() { 2000 } else { 20_000 };
+    let loop_: Vec<DVec3> = (0..n).map(|_| DVec3::new(next(), next(), 0.0)).collect();
+    scene.add_polygon(&loop_, m).unwrap();
+    scene.add_point_light(DVec3::new(0.5, 0.5, -1.0), DVec3::splat(1.0));
+    let with = |method, spp| {
+        let o = RenderOptions {
+            method,
+            ..opts(Shading::Full, spp, 0)
+        };
+        RenderContext::new(&scene, o).unwrap()
+    };
+    let (beam_ctx, cone_ctx, ray_ctx) = (
+        with(Method::Beam, 4),
+        with(Method::Cone, 4),
+        with(Method::Ray, 16),
+    );
+    let params = BeamParams::default();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let mut g = c.benchmark_group("beam_self_crossing_face");
+    g.sample_size(10);
+    g.warm_up_time(std::time::Duration::from_millis(500));
+    g.measurement_time(std::time::Duration::from_secs(4));
+    g.bench_function("beam", |bn| {
+        bn.iter(|| pool.install(|| black_box(render_with(&beam_ctx, &params, &no_progress))))
+    });
+    g.bench_function("cone", |bn| {
+        bn.iter(|| pool.install(|| black_box(svazek::render(&cone_ctx, &no_progress))))
+    });
+    g.bench_function("ray_16spp", |bn| {
+        bn.iter(|| pool.install(|| black_box(render(&ray_ctx, &no_progress))))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, flat, full, large_face, self_crossing_face);
 criterion_main!(benches);

@@ -131,6 +131,8 @@ struct Work {
     /// whose shadow rays are traced together ([`Square::shade_points`]).
     quad: Vec<(DVec2, f64)>,
     recs: Vec<Option<FilmRec>>,
+    /// The tile's shared-edge index ([`group_covers`]).
+    mates: EdgeMates,
 }
 
 impl Work {
@@ -149,6 +151,7 @@ impl Work {
             hull: Vec::new(),
             quad: Vec::new(),
             recs: Vec::new(),
+            mates: EdgeMates::default(),
         }
     }
 }
@@ -310,6 +313,7 @@ fn render_tile(
                 }
             }
             let facets = std::mem::take(&mut work.facets);
+            work.mates.reset();
             let all: Vec<u32> = (0..facets.len() as u32).collect();
             let mut sq = Square {
                 ctx,
@@ -423,16 +427,30 @@ fn convex_contains_within(f: &Facet, p: DVec2, e: f64) -> bool {
 /// a plane in front at the four corners is in front over the whole rectangle). The covering
 /// may be shared by a group of coplanar facets of one id (the triangles of one polygon, see
 /// [`group_covers`]); the facet returned is then one of the group (the caller needs its id).
-fn covering_facet(facets: &[Facet], live: &[u32], corners: &[DVec2; 4]) -> Option<u32> {
+///
+/// `mates` is the tile's shared-edge index, built on the first group test of the tile.
+fn covering_facet(
+    facets: &[Facet],
+    live: &[u32],
+    corners: &[DVec2; 4],
+    mates: &mut EdgeMates,
+) -> Option<u32> {
+    // Groups whose cover failed here: the answer depends only on the group (id and plane),
+    // so the other members containing the first corner need not ask again (a self-crossing
+    // face's overlapping triangles: hundreds of members at a point).
+    let mut failed: Vec<(u32, DVec3)> = Vec::new();
     'cand: for &c in live {
         let f = &facets[c as usize];
         if !corners.iter().all(|&p| convex_contains(f, p)) {
-            // A group is tried once, by its members containing the first corner (within the
+            // A group is tried by its members containing the first corner (within the
             // group's edge tolerance: the corner may lie on a shared edge, in the rounding
             // gap between the two members' copies of it).
             let e = tol::BEAM_GROUP_EDGE_PX;
-            if !(convex_contains_within(f, corners[0], e) && group_covers(facets, live, c, corners))
-            {
+            if !convex_contains_within(f, corners[0], e) || failed.contains(&(f.id, f.inv_depth)) {
+                continue;
+            }
+            if !group_covers(facets, live, c, corners, mates) {
+                failed.push((f.id, f.inv_depth));
                 continue;
             }
         }
@@ -465,7 +483,17 @@ fn covering_facet(facets: &[Facet], live: &[u32], corners: &[DVec2; 4]) -> Optio
 /// it then lies wholly inside the union (its border cannot meet the union's boundary).
 /// Conservative: a shared edge that does not match is taken as outline, so the answer is
 /// then "no" and the quadtree splits as before.
-fn group_covers(facets: &[Facet], live: &[u32], c: u32, corners: &[DVec2; 4]) -> bool {
+///
+/// The shared-edge search uses the tile's [`EdgeMates`] (built once per tile), so a call
+/// costs one pass over the group's members; the search over every member's edges per edge
+/// made a 20 000-triangle face's group O(n^2) per square (seconds at 32 x 32).
+fn group_covers(
+    facets: &[Facet],
+    live: &[u32],
+    c: u32,
+    corners: &[DVec2; 4],
+    mates: &mut EdgeMates,
+) -> bool {
     let f = &facets[c as usize];
     let group = |k: &u32| {
         let g = &facets[*k as usize];
@@ -482,12 +510,13 @@ fn group_covers(facets: &[Facet], live: &[u32], c: u32, corners: &[DVec2; 4]) ->
     }) {
         return false;
     }
-    let near = |a: DVec2, b: DVec2| (a - b).abs().max_element() <= e;
     let (lo, hi) = (
         corners[0].min(corners[2]) - e,
         corners[0].max(corners[2]) + e,
     );
-    // Step 2: every member edge meeting the (grown) rectangle must be shared.
+    // Step 2: every member edge meeting the (grown) rectangle must be shared with another
+    // member here (`live` is ascending: the tile's facets filtered in order).
+    mates.build(facets);
     for &m in live.iter().filter(|k| group(k)) {
         let mv = &facets[m as usize].verts;
         for i in 0..mv.len() {
@@ -495,20 +524,136 @@ fn group_covers(facets: &[Facet], live: &[u32], c: u32, corners: &[DVec2; 4]) ->
             if !segment_meets_box(a, b, lo, hi) {
                 continue;
             }
-            let shared = live.iter().filter(|k| group(k)).any(|&o| {
-                let ov = &facets[o as usize].verts;
-                o != m
-                    && (0..ov.len()).any(|j| {
-                        let (p, q) = (ov[j], ov[(j + 1) % ov.len()]);
-                        (near(a, q) && near(b, p)) || (near(a, p) && near(b, q))
-                    })
-            });
+            let shared = mates.of(m, i).iter().any(|o| live.binary_search(o).is_ok());
             if !shared {
                 return false;
             }
         }
     }
     true
+}
+
+/// Whether edges `ab` and `pq` are one edge up to [`tol::BEAM_GROUP_EDGE_PX`] (each end within
+/// it, max norm), in either direction.
+fn same_edge(a: DVec2, b: DVec2, p: DVec2, q: DVec2) -> bool {
+    let e = tol::BEAM_GROUP_EDGE_PX;
+    let near = |x: DVec2, y: DVec2| (x - y).abs().max_element() <= e;
+    (near(a, q) && near(b, p)) || (near(a, p) && near(b, q))
+}
+
+/// The tile's shared-edge index for [`group_covers`]: for every edge of every facet, the
+/// other facets of its group (same id, same plane) that have the same edge ([`same_edge`]).
+/// Built on first use in a tile ([`EdgeMates::build`]; [`EdgeMates::reset`] at each tile).
+/// Each edge is entered in both directions under the cells (of `4 BEAM_GROUP_EDGE_PX`) of its
+/// two ends, sorted; an edge's mates are looked up under the cells its ends' neighbourhoods
+/// of twice the tolerance meet (at most two per axis), so the lookup finds every pair the
+/// brute-force search over all edges finds, and [`same_edge`] keeps the same ones. Keying on
+/// both ends matters: one vertex of a 20 000-point face's ear clipping starts thousands of
+/// edges.
+#[derive(Default)]
+struct EdgeMates {
+    built: bool,
+    /// Facet k's edge i is edge `first[k] + i`.
+    first: Vec<u32>,
+    /// Edge g's mates are `mates[start[g] as usize..start[g + 1] as usize]`.
+    start: Vec<u32>,
+    mates: Vec<u32>,
+    /// (cell of one end, cell of the other, facet, edge index in the facet), sorted.
+    cells: Vec<(Cell, Cell, u32, u32)>,
+}
+
+/// A cell of [`EdgeMates`]: `(x, y)` indices.
+type Cell = (i64, i64);
+
+impl EdgeMates {
+    /// Cell side: four times the tolerance, so a point's neighbourhood of twice it meets at
+    /// most two cells per axis.
+    const CELL: f64 = 4.0 * tol::BEAM_GROUP_EDGE_PX;
+
+    /// The cell of `p` (a saturating cast: far or huge coordinates share the end cells,
+    /// which only adds candidates, each checked with [`same_edge`]).
+    fn cell(p: DVec2) -> Cell {
+        (
+            (p.x / Self::CELL).floor() as i64,
+            (p.y / Self::CELL).floor() as i64,
+        )
+    }
+
+    /// The cells of the points within twice the tolerance of `p` (twice: `same_edge`
+    /// compares rounded differences), as the corner cells of their range.
+    fn reach(p: DVec2) -> (Cell, Cell) {
+        let r = DVec2::splat(2.0 * tol::BEAM_GROUP_EDGE_PX);
+        (Self::cell(p - r), Self::cell(p + r))
+    }
+
+    /// Forget the last tile's index.
+    fn reset(&mut self) {
+        self.built = false;
+    }
+
+    /// The other facets of facet `k`'s group sharing its edge `i` (after [`EdgeMates::build`]).
+    fn of(&self, k: u32, i: usize) -> &[u32] {
+        let g = self.first[k as usize] as usize + i;
+        &self.mates[self.start[g] as usize..self.start[g + 1] as usize]
+    }
+
+    /// Builds the index of `facets` unless built since the last reset.
+    fn build(&mut self, facets: &[Facet]) {
+        if self.built {
+            return;
+        }
+        self.built = true;
+        self.first.clear();
+        self.cells.clear();
+        let mut edges = 0u32;
+        for (k, f) in facets.iter().enumerate() {
+            self.first.push(edges);
+            let n = f.verts.len();
+            for i in 0..n {
+                let (ca, cb) = (Self::cell(f.verts[i]), Self::cell(f.verts[(i + 1) % n]));
+                self.cells.push((ca, cb, k as u32, i as u32));
+                self.cells.push((cb, ca, k as u32, i as u32));
+            }
+            edges += n as u32;
+        }
+        self.cells.sort_unstable();
+        self.start.clear();
+        self.mates.clear();
+        for (k, f) in facets.iter().enumerate() {
+            let n = f.verts.len();
+            for i in 0..n {
+                self.start.push(self.mates.len() as u32);
+                let (a, b) = (f.verts[i], f.verts[(i + 1) % n]);
+                let from = self.mates.len();
+                let (alo, ahi) = Self::reach(a);
+                let (blo, bhi) = Self::reach(b);
+                for sx in alo.0..=ahi.0 {
+                    for sy in alo.1..=ahi.1 {
+                        for ex in blo.0..=bhi.0 {
+                            let lo = ((sx, sy), (ex, blo.1));
+                            let hi = ((sx, sy), (ex, bhi.1));
+                            let at = self.cells.partition_point(|c| (c.0, c.1) < lo);
+                            for &(ca, cb, o, j) in &self.cells[at..] {
+                                if (ca, cb) > hi {
+                                    break;
+                                }
+                                let g = &facets[o as usize];
+                                if o as usize == k || g.id != f.id || g.inv_depth != f.inv_depth {
+                                    continue;
+                                }
+                                let j = j as usize;
+                                let (p, q) = (g.verts[j], g.verts[(j + 1) % g.verts.len()]);
+                                if same_edge(a, b, p, q) && !self.mates[from..].contains(&o) {
+                                    self.mates.push(o);
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        self.start.push(self.mates.len() as u32);
+    }
 }
 
 /// Whether the segment `ab` meets the closed box `[lo, hi]` (Liang-Barsky clipping).
@@ -579,7 +724,7 @@ impl Square<'_, '_> {
             DVec2::new(fx1, fy1),
             DVec2::new(fx0, fy1),
         ];
-        if let Some(c) = covering_facet(self.facets, &here, &corners) {
+        if let Some(c) = covering_facet(self.facets, &here, &corners, &mut self.work.mates) {
             self.stats.filled_squares += 1;
             let id = self.facets[c as usize].id;
             // Point lights: one light beam per square, then each pixel cut by shadow edges;
@@ -1288,6 +1433,11 @@ mod tests {
         }
     }
 
+    /// [`covering_facet`] with a fresh shared-edge index.
+    fn covers(facets: &[Facet], live: &[u32], c: &[DVec2; 4]) -> Option<u32> {
+        covering_facet(facets, live, c, &mut EdgeMates::default())
+    }
+
     /// Brute-force reference: every point of a fine grid over the rectangle (borders
     /// included) lies inside some facet of `facets`.
     fn grid_covered(facets: &[Facet], c: &[DVec2; 4]) -> bool {
@@ -1311,13 +1461,13 @@ mod tests {
         assert!(!c.iter().all(|&p| convex_contains(&fs[0], p)));
         assert!(!c.iter().all(|&p| convex_contains(&fs[1], p)));
         assert!(grid_covered(&fs, &c));
-        assert!(covering_facet(&fs, &[0, 1], &c).is_some());
+        assert!(covers(&fs, &[0, 1], &c).is_some());
         // The clip of the shared diagonal may round differently in each triangle.
         let fs2 = vec![
             facet(3, &[[0.0, 0.0], [4.0, 0.0], [4.0, 4.0 + 1e-13]], Q),
             facet(3, &[[0.0, 0.0], [4.0, 4.0], [0.0, 4.0]], Q),
         ];
-        assert!(covering_facet(&fs2, &[0, 1], &c).is_some());
+        assert!(covers(&fs2, &[0, 1], &c).is_some());
         // A square whose first corner lies on the diagonal, in the rounding gap between the
         // two copies of it (each triangle's diagonal 1e-15 off the true one, on its own
         // side): neither triangle contains that corner, yet the group covers the square (a
@@ -1328,7 +1478,7 @@ mod tests {
         ];
         let c3 = rect(2.0, 2.0, 3.0, 3.0);
         assert!(!fs3.iter().any(|f| convex_contains(f, c3[0])));
-        assert!(covering_facet(&fs3, &[0, 1], &c3).is_some());
+        assert!(covers(&fs3, &[0, 1], &c3).is_some());
     }
 
     #[test]
@@ -1340,13 +1490,13 @@ mod tests {
             facet(3, &[[0.0, 0.1], [3.9, 4.0], [0.0, 4.0]], Q),
         ];
         assert!(!grid_covered(&gap, &c));
-        assert_eq!(covering_facet(&gap, &[0, 1], &c), None);
+        assert_eq!(covers(&gap, &[0, 1], &c), None);
         // Different ids (two polygons): not one group.
         let ids = vec![
             facet(3, &[[0.0, 0.0], [4.0, 0.0], [4.0, 4.0]], Q),
             facet(4, &[[0.0, 0.0], [4.0, 4.0], [0.0, 4.0]], Q),
         ];
-        assert_eq!(covering_facet(&ids, &[0, 1], &c), None);
+        assert_eq!(covers(&ids, &[0, 1], &c), None);
         // An L-shaped polygon whose notch reaches into the square.
         let l = vec![
             facet(3, &[[0.0, 0.0], [4.0, 0.0], [4.0, 2.0], [0.0, 2.0]], Q),
@@ -1354,24 +1504,101 @@ mod tests {
         ];
         let c_l = rect(1.0, 1.0, 3.0, 3.0);
         assert!(!grid_covered(&l, &c_l));
-        assert_eq!(covering_facet(&l, &[0, 1], &c_l), None);
+        assert_eq!(covers(&l, &[0, 1], &c_l), None);
         // A quad covered by a group, with another facet in front over part of it.
         let front = vec![
             facet(3, &[[0.0, 0.0], [4.0, 0.0], [4.0, 4.0]], Q),
             facet(3, &[[0.0, 0.0], [4.0, 4.0], [0.0, 4.0]], Q),
             facet(5, &[[1.5, 1.5], [2.5, 1.5], [2.0, 2.5]], 2.0 * Q),
         ];
-        assert_eq!(covering_facet(&front, &[0, 1, 2], &c), None);
+        assert_eq!(covers(&front, &[0, 1, 2], &c), None);
         // The same facet behind the quad: the group covers, in front.
         let behind = vec![front[0].clone(), front[1].clone(), {
             let mut f = front[2].clone();
             f.inv_depth = 0.5 * Q;
             f
         }];
-        assert!(matches!(
-            covering_facet(&behind, &[0, 1, 2], &c),
-            Some(0 | 1)
-        ));
+        assert!(matches!(covers(&behind, &[0, 1, 2], &c), Some(0 | 1)));
+    }
+
+    /// The shared-edge index finds exactly the mates of the brute-force search over every
+    /// pair of edges: triangles over a few base points on cell borders (multiples of the
+    /// cell side), each vertex moved by 0, a fraction of the tolerance, just within it or
+    /// just beyond it, in two planes and two ids.
+    #[test]
+    fn edge_mates_are_the_brute_force_mates() {
+        let e = tol::BEAM_GROUP_EDGE_PX;
+        let mut rng = Rng::for_pixel(5, 0, 0, Purpose::Other);
+        let steps = [
+            0.0, 0.3, -0.7, 0.999, -0.999, 1.001, -1.001, 1.7, 2.0, -2.0, 2.5,
+        ];
+        let (mut pairs, mut near_misses) = (0, 0);
+        for round in 0..40 {
+            let base: Vec<DVec2> = (0..6)
+                .map(|_| {
+                    let c = |r: &mut Rng| (r.next_f64() * 8.0).floor() * EdgeMates::CELL;
+                    DVec2::new(c(&mut rng), c(&mut rng)) + DVec2::splat(100.0 * f64::from(round))
+                })
+                .collect();
+            let pick = |r: &mut Rng| {
+                let b = base[(r.next_f64() * 6.0) as usize];
+                let mut d = || steps[(r.next_f64() * steps.len() as f64) as usize] * e;
+                b + DVec2::new(d(), d())
+            };
+            let fs: Vec<Facet> = (0..60)
+                .map(|_| {
+                    let verts = vec![pick(&mut rng), pick(&mut rng), pick(&mut rng)];
+                    let id = 1 + (rng.next_f64() * 2.0) as u32;
+                    let q = if rng.next_f64() < 0.8 { Q } else { 2.0 * Q };
+                    Facet {
+                        id,
+                        verts,
+                        inv_depth: q,
+                        inv_depth_err: DVec3::ZERO,
+                    }
+                })
+                .collect();
+            let mut mates = EdgeMates::default();
+            mates.build(&fs);
+            for (k, f) in fs.iter().enumerate() {
+                for i in 0..3 {
+                    let (a, b) = (f.verts[i], f.verts[(i + 1) % 3]);
+                    let want: Vec<u32> = (0..fs.len() as u32)
+                        .filter(|&o| {
+                            let g = &fs[o as usize];
+                            o as usize != k
+                                && g.id == f.id
+                                && g.inv_depth == f.inv_depth
+                                && (0..3).any(|j| same_edge(a, b, g.verts[j], g.verts[(j + 1) % 3]))
+                        })
+                        .collect();
+                    let mut got = mates.of(k as u32, i).to_vec();
+                    got.sort_unstable();
+                    assert_eq!(got, want, "round {round}, facet {k} edge {i}");
+                    pairs += want.len();
+                    // pairs of one group whose ends all lie in one base point's
+                    // neighbourhood but that are not mates (the test's near misses)
+                    near_misses += fs
+                        .iter()
+                        .enumerate()
+                        .filter(|&(o, g)| {
+                            o != k
+                                && g.id == f.id
+                                && !want.contains(&(o as u32))
+                                && (0..3).any(|j| {
+                                    let (p, q) = (g.verts[j], g.verts[(j + 1) % 3]);
+                                    (a - q).length() < 3.0 * e && (b - p).length() < 3.0 * e
+                                })
+                        })
+                        .count();
+                }
+            }
+        }
+        // Both outcomes must be exercised.
+        assert!(
+            pairs > 200 && near_misses > 200,
+            "{pairs} mates, {near_misses} near misses"
+        );
     }
 
     #[test]
@@ -1405,7 +1632,7 @@ mod tests {
             let s = 0.25 + rng.next_f64() * 3.0;
             let c = rect(p0.x, p0.y, p0.x + s, p0.y + s);
             tried += 1;
-            if covering_facet(&fs, &live, &c).is_some() {
+            if covers(&fs, &live, &c).is_some() {
                 said += 1;
                 assert!(grid_covered(&fs, &c), "{poly:?} {c:?}");
                 if !fs.iter().any(|f| c.iter().all(|&p| convex_contains(f, p))) {
