@@ -1296,10 +1296,13 @@ fn onto_plane(x: DVec3, a: DVec3, n: DVec3) -> DVec3 {
     if off.is_finite() { x - n * off } else { x }
 }
 
-/// [`hit_polygon`] by looping over the polygon's triangles.
+/// [`hit_polygon`] by looping over the polygon's triangles: the nearest triangle the ray
+/// meets inside (a folded polygon's ray can pass through two; the farther one is hidden), or
+/// when it meets none inside (a border between two, by rounding), the one nearest to inside.
 fn hit_polygon_loop(ctx: &RenderContext, poly: u32, ray: &Ray) -> Option<(DVec3, DVec3, u32)> {
     let pg = &ctx.scene.polygons[poly as usize];
     let mut best: Option<(f64, DVec3, DVec3, u32)> = None;
+    let mut nearest: Option<(f64, DVec3, DVec3, u32)> = None;
     for t in pg.first_tri..pg.first_tri + pg.tri_count {
         let [a, b, c] = ctx.kd.triangle(t);
         let n = (b - a).cross(c - a);
@@ -1318,11 +1321,14 @@ fn hit_polygon_loop(ctx: &RenderContext, poly: u32, ray: &Ray) -> Option<(DVec3,
         let w1 = (a - c).cross(x - c).dot(n) / n2;
         let w2 = (b - a).cross(x - a).dot(n) / n2;
         let inside = w0.min(w1).min(w2);
+        if inside >= 0.0 && nearest.is_none_or(|(ns, ..)| s < ns) {
+            nearest = Some((s, x, n, t));
+        }
         if best.is_none_or(|(bi, ..)| inside > bi) {
             best = Some((inside, x, n, t));
         }
     }
-    best.map(|(_, x, n, t)| (x, n, t))
+    nearest.or(best).map(|(_, x, n, t)| (x, n, t))
 }
 
 #[cfg(test)]

@@ -220,8 +220,11 @@ pub struct RenderContext<'a> {
     pub lights: Vec<LightInfo>,
     /// Offset of secondary-ray origins off their surface (world units):
     /// `RAY_OFFSET_REL` times the scene's bounding-box diagonal, or `RAY_OFFSET_COORD_REL`
-    /// times its largest |coordinate| (and the eye's) when that is larger.
+    /// times its largest |coordinate| when that is larger.
     pub offset: f64,
+    /// The polygons of the folded area lights ([`LightInfo::Area`]), ascending: the camera
+    /// sees each of their triangles lit from its own front, as it emits.
+    pub folded_emitters: Vec<u32>,
     /// The scene's size: its bounding-box diagonal (`RAY_OFFSET_MIN_SCALE` when it has no
     /// extent), for lengths that must follow the scene's scale.
     pub scale: f64,
@@ -373,8 +376,21 @@ impl<'a> RenderContext<'a> {
         } else {
             crate::shadow::Solids::none()
         };
+        let mut folded_emitters: Vec<u32> = lights
+            .iter()
+            .filter_map(|l| match l {
+                LightInfo::Area {
+                    polygon,
+                    folded: true,
+                    ..
+                } => Some(*polygon),
+                _ => None,
+            })
+            .collect();
+        folded_emitters.sort_unstable();
         Ok(RenderContext {
             offset: ray_offset(scale, &b),
+            folded_emitters,
             scene,
             length_exponent,
             kd,
@@ -891,9 +907,16 @@ pub fn record_shade(
     let poly = &scene.polygons[polygon as usize];
     let mat = &scene.materials[poly.material as usize];
     // CONVENTIONS.md: an emitter is seen as its radiance from its front (the side its normal
-    // points to) and black from its back, in both shading modes; it reflects nothing.
+    // points to) and black from its back, in both shading modes; it reflects nothing. A
+    // folded light's front is its triangle's (`normal`, the triangle's winding normal), as
+    // it emits; a planar one's the polygon's.
     if mat.is_emissive() {
-        return Shaded::Done(if poly.normal.dot(wo) > 0.0 {
+        let front = if ctx.folded_emitters.binary_search(&polygon).is_ok() {
+            normal
+        } else {
+            poly.normal
+        };
+        return Shaded::Done(if front.dot(wo) > 0.0 {
             mat.emission
         } else {
             DVec3::ZERO

@@ -1988,3 +1988,67 @@ fn a_folded_light_behind_an_occluder_is_exact_as_sampled() {
     assert!(partial >= 2, "{partial} points in the penumbra");
     assert!(self_shadowed >= 3, "{self_shadowed}");
 }
+
+/// The camera sees a folded light as it emits: each triangle from its own front (README,
+/// "area light"). A quad folded into a ridge along its diagonal from (1, 0, 0) to
+/// (0.4, 0.6, -1), the fronts outward; seen from the side of one slope, along (1, 1.5, 0),
+/// that triangle shows its front (nothing in front of it) while the quad's averaged (Newell)
+/// normal points away from the camera. Every method shows it at the light's radiance, flat and
+/// full shading alike; before, the camera judged it by the Newell normal and saw it black.
+#[test]
+fn the_camera_sees_a_folded_light_by_its_triangles_fronts() {
+    use svazek::scene::{Camera, Material};
+    use svazek::shading::{Method, Shading};
+    let quad = [
+        DVec3::ZERO,
+        DVec3::new(0.4, 0.6, -1.0),
+        DVec3::new(1.0, 1.0, 0.0),
+        DVec3::new(1.0, 0.0, 0.0),
+    ];
+    let view = DVec3::new(1.0, 1.5, 0.0).normalize();
+    let scene = |cam| {
+        let mut s = Scene::new(cam, 4, 4);
+        let m = s.add_material(Material {
+            name: "light".into(),
+            albedo: DVec3::ZERO,
+            emission: DVec3::splat(2.0),
+        });
+        s.add_polygon(&quad, m).unwrap();
+        s
+    };
+    let cam = |target: DVec3| Camera {
+        eye: target + view * 6.0,
+        target,
+        up: DVec3::Z,
+        fov_y_deg: 0.5,
+    };
+    // The triangle facing the camera (the other faces away), and the Newell normal away.
+    let s = scene(cam(DVec3::ZERO));
+    assert!(s.polygons[0].normal.dot(view) < 0.0);
+    let tris: Vec<[DVec3; 3]> = (0..2).map(|t| s.triangle_positions(t)).collect();
+    let facing: Vec<&[DVec3; 3]> = tris
+        .iter()
+        .filter(|t| (t[1] - t[0]).cross(t[2] - t[0]).dot(view) > 0.0)
+        .collect();
+    assert_eq!((s.triangles.len(), facing.len()), (2, 1), "{tris:?}");
+    let t = facing[0];
+    let s = scene(cam((t[0] + t[1] + t[2]) / 3.0));
+    for method in [Method::Ray, Method::Beam, Method::Cone] {
+        for shading in [Shading::Flat, Shading::Full] {
+            let opts = RenderOptions {
+                method,
+                shading,
+                spp: 4,
+                ..RenderOptions::default()
+            };
+            let img = svazek::render(&RenderContext::new(&s, opts).unwrap(), &no_progress);
+            for (k, px) in img.rgb.iter().enumerate() {
+                assert!(
+                    (f64::from(px[0]) - 2.0).abs() <= 1e-6,
+                    "{method:?} {shading:?}: pixel {k} is {}, want 2",
+                    px[0]
+                );
+            }
+        }
+    }
+}
