@@ -104,6 +104,8 @@ pub struct Surface {
     pub q: DVec3,
     pub normal: DVec3,
     pub own: Range<u32>,
+    /// The ray offset of its points ([`RenderContext::offset_at`] of its polygon).
+    pub offset: f64,
 }
 
 impl Surface {
@@ -121,6 +123,7 @@ impl Surface {
                 q,
                 normal: n,
                 own: pg.first_tri..pg.first_tri + pg.tri_count,
+                offset: ctx.offset_at(Some(poly)),
             }
         })
     }
@@ -133,6 +136,7 @@ impl Surface {
             q: a,
             normal: n,
             own: t..t + 1,
+            offset: ctx.offset_at(Some(ctx.scene.tri_polygon[t as usize])),
         })
     }
 }
@@ -179,7 +183,7 @@ impl PointShadows {
         let Some(eye_beam) = Beam::new(eye, film, rect, 0.0, f64::INFINITY) else {
             return Err(NotExact::Footprint);
         };
-        let off = ctx.offset;
+        let off = surf.offset;
         self.sets.resize_with(lights.len(), LightSet::default);
         for (k, &l) in lights.iter().enumerate() {
             let set = &mut self.sets[k];

@@ -420,7 +420,7 @@ pub fn shadow_cone_projected(
         // not (`Solids::faces_away`): half a tessellated solid's facets, under the budget.
         if ctx
             .solids
-            .faces_away(id, &tri, origin, skip_polygon, ctx.offset)
+            .faces_away(id, &tri, origin, skip_polygon, ctx.offset_at(skip_polygon))
         {
             continue;
         }

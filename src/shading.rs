@@ -23,8 +23,8 @@ use crate::sampling::{AreaSample, AreaSampler, Rng};
 use crate::scene::{Light, Scene};
 use crate::shadow::{ShadowScratch, exact_area_light};
 use beams::tol::{
-    RAY_OFFSET_COORD_REL, RAY_OFFSET_MIN_SCALE, RAY_OFFSET_REL, SCENE_EXPONENT_BAND,
-    SCENE_EXPONENT_CAP,
+    RAY_OFFSET_COORD_REL, RAY_OFFSET_MIN_SCALE, RAY_OFFSET_POLYGON_MAX_REL, RAY_OFFSET_REL,
+    SCENE_EXPONENT_BAND, SCENE_EXPONENT_CAP,
 };
 use glam::{DVec2, DVec3};
 use std::borrow::Cow;
@@ -222,6 +222,8 @@ pub struct RenderContext<'a> {
     /// `RAY_OFFSET_REL` times the scene's bounding-box diagonal, or `RAY_OFFSET_COORD_REL`
     /// times its largest |coordinate| when that is larger.
     pub offset: f64,
+    /// Per polygon, the offset of shadow rays from its points ([`RenderContext::offset_at`]).
+    pub polygon_offsets: Vec<f64>,
     /// The polygons of the folded area lights ([`LightInfo::Area`]), ascending: the camera
     /// sees each of their triangles lit from its own front, as it emits.
     pub folded_emitters: Vec<u32>,
@@ -261,6 +263,16 @@ impl<'a> RenderContext<'a> {
         RenderContext::prepare(scene, k, kd, opts)
     }
 
+    /// The offset of shadow rays from a point on polygon `polygon` (and how far short of
+    /// their light they stop): [`RenderContext::offset`], at most
+    /// `RAY_OFFSET_POLYGON_MAX_REL` of the polygon's size but at least `RAY_OFFSET_COORD_REL`
+    /// of its largest coordinate. `None` (a point on no polygon) takes `offset`.
+    pub fn offset_at(&self, polygon: Option<u32>) -> f64 {
+        polygon
+            .and_then(|p| self.polygon_offsets.get(p as usize).copied())
+            .unwrap_or(self.offset)
+    }
+
     /// A length of the context's units in the scene's own (see the type's doc).
     pub fn world_length(&self, x: f64) -> f64 {
         beams::poly::scale_pow2_f64(x, -self.length_exponent)
@@ -297,17 +309,27 @@ impl<'a> RenderContext<'a> {
         // ulps of the eye's coordinates, and on a plane at the scene's size from an eye 1e9
         // away from a unit scene (a pixel there 1e-9 wide) that moved the film by some 80
         // pixels; the beams and cones missed the scene and rendered black (tests/scale.rs).
+        // And at most `BEAM_FILM_NEAREST_MAX` times the eye's distance to the nearest
+        // triangle, which the scene's size can exceed by far (one huge triangle far away).
         let eye = frame.eye;
         let to_scene = if b.is_empty() {
             0.0
         } else {
             (eye.clamp(b.min, b.max) - eye).length()
         };
-        frame.film_distance = if to_scene > scale && to_scene.is_finite() {
-            to_scene
-        } else {
-            scale
-        };
+        let nearest = (0..scene.triangles.len() as u32)
+            .map(|t| beams::poly::point_triangle_distance_sq(eye, scene.triangle_positions(t)))
+            .fold(f64::INFINITY, f64::min)
+            .sqrt();
+        let cap = beams::tol::BEAM_FILM_NEAREST_MAX * nearest;
+        let mut film = scale;
+        if cap > 0.0 && cap < film {
+            film = cap;
+        }
+        if to_scene > film && to_scene.is_finite() {
+            film = to_scene;
+        }
+        frame.film_distance = film;
         let mut lights = Vec::with_capacity(scene.lights.len());
         for l in &scene.lights {
             match *l {
@@ -388,8 +410,13 @@ impl<'a> RenderContext<'a> {
             })
             .collect();
         folded_emitters.sort_unstable();
+        let offset = ray_offset(scale, &b);
+        let polygon_offsets = (0..scene.polygons.len() as u32)
+            .map(|p| polygon_offset(&scene, p, scale, offset))
+            .collect();
         Ok(RenderContext {
-            offset: ray_offset(scale, &b),
+            offset,
+            polygon_offsets,
             folded_emitters,
             scene,
             length_exponent,
@@ -466,6 +493,24 @@ fn ray_offset(scale: f64, b: &beams::Aabb) -> f64 {
     } else {
         rel
     }
+}
+
+/// [`RenderContext::offset_at`] of polygon `p`, from the scene's `offset` and size `scale`:
+/// the same as `offset` unless the polygon is smaller than `offset / RAY_OFFSET_POLYGON_MAX_REL`
+/// (then its own share, at least the rounding of its coordinates).
+fn polygon_offset(scene: &Scene, p: u32, scale: f64, offset: f64) -> f64 {
+    let (mut lo, mut hi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
+    for v in scene.polygon_positions(p) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    let own = RAY_OFFSET_POLYGON_MAX_REL * (hi - lo).length();
+    let coord = RAY_OFFSET_COORD_REL * lo.abs().max(hi.abs()).max_element();
+    let rel = RAY_OFFSET_REL * scale;
+    if !(own.is_finite() && coord.is_finite()) || own >= rel {
+        return offset;
+    }
+    own.max(coord).min(offset)
 }
 
 /// Scratch buffers reused across shading calls of one worker (no allocation per sample).
@@ -708,7 +753,8 @@ pub fn record_irradiance(
     d: &mut Deferred,
     counts: &mut RayCounts,
 ) -> Shares {
-    let origin = point + normal * ctx.offset;
+    let off = ctx.offset_at(skip_polygon);
+    let origin = point + normal * off;
     let from = d.shares.len() as u32;
     for (li, light) in ctx.lights.iter().enumerate() {
         match light {
@@ -720,8 +766,8 @@ pub fn record_irradiance(
                     continue;
                 }
                 if let Some(ep) = point_light_irradiance(*position, *intensity, point, normal) {
-                    // The shadow ray stops `ctx.offset` short of the light.
-                    let slot = match shadow_ray(ctx, origin, *position) {
+                    // The shadow ray stops `off` short of the light.
+                    let slot = match shadow_ray(off, origin, *position) {
                         Some((ray, t_max)) => {
                             counts.shadow += 1;
                             let k = d.slot((0.0, 0.0, false));
@@ -791,7 +837,7 @@ pub fn record_irradiance(
                     }
                     let term = s.weight * cos_s * cos_l / (r2 * r2);
                     let k = d.slot((term, s.weight, false));
-                    if let Some((ray, t_max)) = shadow_ray(ctx, origin, s.point) {
+                    if let Some((ray, t_max)) = shadow_ray(off, origin, s.point) {
                         counts.shadow += 1;
                         d.rays.push((ray, t_max, k));
                     }
@@ -851,16 +897,19 @@ pub fn point_light_irradiance(
     Some(intensity * (cos / (r * r2)))
 }
 
-/// The shadow ray from `origin` to `target`, stopping `ctx.offset` short of the target (so
-/// the light polygon does not shadow its own samples), and its `t_max`; `None` when the target is closer than
-/// the offset (nothing can fit between).
-fn shadow_ray(ctx: &RenderContext, origin: DVec3, target: DVec3) -> Option<(Ray, f64)> {
+/// The shadow ray from `origin` to `target`, stopping `off` (the offset of the point it
+/// leaves, [`RenderContext::offset_at`]) short of the target, or `RAY_OFFSET_COORD_REL` of
+/// the target's largest coordinate when larger (so the light polygon does not shadow its own
+/// samples), and its `t_max`; `None` when the target is closer than that (nothing can fit
+/// between).
+fn shadow_ray(off: f64, origin: DVec3, target: DVec3) -> Option<(Ray, f64)> {
+    let short = off.max(RAY_OFFSET_COORD_REL * target.abs().max_element());
     let dir = target - origin;
     let len = dir.length();
-    if len.is_nan() || len <= ctx.offset {
+    if len.is_nan() || len <= short {
         return None;
     }
-    Some((Ray { origin, dir }, 1.0 - ctx.offset / len))
+    Some((Ray { origin, dir }, 1.0 - short / len))
 }
 
 /// Radiance leaving visible point `point` of triangle `tri` toward the viewer: `normal` is the
@@ -1072,9 +1121,10 @@ mod tests {
         skip: Option<u32>,
         rng: &mut Rng,
     ) -> (DVec3, f64, f64) {
-        let origin = point + normal * ctx.offset;
+        let off = ctx.offset_at(skip);
+        let origin = point + normal * off;
         let blocked = |target: DVec3| {
-            shadow_ray(ctx, origin, target).is_some_and(|(r, t)| ctx.kd.occluded(&r, 0.0, t))
+            shadow_ray(off, origin, target).is_some_and(|(r, t)| ctx.kd.occluded(&r, 0.0, t))
         };
         let (mut e, mut lit_area, mut light_area) = (DVec3::ZERO, 0.0, 0.0);
         let (mut square, mut samples) = (Vec::new(), Vec::new());

@@ -1060,6 +1060,7 @@ pub fn exact_area_light(
         .max_element()
         * 6.0;
     let mut out = ExactLight::default();
+    let off = ctx.offset_at(skip_polygon);
     let (folded, folds) = (lc.folded, &lc.folds);
     // the per-point culler's slack, also the fold grid's
     let slack = tol::SHADOW_TRI_SLACK_SCENE_REL * scale;
@@ -1086,10 +1087,10 @@ pub fn exact_area_light(
         };
         // Only what lies between the point and the light, short of the light by the ray
         // offset, occludes (the beam's far plane; t = 1 on the light): the sampled path's
-        // shadow rays stop `ctx.offset` before the light, so a surface in the light's plane
+        // shadow rays stop the offset before the light, so a surface in the light's plane
         // (a ceiling around a light set into it) or touching it shadows neither way.
         let dist = piece.normal.dot(point - piece.centroid) / piece.normal.length();
-        beam.far = (1.0 - ctx.offset / dist).max(0.0);
+        beam.far = (1.0 - off / dist).max(0.0);
         counts.shadow_beams += 1;
         let list: &Occluders = match shared {
             Some(l) => l,
@@ -1124,9 +1125,7 @@ pub fn exact_area_light(
             }
             let verts = &list.verts[a as usize..b as usize];
             if tri_culler.rejects_polygon(verts)
-                || ctx
-                    .solids
-                    .faces_away(poly, verts, point, skip_polygon, ctx.offset)
+                || ctx.solids.faces_away(poly, verts, point, skip_polygon, off)
             {
                 continue;
             }

@@ -398,3 +398,39 @@ fn a_far_camera_keeps_the_shadows_and_the_scene() {
         }
     }
 }
+
+/// One huge triangle far behind a small scene: the ray offset was `RAY_OFFSET_REL` of the
+/// whole scene's diagonal, so with a triangle 1e12 across a 4-unit floor's shadow rays
+/// started 2.8e3 off it: point rays lost every shadow and the beams' exact point-light
+/// shadows took the light for one behind the floor (black). The offset of a point is now at
+/// most `RAY_OFFSET_POLYGON_MAX_REL` of its own polygon's size: every method renders the
+/// small scene as without the triangle (which the camera does not see). From about 1e19
+/// up the scene is scaled into the renderers' range and the floor falls below it: the
+/// loader warns (tests/scene_load.rs).
+#[test]
+fn a_huge_triangle_far_behind_does_not_take_the_light_and_shadows() {
+    for (method, shadows) in METHODS {
+        let (rgb0, shadow0) = render(&scene(DVec3::ZERO, 1.0), method, shadows);
+        for size in [1e6, 1e9, 1e12, 1e15] {
+            let mut s = scene(DVec3::ZERO, 1.0);
+            let m = s.polygons[0].material;
+            let z = -size;
+            s.add_polygon(
+                &[
+                    DVec3::new(-size, -size, z),
+                    DVec3::new(size, -size, z),
+                    DVec3::new(0.0, size, z),
+                ],
+                m,
+            )
+            .unwrap();
+            let (rgb, shadow) = render(&s, method, shadows);
+            let (mean, d_shadow) = (mean_diff(&rgb, &rgb0), mean_diff(&shadow, &shadow0));
+            assert!(
+                mean <= 1e-4 && d_shadow <= 1e-3,
+                "{method:?}/{shadows:?}, a triangle {size:e} across: radiance off by {mean} \
+                 on average, shadow layer by {d_shadow}"
+            );
+        }
+    }
+}

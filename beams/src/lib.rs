@@ -21,4 +21,19 @@ pub mod poly;
 pub mod tol;
 pub mod types;
 
+/// Test-only helpers shared by the unit tests.
+#[cfg(test)]
+pub(crate) mod testutil {
+    /// A fixed stream of uniforms in `[lo, hi)` (a 64-bit LCG), the same on every machine.
+    pub fn uniforms(seed: u64, lo: f64, hi: f64) -> impl FnMut() -> f64 {
+        let mut s = seed;
+        move || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            lo + (hi - lo) * ((s >> 11) as f64 / (1u64 << 53) as f64)
+        }
+    }
+}
+
 pub use types::{Aabb, Facet, Partition, PartitionError, Region};

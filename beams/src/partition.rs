@@ -1619,13 +1619,7 @@ mod tests {
                 v(a.cos(), a.sin())
             })
             .collect();
-        let mut s = 99u64;
-        let mut rnd = || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64 * 4.0 - 2.0
-        };
+        let mut rnd = crate::testutil::uniforms(99, -2.0, 2.0);
         let mut missed = 0;
         for _ in 0..4000 {
             let (p, d) = (v(rnd(), rnd()), v(rnd(), rnd()));

@@ -324,6 +324,31 @@ pub fn clip_convex_in_place(poly: &mut Vec<DVec2>, clip: &[DVec2], tmp: &mut Vec
     }
 }
 
+/// Squared distance from `p` to the closest point of triangle `[a, b, c]`: the least of its
+/// three edges' (clamped segments) and, when `p` projects inside it, its plane's. Degenerate
+/// triangles (no normal) are their edges.
+pub fn point_triangle_distance_sq(p: DVec3, [a, b, c]: [DVec3; 3]) -> f64 {
+    let segment = |x: DVec3, y: DVec3| {
+        let e = y - x;
+        let t = (e.dot(p - x) / e.length_squared()).clamp(0.0, 1.0);
+        let t = if t.is_finite() { t } else { 0.0 };
+        (p - (x + e * t)).length_squared()
+    };
+    let mut best = segment(a, b).min(segment(b, c)).min(segment(c, a));
+    let n = (b - a).cross(c - a);
+    let n2 = n.length_squared();
+    if n2 > 0.0 && n2.is_finite() {
+        let inside = [(a, b), (b, c), (c, a)]
+            .iter()
+            .all(|&(x, y)| (y - x).cross(p - x).dot(n) >= 0.0);
+        if inside {
+            let d = n.dot(p - a);
+            best = best.min(d * d / n2);
+        }
+    }
+    best
+}
+
 /// Newell's normal of a 3D polygon: its direction is the normal by the right-hand rule over
 /// the vertex order, its length twice the area. Computed relative to the first vertex.
 pub fn newell_normal(poly: &[DVec3]) -> DVec3 {
@@ -359,6 +384,39 @@ mod tests {
         for k in [-1000, -600, 0, 700, 1000] {
             let w = scale_pow2(v, k);
             assert_eq!(scale_pow2(w, -k), v, "2^{k}");
+        }
+    }
+
+    /// Against brute force: the least distance over a fine barycentric grid of the triangle
+    /// is at least the closed form, and within the grid's spacing of it; random points and
+    /// triangles, thin ones and degenerate (collinear, a point) ones included.
+    #[test]
+    fn point_triangle_distance_matches_a_dense_grid() {
+        let mut r = crate::testutil::uniforms(7, -2.0, 2.0);
+        let n = 200;
+        for k in 0..300 {
+            let mut t = [0; 3].map(|_| DVec3::new(r(), r(), r()));
+            match k % 10 {
+                0 => t[2] = t[0] + (t[1] - t[0]) * 0.3,
+                1 => t = [t[0]; 3],
+                2 => t[2] = t[1] + DVec3::splat(1e-9),
+                _ => {}
+            }
+            let p = DVec3::new(r(), r(), r()) * 1.5;
+            let got = point_triangle_distance_sq(p, t).sqrt();
+            let mut best = f64::INFINITY;
+            for i in 0..=n {
+                for j in 0..=n - i {
+                    let (u, v) = (f64::from(i) / f64::from(n), f64::from(j) / f64::from(n));
+                    let q = t[0] + (t[1] - t[0]) * u + (t[2] - t[0]) * v;
+                    best = best.min((p - q).length());
+                }
+            }
+            let spacing = (t[1] - t[0]).length().max((t[2] - t[0]).length()) / f64::from(n);
+            assert!(
+                got <= best + 1e-12 && best <= got + spacing + 1e-12,
+                "case {k}: {got} against the grid's {best}"
+            );
         }
     }
 

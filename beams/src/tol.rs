@@ -24,6 +24,16 @@ pub const RAY_OFFSET_REL: f64 = 1e-9;
 /// stays the offset.
 pub const RAY_OFFSET_COORD_REL: f64 = 256.0 * f64::EPSILON;
 
+/// The ray offset of a point on a polygon is at most this times the polygon's own size (its
+/// vertices' bounding-box diagonal), however large the rest of the scene: `RAY_OFFSET_REL` of
+/// the diagonal alone let one huge triangle (1e150) push the shadow rays of a 4-unit floor
+/// beside it 1e141 off, and the floor went black (an independent review). Shadow rays thus
+/// skip at most a millionth of the polygon they leave; every polygon larger than 1e-3 of the
+/// scene's diagonal (every one of the shipped scenes) keeps `RAY_OFFSET_REL` of the diagonal.
+/// The offset stays at least `RAY_OFFSET_COORD_REL` of the polygon's largest coordinate (the
+/// rounding of its points).
+pub const RAY_OFFSET_POLYGON_MAX_REL: f64 = 1e-6;
+
 // ---- Scene loading -------------------------------------------------------------------------
 
 /// An area light given in the scene file must be planar: every vertex within this distance,
@@ -128,6 +138,14 @@ pub const EDGE_ON_REL: f64 = 1e-12;
 /// is treated as the apex itself; projection divides by `t`, and the clip against the enlarged
 /// section (done first, homogeneously) keeps the quotient bounded, so a tiny value is safe.
 pub const CLIP_T_MIN: f64 = 1e-12;
+
+/// The beams' film plane (`svazek::camera::CameraFrame::film_distance`, `t = 1`) lies at
+/// most this times the eye's distance to the nearest triangle, so that geometry stays at
+/// `t >= 1e-6`, far above `CLIP_T_MIN`. The film plane follows the scene's size, and one huge
+/// triangle (1e15 across, far behind a 4-unit scene) put it 1e15 away: the scene lay below
+/// `CLIP_T_MIN` and beams and cones rendered it black. 1e6 leaves every ordinary scene's
+/// plane where it was (its size is below a million times the eye's distance to it).
+pub const BEAM_FILM_NEAREST_MAX: f64 = 1e6;
 
 /// The snapping distance where a self-crossing loop is partitioned (svazek's
 /// `triangulate::winding_partition`), times the loop's largest coordinate magnitude:
