@@ -680,6 +680,32 @@ fn load_with(
                 path.display(),
                 1.0 / SCENE_DYNAMIC_RANGE_MIN
             ));
+        } else {
+            // The whole fits, but single faces may not: one face at 1e150 beside a 4-unit
+            // floor scales the floor below the range (an independent review: black, and no
+            // word of why).
+            let (mut small, mut least) = (0usize, f64::INFINITY);
+            for p in 0..scene.polygons.len() as u32 {
+                let (mut lo, mut hi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
+                for v in scene.polygon_positions(p) {
+                    lo = lo.min(v);
+                    hi = hi.max(v);
+                }
+                let d = (0.5 * hi - 0.5 * lo).length() * 2.0;
+                if d < SCENE_DYNAMIC_RANGE_MIN * far {
+                    small += 1;
+                    least = least.min(d);
+                }
+            }
+            if small > 0 {
+                scene.stats.warnings.push(format!(
+                    "{}: {small} face(s) are too small beside the scene's largest vertex or eye \
+                     coordinate ({far:.1e}; the smallest face's diagonal {least:.1e}): the \
+                     renderers follow a range of about {:.0e} and may render them black",
+                    path.display(),
+                    1.0 / SCENE_DYNAMIC_RANGE_MIN
+                ));
+            }
         }
     }
     if scene.lights.is_empty() {

@@ -523,3 +523,39 @@ fn faces_mixing_vertex_forms_load_with_a_warning() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A face too small beside the scene's largest coordinate (below the renderers' dynamic
+/// range once the scene is scaled into it) is a warning even when the whole scene is not:
+/// a 4-unit floor beside one triangle 1e150 across rendered black without a word (a review).
+/// Beside a triangle 1e12 across the floor renders (tests/scale.rs) and nothing is said.
+#[test]
+fn faces_below_the_dynamic_range_beside_a_huge_one_are_a_warning() {
+    let dir = std::env::temp_dir().join(format!("svazek-small-faces-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let toml = "[camera]\neye = [0.0, 0.9, -4.5]\ntarget = [0.0, 0.2, 0.0]\nfov_y = 45.0\n\
+                [[mesh]]\npath = \"m.obj\"\n[[light]]\ntype = \"point\"\n\
+                position = [0.0, 1.0, 0.0]\nintensity = [1.0, 1.0, 1.0]\n";
+    std::fs::write(dir.join("s.toml"), toml).unwrap();
+    let small = |e: i32| {
+        let obj = format!(
+            "v -2 0 -2\nv -2 0 2\nv 2 0 2\nv 2 0 -2\nf 1 2 3 4\n\
+             v 1e{e} 0 1e{e}\nv -1e{e} 0 1e{e}\nv 0 1e{e} 1e{e}\nf 5 6 7\n"
+        );
+        std::fs::write(dir.join("m.obj"), obj).unwrap();
+        let s = load_scene(&dir.join("s.toml")).unwrap();
+        assert_eq!(s.polygons.len(), 2);
+        s.stats
+            .warnings
+            .into_iter()
+            .filter(|w| w.contains("too small"))
+            .collect::<Vec<_>>()
+    };
+    assert!(small(12).is_empty(), "{:?}", small(12));
+    let w = small(150);
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert!(
+        w[0].contains("s.toml") && w[0].contains("1 face(s)"),
+        "{w:?}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
