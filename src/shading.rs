@@ -496,8 +496,9 @@ fn ray_offset(scale: f64, b: &beams::Aabb) -> f64 {
 }
 
 /// [`RenderContext::offset_at`] of polygon `p`, from the scene's `offset` and size `scale`:
-/// the same as `offset` unless the polygon is smaller than `offset / RAY_OFFSET_POLYGON_MAX_REL`
-/// (then its own share, at least the rounding of its coordinates).
+/// the same as `offset` unless `RAY_OFFSET_POLYGON_MAX_REL` of the polygon's size is below
+/// `RAY_OFFSET_REL` of the scene's (a polygon under 1e-3 of the diagonal), then that share,
+/// at least the rounding of its coordinates (`RAY_OFFSET_COORD_REL` of the largest).
 fn polygon_offset(scene: &Scene, p: u32, scale: f64, offset: f64) -> f64 {
     let (mut lo, mut hi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
     for v in scene.polygon_positions(p) {
