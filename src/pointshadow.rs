@@ -189,10 +189,14 @@ impl PointShadows {
             let set = &mut self.sets[k];
             set.facets.clear();
             set.boxes.clear();
-            // Step 1: the light must be on the viewer's side, farther than the offset.
+            // Step 1: the light must be on the viewer's side. Within the offsets of both the
+            // surface and the light nothing fits between them: lit, as the point rays' shadow
+            // rays, which are not traced then (a point light 5 units over a triangle 1e12
+            // across, whose offset is 1e-9 of it, was black with beams and lit with rays).
             let dl = n.dot(l - q);
-            set.faces = dl > off;
-            if !set.faces {
+            let short = crate::shading::stop_short(off, l);
+            set.faces = dl > 0.0;
+            if !set.faces || dl <= off + short {
                 continue;
             }
             // Step 2b: the occluders between the light and the footprint.
@@ -205,7 +209,7 @@ impl PointShadows {
             let sides = light_beam.side_planes();
             // Step 3: clip to the slab, project from the light, then from the eye.
             let near = Plane::through(q + n * off, n);
-            let far = Plane::through(l - n * off, -n);
+            let far = Plane::through(l - n * short, -n);
             for &t in &self.gather.tris {
                 // The surface does not shadow itself (planar within the tolerance).
                 if surf.own.contains(&t) {
@@ -234,7 +238,7 @@ impl PointShadows {
                     continue;
                 }
                 for y in self.slab_b.iter_mut() {
-                    // dl - d >= off > 0 in the slab: a finite, positive stretch. Stepped from
+                    // dl - d >= short > 0 in the slab: a finite, positive stretch. Stepped from
                     // the vertex, not from the light: l + (y - l) dl / (dl - d) is the same
                     // point, but for a far light it cancels to the light's ulps (a light 1e15
                     // above a 4-unit scene put the shadow 0.125 off the plane and moved it by

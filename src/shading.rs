@@ -321,9 +321,13 @@ impl<'a> RenderContext<'a> {
             .map(|t| beams::poly::point_triangle_distance_sq(eye, scene.triangle_positions(t)))
             .fold(f64::INFINITY, f64::min)
             .sqrt();
-        let cap = beams::tol::BEAM_FILM_NEAREST_MAX * nearest;
+        // Never below `1 / BEAM_FILM_NEAREST_MAX` of the scene's size, so the scene stays
+        // within `t <= 1e6`: an eye 1e-25 from a wall of the Cornell box put the plane at
+        // 1e-19 and the beams rendered garbage (an independent review).
+        let cap = (beams::tol::BEAM_FILM_NEAREST_MAX * nearest)
+            .max(scale / beams::tol::BEAM_FILM_NEAREST_MAX);
         let mut film = scale;
-        if cap > 0.0 && cap < film {
+        if nearest > 0.0 && cap < film {
             film = cap;
         }
         if to_scene > film && to_scene.is_finite() {
@@ -898,13 +902,20 @@ pub fn point_light_irradiance(
     Some(intensity * (cos / (r * r2)))
 }
 
+/// How far short of a light at `target` the shadow rays (and beams) of a point with ray
+/// offset `off` ([`RenderContext::offset_at`]) stop: `off`, or `RAY_OFFSET_COORD_REL` of the
+/// target's largest coordinate when larger (the rounding of points near the light).
+pub(crate) fn stop_short(off: f64, target: DVec3) -> f64 {
+    off.max(RAY_OFFSET_COORD_REL * target.abs().max_element())
+}
+
 /// The shadow ray from `origin` to `target`, stopping `off` (the offset of the point it
 /// leaves, [`RenderContext::offset_at`]) short of the target, or `RAY_OFFSET_COORD_REL` of
 /// the target's largest coordinate when larger (so the light polygon does not shadow its own
 /// samples), and its `t_max`; `None` when the target is closer than that (nothing can fit
 /// between).
 fn shadow_ray(off: f64, origin: DVec3, target: DVec3) -> Option<(Ray, f64)> {
-    let short = off.max(RAY_OFFSET_COORD_REL * target.abs().max_element());
+    let short = stop_short(off, target);
     let dir = target - origin;
     let len = dir.length();
     if len.is_nan() || len <= short {

@@ -1090,7 +1090,7 @@ pub fn exact_area_light(
         // shadow rays stop the offset before the light, so a surface in the light's plane
         // (a ceiling around a light set into it) or touching it shadows neither way.
         let dist = piece.normal.dot(point - piece.centroid) / piece.normal.length();
-        beam.far = (1.0 - off / dist).max(0.0);
+        beam.far = (1.0 - crate::shading::stop_short(off, piece.centroid) / dist).max(0.0);
         counts.shadow_beams += 1;
         let list: &Occluders = match shared {
             Some(l) => l,

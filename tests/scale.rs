@@ -434,3 +434,91 @@ fn a_huge_triangle_far_behind_does_not_take_the_light_and_shadows() {
         }
     }
 }
+
+/// An eye almost on a surface: the beams' film plane is capped at `BEAM_FILM_NEAREST_MAX`
+/// times the eye's distance to the nearest triangle, but never below `1 /
+/// BEAM_FILM_NEAREST_MAX` of the scene's size. Without that floor (an independent review of
+/// the cap) an eye 1e-25 above the floor put the plane at 1e-19 and the scene at `t` about
+/// 1e19: beams and cones rendered garbage (RMSE 1.0 against rays on the Cornell box), and
+/// from about 1e-120 every tile fell back to rays. Beams' and cones' images with the eye
+/// 1e-12 .. 1e-150 above the floor are their images from 1e-6 above, within 4.6e-3 on
+/// average (measured: the floor seen almost edge-on under the eye). Point rays are not
+/// compared: from about 1e-16 above a floor 4 units across their triangle test, whose
+/// rounding follows the triangle's size, no longer sees the floor (0.03 on average).
+#[test]
+fn an_eye_almost_on_the_floor_sees_what_it_sees_from_a_little_higher() {
+    let view = |h: f64| {
+        let mut s = scene(DVec3::ZERO, 1.0);
+        s.camera = Camera {
+            eye: DVec3::new(0.0, h, -1.9),
+            target: DVec3::new(0.0, 0.8, 0.0),
+            up: DVec3::Y,
+            fov_y_deg: 60.0,
+        };
+        s
+    };
+    for (method, shadows) in METHODS.into_iter().filter(|m| m.0 != Method::Ray) {
+        let (rgb0, _) = render(&view(1e-6), method, shadows);
+        let mean0 = rgb0.iter().sum::<f32>() / rgb0.len() as f32;
+        assert!(mean0 > 0.01, "{method:?}: dark ({mean0})");
+        for h in [1e-12, 1e-25, 1e-80, 1e-150] {
+            let (rgb, _) = render(&view(h), method, shadows);
+            let mean = mean_diff(&rgb, &rgb0);
+            assert!(
+                mean <= 6e-3,
+                "{method:?}/{shadows:?}, eye {h:e} above the floor: radiance off by {mean} on \
+                 average"
+            );
+        }
+    }
+}
+
+/// A point light closer to a huge surface than that surface's ray offset (1e-9 of the scene,
+/// here a triangle 2e12 across with the light 5 above it: offset 2.8e3): nothing fits between
+/// them, and the point rays, which then trace no shadow ray, light the surface. The beams'
+/// exact point-light shadows took such a light for one behind the surface: black (an
+/// independent review). Beams and cones now light it as the rays do.
+#[test]
+fn a_point_light_within_a_huge_surfaces_offset_lights_it() {
+    let cam = Camera {
+        eye: DVec3::new(0.0, 4.0, -6.0),
+        target: DVec3::ZERO,
+        up: DVec3::Y,
+        fov_y_deg: 40.0,
+    };
+    let mut s = Scene::new(cam, 16, 16);
+    let m = s.add_material(Material {
+        name: "grey".into(),
+        albedo: DVec3::splat(0.5),
+        emission: DVec3::ZERO,
+    });
+    let big = 1e12;
+    s.add_polygon(
+        &[
+            DVec3::new(-big, -0.1 * big, -big),
+            DVec3::new(big, 0.1 * big, -big),
+            DVec3::new(0.0, 0.0, big),
+        ],
+        m,
+    )
+    .unwrap();
+    s.add_point_light(DVec3::new(0.5, 5.0, 0.3), DVec3::splat(20.0));
+    let mean = |method| {
+        let opts = RenderOptions {
+            method,
+            spp: 4,
+            ..RenderOptions::default()
+        };
+        let img = svazek::render(&RenderContext::new(&s, opts).unwrap(), &no_progress);
+        img.rgb.iter().map(|p| f64::from(p[0])).sum::<f64>() / img.rgb.len() as f64
+    };
+    let ray = mean(Method::Ray);
+    assert!(ray > 0.05, "rays: {ray}");
+    for method in [Method::Beam, Method::Cone] {
+        let m = mean(method);
+        assert!(
+            (m - ray).abs() <= 0.02 * ray,
+            "{method:?}: mean {m}, rays {ray}"
+        );
+    }
+}

@@ -21,6 +21,8 @@ pub mod poly;
 pub mod tol;
 pub mod types;
 
+pub use types::{Aabb, Facet, Partition, PartitionError, Region};
+
 /// Test-only helpers shared by the unit tests.
 #[cfg(test)]
 pub(crate) mod testutil {
@@ -35,5 +37,3 @@ pub(crate) mod testutil {
         }
     }
 }
-
-pub use types::{Aabb, Facet, Partition, PartitionError, Region};

@@ -144,7 +144,10 @@ pub const CLIP_T_MIN: f64 = 1e-12;
 /// `t >= 1e-6`, far above `CLIP_T_MIN`. The film plane follows the scene's size, and one huge
 /// triangle (1e15 across, far behind a 4-unit scene) put it 1e15 away: the scene lay below
 /// `CLIP_T_MIN` and beams and cones rendered it black. 1e6 leaves every ordinary scene's
-/// plane where it was (its size is below a million times the eye's distance to it).
+/// plane where it was (its size is below a million times the eye's distance to it). The
+/// plane never comes nearer than `1 / BEAM_FILM_NEAREST_MAX` of the scene's size, so the
+/// whole scene stays at `t <= 1e6`: an eye 1e-25 from a wall put it at 1e-19 (the scene at
+/// `t` 1e19) and the beams rendered garbage.
 pub const BEAM_FILM_NEAREST_MAX: f64 = 1e6;
 
 /// The snapping distance where a self-crossing loop is partitioned (svazek's
