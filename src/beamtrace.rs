@@ -133,6 +133,8 @@ struct Work {
     recs: Vec<Option<FilmRec>>,
     /// The tile's shared-edge index ([`group_covers`]).
     mates: EdgeMates,
+    /// Per polygon id, its first facet in the tile ([`one_plane_per_polygon`]).
+    first_facet: std::collections::HashMap<u32, usize>,
 }
 
 impl Work {
@@ -152,6 +154,7 @@ impl Work {
             quad: Vec::new(),
             recs: Vec::new(),
             mates: EdgeMates::default(),
+            first_facet: std::collections::HashMap::new(),
         }
     }
 }
@@ -312,6 +315,7 @@ fn render_tile(
                     work.facets.push(f);
                 }
             }
+            one_plane_per_polygon(&mut work.facets, &mut work.first_facet);
             let facets = std::mem::take(&mut work.facets);
             work.mates.reset();
             let all: Vec<u32> = (0..facets.len() as u32).collect();
@@ -653,6 +657,31 @@ impl EdgeMates {
             }
         }
         self.start.push(self.mates.len() as u32);
+    }
+}
+
+/// Gives the facets of one polygon one plane where their planes agree within their rounding
+/// bounds: each triangle's plane is computed from its own Newell normal, so the two triangles
+/// of a slanted quad differ in the last bits, are no coplanar group ([`group_covers`] wants
+/// equal planes) and their diagonal split the quadtree down to partitioned pixels. A facet
+/// whose plane (all three coefficients) lies within the sum of its and the polygon's first
+/// facet's bounds takes that facet's plane, its bound grown by the difference (so the depth
+/// ties stay conservative). Folded polygons' triangles differ by far more and keep their own.
+fn one_plane_per_polygon(facets: &mut [Facet], first: &mut std::collections::HashMap<u32, usize>) {
+    first.clear();
+    for i in 0..facets.len() {
+        let id = facets[i].id;
+        let Some(&j) = first.get(&id) else {
+            first.insert(id, i);
+            continue;
+        };
+        let (q, e) = (facets[j].inv_depth, facets[j].inv_depth_err);
+        let f = &mut facets[i];
+        let diff = (f.inv_depth - q).abs();
+        if f.inv_depth != q && diff.cmple(e + f.inv_depth_err).all() {
+            f.inv_depth_err += diff;
+            f.inv_depth = q;
+        }
     }
 }
 

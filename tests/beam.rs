@@ -1181,3 +1181,46 @@ fn far_camera_depth_differences_are_not_coplanar_ties() {
         }
     }
 }
+
+/// The two triangles of a slanted quad are one coplanar group: each triangle's plane comes
+/// from its own Newell normal and differs from the other's in the last bits, so they did not
+/// group, and the quadtree split down to the pixels along their diagonal and partitioned them
+/// (right values, wasted work). Their planes agree within their rounding bounds and now take
+/// one plane (`beamtrace::one_plane_per_polygon`): a slanted quad filling the view is filled
+/// without a single pixel partition, and the image is its albedo everywhere. (On the Cornell
+/// box at 256 x 256, whose blocks' faces are slanted, partitions fell from 4479 to 3003, and
+/// the flat image stayed bit-identical.)
+#[test]
+fn a_slanted_quads_triangles_fill_squares_their_diagonal_crosses() {
+    let cam = Camera {
+        eye: DVec3::ZERO,
+        target: DVec3::Z,
+        up: DVec3::Y,
+        fov_y_deg: 30.0,
+    };
+    let mut s = Scene::new(cam, 32, 32);
+    let m = material(&mut s, DVec3::splat(0.6));
+    let z = |x: f64, y: f64| 3.0 + 0.37 * x - 0.23 * y;
+    let quad: Vec<DVec3> = [(-3.0, -3.0), (3.1, -2.9), (2.9, 3.2), (-3.05, 3.0)]
+        .iter()
+        .map(|&(x, y)| DVec3::new(x, y, z(x, y)))
+        .collect();
+    s.add_polygon(&quad, m).unwrap();
+    assert_eq!(s.triangles.len(), 2);
+    let planes: Vec<DVec3> = (0..2)
+        .map(|t| {
+            let [a, b, c] = s.triangle_positions(t);
+            (b - a).cross(c - a).normalize()
+        })
+        .collect();
+    assert!(
+        planes[0] != planes[1],
+        "the test needs triangles whose planes round apart"
+    );
+    let ctx = RenderContext::new(&s, flat(4, 0)).unwrap();
+    let b = render_with(&ctx, &BeamParams::default(), &no_progress);
+    assert_eq!(b.stats.partitions, 0, "{:?}", b.stats);
+    for (k, px) in b.image.rgb.iter().enumerate() {
+        assert!((px[0] - 0.6).abs() <= 1e-6, "pixel {k}: {px:?}");
+    }
+}
