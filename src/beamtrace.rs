@@ -133,7 +133,7 @@ struct Work {
     recs: Vec<Option<FilmRec>>,
     /// The tile's shared-edge index ([`group_covers`]).
     mates: EdgeMates,
-    /// Per polygon id, its first facet in the tile ([`one_plane_per_polygon`]).
+    /// Per polygon id, its reference facet in the tile ([`one_plane_per_polygon`]).
     first_facet: std::collections::HashMap<u32, usize>,
 }
 
@@ -315,7 +315,8 @@ fn render_tile(
                     work.facets.push(f);
                 }
             }
-            one_plane_per_polygon(&mut work.facets, &mut work.first_facet);
+            let corner = DVec2::new(fx0.abs().max(fx1.abs()), fy0.abs().max(fy1.abs())) + m;
+            one_plane_per_polygon(&mut work.facets, &mut work.first_facet, corner);
             let facets = std::mem::take(&mut work.facets);
             work.mates.reset();
             let all: Vec<u32> = (0..facets.len() as u32).collect();
@@ -663,18 +664,37 @@ impl EdgeMates {
 /// Gives the facets of one polygon one plane where their planes agree within their rounding
 /// bounds: each triangle's plane is computed from its own Newell normal, so the two triangles
 /// of a slanted quad differ in the last bits, are no coplanar group ([`group_covers`] wants
-/// equal planes) and their diagonal split the quadtree down to partitioned pixels. A facet
-/// whose plane (all three coefficients) lies within the sum of its and the polygon's first
-/// facet's bounds takes that facet's plane, its bound grown by the difference (so the depth
-/// ties stay conservative). Folded polygons' triangles differ by far more and keep their own.
-fn one_plane_per_polygon(facets: &mut [Facet], first: &mut std::collections::HashMap<u32, usize>) {
-    first.clear();
+/// equal planes) and their diagonal split the quadtree down to partitioned pixels. The
+/// polygon's reference is its facet with the least bound at `corner` (the tile's farthest
+/// film point, `(|x|, |y|)`): a sliver's plane is poorly determined, and taken as the
+/// reference it widened every other facet's bound to its own error, so that surfaces 1e-9
+/// behind tied with the polygon and showed through (an independent review). A facet whose
+/// plane (all three coefficients) lies within the sum of its and the reference's bounds
+/// takes the reference's plane, its bound grown by the difference (so the depth ties stay
+/// conservative). Folded polygons' triangles differ by far more and keep their own.
+fn one_plane_per_polygon(
+    facets: &mut [Facet],
+    best: &mut std::collections::HashMap<u32, usize>,
+    corner: DVec2,
+) {
+    let size = |f: &Facet| f.inv_depth_err.dot(corner.abs().extend(1.0));
+    best.clear();
+    for (i, f) in facets.iter().enumerate() {
+        let e = size(f);
+        best.entry(f.id)
+            .and_modify(|j| {
+                // NaN bounds (never from a finite projection) are never preferred
+                if e < size(&facets[*j]) {
+                    *j = i;
+                }
+            })
+            .or_insert(i);
+    }
     for i in 0..facets.len() {
-        let id = facets[i].id;
-        let Some(&j) = first.get(&id) else {
-            first.insert(id, i);
+        let j = best[&facets[i].id];
+        if j == i {
             continue;
-        };
+        }
         let (q, e) = (facets[j].inv_depth, facets[j].inv_depth_err);
         let f = &mut facets[i];
         let diff = (f.inv_depth - q).abs();

@@ -321,11 +321,11 @@ impl<'a> RenderContext<'a> {
             .map(|t| beams::poly::point_triangle_distance_sq(eye, scene.triangle_positions(t)))
             .fold(f64::INFINITY, f64::min)
             .sqrt();
-        // Never below `1 / BEAM_FILM_NEAREST_MAX` of the scene's size, so the scene stays
-        // within `t <= 1e6`: an eye 1e-25 from a wall of the Cornell box put the plane at
+        // Never below `BEAM_FILM_SCENE_MIN_REL` of the scene's size, so the scene stays
+        // within `t <= 1e12`: an eye 1e-25 from a wall of the Cornell box put the plane at
         // 1e-19 and the beams rendered garbage (an independent review).
         let cap = (beams::tol::BEAM_FILM_NEAREST_MAX * nearest)
-            .max(scale / beams::tol::BEAM_FILM_NEAREST_MAX);
+            .max(scale * beams::tol::BEAM_FILM_SCENE_MIN_REL);
         let mut film = scale;
         if nearest > 0.0 && cap < film {
             film = cap;

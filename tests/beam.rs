@@ -1224,3 +1224,44 @@ fn a_slanted_quads_triangles_fill_squares_their_diagonal_crosses() {
         assert!((px[0] - 0.6).abs() <= 1e-6, "pixel {k}: {px:?}");
     }
 }
+
+/// A polygon's reference plane is its best-determined facet, not its first: a pentagon with
+/// two vertices 1e-7 apart (a sliver triangle whose Newell normal, and so its plane, is
+/// poorly determined) 1e-9 in front of a larger slanted quad. When the sliver, the first
+/// facet of the polygon in its tile, lent its plane to the others (an independent review of
+/// `one_plane_per_polygon`), their rounding bounds grew to its error, the quad behind tied
+/// with the pentagon and, with the lower id, showed through a band of tiles (flat image RMSE
+/// 0.35 against point rays; 0.004 before). Flat shading, beam against 64-spp point rays.
+#[test]
+fn a_slivers_plane_does_not_widen_its_polygons_depth_ties() {
+    let cam = Camera {
+        eye: DVec3::ZERO,
+        target: DVec3::Z,
+        up: DVec3::Y,
+        fov_y_deg: 30.0,
+    };
+    let mut s = Scene::new(cam, 32, 32);
+    let red = material(&mut s, DVec3::new(1.0, 0.0, 0.0));
+    let blue = material(&mut s, DVec3::new(0.0, 0.0, 1.0));
+    let z = |x: f64, y: f64| 3.0 + 0.37 * x - 0.23 * y;
+    let at = |x: f64, y: f64, dz: f64| DVec3::new(x, y, z(x, y) + dz);
+    let back = [(-2.0, -2.0), (2.0, -2.0), (2.0, 2.0), (-2.0, 2.0)].map(|(x, y)| at(x, y, 1e-9));
+    s.add_polygon(&back, red).unwrap();
+    let front = [
+        (0.6 - 1e-7, 0.6 + 1e-7),
+        (-0.6, 0.6),
+        (-0.6, -0.6),
+        (0.6, -0.6),
+        (0.6, 0.6),
+    ]
+    .map(|(x, y)| at(x, y, 0.0));
+    s.add_polygon(&front, blue).unwrap();
+    let beam = render_with(
+        &RenderContext::new(&s, flat(4, 0)).unwrap(),
+        &BeamParams::default(),
+        &no_progress,
+    );
+    let rays = ray_render(&RenderContext::new(&s, flat(64, 0)).unwrap(), &no_progress);
+    let e = rmse(&beam.image, &rays);
+    assert!(e < 0.02, "beam against rays: RMSE {e}");
+}

@@ -404,15 +404,32 @@ fn a_far_camera_keeps_the_shadows_and_the_scene() {
 /// started 2.8e3 off it: point rays lost every shadow and the beams' exact point-light
 /// shadows took the light for one behind the floor (black). The offset of a point is now at
 /// most `RAY_OFFSET_POLYGON_MAX_REL` of its own polygon's size: every method renders the
-/// small scene as without the triangle (which the camera does not see). From about 1e19
-/// up the scene is scaled into the renderers' range and the floor falls below it: the
-/// loader warns (tests/scene_load.rs).
+/// small scene as without the triangle (which the camera does not see), up to 1e18 across
+/// (the beams' film plane: see `BEAM_FILM_NEAREST_MAX` and `BEAM_FILM_SCENE_MIN_REL`; a
+/// first floor of 1e-6 of the scene clipped the floor's near part at 1e18, an independent
+/// review). From about 1e19 up the scene is scaled into the renderers' range and the floor
+/// falls below it: the loader warns (tests/scene_load.rs).
 #[test]
 fn a_huge_triangle_far_behind_does_not_take_the_light_and_shadows() {
-    for (method, shadows) in METHODS {
-        let (rgb0, shadow0) = render(&scene(DVec3::ZERO, 1.0), method, shadows);
-        for size in [1e6, 1e9, 1e12, 1e15] {
+    // The scene's own camera, and one nearer the floor (its nearest visible part about 1
+    // away, where the first floor of the film plane clipped it at 1e18).
+    let near_cam = Camera {
+        eye: DVec3::new(0.0, 0.6, -2.5),
+        target: DVec3::new(0.0, 0.3, 0.0),
+        up: DVec3::Y,
+        fov_y_deg: 60.0,
+    };
+    for ((method, shadows), near) in METHODS.into_iter().flat_map(|m| [(m, false), (m, true)]) {
+        let base = || {
             let mut s = scene(DVec3::ZERO, 1.0);
+            if near {
+                s.camera = near_cam;
+            }
+            s
+        };
+        let (rgb0, shadow0) = render(&base(), method, shadows);
+        for size in [1e6, 1e9, 1e12, 1e15, 1e18] {
+            let mut s = base();
             let m = s.polygons[0].material;
             let z = -size;
             s.add_polygon(
@@ -428,8 +445,8 @@ fn a_huge_triangle_far_behind_does_not_take_the_light_and_shadows() {
             let (mean, d_shadow) = (mean_diff(&rgb, &rgb0), mean_diff(&shadow, &shadow0));
             assert!(
                 mean <= 1e-4 && d_shadow <= 1e-3,
-                "{method:?}/{shadows:?}, a triangle {size:e} across: radiance off by {mean} \
-                 on average, shadow layer by {d_shadow}"
+                "{method:?}/{shadows:?}, near camera {near}, a triangle {size:e} across: \
+                 radiance off by {mean} on average, shadow layer by {d_shadow}"
             );
         }
     }
@@ -464,6 +481,7 @@ fn an_eye_almost_on_the_floor_sees_what_it_sees_from_a_little_higher() {
         for h in [1e-12, 1e-25, 1e-80, 1e-150] {
             let (rgb, _) = render(&view(h), method, shadows);
             let mean = mean_diff(&rgb, &rgb0);
+            eprintln!("{method:?}/{shadows:?}, eye {h:e} above the floor: {mean} on average");
             assert!(
                 mean <= 6e-3,
                 "{method:?}/{shadows:?}, eye {h:e} above the floor: radiance off by {mean} on \

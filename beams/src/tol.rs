@@ -145,10 +145,18 @@ pub const CLIP_T_MIN: f64 = 1e-12;
 /// triangle (1e15 across, far behind a 4-unit scene) put it 1e15 away: the scene lay below
 /// `CLIP_T_MIN` and beams and cones rendered it black. 1e6 leaves every ordinary scene's
 /// plane where it was (its size is below a million times the eye's distance to it). The
-/// plane never comes nearer than `1 / BEAM_FILM_NEAREST_MAX` of the scene's size, so the
-/// whole scene stays at `t <= 1e6`: an eye 1e-25 from a wall put it at 1e-19 (the scene at
-/// `t` 1e19) and the beams rendered garbage.
+/// plane never comes nearer than `BEAM_FILM_SCENE_MIN_REL` of the scene's size.
 pub const BEAM_FILM_NEAREST_MAX: f64 = 1e6;
+
+/// The beams' film plane never comes nearer the eye than this fraction of the scene's size,
+/// so the scene stays at `t <= 1e12`: with the eye 1e-25 from a wall the nearest-triangle cap
+/// alone put the plane at 1e-19 of the scene (the room at `t` 1e19) and the beams rendered
+/// garbage. 1e-6 (first tried) clipped a small scene's near part beside a triangle 1e18
+/// across (its plane then lay beyond the cap, the scene's near part below `CLIP_T_MIN`; an
+/// independent review); 1e-12 keeps the cap's `t >= 1e-6` for every scene up to the 2^64
+/// where scenes are rescaled (`SCENE_EXPONENT_BAND`), and `t` at most 1e12 (tested from an
+/// eye 1e-12 .. 1e-150 above a floor).
+pub const BEAM_FILM_SCENE_MIN_REL: f64 = 1e-12;
 
 /// The snapping distance where a self-crossing loop is partitioned (svazek's
 /// `triangulate::winding_partition`), times the loop's largest coordinate magnitude:
