@@ -1182,6 +1182,16 @@ fn far_camera_depth_differences_are_not_coplanar_ties() {
     }
 }
 
+/// A camera at the origin looking along +z (fov 30 degrees), for the slanted-plane tests.
+fn facing_z() -> Camera {
+    Camera {
+        eye: DVec3::ZERO,
+        target: DVec3::Z,
+        up: DVec3::Y,
+        fov_y_deg: 30.0,
+    }
+}
+
 /// The two triangles of a slanted quad are one coplanar group: each triangle's plane comes
 /// from its own Newell normal and differs from the other's in the last bits, so they did not
 /// group, and the quadtree split down to the pixels along their diagonal and partitioned them
@@ -1192,13 +1202,7 @@ fn far_camera_depth_differences_are_not_coplanar_ties() {
 /// the flat image stayed bit-identical.)
 #[test]
 fn a_slanted_quads_triangles_fill_squares_their_diagonal_crosses() {
-    let cam = Camera {
-        eye: DVec3::ZERO,
-        target: DVec3::Z,
-        up: DVec3::Y,
-        fov_y_deg: 30.0,
-    };
-    let mut s = Scene::new(cam, 32, 32);
+    let mut s = Scene::new(facing_z(), 32, 32);
     let m = material(&mut s, DVec3::splat(0.6));
     let z = |x: f64, y: f64| 3.0 + 0.37 * x - 0.23 * y;
     let quad: Vec<DVec3> = [(-3.0, -3.0), (3.1, -2.9), (2.9, 3.2), (-3.05, 3.0)]
@@ -1234,13 +1238,7 @@ fn a_slanted_quads_triangles_fill_squares_their_diagonal_crosses() {
 /// 0.35 against point rays; 0.004 before). Flat shading, beam against 64-spp point rays.
 #[test]
 fn a_slivers_plane_does_not_widen_its_polygons_depth_ties() {
-    let cam = Camera {
-        eye: DVec3::ZERO,
-        target: DVec3::Z,
-        up: DVec3::Y,
-        fov_y_deg: 30.0,
-    };
-    let mut s = Scene::new(cam, 32, 32);
+    let mut s = Scene::new(facing_z(), 32, 32);
     let red = material(&mut s, DVec3::new(1.0, 0.0, 0.0));
     let blue = material(&mut s, DVec3::new(0.0, 0.0, 1.0));
     let z = |x: f64, y: f64| 3.0 + 0.37 * x - 0.23 * y;
