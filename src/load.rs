@@ -686,12 +686,8 @@ fn load_with(
             // word of why).
             let (mut small, mut least) = (0usize, f64::INFINITY);
             for p in 0..scene.polygons.len() as u32 {
-                let (mut lo, mut hi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
-                for v in scene.polygon_positions(p) {
-                    lo = lo.min(v);
-                    hi = hi.max(v);
-                }
-                let d = (0.5 * hi - 0.5 * lo).length() * 2.0;
+                let pb = scene.polygon_bounds(p);
+                let d = (0.5 * pb.max - 0.5 * pb.min).length() * 2.0;
                 if d < SCENE_DYNAMIC_RANGE_MIN * far {
                     small += 1;
                     least = least.min(d);

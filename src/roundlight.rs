@@ -410,6 +410,7 @@ pub fn shadow_cone_projected(
     let tiny = tol::DEGENERATE_AREA_REL * ext * ext;
     let pr = cone.projector();
     let mut dropped = 0.0;
+    let off = ctx.offset_at(skip_polygon);
     for &t in &scratch.gather.tris {
         let id = ctx.scene.tri_polygon[t as usize];
         if skip_polygon == Some(id) {
@@ -418,10 +419,7 @@ pub fn shadow_cone_projected(
         let tri = ctx.kd.triangle(t);
         // A closed mesh's facets facing away from the point hide nothing its facing ones do
         // not (`Solids::faces_away`): half a tessellated solid's facets, under the budget.
-        if ctx
-            .solids
-            .faces_away(id, &tri, origin, skip_polygon, ctx.offset_at(skip_polygon))
-        {
+        if ctx.solids.faces_away(id, &tri, origin, skip_polygon, off) {
             continue;
         }
         if let Some(f) = project_polygon_cone(&cone, &tri, &[], id) {

@@ -295,6 +295,11 @@ impl Scene {
         self.triangle_vertices().fold(Aabb::EMPTY, Aabb::grow)
     }
 
+    /// The bounding box of polygon `p`'s vertices.
+    pub fn polygon_bounds(&self, p: u32) -> Aabb {
+        self.polygon_positions(p).fold(Aabb::EMPTY, Aabb::grow)
+    }
+
     /// The vertices of every triangle (repeated where shared).
     pub fn triangle_vertices(&self) -> impl Iterator<Item = DVec3> + '_ {
         self.triangles

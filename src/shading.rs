@@ -504,13 +504,9 @@ fn ray_offset(scale: f64, b: &beams::Aabb) -> f64 {
 /// `RAY_OFFSET_REL` of the scene's (a polygon under 1e-3 of the diagonal), then that share,
 /// at least the rounding of its coordinates (`RAY_OFFSET_COORD_REL` of the largest).
 fn polygon_offset(scene: &Scene, p: u32, scale: f64, offset: f64) -> f64 {
-    let (mut lo, mut hi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
-    for v in scene.polygon_positions(p) {
-        lo = lo.min(v);
-        hi = hi.max(v);
-    }
-    let own = RAY_OFFSET_POLYGON_MAX_REL * (hi - lo).length();
-    let coord = RAY_OFFSET_COORD_REL * lo.abs().max(hi.abs()).max_element();
+    let b = scene.polygon_bounds(p);
+    let own = RAY_OFFSET_POLYGON_MAX_REL * b.extent().length();
+    let coord = RAY_OFFSET_COORD_REL * b.min.abs().max(b.max.abs()).max_element();
     let rel = RAY_OFFSET_REL * scale;
     if !(own.is_finite() && coord.is_finite()) || own >= rel {
         return offset;
