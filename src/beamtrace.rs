@@ -305,7 +305,7 @@ fn render_tile(
         Some(beam) => {
             stats.tile_beams += 1;
             let culler = BeamCuller::new(&beam);
-            work.gather.collect(&ctx.kd, |b| culler.classify(b));
+            work.gather.collect(&ctx.kd, |b| culler.is_outside(b));
             // Project every candidate into the film frame, clipped to the grown tile.
             work.facets.clear();
             for &t in &work.gather.tris {

@@ -274,7 +274,7 @@ fn render_tile(
         Some(beam) => {
             stats.tile_beams += 1;
             let culler = BeamCuller::new(&beam);
-            work.gather.collect(&ctx.kd, |b| culler.classify(b));
+            work.gather.collect(&ctx.kd, |b| culler.is_outside(b));
             for &t in &work.gather.tris {
                 let id = ctx.scene.tri_polygon[t as usize];
                 if let Some(f) = project_polygon(&beam, &ctx.kd.triangle(t), &[], id) {

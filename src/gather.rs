@@ -7,7 +7,6 @@
 
 use crate::kdtree::{KdTree, NodeId, NodeRef};
 use beams::Aabb;
-use beams::cull::Cull;
 
 /// Depth of the fixed traversal stack. The tree's depth limit is far below it (each level
 /// pushes at most one pending sibling).
@@ -35,7 +34,7 @@ impl Gather {
 
     /// Collects into `self.tris` every triangle of every leaf whose box `classify` does not
     /// reject, each once, sorted. `classify` must be conservative (see `beams::cull`).
-    pub fn collect(&mut self, kd: &KdTree, classify: impl Fn(&Aabb) -> Cull) {
+    pub fn collect(&mut self, kd: &KdTree, outside: impl Fn(&Aabb) -> bool) {
         self.tris.clear();
         self.nodes_visited = 0;
         if self.stamp.len() < kd.triangle_count() {
@@ -59,7 +58,7 @@ impl Gather {
             let (id, bx) = stack[top];
             self.nodes_visited += 1;
             // Step 1: cull the node's box.
-            if classify(&bx) == Cull::Outside {
+            if outside(&bx) {
                 continue;
             }
             match kd.node(id) {
@@ -143,7 +142,7 @@ mod tests {
             ];
             let beam = Beam::new(apex, frame, section, 0.0, f64::INFINITY).unwrap();
             let culler = BeamCuller::new(&beam);
-            g.collect(&kd, |bx| culler.classify(bx));
+            g.collect(&kd, |bx| culler.is_outside(bx));
             assert!(
                 g.tris.windows(2).all(|w| w[0] < w[1]),
                 "sorted, no duplicates"

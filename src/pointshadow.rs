@@ -204,7 +204,7 @@ impl PointShadows {
                 return Err(NotExact::Footprint);
             };
             let culler = BeamCuller::new(&light_beam);
-            self.gather.collect(&ctx.kd, |b| culler.classify(b));
+            self.gather.collect(&ctx.kd, |b| culler.is_outside(b));
             self.gathers += 1;
             let sides = light_beam.side_planes();
             // Step 3: clip to the slab, project from the light, then from the eye.

@@ -11,7 +11,7 @@
 //! Exact path ([`shadow_cone_projected`]): the cone with apex at the receiver, frame at
 //! distance 1 along `w` (gnomonic projection: planes through the apex become lines, so an
 //! occluding triangle becomes a polygon) and section the disk of radius `tan alpha`. The KD-tree
-//! walk with [`ConeCuller`] gathers the occluders, [`project_polygon_cone`] clips them to the
+//! walk with [`ConeCuller`] gathers the occluders, [`ConeClip`](beams::clip::ConeClip) clips them to the
 //! circumscribed 16-gon, the exact partition gives the unoccluded regions; each is cut to the
 //! receiver's upper half-plane `n_w + n_xy . x >= 0` (there `n . omega >= 0`) and its
 //! directions inside the cap measured exactly by their vector irradiance
@@ -37,11 +37,11 @@ use crate::kdtree::Ray;
 use crate::sampling::{Rng, stratified_2d};
 use crate::shading::{RayCounts, RenderContext};
 use beams::beam::Frame;
-use beams::clip::{CONE_CLIP_SIDES, project_polygon_cone};
+use beams::clip::{ClipScratch, ConeClip};
 use beams::cone::{Cone, Ellipse};
 use beams::cull::ConeCuller;
 use beams::partition::Partitioner;
-use beams::{Facet, tol};
+use beams::{Aabb, Facet, tol};
 use glam::{DVec2, DVec3};
 use std::f64::consts::{PI, TAU};
 
@@ -209,6 +209,7 @@ pub struct ShadowScratch {
     pub partitioner: Partitioner,
     pub facets: Vec<Facet>,
     poly: Vec<DVec2>,
+    clip: ClipScratch,
     /// Shadow cones computed / fallen back on sampling (for statistics).
     pub cones: u64,
     pub fallbacks: u64,
@@ -393,10 +394,11 @@ pub fn shadow_cone_projected(
         cap.far / d,
     )?;
     // Step 1: gather the occluders the cone may meet and project them (clipped to the 16-gon).
-    let culler = ConeCuller::new(&cone);
-    scratch.gather.collect(&ctx.kd, |b| culler.classify(b));
+    let culler = ConeCuller::outer(&cone);
+    scratch.gather.collect(&ctx.kd, |b| culler.is_outside(b));
     scratch.facets.clear();
-    let section = cone.ellipse.polygon(CONE_CLIP_SIDES, true);
+    let clip = ConeClip::new(&cone);
+    let section = clip.section();
     // The projection drops facets of area below DEGENERATE_AREA_REL times the squared
     // section size; under a wide cap (a big section) whole tessellated occluders fell below
     // it and cast no shadow (found by an independent review). Their areas are summed (a
@@ -408,7 +410,7 @@ pub fn shadow_cone_projected(
     );
     let ext = (hi - lo).max_element();
     let tiny = tol::DEGENERATE_AREA_REL * ext * ext;
-    let pr = cone.projector();
+    let pr = clip.projector();
     let mut dropped = 0.0;
     let off = ctx.offset_at(skip_polygon);
     for &t in &scratch.gather.tris {
@@ -417,17 +419,22 @@ pub fn shadow_cone_projected(
             continue;
         }
         let tri = ctx.kd.triangle(t);
+        // The leaves met hold whole triangles: one whose box lies outside the cone's outer
+        // pyramid (which holds the 16-gon's pyramid) has nothing to project.
+        if culler.is_outside(&Aabb::from_points(&tri)) {
+            continue;
+        }
         // A closed mesh's facets facing away from the point hide nothing its facing ones do
         // not (`Solids::faces_away`): half a tessellated solid's facets, under the budget.
         if ctx.solids.faces_away(id, &tri, origin, skip_polygon, off) {
             continue;
         }
-        if let Some(f) = project_polygon_cone(&cone, &tri, &[], id) {
+        if let Some(f) = clip.project(&mut scratch.clip, &tri, &[], id) {
             scratch.facets.push(f);
             if scratch.facets.len() > MAX_SHADOW_FACETS {
                 return None;
             }
-        } else if let Some(a) = dropped_area(&pr, &tri, cone.far, lo, hi) {
+        } else if let Some(a) = dropped_area(pr, &tri, cone.far, lo, hi) {
             dropped += a.min(tiny);
         }
     }
@@ -443,13 +450,20 @@ pub fn shadow_cone_projected(
     };
     let mut poly = std::mem::take(&mut scratch.poly);
     if scratch.facets.is_empty() {
-        // Step 3a: nothing in the way: the whole disk (inside the section) is visible.
-        add(&section, &mut poly);
+        // Step 3a: nothing in the way: the whole disk (inside the section) is visible. With
+        // the whole cap above the horizon that is the closed form
+        // ([`Cap::projected_unoccluded`]; most of a lit scene's cones: the contour sum over
+        // the 16-gon's rim arcs gives the same up to rounding, at 16 arc tangents).
+        if let Some(p) = cap.projected_unoccluded(n) {
+            scratch.poly = poly;
+            return Some(if p.is_finite() { p } else { 0.0 });
+        }
+        add(section, &mut poly);
     } else {
         // Step 3b: exact partition; regions without a facet are the visible part.
         let part = scratch
             .partitioner
-            .partition(&section, &scratch.facets)
+            .partition(section, &scratch.facets)
             .ok()?;
         for reg in part.regions.iter().filter(|reg| reg.id.is_none()) {
             for t in &reg.triangles {
@@ -693,6 +707,49 @@ mod tests {
         assert_eq!(disk_flux(&cases[0][..2], &cap), DVec3::ZERO);
         let nan = [DVec2::new(f64::NAN, 0.0), DVec2::X, DVec2::Y];
         assert_eq!(disk_flux(&nan, &cap), DVec3::ZERO);
+    }
+
+    /// An unoccluded shadow cone with the whole cap above the horizon takes the closed form
+    /// (`Cap::projected_unoccluded`); it is what the contour sum over the circumscribed 16-gon
+    /// (clipped to the horizon) gives, up to the sum's rounding, from the cap touching the
+    /// horizon to overhead, narrow to wide caps; there is no closed form once the horizon cuts
+    /// the cap.
+    #[test]
+    fn the_unoccluded_closed_form_is_the_contour_sum() {
+        let section = Ellipse::circle(DVec2::ZERO, 1.0).polygon(beams::clip::CONE_CLIP_SIDES, true);
+        let mut poly = Vec::new();
+        for alpha in [1e-4, 0.01, 0.3, 0.9, 1.4] {
+            let cap = cap_of(alpha);
+            let r = cap.tan_half;
+            let sec: Vec<DVec2> = section.iter().map(|&q| q * r).collect();
+            // n . axis from sin(alpha) (the cap touching the horizon) to 1.
+            for k in 0..=8 {
+                let nw = cap.sin_half + (1.0 - cap.sin_half) * f64::from(k) / 8.0;
+                let nw = nw.min(1.0);
+                let phi = 0.7 + f64::from(k);
+                let s = (1.0 - nw * nw).max(0.0).sqrt();
+                let n = DVec3::new(s * phi.cos(), s * phi.sin(), nw);
+                let closed = cap.projected_unoccluded(n).expect("whole cap above");
+                clip_half_plane(&sec, n, &mut poly);
+                let contour = n.dot(disk_flux(&poly, &cap));
+                // The contour's x and y parts (rim arcs of size sin cos each) cancel, so its
+                // rounding follows them times |n_xy|, not the result (at a grazing horizon
+                // under a narrow cap the result is far smaller).
+                let scale = closed + cap.sin_half * cap.cos_half * s;
+                assert!(
+                    (closed - contour).abs() <= 1e-12 * scale,
+                    "alpha {alpha} n.w {nw}: {closed} vs {contour}"
+                );
+            }
+            // Just below: the horizon cuts the cap; the form would count the part below it
+            // negatively, so the contour sum (the part above only) exceeds it.
+            let nw = cap.sin_half * 0.9;
+            let s = (1.0 - nw * nw).sqrt();
+            let n = DVec3::new(s, 0.0, nw);
+            assert!(cap.projected_unoccluded(n).is_none());
+            clip_half_plane(&sec, n, &mut poly);
+            assert!(n.dot(disk_flux(&poly, &cap)) > PI * cap.sin_half * cap.sin_half * nw);
+        }
     }
 
     #[test]

@@ -881,20 +881,26 @@ impl HullCuller {
 
     /// `Outside` when a separating axis is found, otherwise `Intersects`.
     pub fn classify(&self, b: &Aabb) -> Cull {
+        if self.is_outside(b) {
+            Cull::Outside
+        } else {
+            Cull::Intersects
+        }
+    }
+
+    /// True when a separating axis is found ([`HullCuller::classify`] gives `Outside`).
+    pub fn is_outside(&self, b: &Aabb) -> bool {
         if b.is_empty() {
-            return Cull::Outside;
+            return true;
         }
         let c = b.center();
         let e = 0.5 * b.extent();
-        for &(a, a_abs, lo, hi) in &self.axes {
+        self.axes.iter().any(|&(a, a_abs, lo, hi)| {
             // Projection of the box on a: centre . a +- extent . |a|.
             let mid = a.dot(c);
             let r = e.dot(a_abs);
-            if mid + r < lo || mid - r > hi {
-                return Cull::Outside;
-            }
-        }
-        Cull::Intersects
+            mid + r < lo || mid - r > hi
+        })
     }
 }
 
@@ -1022,7 +1028,7 @@ pub fn exact_area_light(
                         light,
                         outline,
                     );
-                    gather.collect(&ctx.kd, |b| hull.classify(b));
+                    gather.collect(&ctx.kd, |b| hull.is_outside(b));
                     cslot.key = Some((light_index, kc));
                     cslot.tris.clear();
                     cslot.tris.extend(gather.tris.iter().filter(not_light));
@@ -1040,7 +1046,7 @@ pub fn exact_area_light(
                     }
                 } else {
                     counts.shadow_gathers += 1;
-                    gather.collect(&ctx.kd, |b| hull.classify(b));
+                    gather.collect(&ctx.kd, |b| hull.is_outside(b));
                     fine.extend(gather.tris.iter().filter(not_light));
                 }
                 let tris: &[u32] = fine;
@@ -1097,7 +1103,7 @@ pub fn exact_area_light(
             None => {
                 counts.shadow_gathers += 1;
                 let c = BeamCuller::new(beam);
-                gather.collect(&ctx.kd, |b| c.classify(b));
+                gather.collect(&ctx.kd, |b| c.is_outside(b));
                 direct.build(ctx, &gather.tris, convex);
                 direct
             }

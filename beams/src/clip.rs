@@ -71,25 +71,68 @@ pub fn project_polygon_with(
 }
 
 /// Project a polygon into a cone's frame, clipped to the [`CONE_CLIP_SIDES`]-gon that
-/// circumscribes the ellipse (so areas within the ellipse are exact).
+/// circumscribes the ellipse (so areas within the ellipse are exact). For many polygons of
+/// one cone, [`ConeClip`] prepares the cone once.
 pub fn project_polygon_cone(
     cone: &Cone,
     polygon: &[DVec3],
     extra: &[Plane],
     id: u32,
 ) -> Option<Facet> {
-    let section = cone.ellipse.polygon(CONE_CLIP_SIDES, true);
-    project_polygon_to(
-        &mut ClipScratch::default(),
-        &cone.projector(),
-        &cone.frame,
-        cone.near,
-        cone.far,
-        &section,
-        polygon,
-        extra,
-        id,
-    )
+    ConeClip::new(cone).project(&mut ClipScratch::default(), polygon, extra, id)
+}
+
+/// A cone prepared for projecting many polygons ([`project_polygon_cone`] for each): its
+/// projector and its [`CONE_CLIP_SIDES`]-gon, computed once. A round light's shadow cone
+/// projects every occluder it gathers; per polygon, the 16-gon's sines and cosines and fresh
+/// scratch buffers were about a fifth of a sphere-lit render's time.
+#[derive(Clone, Debug)]
+pub struct ConeClip<'a> {
+    cone: &'a Cone,
+    pr: Projector,
+    section: Vec<DVec2>,
+}
+
+impl<'a> ConeClip<'a> {
+    pub fn new(cone: &'a Cone) -> ConeClip<'a> {
+        ConeClip {
+            cone,
+            pr: cone.projector(),
+            section: cone.ellipse.polygon(CONE_CLIP_SIDES, true),
+        }
+    }
+
+    /// The cone's projector.
+    pub fn projector(&self) -> &Projector {
+        &self.pr
+    }
+
+    /// The [`CONE_CLIP_SIDES`]-gon circumscribing the cone's ellipse (counter-clockwise).
+    pub fn section(&self) -> &[DVec2] {
+        &self.section
+    }
+
+    /// [`project_polygon_cone`] with caller-owned scratch buffers.
+    pub fn project(
+        &self,
+        scratch: &mut ClipScratch,
+        polygon: &[DVec3],
+        extra: &[Plane],
+        id: u32,
+    ) -> Option<Facet> {
+        let c = self.cone;
+        project_polygon_to(
+            scratch,
+            &self.pr,
+            &c.frame,
+            c.near,
+            c.far,
+            &self.section,
+            polygon,
+            extra,
+            id,
+        )
+    }
 }
 
 /// [`project_polygon_with`] that appends the facet's vertices (counter-clockwise) to `out`

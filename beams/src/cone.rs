@@ -85,16 +85,38 @@ impl Ellipse {
             1.0
         };
         let m = self.from_unit_disk();
-        (0..n)
-            .map(|k| {
-                let a = std::f64::consts::TAU * (k as f64 + 0.5) / n as f64;
-                m.transform_point2(DVec2::new(a.cos(), a.sin()) * r)
-            })
-            .collect()
+        let put = |u: DVec2| m.transform_point2(u * r);
+        match unit_polygon(n) {
+            Some(unit) => unit.iter().map(|&u| put(u)).collect(),
+            None => (0..n).map(|k| put(unit_vertex(k, n))).collect(),
+        }
     }
 }
 
-/// An elliptic cone. Build it with [`Cone::new`].
+/// Vertex `k` of the regular `n`-gon on the unit circle used by [`Ellipse::polygon`].
+fn unit_vertex(k: usize, n: usize) -> DVec2 {
+    let a = std::f64::consts::TAU * (k as f64 + 0.5) / n as f64;
+    DVec2::new(a.cos(), a.sin())
+}
+
+/// The [`unit_vertex`]es of the `n`-gon, computed once, for the sides every cone asks for
+/// ([`crate::cull::CONE_CULL_SIDES`] twice per cone culler, [`crate::clip::CONE_CLIP_SIDES`]
+/// per clip and per conetrace pixel): per shadow cone their sines and cosines were a fifth
+/// of a sphere-lit render's time. The same values, so the polygons are those computed vertex
+/// by vertex.
+fn unit_polygon(n: usize) -> Option<&'static [DVec2]> {
+    use std::sync::OnceLock;
+    const CULL: usize = crate::cull::CONE_CULL_SIDES;
+    const CLIP: usize = crate::clip::CONE_CLIP_SIDES;
+    static UNIT_CULL: OnceLock<[DVec2; CULL]> = OnceLock::new();
+    static UNIT_CLIP: OnceLock<[DVec2; CLIP]> = OnceLock::new();
+    match n {
+        CULL => Some(UNIT_CULL.get_or_init(|| std::array::from_fn(|k| unit_vertex(k, CULL)))),
+        CLIP => Some(UNIT_CLIP.get_or_init(|| std::array::from_fn(|k| unit_vertex(k, CLIP)))),
+        _ => None,
+    }
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct Cone {
     pub apex: DVec3,
@@ -174,6 +196,43 @@ mod tests {
             semi_axes: DVec2::new(2.0, 0.5),
             angle: 0.7,
         }
+    }
+
+    /// The tabled polygons (the cull and clip sides) are those computed vertex by vertex,
+    /// bit for bit, circumscribed and inscribed, as is an untabled one; vertices at the
+    /// half-step angles, counter-clockwise.
+    #[test]
+    fn the_tabled_polygons_are_the_computed_ones() {
+        let e = ell();
+        let m = e.from_unit_disk();
+        let sides = [
+            crate::cull::CONE_CULL_SIDES,
+            crate::clip::CONE_CLIP_SIDES,
+            7,
+        ];
+        for n in sides {
+            for circ in [true, false] {
+                let r = if circ {
+                    1.0 / (std::f64::consts::PI / n as f64).cos()
+                } else {
+                    1.0
+                };
+                let direct: Vec<DVec2> = (0..n)
+                    .map(|k| {
+                        let a = std::f64::consts::TAU * (k as f64 + 0.5) / n as f64;
+                        m.transform_point2(DVec2::new(a.cos(), a.sin()) * r)
+                    })
+                    .collect();
+                assert_eq!(e.polygon(n, circ), direct, "n = {n}");
+            }
+        }
+        for n in [8, 16] {
+            let u = unit_polygon(n).expect("tabled");
+            assert_eq!(u.len(), n);
+            let a0 = std::f64::consts::PI / n as f64;
+            assert!((u[0].y.atan2(u[0].x) - a0).abs() < 1e-15 && u[1].y > u[0].y);
+        }
+        assert!(unit_polygon(7).is_none());
     }
 
     #[test]

@@ -148,30 +148,42 @@ impl BeamCuller {
 
     /// Classify a box (see the module doc for the guarantees).
     pub fn classify(&self, b: &Aabb) -> Cull {
+        if self.is_outside(b) {
+            Cull::Outside
+        } else if !self.degenerate && self.contains_box_rel(b.min - self.apex, b.max - self.apex) {
+            Cull::Inside
+        } else {
+            Cull::Intersects
+        }
+    }
+
+    /// True when [`BeamCuller::classify`] gives [`Cull::Outside`], without its `Inside` test
+    /// (for the KD gathers, which only skip what is outside).
+    pub fn is_outside(&self, b: &Aabb) -> bool {
         if b.min.x > b.max.x || b.min.y > b.max.y || b.min.z > b.max.z {
-            return Cull::Outside; // empty box (NaN compares false and falls through)
+            return true; // empty box (NaN compares false and falls through)
         }
         if self.degenerate {
-            return Cull::Intersects;
+            return false;
         }
         // Step 1: box relative to the apex; a box holding the apex always intersects.
         let lo = b.min - self.apex;
         let hi = b.max - self.apex;
         if !(lo.cmpgt(DVec3::ZERO).any() || hi.cmplt(DVec3::ZERO).any()) {
-            return Cull::Intersects;
+            return false;
         }
         // Step 2: frustum bounding box (finite far only).
         if let Some(h) = &self.hull
             && (b.max.cmplt(h.min).any() || b.min.cmpgt(h.max).any())
         {
-            return Cull::Outside;
+            return true;
         }
         // Step 3: side and bounding-rectangle planes at the box's extreme corner.
         for &(n, abs) in &self.normals {
             let pv = select(n, lo, hi);
             let val = n.dot(pv);
             if val < -(self.rel * n.abs().dot(pv.abs()) + abs) {
-                return Cull::Outside;
+                return true;
             }
         }
         // Step 4: near and far planes (t along the frame normal).
@@ -182,17 +194,7 @@ impl BeamCuller {
         // Slacks of t at those corners.
         let emax = self.rel * (dn.abs().dot(pv.abs()) + self.near) + self.depth_abs;
         let emin = self.rel * (dn.abs().dot(nv.abs()) + self.far) + self.depth_abs;
-        if tmax - self.near < -emax {
-            return Cull::Outside;
-        }
-        if self.far.is_finite() && self.far - tmin < -emin {
-            return Cull::Outside;
-        }
-        if self.contains_box_rel(lo, hi) {
-            Cull::Inside
-        } else {
-            Cull::Intersects
-        }
+        tmax - self.near < -emax || (self.far.is_finite() && self.far - tmin < -emin)
     }
 
     /// True when the whole box (relative to the apex) passes every side, near and far plane,
@@ -242,9 +244,20 @@ pub struct ConeCuller {
 impl ConeCuller {
     pub fn new(cone: &Cone) -> ConeCuller {
         ConeCuller {
-            outer: BeamCuller::new(&cone.polygon_beam(CONE_CULL_SIDES, true)),
+            outer: ConeCuller::outer(cone),
             inner: BeamCuller::new(&cone.polygon_beam(CONE_CULL_SIDES, false)),
         }
+    }
+
+    /// The outer pyramid's culler alone: its [`BeamCuller::is_outside`] is this culler's
+    /// `Outside`, all a KD gather needs (half the set-up of [`ConeCuller::new`]).
+    pub fn outer(cone: &Cone) -> BeamCuller {
+        BeamCuller::new(&cone.polygon_beam(CONE_CULL_SIDES, true))
+    }
+
+    /// True when [`ConeCuller::classify`] gives [`Cull::Outside`].
+    pub fn is_outside(&self, b: &Aabb) -> bool {
+        self.outer.is_outside(b)
     }
 
     pub fn classify(&self, b: &Aabb) -> Cull {
