@@ -14,8 +14,10 @@
 //!    measured exactly inside the ellipse ([`polygon_ellipse_area`]); a region's weight is that
 //!    area over the ellipse's area (the normalised disk filter);
 //! 4. shading as in the beam renderer: flat shading is exact (one point per region); full
-//!    shading subdivides each region triangle (midpoint rule, about `spp` points per unit of
-//!    pixel area) and weights every sub-triangle by its exact area inside the ellipse;
+//!    shading of a pixel inside one polygon takes `spp` points, the equal-area cells of the
+//!    ellipse under the concentric map (each exactly `1 / spp` of it); otherwise it
+//!    subdivides each region triangle (midpoint rule, about `spp` points per unit of pixel
+//!    area) and weights every sub-triangle by its exact area inside the ellipse;
 //! 5. fallback: a pixel with more than [`ConeParams::max_pixel_facets`] candidates or a failed
 //!    partition is rendered with point rays under the same disk filter
 //!    ([`render_pixel_filtered_with_shadow`]; with `aspect != 1` the fallback uses the disk of
@@ -36,10 +38,10 @@
 use crate::beamtrace::hit_polygon;
 use crate::gather::Gather;
 use crate::raytrace::{
-    Rendered, TileLayers, assemble_layers, in_pool, pixel_depth, render_pixel_filtered_with_shadow,
-    render_tiles, sanitise,
+    Rendered, TileLayers, assemble_layers, concentric_disk, in_pool, pixel_depth,
+    render_pixel_filtered_with_shadow, render_tiles, sanitise,
 };
-use crate::sampling::{Purpose, Rng};
+use crate::sampling::{Purpose, Rng, grid_dims};
 use crate::shading::{
     DEFAULT_FILTER_RADIUS, Filter, RayCounts, RenderContext, Scratch, Shaded, Shading,
     finish_shade, record_shade, shade_hit,
@@ -315,11 +317,23 @@ fn render_tile(
                 if let Ok(part) = work.partitioner.partition(&sec, &local) {
                     let inv_area = 1.0 / ell.area();
                     let (mut l, mut f) = (DVec3::ZERO, 0.0);
+                    // One region: its polygon covers the whole section, so the disk.
+                    let whole = part.regions.len() == 1;
                     for r in &part.regions {
                         stats.regions += 1;
                         if let Some(id) = r.id {
-                            let (rl, rf) =
-                                shade_region(ctx, work, &mut stats, &mut counts, id, i, j, r, &ell);
+                            let (rl, rf) = shade_region(
+                                ctx,
+                                work,
+                                &mut stats,
+                                &mut counts,
+                                id,
+                                i,
+                                j,
+                                r,
+                                whole,
+                                &ell,
+                            );
                             l += rl * inv_area;
                             f += rf * inv_area;
                         }
@@ -374,7 +388,8 @@ fn unit_fraction(f: f64) -> f64 {
 }
 
 /// The integrals over (region ∩ ellipse) of the radiance of polygon `poly` and of its points'
-/// unoccluded fraction of the area lights (film area units; the same weights).
+/// unoccluded fraction of the area lights (film area units; the same weights). `whole`: the
+/// region is the pixel's only one, so it covers the whole ellipse.
 #[allow(clippy::too_many_arguments)]
 fn shade_region(
     ctx: &RenderContext,
@@ -385,6 +400,7 @@ fn shade_region(
     i: u32,
     j: u32,
     region: &beams::Region,
+    whole: bool,
     ell: &Ellipse,
 ) -> (DVec3, f64) {
     let flat = ctx.opts.shading == Shading::Flat;
@@ -414,7 +430,10 @@ fn shade_region(
     let density = f64::from(ctx.opts.spp.max(1));
     let mut quad = std::mem::take(&mut work.quad);
     quad.clear();
-    for t in &region.triangles {
+    if whole {
+        disk_points(ctx.opts.spp, ell, &mut quad);
+    }
+    for t in region.triangles.iter().filter(|_| !whole) {
         let ta = 0.5 * (t[1] - t[0]).perp_dot(t[2] - t[0]).abs();
         if ta.is_nan() || ta <= 0.0 || polygon_ellipse_area(t, ell) <= 0.0 {
             continue;
@@ -477,6 +496,27 @@ fn shade_region(
     work.quad = quad;
     work.shaded = shaded;
     (sum, fsum)
+}
+
+/// The quadrature of a whole ellipse with `spp` points: the cells of the [`grid_dims`] grid
+/// of the unit square, sent onto the ellipse by the concentric map (area-preserving, so each
+/// cell covers `1 / spp` of the ellipse exactly: the weights are exact, as the sub-triangles'
+/// areas inside the ellipse are), each at its cell centre's image. A pixel inside one polygon
+/// used to be quadrature over the 14 or so triangles of the section's triangulation with at
+/// least one point each and `4^m` per triangle: 14 points for `--spp` 1 to 4, 56 for 16.
+fn disk_points(spp: u32, ell: &Ellipse, out: &mut Vec<(DVec2, f64)>) {
+    let (nx, ny) = grid_dims(spp.max(1));
+    let to_film = ell.from_unit_disk();
+    let w = ell.area() / f64::from(nx * ny);
+    for cy in 0..ny {
+        for cx in 0..nx {
+            let s = DVec2::new(
+                (f64::from(cx) + 0.5) / f64::from(nx),
+                (f64::from(cy) + 0.5) / f64::from(ny),
+            );
+            out.push((to_film.transform_point2(concentric_disk(s)), w));
+        }
+    }
 }
 
 /// Radiance of polygon `poly` seen through film point `p` (the region says the ray sees

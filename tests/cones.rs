@@ -2100,3 +2100,48 @@ fn sphere_lights_far_beyond_the_square_root_of_f64_max_still_shine() {
         }
     }
 }
+
+/// A pixel inside one polygon is integrated with `--spp` quadrature points, as the option
+/// says: the equal-area cells of the disk (concentric map of the `spp` grid cells), not the
+/// 14-odd triangles of the section's triangulation with 4^m points each (14 points for
+/// `--spp` 1 to 4, 56 for 16, until 2026-12-25). With one point, it is the pixel centre: the
+/// image is the point-lit square's radiance there, in closed form.
+#[test]
+fn a_pixel_inside_one_polygon_takes_spp_quadrature_points() {
+    let (w, h) = (6, 4);
+    let mut s = parallel_scene(w, h, &[(0.0, 0.0, 100.0, 10.0, 0.5)]);
+    let light = DVec3::new(1.0, 2.0, 3.0);
+    s.add_point_light(light, DVec3::splat(50.0));
+    for spp in [1u32, 2, 4, 6, 9, 16] {
+        let opts = RenderOptions {
+            method: Method::Cone,
+            spp,
+            ..RenderOptions::default()
+        };
+        let ctx = RenderContext::new(&s, opts).unwrap();
+        let out = svazek::conetrace::render(&ctx, &no_progress);
+        assert_eq!(out.stats.fallbacks, 0);
+        assert_eq!(out.stats.partitions, u64::from(w * h), "{:?}", out.stats);
+        assert_eq!(out.stats.quad_points, u64::from(w * h * spp), "spp {spp}");
+        if spp == 1 {
+            // Lambertian square at z = 10 lit by the point light: L = albedo / pi * I cos / d^2
+            // at the ray through the pixel centre.
+            let frame = svazek::camera::CameraFrame::new(&ctx.scene.camera, w, h).unwrap();
+            for j in 0..h {
+                for i in 0..w {
+                    let ray = frame.primary_ray(f64::from(i) + 0.5, f64::from(j) + 0.5);
+                    let x = ray.origin + ray.dir * ((10.0 - ray.origin.z) / ray.dir.z);
+                    let to = light - x;
+                    let cos = (-to.z / to.length()).abs();
+                    let want = 0.5 / std::f64::consts::PI * 50.0 * cos / to.length_squared();
+                    // The image is f32.
+                    let got = f64::from(out.image.rgb[(j * w + i) as usize][0]);
+                    assert!(
+                        (got - want).abs() <= 1e-6 * want,
+                        "({i}, {j}): {got} vs {want}"
+                    );
+                }
+            }
+        }
+    }
+}
