@@ -32,8 +32,9 @@ impl Gather {
         }
     }
 
-    /// Collects into `self.tris` every triangle of every leaf whose box `classify` does not
-    /// reject, each once, sorted. `classify` must be conservative (see `beams::cull`).
+    /// Collects into `self.tris` every triangle of every leaf whose box `outside` does not
+    /// reject, each once, sorted. `outside` must be conservative: true only for boxes wholly
+    /// outside the query's volume (the cullers' `is_outside`, see `beams::cull`).
     pub fn collect(&mut self, kd: &KdTree, outside: impl Fn(&Aabb) -> bool) {
         self.tris.clear();
         self.nodes_visited = 0;

@@ -1040,7 +1040,7 @@ pub fn exact_area_light(
                 if cslot.tris.len() <= COARSE_MAX_TRIS {
                     for &t in &cslot.tris {
                         let b = Aabb::from_points(&ctx.kd.triangle(t));
-                        if hull.classify(&b) != Cull::Outside {
+                        if !hull.is_outside(&b) {
                             fine.push(t);
                         }
                     }

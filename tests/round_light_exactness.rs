@@ -531,3 +531,46 @@ fn tessellated_occluder_vanishes_under_a_wide_cap() {
         );
     }
 }
+
+/// A review finding (2026-12-25, old code e2dc946): under a cap of 179.9 degrees (tan alpha
+/// 1146) small quads just below the cap's rim, in the corners of the section's bounding square
+/// (outside the cone; its frame axes from a vertical axis are x and z), gathered because
+/// occluders inside the cone share their KD leaves, were added to the dropped-facet total
+/// (their image boxes meet the section's box) and pushed it over `ROUND_LIGHT_DROPPED_REL`:
+/// the cone refused and the point was sampled, though they can hide nothing. Triangles whose
+/// box lies outside the cone's outer pyramid are now skipped before that count: the cone
+/// gives the value of the scene without them, bit for bit.
+#[test]
+fn occluders_outside_a_wide_cap_do_not_make_its_cone_refuse() {
+    let p = DVec3::new;
+    // Vertical quads across the diagonals, 4 wide, centre 100 sqrt 2 * `r` away, `lo .. hi`.
+    let corners = |s: &mut Scene, r: f64, lo: f64, hi: f64| {
+        for (sx, sz) in [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)] {
+            let c = p(100.0 * r * sx, 0.0, 100.0 * r * sz);
+            let t = p(sz, 0.0, -sx) * std::f64::consts::SQRT_2;
+            let (a, b) = (p(0.0, lo, 0.0), p(0.0, hi, 0.0));
+            s.add_polygon(&[c + t + a, c - t + a, c - t + b, c + t + b], 0)
+                .unwrap();
+        }
+    };
+    // Inside the cone (their tops rise above the rim): they share the leaves.
+    let mut inside = scene_with(None);
+    corners(&mut inside, 1.0013, 0.09, 0.3);
+    // The same, and below the rim the quads outside the cone.
+    let mut both = scene_with(None);
+    corners(&mut both, 1.0013, 0.09, 0.3);
+    corners(&mut both, 1.0, 0.095, 0.11);
+    let ctx_in = RenderContext::new(&inside, RenderOptions::default()).unwrap();
+    let ctx = RenderContext::new(&both, RenderOptions::default()).unwrap();
+    let light = RoundLight::distant(DVec3::Y, 179.9f64.to_radians(), DVec3::ONE).unwrap();
+    let mut scratch = ShadowScratch::default();
+    let n = DVec3::Y;
+    for q in [p(0.0, 0.0, 0.0), p(0.3, 0.0, -0.2), p(-1.5, 0.0, 2.0)] {
+        let cap = light.cap(q).unwrap();
+        assert!(cap.tan_half > 1000.0);
+        let want = shadow_cone_projected(&ctx_in, &cap, q, n, Some(0), &mut scratch)
+            .expect("the occluders inside the cone alone are exact");
+        let got = shadow_cone_projected(&ctx, &cap, q, n, Some(0), &mut scratch);
+        assert_eq!(got, Some(want), "at {q}");
+    }
+}

@@ -117,6 +117,7 @@ fn unit_polygon(n: usize) -> Option<&'static [DVec2]> {
     }
 }
 
+/// An elliptic cone. Build it with [`Cone::new`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct Cone {
     pub apex: DVec3,
