@@ -460,6 +460,7 @@ fn render_command(args: &RenderArgs, bare: bool) -> Result<()> {
             ("tile beams", st.tile_beams),
             ("pixel partitions", st.partitions),
             ("regions", st.regions),
+            ("quadrature points", st.quad_points),
             ("splits", st.splits),
             ("fallbacks", st.fallbacks),
         ];
@@ -494,6 +495,7 @@ fn render_command(args: &RenderArgs, bare: bool) -> Result<()> {
             ("tile beams", st.tile_beams),
             ("pixel partitions", st.partitions),
             ("regions", st.regions),
+            ("quadrature points", st.quad_points),
             ("fallbacks", st.fallbacks),
             ("round-light shadow cones", st.shadow_cones),
             ("round-light shadow fallbacks", st.shadow_fallbacks),

@@ -694,3 +694,43 @@ fn size_flags_override_an_invalid_image_table() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The beam and cone summaries count the quadrature points they shaded: with the cone's
+/// `--spp` points in a pixel inside one polygon, a cone render of the embedded box shades at
+/// least `spp` per covered pixel, and fewer than 3 x that (edge pixels take more).
+#[test]
+fn beam_and_cone_summaries_count_quadrature_points() {
+    let dir = tmp_dir("quad-points");
+    for method in ["beam", "cone"] {
+        let out = dir.join(format!("{method}.png"));
+        let o = run(&[
+            "render",
+            "--method",
+            method,
+            "--width",
+            "24",
+            "--height",
+            "24",
+            "--spp",
+            "4",
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        // The summary is on stdout.
+        let e = String::from_utf8_lossy(&o.stdout).into_owned();
+        let count = |name: &str| -> u64 {
+            let at = e.find(name).unwrap_or_else(|| panic!("no {name}: {e}"));
+            let before = e[..at].trim_end();
+            let digits = before.rsplit(' ').next().unwrap();
+            digits.parse().unwrap_or_else(|_| panic!("{name}: {e}"))
+        };
+        let points = count(" quadrature points");
+        assert!(points >= 24 * 24 * 4 / 2, "{method}: {points} points: {e}");
+        if method == "cone" {
+            // Every pixel of the box sees a polygon; most lie inside one.
+            assert!(points >= 24 * 24 * 4 && points < 3 * 24 * 24 * 4, "{e}");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
