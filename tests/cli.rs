@@ -729,7 +729,7 @@ fn beam_and_cone_summaries_count_quadrature_points() {
         assert!(points >= 24 * 24 * 4 / 2, "{method}: {points} points: {e}");
         if method == "cone" {
             // Every pixel of the box sees a polygon; most lie inside one.
-            assert!(points >= 24 * 24 * 4 && points < 3 * 24 * 24 * 4, "{e}");
+            assert!((24 * 24 * 4..3 * 24 * 24 * 4).contains(&points), "{e}");
         }
     }
     let _ = std::fs::remove_dir_all(&dir);
