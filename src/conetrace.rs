@@ -14,8 +14,8 @@
 //!    measured exactly inside the ellipse ([`polygon_ellipse_area`]); a region's weight is that
 //!    area over the ellipse's area (the normalised disk filter);
 //! 4. shading as in the beam renderer: flat shading is exact (one point per region); full
-//!    shading of a pixel inside one polygon takes `spp` points, the equal-area cells of the
-//!    ellipse under the concentric map (each exactly `1 / spp` of it); otherwise it
+//!    shading of a pixel inside one polygon takes `spp` points of a polar grid with exact
+//!    cell weights ([`disk_points`]); otherwise it
 //!    subdivides each region triangle (midpoint rule, about `spp` points per unit of pixel
 //!    area) and weights every sub-triangle by its exact area inside the ellipse;
 //! 5. fallback: a pixel with more than [`ConeParams::max_pixel_facets`] candidates or a failed
@@ -38,10 +38,10 @@
 use crate::beamtrace::hit_polygon;
 use crate::gather::Gather;
 use crate::raytrace::{
-    Rendered, TileLayers, assemble_layers, concentric_disk, in_pool, pixel_depth,
-    render_pixel_filtered_with_shadow, render_tiles, sanitise,
+    Rendered, TileLayers, assemble_layers, in_pool, pixel_depth, render_pixel_filtered_with_shadow,
+    render_tiles, sanitise,
 };
-use crate::sampling::{Purpose, Rng, grid_dims};
+use crate::sampling::{Purpose, Rng};
 use crate::shading::{
     DEFAULT_FILTER_RADIUS, Filter, RayCounts, RenderContext, Scratch, Shaded, Shading,
     finish_shade, record_shade, shade_hit,
@@ -498,23 +498,66 @@ fn shade_region(
     (sum, fsum)
 }
 
-/// The quadrature of a whole ellipse with `spp` points: the cells of the [`grid_dims`] grid
-/// of the unit square, sent onto the ellipse by the concentric map (area-preserving, so each
-/// cell covers `1 / spp` of the ellipse exactly: the weights are exact, as the sub-triangles'
-/// areas inside the ellipse are), each at its cell centre's image. A pixel inside one polygon
-/// used to be quadrature over the 14 or so triangles of the section's triangulation with at
-/// least one point each and `4^m` per triangle: 14 points for `--spp` 1 to 4, 56 for 16.
+/// The quadrature of a whole ellipse with `spp` points and exact cell weights: a polar grid
+/// of `M = round(sqrt(spp))` rings of equal width on the unit disk (ring `m`, from 1, the
+/// annulus `(m - 1) / M .. m / M`), ring `m` holding about `(2m - 1) spp / M^2` points (so
+/// the cells have about equal areas; at least one per ring), each point at the middle angle
+/// of its annular sector and at the radius of the ring's mean `r^2`, weighted by the sector's
+/// exact area (the ellipse's area times its share); a ring holding one point is the centre
+/// disk, its point the centre. Exact for linear radiance (every ring's points are centred,
+/// the centre is the centre), and for quadratic radiance wherever each ring holds at least 3
+/// points (square counts, and most others; a ring of 2 centres linear radiance only). Rings are turned against each other by the golden ratio, so the points do not line
+/// up radially. (A square grid under the concentric map, tried first, put prime counts on
+/// one diameter and 2 x 2 points all at half the radius.)
 fn disk_points(spp: u32, ell: &Ellipse, out: &mut Vec<(DVec2, f64)>) {
-    let (nx, ny) = grid_dims(spp.max(1));
+    let n = spp.max(1) as usize;
+    let rings = ((n as f64).sqrt().round() as usize).max(1);
+    let m2 = (rings * rings) as f64;
+    let ideal = |m: usize| (2 * m - 1) as f64 * n as f64 / m2;
+    let mut count: Vec<usize> = (1..=rings)
+        .map(|m| (ideal(m).round() as usize).max(1))
+        .collect();
+    // Move the total to n: take from the ring most over its share (keeping one), give to the
+    // ring most under it; ties to the outer ring. (Rounding up rings of 2 to 3 points, for
+    // exact quadratic radiance, made cells unequal and the images worse: 7 points, a
+    // point-lit box, RMSE 7.9e-4 -> 1.7e-3.)
+    loop {
+        let total: usize = count.iter().sum();
+        if total == n {
+            break;
+        }
+        let excess = |k: usize| count[k] as f64 - ideal(k + 1);
+        let pick = if total > n {
+            (0..rings)
+                .filter(|&k| count[k] > 1)
+                .max_by(|&a, &b| excess(a).total_cmp(&excess(b)).then(a.cmp(&b)))
+        } else {
+            (0..rings).min_by(|&a, &b| excess(a).total_cmp(&excess(b)).then(b.cmp(&a)))
+        };
+        match pick {
+            Some(k) if total > n => count[k] -= 1,
+            Some(k) => count[k] += 1,
+            None => break,
+        }
+    }
     let to_film = ell.from_unit_disk();
-    let w = ell.area() / f64::from(nx * ny);
-    for cy in 0..ny {
-        for cx in 0..nx {
-            let s = DVec2::new(
-                (f64::from(cx) + 0.5) / f64::from(nx),
-                (f64::from(cy) + 0.5) / f64::from(ny),
-            );
-            out.push((to_film.transform_point2(concentric_disk(s)), w));
+    let area = ell.area();
+    let golden = 0.5 * (5f64.sqrt() - 1.0);
+    for (k, &c) in count.iter().enumerate() {
+        let m = (k + 1) as f64;
+        let w = area * (2.0 * m - 1.0) / (m2 * c as f64);
+        if c == 1 && k == 0 {
+            out.push((to_film.transform_point2(DVec2::ZERO), w));
+            continue;
+        }
+        let r = (((m - 1.0) * (m - 1.0) + m * m) / (2.0 * m2)).sqrt();
+        let turn = (m * golden).fract();
+        for j in 0..c {
+            let a = std::f64::consts::TAU * (j as f64 + 0.5 + turn) / c as f64;
+            out.push((
+                to_film.transform_point2(DVec2::new(a.cos(), a.sin()) * r),
+                w,
+            ));
         }
     }
 }
@@ -558,6 +601,65 @@ mod tests {
             2.0
         );
         assert_eq!(ConeParams::for_filter(Filter::Box), p);
+    }
+
+    /// The whole-disk quadrature: `spp` points inside the ellipse, weights summing to its
+    /// area, exact for linear radiance (the first moments), and second moments off only by
+    /// the centre point's share of the innermost ring (relative `1 / M^4`, `M` rings), for
+    /// every count from 1 to 300 and tilted, elongated ellipses. Independent closed forms:
+    /// the first moment of an ellipse is area x centre, its central second moment
+    /// `area / 4 R diag(a^2, b^2) R^T`.
+    #[test]
+    fn disk_points_are_a_quadrature_of_the_ellipse() {
+        let ells = [
+            Ellipse::circle(DVec2::new(3.5, 4.5), 0.5),
+            Ellipse {
+                center: DVec2::new(-2.0, 7.25),
+                semi_axes: DVec2::new(2.0, 0.5),
+                angle: 0.7,
+            },
+        ];
+        let mut pts = Vec::new();
+        for ell in &ells {
+            let (s, c) = ell.angle.sin_cos();
+            let rot = glam::DMat2::from_cols(DVec2::new(c, s), DVec2::new(-s, c));
+            let d = glam::DMat2::from_diagonal(ell.semi_axes * ell.semi_axes);
+            let want2 = (rot * d * rot.transpose()) * (ell.area() / 4.0);
+            for spp in 1..=300u32 {
+                pts.clear();
+                disk_points(spp, ell, &mut pts);
+                assert_eq!(pts.len(), spp as usize);
+                let area: f64 = pts.iter().map(|p| p.1).sum();
+                assert!((area - ell.area()).abs() <= 1e-13 * ell.area(), "spp {spp}");
+                assert!(pts.iter().all(|&(p, w)| w > 0.0 && ell.contains(p)));
+                let first: DVec2 = pts.iter().map(|&(p, w)| (p - ell.center) * w).sum();
+                assert!(first.length() <= 1e-12 * ell.area(), "spp {spp}: {first}");
+                let mut second = glam::DMat2::ZERO;
+                for &(p, w) in &pts {
+                    let q = p - ell.center;
+                    second += glam::DMat2::from_cols(q * q.x, q * q.y) * w;
+                }
+                let rings = (f64::from(spp).sqrt().round()).max(1.0);
+                let err = (second - want2).to_cols_array().map(f64::abs);
+                let scale = want2
+                    .to_cols_array()
+                    .map(f64::abs)
+                    .into_iter()
+                    .fold(0.0, f64::max);
+                let worst = err.into_iter().fold(0.0, f64::max);
+                // Square counts (rings of 1, 3, 5, ... points): off by the centre's share
+                // only; others (a ring may hold 2): within 3 / spp (2.8 at spp 3, below 0.6 from 20 on).
+                let bound = if rings * rings == f64::from(spp) {
+                    2.0 / rings.powi(4)
+                } else {
+                    3.0 / f64::from(spp)
+                };
+                assert!(
+                    worst <= bound * scale + 1e-12 * scale,
+                    "spp {spp}: second moment off by {worst:e} of {scale:e}"
+                );
+            }
+        }
     }
 
     #[test]

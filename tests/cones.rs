@@ -1345,8 +1345,8 @@ fn exact_cone_shadow_layer_matches_the_square_light_closed_form() {
         let want: Vec<f64> = (0..SHADOW_SIDE * SHADOW_SIDE)
             .map(|k| square_reference(&ctx, k % SHADOW_SIDE, k / SHADOW_SIDE, occ))
             .collect();
-        let mut worst = [0.0f64; 2];
-        for (w, spp) in worst.iter_mut().zip([16, 256]) {
+        let mut worst = [0.0f64; 3];
+        for (w, spp) in worst.iter_mut().zip([4, 64, 256]) {
             let ctx = RenderContext::new(s, cone_opts(spp, Shadows::Exact)).unwrap();
             let out = render_with(&ctx, &ConeParams::default(), &no_progress);
             assert_eq!(out.stats.fallbacks, 0);
@@ -1384,17 +1384,19 @@ fn exact_cone_shadow_layer_matches_the_square_light_closed_form() {
             }
         }
         // The polar quadrature (120 x 480 cells) of a fraction discontinuous at the
-        // silhouettes is good to about 1e-4; the cone's midpoint rule on the penumbra (the
+        // silhouettes is good to about 1e-4; the cone's quadrature on the penumbra (the
         // fraction is piecewise bilinear on the receiver: kinks) errs by O(h^2) = O(1 / spp)
-        // (measured 3.0e-3 - 6.1e-3 at 16 spp and 1.6e-4 - 1.9e-4 at 256 on the two penumbra
-        // scenes). So at 256 spp the cone
-        // is within 1e-3, and on the penumbra scenes 16x the points must cut the error by
-        // at least 4x (a wrong weight or normalisation would not converge at all).
-        assert!(worst[1] < 1e-3, "{name}: worst {} at 256 spp", worst[1]);
+        // (measured, with the whole-disk polar grid of covered pixels since 2026-12-25:
+        // 2.4e-2 - 3.5e-2 at 4 spp, 1.9e-4 - 3.0e-4 at 64, 1.2e-4 - 1.9e-4 at 256, near the
+        // reference's floor; until then 3.0e-3 - 6.1e-3 at 16 spp and 1.6e-4 - 1.9e-4 at
+        // 256, where 16 -> 256 is no longer a 4x cut: 7.4e-4 -> 1.9e-4). So at 256 spp the cone
+        // is within 1e-3, and on the penumbra scenes 16x the points (4 -> 64) must cut the
+        // error by at least 4x (a wrong weight or normalisation would not converge at all).
+        assert!(worst[2] < 1e-3, "{name}: worst {} at 256 spp", worst[2]);
         if occ.is_some() {
             assert!(
                 worst[1] < worst[0] / 4.0,
-                "{name}: {} -> {} from 16 to 256 spp",
+                "{name}: {} -> {} from 4 to 64 spp",
                 worst[0],
                 worst[1]
             );
@@ -2102,8 +2104,8 @@ fn sphere_lights_far_beyond_the_square_root_of_f64_max_still_shine() {
 }
 
 /// A pixel inside one polygon is integrated with `--spp` quadrature points, as the option
-/// says: the equal-area cells of the disk (concentric map of the `spp` grid cells), not the
-/// 14-odd triangles of the section's triangulation with 4^m points each (14 points for
+/// says: the cells of a polar grid of the disk (`conetrace::disk_points`), not the 14-odd
+/// triangles of the section's triangulation with 4^m points each (14 points for
 /// `--spp` 1 to 4, 56 for 16, until 2026-12-25). With one point, it is the pixel centre: the
 /// image is the point-lit square's radiance there, in closed form.
 #[test]
