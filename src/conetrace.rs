@@ -430,10 +430,14 @@ fn shade_region(
     let density = f64::from(ctx.opts.spp.max(1));
     let mut quad = std::mem::take(&mut work.quad);
     quad.clear();
-    if whole {
+    // A covered pixel: the disk's polar grid; else the region's triangles, subdivided.
+    let tris: &[[DVec2; 3]] = if whole {
         disk_points(ctx.opts.spp, ell, &mut quad);
-    }
-    for t in region.triangles.iter().filter(|_| !whole) {
+        &[]
+    } else {
+        &region.triangles
+    };
+    for t in tris {
         let ta = 0.5 * (t[1] - t[0]).perp_dot(t[2] - t[0]).abs();
         if ta.is_nan() || ta <= 0.0 || polygon_ellipse_area(t, ell) <= 0.0 {
             continue;
@@ -506,9 +510,10 @@ fn shade_region(
 /// exact area (the ellipse's area times its share); a ring holding one point is the centre
 /// disk, its point the centre. Exact for linear radiance (every ring's points are centred,
 /// the centre is the centre), and for quadratic radiance wherever each ring holds at least 3
-/// points (square counts, and most others; a ring of 2 centres linear radiance only). Rings are turned against each other by the golden ratio, so the points do not line
-/// up radially. (A square grid under the concentric map, tried first, put prime counts on
-/// one diameter and 2 x 2 points all at half the radius.)
+/// points (square counts, and most others; a ring of 2 centres linear radiance only). Rings
+/// are turned against each other by the golden ratio, so the points do not line up
+/// radially. (A square grid under the concentric map, tried first, put prime counts on one
+/// diameter and 2 x 2 points all at half the radius.)
 fn disk_points(spp: u32, ell: &Ellipse, out: &mut Vec<(DVec2, f64)>) {
     let n = spp.max(1) as usize;
     let rings = ((n as f64).sqrt().round() as usize).max(1);
