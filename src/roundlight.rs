@@ -12,8 +12,8 @@
 //! distance 1 along `w` (gnomonic projection: planes through the apex become lines, so an
 //! occluding triangle becomes a polygon) and section the disk of radius `tan alpha`. The KD-tree
 //! walk with the cone's outer pyramid ([`ConeCuller::outer`]) gathers the occluders,
-//! [`ConeClip`] clips them to the circumscribed 16-gon (those whose box
-//! lies outside the pyramid skipped), the exact partition gives the unoccluded regions; each is cut to the
+//! [`ConeClip`] clips them to the circumscribed 16-gon (those whose box lies outside the
+//! pyramid skipped), the exact partition gives the unoccluded regions; each is cut to the
 //! receiver's upper half-plane `n_w + n_xy . x >= 0` (there `n . omega >= 0`) and its
 //! directions inside the cap measured exactly by their vector irradiance
 //! `Phi = integral of omega d omega` ([`disk_flux`]: Stokes' theorem turns it into a contour
