@@ -15,7 +15,7 @@
 //!    area over the ellipse's area (the normalised disk filter);
 //! 4. shading as in the beam renderer: flat shading is exact (one point per region); full
 //!    shading of a pixel inside one polygon takes `spp` points of a polar grid with exact
-//!    cell weights ([`disk_points`]); otherwise it
+//!    cell weights ([`DiskGrid`]); otherwise it
 //!    subdivides each region triangle (midpoint rule, about `spp` points per unit of pixel
 //!    area) and weights every sub-triangle by its exact area inside the ellipse;
 //! 5. fallback: a pixel with more than [`ConeParams::max_pixel_facets`] candidates or a failed
@@ -155,7 +155,9 @@ pub struct ConeRendered {
     pub filter: String,
 }
 
-struct Work {
+struct Work<'a> {
+    /// The whole-disk quadrature of `--spp` points (unit disk), laid out once per render.
+    disk: &'a DiskGrid,
     gather: Gather,
     partitioner: Partitioner,
     scratch: Scratch,
@@ -184,11 +186,13 @@ pub fn render_with(
     };
     let (w, h) = (ctx.frame.width, ctx.frame.height);
     let ntris = ctx.kd.triangle_count();
+    let disk = DiskGrid::new(ctx.opts.spp);
     let tiles = render_tiles(
         w,
         h,
         params.tile,
         || Work {
+            disk: &disk,
             gather: Gather::new(ntris),
             partitioner: Partitioner::new(),
             scratch: Scratch::default(),
@@ -432,7 +436,7 @@ fn shade_region(
     quad.clear();
     // A covered pixel: the disk's polar grid; else the region's triangles, subdivided.
     let tris: &[[DVec2; 3]] = if whole {
-        disk_points(ctx.opts.spp, ell, &mut quad);
+        work.disk.place(ell, &mut quad);
         &[]
     } else {
         &region.triangles
@@ -514,56 +518,73 @@ fn shade_region(
 /// are turned against each other by the golden ratio, so the points do not line up
 /// radially. (A square grid under the concentric map, tried first, put prime counts on one
 /// diameter and 2 x 2 points all at half the radius.)
-fn disk_points(spp: u32, ell: &Ellipse, out: &mut Vec<(DVec2, f64)>) {
-    let n = spp.max(1) as usize;
-    let rings = ((n as f64).sqrt().round() as usize).max(1);
-    let m2 = (rings * rings) as f64;
-    let ideal = |m: usize| (2 * m - 1) as f64 * n as f64 / m2;
-    let mut count: Vec<usize> = (1..=rings)
-        .map(|m| (ideal(m).round() as usize).max(1))
-        .collect();
-    // Move the total to n: take from the ring most over its share (keeping one), give to the
-    // ring most under it; ties to the outer ring. (Rounding up rings of 2 to 3 points, for
-    // exact quadratic radiance, made cells unequal and the images worse: 7 points, a
-    // point-lit box, RMSE 7.9e-4 -> 1.7e-3.)
-    loop {
-        let total: usize = count.iter().sum();
-        if total == n {
-            break;
+struct DiskGrid {
+    /// Per point: its place in the unit disk, and its weight as `area * num / den`.
+    points: Vec<(DVec2, f64, f64)>,
+}
+
+impl DiskGrid {
+    /// The layout for `spp` points (computed once per render: the ring counts, sines and
+    /// cosines are the same for every pixel).
+    fn new(spp: u32) -> DiskGrid {
+        let n = spp.max(1) as usize;
+        let rings = ((n as f64).sqrt().round() as usize).max(1);
+        let m2 = (rings * rings) as f64;
+        let ideal = |m: usize| (2 * m - 1) as f64 * n as f64 / m2;
+        let mut count: Vec<usize> = (1..=rings)
+            .map(|m| (ideal(m).round() as usize).max(1))
+            .collect();
+        // Move the total to n: take from the ring most over its share (keeping one), give to
+        // the ring most under it; ties to the outer ring. (Rounding up rings of 2 to 3
+        // points, for exact quadratic radiance, made cells unequal and the images worse: 7
+        // points, a point-lit box, RMSE 7.9e-4 -> 1.7e-3.)
+        loop {
+            let total: usize = count.iter().sum();
+            if total == n {
+                break;
+            }
+            let excess = |k: usize| count[k] as f64 - ideal(k + 1);
+            let pick = if total > n {
+                (0..rings)
+                    .filter(|&k| count[k] > 1)
+                    .max_by(|&a, &b| excess(a).total_cmp(&excess(b)).then(a.cmp(&b)))
+            } else {
+                (0..rings).min_by(|&a, &b| excess(a).total_cmp(&excess(b)).then(b.cmp(&a)))
+            };
+            match pick {
+                Some(k) if total > n => count[k] -= 1,
+                Some(k) => count[k] += 1,
+                None => break,
+            }
         }
-        let excess = |k: usize| count[k] as f64 - ideal(k + 1);
-        let pick = if total > n {
-            (0..rings)
-                .filter(|&k| count[k] > 1)
-                .max_by(|&a, &b| excess(a).total_cmp(&excess(b)).then(a.cmp(&b)))
-        } else {
-            (0..rings).min_by(|&a, &b| excess(a).total_cmp(&excess(b)).then(b.cmp(&a)))
-        };
-        match pick {
-            Some(k) if total > n => count[k] -= 1,
-            Some(k) => count[k] += 1,
-            None => break,
+        let golden = 0.5 * (5f64.sqrt() - 1.0);
+        let mut points = Vec::with_capacity(n);
+        for (k, &c) in count.iter().enumerate() {
+            let m = (k + 1) as f64;
+            let (num, den) = (2.0 * m - 1.0, m2 * c as f64);
+            if c == 1 && k == 0 {
+                points.push((DVec2::ZERO, num, den));
+                continue;
+            }
+            let r = (((m - 1.0) * (m - 1.0) + m * m) / (2.0 * m2)).sqrt();
+            let turn = (m * golden).fract();
+            for j in 0..c {
+                let a = std::f64::consts::TAU * (j as f64 + 0.5 + turn) / c as f64;
+                points.push((DVec2::new(a.cos(), a.sin()) * r, num, den));
+            }
         }
+        DiskGrid { points }
     }
-    let to_film = ell.from_unit_disk();
-    let area = ell.area();
-    let golden = 0.5 * (5f64.sqrt() - 1.0);
-    for (k, &c) in count.iter().enumerate() {
-        let m = (k + 1) as f64;
-        let w = area * (2.0 * m - 1.0) / (m2 * c as f64);
-        if c == 1 && k == 0 {
-            out.push((to_film.transform_point2(DVec2::ZERO), w));
-            continue;
-        }
-        let r = (((m - 1.0) * (m - 1.0) + m * m) / (2.0 * m2)).sqrt();
-        let turn = (m * golden).fract();
-        for j in 0..c {
-            let a = std::f64::consts::TAU * (j as f64 + 0.5 + turn) / c as f64;
-            out.push((
-                to_film.transform_point2(DVec2::new(a.cos(), a.sin()) * r),
-                w,
-            ));
-        }
+
+    /// Appends the points on ellipse `ell` (film point, weight).
+    fn place(&self, ell: &Ellipse, out: &mut Vec<(DVec2, f64)>) {
+        let to_film = ell.from_unit_disk();
+        let area = ell.area();
+        out.extend(
+            self.points
+                .iter()
+                .map(|&(u, num, den)| (to_film.transform_point2(u), area * num / den)),
+        );
     }
 }
 
@@ -615,7 +636,7 @@ mod tests {
     /// the first moment of an ellipse is area x centre, its central second moment
     /// `area / 4 R diag(a^2, b^2) R^T`.
     #[test]
-    fn disk_points_are_a_quadrature_of_the_ellipse() {
+    fn the_disk_grid_is_a_quadrature_of_the_ellipse() {
         let ells = [
             Ellipse::circle(DVec2::new(3.5, 4.5), 0.5),
             Ellipse {
@@ -632,7 +653,7 @@ mod tests {
             let want2 = (rot * d * rot.transpose()) * (ell.area() / 4.0);
             for spp in 1..=300u32 {
                 pts.clear();
-                disk_points(spp, ell, &mut pts);
+                DiskGrid::new(spp).place(ell, &mut pts);
                 assert_eq!(pts.len(), spp as usize);
                 let area: f64 = pts.iter().map(|p| p.1).sum();
                 assert!((area - ell.area()).abs() <= 1e-13 * ell.area(), "spp {spp}");

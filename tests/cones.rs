@@ -2104,7 +2104,7 @@ fn sphere_lights_far_beyond_the_square_root_of_f64_max_still_shine() {
 }
 
 /// A pixel inside one polygon is integrated with `--spp` quadrature points, as the option
-/// says: the cells of a polar grid of the disk (`conetrace::disk_points`), not the 14-odd
+/// says: the cells of a polar grid of the disk (`conetrace::DiskGrid`), not the 14-odd
 /// triangles of the section's triangulation with 4^m points each (14 points for
 /// `--spp` 1 to 4, 56 for 16, until 2026-12-25). With one point, it is the pixel centre: the
 /// image is the point-lit square's radiance there, in closed form.

@@ -250,14 +250,10 @@ impl ConeCuller {
     }
 
     /// The outer pyramid's culler alone: its [`BeamCuller::is_outside`] is this culler's
-    /// `Outside`, all a KD gather needs (half the set-up of [`ConeCuller::new`]).
+    /// `Outside`, all a KD gather needs (half the set-up of [`ConeCuller::new`]; the shadow
+    /// cones use it).
     pub fn outer(cone: &Cone) -> BeamCuller {
         BeamCuller::new(&cone.polygon_beam(CONE_CULL_SIDES, true))
-    }
-
-    /// True when [`ConeCuller::classify`] gives [`Cull::Outside`].
-    pub fn is_outside(&self, b: &Aabb) -> bool {
-        self.outer.is_outside(b)
     }
 
     pub fn classify(&self, b: &Aabb) -> Cull {
